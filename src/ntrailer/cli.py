@@ -1,0 +1,256 @@
+"""ntrailer: simulate a tractor towing n off-axle trailers and park the last trailer.
+
+The paper's Lyapunov-based law (eq. 16) drives the last trailer to a goal pose;
+the command is mapped back to the tractor through the inverse joint matrices
+(eq. 9). Wheel slip on the last trailer (eq. 3) and slip estimators (eqs. 17-21)
+are included. Velocities are ordered (omega, u): angular first, then linear.
+Angles are in radians, lengths in metres, times in seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from typing import Any, NoReturn
+
+from . import __version__
+from .config import RunConfig, load_toml
+from .simulate import SimulationError, simulate
+from .slip import ESTIMATORS
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+class _UsageError(Exception):
+    """A bad value found after parsing; reported like a parser error (exit 2)."""
+
+
+def _floats(flag: str, text: str) -> list[float]:
+    items = [s.strip() for s in text.split(",")]
+    out = []
+    for item in items:
+        try:
+            out.append(float(item))
+        except ValueError:
+            raise _UsageError(f"{flag} {text!r}: {item!r} is not a number") from None
+    return out
+
+
+def _float(flag: str, text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise _UsageError(f"{flag} {text!r} is not a number") from None
+
+
+def _text(flag: str, text: str) -> str:
+    return text
+
+
+def _int(flag: str, text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise _UsageError(f"{flag} {text!r} is not an integer") from None
+
+
+# flag -> (config key, converter)
+_RUN_FLAGS: dict[str, tuple[str, Any]] = {
+    "trailers": ("trailers", _int),
+    "L": ("L", _floats),
+    "Lh": ("Lh", _floats),
+    "initial": ("initial", _floats),
+    "goal": ("goal", _floats),
+    "duration": ("duration", _float),
+    "dt": ("dt", _float),
+    "substeps": ("substeps", _int),
+    "gains": ("gains", _floats),
+    "slip": ("slip", _text),
+    "estimator": ("estimator", _text),
+    "open_loop": ("open_loop", _floats),
+    "beta_max": ("beta_max", _float),
+}
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags that describe a run (shared by every command that simulates)."""
+    g = p.add_argument_group("run (flags override --config)")
+    g.add_argument("--config", metavar="FILE", help="TOML file of run keys (see docs/)")
+    g.add_argument("--trailers", metavar="N", help="number of trailers n >= 0 (default 3)")
+    g.add_argument(
+        "--L", metavar="A[,B,...]", help="L_i (m): one for all joints or n values (0.05)"
+    )
+    g.add_argument(
+        "--Lh", metavar="A[,B,...]", help="Lh_i (m): one for all joints or n values (0.17)"
+    )
+    g.add_argument(
+        "--initial", metavar="X,Y,TH0,...,THN", help="q(0) (m, m, rad...); default 1,0.5,0..."
+    )
+    g.add_argument("--goal", metavar="X,Y,TH", help="goal pose of the last trailer (default 0,0,0)")
+    g.add_argument("--duration", metavar="T", help="simulated time, s (default 20)")
+    g.add_argument("--dt", metavar="DT", help="sample time, s (default 0.001)")
+    g.add_argument("--substeps", metavar="K", help="RK4 steps per sample (default 1)")
+    g.add_argument("--gains", metavar="AU,AW", help="alpha_u, alpha_omega of eq. 16 (default 10,3)")
+    g.add_argument(
+        "--slip",
+        metavar="SPEC",
+        help="none | paper | constant:DW,DU | step:T0,DW,DU | pulse:T0,T1,DW,DU | "
+        "sine:AW,AU,FREQ_HZ[,PHASE] (rad/s, m/s; default none)",
+    )
+    g.add_argument(
+        "--estimator",
+        metavar="{" + ",".join(ESTIMATORS) + "}",
+        help="slip estimator (default none)",
+    )
+    g.add_argument(
+        "--open-loop",
+        dest="open_loop",
+        metavar="W0,U0",
+        help="constant tractor input (rad/s, m/s); no law",
+    )
+    g.add_argument(
+        "--beta-max",
+        dest="beta_max",
+        metavar="RAD",
+        help="joint angle flagged as jackknife (default pi/2)",
+    )
+
+
+def resolve_run(args: argparse.Namespace) -> RunConfig:
+    """The validated config of a run: the TOML file, then the flags over it."""
+    mapping: dict[str, Any] = {}
+    if args.config:
+        mapping.update(load_toml(args.config))
+    for dest, (key, convert) in _RUN_FLAGS.items():
+        value = getattr(args, dest, None)
+        if value is not None:
+            mapping[key] = convert("--" + dest.replace("_", "-"), value)
+    return RunConfig.from_mapping(mapping, source=args.config or "config")
+
+
+def _summary_text(result: Any) -> str:
+    s = result.summary
+    settle = "not within the run" if s["settling_time"] is None else f"{s['settling_time']:.3f} s"
+    lines = [
+        f"ntrailer: n = {result.vehicle.n}, {len(result.t) - 1} samples of "
+        f"{result.config['dt']:g} s, "
+        f"slip {result.config['slip']}, estimator {result.config['estimator']}",
+        f"  final position error  {s['final_position_error']:.4g} m",
+        f"  final heading error   {s['final_heading_error']:.4g} rad",
+        f"  settling (1 cm, 1 deg) {settle}",
+        f"  max |beta_i|          {s['max_joint_angle']:.4g} rad",
+        f"  max |u_0|, |omega_0|  {s['max_abs_u0']:.4g} m/s, {s['max_abs_w0']:.4g} rad/s",
+    ]
+    if s["jackknife"]:
+        j = s["jackknife"]
+        lines.append(
+            f"  JACKKNIFE: joint {j['joint']} reached {j['angle']:.3f} rad at t = {j['time']:.3f} s"
+        )
+    return "\n".join(lines)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    config = resolve_run(args)
+    for path, suffix in ((args.json, ".json"), (args.plot, ".png")):
+        if path is not None and not path.lower().endswith(suffix):
+            raise _UsageError(f"output {path!r} must end in {suffix}")
+    result = simulate(config)
+    if args.json:
+        result.to_json(args.json)
+    if args.plot:
+        from .plot import plot_run
+
+        plot_run(result, args.plot)
+    if not args.quiet:
+        print(_summary_text(result))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``ntrailer`` argument parser."""
+    parser = _Parser(
+        prog="ntrailer", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--version", action="version", version=f"ntrailer {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sim = sub.add_parser(
+        "simulate", help="simulate one run", description="Simulate one run and print a summary."
+    )
+    add_run_arguments(sim)
+    out = sim.add_argument_group("output")
+    out.add_argument("--json", metavar="PATH", help="write the result (schema ntrailer.result/1)")
+    out.add_argument("--plot", metavar="PATH.png", help="draw the paths and the vehicle")
+    out.add_argument("-q", "--quiet", action="store_true", help="print no summary")
+    sim.set_defaults(handler=_cmd_simulate)
+    return parser
+
+
+def _value_options(parser: argparse.ArgumentParser) -> set[str]:
+    """Every option string (of every subcommand) that takes a value."""
+    found: set[str] = set()
+    stack = [parser]
+    while stack:
+        p = stack.pop()
+        for action in p._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                stack.extend(action.choices.values())
+            elif action.option_strings and action.nargs is None:
+                found.update(action.option_strings)
+    return found
+
+
+def _join_negative_values(argv: list[str], options: set[str]) -> list[str]:
+    """Turn ``--initial -1,1,0`` into ``--initial=-1,1,0`` so argparse takes the value."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        token = argv[i]
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if (
+            token in options
+            and nxt.startswith("-")
+            and not nxt.startswith("--")
+            and nxt not in options
+        ):
+            out.append(f"{token}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(token)
+        i += 1
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``ntrailer`` command line; return the exit status.
+
+    0: success; 1: the run failed (e.g. the state diverged); 2: bad input.
+    """
+    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(_join_negative_values(argv, _value_options(parser)))
+    if getattr(args, "handler", None) is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.handler(args))
+    except (ValueError, _UsageError) as exc:
+        print(f"ntrailer {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationError as exc:
+        print(f"ntrailer {args.command}: run failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"ntrailer {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,305 @@
+"""One validated, frozen description of a run: from TOML, from flags, or from Python.
+
+A run is described by the flat keys below; the same keys are used by the TOML
+files of ``ntrailer simulate --config``, by the ``"config"`` entry of a JSON
+result (so that a result can be rerun) and, as ``--key`` flags, by the CLI.
+
+============  ==========================  =================================================
+key           type                        meaning (units)
+============  ==========================  =================================================
+trailers      int >= 0                    number of trailers ``n``
+L             float or list of n floats   ``L_i`` (m), hitch to the axle of unit ``i``, > 0
+Lh            float or list of n floats   ``Lh_i`` (m), axle of unit ``i-1`` back to the hitch
+initial       list of n+3 floats          ``q(0) = (x_n, y_n, θ_0..θ_n)`` (m, m, rad...)
+goal          list of 3 floats            goal pose ``(x_d, y_d, θ_d)`` of the last trailer
+duration      float > 0                   simulated time (s)
+dt            float > 0                   sample time of controller and estimator (s)
+substeps      int >= 1                    RK4 steps per sample
+gains         list of 2 floats            ``(α_u, α_ω)`` of eq. (16)
+slip          str                         slip profile spec (:mod:`ntrailer.slip`)
+estimator     str                         ``none``, ``paper`` or ``model``
+open_loop     list of 2 floats            constant tractor input ``(ω_0, u_0)``; no law
+beta_max      float > 0                   joint angle beyond which a jackknife is flagged (rad)
+============  ==========================  =================================================
+
+Every check lives here or in the dataclass it builds (:class:`~ntrailer.vehicle.Vehicle`,
+:class:`~ntrailer.control.Gains`, :class:`~ntrailer.slip.SlipProfile`), and each
+raises ``ValueError`` with a one-line message naming the bad value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .control import Gains
+from .slip import ESTIMATORS, SlipFunction, SlipProfile, parse_slip
+from .vehicle import Vehicle
+
+__all__ = ["KEYS", "RunConfig", "load_toml"]
+
+KEYS = (
+    "trailers",
+    "L",
+    "Lh",
+    "initial",
+    "goal",
+    "duration",
+    "dt",
+    "substeps",
+    "gains",
+    "slip",
+    "estimator",
+    "open_loop",
+    "beta_max",
+)
+"""The keys a configuration mapping may hold."""
+
+MAX_SAMPLES = 50_000_000
+
+InputFunction = Callable[[float], tuple[float, float]]
+"""An open-loop tractor input: time (s) -> ``(ω_0, u_0)`` (rad/s, m/s)."""
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{key} = {value!r} must be a number, not {type(value).__name__}")
+    return float(value)
+
+
+def _finite(key: str, value: Any) -> float:
+    x = _number(key, value)
+    if not math.isfinite(x):
+        raise ValueError(f"{key} = {x} is not a finite number")
+    return x
+
+
+def _integer(key: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{key} = {value!r} must be an integer, not {type(value).__name__}")
+    return int(value)
+
+
+def _numbers(key: str, value: Any, count: int | None = None) -> tuple[float, ...]:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = [value]
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        raise ValueError(f"{key} = {value!r} must be a list of numbers")
+    items = tuple(_finite(key, v) for v in value)
+    if count is not None and len(items) != count:
+        raise ValueError(f"{key} has {len(items)} values; it needs {count}")
+    return items
+
+
+def default_initial(n: int) -> tuple[float, ...]:
+    """The default start ``(1, 0.5, 0, ..., 0)``: 1 m ahead of and 0.5 m beside the goal.
+
+    The paper gives no initial conditions (``docs/paper-notes.md``); this one is a
+    start in the goal's first quadrant with the whole train straight.
+    """
+    return (1.0, 0.5) + (0.0,) * (n + 1)
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything that defines one simulation; validated on construction.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Geometry (the paper's: ``n = 3``, ``L_i = 0.05`` m, ``Lh_i = 0.17`` m).
+    initial : tuple of float, length n + 3, optional
+        ``q(0) = (x_n, y_n, θ_0..θ_n)`` (m, m, rad...); default :func:`default_initial`.
+    goal : tuple of float, length 3
+        Goal pose ``(x_d, y_d, θ_d)`` (m, m, rad) of the last trailer.
+    duration : float
+        Simulated time (s); the run has ``ceil(duration / dt)`` samples.
+    dt : float
+        Sample time (s) of the controller and estimator.
+    substeps : int
+        Fixed RK4 steps per sample.
+    gains : Gains or (α_u, α_ω)
+    slip : str, SlipProfile or callable
+        Slip of the last trailer (:mod:`ntrailer.slip`).
+    estimator : {"none", "paper", "model"}
+    open_loop : (ω_0, u_0), callable or None
+        If given, no controller runs: the tractor input is this constant (rad/s, m/s)
+        or this function of time.
+    beta_max : float
+        A joint angle with ``|β_i| > beta_max`` (rad) is reported as a jackknife.
+    """
+
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    initial: tuple[float, ...] | None = None
+    goal: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    duration: float = 20.0  # s
+    dt: float = 1e-3  # s
+    substeps: int = 1
+    gains: Gains = field(default_factory=Gains)
+    slip: SlipProfile | SlipFunction = field(default_factory=SlipProfile)
+    estimator: str = "none"
+    open_loop: tuple[float, float] | InputFunction | None = None
+    beta_max: float = math.pi / 2  # rad
+
+    def __post_init__(self) -> None:
+        put = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
+        if not isinstance(self.vehicle, Vehicle):
+            raise ValueError(f"vehicle = {self.vehicle!r} must be a Vehicle")
+        n = self.vehicle.n
+        if self.initial is None:
+            put("initial", default_initial(n))
+        else:
+            initial = _numbers("initial", self.initial)
+            if len(initial) != n + 3:
+                raise ValueError(
+                    f"initial has {len(initial)} values; with {n} trailer(s) it needs "
+                    f"n + 3 = {n + 3}: x_n, y_n, theta_0..theta_{n}"
+                )
+            put("initial", initial)
+        put("goal", _numbers("goal", self.goal, 3))
+        for key in ("duration", "dt", "beta_max"):
+            value = _finite(key, getattr(self, key))
+            if value <= 0.0:
+                raise ValueError(f"{key} = {value:g} must be > 0")
+            put(key, value)
+        if self.dt > self.duration:
+            raise ValueError(f"dt = {self.dt:g} s is longer than duration = {self.duration:g} s")
+        if self.samples > MAX_SAMPLES:
+            raise ValueError(
+                f"duration / dt = {self.duration:g} / {self.dt:g} gives {self.samples} samples; "
+                f"at most {MAX_SAMPLES} are allowed"
+            )
+        substeps = _integer("substeps", self.substeps)
+        if substeps < 1:
+            raise ValueError(f"substeps = {substeps} must be >= 1")
+        put("substeps", substeps)
+        if not isinstance(self.gains, Gains):
+            alpha = _numbers("gains", self.gains, 2)
+            put("gains", Gains(*alpha))
+        if isinstance(self.slip, str):
+            put("slip", parse_slip(self.slip))
+        elif not callable(self.slip):
+            raise ValueError(f"slip = {self.slip!r} must be a spec or a callable of time")
+        if self.estimator not in ESTIMATORS:
+            raise ValueError(
+                f"unknown estimator {self.estimator!r}; use one of: {', '.join(ESTIMATORS)}"
+            )
+        if self.open_loop is not None and not callable(self.open_loop):
+            put("open_loop", _numbers("open_loop", self.open_loop, 2))
+        if self.open_loop is None:
+            self.vehicle.require_invertible()
+
+    @property
+    def samples(self) -> int:
+        """Number of samples ``K = ceil(duration / dt)`` (a hair of round-off forgiven)."""
+        return max(1, math.ceil(self.duration / self.dt - 1e-9))
+
+    @property
+    def closed_loop(self) -> bool:
+        """True when the paper's law drives the tractor."""
+        return self.open_loop is None
+
+    def replace(self, **changes: Any) -> RunConfig:
+        """A copy with some fields changed (and validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any], source: str = "config") -> RunConfig:
+        """Build a config from the flat keys of the module table (TOML, JSON or flags).
+
+        Raises
+        ------
+        ValueError
+            For an unknown key (named), a value of the wrong type, or a bad value.
+        """
+        unknown = [k for k in mapping if k not in KEYS]
+        if unknown:
+            raise ValueError(f"{source}: unknown key {unknown[0]!r}; known keys: {', '.join(KEYS)}")
+        m = dict(mapping)
+        n = _integer("trailers", m.get("trailers", 3))
+        vehicle = Vehicle.uniform(
+            n, _numbers("L", m.get("L", 0.05)), _numbers("Lh", m.get("Lh", 0.17))
+        )
+        kwargs: dict[str, Any] = {"vehicle": vehicle}
+        for key in ("initial", "goal", "gains", "open_loop"):
+            if key in m and m[key] is not None:
+                kwargs[key] = _numbers(key, m[key])
+        for key in ("duration", "dt", "beta_max"):
+            if key in m:
+                kwargs[key] = _number(key, m[key])
+        if "substeps" in m:
+            kwargs["substeps"] = _integer("substeps", m["substeps"])
+        for key in ("slip", "estimator"):
+            if key in m:
+                if not isinstance(m[key], str):
+                    raise ValueError(f"{key} = {m[key]!r} must be a string")
+                kwargs[key] = m[key]
+        return cls(**kwargs)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The flat, JSON-ready form of this config (:meth:`from_mapping` reads it back).
+
+        A callable slip profile or open-loop input cannot be serialized; it is
+        recorded as ``"callable:<name>"`` and such a config is not rerunnable.
+        """
+
+        def describe(f: object) -> str:
+            return "callable:" + getattr(f, "__qualname__", type(f).__name__)
+
+        if isinstance(self.slip, SlipProfile):
+            slip = self.slip.spec
+        else:
+            slip = describe(self.slip)
+        if self.open_loop is None or not callable(self.open_loop):
+            open_loop: Any = None if self.open_loop is None else list(self.open_loop)
+        else:
+            open_loop = describe(self.open_loop)
+        assert self.initial is not None
+        return {
+            "trailers": self.vehicle.n,
+            "L": list(self.vehicle.L),
+            "Lh": list(self.vehicle.Lh),
+            "initial": list(self.initial),
+            "goal": list(self.goal),
+            "duration": self.duration,
+            "dt": self.dt,
+            "substeps": self.substeps,
+            "gains": [self.gains.alpha_u, self.gains.alpha_w],
+            "slip": slip,
+            "estimator": self.estimator,
+            "open_loop": open_loop,
+            "beta_max": self.beta_max,
+        }
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file of configuration keys.
+
+    Raises
+    ------
+    ValueError
+        If the file is missing, does not parse (with the parser's line and column),
+        or has a key that is not in :data:`KEYS` (named).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ValueError(f"config file {str(path)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"config file {str(path)!r} cannot be read: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"config file {str(path)!r} does not parse: {exc}") from None
+    unknown = [k for k in data if k not in KEYS]
+    if unknown:
+        raise ValueError(
+            f"config file {str(path)!r}: unknown key {unknown[0]!r}; known keys: {', '.join(KEYS)}"
+        )
+    return data

@@ -1,0 +1,139 @@
+r"""The paper's discontinuous Lyapunov-based law for the last trailer (eqs. (12)-(16), (21)).
+
+Everything is computed in the **goal frame**: the last trailer's pose relative to
+a goal pose ``(x_d, y_d, θ_d)``, so that any goal works, not only the origin.
+Two departures from a literal reading of the paper (``docs/paper-notes.md``):
+
+* the sign function is ``s(x) = +1`` for ``x >= 0`` and ``-1`` for ``x < 0``
+  (eq. (14) sets it to 0 for ``x < 0``, which stalls the trailer on that half-plane);
+* the heading error is wrapped to ``(-π, π]`` (otherwise ``θ`` winds up).
+
+Velocities are ordered ``(ω, u)``: angular first, then linear.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "Gains",
+    "goal_frame",
+    "lyapunov",
+    "paper_law",
+    "sign",
+    "wrap_angle",
+]
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains of the law of eq. (16).
+
+    Parameters
+    ----------
+    alpha_u : float
+        ``α_u`` (1/(m·s)): gain of the linear velocity ``u_n``; the paper's ``k_u = 10``.
+    alpha_w : float
+        ``α_ω`` (1/s): gain of the angular velocity ``ω_n``; the paper's ``k_ω = 3``.
+    """
+
+    alpha_u: float = 10.0  # 1/(m s)
+    alpha_w: float = 3.0  # 1/s
+
+    def __post_init__(self) -> None:
+        for name in ("alpha_u", "alpha_w"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{name} = {value!r} must be a number")
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f"{name} = {value!r} must be a finite number > 0")
+            object.__setattr__(self, name, float(value))
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle (rad) to ``(-π, π]``."""
+    r = math.remainder(a, TWO_PI)
+    return math.pi if r == -math.pi else r
+
+
+def sign(x: float) -> float:
+    """The sign used by eqs. (15)-(16): ``+1`` for ``x >= 0``, ``-1`` for ``x < 0``."""
+    return 1.0 if x >= 0.0 else -1.0
+
+
+def goal_frame(
+    x: float, y: float, theta: float, goal: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    """Pose ``(x, y, θ)`` (m, m, rad) of the last trailer in the frame of ``goal``.
+
+    Returns ``(x', y', θ')`` with ``θ'`` wrapped to ``(-π, π]``.
+    """
+    xd, yd, thd = goal
+    c, s = math.cos(thd), math.sin(thd)
+    dx, dy = x - xd, y - yd
+    return c * dx + s * dy, -s * dx + c * dy, wrap_angle(theta - thd)
+
+
+def paper_law(x: float, y: float, theta: float, gains: Gains = Gains()) -> tuple[float, float]:
+    r"""The last trailer's command of eq. (16), in the goal frame.
+
+    .. math::
+
+        u_n = \alpha_u\, s(x)\,\big[(y^2 - x^2)\cos\theta - 2xy\sin\theta\big], \qquad
+        \omega_n = \alpha_\omega\, \mathrm{wrap}\big(\operatorname{atan2}(2xy, x^2 - y^2)
+        - \theta\big)
+
+    With the sign ``s`` of :func:`sign`, ``u_n = -α'(∂V/∂x cos θ + ∂V/∂y sin θ)``
+    with ``α' = α_u r⁴ / V > 0`` for the ``V`` of :func:`lyapunov`, so ``V`` never
+    increases along the slip-free motion (eq. (15)).
+
+    Parameters
+    ----------
+    x, y : float
+        Position (m) of the last trailer's axle midpoint in the goal frame.
+    theta : float
+        Heading (rad) in the goal frame.
+    gains : Gains
+
+    Returns
+    -------
+    (omega_n, u_n) : tuple of float
+        Angular (rad/s) and linear (m/s) velocity of the last trailer.
+    """
+    c, s = math.cos(theta), math.sin(theta)
+    u = gains.alpha_u * sign(x) * ((y * y - x * x) * c - 2.0 * x * y * s)
+    w = gains.alpha_w * wrap_angle(math.atan2(2.0 * x * y, x * x - y * y) - theta)
+    return w, u
+
+
+def lyapunov(x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
+    r"""The Lyapunov function of eq. (15) with the sign fixed.
+
+    .. math::
+
+        V(x, y) = \exp\!\left(-\frac{|x|}{x^2 + y^2}\right), \qquad V(0, 0) := 0
+
+    ``0 <= V <= 1``; ``V = 1`` on the goal's ``y`` axis and ``V -> 0`` at the goal.
+
+    Parameters
+    ----------
+    x, y : array_like
+        Position (m) of the last trailer in the goal frame.
+
+    Returns
+    -------
+    V : ndarray
+        Same shape as the broadcast of ``x`` and ``y``; dimensionless.
+    """
+    x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+    r2 = x * x + y * y
+    out = np.zeros(x.shape)
+    nz = r2 > 0.0
+    out[nz] = np.exp(-np.abs(x[nz]) / r2[nz])
+    return out

@@ -1,0 +1,321 @@
+"""Drawing: the articulated vehicle, paths, goal and time histories, from Results.
+
+One module for every picture (``simulate --plot``, ``reproduce``, ``animate``).
+It reads :class:`~ntrailer.result.Result` objects and never simulates.
+matplotlib is imported only when a function here is called, and only its
+object-oriented API is used (no pyplot state): figures render with Agg.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .result import Result, atomic_write
+from .vehicle import Vehicle, positions
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "VehicleShape",
+    "draw_goal",
+    "draw_vehicle",
+    "new_figure",
+    "plot_run",
+    "run_colors",
+    "save_figure",
+    "snapshot_indices",
+    "vehicle_shape",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class VehicleShape:
+    """Outlines of the vehicle at one state, all in world coordinates (m).
+
+    Attributes
+    ----------
+    bodies : ndarray, shape (n+1, 4, 2)
+        Rectangle corners of units 0..n.
+    wheels : ndarray, shape (n+1, 2, 4, 2)
+        Corners of the two wheels on every axle.
+    drawbars : ndarray, shape (2n, 2, 2)
+        Segments from the body ends to the hitch points.
+    hitches : ndarray, shape (n, 2)
+    axles : ndarray, shape (n+1, 2)
+    """
+
+    bodies: FloatArray
+    wheels: FloatArray
+    drawbars: FloatArray
+    hitches: FloatArray
+    axles: FloatArray
+
+
+def length_scale(vehicle: Vehicle) -> float:
+    """A typical unit length (m): the median of ``L_i + |Lh_i|``, or 0.2 m for a lone tractor."""
+    if vehicle.n == 0:
+        return 0.2
+    return float(np.median(np.asarray(vehicle.L) + np.abs(vehicle.Lh)))
+
+
+def _extents(vehicle: Vehicle) -> tuple[FloatArray, FloatArray, float]:
+    """Front and rear extent of every body from its axle (m), and the body width."""
+    n, s = vehicle.n, length_scale(vehicle)
+    width = 0.32 * s
+    front = np.empty(n + 1)
+    rear = np.empty(n + 1)
+    front[0] = max(0.5 * s, 0.5 * width)
+    for i in range(1, n + 1):
+        front[i] = max(0.6 * vehicle.L[i - 1], 0.25 * width)
+    for i in range(n + 1):
+        lh_next = vehicle.Lh[i] if i < n else 0.0
+        rear[i] = max(0.75 * lh_next, 0.5 * width) if lh_next > 0 else 0.5 * width
+    return front, rear, width
+
+
+def vehicle_shape(q: Sequence[float] | FloatArray, vehicle: Vehicle) -> VehicleShape:
+    """The outlines of the vehicle at state ``q`` (bodies sized from the geometry).
+
+    Each body spans from ``0.6 L_i`` ahead of its axle (the tractor: half a unit
+    length) to ``0.75 Lh_{i+1}`` behind it, and is ``0.32`` unit lengths wide;
+    drawbars join the body ends to the hitch points.
+    """
+    q = np.asarray(q, dtype=float)
+    axles, hitches = positions(q, vehicle)
+    front, rear, width = _extents(vehicle)
+    th = q[2:]
+    e = np.stack([np.cos(th), np.sin(th)], axis=-1)
+    p = np.stack([-np.sin(th), np.cos(th)], axis=-1)
+    hw = 0.5 * width
+    f = axles + front[:, None] * e
+    r = axles - rear[:, None] * e
+    bodies = np.stack([f + hw * p, f - hw * p, r - hw * p, r + hw * p], axis=1)
+    wl, ww = 0.35 * width, 0.12 * width
+    wheels = []
+    for side in (1.0, -1.0):
+        c = axles + side * hw * p
+        wheels.append(
+            np.stack(
+                [
+                    c + 0.5 * wl * e + 0.5 * ww * p,
+                    c + 0.5 * wl * e - 0.5 * ww * p,
+                    c - 0.5 * wl * e - 0.5 * ww * p,
+                    c - 0.5 * wl * e + 0.5 * ww * p,
+                ],
+                axis=1,
+            )
+        )
+    bars = []
+    for i in range(vehicle.n):
+        bars.append([r[i], hitches[i]])
+        bars.append([hitches[i], f[i + 1]])
+    return VehicleShape(
+        bodies=bodies,
+        wheels=np.stack(wheels, axis=1),
+        drawbars=np.array(bars).reshape(-1, 2, 2),
+        hitches=hitches,
+        axles=axles,
+    )
+
+
+def run_colors(count: int) -> list[Any]:
+    """One distinct colour per run (tab10, then tab20, then a continuous map)."""
+    from matplotlib import colormaps
+
+    if count <= 10:
+        return [colormaps["tab10"](i) for i in range(count)]
+    if count <= 20:
+        return [colormaps["tab20"](i) for i in range(count)]
+    return [colormaps["viridis"](x) for x in np.linspace(0.0, 0.95, count)]
+
+
+def draw_vehicle(
+    ax: Axes,
+    q: Sequence[float] | FloatArray,
+    vehicle: Vehicle,
+    color: Any = "C0",
+    alpha: float = 0.8,
+    zorder: float = 3.0,
+    label: str | None = None,
+) -> list[Any]:
+    """Draw the vehicle at state ``q`` on ``ax``; return the artists (for animation)."""
+    from matplotlib.collections import LineCollection, PolyCollection
+
+    shape = vehicle_shape(q, vehicle)
+    face = [color] * len(shape.bodies)
+    bodies = PolyCollection(
+        list(shape.bodies),
+        facecolors=face,
+        edgecolors="black",
+        linewidths=0.8,
+        alpha=alpha,
+        zorder=zorder,
+        label=label,
+    )
+    wheels = PolyCollection(
+        list(shape.wheels.reshape(-1, 4, 2)),
+        facecolors="0.15",
+        edgecolors="0.15",
+        alpha=alpha,
+        zorder=zorder + 0.1,
+    )
+    bars = LineCollection(
+        list(shape.drawbars), colors="black", linewidths=1.2, alpha=alpha, zorder=zorder - 0.1
+    )
+    artists: list[Any] = [
+        ax.add_collection(bodies),
+        ax.add_collection(wheels),
+        ax.add_collection(bars),
+    ]
+    if vehicle.n:
+        (h,) = ax.plot(
+            shape.hitches[:, 0],
+            shape.hitches[:, 1],
+            "o",
+            ms=3.5,
+            mfc="white",
+            mec="black",
+            mew=0.8,
+            alpha=alpha,
+            zorder=zorder + 0.2,
+        )
+        artists.append(h)
+    return artists
+
+
+def draw_goal(ax: Axes, goal: Sequence[float], size: float, label: str = "goal") -> None:
+    """Mark the goal pose: a cross at the position and an arrow along the heading."""
+    x, y, th = (float(v) for v in goal)
+    ax.plot(
+        [x],
+        [y],
+        marker="X",
+        ms=10,
+        color="crimson",
+        mec="white",
+        zorder=6,
+        label=label,
+        linestyle="none",
+    )
+    ax.annotate(
+        "",
+        xy=(x + size * math.cos(th), y + size * math.sin(th)),
+        xytext=(x, y),
+        arrowprops={"arrowstyle": "-|>", "color": "crimson", "lw": 1.8},
+        zorder=6,
+    )
+
+
+def snapshot_indices(result: Result, count: int = 5) -> list[int]:
+    """Samples at equal steps of the last trailer's path length (start and end included)."""
+    p = result.state[:, :2]
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
+    if s[-1] <= 0.0:
+        return [0, len(p) - 1]
+    idx = np.searchsorted(s, np.linspace(0.0, s[-1], count))
+    return sorted({int(min(i, len(p) - 1)) for i in idx})
+
+
+def new_figure(width: float, height: float) -> Figure:
+    """A Figure with the Agg canvas, not registered with pyplot."""
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(width, height), dpi=100, layout="constrained")
+
+
+def save_figure(fig: Figure, path: str | Path, dpi: int = 100) -> None:
+    """Render ``fig`` to PNG in memory and write it atomically."""
+    path = Path(path)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=path.suffix.lstrip(".").lower() or "png", dpi=dpi)
+    atomic_write(path, lambda f: f.write(buf.getvalue()), mode="wb")
+
+
+def _unit_label(i: int, n: int) -> str:
+    if i == 0:
+        return "tractor (P_0)"
+    return f"trailer {i} (P_{i})" + (", controlled" if i == n else "")
+
+
+def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
+    """Paths of every axle and the vehicle at a few instants, on equal axes in metres."""
+    from matplotlib import colormaps
+
+    veh = result.vehicle
+    n = veh.n
+    axles = result.axles
+    cmap = colormaps["viridis"]
+    for i in range(n + 1):
+        c = cmap(0.85 * i / max(n, 1))
+        ax.plot(
+            axles[:, i, 0],
+            axles[:, i, 1],
+            color=c,
+            lw=1.8 if i == n else 1.0,
+            ls="-" if i in (0, n) else "--",
+            label=_unit_label(i, n),
+            zorder=4,
+        )
+    idx = snapshot_indices(result, snapshots)
+    for j, k in enumerate(idx):
+        a = 0.25 + 0.45 * j / max(len(idx) - 1, 1)
+        draw_vehicle(ax, result.state[k], veh, color="tab:orange", alpha=a)
+        P = axles[k, 0]
+        ax.annotate(
+            f"t = {result.t[k]:.2f} s", P, xytext=(6, 6), textcoords="offset points", fontsize=8
+        )
+    draw_goal(ax, result.goal, 0.6 * length_scale(veh) + 0.05)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+
+
+def plot_run(result: Result, path: str | Path, snapshots: int = 5) -> None:
+    """Write a PNG of one run: paths with the vehicle, errors, ``V`` and joint angles."""
+    fig = new_figure(13.0, 7.5)
+    grid = fig.add_gridspec(3, 2, width_ratios=[1.6, 1.0])
+    ax = fig.add_subplot(grid[:, 0])
+    draw_paths(ax, result, snapshots)
+    cfg = result.config
+    ax.set_title(f"n = {result.vehicle.n}, slip {cfg['slip']}, estimator {cfg['estimator']}")
+    t = result.t
+    e = result.errors
+    a1 = fig.add_subplot(grid[0, 1])
+    dist = np.hypot(e[:, 0], e[:, 1])
+    a1.semilogy(t, np.maximum(dist, 1e-12), label="distance to goal (m)")
+    a1.semilogy(t, np.maximum(np.abs(e[:, 2]), 1e-12), label="|heading error| (rad)")
+    a1.axhline(0.01, color="0.5", lw=0.8, ls=":", label="1 cm")
+    a1.set_ylim(bottom=1e-4)
+    a1.set_ylabel("error")
+    a1.legend(fontsize=8)
+    a2 = fig.add_subplot(grid[1, 1], sharex=a1)
+    V = result.lyapunov
+    a2.semilogy(t, np.maximum(V, 1e-300), color="tab:purple")
+    a2.set_ylabel("V (eq. 15, 1)")
+    a3 = fig.add_subplot(grid[2, 1], sharex=a1)
+    beta = result.joint_angles
+    for i in range(beta.shape[1]):
+        a3.plot(t, beta[:, i], lw=1.0, label=f"beta_{i + 1}")
+    a3.axhline(cfg["beta_max"], color="crimson", lw=0.8, ls=":")
+    a3.axhline(-cfg["beta_max"], color="crimson", lw=0.8, ls=":", label="beta_max")
+    a3.set_ylabel("joint angle (rad)")
+    a3.set_xlabel("t (s)")
+    if beta.shape[1]:
+        a3.legend(fontsize=8, ncol=2)
+    for a in (a1, a2, a3):
+        a.grid(True, alpha=0.3)
+    save_figure(fig, path)

@@ -1,0 +1,286 @@
+"""The immutable result of a run, read alike by plots, the JSON writer and the CLI.
+
+The JSON form is versioned (``"schema": "ntrailer.result/1"``) and documented in
+``docs/result-schema.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .config import RunConfig
+from .control import lyapunov
+from .vehicle import Vehicle, joint_angles, positions, state_labels
+
+__all__ = ["SCHEMA", "Result", "atomic_write", "goal_errors", "summarize"]
+
+SCHEMA = "ntrailer.result/1"
+SETTLE_POSITION = 0.01  # m
+SETTLE_HEADING = math.radians(1.0)  # rad
+
+FloatArray = NDArray[np.float64]
+
+
+def atomic_write(path: str | Path, write: Any, mode: str = "w") -> None:
+    """Write a file through a temporary file in the same folder, then rename it.
+
+    ``write(fileobj)`` fills the file. If it raises, no file is left at ``path``.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise ValueError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, mode) as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def goal_errors(state: FloatArray, goal: tuple[float, float, float]) -> FloatArray:
+    """The last trailer's pose in the goal frame, ``(x, y, θ)`` with ``θ`` wrapped.
+
+    Parameters
+    ----------
+    state : ndarray, shape (..., n + 3)
+    goal : (x_d, y_d, θ_d)
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``x, y`` (m) and the heading error (rad) in ``(-π, π]``.
+    """
+    xd, yd, thd = goal
+    c, s = math.cos(thd), math.sin(thd)
+    dx, dy = state[..., 0] - xd, state[..., 1] - yd
+    th = np.remainder(state[..., -1] - thd + math.pi, 2 * math.pi) - math.pi
+    th = np.where(th == -math.pi, math.pi, th)
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, th], axis=-1)
+
+
+def tracked_joint_angles(state: FloatArray) -> FloatArray:
+    """Joint angles along a run, continuous in time, starting from wrapped values.
+
+    The state's headings are unwrapped, so ``β_i = θ_{i-1} - θ_i`` is continuous;
+    the constant multiple of ``2π`` that makes ``β_i(0)`` lie in ``(-π, π]`` is removed.
+    """
+    beta = joint_angles(state)
+    if beta.shape[-1] == 0:
+        return beta
+    b0 = beta[0]
+    offset = b0 - (np.remainder(b0 + math.pi, 2 * math.pi) - math.pi)
+    return beta - offset
+
+
+def summarize(
+    t: FloatArray,
+    state: FloatArray,
+    tractor_input: FloatArray,
+    goal: tuple[float, float, float],
+    beta_max: float,
+) -> dict[str, Any]:
+    """The ``"summary"`` of a result (see ``docs/result-schema.md``)."""
+    err = goal_errors(state, goal)
+    dist = np.hypot(err[:, 0], err[:, 1])
+    inside = (dist <= SETTLE_POSITION) & (np.abs(err[:, 2]) <= SETTLE_HEADING)
+    settling: float | None = None
+    if inside[-1]:
+        outside = np.flatnonzero(~inside)
+        settling = float(t[0] if outside.size == 0 else t[outside[-1] + 1])
+    beta = np.abs(tracked_joint_angles(state))
+    per_joint = beta.max(axis=0) if beta.shape[1] else np.zeros(0)
+    jackknife = None
+    over = beta > beta_max
+    if over.any():
+        k = int(np.flatnonzero(over.any(axis=1))[0])
+        j = int(np.argmax(beta[k]))
+        jackknife = {
+            "time": float(t[k]),
+            "joint": j + 1,
+            "angle": float(tracked_joint_angles(state)[k, j]),
+        }
+    return {
+        "final_position_error": float(dist[-1]),
+        "final_heading_error": float(err[-1, 2]),
+        "max_joint_angle": float(per_joint.max()) if per_joint.size else 0.0,
+        "max_joint_angles": [float(b) for b in per_joint],
+        "settling_time": settling,
+        "jackknife": jackknife,
+        "max_abs_w0": float(np.abs(tractor_input[:, 0]).max()),
+        "max_abs_u0": float(np.abs(tractor_input[:, 1]).max()),
+    }
+
+
+def _frozen(a: Any) -> FloatArray:
+    arr = np.array(a, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """One simulated run. Arrays are read-only; rows are samples ``k = 0..K``.
+
+    Attributes
+    ----------
+    config : dict
+        The resolved configuration (:meth:`RunConfig.to_dict`); enough to rerun it.
+    t : ndarray, shape (K+1,)
+        Sample times (s).
+    state : ndarray, shape (K+1, n+3)
+        ``q = (x_n, y_n, θ_0..θ_n)`` (m, m, rad...), world frame, angles unwrapped.
+    tractor_input : ndarray, shape (K, 2)
+        ``(ω_0, u_0)`` (rad/s, m/s) held over sample ``k``.
+    trailer_command : ndarray, shape (K, 2)
+        ``(ω_n, u_n)`` (rad/s, m/s) commanded at sample ``k`` after compensation
+        (open loop: the last trailer's velocity that ``v_0`` gives at the sample).
+    slip : ndarray, shape (K, 2)
+        True slip ``(δ_ω, δ_u)`` at ``t_k``.
+    slip_estimate : ndarray, shape (K, 2)
+        ``(δ̂_ω, δ̂_u)`` used at sample ``k``.
+    summary : dict
+        See :func:`summarize`.
+    """
+
+    config: dict[str, Any]
+    t: FloatArray
+    state: FloatArray
+    tractor_input: FloatArray
+    trailer_command: FloatArray
+    slip: FloatArray
+    slip_estimate: FloatArray
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("t", "state", "tractor_input", "trailer_command", "slip", "slip_estimate"):
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+
+    @property
+    def vehicle(self) -> Vehicle:
+        """The vehicle of the run, rebuilt from the config."""
+        return Vehicle(tuple(self.config["L"]), tuple(self.config["Lh"]))
+
+    @property
+    def goal(self) -> tuple[float, float, float]:
+        """Goal pose ``(x_d, y_d, θ_d)`` (m, m, rad)."""
+        g = self.config["goal"]
+        return (float(g[0]), float(g[1]), float(g[2]))
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Names of the columns of :attr:`state`."""
+        return state_labels(self.vehicle.n)
+
+    @property
+    def axles(self) -> FloatArray:
+        """Axle midpoints ``P_0..P_n`` (m), shape (K+1, n+1, 2)."""
+        return positions(self.state, self.vehicle)[0]
+
+    @property
+    def hitches(self) -> FloatArray:
+        """Hitch points ``H_1..H_n`` (m), shape (K+1, n, 2)."""
+        return positions(self.state, self.vehicle)[1]
+
+    @property
+    def errors(self) -> FloatArray:
+        """Last trailer's pose in the goal frame, shape (K+1, 3): ``x, y`` (m), ``θ`` (rad)."""
+        return goal_errors(self.state, self.goal)
+
+    @property
+    def lyapunov(self) -> FloatArray:
+        """``V`` of eq. (15) along the run, shape (K+1,)."""
+        e = self.errors
+        return lyapunov(e[:, 0], e[:, 1])
+
+    @property
+    def joint_angles(self) -> FloatArray:
+        """Joint angles ``β_1..β_n`` (rad), continuous, shape (K+1, n)."""
+        return tracked_joint_angles(self.state)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON-ready form (schema ``ntrailer.result/1``)."""
+        return {
+            "schema": SCHEMA,
+            "config": self.config,
+            "state_labels": list(self.labels),
+            "velocity_labels": ["omega", "u"],
+            "units": {
+                "t": "s",
+                "state": "m, m, rad...",
+                "axles": "m",
+                "tractor_input": "rad/s, m/s",
+                "trailer_command": "rad/s, m/s",
+                "slip": "rad/s, m/s",
+                "slip_estimate": "rad/s, m/s",
+                "lyapunov": "1",
+            },
+            "t": self.t.tolist(),
+            "state": self.state.tolist(),
+            "axles": self.axles.tolist(),
+            "tractor_input": self.tractor_input.tolist(),
+            "trailer_command": self.trailer_command.tolist(),
+            "slip": self.slip.tolist(),
+            "slip_estimate": self.slip_estimate.tolist(),
+            "lyapunov": self.lyapunov.tolist(),
+            "summary": self.summary,
+        }
+
+    def to_json(self, path: str | Path) -> None:
+        """Write the result as JSON, atomically (a temporary file, then a rename)."""
+        data = self.to_dict()
+        atomic_write(path, lambda f: json.dump(data, f, allow_nan=False))
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Result:
+        """Rebuild a result from :meth:`to_dict`'s form, checking the schema."""
+        if data.get("schema") != SCHEMA:
+            raise ValueError(
+                f"not an ntrailer result: schema = {data.get('schema')!r}, expected {SCHEMA!r}"
+            )
+        if not _has_callables(data["config"]):
+            RunConfig.from_mapping(data["config"], source="result config")
+        return cls(
+            config=dict(data["config"]),
+            t=data["t"],
+            state=data["state"],
+            tractor_input=data["tractor_input"],
+            trailer_command=data["trailer_command"],
+            slip=data["slip"],
+            slip_estimate=data["slip_estimate"],
+            summary=dict(data["summary"]),
+        )
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> Result:
+        """Read a result written by :meth:`to_json`."""
+        try:
+            with open(path, encoding="utf-8") as f:
+                data = json.load(f)
+        except FileNotFoundError:
+            raise ValueError(f"result file {str(path)!r} does not exist") from None
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"result file {str(path)!r} cannot be read: {exc}") from None
+        try:
+            return cls.from_dict(data)
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"result file {str(path)!r} lacks a valid entry: {exc}") from None
+
+
+def _has_callables(config: Mapping[str, Any]) -> bool:
+    return any(isinstance(v, str) and v.startswith("callable:") for v in config.values())

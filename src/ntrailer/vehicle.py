@@ -1,0 +1,436 @@
+r"""Geometry and kinematics of a tractor towing n trailers with off-axle hitches.
+
+Conventions (``docs/paper-notes.md``; the paper's eqs. (1)-(9)):
+
+* Units ``0..n``: unit 0 is the tractor, unit ``n`` the last trailer. ``P_i`` is
+  the midpoint of unit ``i``'s wheel axle, ``θ_i`` its heading.
+* Joint ``i`` (``i = 1..n``) joins unit ``i-1`` to unit ``i``. Its hitch point is
+  ``H_i = P_{i-1} - Lh_i e(θ_{i-1})`` and ``P_i = H_i - L_i e(θ_i)``, with
+  ``e(θ) = (cos θ, sin θ)``.  ``L_i > 0``; ``Lh_i > 0`` puts the hitch behind the
+  axle of unit ``i-1``, ``Lh_i < 0`` in front of it, ``Lh_i = 0`` on the axle.
+* Joint angle ``β_i = θ_{i-1} - θ_i``.
+* State ``q = (x_n, y_n, θ_0, θ_1, ..., θ_n)``: the last trailer's axle midpoint
+  and every heading (:data:`state_labels`).
+* Velocities ``v_i = (ω_i, u_i)``: **angular first, then linear**, everywhere.
+
+Every function here is pure: it never modifies its inputs. Functions that take a
+state accept any leading batch shape, ``q.shape == (..., n + 3)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "Vehicle",
+    "forward_chain",
+    "inverse_chain",
+    "joint_angles",
+    "joint_matrix",
+    "joint_matrix_inverse",
+    "positions",
+    "state_derivative",
+    "state_labels",
+    "state_rate",
+    "tractor_velocity",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def _as_lengths(name: str, values: float | Sequence[float], n: int) -> tuple[float, ...]:
+    """Broadcast one length, or check a list of ``n`` lengths, into a tuple."""
+    if isinstance(values, (int, float)):
+        items = [float(values)] * n
+    else:
+        items = [float(v) for v in values]
+        if len(items) == 1:
+            items = items * n
+        elif len(items) != n:
+            raise ValueError(f"{name} has {len(items)} values; give 1 (for every joint) or n = {n}")
+    for i, value in enumerate(items, start=1):
+        if not math.isfinite(value):
+            raise ValueError(f"{name}_{i} = {value} is not a finite number")
+    return tuple(items)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Geometry of a tractor and ``n`` trailers, one pair of lengths per joint.
+
+    Parameters
+    ----------
+    L : tuple of float, shape (n,)
+        ``L_i`` (m), ``i = 1..n``: distance from the hitch of joint ``i`` back to
+        the axle midpoint of unit ``i``. Must be > 0.
+    Lh : tuple of float, shape (n,)
+        ``Lh_i`` (m), ``i = 1..n``: distance from the axle midpoint of unit ``i-1``
+        back to the hitch of joint ``i``. Positive: hitch behind the axle;
+        negative: in front of it; zero: on the axle (then ``J_i`` is singular and
+        the inverse chain, hence closed-loop control, is unavailable).
+
+    Examples
+    --------
+    >>> Vehicle.uniform(3, L=0.05, Lh=0.17).n
+    3
+    """
+
+    L: tuple[float, ...] = (0.05, 0.05, 0.05)  # m
+    Lh: tuple[float, ...] = (0.17, 0.17, 0.17)  # m
+
+    def __post_init__(self) -> None:
+        if len(self.L) != len(self.Lh):
+            raise ValueError(
+                f"L has {len(self.L)} values but Lh has {len(self.Lh)}; give one pair per joint"
+            )
+        object.__setattr__(self, "L", _as_lengths("L", self.L, len(self.L)))
+        object.__setattr__(self, "Lh", _as_lengths("Lh", self.Lh, len(self.Lh)))
+        for i, value in enumerate(self.L, start=1):
+            if value <= 0.0:
+                raise ValueError(f"L_{i} = {value:g} m must be > 0")
+
+    @classmethod
+    def uniform(
+        cls, n: int, L: float | Sequence[float] = 0.05, Lh: float | Sequence[float] = 0.17
+    ) -> Vehicle:
+        """Build a vehicle of ``n`` trailers from one length for all joints or one per joint.
+
+        Parameters
+        ----------
+        n : int
+            Number of trailers, ``n >= 0``.
+        L, Lh : float or sequence of float
+            One value (m) used for every joint, or exactly ``n`` values.
+        """
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise ValueError(f"trailers = {n!r} must be an integer >= 0")
+        n = int(n)
+        return cls(L=_as_lengths("L", L, n), Lh=_as_lengths("Lh", Lh, n))
+
+    @property
+    def n(self) -> int:
+        """Number of trailers."""
+        return len(self.L)
+
+    @property
+    def state_size(self) -> int:
+        """Length of the state ``q``: ``n + 3``."""
+        return self.n + 3
+
+    @property
+    def invertible(self) -> bool:
+        """True when every hitch is off-axle (``Lh_i != 0``), so ``J_i⁻¹`` exists."""
+        return all(lh != 0.0 for lh in self.Lh)
+
+    @cached_property
+    def forward_coefficients(self) -> tuple[tuple[float, float, float], ...]:
+        """Per joint ``(Lh_i/L_i, 1/L_i, Lh_i)``, the constants of ``J_i`` (:func:`state_rate`)."""
+        return tuple((lh / L, 1.0 / L, lh) for L, lh in zip(self.L, self.Lh))
+
+    @cached_property
+    def inverse_coefficients(self) -> tuple[tuple[float, float, float], ...]:
+        """Per joint ``(L_i/Lh_i, 1/Lh_i, L_i)``: the constants of ``J_i⁻¹``, last joint first."""
+        self.require_invertible()
+        return tuple((L / lh, 1.0 / lh, L) for L, lh in zip(self.L[::-1], self.Lh[::-1]))
+
+    def require_invertible(self) -> None:
+        """Raise ValueError naming the first on-axle hitch, if there is one."""
+        for i, lh in enumerate(self.Lh, start=1):
+            if lh == 0.0:
+                raise ValueError(
+                    f"Lh_{i} = 0 (on-axle hitch): J_{i} is singular, so the last trailer's "
+                    "command cannot be mapped back to the tractor; closed-loop control needs "
+                    "every Lh_i != 0 (open loop works)"
+                )
+
+
+def state_labels(n: int) -> tuple[str, ...]:
+    """Names of the entries of ``q`` for ``n`` trailers: ``x_n, y_n, theta_0..theta_n``."""
+    return ("x_n", "y_n", *(f"theta_{i}" for i in range(n + 1)))
+
+
+def joint_angles(q: ArrayLike) -> FloatArray:
+    """Joint angles ``β_i = θ_{i-1} - θ_i``, ``i = 1..n``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n + 3)
+        States ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...).
+
+    Returns
+    -------
+    beta : ndarray, shape (..., n)
+        Joint angles (rad), not wrapped.
+    """
+    q = np.asarray(q, dtype=float)
+    return q[..., 2:-1] - q[..., 3:]
+
+
+def joint_matrix(beta: ArrayLike, L: float, Lh: float) -> FloatArray:
+    r"""Joint matrix ``J_i`` of eq. (5), mapping ``v_{i-1}`` to ``v_i`` (eq. 4).
+
+    .. math::
+
+        J_i = \begin{bmatrix} -\frac{L_{h,i}}{L_i}\cos\beta_i & \frac{\sin\beta_i}{L_i} \\
+              L_{h,i}\sin\beta_i & \cos\beta_i \end{bmatrix},
+        \qquad \det J_i = -\frac{L_{h,i}}{L_i}
+
+    Parameters
+    ----------
+    beta : array_like, shape (...)
+        Joint angle ``β_i`` (rad).
+    L, Lh : float
+        ``L_i`` and ``Lh_i`` (m).
+
+    Returns
+    -------
+    J : ndarray, shape (..., 2, 2)
+        Acts on velocities ordered ``(ω, u)``.
+    """
+    beta = np.asarray(beta, dtype=float)
+    c, s = np.cos(beta), np.sin(beta)
+    return np.stack(
+        [np.stack([-(Lh / L) * c, s / L], axis=-1), np.stack([Lh * s, c], axis=-1)], axis=-2
+    )
+
+
+def joint_matrix_inverse(beta: ArrayLike, L: float, Lh: float) -> FloatArray:
+    r"""Inverse joint matrix ``J_i⁻¹`` of eq. (6), mapping ``v_i`` to ``v_{i-1}`` (eq. 7).
+
+    .. math::
+
+        J_i^{-1} = \begin{bmatrix} -\frac{L_i}{L_{h,i}}\cos\beta_i &
+              \frac{\sin\beta_i}{L_{h,i}} \\ L_i\sin\beta_i & \cos\beta_i \end{bmatrix}
+
+    Raises
+    ------
+    ValueError
+        If ``Lh == 0`` (on-axle hitch: ``J_i`` is singular).
+    """
+    if Lh == 0.0:
+        raise ValueError("Lh = 0 (on-axle hitch): J_i is singular and has no inverse")
+    return joint_matrix(beta, Lh, L)
+
+
+def forward_chain(q: ArrayLike, v0: ArrayLike, vehicle: Vehicle) -> FloatArray:
+    r"""Velocities of every unit from the tractor's, ``v_i = J_i ⋯ J_1 v_0`` (eqs. 4, 8).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n + 3)
+        State (only the headings are used).
+    v0 : array_like, shape (..., 2)
+        Tractor velocities ``(ω_0, u_0)`` (rad/s, m/s).
+    vehicle : Vehicle
+
+    Returns
+    -------
+    v : ndarray, shape (..., n + 1, 2)
+        ``(ω_i, u_i)`` of units ``0..n``.
+    """
+    q = np.asarray(q, dtype=float)
+    v0 = np.asarray(v0, dtype=float)
+    beta = joint_angles(q)
+    c, s = np.cos(beta), np.sin(beta)
+    w, u = v0[..., 0], v0[..., 1]
+    out = [np.stack(np.broadcast_arrays(w, u), axis=-1)]
+    for i, (L, Lh) in enumerate(zip(vehicle.L, vehicle.Lh)):
+        ci, si = c[..., i], s[..., i]
+        w, u = -(Lh / L) * ci * w + (si / L) * u, Lh * si * w + ci * u
+        out.append(np.stack([w, u], axis=-1))
+    return np.stack(out, axis=-2)
+
+
+def inverse_chain(q: ArrayLike, vn: ArrayLike, vehicle: Vehicle) -> FloatArray:
+    r"""Velocities of every unit from the last trailer's, ``v_{i-1} = J_i⁻¹ v_i`` (eqs. 7, 9).
+
+    ``v_0 = J_1⁻¹ J_2⁻¹ ⋯ J_n⁻¹ v_n`` (the paper's eq. (9) product, in its correct order).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n + 3)
+        State (only the headings are used).
+    vn : array_like, shape (..., 2)
+        Last trailer's velocities ``(ω_n, u_n)`` (rad/s, m/s).
+    vehicle : Vehicle
+        Must have every ``Lh_i != 0``.
+
+    Returns
+    -------
+    v : ndarray, shape (..., n + 1, 2)
+        ``(ω_i, u_i)`` of units ``0..n``; ``v[..., 0, :]`` is the tractor's input.
+    """
+    vehicle.require_invertible()
+    q = np.asarray(q, dtype=float)
+    vn = np.asarray(vn, dtype=float)
+    beta = joint_angles(q)
+    c, s = np.cos(beta), np.sin(beta)
+    w, u = vn[..., 0], vn[..., 1]
+    out = [np.stack(np.broadcast_arrays(w, u), axis=-1)]
+    for i in range(vehicle.n - 1, -1, -1):
+        L, Lh = vehicle.L[i], vehicle.Lh[i]
+        ci, si = c[..., i], s[..., i]
+        w, u = -(L / Lh) * ci * w + (si / Lh) * u, L * si * w + ci * u
+        out.append(np.stack([w, u], axis=-1))
+    return np.stack(out[::-1], axis=-2)
+
+
+def state_derivative(
+    q: ArrayLike, v0: ArrayLike, vehicle: Vehicle, slip: ArrayLike = (0.0, 0.0)
+) -> FloatArray:
+    r"""Time derivative of the state under a tractor input and last-trailer slip (eqs. 1-4).
+
+    .. math::
+
+        \dot\theta_i = \omega_i \;(i < n), \qquad
+        \dot\theta_n = \omega_n + \delta_\omega, \qquad
+        (\dot x_n, \dot y_n) = (u_n + \delta_u)\, e(\theta_n)
+
+    with ``(ω_i, u_i)`` from :func:`forward_chain`. The slip ``δ`` enters the last
+    trailer only (eq. 3); the headings of units ``0..n-1`` follow the tractor input.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n + 3)
+        State ``(x_n, y_n, θ_0..θ_n)``.
+    v0 : array_like, shape (..., 2)
+        Tractor input ``(ω_0, u_0)`` (rad/s, m/s).
+    vehicle : Vehicle
+    slip : array_like, shape (..., 2)
+        ``(δ_ω, δ_u)`` (rad/s, m/s) added to the last trailer's velocities.
+
+    Returns
+    -------
+    qdot : ndarray, shape (..., n + 3)
+    """
+    q = np.asarray(q, dtype=float)
+    slip = np.asarray(slip, dtype=float)
+    v = forward_chain(q, v0, vehicle)
+    wn = v[..., -1, 0] + slip[..., 0]
+    un = v[..., -1, 1] + slip[..., 1]
+    thn = q[..., -1]
+    return np.concatenate(
+        [
+            (un * np.cos(thn))[..., None],
+            (un * np.sin(thn))[..., None],
+            v[..., :-1, 0],
+            wn[..., None],
+        ],
+        axis=-1,
+    )
+
+
+def positions(q: ArrayLike, vehicle: Vehicle) -> tuple[FloatArray, FloatArray]:
+    r"""Axle midpoints of every unit and the hitch points, from the state.
+
+    Walks forward from the last trailer: ``H_i = P_i + L_i e(θ_i)``,
+    ``P_{i-1} = H_i + Lh_i e(θ_{i-1})``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n + 3)
+    vehicle : Vehicle
+
+    Returns
+    -------
+    axles : ndarray, shape (..., n + 1, 2)
+        ``P_0..P_n`` (m), world frame.
+    hitches : ndarray, shape (..., n, 2)
+        ``H_1..H_n`` (m), world frame.
+    """
+    q = np.asarray(q, dtype=float)
+    n = vehicle.n
+    heading = q[..., 2:]
+    e = np.stack([np.cos(heading), np.sin(heading)], axis=-1)  # (..., n+1, 2)
+    axles = np.empty(q.shape[:-1] + (n + 1, 2))
+    hitches = np.empty(q.shape[:-1] + (n, 2))
+    axles[..., n, :] = q[..., :2]
+    for i in range(n, 0, -1):
+        hitches[..., i - 1, :] = axles[..., i, :] + vehicle.L[i - 1] * e[..., i, :]
+        axles[..., i - 1, :] = hitches[..., i - 1, :] + vehicle.Lh[i - 1] * e[..., i - 1, :]
+    return axles, hitches
+
+
+# --- Scalar kernels -----------------------------------------------------------------
+# The functions above are the reference API: numpy, any batch shape. The sampled-data
+# loop advances one vehicle at a time, where numpy's per-call overhead dominates
+# (about 46 us per state derivative against about 1 us here), so it uses these scalar
+# versions of the same formulas. ``tests/test_vehicle.py`` checks that both agree.
+
+
+def state_rate(
+    q: Sequence[float],
+    w0: float,
+    u0: float,
+    coefficients: tuple[tuple[float, float, float], ...],
+    dw: float = 0.0,
+    du: float = 0.0,
+) -> list[float]:
+    """Scalar :func:`state_derivative` of one state (eqs. 1-4), as a list.
+
+    Parameters
+    ----------
+    q : sequence of float, length n + 3
+        State ``(x_n, y_n, θ_0..θ_n)``.
+    w0, u0 : float
+        Tractor input ``(ω_0, u_0)`` (rad/s, m/s).
+    coefficients : tuple
+        :attr:`Vehicle.forward_coefficients`.
+    dw, du : float
+        Slip ``(δ_ω, δ_u)`` of the last trailer (rad/s, m/s).
+    """
+    cos, sin = math.cos, math.sin
+    out = [0.0, 0.0, w0]
+    w, u = w0, u0
+    th_prev = q[2]
+    for i, (a, inv_l, lh) in enumerate(coefficients):
+        th = q[3 + i]
+        b = th_prev - th
+        c, s = cos(b), sin(b)
+        w, u = -a * c * w + inv_l * s * u, lh * s * w + c * u
+        out.append(w)
+        th_prev = th
+    w += dw
+    u += du
+    out[-1] = w
+    out[0] = u * cos(th_prev)
+    out[1] = u * sin(th_prev)
+    return out
+
+
+def tractor_velocity(
+    q: Sequence[float],
+    wn: float,
+    un: float,
+    inverse_coefficients: tuple[tuple[float, float, float], ...],
+) -> tuple[float, float]:
+    """Scalar tractor input of :func:`inverse_chain`: ``v_0 = J_1⁻¹ ⋯ J_n⁻¹ v_n`` (eq. 9).
+
+    Parameters
+    ----------
+    q : sequence of float, length n + 3
+        State; only the headings are used.
+    wn, un : float
+        Last trailer's velocities ``(ω_n, u_n)`` (rad/s, m/s).
+    inverse_coefficients : tuple
+        :attr:`Vehicle.inverse_coefficients` (last joint first).
+
+    Returns
+    -------
+    (omega_0, u_0) : tuple of float
+    """
+    cos, sin = math.cos, math.sin
+    w, u = wn, un
+    j = len(q) - 1  # index of theta_i for joint i = n, n-1, ..., 1
+    for a, inv_lh, L in inverse_coefficients:
+        b = q[j - 1] - q[j]
+        c, s = cos(b), sin(b)
+        w, u = -a * c * w + inv_lh * s * u, L * s * w + c * u
+        j -= 1
+    return w, u

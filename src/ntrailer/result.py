@@ -151,7 +151,8 @@ class Result:
         ``(ω_n, u_n)`` (rad/s, m/s) commanded at sample ``k`` after compensation
         (open loop: the last trailer's velocity that ``v_0`` gives at the sample).
     slip : ndarray, shape (K, 2)
-        True slip ``(δ_ω, δ_u)`` at ``t_k``.
+        True slip ``(δ_ω, δ_u)`` over sample ``k``: the profile at ``t_k + dt/2``
+        (for a piecewise-constant profile and one sub-step, exactly what acted).
     slip_estimate : ndarray, shape (K, 2)
         ``(δ̂_ω, δ̂_u)`` used at sample ``k``.
     summary : dict

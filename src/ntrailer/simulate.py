@@ -7,8 +7,13 @@ At each sample ``k`` (time ``t_k = k·dt``) the loop
 3. computes the last trailer's command ``v_n = law(q) - δ̂`` (eqs. 16, 21) and the
    tractor input ``v_0 = J_1⁻¹ ⋯ J_n⁻¹ v_n`` (eq. 9) — or, open loop, takes ``v_0``;
 4. holds ``v_0`` over ``[t_k, t_{k+1})`` (zero-order hold) and integrates the
-   plant (eqs. 1-4, slip of eq. 3 evaluated at each RK4 stage) with ``substeps``
-   fixed RK4 steps.
+   plant (eqs. 1-4) with ``substeps`` fixed RK4 steps. A smooth slip profile
+   (``sine``, any plain callable) is evaluated at every RK4 stage (fourth order).
+   A piecewise-constant one (``none, paper, constant, step, pulse``, or a callable
+   with the attribute ``piecewise_constant = True``) is held over each RK4 step at
+   its value at the step's midpoint: a pulse whose edges fall on step boundaries
+   (the paper's, at 1 ms) then acts for exactly its length, where sampling it at
+   the RK4 stages would weigh each edge with a spurious ``h/6``.
 
 Model (:mod:`ntrailer.vehicle`), integrator (:func:`rk4_step`) and loop
 (:func:`simulate`) are separate; the loop holds no state beyond its own locals.
@@ -43,6 +48,10 @@ def _UNIT_W(t: float) -> tuple[float, float]:
 
 def _UNIT_U(t: float) -> tuple[float, float]:
     return 0.0, 1.0
+
+
+for _f in (_NO_SLIP, _UNIT_W, _UNIT_U):
+    _f.piecewise_constant = True  # type: ignore[attr-defined]
 
 
 class SimulationError(RuntimeError):
@@ -128,12 +137,23 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
     def advance(
         q: list[float], t: float, w0: float, u0: float, slip_at: SlipFunction
     ) -> list[float]:
-        def f(s: float, x: Sequence[float]) -> list[float]:
-            dw, du = slip_at(s)
-            return state_rate(x, w0, u0, coef, dw, du)
+        if getattr(slip_at, "piecewise_constant", False):
+            for j in range(sub):
+                ts = t + j * h
+                dw, du = slip_at(ts + 0.5 * h)
 
-        for j in range(sub):
-            q = rk4_step(f, t + j * h, q, h)
+                def f(s: float, x: Sequence[float]) -> list[float]:
+                    return state_rate(x, w0, u0, coef, dw, du)
+
+                q = rk4_step(f, ts, q, h)
+        else:
+
+            def f(s: float, x: Sequence[float]) -> list[float]:
+                dw, du = slip_at(s)
+                return state_rate(x, w0, u0, coef, dw, du)
+
+            for j in range(sub):
+                q = rk4_step(f, t + j * h, q, h)
         return q
 
     assert config.initial is not None
@@ -172,7 +192,7 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
                 v0 = (float(w0), float(u0))
             rate = state_rate(q, v0[0], v0[1], coef)
             vn = (rate[-1], rate[0] * math.cos(q[-1]) + rate[1] * math.sin(q[-1]))
-        d = slip(t)
+        d = slip(t + 0.5 * dt)
         q_prev, v0_prev, vn_prev = q, v0, vn
         q = advance(q, t, v0[0], v0[1], slip)
         if not math.isfinite(math.fsum(q)):

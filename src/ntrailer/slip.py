@@ -89,6 +89,11 @@ class SlipProfile:
             raise ValueError(f"slip sine: FREQ = {self.params[2]:g} Hz must be >= 0")
 
     @property
+    def piecewise_constant(self) -> bool:
+        """True for profiles that only jump (the simulator holds them per RK4 step)."""
+        return self.kind != "sine"
+
+    @property
     def spec(self) -> str:
         """The text spec that :func:`parse_slip` turns back into this profile."""
         if not self.params:

@@ -18,7 +18,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .config import RunConfig
 from .control import lyapunov
 from .vehicle import Vehicle, joint_angles, positions, state_labels
 
@@ -53,6 +52,11 @@ def atomic_write(path: str | Path, write: Any, mode: str = "w") -> None:
         raise
 
 
+def wrap_angles(a: FloatArray) -> FloatArray:
+    """Wrap angles (rad) to ``(-π, π]``, elementwise."""
+    return math.pi - np.remainder(math.pi - np.asarray(a, dtype=float), 2 * math.pi)
+
+
 def goal_errors(state: FloatArray, goal: tuple[float, float, float]) -> FloatArray:
     """The last trailer's pose in the goal frame, ``(x, y, θ)`` with ``θ`` wrapped.
 
@@ -69,8 +73,7 @@ def goal_errors(state: FloatArray, goal: tuple[float, float, float]) -> FloatArr
     xd, yd, thd = goal
     c, s = math.cos(thd), math.sin(thd)
     dx, dy = state[..., 0] - xd, state[..., 1] - yd
-    th = np.remainder(state[..., -1] - thd + math.pi, 2 * math.pi) - math.pi
-    th = np.where(th == -math.pi, math.pi, th)
+    th = wrap_angles(state[..., -1] - thd)
     return np.stack([c * dx + s * dy, -s * dx + c * dy, th], axis=-1)
 
 
@@ -84,7 +87,7 @@ def tracked_joint_angles(state: FloatArray) -> FloatArray:
     if beta.shape[-1] == 0:
         return beta
     b0 = beta[0]
-    offset = b0 - (np.remainder(b0 + math.pi, 2 * math.pi) - math.pi)
+    offset = b0 - wrap_angles(b0)
     return beta - offset
 
 
@@ -249,13 +252,15 @@ class Result:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Result:
-        """Rebuild a result from :meth:`to_dict`'s form, checking the schema."""
+        """Rebuild a result from :meth:`to_dict`'s form, checking the schema.
+
+        Unknown keys are ignored, in the config too (a newer writer may add some);
+        ``RunConfig.from_mapping(result.config)`` checks them when rerunning.
+        """
         if data.get("schema") != SCHEMA:
             raise ValueError(
                 f"not an ntrailer result: schema = {data.get('schema')!r}, expected {SCHEMA!r}"
             )
-        if not _has_callables(data["config"]):
-            RunConfig.from_mapping(data["config"], source="result config")
         return cls(
             config=dict(data["config"]),
             t=data["t"],
@@ -281,7 +286,3 @@ class Result:
             return cls.from_dict(data)
         except (KeyError, TypeError) as exc:
             raise ValueError(f"result file {str(path)!r} lacks a valid entry: {exc}") from None
-
-
-def _has_callables(config: Mapping[str, Any]) -> bool:
-    return any(isinstance(v, str) and v.startswith("callable:") for v in config.values())

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 from . import __version__
@@ -174,6 +175,54 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_int(flag: str, value: str | None) -> int | None:
+    if value is None:
+        return None
+    n = _int(flag, value)
+    if n < 1:
+        raise _UsageError(f"{flag} {value!r} must be >= 1")
+    return n
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import load_scenarios, reproduce
+
+    load_scenarios(args.scenarios)  # every check before any work
+    workers = _positive_int("--workers", args.workers)
+    written = reproduce(args.out, args.scenarios, workers=workers, progress=not args.quiet)
+    if not args.quiet:
+        print(f"ntrailer reproduce: wrote {len(written)} files in {args.out}")
+        print((Path(args.out) / "summary.md").read_text(encoding="utf-8"))
+    return 0
+
+
+def _run_flags_given(args: argparse.Namespace) -> list[str]:
+    given = ["--config"] if args.config else []
+    return given + ["--" + d.replace("_", "-") for d in _RUN_FLAGS if getattr(args, d) is not None]
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from .animate import _writer, animate
+    from .result import Result
+
+    fps = _float("--fps", args.fps)
+    stride = _positive_int("--stride", args.stride)
+    dpi = _positive_int("--dpi", args.dpi)
+    out = Path(args.out)
+    _writer(out, fps if fps > 0 else 1.0)  # a bad suffix or a missing ffmpeg: before any work
+    if args.from_json:
+        flags = _run_flags_given(args)
+        if flags:
+            raise _UsageError(f"--from cannot be combined with run flags ({', '.join(flags)})")
+        result = Result.from_json(args.from_json)
+    else:
+        result = simulate(resolve_run(args))
+    count = animate(result, out, fps=fps, stride=stride, dpi=dpi or 80, progress=not args.quiet)
+    if not args.quiet:
+        print(f"ntrailer animate: wrote {count} frames to {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``ntrailer`` argument parser."""
     parser = _Parser(
@@ -190,6 +239,33 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--plot", metavar="PATH.png", help="draw the paths and the vehicle")
     out.add_argument("-q", "--quiet", action="store_true", help="print no summary")
     sim.set_defaults(handler=_cmd_simulate)
+
+    rep = sub.add_parser(
+        "reproduce",
+        help="rerun the paper's Figs 3-10",
+        description="Run the scenarios behind the paper's Figs 3-10 in parallel and write "
+        "fig3.png ... fig10.png, summary.md and summary.json.",
+    )
+    rep.add_argument("--out", required=True, metavar="DIR", help="folder for the figures")
+    rep.add_argument("--scenarios", metavar="FILE", help="TOML scenario file (default: shipped)")
+    rep.add_argument("--workers", metavar="N", help="processes (default: all cores)")
+    rep.add_argument("-q", "--quiet", action="store_true", help="no progress bars or summary")
+    rep.set_defaults(handler=_cmd_reproduce)
+
+    ani = sub.add_parser(
+        "animate",
+        help="animate a run to GIF or MP4",
+        description="Animate a run (simulated from the run flags, or read with --from).",
+    )
+    add_run_arguments(ani)
+    a = ani.add_argument_group("animation")
+    a.add_argument("--from", dest="from_json", metavar="RESULT.json", help="animate a saved result")
+    a.add_argument("--out", required=True, metavar="PATH", help="run.gif, or run.mp4 (ffmpeg)")
+    a.add_argument("--fps", default="25", metavar="FPS", help="frames per second (25)")
+    a.add_argument("--stride", metavar="K", help="samples per frame (default: real time)")
+    a.add_argument("--dpi", metavar="DPI", help="resolution of the 8 x 6.5 in frames (80)")
+    a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    ani.set_defaults(handler=_cmd_animate)
     return parser
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import io
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -228,11 +228,11 @@ def snapshot_indices(result: Result, count: int = 5) -> list[int]:
     return sorted({int(min(i, len(p) - 1)) for i in idx})
 
 
-def new_figure(width: float, height: float) -> Figure:
-    """A Figure with the Agg canvas, not registered with pyplot."""
+def new_figure(width: float, height: float, layout: str | None = "constrained") -> Figure:
+    """A Figure with the Agg canvas, not registered with pyplot (inches; 100 dpi)."""
     from matplotlib.figure import Figure
 
-    return Figure(figsize=(width, height), dpi=100, layout="constrained")
+    return Figure(figsize=(width, height), dpi=100, layout=layout)
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 100) -> None:
@@ -319,3 +319,232 @@ def plot_run(result: Result, path: str | Path, snapshots: int = 5) -> None:
     for a in (a1, a2, a3):
         a.grid(True, alpha=0.3)
     save_figure(fig, path)
+
+
+# --- Figures of `ntrailer reproduce` (the paper's Figs 3-10) ------------------------
+
+VARIANT_STYLE = {
+    "nominal": {"color": "black", "ls": "--", "label": "no slip"},
+    "none": {"color": "tab:red", "ls": "-", "label": "slip, no estimator"},
+    "paper": {"color": "tab:orange", "ls": "-", "label": "slip, paper estimator (eqs. 17-19)"},
+    "model": {"color": "tab:green", "ls": "-", "label": "slip, model estimator"},
+}
+
+
+def _start_label(label: str, r: Result) -> str:
+    q = r.config["initial"]
+    return f"{label}: ({q[0]:.2f}, {q[1]:.2f}) m, θ = {q[-1]:.2f}"
+
+
+def paths_figure(items: Sequence[tuple[str, Result]], title: str) -> Figure:
+    """Paths of several runs (last trailer solid, tractor dashed), the vehicle at start and end."""
+    fig = new_figure(10.0, 8.5)
+    ax = fig.add_subplot()
+    colors = run_colors(len(items))
+    for (label, r), c in zip(items, colors):
+        ax_ = r.axles
+        ax.plot(
+            ax_[:, -1, 0], ax_[:, -1, 1], color=c, lw=1.6, label=_start_label(label, r), zorder=4
+        )
+        ax.plot(ax_[:, 0, 0], ax_[:, 0, 1], color=c, lw=0.8, ls="--", alpha=0.7, zorder=4)
+        draw_vehicle(ax, r.state[0], r.vehicle, color=c, alpha=0.55)
+        draw_vehicle(ax, r.state[-1], r.vehicle, color=c, alpha=0.35)
+    if items:
+        draw_goal(ax, items[0][1].goal, 0.25)
+    ax.plot([], [], color="0.3", lw=1.6, label="last trailer (controlled) P_n")
+    ax.plot([], [], color="0.3", lw=0.8, ls="--", label="tractor P_0")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    return fig
+
+
+def error_figure(items: Sequence[tuple[str, Result]], column: int, name: str, title: str) -> Figure:
+    """One error of the last trailer against time: the start (linear) and all of it (log-log)."""
+    fig = new_figure(12.0, 5.0)
+    a1, a2 = fig.subplots(1, 2)
+    colors = run_colors(len(items))
+    for (label, r), c in zip(items, colors):
+        e = r.errors[:, column]
+        t = r.t
+        keep = t <= 5.0
+        a1.plot(t[keep], e[keep], color=c, lw=1.3, label=_start_label(label, r))
+        a2.loglog(t[1:], np.maximum(np.abs(e[1:]), 1e-12), color=c, lw=1.1)
+    tt = items[0][1].t[1:] if items else np.array([1.0])
+    alpha_u = items[0][1].config["gains"][0] if items else 10.0
+    a2.loglog(tt, 1.0 / (alpha_u * tt), color="0.4", lw=0.8, ls=":", label="1 / (α_u t)")
+    a1.axhline(0.0, color="0.5", lw=0.6)
+    a1.set_xlabel("t (s)")
+    a1.set_ylabel(f"{name} error of the last trailer (m)")
+    a1.set_title("first 5 s")
+    a2.set_xlabel("t (s)")
+    a2.set_ylabel(f"|{name} error| (m)")
+    a2.set_ylim(1e-6, 10.0)
+    a2.set_title("whole run, log-log")
+    for a in (a1, a2):
+        a.grid(True, alpha=0.3, which="both")
+    a1.legend(fontsize=7)
+    a2.legend(fontsize=8)
+    fig.suptitle(title)
+    return fig
+
+
+def inputs_figure(items: Sequence[tuple[str, Result]], title: str, t_max: float = 3.0) -> Figure:
+    """The tractor's inputs u_0 and ω_0 against time."""
+    fig = new_figure(11.0, 7.0)
+    a1, a2 = fig.subplots(2, 1, sharex=True)
+    colors = run_colors(len(items))
+    for (label, r), c in zip(items, colors):
+        t = r.t[:-1]
+        keep = t <= t_max
+        a1.plot(t[keep], r.tractor_input[keep, 1], color=c, lw=1.1, label=_start_label(label, r))
+        a2.plot(t[keep], r.tractor_input[keep, 0], color=c, lw=1.1)
+    a1.set_ylabel("u_0 (m/s)")
+    a2.set_ylabel("ω_0 (rad/s)")
+    a2.set_xlabel("t (s)")
+    a1.set_title(f"{title} (first {t_max:g} s; later both decay towards 0)")
+    for a in (a1, a2):
+        a.grid(True, alpha=0.3)
+    a1.legend(fontsize=7, ncol=2)
+    return fig
+
+
+def lyapunov_figure(items: Sequence[tuple[str, Result]], title: str, t_zoom: float = 2.0) -> Figure:
+    """V of eq. (15) against time: the first seconds (linear) and the whole run (log)."""
+    fig = new_figure(12.0, 5.5)
+    a1, a2 = fig.subplots(1, 2)
+    colors = run_colors(len(items))
+    for (label, r), c in zip(items, colors):
+        V = r.lyapunov
+        k = r.t <= t_zoom
+        a1.plot(r.t[k], V[k], color=c, lw=1.2, label=_start_label(label, r))
+        a2.semilogy(r.t, np.maximum(V, 1e-300), color=c, lw=1.2)
+    a1.set_ylabel("V = exp(-|x| / (x² + y²))  (dimensionless)")
+    a1.set_title(f"first {t_zoom:g} s")
+    a1.set_ylim(-0.02, 1.02)
+    a2.set_title("whole run, log scale: V never increases")
+    for a in (a1, a2):
+        a.set_xlabel("t (s)")
+        a.grid(True, alpha=0.3)
+    a1.legend(fontsize=7)
+    fig.suptitle(title)
+    return fig
+
+
+def _by_scenario(jobs: Sequence[Any], results: Sequence[Result]) -> dict[str, dict[str, Result]]:
+    groups: dict[str, dict[str, Result]] = {}
+    for j, r in zip(jobs, results):
+        if j.set == "slip":
+            groups.setdefault(j.scenario, {})[j.variant] = r
+    return groups
+
+
+def slip_paths_figure(groups: Mapping[str, Mapping[str, Result]], t_zoom: float = 0.8) -> Figure:
+    """Paths with and without slip and estimators: whole runs (top) and the pulse (bottom)."""
+    cols = max(len(groups), 1)
+    fig = new_figure(6.0 * cols, 11.0)
+    axes = np.atleast_2d(fig.subplots(2, cols, squeeze=False))
+    for j, (name, runs) in enumerate(groups.items()):
+        top, bottom = axes[0, j], axes[1, j]
+        for variant, r in runs.items():
+            st = VARIANT_STYLE.get(variant, {"color": "C0", "ls": "-", "label": variant})
+            p = r.state[:, :2]
+            top.plot(p[:, 0], p[:, 1], color=st["color"], ls=st["ls"], lw=1.3, label=st["label"])
+            k = r.t <= t_zoom
+            bottom.plot(p[k, 0], p[k, 1], color=st["color"], ls=st["ls"], lw=1.5, label=st["label"])
+            pulse = (r.slip[:, 0] != 0) | (r.slip[:, 1] != 0)
+            if pulse.any():
+                idx = np.flatnonzero(pulse)
+                bottom.plot(p[idx[[0, -1]], 0], p[idx[[0, -1]], 1], "o", color=st["color"], ms=4)
+        any_run = next(iter(runs.values()))
+        draw_vehicle(top, any_run.state[0], any_run.vehicle, color="0.7", alpha=0.5)
+        draw_goal(top, any_run.goal, 0.2)
+        top.set_title(f"{_start_label(name, any_run)}: whole run")
+        bottom.set_title(f"{name}: first {t_zoom:g} s (dots: pulse start and end)")
+        for a in (top, bottom):
+            a.set_aspect("equal", adjustable="datalim")
+            a.set_xlabel("x (m)")
+            a.set_ylabel("y (m)")
+            a.grid(True, alpha=0.3)
+        bottom.legend(fontsize=8)
+    fig.suptitle("Last trailer's path under the slip pulse of eq. 26, with and without estimators")
+    return fig
+
+
+def slip_errors_figure(groups: Mapping[str, Mapping[str, Result]], t_max: float = 3.0) -> Figure:
+    """Deviation from the slip-free run, and slip estimates against the true slip."""
+    cols = max(len(groups), 1)
+    fig = new_figure(6.0 * cols, 11.0)
+    axes = fig.subplots(3, cols, squeeze=False)
+    for j, (name, runs) in enumerate(groups.items()):
+        nominal = runs.get("nominal")
+        a_dev, a_w, a_u = axes[0, j], axes[1, j], axes[2, j]
+        for variant, r in runs.items():
+            st = VARIANT_STYLE.get(variant, {"color": "C0", "ls": "-", "label": variant})
+            if nominal is not None and variant != "nominal":
+                d = np.linalg.norm(r.state[:, :2] - nominal.state[:, :2], axis=-1)
+                k = r.t <= t_max
+                a_dev.semilogy(
+                    r.t[k], np.maximum(d[k], 1e-9), color=st["color"], lw=1.3, label=st["label"]
+                )
+            if variant in ("paper", "model"):
+                t = r.t[:-1]
+                k = t <= 0.4
+                a_w.plot(t[k], r.slip_estimate[k, 0], color=st["color"], lw=1.2, label=st["label"])
+                a_u.plot(t[k], r.slip_estimate[k, 1], color=st["color"], lw=1.2, label=st["label"])
+        slipped = next((r for v, r in runs.items() if v != "nominal"), None)
+        if slipped is not None:
+            t = slipped.t[:-1]
+            k = t <= 0.4
+            a_w.plot(t[k], slipped.slip[k, 0], color="black", lw=0.9, ls=":", label="true slip")
+            a_u.plot(t[k], slipped.slip[k, 1], color="black", lw=0.9, ls=":", label="true slip")
+        a_dev.set_title(f"{name}: distance from the slip-free path")
+        a_dev.set_ylabel("deviation of P_n (m)")
+        a_dev.set_xlabel("t (s)")
+        a_dev.set_ylim(bottom=1e-7)
+        a_w.set_ylabel("δ_ω, estimate (rad/s)")
+        a_u.set_ylabel("δ_u, estimate (m/s)")
+        a_u.set_xlabel("t (s)")
+        for a in (a_dev, a_w, a_u):
+            a.grid(True, alpha=0.3, which="both")
+            a.legend(fontsize=7)
+    fig.suptitle("Slip pulse of eq. 26: error from the slip-free run, and what the estimators see")
+    return fig
+
+
+def reproduce_figures(
+    jobs: Sequence[Any], results: Sequence[Result], out: Path, progress: bool = True
+) -> list[Path]:
+    """Write ``fig3.png`` ... ``fig10.png`` of ``ntrailer reproduce`` into ``out``."""
+    from tqdm import tqdm
+
+    pos = [(j.label, r) for j, r in zip(jobs, results) if j.set == "positions"]
+    ori = [(j.label, r) for j, r in zip(jobs, results) if j.set == "orientations"]
+    groups = _by_scenario(jobs, results)
+    makers = {
+        "fig3.png": lambda: paths_figure(
+            pos,
+            "Fig. 3: 3-trailer vehicle from different initial "
+            "positions (train straight, heading 0)",
+        ),
+        "fig4.png": lambda: error_figure(pos, 0, "x", "Fig. 4: x error of the last trailer"),
+        "fig5.png": lambda: error_figure(pos, 1, "y", "Fig. 5: y error of the last trailer"),
+        "fig6.png": lambda: inputs_figure(pos, "Fig. 6: tractor inputs"),
+        "fig7.png": lambda: lyapunov_figure(
+            pos, "Fig. 7: Lyapunov function V (eq. 15) along the runs of Fig. 3"
+        ),
+        "fig8.png": lambda: paths_figure(
+            ori, "Fig. 8: different initial positions and orientations"
+        ),
+        "fig9.png": lambda: slip_paths_figure(groups),
+        "fig10.png": lambda: slip_errors_figure(groups),
+    }
+    written = []
+    for name, make in tqdm(makers.items(), desc="drawing", unit="fig", disable=not progress):
+        fig = make()
+        save_figure(fig, out / name)
+        written.append(out / name)
+    return written

@@ -30,6 +30,12 @@ SETTLE_HEADING = math.radians(1.0)  # rad
 FloatArray = NDArray[np.float64]
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: str | Path, write: Any, mode: str = "w") -> None:
     """Write a file through a temporary file in the same folder, then rename it.
 
@@ -43,6 +49,7 @@ def atomic_write(path: str | Path, write: Any, mode: str = "w") -> None:
     try:
         with os.fdopen(fd, mode) as f:
             write(f)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -142,9 +142,7 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
                 ts = t + j * h
                 dw, du = slip_at(ts + 0.5 * h)
 
-                def f(
-                    s: float, x: Sequence[float], dw: float = dw, du: float = du
-                ) -> list[float]:
+                def f(s: float, x: Sequence[float], dw: float = dw, du: float = du) -> list[float]:
                     return state_rate(x, w0, u0, coef, dw, du)
 
                 q = rk4_step(f, ts, q, h)

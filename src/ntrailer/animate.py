@@ -1,0 +1,252 @@
+"""Animate a run: the articulated vehicle moving, the traces of its axles, the goal, the time.
+
+Reads a :class:`~ntrailer.result.Result` and never simulates. The static parts
+(axes, ticks, legend, goal) are drawn once; each frame restores that background
+and draws only the moving artists (blitting), about ten times faster than redrawing
+the figure. Frames go to a GIF with Pillow (a dependency of matplotlib), with one
+palette for all frames, or to an MP4 through ffmpeg when that program is on the
+PATH. The output appears only when complete (a temporary file, then a rename).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .plot import draw_goal, draw_vehicle, length_scale, new_figure
+from .result import Result
+
+__all__ = ["animate", "frame_indices"]
+
+
+def frame_indices(result: Result, fps: float, stride: int | None = None) -> list[int]:
+    """The samples drawn: every ``stride``-th, and the last one.
+
+    The default stride plays the run in real time at ``fps`` frames per second.
+    """
+    if not fps > 0:
+        raise ValueError(f"fps = {fps} must be > 0")
+    dt = float(result.config["dt"])
+    if stride is None:
+        stride = max(1, round(1.0 / (fps * dt)))
+    if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
+        raise ValueError(f"stride = {stride!r} must be an integer >= 1")
+    last = len(result.t) - 1
+    idx = list(range(0, last + 1, stride))
+    if idx[-1] != last:
+        idx.append(last)
+    return idx
+
+
+class _GifSink:
+    """Collects RGBA frames and writes one GIF with a palette shared by all frames."""
+
+    def __init__(self, path: Path, size: tuple[int, int], fps: float) -> None:
+        self.path, self.fps = path, fps
+        self.frames: list[Any] = []
+        self.palette: Any = None
+
+    def __enter__(self) -> _GifSink:
+        return self
+
+    def add(self, rgba: np.ndarray) -> None:
+        from PIL import Image
+
+        im = Image.fromarray(rgba[..., :3])
+        if self.palette is None:
+            self.palette = im.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+        self.frames.append(im.quantize(palette=self.palette, dither=Image.Dither.NONE))
+
+    def __exit__(self, kind: Any, *rest: Any) -> None:
+        if kind is None and self.frames:
+            self.frames[0].save(
+                self.path,
+                format="GIF",
+                save_all=True,
+                append_images=self.frames[1:],
+                duration=round(1000.0 / self.fps),
+                loop=0,
+                optimize=False,
+            )
+
+
+class _FfmpegSink:
+    """Pipes raw RGBA frames to ffmpeg, which encodes H.264 into an MP4."""
+
+    def __init__(self, path: Path, size: tuple[int, int], fps: float) -> None:
+        import subprocess
+
+        w, h = size
+        self.proc = subprocess.Popen(
+            [
+                "ffmpeg",
+                "-y",
+                "-loglevel",
+                "error",
+                "-f",
+                "rawvideo",
+                "-pix_fmt",
+                "rgba",
+                "-s",
+                f"{w}x{h}",
+                "-r",
+                f"{fps:g}",
+                "-i",
+                "-",
+                "-vf",
+                "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+                "-pix_fmt",
+                "yuv420p",
+                "-f",
+                "mp4",
+                str(path),
+            ],
+            stdin=subprocess.PIPE,
+        )
+
+    def __enter__(self) -> _FfmpegSink:
+        return self
+
+    def add(self, rgba: np.ndarray) -> None:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(np.ascontiguousarray(rgba).tobytes())
+
+    def __exit__(self, kind: Any, *rest: Any) -> None:
+        assert self.proc.stdin is not None
+        self.proc.stdin.close()
+        if self.proc.wait() != 0 and kind is None:
+            raise ValueError(f"ffmpeg failed with exit status {self.proc.returncode}")
+
+
+def _writer(path: Path, fps: float) -> Any:
+    suffix = path.suffix.lower()
+    if suffix == ".gif":
+        return _GifSink
+    if suffix == ".mp4":
+        if shutil.which("ffmpeg") is None:
+            raise ValueError(
+                f"writing {str(path)!r} needs the program 'ffmpeg', which is not on the PATH; "
+                "install it or write a .gif instead"
+            )
+        return _FfmpegSink
+    raise ValueError(f"--out {str(path)!r}: use a .gif or .mp4 file name")
+
+
+def animate(
+    result: Result,
+    out: str | Path,
+    fps: float = 25.0,
+    stride: int | None = None,
+    dpi: int = 80,
+    progress: bool = True,
+) -> int:
+    """Write an animation of ``result`` to ``out`` (``.gif`` or ``.mp4``).
+
+    Parameters
+    ----------
+    result : Result
+    out : path
+        Ends in ``.gif`` or ``.mp4`` (needs ffmpeg).
+    fps : float
+        Frames per second of the file.
+    stride : int, optional
+        Samples between frames; default real-time playback (see :func:`frame_indices`).
+    dpi : int
+        Resolution of the 8 x 6.5 inch frames.
+    progress : bool
+        Show a progress bar while rendering.
+
+    Returns
+    -------
+    int
+        The number of frames written.
+    """
+    from tqdm import tqdm
+
+    out = Path(out)
+    if not fps > 0:
+        raise ValueError(f"fps = {fps} must be > 0")
+    if isinstance(dpi, bool) or not isinstance(dpi, int) or not 10 <= dpi <= 600:
+        raise ValueError(f"dpi = {dpi!r} must be an integer from 10 to 600")
+    writer = _writer(out, fps)
+    folder = out.parent if str(out.parent) else Path(".")
+    if not folder.is_dir():
+        raise ValueError(f"cannot write {str(out)!r}: folder {str(folder)!r} does not exist")
+    frames = frame_indices(result, fps, stride)
+    veh = result.vehicle
+    axles = result.axles
+    scale = length_scale(veh)
+    pad = 1.2 * scale + 0.1
+    lo = np.minimum(axles.reshape(-1, 2).min(axis=0), result.goal[:2]) - pad
+    hi = np.maximum(axles.reshape(-1, 2).max(axis=0), result.goal[:2]) + pad
+
+    fig = new_figure(8.0, 6.5, layout=None)
+    ax = fig.add_axes((0.1, 0.09, 0.87, 0.84))
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(True, alpha=0.3)
+    cfg = result.config
+    ax.set_title(f"n = {veh.n}, slip {cfg['slip']}, estimator {cfg['estimator']}")
+    draw_goal(ax, result.goal, 0.6 * scale + 0.05)
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"]
+    traces = [
+        ax.plot(
+            [],
+            [],
+            color=cmap(0.85 * i / max(veh.n, 1)),
+            lw=1.6 if i == veh.n else 0.9,
+            label="tractor P_0"
+            if i == 0
+            else (f"trailer {i}" + (" (controlled)" if i == veh.n else "")),
+        )[0]
+        for i in range(veh.n + 1)
+    ]
+    ax.legend(loc="upper right", fontsize=8)
+    clock = ax.text(
+        0.02,
+        0.97,
+        "",
+        transform=ax.transAxes,
+        va="top",
+        fontsize=10,
+        bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"},
+    )
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    fig.dpi = dpi
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    errors = result.errors
+    tmp = folder / f".{out.stem}.partial{out.suffix}"
+    bar = tqdm(total=len(frames), desc="rendering", unit="frame", disable=not progress)
+    try:
+        with writer(tmp, canvas.get_width_height(), fps) as sink:
+            for k in frames:
+                canvas.restore_region(background)
+                artists = draw_vehicle(ax, result.state[k], veh, color="tab:orange", alpha=0.85)
+                for i, line in enumerate(traces):
+                    line.set_data(axles[: k + 1, i, 0], axles[: k + 1, i, 1])
+                dist = float(np.hypot(errors[k, 0], errors[k, 1]))
+                clock.set_text(f"t = {result.t[k]:6.2f} s   |error| = {dist:.3f} m")
+                for artist in (*traces, *artists, clock):
+                    ax.draw_artist(artist)
+                sink.add(np.asarray(canvas.buffer_rgba()))
+                for artist in artists:
+                    artist.remove()
+                bar.update()
+        os.replace(tmp, out)
+    finally:
+        bar.close()
+        if tmp.exists():
+            tmp.unlink()
+    return len(frames)

@@ -140,7 +140,7 @@ BAD = [
     (["--gains", "10"], "gains has 1 values; it needs 2"),
     (["--gains", "10,-3"], "alpha_w = -3.0 must be a finite number > 0"),
     (["--open-loop", "1"], "open_loop has 1 values; it needs 2"),
-    (["--beta-max", "0"], "beta_max = 0 must be > 0"),
+    (["--beta-max", "0"], "beta_max_1 = 0 rad must be > 0"),
     (["--dt", "1e-9"], "samples; at most"),
 ]
 

@@ -77,7 +77,22 @@ _RUN_FLAGS: dict[str, tuple[str, Any]] = {
     "slip": ("slip", _text),
     "estimator": ("estimator", _text),
     "open_loop": ("open_loop", _floats),
-    "beta_max": ("beta_max", _float),
+    "law": ("law", _text),
+    "kz": ("kz", _float),
+    "u_max": ("u_max", _float),
+    "w_max": ("w_max", _float),
+    "du_max": ("du_max", _float),
+    "dw_max": ("dw_max", _float),
+    "saturation": ("saturation", _text),
+    "beta_max": ("beta_max", _floats),
+    "stop_on_jackknife": ("stop_on_jackknife", lambda f, s: bool(s)),
+    "noise": ("noise", _floats),
+    "seed": ("seed", _int),
+    "delay": ("delay", _int),
+    "track": ("track", _float),
+    "wheel_radius": ("wheel_radius", _float),
+    "wheelbase": ("wheelbase", _float),
+    "steer_max": ("steer_max", _float),
 }
 
 
@@ -118,11 +133,45 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         help="constant tractor input (rad/s, m/s); no law",
     )
     g.add_argument(
+        "--law", metavar="{paper,normalized}", help="last trailer's law: eq. 16 or a faster one"
+    )
+    lim = p.add_argument_group("actuator and joint limits")
+    lim.add_argument("--u-max", dest="u_max", metavar="U", help="|u_0| limit, m/s (none)")
+    lim.add_argument("--w-max", dest="w_max", metavar="W", help="|omega_0| limit, rad/s (none)")
+    lim.add_argument("--du-max", dest="du_max", metavar="A", help="|du_0/dt| limit, m/s^2 (none)")
+    lim.add_argument(
+        "--dw-max", dest="dw_max", metavar="B", help="|domega_0/dt| limit, rad/s^2 (none)"
+    )
+    lim.add_argument(
+        "--saturation",
+        metavar="{scale,clip}",
+        help="scale: one factor for (omega_0, u_0), keeps the direction (default); clip: each",
+    )
+    lim.add_argument(
         "--beta-max",
         dest="beta_max",
-        metavar="RAD",
-        help="joint angle flagged as jackknife (default pi/2)",
+        metavar="RAD[,RAD...]",
+        help="joint limit, one for all joints or n values; beyond it: jackknife (pi/2)",
     )
+    lim.add_argument(
+        "--stop-on-jackknife",
+        dest="stop_on_jackknife",
+        action="store_const",
+        const="1",
+        help="end the run at the first jackknife",
+    )
+    sen = p.add_argument_group("sensing and estimation")
+    sen.add_argument("--noise", metavar="SIGMA_POS,SIGMA_ANG", help="measurement noise (m, rad)")
+    sen.add_argument("--seed", metavar="S", help="seed of the noise (0)")
+    sen.add_argument("--delay", metavar="N", help="measurement delay in samples (0)")
+    sen.add_argument(
+        "--kz", metavar="RAD_S", help="model estimator's filter bandwidth, rad/s (10; inf: none)"
+    )
+    drv = p.add_argument_group("drive outputs (extra columns in the JSON result)")
+    drv.add_argument("--track", metavar="M", help="differential drive: wheel track, m")
+    drv.add_argument("--wheel-radius", dest="wheel_radius", metavar="M", help="wheel radius, m")
+    drv.add_argument("--wheelbase", metavar="M", help="car-like tractor: wheelbase, m")
+    drv.add_argument("--steer-max", dest="steer_max", metavar="RAD", help="steering limit, rad")
 
 
 def resolve_run(args: argparse.Namespace) -> RunConfig:

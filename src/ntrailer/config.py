@@ -19,8 +19,26 @@ gains         list of 2 floats            ``(α_u, α_ω)`` of eq. (16)
 slip          str                         slip profile spec (:mod:`ntrailer.slip`)
 estimator     str                         ``none``, ``paper`` or ``model``
 open_loop     list of 2 floats            constant tractor input ``(ω_0, u_0)``; no law
-beta_max      float > 0                   joint angle beyond which a jackknife is flagged (rad)
+law           str                         ``paper`` (eq. 16) or ``normalized``
+kz            float > 0 or inf            model estimator's filter bandwidth (rad/s); default
+                                          10 with noise or delay, else inf (no filter)
+u_max, w_max  float > 0                   limits on ``|u_0|`` (m/s), ``|ω_0|`` (rad/s)
+du_max        float > 0                   limit on ``|du_0/dt|`` (m/s²)
+dw_max        float > 0                   limit on ``|dω_0/dt|`` (rad/s²)
+saturation    str                         ``scale`` (keeps the direction) or ``clip``
+beta_max      float or list of n floats   joint limit: ``|β_i| >`` it is a jackknife (rad)
+stop_on_jackknife  bool                   end the run at the first jackknife
+noise         list of 2 floats >= 0       σ of measured positions (m) and angles (rad)
+seed          int                         seed of the measurement noise
+delay         int >= 0                    measurement delay (samples)
+track         float > 0                   differential-drive tractor: wheel track (m)
+wheel_radius  float > 0                   differential-drive tractor: wheel radius (m)
+wheelbase     float > 0                   car-like tractor: wheelbase (m)
+steer_max     float in (0, π/2)           car-like tractor: steering limit (rad)
 ============  ==========================  =================================================
+
+Unset limits (``u_max`` and the others) mean no limit. The keys ``track`` and
+``wheel_radius`` go together; ``steer_max`` needs ``wheelbase``.
 
 Every check lives here or in the dataclass it builds (:class:`~ntrailer.vehicle.Vehicle`,
 :class:`~ntrailer.control.Gains`, :class:`~ntrailer.slip.SlipProfile`), and each
@@ -37,7 +55,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .control import Gains
+from .control import Gains, Limits
 from .slip import ESTIMATORS, SlipFunction, SlipProfile, parse_slip
 from .vehicle import Vehicle
 
@@ -56,11 +74,30 @@ KEYS = (
     "slip",
     "estimator",
     "open_loop",
+    "law",
+    "kz",
+    "u_max",
+    "w_max",
+    "du_max",
+    "dw_max",
+    "saturation",
     "beta_max",
+    "stop_on_jackknife",
+    "noise",
+    "seed",
+    "delay",
+    "track",
+    "wheel_radius",
+    "wheelbase",
+    "steer_max",
 )
 """The keys a configuration mapping may hold."""
 
 MAX_SAMPLES = 50_000_000
+LAWS = ("paper", "normalized")
+SATURATIONS = ("scale", "clip")
+LIMIT_KEYS = ("u_max", "w_max", "du_max", "dw_max")
+DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max")
 
 InputFunction = Callable[[float], tuple[float, float]]
 """An open-loop tractor input: time (s) -> ``(ω_0, u_0)`` (rad/s, m/s)."""
@@ -130,8 +167,32 @@ class RunConfig:
     open_loop : (ω_0, u_0), callable or None
         If given, no controller runs: the tractor input is this constant (rad/s, m/s)
         or this function of time.
-    beta_max : float
-        A joint angle with ``|β_i| > beta_max`` (rad) is reported as a jackknife.
+    law : {"paper", "normalized"}
+        The last trailer's law (:mod:`ntrailer.control`).
+    kz : float, optional
+        Bandwidth (rad/s) of the first-order filter on the ``model`` estimate; ``inf``
+        turns the filter off. Default: the paper's ``k_z = 10`` when the measurements
+        are noisy or delayed, none (``inf``) when they are exact, since the filter is
+        there to reject measurement noise and only delays an exact estimate.
+    u_max, w_max, du_max, dw_max : float or None
+        Actuator limits on the tractor input and its rate (m/s, rad/s, m/s², rad/s²).
+    saturation : {"scale", "clip"}
+        ``scale`` divides ``(ω_0, u_0)`` by one common factor (the last trailer keeps
+        its direction of motion); ``clip`` clips each component.
+    beta_max : float or tuple of float
+        Joint limits (rad), one for all joints or one per joint.
+    stop_on_jackknife : bool
+        End the run at the first sample where some ``|β_i| > beta_max_i``.
+    noise : (σ_pos, σ_ang)
+        Standard deviations of the Gaussian measurement noise (m, rad).
+    seed : int
+        Seed of the noise generator.
+    delay : int
+        The controller sees the state of ``delay`` samples ago.
+    track, wheel_radius : float or None
+        Differential-drive tractor (m): adds wheel speeds to the result.
+    wheelbase, steer_max : float or None
+        Car-like tractor (m, rad): adds the steering angle to the result.
     """
 
     vehicle: Vehicle = field(default_factory=Vehicle)
@@ -144,7 +205,22 @@ class RunConfig:
     slip: SlipProfile | SlipFunction = field(default_factory=SlipProfile)
     estimator: str = "none"
     open_loop: tuple[float, float] | InputFunction | None = None
-    beta_max: float = math.pi / 2  # rad
+    law: str = "paper"
+    kz: float | None = None  # rad/s; None: 10 (the paper's k_z) if noisy, else inf
+    u_max: float | None = None  # m/s
+    w_max: float | None = None  # rad/s
+    du_max: float | None = None  # m/s^2
+    dw_max: float | None = None  # rad/s^2
+    saturation: str = "scale"
+    beta_max: float | tuple[float, ...] = math.pi / 2  # rad
+    stop_on_jackknife: bool = False
+    noise: tuple[float, float] = (0.0, 0.0)  # m, rad
+    seed: int = 0
+    delay: int = 0  # samples
+    track: float | None = None  # m
+    wheel_radius: float | None = None  # m
+    wheelbase: float | None = None  # m
+    steer_max: float | None = None  # rad
 
     def __post_init__(self) -> None:
         put = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
@@ -162,11 +238,63 @@ class RunConfig:
                 )
             put("initial", initial)
         put("goal", _numbers("goal", self.goal, 3))
-        for key in ("duration", "dt", "beta_max"):
+        for key in ("duration", "dt"):
             value = _finite(key, getattr(self, key))
             if value <= 0.0:
                 raise ValueError(f"{key} = {value:g} must be > 0")
             put(key, value)
+        beta = _numbers("beta_max", self.beta_max)
+        if len(beta) == 1:
+            beta = beta * n
+        elif len(beta) != n:
+            raise ValueError(
+                f"beta_max has {len(beta)} values; give 1 (for every joint) or n = {n}"
+            )
+        for i, b in enumerate(beta, start=1):
+            if b <= 0.0:
+                raise ValueError(f"beta_max_{i} = {b:g} rad must be > 0")
+        put("beta_max", beta)
+        for key in (*LIMIT_KEYS, "track", "wheel_radius", "wheelbase", "steer_max"):
+            value = getattr(self, key)
+            if value is not None:
+                x = _finite(key, value)
+                if x <= 0.0:
+                    raise ValueError(f"{key} = {x:g} must be > 0")
+                put(key, x)
+        if (self.track is None) != (self.wheel_radius is None):
+            raise ValueError("track and wheel_radius go together: give both or neither")
+        if self.steer_max is not None:
+            if self.wheelbase is None:
+                raise ValueError("steer_max needs wheelbase (a car-like tractor)")
+            if not self.steer_max < math.pi / 2:
+                raise ValueError(f"steer_max = {self.steer_max:g} rad must be < pi/2")
+        for key, choices in (("law", LAWS), ("saturation", SATURATIONS)):
+            if getattr(self, key) not in choices:
+                raise ValueError(
+                    f"unknown {key} {getattr(self, key)!r}; use one of: {', '.join(choices)}"
+                )
+        noise = _numbers("noise", self.noise, 2)
+        if self.kz is None:
+            noisy = noise != (0.0, 0.0) or (isinstance(self.delay, int) and self.delay > 0)
+            put("kz", 10.0 if noisy else math.inf)
+        kz = _number("kz", self.kz)
+        if math.isnan(kz) or kz <= 0.0:
+            raise ValueError(f"kz = {kz:g} rad/s must be > 0 (inf: no filter)")
+        put("kz", kz)
+        noise = _numbers("noise", self.noise, 2)
+        for name, x in zip(("sigma_pos", "sigma_ang"), noise):
+            if x < 0.0:
+                raise ValueError(f"noise: {name} = {x:g} must be >= 0")
+        put("noise", noise)
+        put("seed", _integer("seed", self.seed))
+        delay = _integer("delay", self.delay)
+        if delay < 0:
+            raise ValueError(f"delay = {delay} samples must be >= 0")
+        put("delay", delay)
+        if not isinstance(self.stop_on_jackknife, bool):
+            raise ValueError(
+                f"stop_on_jackknife = {self.stop_on_jackknife!r} must be true or false"
+            )
         if self.dt > self.duration:
             raise ValueError(f"dt = {self.dt:g} s is longer than duration = {self.duration:g} s")
         if self.samples > MAX_SAMPLES:
@@ -200,6 +328,22 @@ class RunConfig:
         return max(1, math.ceil(self.duration / self.dt - 1e-9))
 
     @property
+    def limits(self) -> Limits:
+        """The actuator limits as a :class:`~ntrailer.control.Limits`."""
+
+        def get(v: float | None) -> float:
+            return math.inf if v is None else v
+
+        return Limits(
+            get(self.w_max), get(self.u_max), get(self.dw_max), get(self.du_max), self.saturation
+        )
+
+    @property
+    def noisy(self) -> bool:
+        """True when the controller sees a noisy or delayed state."""
+        return self.noise != (0.0, 0.0) or self.delay > 0
+
+    @property
     def closed_loop(self) -> bool:
         """True when the paper's law drives the tractor."""
         return self.open_loop is None
@@ -226,19 +370,24 @@ class RunConfig:
             n, _numbers("L", m.get("L", 0.05)), _numbers("Lh", m.get("Lh", 0.17))
         )
         kwargs: dict[str, Any] = {"vehicle": vehicle}
-        for key in ("initial", "goal", "gains", "open_loop"):
+        for key in ("initial", "goal", "gains", "open_loop", "noise", "beta_max"):
             if key in m and m[key] is not None:
                 kwargs[key] = _numbers(key, m[key])
-        for key in ("duration", "dt", "beta_max"):
-            if key in m:
+        for key in ("duration", "dt", "kz", *LIMIT_KEYS, *DRIVE_KEYS):
+            if key in m and m[key] is not None:
                 kwargs[key] = _number(key, m[key])
-        if "substeps" in m:
-            kwargs["substeps"] = _integer("substeps", m["substeps"])
-        for key in ("slip", "estimator"):
+        if "kz" in m and m["kz"] is None:
+            kwargs["kz"] = math.inf  # how to_dict writes an unfiltered estimator
+        for key in ("substeps", "seed", "delay"):
+            if key in m:
+                kwargs[key] = _integer(key, m[key])
+        for key in ("slip", "estimator", "law", "saturation"):
             if key in m:
                 if not isinstance(m[key], str):
                     raise ValueError(f"{key} = {m[key]!r} must be a string")
                 kwargs[key] = m[key]
+        if "stop_on_jackknife" in m:
+            kwargs["stop_on_jackknife"] = m["stop_on_jackknife"]
         return cls(**kwargs)
 
     def to_dict(self) -> dict[str, Any]:
@@ -273,7 +422,22 @@ class RunConfig:
             "slip": slip,
             "estimator": self.estimator,
             "open_loop": open_loop,
-            "beta_max": self.beta_max,
+            "law": self.law,
+            "kz": None if math.isinf(self.kz) else self.kz,  # JSON has no inf: null
+            "u_max": self.u_max,
+            "w_max": self.w_max,
+            "du_max": self.du_max,
+            "dw_max": self.dw_max,
+            "saturation": self.saturation,
+            "beta_max": list(self.beta_max),  # type: ignore[arg-type]
+            "stop_on_jackknife": self.stop_on_jackknife,
+            "noise": list(self.noise),
+            "seed": self.seed,
+            "delay": self.delay,
+            "track": self.track,
+            "wheel_radius": self.wheel_radius,
+            "wheelbase": self.wheelbase,
+            "steer_max": self.steer_max,
         }
 
 

@@ -21,8 +21,12 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "Gains",
+    "Limits",
+    "limit_input",
     "goal_frame",
+    "LAWS",
     "lyapunov",
+    "normalized_law",
     "paper_law",
     "sign",
     "wrap_angle",
@@ -112,6 +116,32 @@ def paper_law(x: float, y: float, theta: float, gains: Gains = Gains()) -> tuple
     return w, u
 
 
+def normalized_law(x: float, y: float, theta: float, gains: Gains = Gains()) -> tuple[float, float]:
+    r"""A faster law: eq. (16) with ``u_n`` divided by ``√(r / 1 m)``.
+
+    .. math::
+
+        u_n = \frac{u_n^{(16)}}{\sqrt{r / r_0}}, \quad r_0 = 1\,\mathrm{m}, \qquad
+        \omega_n = \omega_n^{(16)}
+
+    The paper's ``u_n`` is quadratic in the distance ``r``, so ``r`` falls like
+    ``1/(α_u t)``. Here ``u_n ∝ r^{3/2}``, so ``r`` falls like ``1/t²``. Since
+    ``u_n`` is the paper's times a positive factor, ``dV/dt`` keeps its sign: ``V``
+    still never increases (eq. 15). The law agrees with the paper's at 1 m.
+
+    Dividing by ``r`` itself (``u_n ∝ r``, exponential in position) is too fast
+    for the heading: the trailer's angular rate about the goal, ``u_n / r``, then
+    stays finite, ``ω_n`` (gain ``α_ω``) cannot keep up, and the trailer arrives
+    with a heading error of about 0.9 rad. With ``√r`` that rate, ``∝ √r``, goes
+    to zero and the heading converges (``docs/controllers.md``).
+
+    Parameters and returns as :func:`paper_law`.
+    """
+    w, u = paper_law(x, y, theta, gains)
+    r = math.hypot(x, y)
+    return (w, u / math.sqrt(r)) if r > 0.0 else (w, 0.0)
+
+
 def lyapunov(x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
     r"""The Lyapunov function of eq. (15) with the sign fixed.
 
@@ -137,3 +167,87 @@ def lyapunov(x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
     nz = r2 > 0.0
     out[nz] = np.exp(-np.abs(x[nz]) / r2[nz])
     return out
+
+
+LAWS = {"paper": paper_law, "normalized": normalized_law}
+"""The laws by name (``--law``); each maps a goal-frame pose to ``(ω_n, u_n)``."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Actuator limits on the tractor input ``(ω_0, u_0)``; ``inf`` means none.
+
+    Parameters
+    ----------
+    w_max : float
+        ``|ω_0|`` limit (rad/s).
+    u_max : float
+        ``|u_0|`` limit (m/s).
+    dw_max : float
+        ``|dω_0/dt|`` limit (rad/s²).
+    du_max : float
+        ``|du_0/dt|`` limit (m/s²).
+    mode : {"scale", "clip"}
+        ``scale``: one common factor for both components; ``clip``: each on its own.
+    """
+
+    w_max: float = math.inf  # rad/s
+    u_max: float = math.inf  # m/s
+    dw_max: float = math.inf  # rad/s^2
+    du_max: float = math.inf  # m/s^2
+    mode: str = "scale"
+
+    @property
+    def active(self) -> bool:
+        """True when some limit is finite."""
+        return any(math.isfinite(v) for v in (self.w_max, self.u_max, self.dw_max, self.du_max))
+
+
+def _fit(a: float, b: float, a_max: float, b_max: float, mode: str) -> tuple[float, float]:
+    """Bring ``(a, b)`` inside ``|a| <= a_max, |b| <= b_max``."""
+    if mode == "scale":
+        c = 1.0
+        if abs(a) > a_max:
+            c = a_max / abs(a)
+        if abs(b) * c > b_max:
+            c = b_max / abs(b)
+        return a * c, b * c
+    return max(-a_max, min(a_max, a)), max(-b_max, min(b_max, b))
+
+
+def limit_input(
+    w: float, u: float, w_prev: float, u_prev: float, limits: Limits, dt: float
+) -> tuple[float, float]:
+    r"""The tractor input actually applied, given the commanded one and the limits.
+
+    First the magnitudes: with ``mode="scale"``,
+
+    .. math::
+
+        (\omega_0, u_0) \leftarrow c\,(\omega_0, u_0), \qquad
+        c = \min\big(1, \tfrac{\omega_{max}}{|\omega_0|}, \tfrac{u_{max}}{|u_0|}\big).
+
+    Every ``J_i`` is linear in the velocities, so every unit's velocity, the last
+    trailer's included, is scaled by the same ``c > 0``: the last trailer keeps
+    its direction of motion and ``dV/dt = c · dV/dt|_{unlimited} <= 0`` (eq. 15).
+    With ``mode="clip"`` each component is clipped, which turns the direction.
+
+    Then the rates: the change from the previous applied input is brought within
+    ``(dω_max dt, du_max dt)`` the same way. The result stays within the magnitude
+    limits, being between two inputs that are. Rate limits can let ``V`` increase.
+
+    Parameters
+    ----------
+    w, u : float
+        Commanded ``(ω_0, u_0)`` (rad/s, m/s).
+    w_prev, u_prev : float
+        Input applied over the previous sample (the vehicle starts at rest: 0, 0).
+    limits : Limits
+    dt : float
+        Sample time (s).
+    """
+    w, u = _fit(w, u, limits.w_max, limits.u_max, limits.mode)
+    if math.isfinite(limits.dw_max) or math.isfinite(limits.du_max):
+        dw, du = _fit(w - w_prev, u - u_prev, limits.dw_max * dt, limits.du_max * dt, limits.mode)
+        w, u = w_prev + dw, u_prev + du
+    return w, u

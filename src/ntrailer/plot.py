@@ -310,8 +310,9 @@ def plot_run(result: Result, path: str | Path, snapshots: int = 5) -> None:
     beta = result.joint_angles
     for i in range(beta.shape[1]):
         a3.plot(t, beta[:, i], lw=1.0, label=f"beta_{i + 1}")
-    a3.axhline(cfg["beta_max"], color="crimson", lw=0.8, ls=":")
-    a3.axhline(-cfg["beta_max"], color="crimson", lw=0.8, ls=":", label="beta_max")
+    for j, b in enumerate(sorted(set(np.atleast_1d(cfg["beta_max"]).tolist()))):
+        a3.axhline(b, color="crimson", lw=0.8, ls=":")
+        a3.axhline(-b, color="crimson", lw=0.8, ls=":", label="beta_max" if j == 0 else None)
     a3.set_ylabel("joint angle (rad)")
     a3.set_xlabel("t (s)")
     if beta.shape[1]:

@@ -10,7 +10,7 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -103,7 +103,7 @@ def summarize(
     state: FloatArray,
     tractor_input: FloatArray,
     goal: tuple[float, float, float],
-    beta_max: float,
+    beta_max: float | Sequence[float],
 ) -> dict[str, Any]:
     """The ``"summary"`` of a result (see ``docs/result-schema.md``)."""
     err = goal_errors(state, goal)
@@ -116,7 +116,8 @@ def summarize(
     beta = np.abs(tracked_joint_angles(state))
     per_joint = beta.max(axis=0) if beta.shape[1] else np.zeros(0)
     jackknife = None
-    over = beta > beta_max
+    limit = np.broadcast_to(np.asarray(beta_max, dtype=float), beta.shape[1:])
+    over = beta > limit
     if over.any():
         k = int(np.flatnonzero(over.any(axis=1))[0])
         j = int(np.argmax(beta[k]))
@@ -167,6 +168,13 @@ class Result:
         ``(δ̂_ω, δ̂_u)`` used at sample ``k``.
     summary : dict
         See :func:`summarize`.
+    slip_estimate_raw : ndarray, shape (K, 2)
+        The estimator's output before its filter (``kz``); equal to
+        ``slip_estimate`` when there is no filter.
+    tractor_command : ndarray, shape (K, 2)
+        ``(ω_0, u_0)`` the law asked for, before the actuator limits.
+    measured_state : ndarray, shape (K, n+3), or None
+        What the controller saw at each sample, when noise or delay is on.
     """
 
     config: dict[str, Any]
@@ -177,10 +185,21 @@ class Result:
     slip: FloatArray
     slip_estimate: FloatArray
     summary: dict[str, Any] = field(default_factory=dict)
+    slip_estimate_raw: FloatArray | None = None
+    tractor_command: FloatArray | None = None
+    measured_state: FloatArray | None = None
 
     def __post_init__(self) -> None:
         for name in ("t", "state", "tractor_input", "trailer_command", "slip", "slip_estimate"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
+        for name, default in (
+            ("slip_estimate_raw", self.slip_estimate),
+            ("tractor_command", self.tractor_input),
+        ):
+            value = getattr(self, name)
+            object.__setattr__(self, name, default if value is None else _frozen(value))
+        if self.measured_state is not None:
+            object.__setattr__(self, "measured_state", _frozen(self.measured_state))
 
     @property
     def vehicle(self) -> Vehicle:
@@ -224,8 +243,57 @@ class Result:
         """Joint angles ``β_1..β_n`` (rad), continuous, shape (K+1, n)."""
         return tracked_joint_angles(self.state)
 
+    @property
+    def drive(self) -> dict[str, Any] | None:
+        """Drive outputs for the tractor configured in ``config`` (or None).
+
+        ``{"differential": {"columns": ["omega_left", "omega_right"], "units": "rad/s",
+        "values": (K, 2)}, "car_like": {"columns": ["steering_angle", "u_0"],
+        "units": ["rad", "m/s"], "values": (K, 2), "steer_max": ..., "over_limit": count,
+        "first_over_limit": t or None}}``, each present only if configured.
+        """
+        from .drive import car_like, differential_drive
+
+        cfg = self.config
+        out: dict[str, Any] = {}
+        if cfg.get("track") is not None and cfg.get("wheel_radius") is not None:
+            wheels = differential_drive(self.tractor_input, cfg["track"], cfg["wheel_radius"])
+            out["differential"] = {
+                "track": cfg["track"],
+                "wheel_radius": cfg["wheel_radius"],
+                "columns": ["omega_left", "omega_right"],
+                "units": ["rad/s", "rad/s"],
+                "values": wheels,
+                "max_abs_wheel_speed": float(np.abs(wheels).max()) if wheels.size else 0.0,
+            }
+        if cfg.get("wheelbase") is not None:
+            steer = car_like(self.tractor_input, cfg["wheelbase"])
+            limit = cfg.get("steer_max")
+            over = np.abs(steer[:, 0]) > limit if limit is not None else np.zeros(len(steer), bool)
+            first = np.flatnonzero(over)
+            out["car_like"] = {
+                "wheelbase": cfg["wheelbase"],
+                "steer_max": limit,
+                "columns": ["steering_angle", "u_0"],
+                "units": ["rad", "m/s"],
+                "values": steer,
+                "max_abs_steering_angle": float(np.abs(steer[:, 0]).max()) if steer.size else 0.0,
+                "over_limit": int(over.sum()),
+                "first_over_limit": float(self.t[first[0]]) if first.size else None,
+            }
+        return out or None
+
     def to_dict(self) -> dict[str, Any]:
         """The JSON-ready form (schema ``ntrailer.result/1``)."""
+        extra: dict[str, Any] = {
+            "slip_estimate_raw": self.slip_estimate_raw.tolist(),  # type: ignore[union-attr]
+            "tractor_command": self.tractor_command.tolist(),  # type: ignore[union-attr]
+        }
+        if self.measured_state is not None:
+            extra["measured_state"] = self.measured_state.tolist()
+        drive = self.drive
+        if drive is not None:
+            extra["drive"] = {k: {**v, "values": v["values"].tolist()} for k, v in drive.items()}
         return {
             "schema": SCHEMA,
             "config": self.config,
@@ -250,6 +318,7 @@ class Result:
             "slip_estimate": self.slip_estimate.tolist(),
             "lyapunov": self.lyapunov.tolist(),
             "summary": self.summary,
+            **extra,
         }
 
     def to_json(self, path: str | Path) -> None:
@@ -277,6 +346,9 @@ class Result:
             slip=data["slip"],
             slip_estimate=data["slip_estimate"],
             summary=dict(data["summary"]),
+            slip_estimate_raw=data.get("slip_estimate_raw"),
+            tractor_command=data.get("tractor_command"),
+            measured_state=data.get("measured_state"),
         )
 
     @classmethod

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .config import RunConfig
-from .control import goal_frame, paper_law
+from .control import LAWS, goal_frame, limit_input, wrap_angle
 from .result import Result, summarize
 from .slip import SlipFunction, estimate_model, estimate_paper
 from .vehicle import state_rate, tractor_velocity
@@ -123,16 +123,31 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
     elif changes:
         config = config.replace(**changes)
     veh = config.vehicle
+    n = veh.n
     coef = veh.forward_coefficients
     dt, K, sub = config.dt, config.samples, config.substeps
     h = dt / sub
     slip = config.slip
     goal = config.goal
     gains = config.gains
+    law = LAWS[config.law]
     estimator = config.estimator
     closed = config.open_loop is None
     inverse = veh.inverse_coefficients if closed else ()
-    constant_input = None if closed or callable(config.open_loop) else tuple(config.open_loop)  # type: ignore[arg-type]
+    open_loop = config.open_loop
+    constant_input = None if closed or callable(open_loop) else tuple(open_loop)  # type: ignore[arg-type]
+    limits = config.limits
+    limited = limits.active
+    gain_filter = 1.0 - math.exp(-config.kz * dt) if estimator == "model" else 1.0
+    delay = config.delay
+    noise_rows: list[list[float]] | None = None
+    if config.noise != (0.0, 0.0):
+        sp, sa = config.noise
+        sigma = np.array([sp, sp] + [sa] * (n + 1))
+        rng = np.random.default_rng(config.seed)
+        noise_rows = (rng.standard_normal((K, n + 3)) * sigma).tolist()
+    watch = config.stop_on_jackknife and n > 0
+    beta_max = config.beta_max
 
     def advance(
         q: list[float], t: float, w0: float, u0: float, slip_at: SlipFunction
@@ -159,41 +174,75 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
     assert config.initial is not None
     q = [float(v) for v in config.initial]
     states = [q]
+    measured: list[list[float]] = []
     inputs: list[tuple[float, float]] = []
+    wanted: list[tuple[float, float]] = []
     commands: list[tuple[float, float]] = []
     slips: list[tuple[float, float]] = []
+    raw_estimates: list[tuple[float, float]] = []
     estimates: list[tuple[float, float]] = []
-    q_prev: list[float] = q
-    v0_prev = vn_prev = (0.0, 0.0)
+    offsets = [b - wrap_angle(b) for b in (q[2 + i] - q[3 + i] for i in range(n))]
+    dhat = (0.0, 0.0)
+    applied = (0.0, 0.0)
+    stopped = False
     for k in range(K):
         t = k * dt
-        if k == 0 or estimator == "none":
-            dhat = (0.0, 0.0)
-        elif estimator == "paper":
-            dhat = estimate_paper(q, q_prev, vn_prev, dt)
+        # 1. measure: the state of `delay` samples ago, plus noise
+        if delay or noise_rows is not None:
+            qm = states[k - delay] if k >= delay else states[0]
+            if noise_rows is not None:
+                qm = [a + b for a, b in zip(qm, noise_rows[k])]
+            measured.append(qm)
         else:
-            t0 = t - dt
-            dhat = estimate_model(
-                q,
-                advance(q_prev, t0, *v0_prev, _NO_SLIP),
-                dt,
-                (advance(q_prev, t0, *v0_prev, _UNIT_W), advance(q_prev, t0, *v0_prev, _UNIT_U)),
+            qm = q
+        # 2. estimate the slip from the previous measurement and what was applied then
+        j = k - 1 - delay  # the sample whose input moved the plant into this measurement
+        if k == 0 or estimator == "none" or j < 0:
+            raw = (0.0, 0.0)
+        else:
+            qm_prev = measured[k - 1] if measured else states[k - 1]
+            if estimator == "paper":
+                raw = estimate_paper(qm, qm_prev, commands[j], dt)
+            else:
+                v_prev = inputs[j]
+                t0 = j * dt
+                raw = estimate_model(
+                    qm,
+                    advance(qm_prev, t0, *v_prev, _NO_SLIP),
+                    dt,
+                    (
+                        advance(qm_prev, t0, *v_prev, _UNIT_W),
+                        advance(qm_prev, t0, *v_prev, _UNIT_U),
+                    ),
+                )
+        if gain_filter == 1.0:
+            dhat = raw
+        else:
+            dhat = (
+                dhat[0] + gain_filter * (raw[0] - dhat[0]),
+                dhat[1] + gain_filter * (raw[1] - dhat[1]),
             )
+        # 3. the law, the compensation (eq. 21) and the inverse chain (eq. 9)
         if closed:
-            x, y, th = goal_frame(q[0], q[1], q[-1], goal)
-            wl, ul = paper_law(x, y, th, gains)
+            x, y, th = goal_frame(qm[0], qm[1], qm[-1], goal)
+            wl, ul = law(x, y, th, gains)
             vn = (wl - dhat[0], ul - dhat[1])
-            v0 = tractor_velocity(q, vn[0], vn[1], inverse)
+            v0 = tractor_velocity(qm, vn[0], vn[1], inverse)
         else:
             if constant_input is not None:
                 v0 = constant_input
             else:
-                w0, u0 = config.open_loop(t)  # type: ignore[misc, operator]
+                w0, u0 = open_loop(t)  # type: ignore[misc, operator]
                 v0 = (float(w0), float(u0))
-            rate = state_rate(q, v0[0], v0[1], coef)
-            vn = (rate[-1], rate[0] * math.cos(q[-1]) + rate[1] * math.sin(q[-1]))
+            rate = state_rate(qm, v0[0], v0[1], coef)
+            vn = (rate[-1], rate[0] * math.cos(qm[-1]) + rate[1] * math.sin(qm[-1]))
+        # 4. the actuator limits
+        wanted.append(v0)
+        if limited:
+            v0 = limit_input(v0[0], v0[1], applied[0], applied[1], limits, dt)
+        applied = v0
+        # 5. the plant over one sample, with the true slip
         d = slip(t + 0.5 * dt)
-        q_prev, v0_prev, vn_prev = q, v0, vn
         q = advance(q, t, v0[0], v0[1], slip)
         if not math.isfinite(math.fsum(q)):
             raise SimulationError(
@@ -204,11 +253,18 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
         inputs.append(v0)
         commands.append(vn)
         slips.append((float(d[0]), float(d[1])))
+        raw_estimates.append(raw)
         estimates.append(dhat)
+        if watch and any(abs(q[2 + i] - q[3 + i] - offsets[i]) > beta_max[i] for i in range(n)):
+            stopped = True
+            break
 
-    t_arr = np.arange(K + 1) * dt
+    steps = len(inputs)
+    t_arr = np.arange(steps + 1) * dt
     state = np.array(states)
     tractor_input = np.array(inputs)
+    summary = summarize(t_arr, state, tractor_input, goal, beta_max)
+    summary["stopped_on_jackknife"] = stopped
     return Result(
         config=config.to_dict(),
         t=t_arr,
@@ -217,5 +273,8 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
         trailer_command=np.array(commands),
         slip=np.array(slips),
         slip_estimate=np.array(estimates),
-        summary=summarize(t_arr, state, tractor_input, goal, config.beta_max),
+        slip_estimate_raw=np.array(raw_estimates),
+        tractor_command=np.array(wanted),
+        measured_state=np.array(measured) if measured else None,
+        summary=summary,
     )

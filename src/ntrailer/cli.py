@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from . import __version__
-from .config import RunConfig, load_toml
+from .config import RunConfig, list_presets, load_preset, load_toml
 from .simulate import SimulationError, simulate
 from .slip import ESTIMATORS
 
@@ -99,7 +99,10 @@ _RUN_FLAGS: dict[str, tuple[str, Any]] = {
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     """The flags that describe a run (shared by every command that simulates)."""
     g = p.add_argument_group("run (flags override --config)")
-    g.add_argument("--config", metavar="FILE", help="TOML file of run keys (see docs/)")
+    g.add_argument(
+        "--preset", metavar="NAME", help="start from a shipped preset (`ntrailer presets`)"
+    )
+    g.add_argument("--config", metavar="FILE", help="TOML file of run keys (over the preset)")
     g.add_argument("--trailers", metavar="N", help="number of trailers n >= 0 (default 3)")
     g.add_argument(
         "--L", metavar="A[,B,...]", help="L_i (m): one for all joints or n values (0.05)"
@@ -177,6 +180,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 def resolve_run(args: argparse.Namespace) -> RunConfig:
     """The validated config of a run: the TOML file, then the flags over it."""
     mapping: dict[str, Any] = {}
+    if getattr(args, "preset", None):
+        mapping.update(load_preset(args.preset))
     if args.config:
         mapping.update(load_toml(args.config))
     for dest, (key, convert) in _RUN_FLAGS.items():
@@ -245,8 +250,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_presets(args: argparse.Namespace) -> int:
+    for name, text in list_presets().items():
+        print(f"{name:10s} {text}")
+    return 0
+
+
 def _run_flags_given(args: argparse.Namespace) -> list[str]:
-    given = ["--config"] if args.config else []
+    given = [f for f, v in (("--config", args.config), ("--preset", args.preset)) if v]
     return given + ["--" + d.replace("_", "-") for d in _RUN_FLAGS if getattr(args, d) is not None]
 
 
@@ -315,6 +326,9 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--dpi", metavar="DPI", help="resolution of the 8 x 6.5 in frames (80)")
     a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     ani.set_defaults(handler=_cmd_animate)
+
+    pre = sub.add_parser("presets", help="list the shipped presets", description="List presets.")
+    pre.set_defaults(handler=_cmd_presets)
     return parser
 
 

@@ -59,7 +59,7 @@ from .control import Gains, Limits
 from .slip import ESTIMATORS, SlipFunction, SlipProfile, parse_slip
 from .vehicle import Vehicle
 
-__all__ = ["KEYS", "RunConfig", "load_toml"]
+__all__ = ["KEYS", "RunConfig", "list_presets", "load_preset", "load_toml"]
 
 KEYS = (
     "trailers",
@@ -466,4 +466,36 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise ValueError(
             f"config file {str(path)!r}: unknown key {unknown[0]!r}; known keys: {', '.join(KEYS)}"
         )
+    return data
+
+
+def _preset_files() -> dict[str, Path]:
+    from importlib import resources
+
+    folder = Path(str(resources.files("ntrailer") / "data" / "presets"))
+    return {p.stem: p for p in sorted(folder.glob("*.toml"))}
+
+
+def list_presets() -> dict[str, str]:
+    """The presets shipped with the package: name -> one-line description."""
+    out = {}
+    for name, path in _preset_files().items():
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        out[name] = str(data.get("description", ""))
+    return out
+
+
+def load_preset(name: str) -> dict[str, Any]:
+    """The run keys of a shipped preset (``ntrailer presets`` lists them).
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (the known ones are listed).
+    """
+    files = _preset_files()
+    if name not in files:
+        raise ValueError(f"unknown preset {name!r}; use one of: {', '.join(files)}")
+    data = tomllib.loads(files[name].read_text(encoding="utf-8"))
+    data.pop("description", None)
     return data

@@ -211,7 +211,10 @@ def _fit(a: float, b: float, a_max: float, b_max: float, mode: str) -> tuple[flo
             c = a_max / abs(a)
         if abs(b) * c > b_max:
             c = b_max / abs(b)
-        return a * c, b * c
+        if c == 1.0:
+            return a, b
+        # the clip only removes round-off (a * (a_max / |a|) can exceed a_max by 1 ulp)
+        return max(-a_max, min(a_max, a * c)), max(-b_max, min(b_max, b * c))
     return max(-a_max, min(a_max, a)), max(-b_max, min(b_max, b))
 
 
@@ -249,5 +252,6 @@ def limit_input(
     w, u = _fit(w, u, limits.w_max, limits.u_max, limits.mode)
     if math.isfinite(limits.dw_max) or math.isfinite(limits.du_max):
         dw, du = _fit(w - w_prev, u - u_prev, limits.dw_max * dt, limits.du_max * dt, limits.mode)
-        w, u = w_prev + dw, u_prev + du
+        w = max(-limits.w_max, min(limits.w_max, w_prev + dw))  # exact, despite round-off
+        u = max(-limits.u_max, min(limits.u_max, u_prev + du))
     return w, u

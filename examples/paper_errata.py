@@ -13,7 +13,10 @@ from ntrailer import Gains, simulate, wrap_angle
 from ntrailer.simulate import rk4_step
 
 
-def law(x, y, th, literal_sign=False, wrap=True, g=Gains()):
+PAPER_GAINS = Gains()
+
+
+def law(x, y, th, literal_sign=False, wrap=True, g=PAPER_GAINS):
     s = (1.0 if x >= 0 else 0.0) if literal_sign else (1.0 if x >= 0 else -1.0)
     u = g.alpha_u * s * ((y * y - x * x) * math.cos(th) - 2 * x * y * math.sin(th))
     e = math.atan2(2 * x * y, x * x - y * y) - th

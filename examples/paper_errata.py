@@ -12,7 +12,6 @@ import math
 from ntrailer import Gains, simulate, wrap_angle
 from ntrailer.simulate import rk4_step
 
-
 PAPER_GAINS = Gains()
 
 
@@ -43,18 +42,24 @@ if __name__ == "__main__":
     for start in [(-1.0, 1.0, 0.0), (-1.5, -0.5, 0.5)]:
         lit, _ = unicycle(start, literal_sign=True)
         fix, _ = unicycle(start)
-        print(f"   start {start}: literal ends {math.hypot(*lit[:2]):.3f} m from the goal, "
-              f"fixed {math.hypot(*fix[:2]):.4f} m")
+        print(
+            f"   start {start}: literal ends {math.hypot(*lit[:2]):.3f} m from the goal, "
+            f"fixed {math.hypot(*fix[:2]):.4f} m"
+        )
     print("2. heading error not wrapped against wrapped to (-pi, pi]")
     for start in [(1.0, 0.5, 2 * math.pi + 0.3), (0.8, -0.6, 3.0)]:
         raw, turned_raw = unicycle(start, wrap=False)
         fix, turned_fix = unicycle(start)
-        print(f"   start theta = {start[2]:.2f}: unwrapped turns {turned_raw:.2f} rad in all, "
-              f"ends at heading error {wrap_angle(raw[2]):+.3f}; wrapped turns "
-              f"{turned_fix:.2f} rad, ends at {wrap_angle(fix[2]):+.3f}")
+        print(
+            f"   start theta = {start[2]:.2f}: unwrapped turns {turned_raw:.2f} rad in all, "
+            f"ends at heading error {wrap_angle(raw[2]):+.3f}; wrapped turns "
+            f"{turned_fix:.2f} rad, ends at {wrap_angle(fix[2]):+.3f}"
+        )
     print("3. the full vehicle (n = 3) from the same starts with the fixes, 20 s:")
     for start in [(-1.0, 1.0), (-1.5, -0.5)]:
         r = simulate(initial=(*start, 0, 0, 0, 0))
         s = r.summary
-        print(f"   {start}: final error {s['final_position_error']:.4f} m, "
-              f"max |beta| {s['max_joint_angle']:.2f} rad")
+        print(
+            f"   {start}: final error {s['final_position_error']:.4f} m, "
+            f"max |beta| {s['max_joint_angle']:.2f} rad"
+        )

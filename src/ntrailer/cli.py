@@ -250,6 +250,40 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import parse_box, parse_grid, parse_params, plan_sweep, run_sweep
+
+    base = resolve_run(args)
+    n = base.vehicle.n
+    grid = parse_grid(args.grid, n) if args.grid else None
+    box = parse_box(args.box, n) if args.box else None
+    params = parse_params(args.param or [])
+    samples = _positive_int("--samples", args.samples)
+    seed = _int("--seed", args.seed) if args.seed is not None else 0
+    workers = _positive_int("--workers", args.workers)
+    chunk = _positive_int("--chunk", args.chunk) or 256
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise _UsageError(f"--out {args.out!r} exists and is not a folder")
+    sweep = plan_sweep(base, grid=grid, samples=samples, box=box, seed=seed, params=params)
+    summary = run_sweep(
+        sweep,
+        out,
+        workers=workers,
+        chunk=chunk,
+        scheduler=args.scheduler,
+        progress=not args.quiet,
+    )
+    if not args.quiet:
+        rate = summary["vehicle_steps_per_s"]
+        print(
+            f"ntrailer sweep: {summary['runs']} runs in {summary['elapsed_s']:.1f} s "
+            f"({rate / 1e6:.2f} M vehicle-steps/s); converged {summary['converged_share']:.1%}, "
+            f"clean {summary['clean_share']:.1%}; wrote {out}/runs.csv, summary.json, roa.png"
+        )
+    return 0
+
+
 def _cmd_presets(args: argparse.Namespace) -> int:
     for name, text in list_presets().items():
         print(f"{name:10s} {text}")
@@ -326,6 +360,27 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--dpi", metavar="DPI", help="resolution of the 8 x 6.5 in frames (80)")
     a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     ani.set_defaults(handler=_cmd_animate)
+
+    swp = sub.add_parser(
+        "sweep",
+        help="many starts and parameters on the batch engine",
+        description="Sweep starts (a grid or a random sample) and parameters; write runs.csv, "
+        "summary.json and roa.png. Start variables: x, y (m), theta (the last trailer's "
+        "heading), beta_1..beta_n (rad). Parameters: alpha_u, alpha_w, L, Lh, u_max, w_max, "
+        "kz, slip_scale. Values: A:B:N (N points), A|B|C, or one number.",
+    )
+    add_run_arguments(swp)
+    sw = swp.add_argument_group("sweep")
+    sw.add_argument("--out", required=True, metavar="DIR", help="folder for the outputs")
+    sw.add_argument("--grid", metavar="SPEC", help='e.g. "x=-2:2:41,y=-2:2:41,theta=0|1.5708"')
+    sw.add_argument("--samples", metavar="N", help="random starts, uniform in --box (seed --seed)")
+    sw.add_argument("--box", metavar="SPEC", help='e.g. "x=-2:2,y=-2:2,theta=-3.1416:3.1416"')
+    sw.add_argument("--param", action="append", metavar="SPEC", help='e.g. "alpha_u=5|10|20"')
+    sw.add_argument("--workers", metavar="N", help="threads of the batch engine (all cores)")
+    sw.add_argument("--chunk", metavar="N", help="runs per batch or Dask task (256)")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster")
+    sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    swp.set_defaults(handler=_cmd_sweep)
 
     pre = sub.add_parser("presets", help="list the shipped presets", description="List presets.")
     pre.set_defaults(handler=_cmd_presets)

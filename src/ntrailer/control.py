@@ -61,9 +61,15 @@ class Gains:
 
 
 def wrap_angle(a: float) -> float:
-    """Wrap an angle (rad) to ``(-π, π]``."""
-    r = math.remainder(a, TWO_PI)
-    return math.pi if r == -math.pi else r
+    """Wrap an angle (rad) to ``(-π, π]``.
+
+    ``a`` itself if it is in range, else ``π - ((π - a) mod 2π)``, written with
+    ``floor`` so that the compiled batch engine computes the same bits.
+    """
+    if -math.pi < a <= math.pi:
+        return a
+    b = math.pi - a
+    return math.pi - (b - TWO_PI * math.floor(b / TWO_PI))
 
 
 def sign(x: float) -> float:

@@ -120,7 +120,7 @@ def summarize(
     over = beta > limit
     if over.any():
         k = int(np.flatnonzero(over.any(axis=1))[0])
-        j = int(np.argmax(beta[k]))
+        j = int(np.flatnonzero(over[k])[0])  # the first joint past its limit
         jackknife = {
             "time": float(t[k]),
             "joint": j + 1,

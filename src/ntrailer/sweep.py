@@ -1,0 +1,464 @@
+"""`ntrailer sweep`: many starts and parameters, on the batch engine, locally or on Dask.
+
+Starts come from a grid (``--grid "x=-2:2:41,y=-2:2:41,theta=0"``) or a seeded random
+sample (``--samples N --box "x=-2:2,y=-2:2"``), over the start variables
+
+* ``x``, ``y``: the last trailer's position (m);
+* ``theta``: the last trailer's heading θ_n (rad);
+* ``beta_1`` ... ``beta_n``: the joint angles (rad); the headings follow as
+  ``θ_{i-1} = θ_i + β_i`` (unset joint angles keep the base start's).
+
+and, with ``--param`` (repeatable), over parameters: ``alpha_u``, ``alpha_w``, ``L`` and
+``Lh`` (every joint), ``u_max``, ``w_max``, ``kz`` and ``slip_scale`` (multiplies the
+base slip profile's amplitudes). Values: ``A:B:N`` (N points from A to B), ``A|B|C``
+(a list) or one number. Every combination of a start and a parameter set is one run.
+
+Outputs in ``DIR``: ``runs.csv`` (one row per run), ``summary.json`` (counts, shares and
+distributions) and ``roa.png`` (the region of attraction: start positions coloured by
+outcome and settling time).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import RunConfig
+from .result import atomic_write
+
+__all__ = ["Sweep", "parse_box", "parse_grid", "parse_params", "plan_sweep", "run_sweep"]
+
+PARAMS = ("alpha_u", "alpha_w", "L", "Lh", "u_max", "w_max", "kz", "slip_scale")
+
+
+def _start_names(n: int) -> tuple[str, ...]:
+    return ("x", "y", "theta", *(f"beta_{i}" for i in range(1, n + 1)))
+
+
+def _values(name: str, text: str, spec: str) -> list[float]:
+    text = text.strip()
+    try:
+        if ":" in text:
+            parts = text.split(":")
+            if len(parts) != 3:
+                raise ValueError
+            a, b, count = float(parts[0]), float(parts[1]), int(parts[2])
+            if count < 1:
+                raise ValueError
+            if not (math.isfinite(a) and math.isfinite(b)):
+                raise ValueError
+            return np.linspace(a, b, count).tolist() if count > 1 else [a]
+        values = [float(v) for v in text.split("|")]
+    except ValueError:
+        raise ValueError(
+            f"{spec!r}: {name} = {text!r}; give A:B:N (N >= 1 points), A|B|C or a number"
+        ) from None
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{spec!r}: {name} = {text!r} is not finite")
+    return values
+
+
+def _split(spec: str, what: str) -> list[tuple[str, str]]:
+    items = []
+    for part in spec.split(","):
+        if not part.strip():
+            continue
+        name, eq, value = part.partition("=")
+        if not eq or not value.strip():
+            raise ValueError(f"{what} {spec!r}: {part.strip()!r} is not NAME=VALUES")
+        items.append((name.strip(), value))
+    if not items:
+        raise ValueError(f"{what} {spec!r} is empty")
+    return items
+
+
+def parse_grid(spec: str, n: int) -> dict[str, list[float]]:
+    """Parse a grid of start variables, e.g. ``"x=-2:2:41,y=-2:2:41,theta=0"``."""
+    names = _start_names(n)
+    out: dict[str, list[float]] = {}
+    for name, value in _split(spec, "--grid"):
+        if name not in names:
+            raise ValueError(
+                f"--grid {spec!r}: unknown start variable {name!r}; use {', '.join(names)}"
+            )
+        if name in out:
+            raise ValueError(f"--grid {spec!r}: {name} is given twice")
+        out[name] = _values(name, value, spec)
+    return out
+
+
+def parse_box(spec: str, n: int) -> dict[str, tuple[float, float]]:
+    """Parse a box for random starts, e.g. ``"x=-2:2,y=-2:2,theta=-3.1416:3.1416"``."""
+    names = _start_names(n)
+    out: dict[str, tuple[float, float]] = {}
+    for name, value in _split(spec, "--box"):
+        if name not in names:
+            raise ValueError(
+                f"--box {spec!r}: unknown start variable {name!r}; use {', '.join(names)}"
+            )
+        parts = value.split(":")
+        try:
+            lo, hi = (float(parts[0]), float(parts[1])) if len(parts) == 2 else (None, None)
+        except ValueError:
+            lo = hi = None
+        if lo is None or hi is None or not (math.isfinite(lo) and math.isfinite(hi)) or hi < lo:
+            raise ValueError(f"--box {spec!r}: {name} = {value!r}; give LO:HI with LO <= HI")
+        out[name] = (lo, hi)
+    return out
+
+
+def parse_params(specs: Sequence[str]) -> dict[str, list[float]]:
+    """Parse ``--param`` specs, e.g. ``["alpha_u=5|10|20", "slip_scale=0:2:3"]``."""
+    out: dict[str, list[float]] = {}
+    for spec in specs:
+        for name, value in _split(spec, "--param"):
+            if name not in PARAMS:
+                raise ValueError(
+                    f"--param {spec!r}: unknown parameter {name!r}; use {', '.join(PARAMS)}"
+                )
+            if name in out:
+                raise ValueError(f"--param {spec!r}: {name} is given twice")
+            out[name] = _values(name, value, spec)
+    return out
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A planned sweep: the base run, the columns that vary, and one row per run."""
+
+    base: RunConfig
+    columns: tuple[str, ...]
+    rows: np.ndarray  # (runs, len(columns))
+
+    def config(self, i: int) -> RunConfig:
+        """The configuration of run ``i``."""
+        return _apply(self.base, dict(zip(self.columns, self.rows[i].tolist())))
+
+
+def _apply(base: RunConfig, values: Mapping[str, float]) -> RunConfig:
+    n = base.vehicle.n
+    assert base.initial is not None
+    x, y = base.initial[0], base.initial[1]
+    heads = list(base.initial[2:])
+    beta = [heads[i] - heads[i + 1] for i in range(n)]
+    theta = heads[-1]
+    changes: dict[str, Any] = {}
+    for key, v in values.items():
+        if key == "x":
+            x = v
+        elif key == "y":
+            y = v
+        elif key == "theta":
+            theta = v
+        elif key.startswith("beta_"):
+            beta[int(key[5:]) - 1] = v
+        elif key == "alpha_u":
+            changes["gains"] = (v, changes.get("gains", (0, base.gains.alpha_w))[1])
+        elif key == "alpha_w":
+            changes["gains"] = (changes.get("gains", (base.gains.alpha_u, 0))[0], v)
+        elif key in ("L", "Lh"):
+            from .vehicle import Vehicle
+
+            veh = changes.get("vehicle", base.vehicle)
+            L = (v,) * n if key == "L" else veh.L
+            Lh = (v,) * n if key == "Lh" else veh.Lh
+            changes["vehicle"] = Vehicle(L, Lh)
+        elif key in ("u_max", "w_max", "kz"):
+            changes[key] = v
+        elif key == "slip_scale":
+            changes["slip"] = _scaled_slip(base.slip, v)
+    heads = [0.0] * (n + 1)
+    heads[n] = theta
+    for i in range(n, 0, -1):
+        heads[i - 1] = heads[i] + beta[i - 1]
+    changes["initial"] = (x, y, *heads)
+    return base.replace(**changes)
+
+
+def _scaled_slip(profile: Any, s: float) -> Any:
+    from .slip import SlipProfile
+
+    if not isinstance(profile, SlipProfile):
+        raise ValueError("slip_scale needs a named slip profile (--slip), not a callable")
+    p = list(profile.params)
+    if profile.kind == "none":
+        raise ValueError("slip_scale needs a slip profile other than none (--slip)")
+    if profile.kind == "paper":
+        return SlipProfile("pulse", (0.05, 0.2, s, s))
+    if profile.kind == "constant":
+        return SlipProfile("constant", (p[0] * s, p[1] * s))
+    if profile.kind == "step":
+        return SlipProfile("step", (p[0], p[1] * s, p[2] * s))
+    if profile.kind == "pulse":
+        return SlipProfile("pulse", (p[0], p[1], p[2] * s, p[3] * s))
+    return SlipProfile("sine", (p[0] * s, p[1] * s, *p[2:]))
+
+
+def plan_sweep(
+    base: RunConfig,
+    grid: Mapping[str, Sequence[float]] | None = None,
+    samples: int | None = None,
+    box: Mapping[str, tuple[float, float]] | None = None,
+    seed: int = 0,
+    params: Mapping[str, Sequence[float]] | None = None,
+) -> Sweep:
+    """Every run of a sweep: starts (grid or random sample) times parameter sets.
+
+    Every run's config is validated here, before any simulation.
+    """
+    if grid and samples:
+        raise ValueError("give --grid or --samples, not both")
+    if samples is not None and samples < 1:
+        raise ValueError(f"--samples {samples} must be >= 1")
+    if box and not samples:
+        raise ValueError("--box needs --samples")
+    start_cols: list[str] = []
+    start_rows: np.ndarray
+    if grid:
+        start_cols = list(grid)
+        start_rows = np.array(list(itertools.product(*grid.values())), dtype=float)
+    elif samples:
+        if not box:
+            raise ValueError("--samples needs --box (e.g. 'x=-2:2,y=-2:2')")
+        rng = np.random.default_rng(seed)
+        start_cols = list(box)
+        lo = np.array([b[0] for b in box.values()])
+        hi = np.array([b[1] for b in box.values()])
+        start_rows = lo + (hi - lo) * rng.random((samples, len(lo)))
+    else:
+        start_rows = np.zeros((1, 0))
+    params = dict(params or {})
+    param_rows = np.array(list(itertools.product(*params.values())), dtype=float)
+    if not params:
+        param_rows = np.zeros((1, 0))
+    rows = np.array(
+        [np.concatenate([a, b]) for a in start_rows for b in param_rows], dtype=float
+    ).reshape(len(start_rows) * len(param_rows), len(start_cols) + len(params))
+    sweep = Sweep(base, tuple(start_cols + list(params)), rows)
+    if base.open_loop is not None and callable(base.open_loop):
+        raise ValueError("a sweep needs a constant open-loop input, not a callable")
+    for i in range(len(rows)):  # validate every run before any work
+        try:
+            sweep.config(i)
+        except ValueError as exc:
+            values = ", ".join(f"{c} = {v:g}" for c, v in zip(sweep.columns, rows[i]))
+            raise ValueError(f"run {i} ({values}): {exc}") from None
+    from .batch import _check
+
+    _check([sweep.config(0)])
+    return sweep
+
+
+def _run_chunk(
+    base: dict[str, Any], columns: Sequence[str], rows: list[list[float]], threads: int | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Simulate one chunk of a sweep (a Dask task, or a local step)."""
+    from .batch import simulate_batch
+
+    sweep = Sweep(RunConfig.from_mapping(base), tuple(columns), np.array(rows, dtype=float))
+    configs = [sweep.config(i) for i in range(len(rows))]
+    out = simulate_batch(configs, threads=threads)
+    return out.metrics, out.max_joint_angles
+
+
+def run_sweep(
+    sweep: Sweep,
+    out: str | Path,
+    workers: int | None = None,
+    chunk: int = 256,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run a planned sweep and write ``runs.csv``, ``summary.json`` and ``roa.png`` in ``out``.
+
+    Parameters
+    ----------
+    sweep : Sweep
+    out : path
+        Output folder (created).
+    workers : int, optional
+        Threads of the local batch engine (default: all cores).
+    chunk : int
+        Runs per batch (and per Dask task).
+    scheduler : str, optional
+        Address of a Dask distributed scheduler; the chunks run there.
+    progress : bool
+        Show a progress bar with an ETA.
+
+    Returns
+    -------
+    dict
+        The summary written to ``summary.json``.
+    """
+    from tqdm import tqdm
+
+    if chunk < 1:
+        raise ValueError(f"--chunk {chunk} must be >= 1")
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers {workers} must be >= 1")
+    base = sweep.base.to_dict()
+    if any(isinstance(v, str) and v.startswith("callable:") for v in base.values()):
+        raise ValueError("a sweep cannot use Python callables")
+    runs = len(sweep.rows)
+    starts = list(range(0, runs, chunk))
+    pieces = [sweep.rows[s : s + chunk].tolist() for s in starts]
+    metrics: list[np.ndarray | None] = [None] * len(pieces)
+    betas: list[np.ndarray | None] = [None] * len(pieces)
+    if scheduler is None:
+        from .batch import simulate_batch
+
+        simulate_batch([sweep.config(0).replace(duration=sweep.base.dt)], threads=1)  # compile
+    t0 = time.perf_counter()
+    bar = tqdm(total=runs, desc="sweep", unit="run", disable=not progress, smoothing=0.1)
+    try:
+        if scheduler is None:
+            for i, rows in enumerate(pieces):
+                metrics[i], betas[i] = _run_chunk(base, sweep.columns, rows, workers)
+                bar.update(len(rows))
+        else:
+            try:
+                from distributed import Client, as_completed
+            except ImportError:
+                raise ValueError(
+                    "--scheduler needs Dask distributed: pip install 'ntrailer[dask]'"
+                ) from None
+            try:
+                client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise ValueError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+            try:
+                futures = {
+                    client.submit(_run_chunk, base, sweep.columns, rows, 1, pure=False): i
+                    for i, rows in enumerate(pieces)
+                }
+                for fut in as_completed(futures):
+                    i = futures[fut]
+                    metrics[i], betas[i] = fut.result()
+                    bar.update(len(pieces[i]))
+            finally:
+                client.close()
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - t0
+    M = np.concatenate([m for m in metrics if m is not None])
+    Bm = np.concatenate([b for b in betas if b is not None])
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = _table(sweep, M, Bm)
+    summary = _summary(sweep, table, elapsed, scheduler)
+    atomic_write(out / "runs.csv", lambda f: f.write(_csv(table)))
+    atomic_write(out / "summary.json", lambda f: json.dump(summary, f, indent=1, allow_nan=False))
+    from .plot import roa_figure, save_figure
+
+    save_figure(roa_figure(sweep, table), out / "roa.png")
+    return summary
+
+
+def _table(sweep: Sweep, M: np.ndarray, Bm: np.ndarray) -> dict[str, np.ndarray]:
+    from .batch import METRICS
+
+    cols = {c: sweep.rows[:, j] for j, c in enumerate(sweep.columns)}
+    m = {name: M[:, j] for j, name in enumerate(METRICS)}
+    converged = ~np.isnan(m["settling_time"])
+    jack = ~np.isnan(m["jackknife_time"])
+    table: dict[str, np.ndarray] = {
+        "run": np.arange(len(M)),
+        **cols,
+        "converged": converged,
+        "clean": converged & ~jack,
+        "settling_time": m["settling_time"],
+        "final_position_error": m["final_position_error"],
+        "final_heading_error": m["final_heading_error"],
+        "max_joint_angle": Bm.max(axis=1) if Bm.shape[1] else np.zeros(len(M)),
+    }
+    for i in range(Bm.shape[1]):
+        table[f"max_beta_{i + 1}"] = Bm[:, i]
+    table.update(
+        {
+            "jackknife": jack,
+            "jackknife_time": m["jackknife_time"],
+            "jackknife_joint": m["jackknife_joint"],
+            "max_abs_u0": m["max_abs_u0"],
+            "max_abs_w0": m["max_abs_w0"],
+        }
+    )
+    return table
+
+
+def _csv(table: Mapping[str, np.ndarray]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(list(table))
+    cols = list(table.values())
+    for i in range(len(cols[0])):
+        row = []
+        for c in cols:
+            v = c[i]
+            if c.dtype == bool:
+                row.append("true" if v else "false")
+            elif isinstance(v, (np.integer, int)):
+                row.append(str(int(v)))
+            elif np.isnan(v):
+                row.append("")
+            else:
+                row.append(repr(float(v)))
+        w.writerow(row)
+    return buf.getvalue()
+
+
+def _dist(x: np.ndarray) -> dict[str, float] | None:
+    x = x[~np.isnan(x)]
+    if not x.size:
+        return None
+    q = np.quantile(x, [0.0, 0.1, 0.5, 0.9, 1.0])
+    return {
+        "min": q[0],
+        "p10": q[1],
+        "median": q[2],
+        "p90": q[3],
+        "max": q[4],
+        "mean": float(x.mean()),
+    }
+
+
+def _summary(
+    sweep: Sweep, t: Mapping[str, np.ndarray], elapsed: float, scheduler: str | None
+) -> dict[str, Any]:
+    runs = len(t["run"])
+    conv, clean, jack = t["converged"], t["clean"], t["jackknife"]
+    K = sweep.base.samples
+    return {
+        "schema": "ntrailer.sweep/1",
+        "base": sweep.base.to_dict(),
+        "varied": {
+            c: sorted(set(sweep.rows[:, j].tolist()))[:1000] for j, c in enumerate(sweep.columns)
+        },
+        "runs": runs,
+        "counts": {
+            "converged": int(conv.sum()),
+            "not_converged": int((~conv).sum()),
+            "jackknifed": int(jack.sum()),
+            "clean": int(clean.sum()),
+            "converged_but_folded": int((conv & jack).sum()),
+        },
+        "converged_share": float(conv.mean()),
+        "clean_share": float(clean.mean()),
+        "settling_time": _dist(t["settling_time"]),
+        "final_position_error": _dist(t["final_position_error"]),
+        "max_joint_angle": _dist(t["max_joint_angle"]),
+        "max_abs_u0": _dist(t["max_abs_u0"]),
+        "max_abs_w0": _dist(t["max_abs_w0"]),
+        "elapsed_s": elapsed,
+        "vehicle_steps_per_s": runs * K / elapsed if elapsed > 0 else None,
+        "scheduler": scheduler,
+    }

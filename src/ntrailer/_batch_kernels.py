@@ -78,6 +78,36 @@ def rate(
 
 
 @jit
+def rate_known(
+    q: FloatArray,
+    w0: float,
+    u0: float,
+    fc: FloatArray,
+    dw: float,
+    du: float,
+    out: FloatArray,
+    cbeta: FloatArray,
+    sbeta: FloatArray,
+) -> None:
+    """:func:`rate` at a state whose cos and sin of every β_i are already known."""
+    n = fc.shape[0]
+    out[2] = w0
+    w = w0
+    u = u0
+    for i in range(n):
+        c = cbeta[i]
+        s = sbeta[i]
+        w, u = -fc[i, 0] * c * w + fc[i, 1] * s * u, fc[i, 2] * s * w + c * u
+        out[3 + i] = w
+    w += dw
+    u += du
+    out[n + 2] = w
+    th = q[n + 2]
+    out[0] = u * math.cos(th)
+    out[1] = u * math.sin(th)
+
+
+@jit
 def advance(
     q: FloatArray,
     t: float,
@@ -90,6 +120,9 @@ def advance(
     h: float,
     work: FloatArray,
     out: FloatArray,
+    known: bool,
+    cbeta: FloatArray,
+    sbeta: FloatArray,
 ) -> None:
     m = q.shape[0]
     k1 = work[0]
@@ -112,7 +145,10 @@ def advance(
             dw, du = slip_at(kind, p, ts)
             dw2, du2 = slip_at(kind, p, ts + h2)
             dw4, du4 = slip_at(kind, p, ts + h)
-        rate(cur, w0, u0, fc, dw, du, k1)
+        if j == 0 and known:  # the sampled state: the inverse chain had its trig
+            rate_known(cur, w0, u0, fc, dw, du, k1, cbeta, sbeta)
+        else:
+            rate(cur, w0, u0, fc, dw, du, k1)
         for i in range(m):
             x[i] = cur[i] + h2 * k1[i]
         rate(x, w0, u0, fc, dw2, du2, k2)
@@ -185,6 +221,8 @@ def run_one(
     unit_w = np.array([1.0, 0.0, 0.0, 0.0])
     unit_u = np.array([0.0, 1.0, 0.0, 0.0])
     offsets = np.empty(n)
+    cbeta = np.empty(n)
+    sbeta = np.empty(n)
     for i in range(n):
         b0 = q[2 + i] - q[3 + i]
         offsets[i] = b0 - wrap(b0)
@@ -243,9 +281,9 @@ def run_one(
             raw_u = (math.cos(q[m - 1]) * r_x + math.sin(q[m - 1]) * r_y) / dt
         elif k > 0 and est == 2:
             t0 = t - dt
-            advance(qp, t0, prev_w0, prev_u0, fc, 2, zero, sub, h, work, pred)
-            advance(qp, t0, prev_w0, prev_u0, fc, 2, unit_w, sub, h, work, pw)
-            advance(qp, t0, prev_w0, prev_u0, fc, 2, unit_u, sub, h, work, pu)
+            advance(qp, t0, prev_w0, prev_u0, fc, 2, zero, sub, h, work, pred, False, cbeta, sbeta)
+            advance(qp, t0, prev_w0, prev_u0, fc, 2, unit_w, sub, h, work, pw, False, cbeta, sbeta)
+            advance(qp, t0, prev_w0, prev_u0, fc, 2, unit_u, sub, h, work, pu, False, cbeta, sbeta)
             r0 = q[m - 1] - pred[m - 1]
             r1 = q[0] - pred[0]
             r2 = q[1] - pred[1]
@@ -285,6 +323,8 @@ def run_one(
             for i in range(n):
                 b = q[j - 1] - q[j]
                 cb, sb = math.cos(b), math.sin(b)
+                cbeta[j - 3] = cb
+                sbeta[j - 3] = sb
                 w, u = -ic[i, 0] * cb * w + ic[i, 1] * sb * u, ic[i, 2] * sb * w + cb * u
                 j -= 1
             w0, u0 = w, u
@@ -307,7 +347,7 @@ def run_one(
         # the plant
         for i in range(m):
             qp[i] = q[i]
-        advance(q, t, w0, u0, fc, kind, p, sub, h, work, qn)
+        advance(q, t, w0, u0, fc, kind, p, sub, h, work, qn, not open_loop, cbeta, sbeta)
         for i in range(m):
             q[i] = qn[i]
         prev_w0, prev_u0, prev_wn, prev_un = w0, u0, wn, un

@@ -177,10 +177,8 @@ def simulate_batch(
     v_open = np.array(
         [c.open_loop if c.open_loop is not None else (0.0, 0.0) for c in configs], dtype=float
     )
-    lim = np.array(
-        [(c.limits.w_max, c.limits.u_max, c.limits.dw_max, c.limits.du_max) for c in configs],
-        dtype=float,
-    )
+    limits = [c.limits for c in configs]
+    lim = np.array([(x.w_max, x.u_max, x.dw_max, x.du_max) for x in limits], dtype=float)
     scale = np.array([c.saturation == "scale" for c in configs])
     beta_max = np.array([c.beta_max for c in configs], dtype=float).reshape(B, n)
     stop = np.array([c.stop_on_jackknife for c in configs])

@@ -14,15 +14,19 @@ Velocities are ordered ``(ω, u)``: angular first, then linear.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .vehicle import Vehicle, tractor_velocity
+
 __all__ = [
     "Gains",
     "Limits",
     "limit_input",
+    "controller_step",
     "goal_frame",
     "LAWS",
     "lyapunov",
@@ -261,3 +265,42 @@ def limit_input(
         w = max(-limits.w_max, min(limits.w_max, w_prev + dw))  # exact, despite round-off
         u = max(-limits.u_max, min(limits.u_max, u_prev + du))
     return w, u
+
+
+def controller_step(
+    q: Sequence[float],
+    vehicle: Vehicle,
+    goal: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    gains: Gains = Gains(),
+    law: str = "paper",
+    slip_estimate: tuple[float, float] = (0.0, 0.0),
+) -> tuple[float, float]:
+    """One controller step: measured state in, tractor command ``(ω_0, u_0)`` out.
+
+    The goal-frame law (eq. 16, or the normalized one), the compensation of eq. (21)
+    and the inverse chain of eq. (9), exactly as the simulator computes them; no
+    limits. For a robot's control loop in Python (about 5 µs a call here; see
+    ``docs/performance.md``).
+
+    Parameters
+    ----------
+    q : sequence of float, length n + 3
+        Measured ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...).
+    vehicle : Vehicle
+        Every ``Lh_i != 0``.
+    goal : (x_d, y_d, θ_d)
+    gains : Gains
+    law : {"paper", "normalized"}
+    slip_estimate : (δ̂_ω, δ̂_u)
+        Subtracted from the last trailer's command (eq. 21).
+
+    Returns
+    -------
+    (omega_0, u_0) : tuple of float
+        rad/s, m/s.
+    """
+    x, y, th = goal_frame(q[0], q[1], q[-1], goal)
+    w, u = LAWS[law](x, y, th, gains)
+    return tractor_velocity(
+        q, w - slip_estimate[0], u - slip_estimate[1], vehicle.inverse_coefficients
+    )

@@ -94,7 +94,8 @@ def main():
     for n in (10, 30):
         v = nt.Vehicle.uniform(n)
         qn = [1.0, 0.5] + [0.0] * (n + 1)
-        t = min(timeit.repeat(lambda: controller_step(qn, v), number=number, repeat=3)) / number
+        t = min(timeit.repeat(lambda qn=qn, v=v: controller_step(qn, v), number=number, repeat=3))
+        t /= number
         print(f"  n = {n}: {t * 1e6:.2f} us")
     t0 = time.perf_counter()
     nt.simulate()

@@ -554,6 +554,18 @@ def reproduce_figures(
 # --- Region of attraction (ntrailer sweep) ----------------------------------------
 
 
+def _marker_size(X: FloatArray, Y: FloatArray, panel_width_in: float) -> float:
+    """Marker area (pt²) that about tiles the plane (grid spacing, or area per start)."""
+    span = max(float(np.ptp(X)), float(np.ptp(Y)), 1e-9)
+    points_per_unit = 0.7 * panel_width_in * 72.0 / (1.1 * span)
+    ux, uy = np.unique(X), np.unique(Y)
+    if len(ux) * len(uy) <= 1.05 * len(X) and len(ux) > 1:
+        spacing = span / (max(len(ux), len(uy)) - 1)
+    else:
+        spacing = span / math.sqrt(max(len(X), 1))
+    return float(np.clip((0.9 * spacing * points_per_unit) ** 2, 1.0, 400.0))
+
+
 def _axis_label(name: str) -> str:
     unit = {
         "x": "m",
@@ -597,18 +609,18 @@ def roa_figure(sweep: Any, table: Mapping[str, np.ndarray], max_panels: int = 12
     shown = combos[:max_panels]
     ncol = min(len(shown), 3)
     nrow = math.ceil(len(shown) / ncol)
-    fig = new_figure(5.2 * ncol + 1.2, 4.8 * nrow + 0.6)
+    fig = new_figure(max(9.0, 5.2 * ncol + 1.2), max(7.0, 4.8 * nrow + 1.0))
     axes = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False)).ravel()
     settle = table["settling_time"]
     norm = Normalize(vmin=0.0, vmax=float(np.nanmax(settle)) if np.isfinite(settle).any() else 1.0)
     cmap = colormaps["viridis"]
     runs = len(table["run"])
-    size = max(4.0, min(60.0, 12000.0 / max(runs / max(len(combos), 1), 1)))
     mappable = None
     for ax, combo in zip(axes, shown):
         sel = np.array([k == combo for k in keys])
         X = table[ax_cols[0]][sel] if ax_cols else np.zeros(sel.sum())
         Y = table[ax_cols[1]][sel] if len(ax_cols) > 1 else np.zeros(sel.sum())
+        size = _marker_size(X, Y, fig.get_figwidth() / ncol)
         clean = table["clean"][sel]
         folded = table["converged"][sel] & ~clean
         failed = ~table["converged"][sel]
@@ -625,7 +637,7 @@ def roa_figure(sweep: Any, table: Mapping[str, np.ndarray], max_panels: int = 12
         ax.scatter(X[folded], Y[folded], color="tab:orange", s=size, marker="s", linewidths=0)
         ax.scatter(X[failed], Y[failed], color="tab:red", s=size, marker="x", linewidths=1.0)
         if ax_cols[:2] == ["x", "y"]:
-            draw_goal(ax, sweep.base.goal, 0.15 * (np.ptp(X) + np.ptp(Y) + 0.1))
+            draw_goal(ax, sweep.base.goal, 0.04 * (np.ptp(X) + np.ptp(Y) + 0.1))
             ax.set_aspect("equal", adjustable="datalim")
         if ax_cols:
             ax.set_xlabel(_axis_label(ax_cols[0]))

@@ -197,6 +197,10 @@ def run_one(
     scale: bool,
     beta_max: FloatArray,
     stop: bool,
+    safe: bool,
+    sp: FloatArray,
+    Lv: FloatArray,
+    Lhv: FloatArray,
     dt: float,
     K: int,
     sub: int,
@@ -235,9 +239,12 @@ def run_one(
     prev_w0, prev_u0 = 0.0, 0.0
     prev_wn, prev_un = 0.0, 0.0
     w_max, u_max, dw_max, du_max = lim[0], lim[1], lim[2], lim[3]
-    limited = (w_max < np.inf) or (u_max < np.inf) or (dw_max < np.inf) or (du_max < np.inf)
     rate_limited = (dw_max < np.inf) or (du_max < np.inf)
     max_w0, max_u0 = 0.0, 0.0
+    phase = -1 if safe else 1  # -1 undecided, 0 approach, 1 park
+    park_time = 0.0 if not safe else np.nan
+    s_speed, s_radius, s_look, s_stage = sp[0], sp[1], sp[2], sp[3]
+    pk_w, pk_u = min(w_max, sp[5]), min(u_max, sp[4])
     jk_t, jk_j, jk_a = np.nan, np.nan, np.nan
     last_out = -1
     stopped = 0.0
@@ -306,8 +313,47 @@ def run_one(
         else:
             dh_w = dh_w + kz_gain * (raw_w - dh_w)
             dh_u = dh_u + kz_gain * (raw_u - dh_u)
-        # the law and the inverse chain
-        if not open_loop:
+        # the strategy's phase
+        a_w, a_u = w_max, u_max
+        if safe:
+            bmax = 0.0
+            for i in range(n):
+                bb = abs(q[2 + i] - q[3 + i] - offsets[i])
+                if bb > bmax:
+                    bmax = bb
+            gx, gy, gth = ex, ey, eth
+            if phase == -1:
+                brk = (gy * gy - gx * gx) * math.cos(gth) - 2.0 * gx * gy * math.sin(gth)
+                rev = brk < -0.1 * (gx * gx + gy * gy)
+                direct = gx > 0.0 and abs(gth) < math.pi / 3 and bmax < 0.5 and rev
+                phase = 1 if direct else 0
+                if direct:
+                    park_time = t
+            elif phase == 0:
+                if gx >= s_stage and abs(gy) <= 0.8 * gx and abs(gth) <= 0.3 and bmax <= 0.15:
+                    phase = 1
+                    park_time = t
+            if phase == 1:
+                a_w, a_u = pk_w, pk_u
+        # the law and the inverse chain, or the tractor-led approach
+        known = phase == 1 and not open_loop  # the inverse chain leaves cos, sin of beta
+        if phase == 0:
+            x0, y0 = q[0], q[1]
+            for i in range(n, 0, -1):
+                x0 += Lv[i - 1] * math.cos(q[2 + i]) + Lhv[i - 1] * math.cos(q[1 + i])
+                y0 += Lv[i - 1] * math.sin(q[2 + i]) + Lhv[i - 1] * math.sin(q[1 + i])
+            tdx, tdy = x0 - xd, y0 - yd
+            tgy = -sg * tdx + cg * tdy
+            tgth = wrap(q[2] - thd)
+            ref = -math.atan2(tgy, s_look)
+            w_lim = s_speed / s_radius
+            w0 = 2.0 * s_speed / s_look * wrap(ref - tgth)
+            w0 = max(-w_lim, min(w_lim, w0))
+            u0 = s_speed
+            rate(q, w0, u0, fc, 0.0, 0.0, rate_buf)
+            wn = rate_buf[m - 1]
+            un = rate_buf[0] * math.cos(q[m - 1]) + rate_buf[1] * math.sin(q[m - 1])
+        elif not open_loop:
             ex, ey = cg * dx + sg * dy, -sg * dx + cg * dy
             th = eth
             c, s = math.cos(th), math.sin(th)
@@ -333,12 +379,12 @@ def run_one(
             rate(q, w0, u0, fc, 0.0, 0.0, rate_buf)
             wn = rate_buf[m - 1]
             un = rate_buf[0] * math.cos(q[m - 1]) + rate_buf[1] * math.sin(q[m - 1])
-        if limited:
-            w0, u0 = fit(w0, u0, w_max, u_max, scale)
+        if (a_w < np.inf) or (a_u < np.inf) or rate_limited:
+            w0, u0 = fit(w0, u0, a_w, a_u, scale)
             if rate_limited:
                 dw, du = fit(w0 - aw, u0 - au, dw_max * dt, du_max * dt, scale)
-                w0 = max(-w_max, min(w_max, aw + dw))
-                u0 = max(-u_max, min(u_max, au + du))
+                w0 = max(-a_w, min(a_w, aw + dw))
+                u0 = max(-a_u, min(a_u, au + du))
         aw, au = w0, u0
         if abs(w0) > max_w0:
             max_w0 = abs(w0)
@@ -347,7 +393,7 @@ def run_one(
         # the plant
         for i in range(m):
             qp[i] = q[i]
-        advance(q, t, w0, u0, fc, kind, p, sub, h, work, qn, not open_loop, cbeta, sbeta)
+        advance(q, t, w0, u0, fc, kind, p, sub, h, work, qn, known, cbeta, sbeta)
         for i in range(m):
             q[i] = qn[i]
         prev_w0, prev_u0, prev_wn, prev_un = w0, u0, wn, un
@@ -372,6 +418,7 @@ def run_one(
     metrics[7] = jk_a
     metrics[8] = stopped
     metrics[9] = steps
+    metrics[10] = park_time
     for i in range(m):
         final[i] = q[i]
 
@@ -394,6 +441,10 @@ def run(
     scale,
     beta_max,
     stop,
+    safe,
+    sp,
+    Lv,
+    Lhv,
     dt,
     K,
     sub,
@@ -424,6 +475,10 @@ def run(
             scale[v],
             beta_max[v],
             stop[v],
+            safe[v],
+            sp[v],
+            Lv[v],
+            Lhv[v],
             dt,
             K,
             sub,

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .config import RunConfig
+from .control import SafeStrategy
 from .slip import SlipProfile
 
 __all__ = ["BatchResult", "simulate_batch"]
@@ -49,6 +50,7 @@ METRICS = (
     "jackknife_angle",
     "stopped_on_jackknife",
     "samples",
+    "park_time",
 )
 
 
@@ -182,6 +184,12 @@ def simulate_batch(
     scale = np.array([c.saturation == "scale" for c in configs])
     beta_max = np.array([c.beta_max for c in configs], dtype=float).reshape(B, n)
     stop = np.array([c.stop_on_jackknife for c in configs])
+    safe = np.array([c.strategy == "safe" for c in configs])
+    sp = np.zeros((B, 6))
+    for i, (c, x) in enumerate(zip(configs, limits)):
+        if c.strategy == "safe":
+            st = SafeStrategy.for_vehicle(c.vehicle, x.u_max, x.w_max)
+            sp[i] = (st.speed, st.radius, st.lookahead, st.x_stage, st.park_u_max, st.park_w_max)
     states = np.zeros((B, K + 1, n + 3) if record else (1, 1, 1))
     inputs = np.zeros((B, K, 2) if record else (1, 1, 1))
     metrics = np.zeros((B, len(METRICS)))
@@ -208,6 +216,10 @@ def simulate_batch(
             scale,
             beta_max,
             stop,
+            safe,
+            sp,
+            L,
+            Lh,
             dt,
             K,
             sub,

@@ -78,6 +78,7 @@ _RUN_FLAGS: dict[str, tuple[str, Any]] = {
     "estimator": ("estimator", _text),
     "open_loop": ("open_loop", _floats),
     "law": ("law", _text),
+    "strategy": ("strategy", _text),
     "kz": ("kz", _float),
     "u_max": ("u_max", _float),
     "w_max": ("w_max", _float),
@@ -137,6 +138,12 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--law", metavar="{paper,normalized}", help="last trailer's law: eq. 16 or a faster one"
+    )
+    g.add_argument(
+        "--strategy",
+        metavar="{paper,safe}",
+        help="paper: the law alone (default); safe: drive tractor-led to a staging pose where "
+        "the law would pull the last trailer forward, then reverse in without folding",
     )
     lim = p.add_argument_group("actuator and joint limits")
     lim.add_argument("--u-max", dest="u_max", metavar="U", help="|u_0| limit, m/s (none)")

@@ -20,6 +20,7 @@ slip          str                         slip profile spec (:mod:`ntrailer.slip
 estimator     str                         ``none``, ``paper`` or ``model``
 open_loop     list of 2 floats            constant tractor input ``(ω_0, u_0)``; no law
 law           str                         ``paper`` (eq. 16) or ``normalized``
+strategy      str                         ``paper`` (the law alone) or ``safe``
 kz            float > 0 or inf            model estimator's filter bandwidth (rad/s); default
                                           10 with noise or delay, else inf (no filter)
 u_max, w_max  float > 0                   limits on ``|u_0|`` (m/s), ``|ω_0|`` (rad/s)
@@ -75,6 +76,7 @@ KEYS = (
     "estimator",
     "open_loop",
     "law",
+    "strategy",
     "kz",
     "u_max",
     "w_max",
@@ -95,6 +97,7 @@ KEYS = (
 
 MAX_SAMPLES = 50_000_000
 LAWS = ("paper", "normalized")
+STRATEGIES = ("paper", "safe")
 SATURATIONS = ("scale", "clip")
 LIMIT_KEYS = ("u_max", "w_max", "du_max", "dw_max")
 DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max")
@@ -169,6 +172,10 @@ class RunConfig:
         or this function of time.
     law : {"paper", "normalized"}
         The last trailer's law (:mod:`ntrailer.control`).
+    strategy : {"paper", "safe"}
+        ``paper``: the law alone. ``safe``: where the law would pull the last trailer
+        forward, first drive tractor-led to a staging pose on the goal's +x side, then
+        reverse in with the law under a speed bound (:class:`~ntrailer.control.SafeStrategy`).
     kz : float, optional
         Bandwidth (rad/s) of the first-order filter on the ``model`` estimate; ``inf``
         turns the filter off. Default: the paper's ``k_z = 10`` when the measurements
@@ -206,6 +213,7 @@ class RunConfig:
     estimator: str = "none"
     open_loop: tuple[float, float] | InputFunction | None = None
     law: str = "paper"
+    strategy: str = "paper"
     kz: float | None = None  # rad/s; None: 10 (the paper's k_z) if noisy, else inf
     u_max: float | None = None  # m/s
     w_max: float | None = None  # rad/s
@@ -268,7 +276,7 @@ class RunConfig:
                 raise ValueError("steer_max needs wheelbase (a car-like tractor)")
             if not self.steer_max < math.pi / 2:
                 raise ValueError(f"steer_max = {self.steer_max:g} rad must be < pi/2")
-        for key, choices in (("law", LAWS), ("saturation", SATURATIONS)):
+        for key, choices in (("law", LAWS), ("saturation", SATURATIONS), ("strategy", STRATEGIES)):
             if getattr(self, key) not in choices:
                 raise ValueError(
                     f"unknown {key} {getattr(self, key)!r}; use one of: {', '.join(choices)}"
@@ -321,6 +329,8 @@ class RunConfig:
             put("open_loop", _numbers("open_loop", self.open_loop, 2))
         if self.open_loop is None:
             self.vehicle.require_invertible()
+        elif self.strategy != "paper":
+            raise ValueError(f"strategy {self.strategy!r} needs closed loop (no open_loop)")
 
     @property
     def samples(self) -> int:
@@ -381,7 +391,7 @@ class RunConfig:
         for key in ("substeps", "seed", "delay"):
             if key in m:
                 kwargs[key] = _integer(key, m[key])
-        for key in ("slip", "estimator", "law", "saturation"):
+        for key in ("slip", "estimator", "law", "saturation", "strategy"):
             if key in m:
                 if not isinstance(m[key], str):
                     raise ValueError(f"{key} = {m[key]!r} must be a string")
@@ -423,6 +433,7 @@ class RunConfig:
             "estimator": self.estimator,
             "open_loop": open_loop,
             "law": self.law,
+            "strategy": self.strategy,
             "kz": None if math.isinf(self.kz) else self.kz,  # JSON has no inf: null
             "u_max": self.u_max,
             "w_max": self.w_max,

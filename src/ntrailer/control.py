@@ -304,3 +304,145 @@ def controller_step(
     return tractor_velocity(
         q, w - slip_estimate[0], u - slip_estimate[1], vehicle.inverse_coefficients
     )
+
+
+# --- The safe strategy: drive tractor-led to a staging pose, then reverse in ---------
+
+
+@dataclass(frozen=True)
+class SafeStrategy:
+    """Parameters of ``--strategy safe``, derived from the geometry and the limits.
+
+    Where the paper's law would pull the last trailer forward (its internal dynamics
+    are then unstable and the joints fold), the tractor first drives forward,
+    leading the train along the goal's x axis with bounded curvature, until the
+    last trailer is straight on the goal's +x side (the *staging* pose); then the
+    paper's law reverses it in, under a speed bound.
+
+    Attributes
+    ----------
+    speed : float
+        Forward speed of the tractor in the approach (m/s).
+    radius : float
+        Smallest turning radius of the tractor in the approach (m).
+    lookahead : float
+        Distance (m) over which the tractor steers back onto the goal's axis.
+    x_stage : float
+        The approach ends once the last trailer is at least this far (m) on the
+        goal's +x side, nearly straight and aligned.
+    park_u_max, park_w_max : float
+        Speed bounds of the reversing phase (m/s, rad/s), applied by scaling.
+    """
+
+    speed: float = 1.0  # m/s
+    radius: float = 0.5  # m
+    lookahead: float = 1.0  # m
+    x_stage: float = 0.6  # m
+    park_u_max: float = 2.0  # m/s
+    park_w_max: float = 4.0  # rad/s
+
+    # a start is parked directly (no approach) when the last trailer is ...
+    DIRECT_X = 0.0  # ... on the goal's +x side (goal frame, m),
+    DIRECT_HEADING = math.pi / 3  # ... heading within this of the goal's (rad),
+    DIRECT_BETA = 0.5  # ... no joint is bent more than this (rad),
+    DIRECT_REVERSE = 0.1  # ... and the law reverses it: u_n < -this alpha_u r^2.
+    # the approach hands over when the last trailer is past x_stage and ...
+    STAGE_HEADING = 0.3  # ... aligned within this (rad),
+    STAGE_BETA = 0.15  # ... every joint is within this of straight (rad),
+    STAGE_LATERAL = 0.8  # ... and |y| <= this times x.
+
+    @classmethod
+    def for_vehicle(
+        cls, vehicle: Vehicle, u_max: float = math.inf, w_max: float = math.inf
+    ) -> SafeStrategy:
+        """Scale the strategy to a vehicle and fit it within the actuator limits.
+
+        The turning radius is at least twice the longest unit (``L_i + |Lh_i|``),
+        which keeps the steady joint angles of a turn small; the staging distance is
+        at least the train's length; the speeds respect ``u_max`` and ``w_max``.
+        """
+        if vehicle.n:
+            longest = max(L + abs(lh) for L, lh in zip(vehicle.L, vehicle.Lh))
+            length = sum(L + abs(lh) for L, lh in zip(vehicle.L, vehicle.Lh))
+        else:
+            longest = length = 0.2
+        radius = max(0.5, 2.0 * longest)
+        speed = min(1.0, u_max, w_max * radius)
+        return cls(
+            speed=speed,
+            radius=radius,
+            lookahead=max(1.0, 2.0 * radius),
+            x_stage=max(0.6, length),
+            park_u_max=min(2.0, u_max),
+            park_w_max=min(4.0, w_max),
+        )
+
+    def direct(self, x: float, y: float, theta: float, beta_abs_max: float) -> bool:
+        """Whether a start (last trailer in the goal frame) is parked without approach.
+
+        It must be on the goal's +x side, roughly aligned, not folded, and the paper's
+        law must start by reversing it clearly (``u_n < -0.1 α_u r²``, eq. 16; at heading
+        0 that is ``|y| < 0.9 x``): where the law pulls it
+        forward, the joints fold (measured: |β| up to 3.4 rad from (0.5, 1.5, 0) under
+        a 1 m/s bound; unbounded, the 1 kHz sampling hides it).
+        """
+        bracket = (y * y - x * x) * math.cos(theta) - 2.0 * x * y * math.sin(theta)
+        reverses = bracket < -self.DIRECT_REVERSE * (x * x + y * y)
+        return (
+            x > self.DIRECT_X
+            and abs(theta) < self.DIRECT_HEADING
+            and beta_abs_max < self.DIRECT_BETA
+            and reverses
+        )
+
+    def staged(self, x: float, y: float, theta: float, beta_abs_max: float) -> bool:
+        """Whether the approach has reached the staging pose."""
+        return (
+            x >= self.x_stage
+            and abs(y) <= self.STAGE_LATERAL * x
+            and abs(theta) <= self.STAGE_HEADING
+            and beta_abs_max <= self.STAGE_BETA
+        )
+
+
+def tractor_pose(q: Sequence[float], vehicle: Vehicle) -> tuple[float, float, float]:
+    """The tractor's axle midpoint and heading ``(x_0, y_0, θ_0)`` from the state."""
+    x, y = q[0], q[1]
+    n = vehicle.n
+    for i in range(n, 0, -1):
+        th_i, th_prev = q[2 + i], q[1 + i]
+        x += vehicle.L[i - 1] * math.cos(th_i) + vehicle.Lh[i - 1] * math.cos(th_prev)
+        y += vehicle.L[i - 1] * math.sin(th_i) + vehicle.Lh[i - 1] * math.sin(th_prev)
+    return x, y, q[2]
+
+
+def approach_input(
+    q: Sequence[float],
+    vehicle: Vehicle,
+    goal: tuple[float, float, float],
+    strategy: SafeStrategy,
+) -> tuple[float, float]:
+    r"""The tractor-led approach: drive forward onto the goal's x axis, heading +x.
+
+    .. math::
+
+        \theta_{ref} = -\operatorname{atan2}(y_0, \ell), \qquad
+        \omega_0 = \operatorname{clip}\!\Big(\frac{2v}{\ell}\,
+                   \mathrm{wrap}(\theta_{ref} - \theta_0), \pm\frac{v}{R}\Big), \qquad
+        u_0 = v
+
+    with the tractor's pose ``(x_0, y_0, θ_0)`` in the goal frame, look-ahead ``ℓ``,
+    speed ``v`` and smallest radius ``R`` of ``strategy``. In forward motion the
+    trailers follow the tractor stably; the bounded curvature keeps the joints bent
+    no more than a steady turn of radius ``R`` needs.
+
+    Returns
+    -------
+    (omega_0, u_0) : tuple of float
+    """
+    x0, y0, th0 = tractor_pose(q, vehicle)
+    gx, gy, gth = goal_frame(x0, y0, th0, goal)
+    ref = -math.atan2(gy, strategy.lookahead)
+    w_lim = strategy.speed / strategy.radius
+    w = 2.0 * strategy.speed / strategy.lookahead * wrap_angle(ref - gth)
+    return max(-w_lim, min(w_lim, w)), strategy.speed

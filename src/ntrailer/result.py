@@ -175,6 +175,10 @@ class Result:
         ``(ω_0, u_0)`` the law asked for, before the actuator limits.
     measured_state : ndarray, shape (K, n+3), or None
         What the controller saw at each sample, when noise or delay is on.
+    phases : tuple of dict
+        ``{"t": s, "name": str}`` at every phase switch, in order: ``approach``
+        (tractor-led, forward) and ``park`` (the law); a run of ``strategy =
+        "paper"`` is one ``park`` phase from ``t = 0``.
     """
 
     config: dict[str, Any]
@@ -188,6 +192,7 @@ class Result:
     slip_estimate_raw: FloatArray | None = None
     tractor_command: FloatArray | None = None
     measured_state: FloatArray | None = None
+    phases: tuple[dict[str, Any], ...] = ({"t": 0.0, "name": "park"},)
 
     def __post_init__(self) -> None:
         for name in ("t", "state", "tractor_input", "trailer_command", "slip", "slip_estimate"):
@@ -317,6 +322,7 @@ class Result:
             "slip": self.slip.tolist(),
             "slip_estimate": self.slip_estimate.tolist(),
             "lyapunov": self.lyapunov.tolist(),
+            "phases": list(self.phases),
             "summary": self.summary,
             **extra,
         }
@@ -349,6 +355,7 @@ class Result:
             slip_estimate_raw=data.get("slip_estimate_raw"),
             tractor_command=data.get("tractor_command"),
             measured_state=data.get("measured_state"),
+            phases=tuple(data.get("phases", [{"t": 0.0, "name": "park"}])),
         )
 
     @classmethod

@@ -28,7 +28,15 @@ from typing import Any
 import numpy as np
 
 from .config import RunConfig
-from .control import LAWS, goal_frame, limit_input, wrap_angle
+from .control import (
+    LAWS,
+    Limits,
+    SafeStrategy,
+    approach_input,
+    goal_frame,
+    limit_input,
+    wrap_angle,
+)
 from .result import Result, summarize
 from .slip import SlipFunction, estimate_model, estimate_paper
 from .vehicle import state_rate, tractor_velocity
@@ -137,7 +145,6 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
     open_loop = config.open_loop
     constant_input = None if closed or callable(open_loop) else tuple(open_loop)  # type: ignore[arg-type]
     limits = config.limits
-    limited = limits.active
     gain_filter = 1.0 - math.exp(-config.kz * dt) if estimator == "model" else 1.0
     delay = config.delay
     noise_rows: list[list[float]] | None = None
@@ -147,6 +154,22 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
         rng = np.random.default_rng(config.seed)
         noise_rows = (rng.standard_normal((K, n + 3)) * sigma).tolist()
     watch = config.stop_on_jackknife and n > 0
+    safe = (
+        SafeStrategy.for_vehicle(veh, limits.u_max, limits.w_max)
+        if config.strategy == "safe"
+        else None
+    )
+    park_limits = limits
+    if safe is not None:
+        park_limits = Limits(
+            min(limits.w_max, safe.park_w_max),
+            min(limits.u_max, safe.park_u_max),
+            limits.dw_max,
+            limits.du_max,
+            limits.mode,
+        )
+    phases: list[tuple[float, str]] = [] if safe is not None else [(0.0, "park")]
+    phase = "" if safe is not None else "park"
     beta_max = config.beta_max
 
     def advance(
@@ -222,8 +245,25 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
                 dhat[0] + gain_filter * (raw[0] - dhat[0]),
                 dhat[1] + gain_filter * (raw[1] - dhat[1]),
             )
-        # 3. the law, the compensation (eq. 21) and the inverse chain (eq. 9)
-        if closed:
+        # 3. the strategy's phase, then the law, the compensation (eq. 21) and the
+        #    inverse chain (eq. 9), or the tractor-led approach
+        active = limits
+        if safe is not None:
+            gx, gy, gth = goal_frame(qm[0], qm[1], qm[-1], goal)
+            bmax = max((abs(qm[2 + i] - qm[3 + i] - offsets[i]) for i in range(n)), default=0.0)
+            if not phase:
+                phase = "park" if safe.direct(gx, gy, gth, bmax) else "approach"
+                phases.append((t, phase))
+            elif phase == "approach" and safe.staged(gx, gy, gth, bmax):
+                phase = "park"
+                phases.append((t, phase))
+            if phase == "park":
+                active = park_limits
+        if phase == "approach":
+            v0 = approach_input(qm, veh, goal, safe)  # type: ignore[arg-type]
+            rate = state_rate(qm, v0[0], v0[1], coef)
+            vn = (rate[-1], rate[0] * math.cos(qm[-1]) + rate[1] * math.sin(qm[-1]))
+        elif closed:
             x, y, th = goal_frame(qm[0], qm[1], qm[-1], goal)
             wl, ul = law(x, y, th, gains)
             vn = (wl - dhat[0], ul - dhat[1])
@@ -238,8 +278,8 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
             vn = (rate[-1], rate[0] * math.cos(qm[-1]) + rate[1] * math.sin(qm[-1]))
         # 4. the actuator limits
         wanted.append(v0)
-        if limited:
-            v0 = limit_input(v0[0], v0[1], applied[0], applied[1], limits, dt)
+        if active.active:
+            v0 = limit_input(v0[0], v0[1], applied[0], applied[1], active, dt)
         applied = v0
         # 5. the plant over one sample, with the true slip
         d = slip(t + 0.5 * dt)
@@ -276,5 +316,6 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
         slip_estimate_raw=np.array(raw_estimates),
         tractor_command=np.array(wanted),
         measured_state=np.array(measured) if measured else None,
+        phases=tuple({"t": float(tp), "name": name} for tp, name in phases),
         summary=summary,
     )

@@ -390,6 +390,7 @@ def _table(sweep: Sweep, M: np.ndarray, Bm: np.ndarray) -> dict[str, np.ndarray]
             "jackknife_joint": m["jackknife_joint"],
             "max_abs_u0": m["max_abs_u0"],
             "max_abs_w0": m["max_abs_w0"],
+            "park_time": m["park_time"],
         }
     )
     return table

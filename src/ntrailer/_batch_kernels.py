@@ -244,6 +244,8 @@ def run_one(
     phase = -1 if safe else 1  # -1 undecided, 0 approach, 1 park
     park_time = 0.0 if not safe else np.nan
     s_speed, s_radius, s_look, s_stage = sp[0], sp[1], sp[2], sp[3]
+    s_train, s_acc, s_steer, s_curv = sp[6], sp[7], sp[8], sp[9]
+    s_head, s_lat, s_loose = sp[10], sp[11], sp[12] > 0.5
     pk_w, pk_u = min(w_max, sp[5]), min(u_max, sp[4])
     jk_t, jk_j, jk_a = np.nan, np.nan, np.nan
     last_out = -1
@@ -325,12 +327,19 @@ def run_one(
             if phase == -1:
                 brk = (gy * gy - gx * gx) * math.cos(gth) - 2.0 * gx * gy * math.sin(gth)
                 rev = brk < -0.1 * (gx * gx + gy * gy)
-                direct = gx > 0.0 and abs(gth) < math.pi / 3 and bmax < 0.5 and rev
+                wide = 2.0 * abs(gy) * s_train <= gx * gx + gy * gy
+                if s_loose:
+                    direct = gx > 0.0 and abs(gth) < math.pi / 3 and bmax < 0.5 and rev and wide
+                else:
+                    along = abs(wrap(gth - 2.0 * math.atan2(gy, gx))) <= s_head
+                    direct = gx > 0.0 and abs(gy) <= s_lat * gx and along and bmax <= 0.15 and wide
                 phase = 1 if direct else 0
                 if direct:
                     park_time = t
             elif phase == 0:
-                if gx >= s_stage and abs(gy) <= 0.8 * gx and abs(gth) <= 0.3 and bmax <= 0.15:
+                wide = 2.0 * abs(gy) * s_train <= gx * gx + gy * gy
+                along = abs(wrap(gth - 2.0 * math.atan2(gy, gx))) <= s_head
+                if gx >= s_stage and abs(gy) <= s_lat * gx and along and bmax <= 0.15 and wide:
                     phase = 1
                     park_time = t
             if phase == 1:
@@ -345,11 +354,15 @@ def run_one(
             tdx, tdy = x0 - xd, y0 - yd
             tgy = -sg * tdx + cg * tdy
             tgth = wrap(q[2] - thd)
+            lu = s_acc * dt
+            u0 = au + max(-lu, min(lu, s_speed - au))
             ref = -math.atan2(tgy, s_look)
-            w_lim = s_speed / s_radius
+            w_lim = u0 / s_radius
             w0 = 2.0 * s_speed / s_look * wrap(ref - tgth)
             w0 = max(-w_lim, min(w_lim, w0))
-            u0 = s_speed
+            lw = s_steer * dt
+            w0 = aw + max(-lw, min(lw, w0 - aw))
+            w0 = max(-w_lim, min(w_lim, w0))
             rate(q, w0, u0, fc, 0.0, 0.0, rate_buf)
             wn = rate_buf[m - 1]
             un = rate_buf[0] * math.cos(q[m - 1]) + rate_buf[1] * math.sin(q[m - 1])
@@ -363,6 +376,9 @@ def run_one(
             if law == 1:
                 r = math.hypot(ex, ey)
                 ul = ul / math.sqrt(r) if r > 0.0 else 0.0
+            if safe:
+                k_lim = s_curv * abs(ul)
+                wl = max(-k_lim, min(k_lim, wl))
             wn, un = wl - dh_w, ul - dh_u
             w, u = wn, un
             j = m - 1

@@ -185,11 +185,25 @@ def simulate_batch(
     beta_max = np.array([c.beta_max for c in configs], dtype=float).reshape(B, n)
     stop = np.array([c.stop_on_jackknife for c in configs])
     safe = np.array([c.strategy == "safe" for c in configs])
-    sp = np.zeros((B, 6))
+    sp = np.zeros((B, 13))
     for i, (c, x) in enumerate(zip(configs, limits)):
         if c.strategy == "safe":
             st = SafeStrategy.for_vehicle(c.vehicle, x.u_max, x.w_max)
-            sp[i] = (st.speed, st.radius, st.lookahead, st.x_stage, st.park_u_max, st.park_w_max)
+            sp[i] = (
+                st.speed,
+                st.radius,
+                st.lookahead,
+                st.x_stage,
+                st.park_u_max,
+                st.park_w_max,
+                st.train_radius,
+                st.accel,
+                st.steer_rate,
+                st.curvature,
+                st.stage_heading,
+                st.stage_lateral,
+                1.0 if st.loose_direct else 0.0,
+            )
     states = np.zeros((B, K + 1, n + 3) if record else (1, 1, 1))
     inputs = np.zeros((B, K, 2) if record else (1, 1, 1))
     metrics = np.zeros((B, len(METRICS)))

@@ -322,7 +322,7 @@ class SafeStrategy:
     Attributes
     ----------
     speed : float
-        Forward speed of the tractor in the approach (m/s).
+        Top forward speed of the tractor in the approach (m/s).
     radius : float
         Smallest turning radius of the tractor in the approach (m).
     lookahead : float
@@ -332,6 +332,21 @@ class SafeStrategy:
         goal's +x side, nearly straight and aligned.
     park_u_max, park_w_max : float
         Speed bounds of the reversing phase (m/s, rad/s), applied by scaling.
+    train_radius : float
+        Smallest radius (m) of the law's circle that the train may be asked to follow.
+    accel, steer_rate : float
+        Rate limits of the approach's ``u_0`` (m/s²) and ``ω_0`` (rad/s²).
+    stage_heading, stage_lateral : float
+        Staging: the last trailer within ``stage_heading`` (rad) of the law's circle
+        and ``|y| <= stage_lateral x``.
+    loose_direct : bool
+        Park a start directly on the looser test of :meth:`direct` (trains whose
+        ``L_i / Lh_i <= 0.5``, like the paper's); otherwise only if already staged.
+    curvature : float
+        In the reversing phase, ``|ω_n| <= curvature |u_n|`` (1/m); ``u_n`` is
+        untouched, so ``V`` still never increases. Off (``inf``) by default: clipped at
+        ``0.5 / L_n`` it stops the heading from settling (measured: 50 % of the paper's
+        n = 3 starts no longer settle in 30 s), since ``u_n -> 0`` at the goal.
     """
 
     speed: float = 1.0  # m/s
@@ -340,16 +355,24 @@ class SafeStrategy:
     x_stage: float = 0.6  # m
     park_u_max: float = 2.0  # m/s
     park_w_max: float = 4.0  # rad/s
+    train_radius: float = 0.44  # m
+    accel: float = 1.0  # m/s^2
+    steer_rate: float = 4.0  # rad/s^2
+    curvature: float = math.inf  # 1/m
+    stage_heading: float = 0.3  # rad
+    stage_lateral: float = 0.8
+    loose_direct: bool = True
 
     # a start is parked directly (no approach) when the last trailer is ...
     DIRECT_X = 0.0  # ... on the goal's +x side (goal frame, m),
     DIRECT_HEADING = math.pi / 3  # ... heading within this of the goal's (rad),
     DIRECT_BETA = 0.5  # ... no joint is bent more than this (rad),
     DIRECT_REVERSE = 0.1  # ... and the law reverses it: u_n < -this alpha_u r^2.
-    # the approach hands over when the last trailer is past x_stage and ...
-    STAGE_HEADING = 0.3  # ... aligned within this (rad),
-    STAGE_BETA = 0.15  # ... every joint is within this of straight (rad),
-    STAGE_LATERAL = 0.8  # ... and |y| <= this times x.
+    # the approach hands over when the last trailer is past x_stage, aligned within
+    # stage_heading with the law's circle, |y| <= stage_lateral x, and ...
+    STAGE_BETA = 0.15  # ... every joint is within this of straight (rad).
+    # in both cases the law's circle (tangent to the goal's axis at the goal, through
+    # the last trailer) must have a radius of at least train_radius.
 
     @classmethod
     def for_vehicle(
@@ -357,10 +380,22 @@ class SafeStrategy:
     ) -> SafeStrategy:
         """Scale the strategy to a vehicle and fit it within the actuator limits.
 
-        The turning radius is at least twice the longest unit (``L_i + |Lh_i|``),
-        which keeps the steady joint angles of a turn small; the staging distance is
-        at least the train's length; the speeds respect ``u_max`` and ``w_max``.
+        With ``ℓ`` the longest unit (``L_i + |Lh_i|``) and ``Λ`` the train's length:
+        the approach turns with a radius of at least ``2ℓ`` (0.5 m at least), which
+        keeps the joints of a steady turn small, at up to 1 m/s; it ramps its speed
+        at 1 m/s² and its turn rate at ``min(4, 340 / Π(1 + Lh_i/L_i))`` rad/s², since
+        a forward-moving train amplifies a change of ``ω_0`` by about ``1 + Lh_i/L_i``
+        at every joint before the joints catch up; it stages at least
+        ``Λ`` (0.6 m at least) out. The law's circle must have a radius of at least
+        ``2ℓ``. Every speed respects ``u_max`` and ``w_max``.
         """
+        for i, lh in enumerate(vehicle.Lh, start=1):
+            if lh <= 0.0:
+                raise ValueError(
+                    f"strategy 'safe' needs every Lh_i > 0, but Lh_{i} = {lh:g}: with a hitch "
+                    "on or in front of an axle, reversing is unstable in that joint "
+                    "(docs/strategy.md)"
+                )
         if vehicle.n:
             longest = max(L + abs(lh) for L, lh in zip(vehicle.L, vehicle.Lh))
             length = sum(L + abs(lh) for L, lh in zip(vehicle.L, vehicle.Lh))
@@ -368,24 +403,58 @@ class SafeStrategy:
             longest = length = 0.2
         radius = max(0.5, 2.0 * longest)
         speed = min(1.0, u_max, w_max * radius)
+        # a forward-moving train amplifies a change of omega_0 by about 1 + Lh_i/L_i at
+        # every joint before the joints catch up: steer the more slowly, the larger the
+        # product (measured: 4 rad/s^2 is clean for the paper's n = 3, gain 85, but folds
+        # n = 5, gain 1650, which needs 0.25 rad/s^2)
+        gain = math.prod(1.0 + lh / L for L, lh in zip(vehicle.L, vehicle.Lh))
+        steer_rate = min(4.0, 340.0 / gain) if vehicle.n else 4.0
+        # reversing at low speed, a heading correction of the last trailer bends its
+        # joint by about 1 + L_n/Lh_n times as much: trains with long drawbars must be
+        # aligned more closely before the law takes over (measured, n = 1, L = 0.3,
+        # Lh = 0.2: clean from 48 % of starts with the loose staging, 95 % tight)
+        ratio = max((L / lh for L, lh in zip(vehicle.L, vehicle.Lh)), default=0.0)
+        tight = ratio > 0.5
         return cls(
             speed=speed,
             radius=radius,
-            lookahead=max(1.0, 2.0 * radius),
+            # steering can only change by steer_rate: look far enough ahead that the
+            # line following does not overshoot into a limit cycle
+            lookahead=max(1.0, 2.0 * radius, 0.5 * speed * speed / radius / steer_rate),
             x_stage=max(0.6, length),
             park_u_max=min(2.0, u_max),
             park_w_max=min(4.0, w_max),
+            train_radius=2.0 * longest,
+            accel=1.0,
+            steer_rate=steer_rate,
+            curvature=math.inf,
+            stage_heading=0.1 if tight else 0.3,
+            stage_lateral=0.3 if tight else 0.8,
+            loose_direct=not tight,
         )
+
+    def _wide_circle(self, x: float, y: float) -> bool:
+        return 2.0 * abs(y) * self.train_radius <= x * x + y * y
 
     def direct(self, x: float, y: float, theta: float, beta_abs_max: float) -> bool:
         """Whether a start (last trailer in the goal frame) is parked without approach.
 
-        It must be on the goal's +x side, roughly aligned, not folded, and the paper's
-        law must start by reversing it clearly (``u_n < -0.1 α_u r²``, eq. 16; at heading
-        0 that is ``|y| < 0.9 x``): where the law pulls it
-        forward, the joints fold (measured: |β| up to 3.4 rad from (0.5, 1.5, 0) under
-        a 1 m/s bound; unbounded, the 1 kHz sampling hides it).
+        It must be on the goal's +x side, roughly aligned, not folded, on a law's
+        circle wide enough for the train, and the paper's law must start by reversing
+        it clearly (``u_n < -0.1 α_u r²``, eq. 16; at heading 0 that is
+        ``|y| < 0.9 x``): where the law pulls it forward, the joints fold (measured:
+        |β| up to 3.4 rad from (0.5, 1.5, 0) under a 1 m/s bound; unbounded, the
+        1 kHz sampling hides it). For trains with long drawbars (``loose_direct``
+        false) it must already be aligned as a staging pose would be.
         """
+        if not self.loose_direct:
+            return (
+                x > self.DIRECT_X
+                and abs(y) <= self.stage_lateral * x
+                and abs(wrap_angle(theta - 2.0 * math.atan2(y, x))) <= self.stage_heading
+                and beta_abs_max <= self.STAGE_BETA
+                and self._wide_circle(x, y)
+            )
         bracket = (y * y - x * x) * math.cos(theta) - 2.0 * x * y * math.sin(theta)
         reverses = bracket < -self.DIRECT_REVERSE * (x * x + y * y)
         return (
@@ -393,15 +462,17 @@ class SafeStrategy:
             and abs(theta) < self.DIRECT_HEADING
             and beta_abs_max < self.DIRECT_BETA
             and reverses
+            and self._wide_circle(x, y)
         )
 
     def staged(self, x: float, y: float, theta: float, beta_abs_max: float) -> bool:
         """Whether the approach has reached the staging pose."""
         return (
             x >= self.x_stage
-            and abs(y) <= self.STAGE_LATERAL * x
-            and abs(theta) <= self.STAGE_HEADING
+            and abs(y) <= self.stage_lateral * x
+            and abs(wrap_angle(theta - 2.0 * math.atan2(y, x))) <= self.stage_heading
             and beta_abs_max <= self.STAGE_BETA
+            and self._wide_circle(x, y)
         )
 
 
@@ -421,20 +492,35 @@ def approach_input(
     vehicle: Vehicle,
     goal: tuple[float, float, float],
     strategy: SafeStrategy,
+    applied: tuple[float, float] = (0.0, 0.0),
+    dt: float = 1e-3,
 ) -> tuple[float, float]:
     r"""The tractor-led approach: drive forward onto the goal's x axis, heading +x.
 
     .. math::
 
+        u_0 \to v, \qquad
         \theta_{ref} = -\operatorname{atan2}(y_0, \ell), \qquad
-        \omega_0 = \operatorname{clip}\!\Big(\frac{2v}{\ell}\,
-                   \mathrm{wrap}(\theta_{ref} - \theta_0), \pm\frac{v}{R}\Big), \qquad
-        u_0 = v
+        \omega_0 \to \operatorname{clip}\!\Big(\frac{2v}{\ell}\,
+                   \mathrm{wrap}(\theta_{ref} - \theta_0), \pm\frac{u_0}{R}\Big)
 
     with the tractor's pose ``(x_0, y_0, θ_0)`` in the goal frame, look-ahead ``ℓ``,
-    speed ``v`` and smallest radius ``R`` of ``strategy``. In forward motion the
-    trailers follow the tractor stably; the bounded curvature keeps the joints bent
-    no more than a steady turn of radius ``R`` needs.
+    top speed ``v`` and smallest radius ``R`` of ``strategy``; ``u_0`` and ``ω_0`` move
+    from the previous ``applied`` input at most by ``accel dt`` and ``steer_rate dt``,
+    and the turn never gets tighter than ``R`` at the current speed. In forward
+    motion the trailers follow the tractor stably.
+
+    Parameters
+    ----------
+    q : sequence of float
+        Measured state.
+    vehicle : Vehicle
+    goal : (x_d, y_d, θ_d)
+    strategy : SafeStrategy
+    applied : (ω_0, u_0)
+        The input applied over the previous sample (rad/s, m/s).
+    dt : float
+        Sample time (s).
 
     Returns
     -------
@@ -442,7 +528,12 @@ def approach_input(
     """
     x0, y0, th0 = tractor_pose(q, vehicle)
     gx, gy, gth = goal_frame(x0, y0, th0, goal)
+    lu = strategy.accel * dt
+    u = applied[1] + max(-lu, min(lu, strategy.speed - applied[1]))
     ref = -math.atan2(gy, strategy.lookahead)
-    w_lim = strategy.speed / strategy.radius
+    w_lim = u / strategy.radius
     w = 2.0 * strategy.speed / strategy.lookahead * wrap_angle(ref - gth)
-    return max(-w_lim, min(w_lim, w)), strategy.speed
+    w = max(-w_lim, min(w_lim, w))
+    lw = strategy.steer_rate * dt
+    w = applied[0] + max(-lw, min(lw, w - applied[0]))
+    return max(-w_lim, min(w_lim, w)), u

@@ -260,12 +260,16 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
             if phase == "park":
                 active = park_limits
         if phase == "approach":
-            v0 = approach_input(qm, veh, goal, safe)  # type: ignore[arg-type]
+            assert safe is not None
+            v0 = approach_input(qm, veh, goal, safe, applied, dt)
             rate = state_rate(qm, v0[0], v0[1], coef)
             vn = (rate[-1], rate[0] * math.cos(qm[-1]) + rate[1] * math.sin(qm[-1]))
         elif closed:
             x, y, th = goal_frame(qm[0], qm[1], qm[-1], goal)
             wl, ul = law(x, y, th, gains)
+            if safe is not None:  # a turn the last trailer can follow (V is unchanged)
+                k_lim = safe.curvature * abs(ul)
+                wl = max(-k_lim, min(k_lim, wl))
             vn = (wl - dhat[0], ul - dhat[1])
             v0 = tractor_velocity(qm, vn[0], vn[1], inverse)
         else:

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .plot import draw_goal, draw_vehicle, length_scale, new_figure
+from .plot import draw_goal, draw_vehicle, length_scale, new_figure, phase_at
 from .result import Result
 
 __all__ = ["animate", "frame_indices"]
@@ -237,7 +237,10 @@ def animate(
                 for i, line in enumerate(traces):
                     line.set_data(axles[: k + 1, i, 0], axles[: k + 1, i, 1])
                 dist = float(np.hypot(errors[k, 0], errors[k, 1]))
-                clock.set_text(f"t = {result.t[k]:6.2f} s   |error| = {dist:.3f} m")
+                text = f"t = {result.t[k]:6.2f} s   |error| = {dist:.3f} m"
+                if len(result.phases) > 1:
+                    text += f"   phase: {phase_at(result, k)}"
+                clock.set_text(text)
                 for artist in (*traces, *artists, clock):
                     ax.draw_artist(artist)
                 sink.add(np.asarray(canvas.buffer_rgba()))

@@ -56,7 +56,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .control import Gains, Limits
+from .control import Gains, Limits, SafeStrategy
 from .slip import ESTIMATORS, SlipFunction, SlipProfile, parse_slip
 from .vehicle import Vehicle
 
@@ -331,6 +331,16 @@ class RunConfig:
             self.vehicle.require_invertible()
         elif self.strategy != "paper":
             raise ValueError(f"strategy {self.strategy!r} needs closed loop (no open_loop)")
+        if self.strategy == "safe":
+            SafeStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
+            need = 2.0 * SafeStrategy.STAGE_BETA
+            for i, b in enumerate(self.beta_max, start=1):  # type: ignore[arg-type]
+                if b <= need:
+                    raise ValueError(
+                        f"beta_max_{i} = {b:g} rad is too small for strategy 'safe': its "
+                        f"staging pose allows joints up to {SafeStrategy.STAGE_BETA:g} rad, so "
+                        f"give beta_max > {need:g} rad"
+                    )
 
     @property
     def samples(self) -> int:

@@ -411,10 +411,15 @@ class SafeStrategy:
         steer_rate = min(4.0, 340.0 / gain) if vehicle.n else 4.0
         # reversing at low speed, a heading correction of the last trailer bends its
         # joint by about 1 + L_n/Lh_n times as much: trains with long drawbars must be
-        # aligned more closely before the law takes over (measured, n = 1, L = 0.3,
-        # Lh = 0.2: clean from 48 % of starts with the loose staging, 95 % tight)
+        # aligned more closely before the law takes over (measured on 11 x 11 x 2 grids:
+        # n = 1, L = 0.3, Lh = 0.2 is clean from 48 % of starts with the loose staging
+        # and 95 % with (0.3, 0.1); L = 0.5, Lh = 0.3 from 63 % with (0.3, 0.1) and
+        # 100 % with (0.1, 0.03))
         ratio = max((L / lh for L, lh in zip(vehicle.L, vehicle.Lh)), default=0.0)
         tight = ratio > 0.5
+        stage_heading, stage_lateral = (0.3, 0.8) if not tight else (0.1, 0.3)
+        if ratio > 1.0:
+            stage_heading, stage_lateral = 0.03, 0.1
         return cls(
             speed=speed,
             radius=radius,
@@ -428,8 +433,8 @@ class SafeStrategy:
             accel=1.0,
             steer_rate=steer_rate,
             curvature=math.inf,
-            stage_heading=0.1 if tight else 0.3,
-            stage_lateral=0.3 if tight else 0.8,
+            stage_heading=stage_heading,
+            stage_lateral=stage_lateral,
             loose_direct=not tight,
         )
 

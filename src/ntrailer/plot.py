@@ -249,6 +249,34 @@ def _unit_label(i: int, n: int) -> str:
     return f"trailer {i} (P_{i})" + (", controlled" if i == n else "")
 
 
+def phase_at(result: Result, k: int) -> str:
+    """The name of the strategy's phase at sample ``k``."""
+    name = result.phases[0]["name"] if result.phases else ""
+    for p in result.phases:
+        if p["t"] <= result.t[k] + 1e-12:
+            name = p["name"]
+    return name
+
+
+def draw_phases(ax: Axes, result: Result, on_path: bool) -> None:
+    """Mark every phase switch after the start: on the path, or as a time line."""
+    dt = float(result.config["dt"])
+    for p in result.phases[1:]:
+        k = min(int(round(p["t"] / dt)), len(result.t) - 1)
+        if on_path:
+            x, y = result.state[k, 0], result.state[k, 1]
+            ax.plot([x], [y], marker="D", ms=7, color="black", mfc="gold", zorder=7)
+            ax.annotate(
+                f"{p['name']} at {p['t']:.2f} s",
+                (x, y),
+                xytext=(8, -12),
+                textcoords="offset points",
+                fontsize=8,
+            )
+        else:
+            ax.axvline(p["t"], color="0.3", lw=0.8, ls="--")
+
+
 def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
     """Paths of every axle and the vehicle at a few instants, on equal axes in metres."""
     from matplotlib import colormaps
@@ -277,6 +305,7 @@ def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
             f"t = {result.t[k]:.2f} s", P, xytext=(6, 6), textcoords="offset points", fontsize=8
         )
     draw_goal(ax, result.goal, 0.6 * length_scale(veh) + 0.05)
+    draw_phases(ax, result, on_path=True)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -291,7 +320,11 @@ def plot_run(result: Result, path: str | Path, snapshots: int = 5) -> None:
     ax = fig.add_subplot(grid[:, 0])
     draw_paths(ax, result, snapshots)
     cfg = result.config
-    ax.set_title(f"n = {result.vehicle.n}, slip {cfg['slip']}, estimator {cfg['estimator']}")
+    strategy = cfg.get("strategy", "paper")
+    ax.set_title(
+        f"n = {result.vehicle.n}, strategy {strategy}, slip {cfg['slip']}, "
+        f"estimator {cfg['estimator']}"
+    )
     t = result.t
     e = result.errors
     a1 = fig.add_subplot(grid[0, 1])
@@ -319,6 +352,7 @@ def plot_run(result: Result, path: str | Path, snapshots: int = 5) -> None:
         a3.legend(fontsize=8, ncol=2)
     for a in (a1, a2, a3):
         a.grid(True, alpha=0.3)
+        draw_phases(a, result, on_path=False)
     save_figure(fig, path)
 
 

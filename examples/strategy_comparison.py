@@ -19,7 +19,7 @@ from ntrailer.sweep import plan_sweep, run_sweep
 
 def main(out="docs/strategy-comparison.png"):
     grid = {"x": np.linspace(-2, 2, 41).tolist(), "y": np.linspace(-2, 2, 41).tolist(),
-            "theta": [0.0, np.pi / 2]}
+            "theta": [0.0, 1.5708]}  # as the CLI's theta=0|1.5708
     fig = new_figure(11.0, 10.5)
     axes = fig.subplots(2, 2)
     with tempfile.TemporaryDirectory() as tmp:

@@ -250,7 +250,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     load_scenarios(args.scenarios)  # every check before any work
     workers = _positive_int("--workers", args.workers)
-    written = reproduce(args.out, args.scenarios, workers=workers, progress=not args.quiet)
+    written = reproduce(
+        args.out,
+        args.scenarios,
+        workers=workers,
+        progress=not args.quiet,
+        strategy=args.strategy,
+    )
     if not args.quiet:
         print(f"ntrailer reproduce: wrote {len(written)} files in {args.out}")
         print((Path(args.out) / "summary.md").read_text(encoding="utf-8"))
@@ -350,6 +356,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", required=True, metavar="DIR", help="folder for the figures")
     rep.add_argument("--scenarios", metavar="FILE", help="TOML scenario file (default: shipped)")
     rep.add_argument("--workers", metavar="N", help="processes (default: all cores)")
+    rep.add_argument("--strategy", metavar="{paper,safe}", help="override the scenarios' strategy")
     rep.add_argument("-q", "--quiet", action="store_true", help="no progress bars or summary")
     rep.set_defaults(handler=_cmd_reproduce)
 

@@ -214,6 +214,8 @@ def _row(job: Job, r: Result, nominal: Result | None) -> dict[str, Any]:
         "set": job.set,
         "slip": r.config["slip"],
         "estimator": r.config["estimator"],
+        "strategy": r.config.get("strategy", "paper"),
+        "phases": list(r.phases),
         "initial": r.config["initial"],
         "final_position_error": s["final_position_error"],
         "final_heading_error": s["final_heading_error"],
@@ -279,14 +281,21 @@ def reproduce(
     scenarios: str | Path | None = None,
     workers: int | None = None,
     progress: bool = True,
+    strategy: str | None = None,
 ) -> list[Path]:
     """Run every scenario, then write Figs 3-10, ``summary.md`` and ``summary.json`` in ``out``.
 
+    ``strategy`` (``paper`` or ``safe``), if given, overrides the scenario file's.
     Returns the paths written.
     """
     from . import plot
 
     sc = load_scenarios(scenarios)
+    if strategy is not None:
+        jobs = tuple(replace(j, mapping={**j.mapping, "strategy": strategy}) for j in sc.jobs)
+        for j in jobs:
+            RunConfig.from_mapping(j.mapping)
+        sc = Scenarios(sc.path, jobs)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a folder")

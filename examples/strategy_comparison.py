@@ -18,8 +18,11 @@ from ntrailer.sweep import plan_sweep, run_sweep
 
 
 def main(out="docs/strategy-comparison.png"):
-    grid = {"x": np.linspace(-2, 2, 41).tolist(), "y": np.linspace(-2, 2, 41).tolist(),
-            "theta": [0.0, 1.5708]}  # as the CLI's theta=0|1.5708
+    grid = {
+        "x": np.linspace(-2, 2, 41).tolist(),
+        "y": np.linspace(-2, 2, 41).tolist(),
+        "theta": [0.0, 1.5708],
+    }  # as the CLI's theta=0|1.5708
     fig = new_figure(11.0, 10.5)
     axes = fig.subplots(2, 2)
     with tempfile.TemporaryDirectory() as tmp:
@@ -30,8 +33,13 @@ def main(out="docs/strategy-comparison.png"):
 
             with open(f"{tmp}/{strategy}/runs.csv") as f:
                 rows = list(csv.DictReader(f))
-            print(strategy, "clean_share", summary["clean_share"],
-                  "converged_share", summary["converged_share"])
+            print(
+                strategy,
+                "clean_share",
+                summary["clean_share"],
+                "converged_share",
+                summary["converged_share"],
+            )
             for col, theta in enumerate(grid["theta"]):
                 ax = axes[row, col]
                 sel = [r for r in rows if abs(float(r["theta"]) - theta) < 1e-9]
@@ -43,15 +51,23 @@ def main(out="docs/strategy-comparison.png"):
                 failed = ~conv
                 kw = {"s": 30, "marker": "s", "linewidths": 0}
                 ax.scatter(X[clean], Y[clean], color="tab:green", label="clean", **kw)
-                ax.scatter(X[folded], Y[folded], color="tab:orange",
-                           label="converged, a joint passed 90°", **kw)
+                ax.scatter(
+                    X[folded],
+                    Y[folded],
+                    color="tab:orange",
+                    label="converged, a joint passed 90°",
+                    **kw,
+                )
                 ax.scatter(X[failed], Y[failed], color="tab:red", label="not settled", **kw)
                 draw_goal(ax, (0.0, 0.0, 0.0), 0.3)
                 ax.set_aspect("equal")
                 ax.set_xlabel("x (m)")
                 ax.set_ylabel("y (m)")
-                ax.set_title(f"{'paper law' if strategy == 'paper' else 'strategy safe'}, "
-                             f"heading {theta:.2f} rad: clean {clean.mean():.1%}", fontsize=10)
+                ax.set_title(
+                    f"{'paper law' if strategy == 'paper' else 'strategy safe'}, "
+                    f"heading {theta:.2f} rad: clean {clean.mean():.1%}",
+                    fontsize=10,
+                )
         axes[0, 0].legend(fontsize=8, loc="lower left")
     fig.suptitle("Starts of the last trailer (train straight), n = 3, paper geometry, 30 s")
     save_figure(fig, out)

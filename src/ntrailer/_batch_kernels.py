@@ -12,6 +12,7 @@ import math
 import numba as nb
 import numpy as np
 
+from .control import _fit, wrap_angle
 from .result import SETTLE_HEADING, SETTLE_POSITION
 
 TWO_PI = 2.0 * math.pi
@@ -23,12 +24,9 @@ FloatArray = np.ndarray
 jit = nb.njit(cache=True, fastmath=False, nogil=True)
 
 
-@jit
-def wrap(a: float) -> float:
-    if -PI < a <= PI:
-        return a
-    b = PI - a
-    return PI - (b - TWO_PI * math.floor(b / TWO_PI))
+# the scalar reference functions, compiled as they are: the same code, the same bits
+wrap = jit(wrap_angle)
+fit = jit(_fit)
 
 
 @jit
@@ -162,20 +160,6 @@ def advance(
             cur[i] = cur[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
     for i in range(m):
         out[i] = cur[i]
-
-
-@jit
-def fit(a: float, b: float, a_max: float, b_max: float, scale: bool) -> tuple[float, float]:
-    if scale:
-        c = 1.0
-        if abs(a) > a_max:
-            c = a_max / abs(a)
-        if abs(b) * c > b_max:
-            c = b_max / abs(b)
-        if c == 1.0:
-            return a, b
-        return max(-a_max, min(a_max, a * c)), max(-b_max, min(b_max, b * c))
-    return max(-a_max, min(a_max, a)), max(-b_max, min(b_max, b))
 
 
 @jit

@@ -213,9 +213,12 @@ class Limits:
         return any(math.isfinite(v) for v in (self.w_max, self.u_max, self.dw_max, self.du_max))
 
 
-def _fit(a: float, b: float, a_max: float, b_max: float, mode: str) -> tuple[float, float]:
-    """Bring ``(a, b)`` inside ``|a| <= a_max, |b| <= b_max``."""
-    if mode == "scale":
+def _fit(a: float, b: float, a_max: float, b_max: float, scale: bool) -> tuple[float, float]:
+    """Bring ``(a, b)`` inside ``|a| <= a_max, |b| <= b_max`` (by one factor if ``scale``).
+
+    Also compiled, as it is, into the batch kernel (:mod:`ntrailer._batch_kernels`).
+    """
+    if scale:
         c = 1.0
         if abs(a) > a_max:
             c = a_max / abs(a)
@@ -259,9 +262,10 @@ def limit_input(
     dt : float
         Sample time (s).
     """
-    w, u = _fit(w, u, limits.w_max, limits.u_max, limits.mode)
+    scale = limits.mode == "scale"
+    w, u = _fit(w, u, limits.w_max, limits.u_max, scale)
     if math.isfinite(limits.dw_max) or math.isfinite(limits.du_max):
-        dw, du = _fit(w - w_prev, u - u_prev, limits.dw_max * dt, limits.du_max * dt, limits.mode)
+        dw, du = _fit(w - w_prev, u - u_prev, limits.dw_max * dt, limits.du_max * dt, scale)
         w = max(-limits.w_max, min(limits.w_max, w_prev + dw))  # exact, despite round-off
         u = max(-limits.u_max, min(limits.u_max, u_prev + du))
     return w, u

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -169,13 +169,18 @@ def simulate_batch(
     law = np.array([_LAWS[c.law] for c in configs], dtype=np.int64)
     est = np.array([_ESTIMATORS[c.estimator] for c in configs], dtype=np.int64)
     kz_gain = np.array(
-        [1.0 - math.exp(-c.kz * dt) if c.estimator == "model" else 1.0 for c in configs]  # type: ignore[operator]
+        [
+            1.0 - math.exp(-(math.inf if c.kz is None else c.kz) * dt)
+            if c.estimator == "model"
+            else 1.0
+            for c in configs
+        ]
     )
-    kind = np.array([_SLIP_KINDS[c.slip.kind] for c in configs], dtype=np.int64)  # type: ignore[union-attr]
+    slips = [cast(SlipProfile, c.slip) for c in configs]
+    kind = np.array([_SLIP_KINDS[s.kind] for s in slips], dtype=np.int64)
     p = np.zeros((B, 4))
-    for i, c in enumerate(configs):
-        params = c.slip.params  # type: ignore[union-attr]
-        p[i, : len(params)] = params
+    for i, s in enumerate(slips):
+        p[i, : len(s.params)] = s.params
     v_open = np.array(
         [c.open_loop if c.open_loop is not None else (0.0, 0.0) for c in configs], dtype=float
     )
@@ -211,7 +216,7 @@ def simulate_batch(
     final = np.zeros((B, n + 3))
     old = nb.get_num_threads()
     if threads is not None:
-        nb.set_num_threads(max(1, min(threads, nb.config.NUMBA_NUM_THREADS)))
+        nb.set_num_threads(max(1, min(threads, nb.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
     try:
         run(
             q0,

@@ -444,7 +444,7 @@ class RunConfig:
             "open_loop": open_loop,
             "law": self.law,
             "strategy": self.strategy,
-            "kz": None if math.isinf(self.kz) else self.kz,  # JSON has no inf: null
+            "kz": None if self.kz is None or math.isinf(self.kz) else self.kz,  # null: inf
             "u_max": self.u_max,
             "w_max": self.w_max,
             "du_max": self.du_max,

@@ -228,7 +228,7 @@ def snapshot_indices(result: Result, count: int = 5) -> list[int]:
     return sorted({int(min(i, len(p) - 1)) for i in idx})
 
 
-def new_figure(width: float, height: float, layout: str | None = "constrained") -> Figure:
+def new_figure(width: float, height: float, layout: Any = "constrained") -> Figure:
     """A Figure with the Agg canvas, not registered with pyplot (inches; 100 dpi)."""
     from matplotlib.figure import Figure
 
@@ -706,5 +706,7 @@ def roa_figure(sweep: Any, table: Mapping[str, np.ndarray], max_panels: int = 12
     fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=9, bbox_to_anchor=(0.5, 0.0))
     more = f" (first {max_panels} of {len(combos)} panels)" if len(combos) > max_panels else ""
     fig.suptitle(f"Region of attraction: {runs} runs of {sweep.base.duration:g} s{more}")
-    fig.get_layout_engine().set(rect=(0, 0.05, 1, 0.95))
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.set(rect=(0, 0.05, 1, 0.95))  # type: ignore[call-arg]
     return fig

@@ -27,7 +27,7 @@ SCHEMA = "ntrailer.result/1"
 SETTLE_POSITION = 0.01  # m
 SETTLE_HEADING = math.radians(1.0)  # rad
 
-FloatArray = NDArray[np.float64]
+FloatArray = NDArray[np.floating[Any]]
 
 
 def _umask() -> int:

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -143,9 +143,13 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
     closed = config.open_loop is None
     inverse = veh.inverse_coefficients if closed else ()
     open_loop = config.open_loop
-    constant_input = None if closed or callable(open_loop) else tuple(open_loop)  # type: ignore[arg-type]
+    constant_input: tuple[float, float] | None = None
+    if not closed and not callable(open_loop):
+        ol = cast(tuple[float, float], open_loop)
+        constant_input = (float(ol[0]), float(ol[1]))
     limits = config.limits
-    gain_filter = 1.0 - math.exp(-config.kz * dt) if estimator == "model" else 1.0
+    kz = math.inf if config.kz is None else config.kz
+    gain_filter = 1.0 - math.exp(-kz * dt) if estimator == "model" else 1.0
     delay = config.delay
     noise_rows: list[list[float]] | None = None
     if config.noise != (0.0, 0.0):
@@ -170,7 +174,7 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
         )
     phases: list[tuple[float, str]] = [] if safe is not None else [(0.0, "park")]
     phase = "" if safe is not None else "park"
-    beta_max = config.beta_max
+    beta_max = cast(tuple[float, ...], config.beta_max)
 
     def advance(
         q: list[float], t: float, w0: float, u0: float, slip_at: SlipFunction
@@ -186,12 +190,12 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
                 q = rk4_step(f, ts, q, h)
         else:
 
-            def f(s: float, x: Sequence[float]) -> list[float]:
+            def g(s: float, x: Sequence[float]) -> list[float]:
                 dw, du = slip_at(s)
                 return state_rate(x, w0, u0, coef, dw, du)
 
             for j in range(sub):
-                q = rk4_step(f, t + j * h, q, h)
+                q = rk4_step(g, t + j * h, q, h)
         return q
 
     assert config.initial is not None

@@ -241,3 +241,31 @@ def test_diverging_open_loop_is_a_clean_failure(capsys):
 
     with pytest.raises(nt.SimulationError, match="stopped being finite"):
         nt.simulate(open_loop=bad, duration=0.5)
+
+
+def test_internal_error_is_one_line_exit_1(monkeypatch, capsys):
+    import ntrailer.cli as cli
+
+    def broken(config):
+        raise KeyError("boom")
+
+    monkeypatch.setattr(cli, "simulate", broken)
+    monkeypatch.delenv("NTRAILER_DEBUG", raising=False)
+    assert main(["simulate", "--duration", "0.1"]) == 1
+    err = capsys.readouterr().err
+    assert "internal error (KeyError" in err and err.count("\n") == 1
+
+
+def test_unwritable_output_is_one_line_and_leaves_no_file(tmp_path, capsys):
+    target = tmp_path / "taken.json"
+    target.mkdir()  # a folder stands where the file should go
+    assert main(["simulate", "--duration", "0.1", "--json", str(target), "-q"]) == 1
+    err = capsys.readouterr().err
+    assert "cannot read or write a file" in err and err.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken.json"]
+
+
+def test_input_error_is_a_value_error():
+    assert issubclass(nt.InputError, ValueError)
+    with pytest.raises(nt.InputError, match="dt = -1 must be > 0"):
+        RunConfig(dt=-1)

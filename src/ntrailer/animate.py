@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import InputError
 from .plot import draw_goal, draw_vehicle, length_scale, new_figure, phase_at
 from .result import Result
 
@@ -29,12 +30,12 @@ def frame_indices(result: Result, fps: float, stride: int | None = None) -> list
     The default stride plays the run in real time at ``fps`` frames per second.
     """
     if not fps > 0:
-        raise ValueError(f"fps = {fps} must be > 0")
+        raise InputError(f"fps = {fps} must be > 0")
     dt = float(result.config["dt"])
     if stride is None:
         stride = max(1, round(1.0 / (fps * dt)))
     if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
-        raise ValueError(f"stride = {stride!r} must be an integer >= 1")
+        raise InputError(f"stride = {stride!r} must be an integer >= 1")
     last = len(result.t) - 1
     idx = list(range(0, last + 1, stride))
     if idx[-1] != last:
@@ -119,7 +120,7 @@ class _FfmpegSink:
         assert self.proc.stdin is not None
         self.proc.stdin.close()
         if self.proc.wait() != 0 and kind is None:
-            raise ValueError(f"ffmpeg failed with exit status {self.proc.returncode}")
+            raise InputError(f"ffmpeg failed with exit status {self.proc.returncode}")
 
 
 def _writer(path: Path, fps: float) -> Any:
@@ -128,12 +129,12 @@ def _writer(path: Path, fps: float) -> Any:
         return _GifSink
     if suffix == ".mp4":
         if shutil.which("ffmpeg") is None:
-            raise ValueError(
+            raise InputError(
                 f"writing {str(path)!r} needs the program 'ffmpeg', which is not on the PATH; "
                 "install it or write a .gif instead"
             )
         return _FfmpegSink
-    raise ValueError(f"--out {str(path)!r}: use a .gif or .mp4 file name")
+    raise InputError(f"--out {str(path)!r}: use a .gif or .mp4 file name")
 
 
 def animate(
@@ -169,13 +170,13 @@ def animate(
 
     out = Path(out)
     if not fps > 0:
-        raise ValueError(f"fps = {fps} must be > 0")
+        raise InputError(f"fps = {fps} must be > 0")
     if isinstance(dpi, bool) or not isinstance(dpi, int) or not 10 <= dpi <= 600:
-        raise ValueError(f"dpi = {dpi!r} must be an integer from 10 to 600")
+        raise InputError(f"dpi = {dpi!r} must be an integer from 10 to 600")
     writer = _writer(out, fps)
     folder = out.parent if str(out.parent) else Path(".")
     if not folder.is_dir():
-        raise ValueError(f"cannot write {str(out)!r}: folder {str(folder)!r} does not exist")
+        raise InputError(f"cannot write {str(out)!r}: folder {str(folder)!r} does not exist")
     frames = frame_indices(result, fps, stride)
     veh = result.vehicle
     axles = result.axles

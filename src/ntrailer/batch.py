@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from .config import RunConfig
 from .control import SafeStrategy
+from .errors import InputError
 from .slip import SlipProfile
 
 __all__ = ["BatchResult", "simulate_batch"]
@@ -112,23 +113,23 @@ class BatchResult:
 
 def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int]:
     if not configs:
-        raise ValueError("a batch needs at least one run")
+        raise InputError("a batch needs at least one run")
     first = configs[0]
     shape = (first.vehicle.n, first.dt, first.samples, first.substeps)
     for i, c in enumerate(configs):
         if (c.vehicle.n, c.dt, c.samples, c.substeps) != shape:
-            raise ValueError(
+            raise InputError(
                 f"run {i}: every run of a batch needs the same trailers, dt, duration and "
                 f"substeps (n = {c.vehicle.n}, dt = {c.dt:g}, {c.samples} samples, "
                 f"substeps = {c.substeps}; the first has n = {shape[0]}, dt = {shape[1]:g}, "
                 f"{shape[2]} samples, substeps = {shape[3]})"
             )
         if c.noisy:
-            raise ValueError(f"run {i}: noise and delay need the single-run simulator")
+            raise InputError(f"run {i}: noise and delay need the single-run simulator")
         if not isinstance(c.slip, SlipProfile):
-            raise ValueError(f"run {i}: a callable slip profile needs the single-run simulator")
+            raise InputError(f"run {i}: a callable slip profile needs the single-run simulator")
         if c.open_loop is not None and callable(c.open_loop):
-            raise ValueError(f"run {i}: a callable open-loop input needs the single-run simulator")
+            raise InputError(f"run {i}: a callable open-loop input needs the single-run simulator")
     return shape
 
 

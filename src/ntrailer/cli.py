@@ -10,6 +10,7 @@ Angles are in radians, lengths in metres, times in seconds.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -17,6 +18,7 @@ from typing import Any, NoReturn
 
 from . import __version__
 from .config import RunConfig, list_presets, load_preset, load_toml
+from .errors import InputError
 from .simulate import SimulationError, simulate
 from .slip import ESTIMATORS
 
@@ -439,7 +441,8 @@ def _join_negative_values(argv: list[str], options: set[str]) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``ntrailer`` command line; return the exit status.
 
-    0: success; 1: the run failed (e.g. the state diverged); 2: bad input.
+    0: success; 1: the run failed (the state diverged, a file could not be
+    written, or an internal error); 2: bad input (:class:`~ntrailer.errors.InputError`).
     """
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -449,15 +452,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.handler(args))
-    except (ValueError, _UsageError) as exc:
+    except (InputError, _UsageError) as exc:
         print(f"ntrailer {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except SimulationError as exc:
         print(f"ntrailer {args.command}: run failed: {exc}", file=sys.stderr)
         return 1
+    except OSError as exc:
+        print(f"ntrailer {args.command}: cannot read or write a file: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"ntrailer {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug: say so in one line, with a way to see more
+        if os.environ.get("NTRAILER_DEBUG"):
+            raise
+        print(
+            f"ntrailer {args.command}: internal error ({type(exc).__name__}: {exc}); "
+            "please report it; NTRAILER_DEBUG=1 shows the traceback",
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":

@@ -57,6 +57,7 @@ from pathlib import Path
 from typing import Any
 
 from .control import Gains, Limits, SafeStrategy
+from .errors import InputError
 from .slip import ESTIMATORS, SlipFunction, SlipProfile, parse_slip
 from .vehicle import Vehicle
 
@@ -108,20 +109,20 @@ InputFunction = Callable[[float], tuple[float, float]]
 
 def _number(key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{key} = {value!r} must be a number, not {type(value).__name__}")
+        raise InputError(f"{key} = {value!r} must be a number, not {type(value).__name__}")
     return float(value)
 
 
 def _finite(key: str, value: Any) -> float:
     x = _number(key, value)
     if not math.isfinite(x):
-        raise ValueError(f"{key} = {x} is not a finite number")
+        raise InputError(f"{key} = {x} is not a finite number")
     return x
 
 
 def _integer(key: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{key} = {value!r} must be an integer, not {type(value).__name__}")
+        raise InputError(f"{key} = {value!r} must be an integer, not {type(value).__name__}")
     return int(value)
 
 
@@ -129,10 +130,10 @@ def _numbers(key: str, value: Any, count: int | None = None) -> tuple[float, ...
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         value = [value]
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
-        raise ValueError(f"{key} = {value!r} must be a list of numbers")
+        raise InputError(f"{key} = {value!r} must be a list of numbers")
     items = tuple(_finite(key, v) for v in value)
     if count is not None and len(items) != count:
-        raise ValueError(f"{key} has {len(items)} values; it needs {count}")
+        raise InputError(f"{key} has {len(items)} values; it needs {count}")
     return items
 
 
@@ -233,14 +234,14 @@ class RunConfig:
     def __post_init__(self) -> None:
         put = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
         if not isinstance(self.vehicle, Vehicle):
-            raise ValueError(f"vehicle = {self.vehicle!r} must be a Vehicle")
+            raise InputError(f"vehicle = {self.vehicle!r} must be a Vehicle")
         n = self.vehicle.n
         if self.initial is None:
             put("initial", default_initial(n))
         else:
             initial = _numbers("initial", self.initial)
             if len(initial) != n + 3:
-                raise ValueError(
+                raise InputError(
                     f"initial has {len(initial)} values; with {n} trailer(s) it needs "
                     f"n + 3 = {n + 3}: x_n, y_n, theta_0..theta_{n}"
                 )
@@ -249,36 +250,36 @@ class RunConfig:
         for key in ("duration", "dt"):
             value = _finite(key, getattr(self, key))
             if value <= 0.0:
-                raise ValueError(f"{key} = {value:g} must be > 0")
+                raise InputError(f"{key} = {value:g} must be > 0")
             put(key, value)
         beta = _numbers("beta_max", self.beta_max)
         if len(beta) == 1:
             beta = beta * n
         elif len(beta) != n:
-            raise ValueError(
+            raise InputError(
                 f"beta_max has {len(beta)} values; give 1 (for every joint) or n = {n}"
             )
         for i, b in enumerate(beta, start=1):
             if b <= 0.0:
-                raise ValueError(f"beta_max_{i} = {b:g} rad must be > 0")
+                raise InputError(f"beta_max_{i} = {b:g} rad must be > 0")
         put("beta_max", beta)
         for key in (*LIMIT_KEYS, "track", "wheel_radius", "wheelbase", "steer_max"):
             value = getattr(self, key)
             if value is not None:
                 x = _finite(key, value)
                 if x <= 0.0:
-                    raise ValueError(f"{key} = {x:g} must be > 0")
+                    raise InputError(f"{key} = {x:g} must be > 0")
                 put(key, x)
         if (self.track is None) != (self.wheel_radius is None):
-            raise ValueError("track and wheel_radius go together: give both or neither")
+            raise InputError("track and wheel_radius go together: give both or neither")
         if self.steer_max is not None:
             if self.wheelbase is None:
-                raise ValueError("steer_max needs wheelbase (a car-like tractor)")
+                raise InputError("steer_max needs wheelbase (a car-like tractor)")
             if not self.steer_max < math.pi / 2:
-                raise ValueError(f"steer_max = {self.steer_max:g} rad must be < pi/2")
+                raise InputError(f"steer_max = {self.steer_max:g} rad must be < pi/2")
         for key, choices in (("law", LAWS), ("saturation", SATURATIONS), ("strategy", STRATEGIES)):
             if getattr(self, key) not in choices:
-                raise ValueError(
+                raise InputError(
                     f"unknown {key} {getattr(self, key)!r}; use one of: {', '.join(choices)}"
                 )
         noise = _numbers("noise", self.noise, 2)
@@ -287,32 +288,32 @@ class RunConfig:
             put("kz", 10.0 if noisy else math.inf)
         kz = _number("kz", self.kz)
         if math.isnan(kz) or kz <= 0.0:
-            raise ValueError(f"kz = {kz:g} rad/s must be > 0 (inf: no filter)")
+            raise InputError(f"kz = {kz:g} rad/s must be > 0 (inf: no filter)")
         put("kz", kz)
         noise = _numbers("noise", self.noise, 2)
         for name, x in zip(("sigma_pos", "sigma_ang"), noise):
             if x < 0.0:
-                raise ValueError(f"noise: {name} = {x:g} must be >= 0")
+                raise InputError(f"noise: {name} = {x:g} must be >= 0")
         put("noise", noise)
         put("seed", _integer("seed", self.seed))
         delay = _integer("delay", self.delay)
         if delay < 0:
-            raise ValueError(f"delay = {delay} samples must be >= 0")
+            raise InputError(f"delay = {delay} samples must be >= 0")
         put("delay", delay)
         if not isinstance(self.stop_on_jackknife, bool):
-            raise ValueError(
+            raise InputError(
                 f"stop_on_jackknife = {self.stop_on_jackknife!r} must be true or false"
             )
         if self.dt > self.duration:
-            raise ValueError(f"dt = {self.dt:g} s is longer than duration = {self.duration:g} s")
+            raise InputError(f"dt = {self.dt:g} s is longer than duration = {self.duration:g} s")
         if self.samples > MAX_SAMPLES:
-            raise ValueError(
+            raise InputError(
                 f"duration / dt = {self.duration:g} / {self.dt:g} gives {self.samples} samples; "
                 f"at most {MAX_SAMPLES} are allowed"
             )
         substeps = _integer("substeps", self.substeps)
         if substeps < 1:
-            raise ValueError(f"substeps = {substeps} must be >= 1")
+            raise InputError(f"substeps = {substeps} must be >= 1")
         put("substeps", substeps)
         if not isinstance(self.gains, Gains):
             alpha = _numbers("gains", self.gains, 2)
@@ -320,9 +321,9 @@ class RunConfig:
         if isinstance(self.slip, str):
             put("slip", parse_slip(self.slip))
         elif not callable(self.slip):
-            raise ValueError(f"slip = {self.slip!r} must be a spec or a callable of time")
+            raise InputError(f"slip = {self.slip!r} must be a spec or a callable of time")
         if self.estimator not in ESTIMATORS:
-            raise ValueError(
+            raise InputError(
                 f"unknown estimator {self.estimator!r}; use one of: {', '.join(ESTIMATORS)}"
             )
         if self.open_loop is not None and not callable(self.open_loop):
@@ -330,13 +331,13 @@ class RunConfig:
         if self.open_loop is None:
             self.vehicle.require_invertible()
         elif self.strategy != "paper":
-            raise ValueError(f"strategy {self.strategy!r} needs closed loop (no open_loop)")
+            raise InputError(f"strategy {self.strategy!r} needs closed loop (no open_loop)")
         if self.strategy == "safe":
             SafeStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
             need = 2.0 * SafeStrategy.STAGE_BETA
             for i, b in enumerate(self.beta_max, start=1):  # type: ignore[arg-type]
                 if b <= need:
-                    raise ValueError(
+                    raise InputError(
                         f"beta_max_{i} = {b:g} rad is too small for strategy 'safe': its "
                         f"staging pose allows joints up to {SafeStrategy.STAGE_BETA:g} rad, so "
                         f"give beta_max > {need:g} rad"
@@ -383,7 +384,7 @@ class RunConfig:
         """
         unknown = [k for k in mapping if k not in KEYS]
         if unknown:
-            raise ValueError(f"{source}: unknown key {unknown[0]!r}; known keys: {', '.join(KEYS)}")
+            raise InputError(f"{source}: unknown key {unknown[0]!r}; known keys: {', '.join(KEYS)}")
         m = dict(mapping)
         n = _integer("trailers", m.get("trailers", 3))
         vehicle = Vehicle.uniform(
@@ -404,7 +405,7 @@ class RunConfig:
         for key in ("slip", "estimator", "law", "saturation", "strategy"):
             if key in m:
                 if not isinstance(m[key], str):
-                    raise ValueError(f"{key} = {m[key]!r} must be a string")
+                    raise InputError(f"{key} = {m[key]!r} must be a string")
                 kwargs[key] = m[key]
         if "stop_on_jackknife" in m:
             kwargs["stop_on_jackknife"] = m["stop_on_jackknife"]
@@ -475,16 +476,16 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ValueError(f"config file {str(path)!r} does not exist") from None
+        raise InputError(f"config file {str(path)!r} does not exist") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"config file {str(path)!r} cannot be read: {exc}") from None
+        raise InputError(f"config file {str(path)!r} cannot be read: {exc}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"config file {str(path)!r} does not parse: {exc}") from None
+        raise InputError(f"config file {str(path)!r} does not parse: {exc}") from None
     unknown = [k for k in data if k not in KEYS]
     if unknown:
-        raise ValueError(
+        raise InputError(
             f"config file {str(path)!r}: unknown key {unknown[0]!r}; known keys: {', '.join(KEYS)}"
         )
     return data
@@ -516,7 +517,7 @@ def load_preset(name: str) -> dict[str, Any]:
     """
     files = _preset_files()
     if name not in files:
-        raise ValueError(f"unknown preset {name!r}; use one of: {', '.join(files)}")
+        raise InputError(f"unknown preset {name!r}; use one of: {', '.join(files)}")
     data = tomllib.loads(files[name].read_text(encoding="utf-8"))
     data.pop("description", None)
     return data

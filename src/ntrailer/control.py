@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import InputError
 from .vehicle import Vehicle, tractor_velocity
 
 __all__ = [
@@ -58,9 +59,9 @@ class Gains:
         for name in ("alpha_u", "alpha_w"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{name} = {value!r} must be a number")
+                raise InputError(f"{name} = {value!r} must be a number")
             if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f"{name} = {value!r} must be a finite number > 0")
+                raise InputError(f"{name} = {value!r} must be a finite number > 0")
             object.__setattr__(self, name, float(value))
 
 
@@ -395,7 +396,7 @@ class SafeStrategy:
         """
         for i, lh in enumerate(vehicle.Lh, start=1):
             if lh <= 0.0:
-                raise ValueError(
+                raise InputError(
                     f"strategy 'safe' needs every Lh_i > 0, but Lh_{i} = {lh:g}: with a hitch "
                     "on or in front of an axle, reversing is unstable in that joint "
                     "(docs/strategy.md)"

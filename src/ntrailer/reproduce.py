@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from .config import KEYS, RunConfig
+from .errors import InputError
 from .result import Result, atomic_write
 from .simulate import simulate
 from .slip import ESTIMATORS
@@ -80,8 +81,8 @@ class Scenarios:
     jobs: tuple[Job, ...]
 
 
-def _fail(path: Path, message: str) -> ValueError:
-    return ValueError(f"scenarios file {str(path)!r}: {message}")
+def _fail(path: Path, message: str) -> InputError:
+    return InputError(f"scenarios file {str(path)!r}: {message}")
 
 
 def load_scenarios(path: str | Path | None = None) -> Scenarios:
@@ -98,7 +99,7 @@ def load_scenarios(path: str | Path | None = None) -> Scenarios:
     """
     p = Path(path) if path is not None else default_scenarios_path()
     if not p.is_file():
-        raise ValueError(f"scenarios file {str(p)!r} does not exist")
+        raise InputError(f"scenarios file {str(p)!r} does not exist")
     import tomllib
 
     try:
@@ -185,7 +186,7 @@ def run_jobs(
     if workers is None:
         workers = os.cpu_count() or 1
     if workers < 1:
-        raise ValueError(f"workers = {workers} must be >= 1")
+        raise InputError(f"workers = {workers} must be >= 1")
     bar = tqdm(total=len(jobs), desc="simulating", unit="run", disable=not progress)
     results: list[Result]
     try:
@@ -298,7 +299,7 @@ def reproduce(
         sc = Scenarios(sc.path, jobs)
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+        raise InputError(f"--out {str(out)!r} exists and is not a folder")
     results = run_jobs(sc.jobs, workers, progress)
     out.mkdir(parents=True, exist_ok=True)
     rows = summary_rows(sc.jobs, results)

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .control import lyapunov
+from .errors import InputError
 from .vehicle import Vehicle, joint_angles, positions, state_labels
 
 __all__ = ["SCHEMA", "Result", "atomic_write", "goal_errors", "summarize"]
@@ -44,7 +45,7 @@ def atomic_write(path: str | Path, write: Any, mode: str = "w") -> None:
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
-        raise ValueError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
+        raise InputError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, mode) as f:
@@ -340,7 +341,7 @@ class Result:
         ``RunConfig.from_mapping(result.config)`` checks them when rerunning.
         """
         if data.get("schema") != SCHEMA:
-            raise ValueError(
+            raise InputError(
                 f"not an ntrailer result: schema = {data.get('schema')!r}, expected {SCHEMA!r}"
             )
         return cls(
@@ -365,10 +366,10 @@ class Result:
             with open(path, encoding="utf-8") as f:
                 data = json.load(f)
         except FileNotFoundError:
-            raise ValueError(f"result file {str(path)!r} does not exist") from None
+            raise InputError(f"result file {str(path)!r} does not exist") from None
         except (OSError, json.JSONDecodeError) as exc:
-            raise ValueError(f"result file {str(path)!r} cannot be read: {exc}") from None
+            raise InputError(f"result file {str(path)!r} cannot be read: {exc}") from None
         try:
             return cls.from_dict(data)
         except (KeyError, TypeError) as exc:
-            raise ValueError(f"result file {str(path)!r} lacks a valid entry: {exc}") from None
+            raise InputError(f"result file {str(path)!r} lacks a valid entry: {exc}") from None

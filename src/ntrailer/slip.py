@@ -27,6 +27,8 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from .errors import InputError
+
 __all__ = [
     "ESTIMATORS",
     "SlipFunction",
@@ -71,22 +73,22 @@ class SlipProfile:
 
     def __post_init__(self) -> None:
         if self.kind not in _KINDS:
-            raise ValueError(f"unknown slip profile {self.kind!r}; use one of: {_SYNTAX}")
+            raise InputError(f"unknown slip profile {self.kind!r}; use one of: {_SYNTAX}")
         names, required = _KINDS[self.kind]
         if not required <= len(self.params) <= len(names):
-            raise ValueError(
+            raise InputError(
                 f"slip profile {self.kind!r} takes {','.join(names) or 'no values'}, "
                 f"got {len(self.params)} value(s); syntax: {_SYNTAX}"
             )
         for name, value in zip(names, self.params):
             if not math.isfinite(value):
-                raise ValueError(f"slip {self.kind}: {name} = {value} is not a finite number")
+                raise InputError(f"slip {self.kind}: {name} = {value} is not a finite number")
         if self.kind == "pulse" and self.params[1] < self.params[0]:
-            raise ValueError(
+            raise InputError(
                 f"slip pulse: T1 = {self.params[1]:g} s is before T0 = {self.params[0]:g} s"
             )
         if self.kind == "sine" and self.params[2] < 0.0:
-            raise ValueError(f"slip sine: FREQ = {self.params[2]:g} Hz must be >= 0")
+            raise InputError(f"slip sine: FREQ = {self.params[2]:g} Hz must be >= 0")
 
     @property
     def piecewise_constant(self) -> bool:
@@ -127,22 +129,22 @@ def parse_slip(spec: str) -> SlipProfile:
         Naming the bad spec, for an unknown kind, a wrong count or a non-number.
     """
     if not isinstance(spec, str):
-        raise ValueError(f"slip = {spec!r} must be a text spec ({_SYNTAX}) or a callable")
+        raise InputError(f"slip = {spec!r} must be a text spec ({_SYNTAX}) or a callable")
     kind, _, rest = spec.strip().partition(":")
     kind = kind.strip().lower()
     if kind not in _KINDS:
-        raise ValueError(f"unknown slip profile {spec!r}; use one of: {_SYNTAX}")
+        raise InputError(f"unknown slip profile {spec!r}; use one of: {_SYNTAX}")
     values: list[float] = []
     if rest.strip():
         for item in rest.split(","):
             try:
                 values.append(float(item))
             except ValueError:
-                raise ValueError(
+                raise InputError(
                     f"slip spec {spec!r}: {item.strip()!r} is not a number; syntax: {_SYNTAX}"
                 ) from None
     elif _ and _KINDS[kind][1]:
-        raise ValueError(f"slip spec {spec!r} has no values; syntax: {_SYNTAX}")
+        raise InputError(f"slip spec {spec!r} has no values; syntax: {_SYNTAX}")
     return SlipProfile(kind, tuple(values))
 
 

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from .config import RunConfig
+from .errors import InputError
 from .result import atomic_write
 
 __all__ = ["Sweep", "parse_box", "parse_grid", "parse_params", "plan_sweep", "run_sweep"]
@@ -60,11 +61,11 @@ def _values(name: str, text: str, spec: str) -> list[float]:
             return np.linspace(a, b, count).tolist() if count > 1 else [a]
         values = [float(v) for v in text.split("|")]
     except ValueError:
-        raise ValueError(
+        raise InputError(
             f"{spec!r}: {name} = {text!r}; give A:B:N (N >= 1 points), A|B|C or a number"
         ) from None
     if not all(math.isfinite(v) for v in values):
-        raise ValueError(f"{spec!r}: {name} = {text!r} is not finite")
+        raise InputError(f"{spec!r}: {name} = {text!r} is not finite")
     return values
 
 
@@ -75,10 +76,10 @@ def _split(spec: str, what: str) -> list[tuple[str, str]]:
             continue
         name, eq, value = part.partition("=")
         if not eq or not value.strip():
-            raise ValueError(f"{what} {spec!r}: {part.strip()!r} is not NAME=VALUES")
+            raise InputError(f"{what} {spec!r}: {part.strip()!r} is not NAME=VALUES")
         items.append((name.strip(), value))
     if not items:
-        raise ValueError(f"{what} {spec!r} is empty")
+        raise InputError(f"{what} {spec!r} is empty")
     return items
 
 
@@ -88,11 +89,11 @@ def parse_grid(spec: str, n: int) -> dict[str, list[float]]:
     out: dict[str, list[float]] = {}
     for name, value in _split(spec, "--grid"):
         if name not in names:
-            raise ValueError(
+            raise InputError(
                 f"--grid {spec!r}: unknown start variable {name!r}; use {', '.join(names)}"
             )
         if name in out:
-            raise ValueError(f"--grid {spec!r}: {name} is given twice")
+            raise InputError(f"--grid {spec!r}: {name} is given twice")
         out[name] = _values(name, value, spec)
     return out
 
@@ -103,7 +104,7 @@ def parse_box(spec: str, n: int) -> dict[str, tuple[float, float]]:
     out: dict[str, tuple[float, float]] = {}
     for name, value in _split(spec, "--box"):
         if name not in names:
-            raise ValueError(
+            raise InputError(
                 f"--box {spec!r}: unknown start variable {name!r}; use {', '.join(names)}"
             )
         parts = value.split(":")
@@ -112,7 +113,7 @@ def parse_box(spec: str, n: int) -> dict[str, tuple[float, float]]:
         except ValueError:
             lo = hi = None
         if lo is None or hi is None or not (math.isfinite(lo) and math.isfinite(hi)) or hi < lo:
-            raise ValueError(f"--box {spec!r}: {name} = {value!r}; give LO:HI with LO <= HI")
+            raise InputError(f"--box {spec!r}: {name} = {value!r}; give LO:HI with LO <= HI")
         out[name] = (lo, hi)
     return out
 
@@ -123,11 +124,11 @@ def parse_params(specs: Sequence[str]) -> dict[str, list[float]]:
     for spec in specs:
         for name, value in _split(spec, "--param"):
             if name not in PARAMS:
-                raise ValueError(
+                raise InputError(
                     f"--param {spec!r}: unknown parameter {name!r}; use {', '.join(PARAMS)}"
                 )
             if name in out:
-                raise ValueError(f"--param {spec!r}: {name} is given twice")
+                raise InputError(f"--param {spec!r}: {name} is given twice")
             out[name] = _values(name, value, spec)
     return out
 
@@ -189,10 +190,10 @@ def _scaled_slip(profile: Any, s: float) -> Any:
     from .slip import SlipProfile
 
     if not isinstance(profile, SlipProfile):
-        raise ValueError("slip_scale needs a named slip profile (--slip), not a callable")
+        raise InputError("slip_scale needs a named slip profile (--slip), not a callable")
     p = list(profile.params)
     if profile.kind == "none":
-        raise ValueError("slip_scale needs a slip profile other than none (--slip)")
+        raise InputError("slip_scale needs a slip profile other than none (--slip)")
     if profile.kind == "paper":
         return SlipProfile("pulse", (0.05, 0.2, s, s))
     if profile.kind == "constant":
@@ -217,11 +218,11 @@ def plan_sweep(
     Every run's config is validated here, before any simulation.
     """
     if grid and samples:
-        raise ValueError("give --grid or --samples, not both")
+        raise InputError("give --grid or --samples, not both")
     if samples is not None and samples < 1:
-        raise ValueError(f"--samples {samples} must be >= 1")
+        raise InputError(f"--samples {samples} must be >= 1")
     if box and not samples:
-        raise ValueError("--box needs --samples")
+        raise InputError("--box needs --samples")
     start_cols: list[str] = []
     start_rows: np.ndarray
     if grid:
@@ -229,7 +230,7 @@ def plan_sweep(
         start_rows = np.array(list(itertools.product(*grid.values())), dtype=float)
     elif samples:
         if not box:
-            raise ValueError("--samples needs --box (e.g. 'x=-2:2,y=-2:2')")
+            raise InputError("--samples needs --box (e.g. 'x=-2:2,y=-2:2')")
         rng = np.random.default_rng(seed)
         start_cols = list(box)
         lo = np.array([b[0] for b in box.values()])
@@ -246,13 +247,13 @@ def plan_sweep(
     ).reshape(len(start_rows) * len(param_rows), len(start_cols) + len(params))
     sweep = Sweep(base, tuple(start_cols + list(params)), rows)
     if base.open_loop is not None and callable(base.open_loop):
-        raise ValueError("a sweep needs a constant open-loop input, not a callable")
+        raise InputError("a sweep needs a constant open-loop input, not a callable")
     for i in range(len(rows)):  # validate every run before any work
         try:
             sweep.config(i)
         except ValueError as exc:
             values = ", ".join(f"{c} = {v:g}" for c, v in zip(sweep.columns, rows[i]))
-            raise ValueError(f"run {i} ({values}): {exc}") from None
+            raise InputError(f"run {i} ({values}): {exc}") from None
     from .batch import _check
 
     _check([sweep.config(0)])
@@ -303,12 +304,12 @@ def run_sweep(
     from tqdm import tqdm
 
     if chunk < 1:
-        raise ValueError(f"--chunk {chunk} must be >= 1")
+        raise InputError(f"--chunk {chunk} must be >= 1")
     if workers is not None and workers < 1:
-        raise ValueError(f"--workers {workers} must be >= 1")
+        raise InputError(f"--workers {workers} must be >= 1")
     base = sweep.base.to_dict()
     if any(isinstance(v, str) and v.startswith("callable:") for v in base.values()):
-        raise ValueError("a sweep cannot use Python callables")
+        raise InputError("a sweep cannot use Python callables")
     runs = len(sweep.rows)
     starts = list(range(0, runs, chunk))
     pieces = [sweep.rows[s : s + chunk].tolist() for s in starts]
@@ -329,13 +330,13 @@ def run_sweep(
             try:
                 from distributed import Client, as_completed
             except ImportError:
-                raise ValueError(
+                raise InputError(
                     "--scheduler needs Dask distributed: pip install 'ntrailer[dask]'"
                 ) from None
             try:
                 client = Client(scheduler, timeout="10s")
             except (OSError, TimeoutError) as exc:
-                raise ValueError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+                raise InputError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
             try:
                 futures = {
                     client.submit(_run_chunk, base, sweep.columns, rows, 1, pure=False): i

@@ -27,6 +27,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import InputError
+
 __all__ = [
     "Vehicle",
     "forward_chain",
@@ -53,10 +55,10 @@ def _as_lengths(name: str, values: float | Sequence[float], n: int) -> tuple[flo
         if len(items) == 1:
             items = items * n
         elif len(items) != n:
-            raise ValueError(f"{name} has {len(items)} values; give 1 (for every joint) or n = {n}")
+            raise InputError(f"{name} has {len(items)} values; give 1 (for every joint) or n = {n}")
     for i, value in enumerate(items, start=1):
         if not math.isfinite(value):
-            raise ValueError(f"{name}_{i} = {value} is not a finite number")
+            raise InputError(f"{name}_{i} = {value} is not a finite number")
     return tuple(items)
 
 
@@ -86,14 +88,14 @@ class Vehicle:
 
     def __post_init__(self) -> None:
         if len(self.L) != len(self.Lh):
-            raise ValueError(
+            raise InputError(
                 f"L has {len(self.L)} values but Lh has {len(self.Lh)}; give one pair per joint"
             )
         object.__setattr__(self, "L", _as_lengths("L", self.L, len(self.L)))
         object.__setattr__(self, "Lh", _as_lengths("Lh", self.Lh, len(self.Lh)))
         for i, value in enumerate(self.L, start=1):
             if value <= 0.0:
-                raise ValueError(f"L_{i} = {value:g} m must be > 0")
+                raise InputError(f"L_{i} = {value:g} m must be > 0")
 
     @classmethod
     def uniform(
@@ -109,7 +111,7 @@ class Vehicle:
             One value (m) used for every joint, or exactly ``n`` values.
         """
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-            raise ValueError(f"trailers = {n!r} must be an integer >= 0")
+            raise InputError(f"trailers = {n!r} must be an integer >= 0")
         n = int(n)
         return cls(L=_as_lengths("L", L, n), Lh=_as_lengths("Lh", Lh, n))
 
@@ -143,7 +145,7 @@ class Vehicle:
         """Raise ValueError naming the first on-axle hitch, if there is one."""
         for i, lh in enumerate(self.Lh, start=1):
             if lh == 0.0:
-                raise ValueError(
+                raise InputError(
                     f"Lh_{i} = 0 (on-axle hitch): J_{i} is singular, so the last trailer's "
                     "command cannot be mapped back to the tractor; closed-loop control needs "
                     "every Lh_i != 0 (open loop works)"
@@ -214,7 +216,7 @@ def joint_matrix_inverse(beta: ArrayLike, L: float, Lh: float) -> FloatArray:
         If ``Lh == 0`` (on-axle hitch: ``J_i`` is singular).
     """
     if Lh == 0.0:
-        raise ValueError("Lh = 0 (on-axle hitch): J_i is singular and has no inverse")
+        raise InputError("Lh = 0 (on-axle hitch): J_i is singular and has no inverse")
     return joint_matrix(beta, Lh, L)
 
 

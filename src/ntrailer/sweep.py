@@ -83,30 +83,29 @@ def _split(spec: str, what: str) -> list[tuple[str, str]]:
     return items
 
 
+def _named(
+    spec: str, flag: str, known: Sequence[str], what: str, seen: Mapping[str, Any]
+) -> list[tuple[str, str]]:
+    """The ``NAME=VALUES`` items of a spec, each name known and not given before."""
+    items = _split(spec, flag)
+    for k, (name, _) in enumerate(items):
+        if name not in known:
+            raise InputError(f"{flag} {spec!r}: unknown {what} {name!r}; use {', '.join(known)}")
+        if name in seen or any(name == other for other, _ in items[:k]):
+            raise InputError(f"{flag} {spec!r}: {name} is given twice")
+    return items
+
+
 def parse_grid(spec: str, n: int) -> dict[str, list[float]]:
     """Parse a grid of start variables, e.g. ``"x=-2:2:41,y=-2:2:41,theta=0"``."""
-    names = _start_names(n)
-    out: dict[str, list[float]] = {}
-    for name, value in _split(spec, "--grid"):
-        if name not in names:
-            raise InputError(
-                f"--grid {spec!r}: unknown start variable {name!r}; use {', '.join(names)}"
-            )
-        if name in out:
-            raise InputError(f"--grid {spec!r}: {name} is given twice")
-        out[name] = _values(name, value, spec)
-    return out
+    items = _named(spec, "--grid", _start_names(n), "start variable", {})
+    return {name: _values(name, value, spec) for name, value in items}
 
 
 def parse_box(spec: str, n: int) -> dict[str, tuple[float, float]]:
     """Parse a box for random starts, e.g. ``"x=-2:2,y=-2:2,theta=-3.1416:3.1416"``."""
-    names = _start_names(n)
     out: dict[str, tuple[float, float]] = {}
-    for name, value in _split(spec, "--box"):
-        if name not in names:
-            raise InputError(
-                f"--box {spec!r}: unknown start variable {name!r}; use {', '.join(names)}"
-            )
+    for name, value in _named(spec, "--box", _start_names(n), "start variable", {}):
         parts = value.split(":")
         try:
             lo, hi = (float(parts[0]), float(parts[1])) if len(parts) == 2 else (None, None)
@@ -122,13 +121,7 @@ def parse_params(specs: Sequence[str]) -> dict[str, list[float]]:
     """Parse ``--param`` specs, e.g. ``["alpha_u=5|10|20", "slip_scale=0:2:3"]``."""
     out: dict[str, list[float]] = {}
     for spec in specs:
-        for name, value in _split(spec, "--param"):
-            if name not in PARAMS:
-                raise InputError(
-                    f"--param {spec!r}: unknown parameter {name!r}; use {', '.join(PARAMS)}"
-                )
-            if name in out:
-                raise InputError(f"--param {spec!r}: {name} is given twice")
+        for name, value in _named(spec, "--param", PARAMS, "parameter", out):
             out[name] = _values(name, value, spec)
     return out
 

@@ -228,8 +228,8 @@ def run_one(
     phase = -1 if safe else 1  # -1 undecided, 0 approach, 1 park
     park_time = 0.0 if not safe else np.nan
     s_speed, s_radius, s_look, s_stage = sp[0], sp[1], sp[2], sp[3]
-    s_train, s_acc, s_steer, s_curv = sp[6], sp[7], sp[8], sp[9]
-    s_head, s_lat, s_loose = sp[10], sp[11], sp[12] > 0.5
+    s_train, s_acc, s_steer = sp[6], sp[7], sp[8]
+    s_head, s_lat, s_loose = sp[9], sp[10], sp[11] > 0.5
     pk_w, pk_u = min(w_max, sp[5]), min(u_max, sp[4])
     jk_t, jk_j, jk_a = np.nan, np.nan, np.nan
     last_out = -1
@@ -360,9 +360,6 @@ def run_one(
             if law == 1:
                 r = math.hypot(ex, ey)
                 ul = ul / math.sqrt(r) if r > 0.0 else 0.0
-            if safe:
-                k_lim = s_curv * abs(ul)
-                wl = max(-k_lim, min(k_lim, wl))
             wn, un = wl - dh_w, ul - dh_u
             w, u = wn, un
             j = m - 1

@@ -191,7 +191,7 @@ def simulate_batch(
     beta_max = np.array([c.beta_max for c in configs], dtype=float).reshape(B, n)
     stop = np.array([c.stop_on_jackknife for c in configs])
     safe = np.array([c.strategy == "safe" for c in configs])
-    sp = np.zeros((B, 13))
+    sp = np.zeros((B, 12))
     for i, (c, x) in enumerate(zip(configs, limits)):
         if c.strategy == "safe":
             st = SafeStrategy.for_vehicle(c.vehicle, x.u_max, x.w_max)
@@ -205,7 +205,6 @@ def simulate_batch(
                 st.train_radius,
                 st.accel,
                 st.steer_rate,
-                st.curvature,
                 st.stage_heading,
                 st.stage_lateral,
                 1.0 if st.loose_direct else 0.0,

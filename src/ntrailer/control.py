@@ -347,11 +347,6 @@ class SafeStrategy:
     loose_direct : bool
         Park a start directly on the looser test of :meth:`direct` (trains whose
         ``L_i / Lh_i <= 0.5``, like the paper's); otherwise only if already staged.
-    curvature : float
-        In the reversing phase, ``|ω_n| <= curvature |u_n|`` (1/m); ``u_n`` is
-        untouched, so ``V`` still never increases. Off (``inf``) by default: clipped at
-        ``0.5 / L_n`` it stops the heading from settling (measured: 50 % of the paper's
-        n = 3 starts no longer settle in 30 s), since ``u_n -> 0`` at the goal.
     """
 
     speed: float = 1.0  # m/s
@@ -363,7 +358,6 @@ class SafeStrategy:
     train_radius: float = 0.44  # m
     accel: float = 1.0  # m/s^2
     steer_rate: float = 4.0  # rad/s^2
-    curvature: float = math.inf  # 1/m
     stage_heading: float = 0.3  # rad
     stage_lateral: float = 0.8
     loose_direct: bool = True
@@ -437,7 +431,6 @@ class SafeStrategy:
             train_radius=2.0 * longest,
             accel=1.0,
             steer_rate=steer_rate,
-            curvature=math.inf,
             stage_heading=stage_heading,
             stage_lateral=stage_lateral,
             loose_direct=not tight,

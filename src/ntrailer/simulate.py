@@ -271,9 +271,6 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
         elif closed:
             x, y, th = goal_frame(qm[0], qm[1], qm[-1], goal)
             wl, ul = law(x, y, th, gains)
-            if safe is not None:  # a turn the last trailer can follow (V is unchanged)
-                k_lim = safe.curvature * abs(ul)
-                wl = max(-k_lim, min(k_lim, wl))
             vn = (wl - dhat[0], ul - dhat[1])
             v0 = tractor_velocity(qm, vn[0], vn[1], inverse)
         else:

@@ -76,6 +76,16 @@ def rate(
 
 
 @jit
+def last_velocity(
+    q: FloatArray, w0: float, u0: float, fc: FloatArray, buf: FloatArray
+) -> tuple[float, float]:
+    """The last trailer's slip-free ``(ω_n, u_n)`` that the tractor input gives at ``q``."""
+    m = q.shape[0]
+    rate(q, w0, u0, fc, 0.0, 0.0, buf)
+    return buf[m - 1], buf[0] * math.cos(q[m - 1]) + buf[1] * math.sin(q[m - 1])
+
+
+@jit
 def rate_known(
     q: FloatArray,
     w0: float,
@@ -299,35 +309,29 @@ def run_one(
         else:
             dh_w = dh_w + kz_gain * (raw_w - dh_w)
             dh_u = dh_u + kz_gain * (raw_u - dh_u)
-        # the strategy's phase
-        a_w, a_u = w_max, u_max
-        if safe:
+        # the strategy's phase (once parked, it stays)
+        if safe and phase != 1:
             bmax = 0.0
             for i in range(n):
                 bb = abs(q[2 + i] - q[3 + i] - offsets[i])
                 if bb > bmax:
                     bmax = bb
-            gx, gy, gth = ex, ey, eth
+            wide = 2.0 * abs(ey) * s_train <= ex * ex + ey * ey
+            along = abs(wrap(eth - 2.0 * math.atan2(ey, ex))) <= s_head
+            aligned = abs(ey) <= s_lat * ex and along and bmax <= 0.15 and wide
             if phase == -1:
-                brk = (gy * gy - gx * gx) * math.cos(gth) - 2.0 * gx * gy * math.sin(gth)
-                rev = brk < -0.1 * (gx * gx + gy * gy)
-                wide = 2.0 * abs(gy) * s_train <= gx * gx + gy * gy
                 if s_loose:
-                    direct = gx > 0.0 and abs(gth) < math.pi / 3 and bmax < 0.5 and rev and wide
+                    brk = (ey * ey - ex * ex) * math.cos(eth) - 2.0 * ex * ey * math.sin(eth)
+                    rev = brk < -0.1 * (ex * ex + ey * ey)
+                    direct = ex > 0.0 and abs(eth) < math.pi / 3 and bmax < 0.5 and rev and wide
                 else:
-                    along = abs(wrap(gth - 2.0 * math.atan2(gy, gx))) <= s_head
-                    direct = gx > 0.0 and abs(gy) <= s_lat * gx and along and bmax <= 0.15 and wide
+                    direct = ex > 0.0 and aligned
                 phase = 1 if direct else 0
-                if direct:
-                    park_time = t
-            elif phase == 0:
-                wide = 2.0 * abs(gy) * s_train <= gx * gx + gy * gy
-                along = abs(wrap(gth - 2.0 * math.atan2(gy, gx))) <= s_head
-                if gx >= s_stage and abs(gy) <= s_lat * gx and along and bmax <= 0.15 and wide:
-                    phase = 1
-                    park_time = t
+            elif ex >= s_stage and aligned:
+                phase = 1
             if phase == 1:
-                a_w, a_u = pk_w, pk_u
+                park_time = t
+        a_w, a_u = (pk_w, pk_u) if safe and phase == 1 else (w_max, u_max)
         # the law and the inverse chain, or the tractor-led approach
         known = phase == 1 and not open_loop  # the inverse chain leaves cos, sin of beta
         if phase == 0:
@@ -347,11 +351,8 @@ def run_one(
             lw = s_steer * dt
             w0 = aw + max(-lw, min(lw, w0 - aw))
             w0 = max(-w_lim, min(w_lim, w0))
-            rate(q, w0, u0, fc, 0.0, 0.0, rate_buf)
-            wn = rate_buf[m - 1]
-            un = rate_buf[0] * math.cos(q[m - 1]) + rate_buf[1] * math.sin(q[m - 1])
+            wn, un = last_velocity(q, w0, u0, fc, rate_buf)
         elif not open_loop:
-            ex, ey = cg * dx + sg * dy, -sg * dx + cg * dy
             th = eth
             c, s = math.cos(th), math.sin(th)
             sx = 1.0 if ex >= 0.0 else -1.0
@@ -373,9 +374,7 @@ def run_one(
             w0, u0 = w, u
         else:
             w0, u0 = v_open[0], v_open[1]
-            rate(q, w0, u0, fc, 0.0, 0.0, rate_buf)
-            wn = rate_buf[m - 1]
-            un = rate_buf[0] * math.cos(q[m - 1]) + rate_buf[1] * math.sin(q[m - 1])
+            wn, un = last_velocity(q, w0, u0, fc, rate_buf)
         if (a_w < np.inf) or (a_u < np.inf) or rate_limited:
             w0, u0 = fit(w0, u0, a_w, a_u, scale)
             if rate_limited:

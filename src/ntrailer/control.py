@@ -451,13 +451,7 @@ class SafeStrategy:
         false) it must already be aligned as a staging pose would be.
         """
         if not self.loose_direct:
-            return (
-                x > self.DIRECT_X
-                and abs(y) <= self.stage_lateral * x
-                and abs(wrap_angle(theta - 2.0 * math.atan2(y, x))) <= self.stage_heading
-                and beta_abs_max <= self.STAGE_BETA
-                and self._wide_circle(x, y)
-            )
+            return x > self.DIRECT_X and self._aligned(x, y, theta, beta_abs_max)
         bracket = (y * y - x * x) * math.cos(theta) - 2.0 * x * y * math.sin(theta)
         reverses = bracket < -self.DIRECT_REVERSE * (x * x + y * y)
         return (
@@ -470,9 +464,12 @@ class SafeStrategy:
 
     def staged(self, x: float, y: float, theta: float, beta_abs_max: float) -> bool:
         """Whether the approach has reached the staging pose."""
+        return x >= self.x_stage and self._aligned(x, y, theta, beta_abs_max)
+
+    def _aligned(self, x: float, y: float, theta: float, beta_abs_max: float) -> bool:
+        """Straight, on the law's circle and near enough to the goal's axis to reverse in."""
         return (
-            x >= self.x_stage
-            and abs(y) <= self.stage_lateral * x
+            abs(y) <= self.stage_lateral * x
             and abs(wrap_angle(theta - 2.0 * math.atan2(y, x))) <= self.stage_heading
             and beta_abs_max <= self.STAGE_BETA
             and self._wide_circle(x, y)

@@ -176,6 +176,11 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
     phase = "" if safe is not None else "park"
     beta_max = cast(tuple[float, ...], config.beta_max)
 
+    def last_velocity(q: Sequence[float], v0: tuple[float, float]) -> tuple[float, float]:
+        """The last trailer's slip-free ``(ω_n, u_n)`` that the tractor input gives at ``q``."""
+        rate = state_rate(q, v0[0], v0[1], coef)
+        return rate[-1], rate[0] * math.cos(q[-1]) + rate[1] * math.sin(q[-1])
+
     def advance(
         q: list[float], t: float, w0: float, u0: float, slip_at: SlipFunction
     ) -> list[float]:
@@ -251,23 +256,20 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
             )
         # 3. the strategy's phase, then the law, the compensation (eq. 21) and the
         #    inverse chain (eq. 9), or the tractor-led approach
-        active = limits
-        if safe is not None:
+        if safe is not None and phase != "park":  # once parked, the phase stays
             gx, gy, gth = goal_frame(qm[0], qm[1], qm[-1], goal)
             bmax = max((abs(qm[2 + i] - qm[3 + i] - offsets[i]) for i in range(n)), default=0.0)
             if not phase:
                 phase = "park" if safe.direct(gx, gy, gth, bmax) else "approach"
                 phases.append((t, phase))
-            elif phase == "approach" and safe.staged(gx, gy, gth, bmax):
+            elif safe.staged(gx, gy, gth, bmax):
                 phase = "park"
                 phases.append((t, phase))
-            if phase == "park":
-                active = park_limits
+        active = park_limits if phase == "park" else limits
         if phase == "approach":
             assert safe is not None
             v0 = approach_input(qm, veh, goal, safe, applied, dt)
-            rate = state_rate(qm, v0[0], v0[1], coef)
-            vn = (rate[-1], rate[0] * math.cos(qm[-1]) + rate[1] * math.sin(qm[-1]))
+            vn = last_velocity(qm, v0)
         elif closed:
             x, y, th = goal_frame(qm[0], qm[1], qm[-1], goal)
             wl, ul = law(x, y, th, gains)
@@ -279,8 +281,7 @@ def simulate(config: RunConfig | None = None, /, **changes: Any) -> Result:
             else:
                 w0, u0 = open_loop(t)  # type: ignore[misc, operator]
                 v0 = (float(w0), float(u0))
-            rate = state_rate(qm, v0[0], v0[1], coef)
-            vn = (rate[-1], rate[0] * math.cos(qm[-1]) + rate[1] * math.sin(qm[-1]))
+            vn = last_velocity(qm, v0)
         # 4. the actuator limits
         wanted.append(v0)
         if active.active:

@@ -114,7 +114,8 @@ def summarize(
     if inside[-1]:
         outside = np.flatnonzero(~inside)
         settling = float(t[0] if outside.size == 0 else t[outside[-1] + 1])
-    beta = np.abs(tracked_joint_angles(state))
+    signed = tracked_joint_angles(state)
+    beta = np.abs(signed)
     per_joint = beta.max(axis=0) if beta.shape[1] else np.zeros(0)
     jackknife = None
     limit = np.broadcast_to(np.asarray(beta_max, dtype=float), beta.shape[1:])
@@ -125,7 +126,7 @@ def summarize(
         jackknife = {
             "time": float(t[k]),
             "joint": j + 1,
-            "angle": float(tracked_joint_angles(state)[k, j]),
+            "angle": float(signed[k, j]),
         }
     return {
         "final_position_error": float(dist[-1]),

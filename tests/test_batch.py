@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 
 import numpy as np
 import pytest
@@ -75,13 +76,76 @@ def test_batch_other_trailer_counts(n):
         np.testing.assert_allclose(batch.states[i], nt.simulate(cfg).state, atol=1e-9)
 
 
-def test_batch_refuses_what_it_cannot_do():
-    with pytest.raises(ValueError, match="noise and delay need the single-run simulator"):
-        simulate_batch([nt.RunConfig(noise=(0.01, 0.01))])
-    with pytest.raises(ValueError, match="callable slip profile"):
-        simulate_batch([nt.RunConfig(slip=lambda t: (0.0, 0.0))])
+def _ramp(t):
+    return 0.0, 0.05 * t
+
+
+def _steps(t):
+    return (0.2, 0.1) if 0.4 <= t < 0.9 else (0.0, 0.0)
+
+
+_steps.piecewise_constant = True
+
+EVERY_FEATURE = [
+    dict(slip="paper", estimator="model"),
+    dict(slip="sine:0.5,0.2,1", estimator="paper"),
+    dict(noise=(0.0005, 0.005), seed=3, estimator="model", slip="paper", kz=30.0),
+    dict(noise=(0.001, 0.01), seed=4, estimator="paper"),
+    dict(delay=3, estimator="model", slip="paper"),
+    dict(delay=2, noise=(0.0005, 0.005), seed=5, estimator="model"),
+    dict(slip=_ramp, estimator="model"),
+    dict(slip=_steps, estimator="paper"),
+    dict(estimator="none", slip="step:0.2,0.3,0.0"),
+    dict(initial=(-1.0, 1.0, 0, 0, 0, 0), strategy="safe"),
+    dict(initial=(-1.0, 1.0, 0, 0, 0, 0), strategy="safe", noise=(0.0005, 0.005), seed=6),
+    dict(initial=(0.5, 1.5, 0, 0, 0, 0), strategy="safe", u_max=0.5, w_max=2.0, delay=1),
+    dict(open_loop=lambda t: (0.3 * np.sin(t), 0.2)),
+]
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_batch_equals_single_runs_for_every_feature(substeps):
+    """Noise (seeded), delay, sub-steps, callables, every estimator, both strategies."""
+    configs = [nt.RunConfig(duration=3.0, substeps=substeps, **kw) for kw in EVERY_FEATURE]
+    batch = simulate_batch(configs, record=True, threads=2)
+    for i, cfg in enumerate(configs):
+        r = nt.simulate(cfg)
+        k = len(r.t)
+        # the same compiled step on a thread of the pool and on the caller's: the same bits
+        np.testing.assert_array_equal(batch.states[i, :k], r.state, err_msg=str(i))
+        np.testing.assert_array_equal(batch.inputs[i, : k - 1], r.tractor_input)
+        np.testing.assert_allclose(batch.states[i, :k], r.state, rtol=0, atol=1e-9)
+        assert batch.summary(i) == r.summary
+        if cfg.noisy:
+            np.testing.assert_array_equal(batch.measured[i, : k - 1], r.measured_state)
+
+
+def test_batch_refuses_mixed_shapes():
     with pytest.raises(ValueError, match="same trailers, dt, duration and substeps"):
         simulate_batch([nt.RunConfig(), nt.RunConfig(dt=0.002)])
+    with pytest.raises(ValueError, match="at least one run"):
+        simulate_batch([])
+
+
+def test_a_run_that_stops_being_finite_is_a_failed_status_not_nan():
+    def bad(t):
+        return (math.nan, 1.0) if t > 0.1 else (0.0, 1.0)
+
+    ok = nt.RunConfig(duration=0.5)
+    b = simulate_batch([ok, ok.replace(open_loop=bad)])
+    good, failed = b.summary(0), b.summary(1)
+    assert good["status"] == "ok" and good["failure_time"] is None
+    assert failed["status"] == "non_finite"
+    assert failed["failure_time"] == pytest.approx(0.102)  # the first sample after t > 0.1
+    assert failed["settling_time"] is None
+    assert b.failed.tolist() == [False, True]
+    huge = nt.RunConfig(
+        vehicle=nt.Vehicle.uniform(0), initial=(0, 0, 0), open_loop=(0.0, 2e12), duration=0.5
+    )
+    s = simulate_batch([huge]).summary(0)
+    assert s["status"] == "diverged" and s["failure_time"] == pytest.approx(0.001)
+    with pytest.raises(nt.SimulationError, match="diverged at t = 0.001 s"):
+        nt.simulate(huge)
 
 
 def test_threads_do_not_change_results():
@@ -224,7 +288,6 @@ def test_bad_sweep_cli(tmp_path, capsys):
         (["--grid", "q=1"], "unknown start variable 'q'"),
         (["--samples", "5"], "--samples needs --box"),
         (["--samples", "0", "--box", "x=0:1"], "--samples '0' must be >= 1"),
-        (["--grid", "x=0", "--noise", "0.1,0.1"], "noise and delay need the single-run simulator"),
         (["--grid", "x=0", "--param", "alpha_u=-1"], "alpha_u = -1.0 must be a finite number > 0"),
         (["--grid", "x=0", "--scheduler", "tcp://127.0.0.1:1"], "cannot connect"),
     ]

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import ntrailer as nt
-from ntrailer.batch import simulate_batch
+from ntrailer.batch import METRICS, simulate_batch
 from ntrailer.cli import main
-from ntrailer.control import SafeStrategy, approach_input, tractor_pose
+from ntrailer.strategy import SafeStrategy, approach_input, tractor_pose
 
 MINUS_X = [
     (-1.0, 1.0, 0.0),
@@ -137,7 +137,7 @@ def test_batch_equals_single_runs_with_the_strategy():
         r = nt.simulate(c)
         np.testing.assert_allclose(b.states[i], r.state, atol=1e-9)
         park = [p["t"] for p in r.phases if p["name"] == "park"]
-        assert b.metrics[i, -1] == pytest.approx(park[0])
+        assert b.metrics[i, METRICS.index("park_time")] == pytest.approx(park[0])
 
 
 def test_plot_and_animation_show_phases(tmp_path, capsys):

@@ -106,10 +106,10 @@ def test_scalar_kernels_match_reference(n):
         q = RNG.normal(size=n + 3)
         w, u, dw, du = RNG.normal(size=4)
         ref = state_derivative(q, [w, u], veh, [dw, du])
-        fast = state_rate(list(q), w, u, veh.forward_coefficients, dw, du)
+        fast = state_rate(q, w, u, veh, dw, du)
         np.testing.assert_allclose(fast, ref, rtol=1e-13, atol=1e-13)
         ref0 = inverse_chain(q, [w, u], veh)[0]
-        fast0 = tractor_velocity(list(q), w, u, veh.inverse_coefficients)
+        fast0 = tractor_velocity(q, w, u, veh)
         np.testing.assert_allclose(fast0, ref0, rtol=1e-13, atol=1e-13)
 
 

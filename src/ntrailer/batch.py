@@ -1,65 +1,47 @@
-r"""The batch engine: many vehicles at once, compiled with numba, the same loop as :func:`simulate`.
+r"""The batch engine: many vehicles at once, the same compiled loop as :func:`simulate`.
 
-Each vehicle runs the sampled-data loop of :mod:`ntrailer.simulate` — the same state
-derivative (eqs. 1-4), RK4 sub-steps, laws (eq. 16 or the normalized one), slip
-estimators (eqs. 17-19 and the model one) and their filter, and actuator limits —
-written once more as a numba kernel over plain arrays. Vehicles are independent, so
-they are spread over threads (``prange``); every vehicle of a batch has the same
-number of trailers, sample time, duration and sub-steps, and may differ in
-everything else (start, goal, geometry, gains, slip, estimator, limits).
+Each vehicle runs the sampled-data loop of :mod:`ntrailer._engine`: the controller
+step of :mod:`ntrailer.controller` (law, estimator and filter, strategy, limits),
+the kinematic RK4 plant of :mod:`ntrailer.plant`, and the summary of
+:mod:`ntrailer.metrics`. :func:`ntrailer.simulate` is a batch of one. Vehicles are
+independent, so they are spread over threads (``prange``); every vehicle of a batch
+has the same number of trailers, sample time, duration and sub-steps, and may
+differ in everything else (start, goal, geometry, gains, slip, estimator, limits,
+noise, delay, strategy).
 
-Noise, delay and Python callables (slip or open-loop input) are refused: they stay
-with the single-run simulator. ``tests/test_batch.py`` checks that batch runs equal
-single runs to 1e-9.
+Noise is drawn from each run's seed before the loop (``B·K·(n+3)`` floats for a
+noisy batch); Python callables (slip or open-loop input) are tabulated at the
+times the integrator needs them. Without ``record``, a vehicle keeps no
+trajectory: its summary is accumulated on the fly, so a batch costs memory only in
+its number of vehicles.
 
-Without ``record``, a vehicle keeps no trajectory: its summary (final errors,
-settling time, largest joint angles, jackknife, largest inputs) is accumulated on
-the fly, so a batch costs memory only in its number of vehicles.
+A run whose state stops being finite (or leaves ``|q_i| <= 1e9``) ends there with
+the status ``non_finite`` (``diverged``) and its failure time in its summary.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from . import metrics as mt
 from .config import RunConfig
-from .control import SafeStrategy
+from .controller import params as controller_params
 from .errors import InputError
+from .metrics import METRICS
+from .plant import slip_table
 from .slip import SlipProfile
 
-__all__ = ["BatchResult", "simulate_batch"]
+__all__ = ["BatchResult", "METRICS", "simulate_batch"]
 
 FloatArray = NDArray[np.float64]
-
-_SLIP_KINDS = {"none": 0, "paper": 1, "constant": 2, "step": 3, "pulse": 4, "sine": 5}
-_ESTIMATORS = {"none": 0, "paper": 1, "model": 2}
-_LAWS = {"paper": 0, "normalized": 1}
-# columns of the metrics array
-METRICS = (
-    "final_position_error",
-    "final_heading_error",
-    "settling_time",
-    "max_abs_w0",
-    "max_abs_u0",
-    "jackknife_time",
-    "jackknife_joint",
-    "jackknife_angle",
-    "stopped_on_jackknife",
-    "samples",
-    "park_time",
-)
-
-
-def _kernels() -> Any:
-    """The compiled batch kernel (numba is imported here, on first use)."""
-    from ._batch_kernels import run
-
-    return run
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,14 +52,18 @@ class BatchResult:
     ----------
     configs : tuple of RunConfig
     metrics : ndarray, shape (B, len(METRICS))
-        Columns named by :data:`METRICS`; NaN where a value does not exist
-        (no settling, no jackknife).
+        Columns named by :data:`~ntrailer.metrics.METRICS`; NaN where a value does not
+        exist (no settling, no jackknife, no failure).
     max_joint_angles : ndarray, shape (B, n)
     final_state : ndarray, shape (B, n+3)
     states : ndarray, shape (B, K+1, n+3), or None
         Recorded trajectories (``record=True``); rows past a stop are zero.
     inputs : ndarray, shape (B, K, 2), or None
         Recorded tractor inputs ``(ω_0, u_0)``.
+    record : ndarray, shape (B, K, 13), or None
+        Every recorded column (:data:`ntrailer._engine.RECORD`).
+    measured : ndarray, shape (B, K, n+3), or None
+        What the controllers saw, for noisy or delayed runs.
     """
 
     configs: tuple[RunConfig, ...]
@@ -86,29 +72,17 @@ class BatchResult:
     final_state: FloatArray
     states: FloatArray | None = None
     inputs: FloatArray | None = None
+    record: FloatArray | None = None
+    measured: FloatArray | None = None
 
     def summary(self, i: int) -> dict[str, Any]:
         """Run ``i``'s summary, in the form of :attr:`Result.summary <ntrailer.Result>`."""
-        m = dict(zip(METRICS, self.metrics[i].tolist()))
-        jk = None
-        if not math.isnan(m["jackknife_time"]):
-            jk = {
-                "time": m["jackknife_time"],
-                "joint": int(m["jackknife_joint"]),
-                "angle": m["jackknife_angle"],
-            }
-        beta = self.max_joint_angles[i].tolist()
-        return {
-            "final_position_error": m["final_position_error"],
-            "final_heading_error": m["final_heading_error"],
-            "max_joint_angle": max(beta) if beta else 0.0,
-            "max_joint_angles": beta,
-            "settling_time": None if math.isnan(m["settling_time"]) else m["settling_time"],
-            "jackknife": jk,
-            "max_abs_w0": m["max_abs_w0"],
-            "max_abs_u0": m["max_abs_u0"],
-            "stopped_on_jackknife": bool(m["stopped_on_jackknife"]),
-        }
+        return mt.summary(self.metrics[i], self.max_joint_angles[i])
+
+    @property
+    def failed(self) -> NDArray[np.bool_]:
+        """Which runs failed (their state stopped being finite or diverged)."""
+        return self.metrics[:, METRICS.index("status")] >= 2.0
 
 
 def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int]:
@@ -124,27 +98,157 @@ def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int]:
                 f"substeps = {c.substeps}; the first has n = {shape[0]}, dt = {shape[1]:g}, "
                 f"{shape[2]} samples, substeps = {shape[3]})"
             )
-        if c.noisy:
-            raise InputError(f"run {i}: noise and delay need the single-run simulator")
-        if not isinstance(c.slip, SlipProfile):
-            raise InputError(f"run {i}: a callable slip profile needs the single-run simulator")
-        if c.open_loop is not None and callable(c.open_loop):
-            raise InputError(f"run {i}: a callable open-loop input needs the single-run simulator")
     return shape
+
+
+def _kernel(parallel: bool) -> Any:
+    """The compiled engine; says so on stderr while it compiles for the first time.
+
+    A batch of one, or one thread, runs on the calling thread (``run_serial``): no
+    thread pool is started, so a process that forks afterwards (a process pool)
+    stays safe.
+    """
+    from . import _engine
+
+    kernel = _engine.run if parallel else _engine.run_serial
+    if hasattr(kernel, "signatures") and not kernel.signatures and not _cached(kernel):
+        print(
+            "ntrailer: compiling the engine (first use only, 10-20 s; cached afterwards)...",
+            file=sys.stderr,
+            flush=True,
+        )
+    return kernel
+
+
+def _cached(dispatcher: Any) -> bool:
+    """Whether numba's on-disk cache holds compiled code for ``dispatcher``."""
+    try:
+        cache = dispatcher._cache
+        index = cache._cache_file._index_path
+        return bool(os.path.exists(index))
+    except AttributeError:  # numba's internals moved: assume cached, say nothing
+        return True
+
+
+def run_engine(
+    configs: Sequence[RunConfig], record: bool, threads: int | None = None
+) -> dict[str, Any]:
+    """Run configs on the engine; the raw arrays (for :func:`simulate_batch` and simulate)."""
+    import numba as nb
+
+    n, dt, K, sub = _check(configs)
+    B = len(configs)
+    m = n + 3
+    run = _kernel(parallel=B > 1 and threads != 1)
+    ps = [controller_params(c) for c in configs]
+    P = np.stack([x.P for x in ps])
+    G = np.stack([x.G for x in ps]) if n else np.zeros((B, 0, 8))
+    q0 = np.array([c.initial for c in configs], dtype=float).reshape(B, m)
+    goal = np.array(
+        [(*c.goal, math.cos(c.goal[2]), math.sin(c.goal[2])) for c in configs], dtype=float
+    )
+    beta_max = np.array([c.beta_max for c in configs], dtype=float).reshape(B, n)
+    noisy = np.array([c.noisy for c in configs])
+    with_noise = [c.noise != (0.0, 0.0) for c in configs]
+    noise = np.zeros((B, K, m) if any(with_noise) else (1, 1, m))
+    for i, c in enumerate(configs):
+        if with_noise[i]:
+            sp, sa = c.noise
+            sigma = np.array([sp, sp] + [sa] * (n + 1))
+            noise[i] = np.random.default_rng(c.seed).standard_normal((K, m)) * sigma
+    if not any(with_noise):
+        noise = np.zeros((1, 1, m))
+    kind = np.zeros(B, dtype=np.int64)
+    p = np.zeros((B, 4))
+    tabled = [not isinstance(c.slip, SlipProfile) for c in configs]
+    table = np.zeros((B, K * sub, 3, 2) if any(tabled) else (1, 1, 3, 2))
+    rec_slip = np.zeros((B, K, 2) if any(tabled) else (1, 1, 2))
+    for i, c in enumerate(configs):
+        if tabled[i]:
+            kind[i], table[i], rec_slip[i] = slip_table(c.slip, K, dt, sub)
+        else:
+            assert isinstance(c.slip, SlipProfile)
+            kind[i], p[i] = c.slip.code, c.slip.array
+    ol_tabled = np.array([callable(c.open_loop) for c in configs])
+    ol_table = np.zeros((B, K, 2) if ol_tabled.any() else (1, 1, 2))
+    for i, c in enumerate(configs):
+        if ol_tabled[i]:
+            ol_table[i] = _tabulate_input(c.open_loop, K, dt)
+    stop = np.array([c.stop_on_jackknife and n > 0 for c in configs])
+    states = np.zeros((B, K + 1, m) if record else (1, 1, m))
+    rec = np.zeros((B, K, 13) if record else (1, 1, 13))
+    meas = np.zeros((B, K, m) if record and noisy.any() else (1, 1, m))
+    rows = np.zeros((B, len(METRICS)))
+    max_beta = np.zeros((B, n))
+    final = np.zeros((B, m))
+    old = nb.get_num_threads()
+    if threads is not None:
+        nb.set_num_threads(max(1, min(threads, nb.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
+    try:
+        run(
+            P,
+            G,
+            beta_max,
+            goal,
+            q0,
+            noise,
+            noisy,
+            kind,
+            p,
+            table,
+            rec_slip,
+            ol_table,
+            ol_tabled,
+            K,
+            stop,
+            record,
+            states,
+            rec,
+            meas,
+            rows,
+            max_beta,
+            final,
+        )
+    finally:
+        nb.set_num_threads(old)
+    return {
+        "rows": rows,
+        "max_beta": max_beta,
+        "final": final,
+        "states": states if record else None,
+        "record": rec if record else None,
+        "measured": meas if record and noisy.any() else None,
+        "noisy": noisy,
+    }
+
+
+def _tabulate_input(f: Any, K: int, dt: float) -> FloatArray:
+    """An open-loop callable's ``(ω_0, u_0)`` at every sample time ``k dt``."""
+    out = np.empty((K, 2))
+    for k in range(K):
+        t = k * dt
+        v = f(t)
+        try:
+            out[k] = float(v[0]), float(v[1])
+        except (TypeError, IndexError, ValueError):
+            raise InputError(
+                f"the open-loop callable returned {v!r} at t = {t:g} s; it must return (w0, u0)"
+            ) from None
+    return out  # a value that is not finite fails the run at its sample, as a state would
 
 
 def simulate_batch(
     configs: Sequence[RunConfig], record: bool = False, threads: int | None = None
 ) -> BatchResult:
-    """Simulate many runs at once with the compiled batch engine.
+    """Simulate many runs at once with the compiled engine.
 
     Parameters
     ----------
     configs : sequence of RunConfig
-        Runs with the same ``n``, ``dt``, ``duration`` and ``substeps``; no noise, no
-        delay, no callables.
+        Runs with the same ``n``, ``dt``, ``duration`` and ``substeps``.
     record : bool
-        Keep every trajectory (memory ``B (K+1) (n+3)`` floats) as well as the summaries.
+        Keep every trajectory (memory ``B (K+1) (n+3)`` floats and ``13 B K`` more)
+        as well as the summaries.
     threads : int, optional
         numba threads (default: all cores).
 
@@ -152,110 +256,15 @@ def simulate_batch(
     -------
     BatchResult
     """
-    import numba as nb
-
-    n, dt, K, sub = _check(configs)
-    B = len(configs)
-    run = _kernels()
-    q0 = np.array([c.initial for c in configs], dtype=float)
-    L = np.array([c.vehicle.L for c in configs], dtype=float).reshape(B, n)
-    Lh = np.array([c.vehicle.Lh for c in configs], dtype=float).reshape(B, n)
-    fc = np.stack([Lh / L, 1.0 / L, Lh], axis=-1) if n else np.zeros((B, 0, 3))
-    open_loop = np.array([c.open_loop is not None for c in configs])
-    with np.errstate(divide="ignore"):
-        ic = np.stack([L / Lh, 1.0 / Lh, L], axis=-1)[:, ::-1] if n else np.zeros((B, 0, 3))
-    ic = np.ascontiguousarray(ic)
-    goal = np.array([c.goal for c in configs], dtype=float)
-    gains = np.array([(c.gains.alpha_u, c.gains.alpha_w) for c in configs], dtype=float)
-    law = np.array([_LAWS[c.law] for c in configs], dtype=np.int64)
-    est = np.array([_ESTIMATORS[c.estimator] for c in configs], dtype=np.int64)
-    kz_gain = np.array(
-        [
-            1.0 - math.exp(-(math.inf if c.kz is None else c.kz) * dt)
-            if c.estimator == "model"
-            else 1.0
-            for c in configs
-        ]
-    )
-    slips = [cast(SlipProfile, c.slip) for c in configs]
-    kind = np.array([_SLIP_KINDS[s.kind] for s in slips], dtype=np.int64)
-    p = np.zeros((B, 4))
-    for i, s in enumerate(slips):
-        p[i, : len(s.params)] = s.params
-    v_open = np.array(
-        [c.open_loop if c.open_loop is not None else (0.0, 0.0) for c in configs], dtype=float
-    )
-    limits = [c.limits for c in configs]
-    lim = np.array([(x.w_max, x.u_max, x.dw_max, x.du_max) for x in limits], dtype=float)
-    scale = np.array([c.saturation == "scale" for c in configs])
-    beta_max = np.array([c.beta_max for c in configs], dtype=float).reshape(B, n)
-    stop = np.array([c.stop_on_jackknife for c in configs])
-    safe = np.array([c.strategy == "safe" for c in configs])
-    sp = np.zeros((B, 12))
-    for i, (c, x) in enumerate(zip(configs, limits)):
-        if c.strategy == "safe":
-            st = SafeStrategy.for_vehicle(c.vehicle, x.u_max, x.w_max)
-            sp[i] = (
-                st.speed,
-                st.radius,
-                st.lookahead,
-                st.x_stage,
-                st.park_u_max,
-                st.park_w_max,
-                st.train_radius,
-                st.accel,
-                st.steer_rate,
-                st.stage_heading,
-                st.stage_lateral,
-                1.0 if st.loose_direct else 0.0,
-            )
-    states = np.zeros((B, K + 1, n + 3) if record else (1, 1, 1))
-    inputs = np.zeros((B, K, 2) if record else (1, 1, 1))
-    metrics = np.zeros((B, len(METRICS)))
-    max_beta = np.zeros((B, n))
-    final = np.zeros((B, n + 3))
-    old = nb.get_num_threads()
-    if threads is not None:
-        nb.set_num_threads(max(1, min(threads, nb.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
-    try:
-        run(
-            q0,
-            fc,
-            ic,
-            goal,
-            gains,
-            law,
-            est,
-            kz_gain,
-            kind,
-            p,
-            open_loop,
-            v_open,
-            lim,
-            scale,
-            beta_max,
-            stop,
-            safe,
-            sp,
-            L,
-            Lh,
-            dt,
-            K,
-            sub,
-            record,
-            states,
-            inputs,
-            metrics,
-            max_beta,
-            final,
-        )
-    finally:
-        nb.set_num_threads(old)
+    out = run_engine(configs, record, threads)
+    rec = out["record"]
     return BatchResult(
         configs=tuple(configs),
-        metrics=metrics,
-        max_joint_angles=max_beta,
-        final_state=final,
-        states=states if record else None,
-        inputs=inputs if record else None,
+        metrics=out["rows"],
+        max_joint_angles=out["max_beta"],
+        final_state=out["final"],
+        states=out["states"],
+        inputs=None if rec is None else np.ascontiguousarray(rec[:, :, :2]),
+        record=rec,
+        measured=out["measured"],
     )

@@ -27,10 +27,19 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+from numpy.typing import NDArray
+
+from ._jit import jit
 from .errors import InputError
 
 __all__ = [
     "ESTIMATORS",
+    "ESTIMATOR_CODES",
+    "SLIP_CODES",
+    "estimate_model_into",
+    "paper_estimate",
+    "slip_value",
     "SlipFunction",
     "SlipProfile",
     "estimate_model",
@@ -44,6 +53,16 @@ SlipFunction = Callable[[float], tuple[float, float]]
 ESTIMATORS = ("none", "paper", "model")
 """Names of the slip estimators (``--estimator``)."""
 
+ESTIMATOR_CODES = {name: i for i, name in enumerate(ESTIMATORS)}
+"""The code of each estimator in the compiled step's parameters."""
+
+SLIP_CODES = {"none": 0, "paper": 1, "constant": 2, "step": 3, "pulse": 4, "sine": 5}
+"""The code of each named profile in the compiled plant step. Two more codes, 6 and 7,
+mean a profile tabulated at the times the integrator needs (a Python callable):
+piecewise constant (one value per RK4 step) and smooth (one per RK4 stage)."""
+
+PAPER_PULSE = (0.05, 0.2)  # s: the slip of eq. (26) acts over this interval
+
 # kind -> (parameter names, how many of them are required)
 _KINDS: dict[str, tuple[tuple[str, ...], int]] = {
     "none": ((), 0),
@@ -54,6 +73,33 @@ _KINDS: dict[str, tuple[tuple[str, ...], int]] = {
     "sine": (("AW", "AU", "FREQ", "PHASE"), 3),
 }
 _SYNTAX = "none, paper, constant:DW,DU, step:T0,DW,DU, pulse:T0,T1,DW,DU, sine:AW,AU,FREQ[,PHASE]"
+
+
+@jit
+def slip_value(kind: int, p: NDArray[np.float64], t: float) -> tuple[float, float]:
+    """Slip ``(δ_ω, δ_u)`` (rad/s, m/s) of a named profile at time ``t`` (s).
+
+    ``kind`` is the profile's code in :data:`SLIP_CODES`, ``p`` its four parameters in
+    the order of the module table, padded with zeros (the ``sine`` phase included).
+    """
+    if kind == 0:
+        return 0.0, 0.0
+    if kind == 1:
+        if PAPER_PULSE[0] <= t <= PAPER_PULSE[1]:
+            return 1.0, 1.0
+        return 0.0, 0.0
+    if kind == 2:
+        return p[0], p[1]
+    if kind == 3:
+        if t >= p[0]:
+            return p[1], p[2]
+        return 0.0, 0.0
+    if kind == 4:
+        if p[0] <= t <= p[1]:
+            return p[2], p[3]
+        return 0.0, 0.0
+    s = math.sin(2.0 * math.pi * p[2] * t + p[3])
+    return p[0] * s, p[1] * s
 
 
 @dataclass(frozen=True)
@@ -102,22 +148,21 @@ class SlipProfile:
             return self.kind
         return self.kind + ":" + ",".join(repr(float(p)) for p in self.params)
 
+    @property
+    def code(self) -> int:
+        """The profile's code in :data:`SLIP_CODES`."""
+        return SLIP_CODES[self.kind]
+
+    @property
+    def array(self) -> NDArray[np.float64]:
+        """The four parameters that :func:`slip_value` reads (zero-padded)."""
+        out = np.zeros(4)
+        out[: len(self.params)] = self.params
+        return out
+
     def __call__(self, t: float) -> tuple[float, float]:
         """Slip ``(δ_ω, δ_u)`` (rad/s, m/s) at time ``t`` (s)."""
-        k, p = self.kind, self.params
-        if k == "none":
-            return 0.0, 0.0
-        if k == "paper":
-            return (1.0, 1.0) if 0.05 <= t <= 0.2 else (0.0, 0.0)
-        if k == "constant":
-            return p[0], p[1]
-        if k == "step":
-            return (p[1], p[2]) if t >= p[0] else (0.0, 0.0)
-        if k == "pulse":
-            return (p[2], p[3]) if p[0] <= t <= p[1] else (0.0, 0.0)
-        phase = p[3] if len(p) > 3 else 0.0
-        s = math.sin(2.0 * math.pi * p[2] * t + phase)
-        return p[0] * s, p[1] * s
+        return slip_value(self.code, self.array, float(t))
 
 
 def parse_slip(spec: str) -> SlipProfile:
@@ -148,11 +193,57 @@ def parse_slip(spec: str) -> SlipProfile:
     return SlipProfile(kind, tuple(values))
 
 
+@jit
 def _project(
     theta_n: float, r_theta: float, r_x: float, r_y: float, dt: float
 ) -> tuple[float, float]:
     """``G#(q_n) r / dt`` with ``G = [[1, 0], [0, cos θ_n], [0, sin θ_n]]`` (``G# = Gᵀ``)."""
     return r_theta / dt, (math.cos(theta_n) * r_x + math.sin(theta_n) * r_y) / dt
+
+
+@jit
+def paper_estimate(
+    q: NDArray[np.float64], q_prev: NDArray[np.float64], wn: float, un: float, dt: float
+) -> tuple[float, float]:
+    """:func:`estimate_paper` on arrays and floats (the compiled step's form)."""
+    m = q.shape[0]
+    th0 = q_prev[m - 1]
+    r_th = (q[m - 1] - th0) - wn * dt
+    r_x = (q[0] - q_prev[0]) - un * math.cos(th0) * dt
+    r_y = (q[1] - q_prev[1]) - un * math.sin(th0) * dt
+    return _project(q[m - 1], r_th, r_x, r_y, dt)
+
+
+@jit
+def estimate_model_into(
+    q: NDArray[np.float64],
+    p: NDArray[np.float64],
+    pw: NDArray[np.float64],
+    pu: NDArray[np.float64],
+    dt: float,
+    least_squares: bool,
+) -> tuple[float, float]:
+    """:func:`estimate_model` on arrays (the compiled step's form).
+
+    ``p`` is the slip-free prediction, ``pw`` and ``pu`` the predictions under a unit
+    slip in ``δ_ω`` and ``δ_u``, read only if ``least_squares``.
+    """
+    m = q.shape[0]
+    r0 = q[m - 1] - p[m - 1]
+    r1 = q[0] - p[0]
+    r2 = q[1] - p[1]
+    if least_squares:
+        s0, s1, s2 = pw[m - 1] - p[m - 1], pw[0] - p[0], pw[1] - p[1]
+        v0, v1, v2 = pu[m - 1] - p[m - 1], pu[0] - p[0], pu[1] - p[1]
+        a11 = s0 * s0 + s1 * s1 + s2 * s2
+        a12 = s0 * v0 + s1 * v1 + s2 * v2
+        a22 = v0 * v0 + v1 * v1 + v2 * v2
+        b1 = s0 * r0 + s1 * r1 + s2 * r2
+        b2 = v0 * r0 + v1 * r1 + v2 * r2
+        det = a11 * a22 - a12 * a12
+        if det > 0.0:
+            return (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+    return _project(q[m - 1], r0, r1, r2, dt)
 
 
 def estimate_paper(
@@ -188,12 +279,9 @@ def estimate_paper(
     (delta_w, delta_u) : tuple of float
         Estimated slip (rad/s, m/s).
     """
-    th0 = q_prev[-1]
-    w, u = vn_prev
-    r_th = (q[-1] - th0) - w * dt
-    r_x = (q[0] - q_prev[0]) - u * math.cos(th0) * dt
-    r_y = (q[1] - q_prev[1]) - u * math.sin(th0) * dt
-    return _project(q[-1], r_th, r_x, r_y, dt)
+    return paper_estimate(
+        np.asarray(q, dtype=float), np.asarray(q_prev, dtype=float), vn_prev[0], vn_prev[1], dt
+    )
 
 
 def estimate_model(
@@ -206,7 +294,7 @@ def estimate_model(
 
     .. math::
 
-        \hat\delta(k) = G^\#(q_n(k))\,rac{q_n(k) - \hat q_n(k)}{\Delta t}
+        \hat\delta(k) = G^\#(q_n(k))\,\frac{q_n(k) - \hat q_n(k)}{\Delta t}
 
     where ``q̂(k)`` is the slip-free model integrated over one sample from the
     measured ``q(k-1)`` under the tractor input that was actually applied (held)
@@ -237,19 +325,8 @@ def estimate_model(
     (delta_w, delta_u) : tuple of float
         Estimated slip (rad/s, m/s), averaged over the previous sample.
     """
-    p = q_predicted
-    r = (q[-1] - p[-1], q[0] - p[0], q[1] - p[1])
+    p = np.asarray(q_predicted, dtype=float)
     if sensitivity is None:
-        return _project(q[-1], r[0], r[1], r[2], dt)
-    pw, pu = sensitivity
-    sw = (pw[-1] - p[-1], pw[0] - p[0], pw[1] - p[1])
-    su = (pu[-1] - p[-1], pu[0] - p[0], pu[1] - p[1])
-    a11 = sw[0] * sw[0] + sw[1] * sw[1] + sw[2] * sw[2]
-    a12 = sw[0] * su[0] + sw[1] * su[1] + sw[2] * su[2]
-    a22 = su[0] * su[0] + su[1] * su[1] + su[2] * su[2]
-    b1 = sw[0] * r[0] + sw[1] * r[1] + sw[2] * r[2]
-    b2 = su[0] * r[0] + su[1] * r[1] + su[2] * r[2]
-    det = a11 * a22 - a12 * a12
-    if not det > 0.0:
-        return _project(q[-1], r[0], r[1], r[2], dt)
-    return (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+        return estimate_model_into(np.asarray(q, dtype=float), p, p, p, dt, False)
+    pw, pu = (np.asarray(s, dtype=float) for s in sensitivity)
+    return estimate_model_into(np.asarray(q, dtype=float), p, pw, pu, dt, True)

@@ -27,19 +27,25 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._jit import jit
 from .errors import InputError
 
 __all__ = [
+    "COEFFICIENTS",
     "Vehicle",
     "forward_chain",
     "inverse_chain",
     "joint_angles",
     "joint_matrix",
+    "last_velocity",
+    "rate",
+    "rate_known",
     "joint_matrix_inverse",
     "positions",
     "state_derivative",
     "state_labels",
     "state_rate",
+    "tractor_input",
     "tractor_velocity",
 ]
 
@@ -131,15 +137,20 @@ class Vehicle:
         return all(lh != 0.0 for lh in self.Lh)
 
     @cached_property
-    def forward_coefficients(self) -> tuple[tuple[float, float, float], ...]:
-        """Per joint ``(Lh_i/L_i, 1/L_i, Lh_i)``, the constants of ``J_i`` (:func:`state_rate`)."""
-        return tuple((lh / L, 1.0 / L, lh) for L, lh in zip(self.L, self.Lh))
+    def coefficients(self) -> FloatArray:
+        """Per joint the lengths and the constants of ``J_i`` and ``J_i⁻¹``, shape (n, 8).
 
-    @cached_property
-    def inverse_coefficients(self) -> tuple[tuple[float, float, float], ...]:
-        """Per joint ``(L_i/Lh_i, 1/Lh_i, L_i)``: the constants of ``J_i⁻¹``, last joint first."""
-        self.require_invertible()
-        return tuple((L / lh, 1.0 / lh, L) for L, lh in zip(self.L[::-1], self.Lh[::-1]))
+        Columns :data:`COEFFICIENTS`: ``L_i, Lh_i, Lh_i/L_i, 1/L_i, Lh_i, L_i/Lh_i,
+        1/Lh_i, L_i``; the inverse's constants are ``inf`` for an on-axle hitch.
+        Read-only; the compiled kernels (:func:`rate`, :func:`tractor_input`) take it.
+        """
+        L = np.array(self.L, dtype=float)
+        Lh = np.array(self.Lh, dtype=float)
+        with np.errstate(divide="ignore"):
+            table = np.stack([L, Lh, Lh / L, 1.0 / L, Lh, L / Lh, 1.0 / Lh, L], axis=-1)
+        table = table.reshape(self.n, 8)
+        table.setflags(write=False)
+        return table
 
     def require_invertible(self) -> None:
         """Raise ValueError naming the first on-axle hitch, if there is one."""
@@ -359,80 +370,180 @@ def positions(q: ArrayLike, vehicle: Vehicle) -> tuple[FloatArray, FloatArray]:
     return axles, hitches
 
 
-# --- Scalar kernels -----------------------------------------------------------------
+# --- Compiled scalar kernels --------------------------------------------------------
 # The functions above are the reference API: numpy, any batch shape. The sampled-data
-# loop advances one vehicle at a time, where numpy's per-call overhead dominates
-# (about 46 us per state derivative against about 1 us here), so it uses these scalar
-# versions of the same formulas. ``tests/test_vehicle.py`` checks that both agree.
+# step advances one vehicle at a time, where numpy's per-call overhead dominates, so it
+# uses these compiled scalar versions of the same formulas, which read the geometry
+# from :attr:`Vehicle.coefficients`. ``tests/test_vehicle.py`` checks that both agree.
+
+COEFFICIENTS = ("L", "Lh", "Lh/L", "1/L", "Lh", "L/Lh", "1/Lh", "L")
+"""The columns of :attr:`Vehicle.coefficients`: lengths, then the constants of
+``J_i`` (:func:`rate`) and of ``J_i⁻¹`` (:func:`tractor_input`)."""
 
 
-def state_rate(
-    q: Sequence[float],
+@jit
+def rate(
+    q: FloatArray,
     w0: float,
     u0: float,
-    coefficients: tuple[tuple[float, float, float], ...],
-    dw: float = 0.0,
-    du: float = 0.0,
-) -> list[float]:
-    """Scalar :func:`state_derivative` of one state (eqs. 1-4), as a list.
+    G: FloatArray,
+    dw: float,
+    du: float,
+    out: FloatArray,
+) -> None:
+    """Compiled :func:`state_derivative` of one state (eqs. 1-4), written into ``out``.
 
     Parameters
     ----------
-    q : sequence of float, length n + 3
+    q : ndarray, shape (n + 3,)
         State ``(x_n, y_n, θ_0..θ_n)``.
     w0, u0 : float
         Tractor input ``(ω_0, u_0)`` (rad/s, m/s).
-    coefficients : tuple
-        :attr:`Vehicle.forward_coefficients`.
+    G : ndarray, shape (n, 8)
+        :attr:`Vehicle.coefficients`.
     dw, du : float
         Slip ``(δ_ω, δ_u)`` of the last trailer (rad/s, m/s).
+    out : ndarray, shape (n + 3,)
+        Receives ``q̇``; must not be ``q``.
     """
-    cos, sin = math.cos, math.sin
-    out = [0.0, 0.0, w0]
-    w, u = w0, u0
+    n = G.shape[0]
+    out[2] = w0
+    w = w0
+    u = u0
     th_prev = q[2]
-    for i, (a, inv_l, lh) in enumerate(coefficients):
+    for i in range(n):
         th = q[3 + i]
         b = th_prev - th
-        c, s = cos(b), sin(b)
-        w, u = -a * c * w + inv_l * s * u, lh * s * w + c * u
-        out.append(w)
+        c = math.cos(b)
+        s = math.sin(b)
+        w, u = -G[i, 2] * c * w + G[i, 3] * s * u, G[i, 4] * s * w + c * u
+        out[3 + i] = w
         th_prev = th
     w += dw
     u += du
-    out[-1] = w
-    out[0] = u * cos(th_prev)
-    out[1] = u * sin(th_prev)
-    return out
+    out[n + 2] = w
+    out[0] = u * math.cos(th_prev)
+    out[1] = u * math.sin(th_prev)
 
 
-def tractor_velocity(
-    q: Sequence[float],
+@jit
+def rate_known(
+    q: FloatArray,
+    w0: float,
+    u0: float,
+    G: FloatArray,
+    dw: float,
+    du: float,
+    out: FloatArray,
+    cbeta: FloatArray,
+    sbeta: FloatArray,
+) -> None:
+    """:func:`rate` at a state whose ``cos β_i`` and ``sin β_i`` are already known.
+
+    The inverse chain of the controller computes them for the measured state; when
+    the measurement is exact, the plant's first RK4 stage reuses them.
+    """
+    n = G.shape[0]
+    out[2] = w0
+    w = w0
+    u = u0
+    for i in range(n):
+        c = cbeta[i]
+        s = sbeta[i]
+        w, u = -G[i, 2] * c * w + G[i, 3] * s * u, G[i, 4] * s * w + c * u
+        out[3 + i] = w
+    w += dw
+    u += du
+    out[n + 2] = w
+    th = q[n + 2]
+    out[0] = u * math.cos(th)
+    out[1] = u * math.sin(th)
+
+
+@jit
+def last_velocity(
+    q: FloatArray, w0: float, u0: float, G: FloatArray, buf: FloatArray
+) -> tuple[float, float]:
+    """The last trailer's slip-free ``(ω_n, u_n)`` that the tractor input gives at ``q``."""
+    m = q.shape[0]
+    rate(q, w0, u0, G, 0.0, 0.0, buf)
+    return buf[m - 1], buf[0] * math.cos(q[m - 1]) + buf[1] * math.sin(q[m - 1])
+
+
+@jit
+def tractor_input(
+    q: FloatArray,
     wn: float,
     un: float,
-    inverse_coefficients: tuple[tuple[float, float, float], ...],
+    G: FloatArray,
+    cbeta: FloatArray,
+    sbeta: FloatArray,
 ) -> tuple[float, float]:
-    """Scalar tractor input of :func:`inverse_chain`: ``v_0 = J_1⁻¹ ⋯ J_n⁻¹ v_n`` (eq. 9).
+    """Compiled tractor input of :func:`inverse_chain`: ``v_0 = J_1⁻¹ ⋯ J_n⁻¹ v_n`` (eq. 9).
 
     Parameters
     ----------
-    q : sequence of float, length n + 3
+    q : ndarray, shape (n + 3,)
         State; only the headings are used.
     wn, un : float
         Last trailer's velocities ``(ω_n, u_n)`` (rad/s, m/s).
-    inverse_coefficients : tuple
-        :attr:`Vehicle.inverse_coefficients` (last joint first).
+    G : ndarray, shape (n, 8)
+        :attr:`Vehicle.coefficients` (every ``Lh_i != 0``).
+    cbeta, sbeta : ndarray, shape (n,) or larger
+        Receive ``cos β_i`` and ``sin β_i`` (for :func:`rate_known`).
 
     Returns
     -------
     (omega_0, u_0) : tuple of float
     """
-    cos, sin = math.cos, math.sin
+    n = G.shape[0]
     w, u = wn, un
-    j = len(q) - 1  # index of theta_i for joint i = n, n-1, ..., 1
-    for a, inv_lh, L in inverse_coefficients:
-        b = q[j - 1] - q[j]
-        c, s = cos(b), sin(b)
-        w, u = -a * c * w + inv_lh * s * u, L * s * w + c * u
-        j -= 1
+    for i in range(n - 1, -1, -1):
+        b = q[2 + i] - q[3 + i]
+        c, s = math.cos(b), math.sin(b)
+        cbeta[i] = c
+        sbeta[i] = s
+        w, u = -G[i, 5] * c * w + G[i, 6] * s * u, G[i, 7] * s * w + c * u
     return w, u
+
+
+def state_rate(
+    q: ArrayLike,
+    w0: float,
+    u0: float,
+    vehicle: Vehicle,
+    dw: float = 0.0,
+    du: float = 0.0,
+) -> FloatArray:
+    """:func:`state_derivative` of one state through the compiled :func:`rate`.
+
+    Parameters
+    ----------
+    q : array_like, shape (n + 3,)
+    w0, u0 : float
+        Tractor input ``(ω_0, u_0)`` (rad/s, m/s).
+    vehicle : Vehicle
+    dw, du : float
+        Slip ``(δ_ω, δ_u)`` (rad/s, m/s).
+    """
+    q = np.asarray(q, dtype=float)
+    out = np.empty_like(q)
+    rate(q, float(w0), float(u0), vehicle.coefficients, float(dw), float(du), out)
+    return out
+
+
+def tractor_velocity(q: ArrayLike, wn: float, un: float, vehicle: Vehicle) -> tuple[float, float]:
+    """The tractor input ``(ω_0, u_0)`` for a last-trailer command, by :func:`tractor_input`.
+
+    Parameters
+    ----------
+    q : array_like, shape (n + 3,)
+    wn, un : float
+        Last trailer's ``(ω_n, u_n)`` (rad/s, m/s).
+    vehicle : Vehicle
+        Every ``Lh_i != 0``.
+    """
+    vehicle.require_invertible()
+    q = np.asarray(q, dtype=float)
+    trig = np.empty((2, vehicle.n))
+    return tractor_input(q, float(wn), float(un), vehicle.coefficients, trig[0], trig[1])

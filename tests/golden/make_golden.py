@@ -72,20 +72,31 @@ CASES: dict[str, dict] = {
     "delay": dict(delay=3, estimator="model", slip="paper", duration=4.0),
     "safe": dict(initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0), strategy="safe", duration=20.0),
     "safe_limits": dict(
-        initial=(0.5, 1.5, 0.0, 0.0, 0.0, 0.0), strategy="safe", u_max=0.5, w_max=2.0,
+        initial=(0.5, 1.5, 0.0, 0.0, 0.0, 0.0),
+        strategy="safe",
+        u_max=0.5,
+        w_max=2.0,
         duration=20.0,
     ),
     "substeps_sine": dict(substeps=4, slip="sine:0.5,0.2,1", estimator="model", duration=4.0),
     "stop_jackknife": dict(
-        initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0), beta_max=1.2, stop_on_jackknife=True,
+        initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0),
+        beta_max=1.2,
+        stop_on_jackknife=True,
         duration=10.0,
     ),
     "drive": dict(track=0.3, wheel_radius=0.05, wheelbase=0.4, steer_max=0.6, duration=3.0),
 }
 
 ARRAYS = (
-    "t", "state", "tractor_input", "trailer_command", "slip", "slip_estimate",
-    "slip_estimate_raw", "tractor_command",
+    "t",
+    "state",
+    "tractor_input",
+    "trailer_command",
+    "slip",
+    "slip_estimate",
+    "slip_estimate_raw",
+    "tractor_command",
 )
 
 BATCH = [

@@ -1,0 +1,353 @@
+"""The compiled loop: the controller step and the kinematic plant, for B vehicles at once.
+
+:func:`run_one` is the sampled-data loop of one vehicle: measure (with delay and
+noise), step the controller (:func:`ntrailer.controller.step_into`), hold its
+command over the sample and advance the plant (:func:`ntrailer.plant.advance`),
+account for the summary (:mod:`ntrailer.metrics`), and record what is asked for.
+:func:`run` spreads vehicles over threads. :func:`ntrailer.simulate` is a batch of
+one that records everything; :func:`ntrailer.batch.simulate_batch` records only
+the summaries unless asked.
+
+Recorded columns per sample (:data:`RECORD`), after the state.
+"""
+
+# ruff: noqa: D103, E501
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from . import metrics as mt
+from ._jit import jit, jit_parallel
+from .controller import (
+    P_DELAY,
+    P_DT,
+    P_OLU,
+    P_OLW,
+    P_SUB,
+    S_DU,
+    S_DW,
+    S_PHASE,
+    S_PTIME,
+    S_RAWU,
+    S_RAWW,
+    S_UN,
+    S_WANTU,
+    S_WANTW,
+    S_WN,
+    W_COS,
+    W_ROWS,
+    W_SIN,
+    init_into,
+    step_into,
+)
+from .plant import advance
+from .slip import slip_value
+
+RECORD = (
+    "w0",
+    "u0",
+    "w0_wanted",
+    "u0_wanted",
+    "wn",
+    "un",
+    "slip_w",
+    "slip_u",
+    "raw_w",
+    "raw_u",
+    "est_w",
+    "est_u",
+    "phase",
+)
+"""Columns of the per-sample record: applied and wanted tractor input, trailer command,
+true slip, raw and filtered estimate, phase code."""
+NREC = len(RECORD)
+
+
+@jit
+def run_one(
+    P,
+    G,
+    beta_max,
+    goal,
+    q0,
+    noise,
+    noisy,
+    kind,
+    p,
+    table,
+    rec_slip,
+    ol_table,
+    ol_tabled,
+    K,
+    stop_on_jackknife,
+    record,
+    states,
+    rec,
+    meas,
+    row,
+    max_beta,
+    final,
+):
+    m = q0.shape[0]
+    n = m - 3
+    dt = P[P_DT]
+    sub = int(P[P_SUB])
+    h = dt / sub
+    D = int(P[P_DELAY])
+    tabled = kind >= 6
+    work = np.empty((W_ROWS, max(m, 4)))
+    S = np.empty(13 + m + n + 4 * (D + 1))
+    ring = np.empty((D + 1, m))
+    acc = np.empty(mt.ACCUMULATOR)
+    offsets = np.empty(n)
+    q = q0.copy()
+    qn = np.empty(m)
+    qm = np.empty(m)
+    init_into(P, q0, S)
+    mt.start(acc, max_beta, offsets, q0)
+    if record:
+        for i in range(m):
+            states[0, i] = q[i]
+    aw, au = 0.0, 0.0
+    for k in range(K + 1):
+        t = k * dt
+        jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
+        if k == K:
+            break
+        if stop_on_jackknife and jackknifed:
+            mt.stop(acc)
+            break
+        # 1. measure: the state of D samples ago, plus noise
+        if noisy:
+            nk = k if noise.shape[0] == K else 0  # a row of zeros: delay without noise
+            slot = k % (D + 1)
+            for i in range(m):
+                ring[slot, i] = q[i]
+            src = (k - D) % (D + 1)
+            for i in range(m):
+                base = ring[src, i] if k >= D else q0[i]
+                qm[i] = base + noise[nk, i]
+        else:
+            for i in range(m):
+                qm[i] = q[i]
+        # 2. the controller
+        if ol_tabled:
+            olw, olu = ol_table[k, 0], ol_table[k, 1]
+        else:
+            olw, olu = P[P_OLW], P[P_OLU]
+        w0, u0, known = step_into(P, G, S, work, t, qm, aw, au, olw, olu)
+        aw, au = w0, u0
+        mt.applied(acc, w0, u0)
+        # 3. the plant over one sample, with the true slip
+        advance(
+            q,
+            t,
+            w0,
+            u0,
+            G,
+            kind,
+            p,
+            table,
+            k * sub,
+            sub,
+            h,
+            work,
+            qn,
+            known and not noisy,
+            work[W_COS],
+            work[W_SIN],
+        )
+        failed = mt.check_state(acc, qn, t + dt)
+        if record:
+            if tabled:
+                sw, su = rec_slip[k, 0], rec_slip[k, 1]
+            else:
+                sw, su = slip_value(kind, p, t + 0.5 * dt)
+            rec[k, 0] = w0
+            rec[k, 1] = u0
+            rec[k, 2] = S[S_WANTW]
+            rec[k, 3] = S[S_WANTU]
+            rec[k, 4] = S[S_WN]
+            rec[k, 5] = S[S_UN]
+            rec[k, 6] = sw
+            rec[k, 7] = su
+            rec[k, 8] = S[S_RAWW]
+            rec[k, 9] = S[S_RAWU]
+            rec[k, 10] = S[S_DW]
+            rec[k, 11] = S[S_DU]
+            rec[k, 12] = S[S_PHASE]
+            if noisy:
+                for i in range(m):
+                    meas[k, i] = qm[i]
+            for i in range(m):
+                states[k + 1, i] = qn[i]
+        if failed:
+            break
+        for i in range(m):
+            q[i] = qn[i]
+    mt.finish(acc, q, goal, dt, S[S_PTIME], row)
+    for i in range(m):
+        final[i] = q[i]
+
+
+@jit
+def run_vehicle(
+    v,
+    P,
+    G,
+    beta_max,
+    goal,
+    q0,
+    noise,
+    noisy,
+    kind,
+    p,
+    table,
+    rec_slip,
+    ol_table,
+    ol_tabled,
+    K,
+    stop_on_jackknife,
+    record,
+    states,
+    rec,
+    meas,
+    rows,
+    max_beta,
+    final,
+):
+    z = v - v  # index 0 of v's type: the shared dummy row of an unused input
+    run_one(
+        P[v],
+        G[v],
+        beta_max[v],
+        goal[v],
+        q0[v],
+        noise[v if noisy[v] else z],
+        noisy[v],
+        kind[v],
+        p[v],
+        table[v if kind[v] >= 6 else z],
+        rec_slip[v if kind[v] >= 6 else z],
+        ol_table[v if ol_tabled[v] else z],
+        ol_tabled[v],
+        K,
+        stop_on_jackknife[v],
+        record,
+        states[v if record else z],
+        rec[v if record else z],
+        meas[v if record and noisy[v] else z],
+        rows[v],
+        max_beta[v],
+        final[v],
+    )
+
+
+@jit_parallel
+def run(
+    P,
+    G,
+    beta_max,
+    goal,
+    q0,
+    noise,
+    noisy,
+    kind,
+    p,
+    table,
+    rec_slip,
+    ol_table,
+    ol_tabled,
+    K,
+    stop_on_jackknife,
+    record,
+    states,
+    rec,
+    meas,
+    rows,
+    max_beta,
+    final,
+):
+    """Every vehicle of a batch, spread over numba's threads."""
+    for v in nb.prange(q0.shape[0]):
+        run_vehicle(
+            v,
+            P,
+            G,
+            beta_max,
+            goal,
+            q0,
+            noise,
+            noisy,
+            kind,
+            p,
+            table,
+            rec_slip,
+            ol_table,
+            ol_tabled,
+            K,
+            stop_on_jackknife,
+            record,
+            states,
+            rec,
+            meas,
+            rows,
+            max_beta,
+            final,
+        )
+
+
+@jit
+def run_serial(
+    P,
+    G,
+    beta_max,
+    goal,
+    q0,
+    noise,
+    noisy,
+    kind,
+    p,
+    table,
+    rec_slip,
+    ol_table,
+    ol_tabled,
+    K,
+    stop_on_jackknife,
+    record,
+    states,
+    rec,
+    meas,
+    rows,
+    max_beta,
+    final,
+):
+    """Every vehicle of a batch on the calling thread (no thread pool: fork-safe)."""
+    for v in range(q0.shape[0]):
+        run_vehicle(
+            v,
+            P,
+            G,
+            beta_max,
+            goal,
+            q0,
+            noise,
+            noisy,
+            kind,
+            p,
+            table,
+            rec_slip,
+            ol_table,
+            ol_tabled,
+            K,
+            stop_on_jackknife,
+            record,
+            states,
+            rec,
+            meas,
+            rows,
+            max_beta,
+            final,
+        )

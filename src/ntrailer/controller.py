@@ -1,0 +1,622 @@
+r"""The whole control stack as one component: law, estimator, filter, strategy, limits.
+
+A controller turns a measured state into a tractor command, sample by sample. It
+is written once, as compiled scalar functions, and every path calls it: a user's
+own real-time loop (:class:`Controller`), :func:`ntrailer.simulate` and
+:func:`ntrailer.batch.simulate_batch` (:mod:`ntrailer._engine`).
+
+Its state is explicit, as in drake's Context and Gymnasium's functional API:
+
+>>> import ntrailer as nt
+>>> params = nt.controller.params(nt.RunConfig(slip="paper", estimator="model"))
+>>> state = nt.controller.init(params, params.q0)
+>>> command, state, info = nt.controller.step(params, state, 0.0, params.q0)
+>>> [round(v, 9) for v in command], info["phase"]
+([-2.238405365, -8.227271181], 'park')
+
+One step, at sample ``k`` and time ``t``, with the measured state ``q(k)``:
+
+1. records the tractor input actually applied over the previous sample
+   (``applied``; by default the controller's own last command);
+2. estimates the slip from the previous measurement and the input applied then
+   (``paper``: eqs. 17-19; ``model``: a one-sample prediction, :mod:`ntrailer.slip`),
+   pairing each measurement with the input that moved the plant into it when the
+   measurement is ``delay`` samples old, and filters it with bandwidth ``k_z``:
+   ``δ̂ ← δ̂ + (1 - e^{-k_z Δt})(δ̂_raw - δ̂)``;
+3. decides the strategy's phase (:mod:`ntrailer.strategy`);
+4. computes the last trailer's command ``v_n = law(q) - δ̂`` (eqs. 16, 21) and the
+   tractor command ``v_0 = J_1⁻¹ ⋯ J_n⁻¹ v_n`` (eq. 9), or the approach's input;
+5. applies the actuator and rate limits (:mod:`ntrailer.limits`).
+
+Units: SI, angles in radians. State order ``q = (x_n, y_n, θ_0 … θ_n)``;
+velocities ``(ω, u)``, angular first.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ._jit import jit
+from .config import RunConfig
+from .control import LAW_CODES, law, to_goal_frame, wrap_angle
+from .errors import InputError
+from .limits import limit
+from .plant import advance
+from .slip import ESTIMATOR_CODES, estimate_model_into, paper_estimate
+from .strategy import PHASES, STRATEGIES, SafeStrategy, approach, phase_after
+from .vehicle import last_velocity, tractor_input
+
+__all__ = ["Controller", "ControllerParams", "init", "params", "step"]
+
+FloatArray = NDArray[np.float64]
+
+# --- the parameter vector P ------------------------------------------------------------
+P_N, P_DT, P_SUB, P_XD, P_YD, P_THD, P_CG, P_SG = 0, 1, 2, 3, 4, 5, 6, 7
+P_AU, P_AW, P_LAW, P_EST, P_KZG, P_STRAT, P_OPEN = 8, 9, 10, 11, 12, 13, 14
+P_WMAX, P_UMAX, P_DWMAX, P_DUMAX, P_SCALE, P_DELAY = 15, 16, 17, 18, 19, 20
+P_PKW, P_PKU, P_OLW, P_OLU = 21, 22, 23, 24
+P_SAFE = 25  # 12 values: SafeStrategy.as_array()
+P_SIZE = 37
+
+# --- the state vector S ------------------------------------------------------------------
+S_K, S_PHASE, S_DW, S_DU, S_RAWW, S_RAWU, S_OUTW, S_OUTU = 0, 1, 2, 3, 4, 5, 6, 7
+S_WN, S_UN, S_WANTW, S_WANTU, S_PTIME = 8, 9, 10, 11, 12
+S_QPREV = 13  # then m values of the previous measurement, n joint offsets, the ring
+
+# --- the scratch rows W ------------------------------------------------------------------
+W_PRED, W_PW, W_PU, W_COS, W_SIN, W_BUF, W_ZERO, W_UNITW, W_UNITU = 6, 7, 8, 9, 10, 11, 12, 13, 14
+W_ROWS = 15
+_NO_TABLE = np.zeros((1, 3, 2))  # the model estimator's predictions use named profiles
+
+
+def state_size(n: int, delay: int) -> int:
+    """Length of the controller state for ``n`` trailers and a ``delay`` (samples)."""
+    return S_QPREV + (n + 3) + n + 4 * (delay + 1)
+
+
+@jit
+def init_into(P: FloatArray, q0: FloatArray, S: FloatArray) -> None:
+    """Fill ``S`` with the state of a controller that starts at ``q0`` (compiled)."""
+    m = q0.shape[0]
+    n = m - 3
+    for i in range(S.shape[0]):
+        S[i] = 0.0
+    safe = P[P_STRAT] == 1.0
+    S[S_PHASE] = -1.0 if safe else 1.0
+    S[S_PTIME] = np.nan if safe else 0.0
+    for i in range(m):
+        S[S_QPREV + i] = q0[i]
+    off = S_QPREV + m
+    for i in range(n):
+        b0 = q0[2 + i] - q0[3 + i]
+        # the same multiple of 2 pi that the metrics remove (ntrailer.metrics.start)
+        S[off + i] = b0 - wrap_angle(b0)
+
+
+@jit
+def step_into(
+    P: FloatArray,
+    G: FloatArray,
+    S: FloatArray,
+    W: FloatArray,
+    t: float,
+    qm: FloatArray,
+    aw: float,
+    au: float,
+    olw: float,
+    olu: float,
+) -> tuple[float, float, bool]:
+    """One controller step on the state ``S``, in place (compiled; see the module docstring).
+
+    Parameters
+    ----------
+    P, G : ndarray
+        Parameters (:func:`params`) and :attr:`Vehicle.coefficients`.
+    S, W : ndarray
+        State (changed in place) and scratch.
+    t : float
+        Time of the sample (s).
+    qm : ndarray, shape (n + 3,)
+        Measured state.
+    aw, au : float
+        Tractor input actually applied over the previous sample (rad/s, m/s).
+    olw, olu : float
+        Open-loop input at this sample, used when ``P[P_OPEN]`` is set.
+
+    Returns
+    -------
+    (omega_0, u_0, known) : (float, float, bool)
+        The command after the limits, and whether ``W[W_COS], W[W_SIN]`` hold
+        ``cos β_i, sin β_i`` of ``qm`` (the inverse chain computed them).
+    """
+    m = qm.shape[0]
+    n = m - 3
+    dt = P[P_DT]
+    k = int(S[S_K])
+    D = int(P[P_DELAY])
+    R = D + 1
+    ring = S_QPREV + m + n
+    offsets = S_QPREV + m
+    qprev = S[S_QPREV : S_QPREV + m]
+    # 1. the input applied over the previous sample
+    if k > 0:
+        slot = (k - 1) % R
+        S[ring + 4 * slot] = aw
+        S[ring + 4 * slot + 1] = au
+    # 2. the slip estimate, from the previous measurement and the input that moved
+    #    the plant into this one (applied `delay` samples before the previous one)
+    est = int(P[P_EST])
+    raw_w, raw_u = 0.0, 0.0
+    j = k - 1 - D
+    if k > 0 and est != 0 and j >= 0:
+        slot = j % R
+        if est == 1:
+            raw_w, raw_u = paper_estimate(
+                qm, qprev, S[ring + 4 * slot + 2], S[ring + 4 * slot + 3], dt
+            )
+        else:
+            sub = int(P[P_SUB])
+            h = dt / sub
+            vw, vu = S[ring + 4 * slot], S[ring + 4 * slot + 1]
+            t0 = j * dt
+            for i in range(4):
+                W[W_ZERO, i] = 0.0
+                W[W_UNITW, i] = 0.0
+                W[W_UNITU, i] = 0.0
+            W[W_UNITW, 0] = 1.0
+            W[W_UNITU, 1] = 1.0
+            no_table = _NO_TABLE
+            advance(
+                qprev,
+                t0,
+                vw,
+                vu,
+                G,
+                2,
+                W[W_ZERO],
+                no_table,
+                0,
+                sub,
+                h,
+                W,
+                W[W_PRED],
+                False,
+                W[W_COS],
+                W[W_SIN],
+            )
+            advance(
+                qprev,
+                t0,
+                vw,
+                vu,
+                G,
+                2,
+                W[W_UNITW],
+                no_table,
+                0,
+                sub,
+                h,
+                W,
+                W[W_PW],
+                False,
+                W[W_COS],
+                W[W_SIN],
+            )
+            advance(
+                qprev,
+                t0,
+                vw,
+                vu,
+                G,
+                2,
+                W[W_UNITU],
+                no_table,
+                0,
+                sub,
+                h,
+                W,
+                W[W_PU],
+                False,
+                W[W_COS],
+                W[W_SIN],
+            )
+            raw_w, raw_u = estimate_model_into(qm, W[W_PRED], W[W_PW], W[W_PU], dt, True)
+    g = P[P_KZG]
+    if g == 1.0:
+        dh_w, dh_u = raw_w, raw_u
+    else:
+        dh_w = S[S_DW] + g * (raw_w - S[S_DW])
+        dh_u = S[S_DU] + g * (raw_u - S[S_DU])
+    # 3. the strategy's phase (once parked, it stays)
+    ex, ey, eth = to_goal_frame(
+        qm[0], qm[1], qm[m - 1], P[P_XD], P[P_YD], P[P_THD], P[P_CG], P[P_SG]
+    )
+    phase = int(S[S_PHASE])
+    if phase != 1:
+        bmax = 0.0
+        for i in range(n):
+            bb = abs(qm[2 + i] - qm[3 + i] - S[offsets + i])
+            if bb > bmax:
+                bmax = bb
+        phase = phase_after(phase, ex, ey, eth, bmax, P[P_SAFE : P_SAFE + 12])
+        if phase == 1:
+            S[S_PTIME] = t
+    # 4. the command: the approach, the law through the inverse chain, or open loop
+    known = False
+    if phase == 0:
+        w0, u0 = approach(
+            qm,
+            G[:, 0],
+            G[:, 1],
+            P[P_XD],
+            P[P_YD],
+            P[P_THD],
+            P[P_CG],
+            P[P_SG],
+            P[P_SAFE : P_SAFE + 12],
+            aw,
+            au,
+            dt,
+        )
+        wn, un = last_velocity(qm, w0, u0, G, W[W_BUF])
+    elif P[P_OPEN] == 0.0:
+        wl, ul = law(int(P[P_LAW]), ex, ey, eth, P[P_AU], P[P_AW])
+        wn, un = wl - dh_w, ul - dh_u
+        w0, u0 = tractor_input(qm, wn, un, G, W[W_COS], W[W_SIN])
+        known = True
+    else:
+        w0, u0 = olw, olu
+        wn, un = last_velocity(qm, w0, u0, G, W[W_BUF])
+    # 5. the limits (the safe strategy bounds its parking speeds too)
+    S[S_WANTW] = w0
+    S[S_WANTU] = u0
+    w_max, u_max = P[P_WMAX], P[P_UMAX]
+    if phase == 1 and P[P_STRAT] == 1.0:
+        w_max, u_max = P[P_PKW], P[P_PKU]
+    w0, u0 = limit(w0, u0, aw, au, w_max, u_max, P[P_DWMAX], P[P_DUMAX], P[P_SCALE] == 1.0, dt)
+    # the new state
+    slot = k % R
+    S[ring + 4 * slot + 2] = wn
+    S[ring + 4 * slot + 3] = un
+    for i in range(m):
+        S[S_QPREV + i] = qm[i]
+    S[S_K] = k + 1
+    S[S_PHASE] = phase
+    S[S_DW], S[S_DU] = dh_w, dh_u
+    S[S_RAWW], S[S_RAWU] = raw_w, raw_u
+    S[S_OUTW], S[S_OUTU] = w0, u0
+    S[S_WN], S[S_UN] = wn, un
+    return w0, u0, known
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerParams:
+    """The compiled step's parameters, built from a :class:`~ntrailer.config.RunConfig`.
+
+    Attributes
+    ----------
+    config : RunConfig
+        The configuration they were built from.
+    P : ndarray, shape (37,)
+        Flat parameter vector (goal, gains, law, estimator and filter gain, strategy,
+        limits, delay, the safe strategy's parameters), read-only.
+    G : ndarray, shape (n, 8)
+        :attr:`Vehicle.coefficients`.
+    """
+
+    config: RunConfig
+    P: FloatArray
+    G: FloatArray
+
+    @property
+    def n(self) -> int:
+        """Number of trailers."""
+        return self.config.vehicle.n
+
+    @property
+    def q0(self) -> FloatArray:
+        """The configured initial state ``q(0)``."""
+        return np.array(self.config.initial, dtype=float)
+
+    @property
+    def state_size(self) -> int:
+        """Length of the controller's state vector."""
+        return state_size(self.n, self.config.delay)
+
+
+def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerParams:
+    """The controller parameters of a run configuration (:class:`~ntrailer.config.RunConfig`).
+
+    Only the controller's keys matter: goal, gains, law, estimator, ``kz``,
+    strategy, limits, ``delay`` (the measurement's age, in samples), ``dt`` and
+    ``substeps`` (of the estimator's one-sample prediction), ``open_loop``.
+    """
+    if config is None:
+        config = RunConfig(**changes)
+    elif changes:
+        config = config.replace(**changes)
+    P = np.zeros(P_SIZE)
+    veh = config.vehicle
+    dt = config.dt
+    xd, yd, thd = config.goal
+    P[P_N] = veh.n
+    P[P_DT] = dt
+    P[P_SUB] = config.substeps
+    P[P_XD], P[P_YD], P[P_THD] = xd, yd, thd
+    P[P_CG], P[P_SG] = math.cos(thd), math.sin(thd)
+    P[P_AU], P[P_AW] = config.gains.alpha_u, config.gains.alpha_w
+    P[P_LAW] = LAW_CODES[config.law]
+    P[P_EST] = ESTIMATOR_CODES[config.estimator]
+    kz = math.inf if config.kz is None else config.kz
+    P[P_KZG] = 1.0 - math.exp(-kz * dt) if config.estimator == "model" else 1.0
+    P[P_STRAT] = STRATEGIES.index(config.strategy)
+    lim = config.limits
+    P[P_WMAX], P[P_UMAX], P[P_DWMAX], P[P_DUMAX] = lim.w_max, lim.u_max, lim.dw_max, lim.du_max
+    P[P_SCALE] = 1.0 if lim.mode == "scale" else 0.0
+    P[P_DELAY] = config.delay
+    P[P_PKW], P[P_PKU] = lim.w_max, lim.u_max
+    if config.strategy == "safe":
+        safe = SafeStrategy.for_vehicle(veh, lim.u_max, lim.w_max)
+        P[P_SAFE : P_SAFE + 12] = safe.as_array()
+        P[P_PKW], P[P_PKU] = min(lim.w_max, safe.park_w_max), min(lim.u_max, safe.park_u_max)
+    if config.open_loop is not None:
+        P[P_OPEN] = 1.0
+        if not callable(config.open_loop):
+            P[P_OLW], P[P_OLU] = config.open_loop
+    P.setflags(write=False)
+    return ControllerParams(config, P, veh.coefficients)
+
+
+def _measurement(params: ControllerParams, q: ArrayLike) -> FloatArray:
+    """``q`` as a float array of the right length and finite, or InputError."""
+    m = params.n + 3
+    try:
+        arr = np.asarray(q, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"the measured state must be {m} numbers, got {q!r}") from None
+    if arr.shape != (m,):
+        raise InputError(
+            f"the measured state must have n + 3 = {m} entries (x_n, y_n, theta_0..theta_"
+            f"{params.n}), got shape {arr.shape}"
+        )
+    if not np.isfinite(arr).all():
+        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise InputError(f"the measured state's entry {bad} is {arr[bad]}, not a finite number")
+    return arr
+
+
+def init(params: ControllerParams, q0: ArrayLike | None = None) -> FloatArray:
+    """The state of a controller that starts at ``q0`` (default: the configured ``initial``).
+
+    The state is a plain float vector (:func:`state_size` entries): the sample
+    count, the phase, the slip estimate, the last command, the previous
+    measurement, the joint offsets and a ring of the inputs applied and commanded
+    over the last ``delay + 1`` samples. It is never modified by :func:`step`.
+    """
+    q = params.q0 if q0 is None else _measurement(params, q0)
+    S = np.empty(params.state_size)
+    init_into(params.P, q, S)
+    return S
+
+
+def _info(S: FloatArray) -> dict[str, Any]:
+    phase = int(S[S_PHASE])
+    return {
+        "phase": PHASES[phase] if phase >= 0 else "undecided",
+        "slip_estimate": (float(S[S_DW]), float(S[S_DU])),
+        "slip_estimate_raw": (float(S[S_RAWW]), float(S[S_RAWU])),
+        "trailer_command": (float(S[S_WN]), float(S[S_UN])),
+        "tractor_command": (float(S[S_WANTW]), float(S[S_WANTU])),
+        "sample": int(S[S_K]),
+    }
+
+
+def step(
+    params: ControllerParams,
+    state: FloatArray,
+    t: float,
+    q_measured: ArrayLike,
+    applied: tuple[float, float] | None = None,
+    open_loop: tuple[float, float] | None = None,
+) -> tuple[tuple[float, float], FloatArray, dict[str, Any]]:
+    """One controller step, pure: ``(command, new_state, info) = step(params, state, t, q)``.
+
+    Parameters
+    ----------
+    params : ControllerParams
+    state : ndarray
+        From :func:`init` or a previous step; not modified.
+    t : float
+        Time of the measurement (s).
+    q_measured : array_like, shape (n + 3,)
+        ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...).
+    applied : (ω_0, u_0), optional
+        The input the tractor actually applied over the previous sample (rad/s, m/s),
+        where it differs from the last command (default: the last command).
+    open_loop : (ω_0, u_0), optional
+        The open-loop input at ``t``, for a configuration with a callable ``open_loop``.
+
+    Returns
+    -------
+    command : (ω_0, u_0)
+        The tractor command (rad/s, m/s), within the limits.
+    new_state : ndarray
+    info : dict
+        ``phase``, ``slip_estimate``, ``slip_estimate_raw``, ``trailer_command``
+        ``(ω_n, u_n)``, ``tractor_command`` (before the limits), ``sample``.
+
+    Raises
+    ------
+    InputError
+        For a measurement of the wrong length or with a non-finite entry.
+    """
+    q = _measurement(params, q_measured)
+    S = np.array(state, dtype=float)
+    if S.shape != (params.state_size,):
+        raise InputError(f"the controller state must have {params.state_size} entries")
+    aw, au = (S[S_OUTW], S[S_OUTU]) if applied is None else _pair("applied", applied)
+    olw, olu = (params.P[P_OLW], params.P[P_OLU])
+    if open_loop is not None:
+        olw, olu = _pair("open_loop", open_loop)
+    W = np.empty((W_ROWS, max(params.n + 3, 4)))
+    w0, u0, _ = step_into(params.P, params.G, S, W, float(t), q, aw, au, olw, olu)
+    return (w0, u0), S, _info(S)
+
+
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    try:
+        a, b = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be (omega_0, u_0), got {value!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise InputError(f"{name} = ({a}, {b}) must be finite")
+    return a, b
+
+
+class Controller:
+    """The controller for a user's own loop: ``w0, u0 = ctrl.step(t, q_measured)``.
+
+    A thin stateful wrapper over :func:`init` and :func:`step` (the same compiled
+    step that :func:`ntrailer.simulate` runs). After each step, :attr:`phase`,
+    :attr:`slip_estimate`, :attr:`trailer_command` and :attr:`tractor_command`
+    describe it, and :attr:`drive` gives wheel speeds or a steering angle when the
+    configuration names a drive.
+
+    Parameters
+    ----------
+    config : RunConfig or mapping, optional
+        The run configuration (only the controller's keys matter); a mapping is read
+        with :meth:`RunConfig.from_mapping` (TOML keys).
+    **changes
+        Fields of :class:`RunConfig` to set or override.
+
+    Examples
+    --------
+    >>> import ntrailer as nt
+    >>> ctrl = nt.Controller(trailers=1, L=0.5, Lh=0.2, initial=(1.0, 0.5, 0.0, 0.0))
+    >>> ctrl.reset()
+    >>> w0, u0 = ctrl.step(0.0, [1.0, 0.5, 0.0, 0.0])
+    >>> ctrl.phase, round(u0, 6)
+    ('park', -4.285714)
+    """
+
+    def __init__(self, config: RunConfig | Mapping[str, Any] | None = None, /, **changes: Any):
+        if isinstance(config, Mapping):
+            config = RunConfig.from_mapping({**config, **_flat(changes)})
+            changes = {}
+        elif config is None and ("trailers" in changes or "L" in changes or "Lh" in changes):
+            config = RunConfig.from_mapping(_flat(changes))
+            changes = {}
+        self.params = params(config, **changes)
+        self._S = init(self.params)
+        self._W = np.empty((W_ROWS, max(self.params.n + 3, 4)))
+        self._open_loop: Callable[[float], tuple[float, float]] | None = (
+            self.config.open_loop if callable(self.config.open_loop) else None
+        )
+
+    @property
+    def config(self) -> RunConfig:
+        """The configuration."""
+        return self.params.config
+
+    def reset(self, q0: ArrayLike | None = None, t0: float = 0.0) -> None:
+        """Start again from ``q0`` (default: the configured ``initial``) at time ``t0`` (s)."""
+        self._S = init(self.params, q0)
+        self._t0 = float(t0)
+
+    @property
+    def state(self) -> FloatArray:
+        """A copy of the controller's state vector (:func:`init`)."""
+        return self._S.copy()
+
+    def step(
+        self, t: float, q_measured: ArrayLike, applied: tuple[float, float] | None = None
+    ) -> tuple[float, float]:
+        """The tractor command ``(ω_0, u_0)`` (rad/s, m/s) for a measurement at time ``t`` (s).
+
+        Parameters
+        ----------
+        t : float
+            Time of the measurement (s); call once per sample, every ``dt``.
+        q_measured : array_like, shape (n + 3,)
+            ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...).
+        applied : (ω_0, u_0), optional
+            What the tractor actually applied over the previous sample, where it
+            differs from the last command (default: the last command).
+
+        Raises
+        ------
+        InputError
+            For a measurement of the wrong length or with a non-finite entry; the
+            controller's state is then unchanged.
+        """
+        q = _measurement(self.params, q_measured)
+        S = self._S
+        P = self.params.P
+        if applied is None:
+            aw, au = S[S_OUTW], S[S_OUTU]
+        else:
+            aw, au = _pair("applied", applied)
+        olw, olu = P[P_OLW], P[P_OLU]
+        if self._open_loop is not None:
+            olw, olu = _pair("open_loop", self._open_loop(t))
+        w0, u0, _ = step_into(P, self.params.G, S, self._W, float(t), q, aw, au, olw, olu)
+        return w0, u0
+
+    @property
+    def phase(self) -> str:
+        """The strategy's phase: ``approach`` or ``park`` (``undecided`` before a step)."""
+        p = int(self._S[S_PHASE])
+        return PHASES[p] if p >= 0 else "undecided"
+
+    @property
+    def slip_estimate(self) -> tuple[float, float]:
+        """The filtered slip estimate ``(δ̂_ω, δ̂_u)`` (rad/s, m/s) of the last step."""
+        return float(self._S[S_DW]), float(self._S[S_DU])
+
+    @property
+    def trailer_command(self) -> tuple[float, float]:
+        """The last trailer's command ``(ω_n, u_n)`` (rad/s, m/s) of the last step."""
+        return float(self._S[S_WN]), float(self._S[S_UN])
+
+    @property
+    def tractor_command(self) -> tuple[float, float]:
+        """``(ω_0, u_0)`` the law asked for in the last step, before the limits."""
+        return float(self._S[S_WANTW]), float(self._S[S_WANTU])
+
+    @property
+    def command(self) -> tuple[float, float]:
+        """The last command ``(ω_0, u_0)`` (rad/s, m/s), after the limits."""
+        return float(self._S[S_OUTW]), float(self._S[S_OUTU])
+
+    @property
+    def drive(self) -> dict[str, tuple[float, float]]:
+        """The last command as drive outputs, for the drives the configuration names.
+
+        ``{"differential": (ω_left, ω_right)}`` (rad/s) with ``track`` and
+        ``wheel_radius``; ``{"car_like": (steering angle, u_0)}`` (rad, m/s) with
+        ``wheelbase``.
+        """
+        from .drive import car_like, differential_drive
+
+        c = self.config
+        v0 = np.array(self.command)
+        out: dict[str, tuple[float, float]] = {}
+        if c.track is not None and c.wheel_radius is not None:
+            a, b = differential_drive(v0, c.track, c.wheel_radius).tolist()
+            out["differential"] = (a, b)
+        if c.wheelbase is not None:
+            a, b = car_like(v0, c.wheelbase).tolist()
+            out["car_like"] = (a, b)
+        return out
+
+
+def _flat(changes: Mapping[str, Any]) -> dict[str, Any]:
+    """Keyword changes in the flat TOML form (tuples become lists)."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in changes.items()}

@@ -1,0 +1,137 @@
+r"""Actuator limits on the tractor input ``(ω_0, u_0)`` and on its rate of change.
+
+The scalar functions here are compiled (:mod:`ntrailer._jit`) and are the ones the
+controller step calls (:mod:`ntrailer.controller`). Velocities are ordered
+``(ω, u)``: angular first, then linear.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ._jit import jit
+
+__all__ = ["Limits", "SATURATIONS", "fit", "limit", "limit_input"]
+
+SATURATIONS = ("scale", "clip")
+"""``scale``: one common factor for ``(ω_0, u_0)``; ``clip``: each component on its own."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Actuator limits on the tractor input ``(ω_0, u_0)``; ``inf`` means none.
+
+    Parameters
+    ----------
+    w_max : float
+        ``|ω_0|`` limit (rad/s).
+    u_max : float
+        ``|u_0|`` limit (m/s).
+    dw_max : float
+        ``|dω_0/dt|`` limit (rad/s²).
+    du_max : float
+        ``|du_0/dt|`` limit (m/s²).
+    mode : {"scale", "clip"}
+        ``scale``: one common factor for both components; ``clip``: each on its own.
+    """
+
+    w_max: float = math.inf  # rad/s
+    u_max: float = math.inf  # m/s
+    dw_max: float = math.inf  # rad/s^2
+    du_max: float = math.inf  # m/s^2
+    mode: str = "scale"
+
+    @property
+    def active(self) -> bool:
+        """True when some limit is finite."""
+        return any(math.isfinite(v) for v in (self.w_max, self.u_max, self.dw_max, self.du_max))
+
+
+@jit
+def fit(a: float, b: float, a_max: float, b_max: float, scale: bool) -> tuple[float, float]:
+    """Bring ``(a, b)`` inside ``|a| <= a_max, |b| <= b_max`` (by one factor if ``scale``)."""
+    if scale:
+        c = 1.0
+        if abs(a) > a_max:
+            c = a_max / abs(a)
+        if abs(b) * c > b_max:
+            c = b_max / abs(b)
+        if c == 1.0:
+            return a, b
+        # the clip only removes round-off (a * (a_max / |a|) can exceed a_max by 1 ulp)
+        return max(-a_max, min(a_max, a * c)), max(-b_max, min(b_max, b * c))
+    return max(-a_max, min(a_max, a)), max(-b_max, min(b_max, b))
+
+
+@jit
+def limit(
+    w: float,
+    u: float,
+    w_prev: float,
+    u_prev: float,
+    w_max: float,
+    u_max: float,
+    dw_max: float,
+    du_max: float,
+    scale: bool,
+    dt: float,
+) -> tuple[float, float]:
+    """:func:`limit_input` on plain floats (the compiled step's form)."""
+    if w_max < math.inf or u_max < math.inf:
+        w, u = fit(w, u, w_max, u_max, scale)
+    if dw_max < math.inf or du_max < math.inf:
+        dw, du = fit(w - w_prev, u - u_prev, dw_max * dt, du_max * dt, scale)
+        w = max(-w_max, min(w_max, w_prev + dw))  # exact, despite round-off
+        u = max(-u_max, min(u_max, u_prev + du))
+    return w, u
+
+
+def limit_input(
+    w: float, u: float, w_prev: float, u_prev: float, limits: Limits, dt: float
+) -> tuple[float, float]:
+    r"""The tractor input actually applied, given the commanded one and the limits.
+
+    First the magnitudes: with ``mode="scale"``,
+
+    .. math::
+
+        (\omega_0, u_0) \leftarrow c\,(\omega_0, u_0), \qquad
+        c = \min\big(1, \tfrac{\omega_{max}}{|\omega_0|}, \tfrac{u_{max}}{|u_0|}\big).
+
+    Every ``J_i`` is linear in the velocities, so every unit's velocity, the last
+    trailer's included, is scaled by the same ``c > 0``: the last trailer keeps
+    its direction of motion and ``dV/dt = c · dV/dt|_{unlimited} <= 0`` (eq. 15).
+    With ``mode="clip"`` each component is clipped, which turns the direction.
+
+    Then the rates: the change from the previous applied input is brought within
+    ``(dω_max dt, du_max dt)`` the same way. The result stays within the magnitude
+    limits, being between two inputs that are. Rate limits can let ``V`` increase.
+
+    Parameters
+    ----------
+    w, u : float
+        Commanded ``(ω_0, u_0)`` (rad/s, m/s).
+    w_prev, u_prev : float
+        Input applied over the previous sample (the vehicle starts at rest: 0, 0).
+    limits : Limits
+    dt : float
+        Sample time (s).
+
+    Examples
+    --------
+    >>> limit_input(4.0, 2.0, 0.0, 0.0, Limits(w_max=2.0, u_max=5.0), 0.01)
+    (2.0, 1.0)
+    """
+    return limit(
+        w,
+        u,
+        w_prev,
+        u_prev,
+        limits.w_max,
+        limits.u_max,
+        limits.dw_max,
+        limits.du_max,
+        limits.mode == "scale",
+        dt,
+    )

@@ -1,0 +1,221 @@
+r"""One summary for every run: settling, joint angles, jackknife, inputs, status.
+
+The summary is accumulated sample by sample by compiled functions
+(:func:`start`, :func:`sample`, :func:`applied`, :func:`finish`) that the engine
+calls for every vehicle of a batch, a single run being a batch of one, and that
+:func:`ntrailer.simulate` calls the same way when it drives a plant of the user's.
+:func:`summary` turns the accumulated row into the ``"summary"`` of a result
+(``docs/result-schema.md``).
+
+Definitions:
+
+* **settled** at a sample: the last trailer within :data:`SETTLE_POSITION` (1 cm)
+  and :data:`SETTLE_HEADING` (1°) of the goal. The *settling time* is the first
+  sample time after which it stays settled to the end; none if the last sample is
+  not settled.
+* **joint angles** are tracked continuously: ``β_i = θ_{i-1} - θ_i`` minus the
+  multiple of 2π that puts ``β_i(0)`` in ``(-π, π]``.
+* **jackknife**: the first sample at which some ``|β_i| > beta_max_i``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._jit import jit
+from .control import wrap_angle
+
+__all__ = [
+    "METRICS",
+    "SETTLE_HEADING",
+    "SETTLE_POSITION",
+    "STATUS",
+    "applied",
+    "finish",
+    "sample",
+    "start",
+    "summary",
+]
+
+FloatArray = NDArray[np.float64]
+
+SETTLE_POSITION = 0.01  # m
+SETTLE_HEADING = math.radians(1.0)  # rad
+STATE_LIMIT = 1e9  # |q_i| beyond this (m or rad) is a diverged run
+
+STATUS = ("ok", "stopped_on_jackknife", "non_finite", "diverged")
+"""Run status by code: finished; ended at the first jackknife (``stop_on_jackknife``);
+failed because the state stopped being finite, or left ``|q_i| <= 1e9``."""
+
+METRICS = (
+    "final_position_error",
+    "final_heading_error",
+    "settling_time",
+    "max_abs_w0",
+    "max_abs_u0",
+    "jackknife_time",
+    "jackknife_joint",
+    "jackknife_angle",
+    "stopped_on_jackknife",
+    "samples",
+    "park_time",
+    "status",
+    "failure_time",
+)
+"""Columns of a metrics row (:func:`finish`); NaN where a value does not exist."""
+
+# the accumulator's slots
+_LAST_OUT, _JK_T, _JK_J, _JK_A, _MAX_W, _MAX_U, _STATUS, _FAIL_T, _STEPS = range(9)
+ACCUMULATOR = 9
+
+
+@jit
+def start(acc: FloatArray, max_beta: FloatArray, offsets: FloatArray, q0: FloatArray) -> None:
+    """Reset the accumulator for a run from ``q0`` (the true initial state)."""
+    n = offsets.shape[0]
+    acc[_LAST_OUT] = -1.0
+    acc[_JK_T] = np.nan
+    acc[_JK_J] = np.nan
+    acc[_JK_A] = np.nan
+    acc[_MAX_W] = 0.0
+    acc[_MAX_U] = 0.0
+    acc[_STATUS] = 0.0
+    acc[_FAIL_T] = np.nan
+    acc[_STEPS] = 0.0
+    for i in range(n):
+        b0 = q0[2 + i] - q0[3 + i]
+        offsets[i] = b0 - wrap_angle(b0)
+        max_beta[i] = abs(b0 - offsets[i])
+
+
+@jit
+def sample(
+    acc: FloatArray,
+    max_beta: FloatArray,
+    offsets: FloatArray,
+    q: FloatArray,
+    k: int,
+    t: float,
+    goal: FloatArray,
+    beta_max: FloatArray,
+) -> bool:
+    """Account for the true state ``q`` at sample ``k`` (time ``t``); True at a jackknife.
+
+    ``goal`` is ``(x_d, y_d, θ_d, cos θ_d, sin θ_d)``.
+    """
+    m = q.shape[0]
+    n = m - 3
+    dx, dy = q[0] - goal[0], q[1] - goal[1]
+    ex, ey = goal[3] * dx + goal[4] * dy, -goal[4] * dx + goal[3] * dy
+    eth = wrap_angle(q[m - 1] - goal[2])
+    if not (math.hypot(ex, ey) <= SETTLE_POSITION and abs(eth) <= SETTLE_HEADING):
+        acc[_LAST_OUT] = k
+    if k > 0:
+        for i in range(n):
+            b = abs(q[2 + i] - q[3 + i] - offsets[i])
+            if b > max_beta[i]:
+                max_beta[i] = b
+    if math.isnan(acc[_JK_T]):
+        for i in range(n):
+            bt = q[2 + i] - q[3 + i] - offsets[i]
+            if abs(bt) > beta_max[i]:
+                acc[_JK_T] = t
+                acc[_JK_J] = i + 1.0
+                acc[_JK_A] = bt
+                break
+    return not math.isnan(acc[_JK_T])
+
+
+@jit
+def applied(acc: FloatArray, w0: float, u0: float) -> None:
+    """Account for the tractor input applied over a sample."""
+    acc[_STEPS] += 1.0
+    if abs(w0) > acc[_MAX_W]:
+        acc[_MAX_W] = abs(w0)
+    if abs(u0) > acc[_MAX_U]:
+        acc[_MAX_U] = abs(u0)
+
+
+@jit
+def check_state(acc: FloatArray, q: FloatArray, t: float) -> bool:
+    """Mark the run failed at ``t`` if ``q`` is not finite or has diverged; True if so."""
+    for i in range(q.shape[0]):
+        if not math.isfinite(q[i]):
+            acc[_STATUS] = 2.0
+            acc[_FAIL_T] = t
+            return True
+    for i in range(q.shape[0]):
+        if abs(q[i]) > STATE_LIMIT:
+            acc[_STATUS] = 3.0
+            acc[_FAIL_T] = t
+            return True
+    return False
+
+
+@jit
+def stop(acc: FloatArray) -> None:
+    """Mark the run as ended at its first jackknife."""
+    acc[_STATUS] = 1.0
+
+
+@jit
+def finish(
+    acc: FloatArray, q: FloatArray, goal: FloatArray, dt: float, park_time: float, row: FloatArray
+) -> None:
+    """Write the metrics row (:data:`METRICS`) of a run that ended at state ``q``."""
+    m = q.shape[0]
+    dx, dy = q[0] - goal[0], q[1] - goal[1]
+    ex, ey = goal[3] * dx + goal[4] * dy, -goal[4] * dx + goal[3] * dy
+    row[0] = math.hypot(ex, ey)
+    row[1] = wrap_angle(q[m - 1] - goal[2])
+    if row[0] <= SETTLE_POSITION and abs(row[1]) <= SETTLE_HEADING and acc[_STATUS] < 2.0:
+        row[2] = 0.0 if acc[_LAST_OUT] < 0.0 else (acc[_LAST_OUT] + 1.0) * dt
+    else:
+        row[2] = np.nan
+    row[3] = acc[_MAX_W]
+    row[4] = acc[_MAX_U]
+    row[5] = acc[_JK_T]
+    row[6] = acc[_JK_J]
+    row[7] = acc[_JK_A]
+    row[8] = 1.0 if acc[_STATUS] == 1.0 else 0.0
+    row[9] = acc[_STEPS]
+    row[10] = park_time
+    row[11] = acc[_STATUS]
+    row[12] = acc[_FAIL_T]
+
+
+def summary(row: FloatArray, max_beta: FloatArray) -> dict[str, Any]:
+    """The ``"summary"`` of a result from a metrics row and the largest ``|β_i|``.
+
+    Keys: ``final_position_error`` (m), ``final_heading_error`` (rad),
+    ``max_joint_angle`` and ``max_joint_angles`` (rad), ``settling_time`` (s or
+    None), ``jackknife`` (None or ``{"time", "joint", "angle"}``), ``max_abs_w0``
+    (rad/s), ``max_abs_u0`` (m/s), ``stopped_on_jackknife``, ``status``
+    (:data:`STATUS`) and ``failure_time`` (s or None).
+    """
+    m = dict(zip(METRICS, row.tolist()))
+    jk = None
+    if not math.isnan(m["jackknife_time"]):
+        jk = {
+            "time": m["jackknife_time"],
+            "joint": int(m["jackknife_joint"]),
+            "angle": m["jackknife_angle"],
+        }
+    beta = [float(b) for b in max_beta]
+    return {
+        "final_position_error": m["final_position_error"],
+        "final_heading_error": m["final_heading_error"],
+        "max_joint_angle": max(beta) if beta else 0.0,
+        "max_joint_angles": beta,
+        "settling_time": None if math.isnan(m["settling_time"]) else m["settling_time"],
+        "jackknife": jk,
+        "max_abs_w0": m["max_abs_w0"],
+        "max_abs_u0": m["max_abs_u0"],
+        "stopped_on_jackknife": bool(m["stopped_on_jackknife"]),
+        "status": STATUS[int(m["status"])],
+        "failure_time": None if math.isnan(m["failure_time"]) else m["failure_time"],
+    }

@@ -1,0 +1,285 @@
+r"""Plants: what the controller drives. The protocol, and the kinematic RK4 plant.
+
+A plant holds the true state of a vehicle and advances it one sample at a time
+under a tractor input held over the sample (zero-order hold). Any object with
+these methods is a plant (:class:`Plant`):
+
+* ``reset(q0)``: put the vehicle at ``q0 = (x_n, y_n, θ_0..θ_n)`` (m, m, rad...);
+* ``advance(t, v0, dt, slip) -> q``: hold ``v0 = (ω_0, u_0)`` (rad/s, m/s) over
+  ``[t, t + dt)`` with the true slip profile ``slip`` (a callable ``t -> (δ_ω, δ_u)``,
+  eq. 3, which a physics plant may ignore: its slip comes from the ground) and
+  return the state at ``t + dt``;
+* ``state() -> q``: the current true state.
+
+A plant may also offer ``true_slip() -> (δ_ω, δ_u)``: the slip that acted over the
+last sample, recorded in the result's ``slip``.
+
+The built-in :class:`KinematicPlant` integrates eqs. (1)-(4) with ``substeps``
+fixed RK4 steps per sample, through the compiled :func:`advance` that the engine
+also uses. A smooth slip profile (``sine``, or a tabulated smooth callable) is
+evaluated at every RK4 stage (fourth order). A piecewise-constant one (``none,
+paper, constant, step, pulse``, or a callable with ``piecewise_constant = True``)
+is held over each RK4 step at its value at the step's midpoint: a pulse whose edges
+fall on step boundaries (the paper's, at 1 ms) then acts for exactly its length,
+where sampling it at the RK4 stages would weigh each edge with a spurious ``h/6``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ._jit import jit
+from .errors import InputError
+from .slip import SlipProfile, slip_value
+from .vehicle import Vehicle, rate, rate_known
+
+__all__ = ["KinematicPlant", "Plant", "advance", "slip_table"]
+
+FloatArray = NDArray[np.float64]
+SlipFunction = Callable[[float], tuple[float, float]]
+
+TABLE_STEP = 6  # slip code: a piecewise-constant callable, one value per RK4 step
+TABLE_STAGE = 7  # slip code: a smooth callable, one value per RK4 stage (3 per step)
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """What :func:`ntrailer.simulate` needs of a plant (see the module docstring)."""
+
+    def reset(self, q0: ArrayLike) -> None:
+        """Put the vehicle at ``q0``."""
+
+    def advance(
+        self, t: float, v0: tuple[float, float], dt: float, slip: SlipFunction
+    ) -> FloatArray:
+        """Hold ``v0`` over ``[t, t + dt)`` and return the state at ``t + dt``."""
+
+    def state(self) -> FloatArray:
+        """The current true state."""
+
+
+@jit
+def advance(
+    q: FloatArray,
+    t: float,
+    w0: float,
+    u0: float,
+    G: FloatArray,
+    kind: int,
+    p: FloatArray,
+    table: FloatArray,
+    row0: int,
+    sub: int,
+    h: float,
+    work: FloatArray,
+    out: FloatArray,
+    known: bool,
+    cbeta: FloatArray,
+    sbeta: FloatArray,
+) -> None:
+    r"""Advance ``q`` over one sample of ``sub`` RK4 steps of ``h`` under a held input.
+
+    .. math::
+
+        q_{+} = q + \tfrac{h}{6}(k_1 + 2k_2 + 2k_3 + k_4)
+
+    Parameters
+    ----------
+    q : ndarray, shape (m,)
+        State at ``t`` (not modified).
+    t : float
+        Time (s) at the start of the sample.
+    w0, u0 : float
+        Held tractor input (rad/s, m/s).
+    G : ndarray, shape (n, 8)
+        :attr:`Vehicle.coefficients`.
+    kind, p : int, ndarray
+        Slip profile (:data:`ntrailer.slip.SLIP_CODES`), or a table (codes 6, 7).
+    table : ndarray, shape (rows, 3, 2)
+        Tabulated slip; row ``row0 + j`` serves the sample's RK4 step ``j``.
+    sub, h : int, float
+        RK4 steps per sample and their length (s).
+    work : ndarray, shape (>= 6, m)
+        Scratch.
+    out : ndarray, shape (m,)
+        Receives the state at ``t + sub h``.
+    known, cbeta, sbeta
+        If ``known``, ``cos β_i`` and ``sin β_i`` of ``q`` (first stage shortcut).
+    """
+    m = q.shape[0]
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    x = work[4]
+    cur = work[5]
+    for i in range(m):
+        cur[i] = q[i]
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    for j in range(sub):
+        ts = t + j * h
+        if kind == TABLE_STEP:
+            dw, du = table[row0 + j, 0, 0], table[row0 + j, 0, 1]
+            dw2, du2, dw4, du4 = dw, du, dw, du
+        elif kind == TABLE_STAGE:
+            dw, du = table[row0 + j, 0, 0], table[row0 + j, 0, 1]
+            dw2, du2 = table[row0 + j, 1, 0], table[row0 + j, 1, 1]
+            dw4, du4 = table[row0 + j, 2, 0], table[row0 + j, 2, 1]
+        elif kind != 5:  # piecewise constant: held at the step's midpoint
+            dw, du = slip_value(kind, p, ts + 0.5 * h)
+            dw2, du2, dw4, du4 = dw, du, dw, du
+        else:
+            dw, du = slip_value(kind, p, ts)
+            dw2, du2 = slip_value(kind, p, ts + h2)
+            dw4, du4 = slip_value(kind, p, ts + h)
+        if j == 0 and known:
+            rate_known(cur, w0, u0, G, dw, du, k1, cbeta, sbeta)
+        else:
+            rate(cur, w0, u0, G, dw, du, k1)
+        for i in range(m):
+            x[i] = cur[i] + h2 * k1[i]
+        rate(x, w0, u0, G, dw2, du2, k2)
+        for i in range(m):
+            x[i] = cur[i] + h2 * k2[i]
+        rate(x, w0, u0, G, dw2, du2, k3)
+        for i in range(m):
+            x[i] = cur[i] + h * k3[i]
+        rate(x, w0, u0, G, dw4, du4, k4)
+        for i in range(m):
+            cur[i] = cur[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    for i in range(m):
+        out[i] = cur[i]
+
+
+def slip_table(
+    slip: SlipFunction, samples: int, dt: float, substeps: int
+) -> tuple[int, FloatArray, FloatArray]:
+    """Tabulate a slip callable at the times the integrator needs it.
+
+    Returns ``(kind, table, recorded)``: ``kind`` is 6 for a piecewise-constant
+    callable (attribute ``piecewise_constant = True``; one value per RK4 step, at
+    its midpoint) and 7 for a smooth one (one value per RK4 stage, at the step's
+    start, middle and end); ``table`` has shape ``(samples * substeps, 3, 2)``;
+    ``recorded`` has shape ``(samples, 2)``, the profile at each sample's midpoint
+    (the result's ``slip``). Times are computed as the integrator computes them.
+    """
+    h = dt / substeps
+    piecewise = bool(getattr(slip, "piecewise_constant", False))
+    table = np.zeros((samples * substeps, 3, 2))
+    recorded = np.empty((samples, 2))
+
+    def value(t: float) -> tuple[float, float]:
+        d = slip(t)
+        try:
+            dw, du = float(d[0]), float(d[1])
+        except (TypeError, IndexError, ValueError):
+            raise InputError(
+                f"the slip callable returned {d!r} at t = {t:g} s; it must return (dw, du)"
+            ) from None
+        return dw, du
+
+    row = 0
+    for k in range(samples):
+        t = k * dt
+        for j in range(substeps):
+            ts = t + j * h
+            if piecewise:
+                table[row, 0] = value(ts + 0.5 * h)
+            else:
+                table[row, 0] = value(ts)
+                table[row, 1] = value(ts + 0.5 * h)
+                table[row, 2] = value(ts + h)
+            row += 1
+        recorded[k] = value(t + 0.5 * dt)
+    return (TABLE_STEP if piecewise else TABLE_STAGE), table, recorded
+
+
+class KinematicPlant:
+    """The kinematic model of eqs. (1)-(4) under slip, integrated by RK4 (the default plant).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    substeps : int
+        RK4 steps per sample.
+
+    Examples
+    --------
+    >>> plant = KinematicPlant(Vehicle.uniform(1, L=0.5, Lh=0.2))
+    >>> plant.reset([0.0, 0.0, 0.0, 0.0])
+    >>> plant.advance(0.0, (0.0, 1.0), 0.5, SlipProfile())[:2].round(12).tolist()
+    [0.5, 0.0]
+    """
+
+    def __init__(self, vehicle: Vehicle, substeps: int = 1) -> None:
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+            raise InputError(f"substeps = {substeps!r} must be an integer >= 1")
+        self.vehicle = vehicle
+        self.substeps = substeps
+        m = vehicle.n + 3
+        self._q = np.zeros(m)
+        self._work = np.empty((6, m))
+        self._trig = np.empty((2, max(vehicle.n, 1)))
+        self._last_slip = (0.0, 0.0)
+
+    def reset(self, q0: ArrayLike) -> None:
+        """Put the vehicle at ``q0`` (m, m, rad...)."""
+        q0 = np.asarray(q0, dtype=float)
+        if q0.shape != self._q.shape or not np.isfinite(q0).all():
+            raise InputError(
+                f"q0 must be {self._q.size} finite numbers (x_n, y_n, theta_0..theta_n), "
+                f"got {q0.tolist()}"
+            )
+        self._q = q0.copy()
+
+    def state(self) -> FloatArray:
+        """A copy of the current state."""
+        return self._q.copy()
+
+    def true_slip(self) -> tuple[float, float]:
+        """The slip profile at the middle of the last sample (rad/s, m/s)."""
+        return self._last_slip
+
+    def advance(self, t: float, v0: tuple[float, float], dt: float, slip: Any = None) -> FloatArray:
+        """Hold ``v0 = (ω_0, u_0)`` over ``[t, t + dt)``; return the state at ``t + dt``."""
+        slip = SlipProfile() if slip is None else slip
+        sub = self.substeps
+        h = dt / sub
+        if isinstance(slip, SlipProfile):
+            kind, p, table = slip.code, slip.array, np.zeros((1, 3, 2))
+            self._last_slip = slip(t + 0.5 * dt)
+        else:
+            # tabulate this one sample at the integrator's times
+            def shifted(s: float) -> tuple[float, float]:
+                return slip(t + s)
+
+            shifted.piecewise_constant = getattr(slip, "piecewise_constant", False)  # type: ignore[attr-defined]
+            p = np.zeros(4)
+            kind, table, rec = slip_table(shifted, 1, dt, sub)
+            self._last_slip = (float(rec[0, 0]), float(rec[0, 1]))
+        out = np.empty_like(self._q)
+        advance(
+            self._q,
+            float(t),
+            float(v0[0]),
+            float(v0[1]),
+            self.vehicle.coefficients,
+            kind,
+            p,
+            table,
+            0,
+            sub,
+            h,
+            self._work,
+            out,
+            False,
+            self._trig[0],
+            self._trig[1],
+        )
+        self._q = out
+        return out.copy()

@@ -1,0 +1,394 @@
+r"""The safe strategy: drive tractor-led to a staging pose, then reverse in with the law.
+
+Where the paper's law would pull the last trailer forward (its internal dynamics
+are then unstable and the joints fold), the tractor first drives forward, leading
+the train onto the goal's x axis with bounded curvature, until the last trailer is
+straight on the goal's +x side (the *staging* pose); then the paper's law reverses
+it in under a speed bound (``docs/strategy.md``).
+
+A start is parked directly (no approach) when the last trailer is on the goal's
++x side (goal frame, x > :data:`DIRECT_X`), heading within :data:`DIRECT_HEADING`
+of the goal's, no joint bent more than :data:`DIRECT_BETA`, and the law reverses
+it (``u_n < -DIRECT_REVERSE α_u r²``). The approach hands over when the last
+trailer is past ``x_stage``, aligned within ``stage_heading`` with the law's
+circle, ``|y| <= stage_lateral x``, and every joint within :data:`STAGE_BETA` of
+straight. In both cases the law's circle (tangent to the goal's axis at the goal,
+through the last trailer) must have a radius of at least ``train_radius``.
+
+The decisions (:func:`direct`, :func:`staged`, :func:`phase_after`) and the
+approach (:func:`approach`) are compiled scalar functions, the ones the controller
+step calls; :class:`SafeStrategy` holds their parameters. Phases are coded
+:data:`PHASES`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._jit import jit
+from .control import to_goal_frame, wrap_angle
+from .errors import InputError
+from .vehicle import Vehicle
+
+__all__ = [
+    "DIRECT_BETA",
+    "DIRECT_HEADING",
+    "DIRECT_REVERSE",
+    "DIRECT_X",
+    "FIELDS",
+    "PHASES",
+    "STAGE_BETA",
+    "SafeStrategy",
+    "STRATEGIES",
+    "approach",
+    "approach_input",
+    "direct",
+    "phase_after",
+    "pose_of_tractor",
+    "staged",
+    "tractor_pose",
+]
+
+STRATEGIES = ("paper", "safe")
+"""The strategies by name (``--strategy``): the law alone, or approach then park."""
+
+PHASES = ("approach", "park")
+"""Phase names by code (0, 1); -1 is "not decided yet" (before the first sample)."""
+
+DIRECT_X = 0.0  # m: parked directly only on the goal's +x side (goal frame),
+DIRECT_HEADING = math.pi / 3  # rad: heading within this of the goal's,
+DIRECT_BETA = 0.5  # rad: no joint bent more than this,
+DIRECT_REVERSE = 0.1  # and the law reverses it: u_n < -DIRECT_REVERSE alpha_u r^2.
+STAGE_BETA = 0.15  # rad: staged only with every joint within this of straight.
+
+FIELDS = (
+    "speed",
+    "radius",
+    "lookahead",
+    "x_stage",
+    "park_u_max",
+    "park_w_max",
+    "train_radius",
+    "accel",
+    "steer_rate",
+    "stage_heading",
+    "stage_lateral",
+    "loose_direct",
+)
+"""The order of :meth:`SafeStrategy.as_array`, which the compiled functions index."""
+
+
+@dataclass(frozen=True)
+class SafeStrategy:
+    """Parameters of ``--strategy safe``, derived from the geometry and the limits.
+
+    Where the paper's law would pull the last trailer forward (its internal dynamics
+    are then unstable and the joints fold), the tractor first drives forward,
+    leading the train along the goal's x axis with bounded curvature, until the
+    last trailer is straight on the goal's +x side (the *staging* pose); then the
+    paper's law reverses it in, under a speed bound.
+
+    Attributes
+    ----------
+    speed : float
+        Top forward speed of the tractor in the approach (m/s).
+    radius : float
+        Smallest turning radius of the tractor in the approach (m).
+    lookahead : float
+        Distance (m) over which the tractor steers back onto the goal's axis.
+    x_stage : float
+        The approach ends once the last trailer is at least this far (m) on the
+        goal's +x side, nearly straight and aligned.
+    park_u_max, park_w_max : float
+        Speed bounds of the reversing phase (m/s, rad/s), applied by scaling.
+    train_radius : float
+        Smallest radius (m) of the law's circle that the train may be asked to follow.
+    accel, steer_rate : float
+        Rate limits of the approach's ``u_0`` (m/s²) and ``ω_0`` (rad/s²).
+    stage_heading, stage_lateral : float
+        Staging: the last trailer within ``stage_heading`` (rad) of the law's circle
+        and ``|y| <= stage_lateral x``.
+    loose_direct : bool
+        Park a start directly on the looser test of :meth:`direct` (trains whose
+        ``L_i / Lh_i <= 0.5``, like the paper's); otherwise only if already staged.
+    """
+
+    speed: float = 1.0  # m/s
+    radius: float = 0.5  # m
+    lookahead: float = 1.0  # m
+    x_stage: float = 0.6  # m
+    park_u_max: float = 2.0  # m/s
+    park_w_max: float = 4.0  # rad/s
+    train_radius: float = 0.44  # m
+    accel: float = 1.0  # m/s^2
+    steer_rate: float = 4.0  # rad/s^2
+    stage_heading: float = 0.3  # rad
+    stage_lateral: float = 0.8
+    loose_direct: bool = True
+
+    # the thresholds of the decisions, module constants so that the compiled
+    # functions read the same numbers (see the module docstring)
+    DIRECT_X = DIRECT_X
+    DIRECT_HEADING = DIRECT_HEADING
+    DIRECT_BETA = DIRECT_BETA
+    DIRECT_REVERSE = DIRECT_REVERSE
+    STAGE_BETA = STAGE_BETA
+
+    @classmethod
+    def for_vehicle(
+        cls, vehicle: Vehicle, u_max: float = math.inf, w_max: float = math.inf
+    ) -> SafeStrategy:
+        """Scale the strategy to a vehicle and fit it within the actuator limits.
+
+        With ``ℓ`` the longest unit (``L_i + |Lh_i|``) and ``Λ`` the train's length:
+        the approach turns with a radius of at least ``2ℓ`` (0.5 m at least), which
+        keeps the joints of a steady turn small, at up to 1 m/s; it ramps its speed
+        at 1 m/s² and its turn rate at ``min(4, 340 / Π(1 + Lh_i/L_i))`` rad/s², since
+        a forward-moving train amplifies a change of ``ω_0`` by about ``1 + Lh_i/L_i``
+        at every joint before the joints catch up; it stages at least
+        ``Λ`` (0.6 m at least) out. The law's circle must have a radius of at least
+        ``2ℓ``. Every speed respects ``u_max`` and ``w_max``.
+        """
+        for i, lh in enumerate(vehicle.Lh, start=1):
+            if lh <= 0.0:
+                raise InputError(
+                    f"strategy 'safe' needs every Lh_i > 0, but Lh_{i} = {lh:g}: with a hitch "
+                    "on or in front of an axle, reversing is unstable in that joint "
+                    "(docs/strategy.md)"
+                )
+        if vehicle.n:
+            longest = max(L + abs(lh) for L, lh in zip(vehicle.L, vehicle.Lh))
+            length = sum(L + abs(lh) for L, lh in zip(vehicle.L, vehicle.Lh))
+        else:
+            longest = length = 0.2
+        radius = max(0.5, 2.0 * longest)
+        speed = min(1.0, u_max, w_max * radius)
+        # a forward-moving train amplifies a change of omega_0 by about 1 + Lh_i/L_i at
+        # every joint before the joints catch up: steer the more slowly, the larger the
+        # product (measured: 4 rad/s^2 is clean for the paper's n = 3, gain 85, but folds
+        # n = 5, gain 1650, which needs 0.25 rad/s^2)
+        gain = math.prod(1.0 + lh / L for L, lh in zip(vehicle.L, vehicle.Lh))
+        steer_rate = min(4.0, 340.0 / gain) if vehicle.n else 4.0
+        # reversing at low speed, a heading correction of the last trailer bends its
+        # joint by about 1 + L_n/Lh_n times as much: trains with long drawbars must be
+        # aligned more closely before the law takes over (measured on 11 x 11 x 2 grids:
+        # n = 1, L = 0.3, Lh = 0.2 is clean from 48 % of starts with the loose staging
+        # and 95 % with (0.3, 0.1); L = 0.5, Lh = 0.3 from 63 % with (0.3, 0.1) and
+        # 100 % with (0.1, 0.03))
+        ratio = max((L / lh for L, lh in zip(vehicle.L, vehicle.Lh)), default=0.0)
+        tight = ratio > 0.5
+        stage_heading, stage_lateral = (0.3, 0.8) if not tight else (0.1, 0.3)
+        if ratio > 1.0:
+            stage_heading, stage_lateral = 0.03, 0.1
+        return cls(
+            speed=speed,
+            radius=radius,
+            # steering can only change by steer_rate: look far enough ahead that the
+            # line following does not overshoot into a limit cycle
+            lookahead=max(1.0, 2.0 * radius, 0.5 * speed * speed / radius / steer_rate),
+            x_stage=max(0.6, length),
+            park_u_max=min(2.0, u_max),
+            park_w_max=min(4.0, w_max),
+            train_radius=2.0 * longest,
+            accel=1.0,
+            steer_rate=steer_rate,
+            stage_heading=stage_heading,
+            stage_lateral=stage_lateral,
+            loose_direct=not tight,
+        )
+
+    def as_array(self) -> NDArray[np.float64]:
+        """The parameters in the order the compiled functions read them (:data:`FIELDS`)."""
+        return np.array([float(getattr(self, f)) for f in FIELDS])
+
+    def direct(self, x: float, y: float, theta: float, beta_abs_max: float) -> bool:
+        """Whether a start (last trailer in the goal frame) is parked without approach.
+
+        It must be on the goal's +x side, roughly aligned, not folded, on a law's
+        circle wide enough for the train, and the paper's law must start by reversing
+        it clearly (``u_n < -0.1 α_u r²``, eq. 16; at heading 0 that is
+        ``|y| < 0.9 x``): where the law pulls it forward, the joints fold (measured:
+        |β| up to 3.4 rad from (0.5, 1.5, 0) under a 1 m/s bound; unbounded, the
+        1 kHz sampling hides it). For trains with long drawbars (``loose_direct``
+        false) it must already be aligned as a staging pose would be.
+        """
+        return bool(direct(x, y, theta, beta_abs_max, self.as_array()))
+
+    def staged(self, x: float, y: float, theta: float, beta_abs_max: float) -> bool:
+        """Whether the approach has reached the staging pose."""
+        return bool(staged(x, y, theta, beta_abs_max, self.as_array()))
+
+
+@jit
+def _wide_circle(x: float, y: float, sp: NDArray[np.float64]) -> bool:
+    return 2.0 * abs(y) * sp[6] <= x * x + y * y
+
+
+@jit
+def _aligned(
+    x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64]
+) -> bool:
+    """Straight, on the law's circle and near enough to the goal's axis to reverse in."""
+    return (
+        abs(y) <= sp[10] * x
+        and abs(wrap_angle(theta - 2.0 * math.atan2(y, x))) <= sp[9]
+        and beta_abs_max <= STAGE_BETA
+        and _wide_circle(x, y, sp)
+    )
+
+
+@jit
+def direct(x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64]) -> bool:
+    """:meth:`SafeStrategy.direct` with the parameters ``sp`` of :meth:`SafeStrategy.as_array`."""
+    if sp[11] <= 0.5:
+        return x > DIRECT_X and _aligned(x, y, theta, beta_abs_max, sp)
+    bracket = (y * y - x * x) * math.cos(theta) - 2.0 * x * y * math.sin(theta)
+    reverses = bracket < -DIRECT_REVERSE * (x * x + y * y)
+    return (
+        x > DIRECT_X
+        and abs(theta) < DIRECT_HEADING
+        and beta_abs_max < DIRECT_BETA
+        and reverses
+        and _wide_circle(x, y, sp)
+    )
+
+
+@jit
+def staged(x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64]) -> bool:
+    """:meth:`SafeStrategy.staged` with the parameters ``sp`` of :meth:`SafeStrategy.as_array`."""
+    return x >= sp[3] and _aligned(x, y, theta, beta_abs_max, sp)
+
+
+@jit
+def phase_after(
+    phase: int, x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64]
+) -> int:
+    """The phase (:data:`PHASES`) after a measurement, given the phase before it.
+
+    ``-1`` (undecided, the first sample): park directly if :func:`direct`, else
+    approach. ``0`` (approach): park once :func:`staged`. ``1`` (park) stays.
+    """
+    if phase == -1:
+        return 1 if direct(x, y, theta, beta_abs_max, sp) else 0
+    if phase == 0 and staged(x, y, theta, beta_abs_max, sp):
+        return 1
+    return phase
+
+
+@jit
+def pose_of_tractor(
+    q: NDArray[np.float64], L: NDArray[np.float64], Lh: NDArray[np.float64]
+) -> tuple[float, float, float]:
+    """:func:`tractor_pose` with the lengths ``L_i``, ``Lh_i`` as arrays (compiled)."""
+    x, y = q[0], q[1]
+    n = L.shape[0]
+    for i in range(n, 0, -1):
+        th_i, th_prev = q[2 + i], q[1 + i]
+        x += L[i - 1] * math.cos(th_i) + Lh[i - 1] * math.cos(th_prev)
+        y += L[i - 1] * math.sin(th_i) + Lh[i - 1] * math.sin(th_prev)
+    return x, y, q[2]
+
+
+@jit
+def approach(
+    q: NDArray[np.float64],
+    L: NDArray[np.float64],
+    Lh: NDArray[np.float64],
+    xd: float,
+    yd: float,
+    thd: float,
+    cg: float,
+    sg: float,
+    sp: NDArray[np.float64],
+    w_prev: float,
+    u_prev: float,
+    dt: float,
+) -> tuple[float, float]:
+    r"""The tractor-led approach: drive forward onto the goal's x axis, heading +x.
+
+    .. math::
+
+        u_0 \to v, \qquad
+        \theta_{ref} = -\operatorname{atan2}(y_0, \ell), \qquad
+        \omega_0 \to \operatorname{clip}\!\Big(\frac{2v}{\ell}\,
+                   \mathrm{wrap}(\theta_{ref} - \theta_0), \pm\frac{u_0}{R}\Big)
+
+    with the tractor's pose ``(x_0, y_0, θ_0)`` in the goal frame, look-ahead ``ℓ``,
+    top speed ``v`` and smallest radius ``R`` (``sp``, :meth:`SafeStrategy.as_array`);
+    ``u_0`` and ``ω_0`` move from the previous applied input ``(w_prev, u_prev)`` at
+    most by ``accel dt`` and ``steer_rate dt``, and the turn never gets tighter than
+    ``R`` at the current speed. In forward motion the trailers follow stably.
+
+    Returns
+    -------
+    (omega_0, u_0) : tuple of float
+        rad/s, m/s.
+    """
+    x0, y0, th0 = pose_of_tractor(q, L, Lh)
+    _, gy, gth = to_goal_frame(x0, y0, th0, xd, yd, thd, cg, sg)
+    speed, radius, look = sp[0], sp[1], sp[2]
+    lu = sp[7] * dt
+    u = u_prev + max(-lu, min(lu, speed - u_prev))
+    ref = -math.atan2(gy, look)
+    w_lim = u / radius
+    w = 2.0 * speed / look * wrap_angle(ref - gth)
+    w = max(-w_lim, min(w_lim, w))
+    lw = sp[8] * dt
+    w = w_prev + max(-lw, min(lw, w - w_prev))
+    return max(-w_lim, min(w_lim, w)), u
+
+
+def tractor_pose(q: NDArray[np.float64], vehicle: Vehicle) -> tuple[float, float, float]:
+    """The tractor's axle midpoint and heading ``(x_0, y_0, θ_0)`` (m, m, rad) from ``q``.
+
+    Walks the hitch relations forward from the last trailer's axle midpoint:
+    ``P_{i-1} = P_i + L_i e(θ_i) + Lh_i e(θ_{i-1})``.
+    """
+    return pose_of_tractor(
+        np.asarray(q, dtype=float),
+        np.array(vehicle.L, dtype=float),
+        np.array(vehicle.Lh, dtype=float),
+    )
+
+
+def approach_input(
+    q: NDArray[np.float64],
+    vehicle: Vehicle,
+    goal: tuple[float, float, float],
+    strategy: SafeStrategy,
+    applied: tuple[float, float] = (0.0, 0.0),
+    dt: float = 1e-3,
+) -> tuple[float, float]:
+    """:func:`approach` for a vehicle, a goal and a :class:`SafeStrategy` (a convenience).
+
+    Parameters
+    ----------
+    q : array_like, shape (n + 3,)
+        Measured state.
+    vehicle : Vehicle
+    goal : (x_d, y_d, θ_d)
+    strategy : SafeStrategy
+    applied : (ω_0, u_0)
+        The input applied over the previous sample (rad/s, m/s).
+    dt : float
+        Sample time (s).
+    """
+    xd, yd, thd = goal
+    return approach(
+        np.asarray(q, dtype=float),
+        np.array(vehicle.L, dtype=float),
+        np.array(vehicle.Lh, dtype=float),
+        xd,
+        yd,
+        thd,
+        math.cos(thd),
+        math.sin(thd),
+        strategy.as_array(),
+        applied[0],
+        applied[1],
+        dt,
+    )

@@ -36,11 +36,9 @@ from .controller import (
     S_WANTU,
     S_WANTW,
     S_WN,
-    W_COS,
-    W_ROWS,
-    W_SIN,
     init_into,
     step_into,
+    trig_offset,
 )
 from .plant import advance
 from .slip import slip_value
@@ -97,7 +95,7 @@ def run_one(
     h = dt / sub
     D = int(P[P_DELAY])
     tabled = kind >= 6
-    work = np.empty((W_ROWS, max(m, 4)))
+    work = np.empty(10 * m + 12 + 2 * n)  # controller.work_size(n)
     S = np.empty(13 + m + n + 4 * (D + 1))
     ring = np.empty((D + 1, m))
     acc = np.empty(mt.ACCUMULATOR)
@@ -143,28 +141,31 @@ def run_one(
         # 3. the plant over one sample, with the true slip
         advance(
             q,
+            0,
             t,
             w0,
             u0,
             G,
             kind,
             p,
+            0,
             table,
             k * sub,
             sub,
             h,
             work,
             qn,
+            0,
             known and not noisy,
-            work[W_COS],
-            work[W_SIN],
+            work,
+            trig_offset(m),
         )
         failed = mt.check_state(acc, qn, t + dt)
         if record:
             if tabled:
                 sw, su = rec_slip[k, 0], rec_slip[k, 1]
             else:
-                sw, su = slip_value(kind, p, t + 0.5 * dt)
+                sw, su = slip_value(kind, p, 0, t + 0.5 * dt)
             rec[k, 0] = w0
             rec[k, 1] = u0
             rec[k, 2] = S[S_WANTW]

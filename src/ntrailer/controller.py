@@ -69,10 +69,21 @@ S_K, S_PHASE, S_DW, S_DU, S_RAWW, S_RAWU, S_OUTW, S_OUTU = 0, 1, 2, 3, 4, 5, 6, 
 S_WN, S_UN, S_WANTW, S_WANTU, S_PTIME = 8, 9, 10, 11, 12
 S_QPREV = 13  # then m values of the previous measurement, n joint offsets, the ring
 
-# --- the scratch rows W ------------------------------------------------------------------
-W_PRED, W_PW, W_PU, W_COS, W_SIN, W_BUF, W_ZERO, W_UNITW, W_UNITU = 6, 7, 8, 9, 10, 11, 12, 13, 14
-W_ROWS = 15
+# --- the scratch vector W (offsets in units of m = n + 3) --------------------------------
+# [0, 6m): RK4 work; [6m, 9m): the model estimator's three predictions; [9m, 10m): a
+# buffer; [10m, 10m + 12): slip parameters (zero, unit ω, unit u); then cos β_i, sin β_i.
 _NO_TABLE = np.zeros((1, 3, 2))  # the model estimator's predictions use named profiles
+
+
+def work_size(n: int) -> int:
+    """Length of the scratch vector of the step for ``n`` trailers."""
+    return 10 * (n + 3) + 12 + 2 * n
+
+
+@jit
+def trig_offset(m: int) -> int:
+    """Where ``cos β_i`` (then ``sin β_i``) of the last inverse chain are in the scratch."""
+    return 10 * m + 12
 
 
 def state_size(n: int, delay: int) -> int:
@@ -119,7 +130,7 @@ def step_into(
     P, G : ndarray
         Parameters (:func:`params`) and :attr:`Vehicle.coefficients`.
     S, W : ndarray
-        State (changed in place) and scratch.
+        State (changed in place) and scratch (:func:`work_size`).
     t : float
         Time of the sample (s).
     qm : ndarray, shape (n + 3,)
@@ -132,8 +143,8 @@ def step_into(
     Returns
     -------
     (omega_0, u_0, known) : (float, float, bool)
-        The command after the limits, and whether ``W[W_COS], W[W_SIN]`` hold
-        ``cos β_i, sin β_i`` of ``qm`` (the inverse chain computed them).
+        The command after the limits, and whether the scratch holds ``cos β_i,
+        sin β_i`` of ``qm`` at :func:`trig_offset` (the inverse chain computed them).
     """
     m = qm.shape[0]
     n = m - 3
@@ -143,7 +154,7 @@ def step_into(
     R = D + 1
     ring = S_QPREV + m + n
     offsets = S_QPREV + m
-    qprev = S[S_QPREV : S_QPREV + m]
+    to = trig_offset(m)
     # 1. the input applied over the previous sample
     if k > 0:
         slot = (k - 1) % R
@@ -158,75 +169,41 @@ def step_into(
         slot = j % R
         if est == 1:
             raw_w, raw_u = paper_estimate(
-                qm, qprev, S[ring + 4 * slot + 2], S[ring + 4 * slot + 3], dt
+                qm, 0, S, S_QPREV, m, S[ring + 4 * slot + 2], S[ring + 4 * slot + 3], dt
             )
         else:
             sub = int(P[P_SUB])
             h = dt / sub
             vw, vu = S[ring + 4 * slot], S[ring + 4 * slot + 1]
             t0 = j * dt
-            for i in range(4):
-                W[W_ZERO, i] = 0.0
-                W[W_UNITW, i] = 0.0
-                W[W_UNITU, i] = 0.0
-            W[W_UNITW, 0] = 1.0
-            W[W_UNITU, 1] = 1.0
-            no_table = _NO_TABLE
-            advance(
-                qprev,
-                t0,
-                vw,
-                vu,
-                G,
-                2,
-                W[W_ZERO],
-                no_table,
-                0,
-                sub,
-                h,
-                W,
-                W[W_PRED],
-                False,
-                W[W_COS],
-                W[W_SIN],
-            )
-            advance(
-                qprev,
-                t0,
-                vw,
-                vu,
-                G,
-                2,
-                W[W_UNITW],
-                no_table,
-                0,
-                sub,
-                h,
-                W,
-                W[W_PW],
-                False,
-                W[W_COS],
-                W[W_SIN],
-            )
-            advance(
-                qprev,
-                t0,
-                vw,
-                vu,
-                G,
-                2,
-                W[W_UNITU],
-                no_table,
-                0,
-                sub,
-                h,
-                W,
-                W[W_PU],
-                False,
-                W[W_COS],
-                W[W_SIN],
-            )
-            raw_w, raw_u = estimate_model_into(qm, W[W_PRED], W[W_PW], W[W_PU], dt, True)
+            u = 10 * m
+            for i in range(12):
+                W[u + i] = 0.0
+            W[u + 4] = 1.0
+            W[u + 9] = 1.0
+            for e in range(3):  # slip-free, unit slip in omega, unit slip in u
+                advance(
+                    S,
+                    S_QPREV,
+                    t0,
+                    vw,
+                    vu,
+                    G,
+                    2,
+                    W,
+                    u + 4 * e,
+                    _NO_TABLE,
+                    0,
+                    sub,
+                    h,
+                    W,
+                    W,
+                    (6 + e) * m,
+                    False,
+                    W,
+                    to,
+                )
+            raw_w, raw_u = estimate_model_into(qm, 0, W, 6 * m, 7 * m, 8 * m, m, dt, True)
     g = P[P_KZG]
     if g == 1.0:
         dh_w, dh_u = raw_w, raw_u
@@ -244,35 +221,24 @@ def step_into(
             bb = abs(qm[2 + i] - qm[3 + i] - S[offsets + i])
             if bb > bmax:
                 bmax = bb
-        phase = phase_after(phase, ex, ey, eth, bmax, P[P_SAFE : P_SAFE + 12])
+        phase = phase_after(phase, ex, ey, eth, bmax, P, P_SAFE)
         if phase == 1:
             S[S_PTIME] = t
     # 4. the command: the approach, the law through the inverse chain, or open loop
     known = False
     if phase == 0:
         w0, u0 = approach(
-            qm,
-            G[:, 0],
-            G[:, 1],
-            P[P_XD],
-            P[P_YD],
-            P[P_THD],
-            P[P_CG],
-            P[P_SG],
-            P[P_SAFE : P_SAFE + 12],
-            aw,
-            au,
-            dt,
+            qm, 0, G, P[P_XD], P[P_YD], P[P_THD], P[P_CG], P[P_SG], P, P_SAFE, aw, au, dt
         )
-        wn, un = last_velocity(qm, w0, u0, G, W[W_BUF])
+        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
     elif P[P_OPEN] == 0.0:
         wl, ul = law(int(P[P_LAW]), ex, ey, eth, P[P_AU], P[P_AW])
         wn, un = wl - dh_w, ul - dh_u
-        w0, u0 = tractor_input(qm, wn, un, G, W[W_COS], W[W_SIN])
+        w0, u0 = tractor_input(qm, 0, wn, un, G, W, to)
         known = True
     else:
         w0, u0 = olw, olu
-        wn, un = last_velocity(qm, w0, u0, G, W[W_BUF])
+        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
     # 5. the limits (the safe strategy bounds its parking speeds too)
     S[S_WANTW] = w0
     S[S_WANTU] = u0
@@ -464,7 +430,7 @@ def step(
     olw, olu = (params.P[P_OLW], params.P[P_OLU])
     if open_loop is not None:
         olw, olu = _pair("open_loop", open_loop)
-    W = np.empty((W_ROWS, max(params.n + 3, 4)))
+    W = np.empty(work_size(params.n))
     w0, u0, _ = step_into(params.P, params.G, S, W, float(t), q, aw, au, olw, olu)
     return (w0, u0), S, _info(S)
 
@@ -515,7 +481,7 @@ class Controller:
             changes = {}
         self.params = params(config, **changes)
         self._S = init(self.params)
-        self._W = np.empty((W_ROWS, max(self.params.n + 3, 4)))
+        self._W = np.empty(work_size(self.params.n))
         self._open_loop: Callable[[float], tuple[float, float]] | None = (
             self.config.open_loop if callable(self.config.open_loop) else None
         )

@@ -64,61 +64,63 @@ class Plant(Protocol):
 
 @jit
 def advance(
-    q: FloatArray,
+    X: FloatArray,
+    xo: int,
     t: float,
     w0: float,
     u0: float,
     G: FloatArray,
     kind: int,
     p: FloatArray,
+    po: int,
     table: FloatArray,
     row0: int,
     sub: int,
     h: float,
     work: FloatArray,
-    out: FloatArray,
+    OUT: FloatArray,
+    oo: int,
     known: bool,
-    cbeta: FloatArray,
-    sbeta: FloatArray,
+    T: FloatArray,
+    to: int,
 ) -> None:
-    r"""Advance ``q`` over one sample of ``sub`` RK4 steps of ``h`` under a held input.
+    r"""Advance a state over one sample of ``sub`` RK4 steps of ``h`` under a held input.
 
     .. math::
 
         q_{+} = q + \tfrac{h}{6}(k_1 + 2k_2 + 2k_3 + k_4)
 
+    Every vector is an array and an offset into it (no array views in the hot loop).
+
     Parameters
     ----------
-    q : ndarray, shape (m,)
-        State at ``t`` (not modified).
+    X, xo : ndarray, int
+        The state at ``t``: ``X[xo : xo + m]``, ``m = n + 3`` (not modified).
     t : float
         Time (s) at the start of the sample.
     w0, u0 : float
         Held tractor input (rad/s, m/s).
     G : ndarray, shape (n, 8)
         :attr:`Vehicle.coefficients`.
-    kind, p : int, ndarray
-        Slip profile (:data:`ntrailer.slip.SLIP_CODES`), or a table (codes 6, 7).
+    kind, p, po : int, ndarray, int
+        Slip profile (:data:`ntrailer.slip.SLIP_CODES`) with its four parameters at
+        ``p[po : po + 4]``, or a table (codes 6, 7).
     table : ndarray, shape (rows, 3, 2)
         Tabulated slip; row ``row0 + j`` serves the sample's RK4 step ``j``.
     sub, h : int, float
         RK4 steps per sample and their length (s).
-    work : ndarray, shape (>= 6, m)
+    work : ndarray, shape (>= 6 m,)
         Scratch.
-    out : ndarray, shape (m,)
-        Receives the state at ``t + sub h``.
-    known, cbeta, sbeta
-        If ``known``, ``cos β_i`` and ``sin β_i`` of ``q`` (first stage shortcut).
+    OUT, oo : ndarray, int
+        The state at ``t + sub h`` goes to ``OUT[oo : oo + m]``.
+    known, T, to
+        If ``known``, ``cos β_i`` and ``sin β_i`` of the state at ``T[to:]``
+        (:func:`~ntrailer.vehicle.rate_known`).
     """
-    m = q.shape[0]
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    x = work[4]
-    cur = work[5]
+    m = G.shape[0] + 3
+    k1, k2, k3, k4, x, cur = 0, m, 2 * m, 3 * m, 4 * m, 5 * m
     for i in range(m):
-        cur[i] = q[i]
+        work[cur + i] = X[xo + i]
     h2 = 0.5 * h
     h6 = h / 6.0
     for j in range(sub):
@@ -131,29 +133,31 @@ def advance(
             dw2, du2 = table[row0 + j, 1, 0], table[row0 + j, 1, 1]
             dw4, du4 = table[row0 + j, 2, 0], table[row0 + j, 2, 1]
         elif kind != 5:  # piecewise constant: held at the step's midpoint
-            dw, du = slip_value(kind, p, ts + 0.5 * h)
+            dw, du = slip_value(kind, p, po, ts + 0.5 * h)
             dw2, du2, dw4, du4 = dw, du, dw, du
         else:
-            dw, du = slip_value(kind, p, ts)
-            dw2, du2 = slip_value(kind, p, ts + h2)
-            dw4, du4 = slip_value(kind, p, ts + h)
+            dw, du = slip_value(kind, p, po, ts)
+            dw2, du2 = slip_value(kind, p, po, ts + h2)
+            dw4, du4 = slip_value(kind, p, po, ts + h)
         if j == 0 and known:
-            rate_known(cur, w0, u0, G, dw, du, k1, cbeta, sbeta)
+            rate_known(work, cur, w0, u0, G, dw, du, work, k1, T, to)
         else:
-            rate(cur, w0, u0, G, dw, du, k1)
+            rate(work, cur, w0, u0, G, dw, du, work, k1)
         for i in range(m):
-            x[i] = cur[i] + h2 * k1[i]
-        rate(x, w0, u0, G, dw2, du2, k2)
+            work[x + i] = work[cur + i] + h2 * work[k1 + i]
+        rate(work, x, w0, u0, G, dw2, du2, work, k2)
         for i in range(m):
-            x[i] = cur[i] + h2 * k2[i]
-        rate(x, w0, u0, G, dw2, du2, k3)
+            work[x + i] = work[cur + i] + h2 * work[k2 + i]
+        rate(work, x, w0, u0, G, dw2, du2, work, k3)
         for i in range(m):
-            x[i] = cur[i] + h * k3[i]
-        rate(x, w0, u0, G, dw4, du4, k4)
+            work[x + i] = work[cur + i] + h * work[k3 + i]
+        rate(work, x, w0, u0, G, dw4, du4, work, k4)
         for i in range(m):
-            cur[i] = cur[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+            work[cur + i] = work[cur + i] + h6 * (
+                work[k1 + i] + 2.0 * (work[k2 + i] + work[k3 + i]) + work[k4 + i]
+            )
     for i in range(m):
-        out[i] = cur[i]
+        OUT[oo + i] = work[cur + i]
 
 
 def slip_table(
@@ -223,8 +227,8 @@ class KinematicPlant:
         self.substeps = substeps
         m = vehicle.n + 3
         self._q = np.zeros(m)
-        self._work = np.empty((6, m))
-        self._trig = np.empty((2, max(vehicle.n, 1)))
+        self._work = np.empty(6 * m)
+        self._trig = np.empty(2 * vehicle.n)
         self._last_slip = (0.0, 0.0)
 
     def reset(self, q0: ArrayLike) -> None:
@@ -265,21 +269,24 @@ class KinematicPlant:
         out = np.empty_like(self._q)
         advance(
             self._q,
+            0,
             float(t),
             float(v0[0]),
             float(v0[1]),
             self.vehicle.coefficients,
             kind,
             p,
+            0,
             table,
             0,
             sub,
             h,
             self._work,
             out,
+            0,
             False,
-            self._trig[0],
-            self._trig[1],
+            self._trig,
+            0,
         )
         self._q = out
         return out.copy()

@@ -194,10 +194,10 @@ def _simulate_plant(config: RunConfig, plant: Any) -> Result:
         S_WANTU,
         S_WANTW,
         S_WN,
-        W_ROWS,
         init_into,
         params,
         step_into,
+        work_size,
     )
 
     for name in ("reset", "advance", "state"):
@@ -213,7 +213,7 @@ def _simulate_plant(config: RunConfig, plant: Any) -> Result:
     K, dt, D = config.samples, config.dt, config.delay
     q0 = cp.q0
     S = np.empty(cp.state_size)
-    W = np.empty((W_ROWS, max(m, 4)))
+    W = np.empty(work_size(n))
     init_into(P, q0, S)
     acc = np.empty(mt.ACCUMULATOR)
     offsets = np.empty(n)

@@ -76,11 +76,12 @@ _SYNTAX = "none, paper, constant:DW,DU, step:T0,DW,DU, pulse:T0,T1,DW,DU, sine:A
 
 
 @jit
-def slip_value(kind: int, p: NDArray[np.float64], t: float) -> tuple[float, float]:
+def slip_value(kind: int, p: NDArray[np.float64], po: int, t: float) -> tuple[float, float]:
     """Slip ``(δ_ω, δ_u)`` (rad/s, m/s) of a named profile at time ``t`` (s).
 
-    ``kind`` is the profile's code in :data:`SLIP_CODES`, ``p`` its four parameters in
-    the order of the module table, padded with zeros (the ``sine`` phase included).
+    ``kind`` is the profile's code in :data:`SLIP_CODES`, ``p[po : po + 4]`` its four
+    parameters in the order of the module table, padded with zeros (the ``sine``
+    phase included).
     """
     if kind == 0:
         return 0.0, 0.0
@@ -89,17 +90,17 @@ def slip_value(kind: int, p: NDArray[np.float64], t: float) -> tuple[float, floa
             return 1.0, 1.0
         return 0.0, 0.0
     if kind == 2:
-        return p[0], p[1]
+        return p[po + 0], p[po + 1]
     if kind == 3:
-        if t >= p[0]:
-            return p[1], p[2]
+        if t >= p[po + 0]:
+            return p[po + 1], p[po + 2]
         return 0.0, 0.0
     if kind == 4:
-        if p[0] <= t <= p[1]:
-            return p[2], p[3]
+        if p[po + 0] <= t <= p[po + 1]:
+            return p[po + 2], p[po + 3]
         return 0.0, 0.0
-    s = math.sin(2.0 * math.pi * p[2] * t + p[3])
-    return p[0] * s, p[1] * s
+    s = math.sin(2.0 * math.pi * p[po + 2] * t + p[po + 3])
+    return p[po + 0] * s, p[po + 1] * s
 
 
 @dataclass(frozen=True)
@@ -162,7 +163,7 @@ class SlipProfile:
 
     def __call__(self, t: float) -> tuple[float, float]:
         """Slip ``(δ_ω, δ_u)`` (rad/s, m/s) at time ``t`` (s)."""
-        return slip_value(self.code, self.array, float(t))
+        return slip_value(self.code, self.array, 0, float(t))
 
 
 def parse_slip(spec: str) -> SlipProfile:
@@ -203,38 +204,48 @@ def _project(
 
 @jit
 def paper_estimate(
-    q: NDArray[np.float64], q_prev: NDArray[np.float64], wn: float, un: float, dt: float
+    Q: NDArray[np.float64],
+    qo: int,
+    R: NDArray[np.float64],
+    ro: int,
+    m: int,
+    wn: float,
+    un: float,
+    dt: float,
 ) -> tuple[float, float]:
-    """:func:`estimate_paper` on arrays and floats (the compiled step's form)."""
-    m = q.shape[0]
-    th0 = q_prev[m - 1]
-    r_th = (q[m - 1] - th0) - wn * dt
-    r_x = (q[0] - q_prev[0]) - un * math.cos(th0) * dt
-    r_y = (q[1] - q_prev[1]) - un * math.sin(th0) * dt
-    return _project(q[m - 1], r_th, r_x, r_y, dt)
+    """:func:`estimate_paper` of ``q = Q[qo : qo + m]`` and ``q_prev = R[ro : ro + m]``."""
+    th0 = R[ro + m - 1]
+    r_th = (Q[qo + m - 1] - th0) - wn * dt
+    r_x = (Q[qo] - R[ro]) - un * math.cos(th0) * dt
+    r_y = (Q[qo + 1] - R[ro + 1]) - un * math.sin(th0) * dt
+    return _project(Q[qo + m - 1], r_th, r_x, r_y, dt)
 
 
 @jit
 def estimate_model_into(
-    q: NDArray[np.float64],
-    p: NDArray[np.float64],
-    pw: NDArray[np.float64],
-    pu: NDArray[np.float64],
+    Q: NDArray[np.float64],
+    qo: int,
+    E: NDArray[np.float64],
+    po: int,
+    pwo: int,
+    puo: int,
+    m: int,
     dt: float,
     least_squares: bool,
 ) -> tuple[float, float]:
-    """:func:`estimate_model` on arrays (the compiled step's form).
+    """:func:`estimate_model` of ``q = Q[qo : qo + m]`` (the compiled step's form).
 
-    ``p`` is the slip-free prediction, ``pw`` and ``pu`` the predictions under a unit
-    slip in ``δ_ω`` and ``δ_u``, read only if ``least_squares``.
+    ``E[po:]`` holds the slip-free prediction, ``E[pwo:]`` and ``E[puo:]`` the
+    predictions under a unit slip in ``δ_ω`` and ``δ_u``, read only if ``least_squares``.
     """
-    m = q.shape[0]
-    r0 = q[m - 1] - p[m - 1]
-    r1 = q[0] - p[0]
-    r2 = q[1] - p[1]
+    r0 = Q[qo + m - 1] - E[po + m - 1]
+    r1 = Q[qo] - E[po]
+    r2 = Q[qo + 1] - E[po + 1]
     if least_squares:
-        s0, s1, s2 = pw[m - 1] - p[m - 1], pw[0] - p[0], pw[1] - p[1]
-        v0, v1, v2 = pu[m - 1] - p[m - 1], pu[0] - p[0], pu[1] - p[1]
+        s0 = E[pwo + m - 1] - E[po + m - 1]
+        s1, s2 = E[pwo] - E[po], E[pwo + 1] - E[po + 1]
+        v0 = E[puo + m - 1] - E[po + m - 1]
+        v1, v2 = E[puo] - E[po], E[puo + 1] - E[po + 1]
         a11 = s0 * s0 + s1 * s1 + s2 * s2
         a12 = s0 * v0 + s1 * v1 + s2 * v2
         a22 = v0 * v0 + v1 * v1 + v2 * v2
@@ -243,7 +254,7 @@ def estimate_model_into(
         det = a11 * a22 - a12 * a12
         if det > 0.0:
             return (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
-    return _project(q[m - 1], r0, r1, r2, dt)
+    return _project(Q[qo + m - 1], r0, r1, r2, dt)
 
 
 def estimate_paper(
@@ -279,9 +290,9 @@ def estimate_paper(
     (delta_w, delta_u) : tuple of float
         Estimated slip (rad/s, m/s).
     """
-    return paper_estimate(
-        np.asarray(q, dtype=float), np.asarray(q_prev, dtype=float), vn_prev[0], vn_prev[1], dt
-    )
+    q_arr = np.asarray(q, dtype=float)
+    prev = np.asarray(q_prev, dtype=float)
+    return paper_estimate(q_arr, 0, prev, 0, q_arr.size, vn_prev[0], vn_prev[1], dt)
 
 
 def estimate_model(
@@ -325,8 +336,10 @@ def estimate_model(
     (delta_w, delta_u) : tuple of float
         Estimated slip (rad/s, m/s), averaged over the previous sample.
     """
-    p = np.asarray(q_predicted, dtype=float)
+    q_arr = np.asarray(q, dtype=float)
+    m = q_arr.size
     if sensitivity is None:
-        return estimate_model_into(np.asarray(q, dtype=float), p, p, p, dt, False)
-    pw, pu = (np.asarray(s, dtype=float) for s in sensitivity)
-    return estimate_model_into(np.asarray(q, dtype=float), p, pw, pu, dt, True)
+        E = np.asarray(q_predicted, dtype=float)
+        return estimate_model_into(q_arr, 0, E, 0, 0, 0, m, dt, False)
+    E = np.concatenate([np.asarray(v, dtype=float) for v in (q_predicted, *sensitivity)])
+    return estimate_model_into(q_arr, 0, E, 0, m, 2 * m, m, dt, True)

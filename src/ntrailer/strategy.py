@@ -216,36 +216,38 @@ class SafeStrategy:
         1 kHz sampling hides it). For trains with long drawbars (``loose_direct``
         false) it must already be aligned as a staging pose would be.
         """
-        return bool(direct(x, y, theta, beta_abs_max, self.as_array()))
+        return bool(direct(x, y, theta, beta_abs_max, self.as_array(), 0))
 
     def staged(self, x: float, y: float, theta: float, beta_abs_max: float) -> bool:
         """Whether the approach has reached the staging pose."""
-        return bool(staged(x, y, theta, beta_abs_max, self.as_array()))
+        return bool(staged(x, y, theta, beta_abs_max, self.as_array(), 0))
 
 
 @jit
-def _wide_circle(x: float, y: float, sp: NDArray[np.float64]) -> bool:
-    return 2.0 * abs(y) * sp[6] <= x * x + y * y
+def _wide_circle(x: float, y: float, sp: NDArray[np.float64], so: int) -> bool:
+    return 2.0 * abs(y) * sp[so + 6] <= x * x + y * y
 
 
 @jit
 def _aligned(
-    x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64]
+    x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64], so: int
 ) -> bool:
     """Straight, on the law's circle and near enough to the goal's axis to reverse in."""
     return (
-        abs(y) <= sp[10] * x
-        and abs(wrap_angle(theta - 2.0 * math.atan2(y, x))) <= sp[9]
+        abs(y) <= sp[so + 10] * x
+        and abs(wrap_angle(theta - 2.0 * math.atan2(y, x))) <= sp[so + 9]
         and beta_abs_max <= STAGE_BETA
-        and _wide_circle(x, y, sp)
+        and _wide_circle(x, y, sp, so)
     )
 
 
 @jit
-def direct(x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64]) -> bool:
+def direct(
+    x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64], so: int
+) -> bool:
     """:meth:`SafeStrategy.direct` with the parameters ``sp`` of :meth:`SafeStrategy.as_array`."""
-    if sp[11] <= 0.5:
-        return x > DIRECT_X and _aligned(x, y, theta, beta_abs_max, sp)
+    if sp[so + 11] <= 0.5:
+        return x > DIRECT_X and _aligned(x, y, theta, beta_abs_max, sp, so)
     bracket = (y * y - x * x) * math.cos(theta) - 2.0 * x * y * math.sin(theta)
     reverses = bracket < -DIRECT_REVERSE * (x * x + y * y)
     return (
@@ -253,19 +255,27 @@ def direct(x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np
         and abs(theta) < DIRECT_HEADING
         and beta_abs_max < DIRECT_BETA
         and reverses
-        and _wide_circle(x, y, sp)
+        and _wide_circle(x, y, sp, so)
     )
 
 
 @jit
-def staged(x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64]) -> bool:
+def staged(
+    x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64], so: int
+) -> bool:
     """:meth:`SafeStrategy.staged` with the parameters ``sp`` of :meth:`SafeStrategy.as_array`."""
-    return x >= sp[3] and _aligned(x, y, theta, beta_abs_max, sp)
+    return x >= sp[so + 3] and _aligned(x, y, theta, beta_abs_max, sp, so)
 
 
 @jit
 def phase_after(
-    phase: int, x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64]
+    phase: int,
+    x: float,
+    y: float,
+    theta: float,
+    beta_abs_max: float,
+    sp: NDArray[np.float64],
+    so: int,
 ) -> int:
     """The phase (:data:`PHASES`) after a measurement, given the phase before it.
 
@@ -273,37 +283,38 @@ def phase_after(
     approach. ``0`` (approach): park once :func:`staged`. ``1`` (park) stays.
     """
     if phase == -1:
-        return 1 if direct(x, y, theta, beta_abs_max, sp) else 0
-    if phase == 0 and staged(x, y, theta, beta_abs_max, sp):
+        return 1 if direct(x, y, theta, beta_abs_max, sp, so) else 0
+    if phase == 0 and staged(x, y, theta, beta_abs_max, sp, so):
         return 1
     return phase
 
 
 @jit
 def pose_of_tractor(
-    q: NDArray[np.float64], L: NDArray[np.float64], Lh: NDArray[np.float64]
+    X: NDArray[np.float64], xo: int, G: NDArray[np.float64]
 ) -> tuple[float, float, float]:
-    """:func:`tractor_pose` with the lengths ``L_i``, ``Lh_i`` as arrays (compiled)."""
-    x, y = q[0], q[1]
-    n = L.shape[0]
+    """:func:`tractor_pose` of the state ``X[xo:]``, lengths from ``G`` (compiled)."""
+    x, y = X[xo], X[xo + 1]
+    n = G.shape[0]
     for i in range(n, 0, -1):
-        th_i, th_prev = q[2 + i], q[1 + i]
-        x += L[i - 1] * math.cos(th_i) + Lh[i - 1] * math.cos(th_prev)
-        y += L[i - 1] * math.sin(th_i) + Lh[i - 1] * math.sin(th_prev)
-    return x, y, q[2]
+        th_i, th_prev = X[xo + 2 + i], X[xo + 1 + i]
+        x += G[i - 1, 0] * math.cos(th_i) + G[i - 1, 1] * math.cos(th_prev)
+        y += G[i - 1, 0] * math.sin(th_i) + G[i - 1, 1] * math.sin(th_prev)
+    return x, y, X[xo + 2]
 
 
 @jit
 def approach(
-    q: NDArray[np.float64],
-    L: NDArray[np.float64],
-    Lh: NDArray[np.float64],
+    X: NDArray[np.float64],
+    xo: int,
+    G: NDArray[np.float64],
     xd: float,
     yd: float,
     thd: float,
     cg: float,
     sg: float,
     sp: NDArray[np.float64],
+    so: int,
     w_prev: float,
     u_prev: float,
     dt: float,
@@ -328,16 +339,16 @@ def approach(
     (omega_0, u_0) : tuple of float
         rad/s, m/s.
     """
-    x0, y0, th0 = pose_of_tractor(q, L, Lh)
+    x0, y0, th0 = pose_of_tractor(X, xo, G)
     _, gy, gth = to_goal_frame(x0, y0, th0, xd, yd, thd, cg, sg)
-    speed, radius, look = sp[0], sp[1], sp[2]
-    lu = sp[7] * dt
+    speed, radius, look = sp[so + 0], sp[so + 1], sp[so + 2]
+    lu = sp[so + 7] * dt
     u = u_prev + max(-lu, min(lu, speed - u_prev))
     ref = -math.atan2(gy, look)
     w_lim = u / radius
     w = 2.0 * speed / look * wrap_angle(ref - gth)
     w = max(-w_lim, min(w_lim, w))
-    lw = sp[8] * dt
+    lw = sp[so + 8] * dt
     w = w_prev + max(-lw, min(lw, w - w_prev))
     return max(-w_lim, min(w_lim, w)), u
 
@@ -348,11 +359,7 @@ def tractor_pose(q: NDArray[np.float64], vehicle: Vehicle) -> tuple[float, float
     Walks the hitch relations forward from the last trailer's axle midpoint:
     ``P_{i-1} = P_i + L_i e(θ_i) + Lh_i e(θ_{i-1})``.
     """
-    return pose_of_tractor(
-        np.asarray(q, dtype=float),
-        np.array(vehicle.L, dtype=float),
-        np.array(vehicle.Lh, dtype=float),
-    )
+    return pose_of_tractor(np.asarray(q, dtype=float), 0, vehicle.coefficients)
 
 
 def approach_input(
@@ -380,14 +387,15 @@ def approach_input(
     xd, yd, thd = goal
     return approach(
         np.asarray(q, dtype=float),
-        np.array(vehicle.L, dtype=float),
-        np.array(vehicle.Lh, dtype=float),
+        0,
+        vehicle.coefficients,
         xd,
         yd,
         thd,
         math.cos(thd),
         math.sin(thd),
         strategy.as_array(),
+        0,
         applied[0],
         applied[1],
         dt,

@@ -381,116 +381,132 @@ COEFFICIENTS = ("L", "Lh", "Lh/L", "1/L", "Lh", "L/Lh", "1/Lh", "L")
 ``J_i`` (:func:`rate`) and of ``J_i⁻¹`` (:func:`tractor_input`)."""
 
 
+# Every vector argument of a compiled kernel is an array and an offset into it, so that
+# the hot loop never makes array views (each view costs a pair of atomic reference-count
+# updates that numba cannot prune across calls: measured, they doubled the step's cost).
+
+
 @jit
 def rate(
-    q: FloatArray,
+    X: FloatArray,
+    xo: int,
     w0: float,
     u0: float,
     G: FloatArray,
     dw: float,
     du: float,
-    out: FloatArray,
+    OUT: FloatArray,
+    oo: int,
 ) -> None:
-    """Compiled :func:`state_derivative` of one state (eqs. 1-4), written into ``out``.
+    """Compiled :func:`state_derivative` of one state (eqs. 1-4), written into ``OUT``.
 
     Parameters
     ----------
-    q : ndarray, shape (n + 3,)
-        State ``(x_n, y_n, θ_0..θ_n)``.
+    X, xo : ndarray, int
+        State ``(x_n, y_n, θ_0..θ_n)`` at ``X[xo : xo + n + 3]``.
     w0, u0 : float
         Tractor input ``(ω_0, u_0)`` (rad/s, m/s).
     G : ndarray, shape (n, 8)
         :attr:`Vehicle.coefficients`.
     dw, du : float
         Slip ``(δ_ω, δ_u)`` of the last trailer (rad/s, m/s).
-    out : ndarray, shape (n + 3,)
-        Receives ``q̇``; must not be ``q``.
+    OUT, oo : ndarray, int
+        ``q̇`` goes to ``OUT[oo : oo + n + 3]``, which must not overlap the state.
     """
     n = G.shape[0]
-    out[2] = w0
+    OUT[oo + 2] = w0
     w = w0
     u = u0
-    th_prev = q[2]
+    th_prev = X[xo + 2]
     for i in range(n):
-        th = q[3 + i]
+        th = X[xo + 3 + i]
         b = th_prev - th
         c = math.cos(b)
         s = math.sin(b)
         w, u = -G[i, 2] * c * w + G[i, 3] * s * u, G[i, 4] * s * w + c * u
-        out[3 + i] = w
+        OUT[oo + 3 + i] = w
         th_prev = th
     w += dw
     u += du
-    out[n + 2] = w
-    out[0] = u * math.cos(th_prev)
-    out[1] = u * math.sin(th_prev)
+    OUT[oo + n + 2] = w
+    OUT[oo] = u * math.cos(th_prev)
+    OUT[oo + 1] = u * math.sin(th_prev)
 
 
 @jit
 def rate_known(
-    q: FloatArray,
+    X: FloatArray,
+    xo: int,
     w0: float,
     u0: float,
     G: FloatArray,
     dw: float,
     du: float,
-    out: FloatArray,
-    cbeta: FloatArray,
-    sbeta: FloatArray,
+    OUT: FloatArray,
+    oo: int,
+    T: FloatArray,
+    to: int,
 ) -> None:
     """:func:`rate` at a state whose ``cos β_i`` and ``sin β_i`` are already known.
 
-    The inverse chain of the controller computes them for the measured state; when
-    the measurement is exact, the plant's first RK4 stage reuses them.
+    They are at ``T[to + i]`` and ``T[to + n + i]``: the inverse chain of the
+    controller computes them for the measured state; when the measurement is exact,
+    the plant's first RK4 stage reuses them.
     """
     n = G.shape[0]
-    out[2] = w0
+    OUT[oo + 2] = w0
     w = w0
     u = u0
     for i in range(n):
-        c = cbeta[i]
-        s = sbeta[i]
+        c = T[to + i]
+        s = T[to + n + i]
         w, u = -G[i, 2] * c * w + G[i, 3] * s * u, G[i, 4] * s * w + c * u
-        out[3 + i] = w
+        OUT[oo + 3 + i] = w
     w += dw
     u += du
-    out[n + 2] = w
-    th = q[n + 2]
-    out[0] = u * math.cos(th)
-    out[1] = u * math.sin(th)
+    OUT[oo + n + 2] = w
+    th = X[xo + n + 2]
+    OUT[oo] = u * math.cos(th)
+    OUT[oo + 1] = u * math.sin(th)
 
 
 @jit
 def last_velocity(
-    q: FloatArray, w0: float, u0: float, G: FloatArray, buf: FloatArray
+    X: FloatArray, xo: int, w0: float, u0: float, G: FloatArray, BUF: FloatArray, bo: int
 ) -> tuple[float, float]:
-    """The last trailer's slip-free ``(ω_n, u_n)`` that the tractor input gives at ``q``."""
-    m = q.shape[0]
-    rate(q, w0, u0, G, 0.0, 0.0, buf)
-    return buf[m - 1], buf[0] * math.cos(q[m - 1]) + buf[1] * math.sin(q[m - 1])
+    """The last trailer's slip-free ``(ω_n, u_n)`` that the tractor input gives at a state.
+
+    The state is ``X[xo : xo + n + 3]``; ``BUF[bo : bo + n + 3]`` is scratch.
+    """
+    m = G.shape[0] + 3
+    rate(X, xo, w0, u0, G, 0.0, 0.0, BUF, bo)
+    th = X[xo + m - 1]
+    return BUF[bo + m - 1], BUF[bo] * math.cos(th) + BUF[bo + 1] * math.sin(th)
 
 
 @jit
 def tractor_input(
-    q: FloatArray,
+    X: FloatArray,
+    xo: int,
     wn: float,
     un: float,
     G: FloatArray,
-    cbeta: FloatArray,
-    sbeta: FloatArray,
+    T: FloatArray,
+    to: int,
 ) -> tuple[float, float]:
     """Compiled tractor input of :func:`inverse_chain`: ``v_0 = J_1⁻¹ ⋯ J_n⁻¹ v_n`` (eq. 9).
 
     Parameters
     ----------
-    q : ndarray, shape (n + 3,)
-        State; only the headings are used.
+    X, xo : ndarray, int
+        State at ``X[xo : xo + n + 3]``; only the headings are used.
     wn, un : float
         Last trailer's velocities ``(ω_n, u_n)`` (rad/s, m/s).
     G : ndarray, shape (n, 8)
         :attr:`Vehicle.coefficients` (every ``Lh_i != 0``).
-    cbeta, sbeta : ndarray, shape (n,) or larger
-        Receive ``cos β_i`` and ``sin β_i`` (for :func:`rate_known`).
+    T, to : ndarray, int
+        Receive ``cos β_i`` at ``T[to + i]`` and ``sin β_i`` at ``T[to + n + i]``
+        (for :func:`rate_known`).
 
     Returns
     -------
@@ -499,10 +515,10 @@ def tractor_input(
     n = G.shape[0]
     w, u = wn, un
     for i in range(n - 1, -1, -1):
-        b = q[2 + i] - q[3 + i]
+        b = X[xo + 2 + i] - X[xo + 3 + i]
         c, s = math.cos(b), math.sin(b)
-        cbeta[i] = c
-        sbeta[i] = s
+        T[to + i] = c
+        T[to + n + i] = s
         w, u = -G[i, 5] * c * w + G[i, 6] * s * u, G[i, 7] * s * w + c * u
     return w, u
 
@@ -528,7 +544,7 @@ def state_rate(
     """
     q = np.asarray(q, dtype=float)
     out = np.empty_like(q)
-    rate(q, float(w0), float(u0), vehicle.coefficients, float(dw), float(du), out)
+    rate(q, 0, float(w0), float(u0), vehicle.coefficients, float(dw), float(du), out, 0)
     return out
 
 
@@ -545,5 +561,5 @@ def tractor_velocity(q: ArrayLike, wn: float, un: float, vehicle: Vehicle) -> tu
     """
     vehicle.require_invertible()
     q = np.asarray(q, dtype=float)
-    trig = np.empty((2, vehicle.n))
-    return tractor_input(q, float(wn), float(un), vehicle.coefficients, trig[0], trig[1])
+    trig = np.empty(2 * vehicle.n)
+    return tractor_input(q, 0, float(wn), float(un), vehicle.coefficients, trig, 0)

@@ -10,7 +10,6 @@ PATH. The output appears only when complete (a temporary file, then a rename).
 
 from __future__ import annotations
 
-import os
 import shutil
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
+from .files import atomic_path
 from .plot import draw_goal, draw_vehicle, length_scale, new_figure, phase_at
 from .result import Result
 
@@ -175,7 +175,7 @@ def animate(
         raise InputError(f"dpi = {dpi!r} must be an integer from 10 to 600")
     writer = _writer(out, fps)
     folder = out.parent if str(out.parent) else Path(".")
-    if not folder.is_dir():
+    if not folder.is_dir():  # before any rendering
         raise InputError(f"cannot write {str(out)!r}: folder {str(folder)!r} does not exist")
     frames = frame_indices(result, fps, stride)
     veh = result.vehicle
@@ -228,10 +228,9 @@ def animate(
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
     errors = result.errors
-    tmp = folder / f".{out.stem}.partial{out.suffix}"
     bar = tqdm(total=len(frames), desc="rendering", unit="frame", disable=not progress)
     try:
-        with writer(tmp, canvas.get_width_height(), fps) as sink:
+        with atomic_path(out) as tmp, writer(tmp, canvas.get_width_height(), fps) as sink:
             for k in frames:
                 canvas.restore_region(background)
                 artists = draw_vehicle(ax, result.state[k], veh, color="tab:orange", alpha=0.85)
@@ -248,9 +247,6 @@ def animate(
                 for artist in artists:
                     artist.remove()
                 bar.update()
-        os.replace(tmp, out)
     finally:
         bar.close()
-        if tmp.exists():
-            tmp.unlink()
     return len(frames)

@@ -18,7 +18,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .result import Result, atomic_write
+from .files import atomic_write
+from .result import Result
 from .vehicle import Vehicle, positions
 
 if TYPE_CHECKING:

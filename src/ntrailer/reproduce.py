@@ -33,7 +33,8 @@ import numpy as np
 
 from .config import KEYS, RunConfig
 from .errors import InputError
-from .result import Result, atomic_write
+from .files import atomic_write
+from .result import Result
 from .simulate import simulate
 from .slip import ESTIMATORS
 

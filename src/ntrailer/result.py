@@ -1,15 +1,14 @@
 """The immutable result of a run, read alike by plots, the JSON writer and the CLI.
 
 The JSON form is versioned (``"schema": "ntrailer.result/1"``) and documented in
-``docs/result-schema.md``.
+``docs/result-schema.md``. Files are written with :func:`ntrailer.files.atomic_write`
+(re-exported here for one release, for code that imported it from this module).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,8 +19,10 @@ from numpy.typing import NDArray
 
 from .control import lyapunov
 from .errors import InputError
+from .files import atomic_write
 from .vehicle import Vehicle, joint_angles, positions, state_labels
 
+# atomic_write moved to ntrailer.files; re-exported here for one release (0.1.x), then dropped
 __all__ = ["SCHEMA", "Result", "atomic_write", "goal_errors", "summarize"]
 
 SCHEMA = "ntrailer.result/1"
@@ -29,35 +30,6 @@ SETTLE_POSITION = 0.01  # m
 SETTLE_HEADING = math.radians(1.0)  # rad
 
 FloatArray = NDArray[np.floating[Any]]
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write(path: str | Path, write: Any, mode: str = "w") -> None:
-    """Write a file through a temporary file in the same folder, then rename it.
-
-    ``write(fileobj)`` fills the file. If it raises, no file is left at ``path``.
-    """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, mode) as f:
-            write(f)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def wrap_angles(a: FloatArray) -> FloatArray:

@@ -35,7 +35,7 @@ import numpy as np
 
 from .config import RunConfig
 from .errors import InputError
-from .result import atomic_write
+from .files import atomic_write
 
 __all__ = ["Sweep", "parse_box", "parse_grid", "parse_params", "plan_sweep", "run_sweep"]
 

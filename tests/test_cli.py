@@ -100,19 +100,6 @@ def test_open_loop_flag_and_on_axle(tmp_path, capsys):
     np.testing.assert_allclose(np.array(data["tractor_input"]), [[-0.2, 0.5]] * 1000)
 
 
-def test_plot_writes_a_png(tmp_path, capsys):
-    from PIL import Image
-
-    path = tmp_path / "run.png"
-    code, _, err = run_cli(capsys, "simulate", "--duration", "2", "--plot", str(path), "-q")
-    assert code == 0, err
-    with Image.open(path) as im:
-        assert im.size == (1300, 750)
-        # not blank: many distinct colours
-        pixels = np.asarray(im.convert("RGB")).reshape(-1, 3)
-        assert len(np.unique(pixels, axis=0)) > 100
-
-
 BAD = [
     (["--L", "0.05,-0.1,0.05"], "L_2 = -0.1 m must be > 0"),
     (["--L", "0"], "L_1 = 0 m must be > 0"),

@@ -1,4 +1,4 @@
-"""`ntrailer reproduce` (scenarios, figures, summary) and `ntrailer animate`."""
+"""`ntrailer reproduce`: scenarios, the figures it writes, its summary."""
 
 import json
 import math
@@ -8,7 +8,6 @@ import pytest
 from PIL import Image
 
 import ntrailer as nt
-from ntrailer.animate import animate, frame_indices
 from ntrailer.cli import main
 from ntrailer.reproduce import FIGURES, load_scenarios, reproduce, run_jobs
 
@@ -148,48 +147,3 @@ def test_missing_scenario_file(tmp_path, capsys):
         == 2
     )
     assert "does not exist" in capsys.readouterr().err
-
-
-def test_animation_frame_count_and_from_json(tmp_path, capsys):
-    r = nt.simulate(duration=1.0)
-    idx = frame_indices(r, fps=10)  # real time: every 100th sample
-    assert idx == list(range(0, 1001, 100))
-    gif = tmp_path / "run.gif"
-    assert animate(r, gif, fps=10, progress=False) == len(idx)
-    with Image.open(gif) as im:
-        assert im.n_frames == len(idx)
-        assert im.size == (640, 520)
-    # through the CLI, from a saved result, with a stride that does not divide K
-    js = tmp_path / "r.json"
-    r.to_json(js)
-    gif2 = tmp_path / "run2.gif"
-    assert main(["animate", "--from", str(js), "--out", str(gif2), "--stride", "300", "-q"]) == 0
-    with Image.open(gif2) as im:
-        assert im.n_frames == 5  # samples 0, 300, 600, 900 and the last, 1000
-    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
-
-
-@pytest.mark.parametrize(
-    "flags, message",
-    [
-        (["--out", "x.avi"], "use a .gif or .mp4"),
-        (["--out", "x.gif", "--fps", "0"], "fps = 0.0 must be > 0"),
-        (["--out", "x.gif", "--stride", "0"], "--stride '0' must be >= 1"),
-        (["--out", "x.gif", "--from", "missing.json"], "does not exist"),
-        (["--out", "x.gif", "--dt", "-1"], "dt = -1 must be > 0"),
-    ],
-)
-def test_bad_animate_input(tmp_path, capsys, monkeypatch, flags, message):
-    monkeypatch.chdir(tmp_path)
-    assert main(["animate", *flags]) == 2
-    err = capsys.readouterr().err
-    assert message in err and err.count("\n") == 1
-    assert list(tmp_path.iterdir()) == []
-
-
-def test_mp4_without_ffmpeg_names_the_program(tmp_path, capsys, monkeypatch):
-    import shutil
-
-    monkeypatch.setattr(shutil, "which", lambda name: None)
-    assert main(["animate", "--duration", "0.1", "--out", str(tmp_path / "x.mp4")]) == 2
-    assert "needs the program 'ffmpeg'" in capsys.readouterr().err

@@ -230,9 +230,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.json:
         result.to_json(args.json)
     if args.plot:
-        from .plot import plot_run
+        from .plot import run_figure, save_figure
 
-        plot_run(result, args.plot)
+        save_figure(run_figure(result), args.plot)
     if not args.quiet:
         print(_summary_text(result))
     return 0

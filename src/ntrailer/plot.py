@@ -1,16 +1,22 @@
-"""Drawing: the articulated vehicle, paths, goal and time histories, from Results.
+"""Drawing primitives: the articulated vehicle, its paths, the goal, phases, run figures.
 
-One module for every picture (``simulate --plot``, ``reproduce``, ``animate``).
-It reads :class:`~ntrailer.result.Result` objects and never simulates.
-matplotlib is imported only when a function here is called, and only its
-object-oriented API is used (no pyplot state): figures render with Agg.
+Everything here reads :class:`~ntrailer.result.Result` objects and never simulates.
+Functions draw on an ``Axes`` given to them or return a new ``Figure``; the caller
+saves it (:func:`save_figure`) or shows it. The figures of the commands are built
+from these in :mod:`ntrailer.figures` (``reproduce``'s gallery, ``sweep``'s region of
+attraction); this module imports neither those nor the commands.
+
+matplotlib is imported only when a function here is called. Figures are made with
+the object-oriented API on an Agg canvas and are never registered with pyplot, so no
+global figure state is created or leaked, whatever ``MPLBACKEND`` says.
 """
 
 from __future__ import annotations
 
 import io
 import math
-from collections.abc import Mapping, Sequence
+import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -29,10 +35,14 @@ if TYPE_CHECKING:
 __all__ = [
     "VehicleShape",
     "draw_goal",
+    "draw_paths",
+    "draw_phases",
     "draw_vehicle",
+    "length_scale",
     "new_figure",
-    "plot_run",
+    "phase_at",
     "run_colors",
+    "run_figure",
     "save_figure",
     "snapshot_indices",
     "vehicle_shape",
@@ -230,14 +240,38 @@ def snapshot_indices(result: Result, count: int = 5) -> list[int]:
 
 
 def new_figure(width: float, height: float, layout: Any = "constrained") -> Figure:
-    """A Figure with the Agg canvas, not registered with pyplot (inches; 100 dpi)."""
+    """A Figure on an Agg canvas, not registered with pyplot.
+
+    Parameters
+    ----------
+    width, height : float
+        Size in inches (at 100 dpi: pixels / 100).
+    layout : str or None
+        matplotlib's layout engine (``"constrained"``), or None to place axes by hand.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    return Figure(figsize=(width, height), dpi=100, layout=layout)
+    fig = Figure(figsize=(width, height), dpi=100, layout=layout)
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 100) -> None:
-    """Render ``fig`` to PNG in memory and write it atomically."""
+    """Render ``fig`` in memory and write it atomically (format from the suffix: PNG...).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : str or Path
+        Its folder must exist; nothing is left there if rendering fails.
+    dpi : int
+        Pixels per inch.
+    """
     path = Path(path)
     buf = io.BytesIO()
     fig.savefig(buf, format=path.suffix.lstrip(".").lower() or "png", dpi=dpi)
@@ -314,8 +348,31 @@ def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
     ax.legend(loc="best", fontsize=8)
 
 
-def plot_run(result: Result, path: str | Path, snapshots: int = 5) -> None:
-    """Write a PNG of one run: paths with the vehicle, errors, ``V`` and joint angles."""
+def run_figure(result: Result, snapshots: int = 5) -> Figure:
+    """One run at a glance: paths with the vehicle, errors, ``V`` and joint angles.
+
+    What ``ntrailer simulate --plot`` draws (13 x 7.5 in, 1300 x 750 pixels at 100 dpi).
+
+    Parameters
+    ----------
+    result : Result
+    snapshots : int
+        How many instants the vehicle is drawn at, evenly along the last trailer's path.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Save it with :func:`save_figure`.
+
+    Examples
+    --------
+    >>> import ntrailer as nt
+    >>> fig = run_figure(nt.simulate(duration=0.5))
+    >>> [round(v) for v in fig.get_size_inches() * fig.dpi]
+    [1300, 750]
+    >>> [ax.get_ylabel() for ax in fig.axes]
+    ['y (m)', 'error', 'V (eq. 15, 1)', 'joint angle (rad)']
+    """
     fig = new_figure(13.0, 7.5)
     grid = fig.add_gridspec(3, 2, width_ratios=[1.6, 1.0])
     ax = fig.add_subplot(grid[:, 0])
@@ -354,360 +411,15 @@ def plot_run(result: Result, path: str | Path, snapshots: int = 5) -> None:
     for a in (a1, a2, a3):
         a.grid(True, alpha=0.3)
         draw_phases(a, result, on_path=False)
-    save_figure(fig, path)
-
-
-# --- Figures of `ntrailer reproduce` (the paper's Figs 3-10) ------------------------
-
-VARIANT_STYLE = {
-    "nominal": {"color": "black", "ls": "--", "label": "no slip"},
-    "none": {"color": "tab:red", "ls": "-", "label": "slip, no estimator"},
-    "paper": {"color": "tab:orange", "ls": "-", "label": "slip, paper estimator (eqs. 17-19)"},
-    "model": {"color": "tab:green", "ls": "-", "label": "slip, model estimator"},
-}
-
-
-def _start_label(label: str, r: Result) -> str:
-    q = r.config["initial"]
-    return f"{label}: ({q[0]:.2f}, {q[1]:.2f}) m, θ = {q[-1]:.2f}"
-
-
-def paths_figure(items: Sequence[tuple[str, Result]], title: str) -> Figure:
-    """Paths of several runs (last trailer solid, tractor dashed), the vehicle at start and end."""
-    fig = new_figure(10.0, 8.5)
-    ax = fig.add_subplot()
-    colors = run_colors(len(items))
-    for (label, r), c in zip(items, colors):
-        ax_ = r.axles
-        ax.plot(
-            ax_[:, -1, 0], ax_[:, -1, 1], color=c, lw=1.6, label=_start_label(label, r), zorder=4
-        )
-        ax.plot(ax_[:, 0, 0], ax_[:, 0, 1], color=c, lw=0.8, ls="--", alpha=0.7, zorder=4)
-        draw_vehicle(ax, r.state[0], r.vehicle, color=c, alpha=0.55)
-        draw_vehicle(ax, r.state[-1], r.vehicle, color=c, alpha=0.35)
-    if items:
-        draw_goal(ax, items[0][1].goal, 0.25)
-    ax.plot([], [], color="0.3", lw=1.6, label="last trailer (controlled) P_n")
-    ax.plot([], [], color="0.3", lw=0.8, ls="--", label="tractor P_0")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
     return fig
 
 
-def error_figure(items: Sequence[tuple[str, Result]], column: int, name: str, title: str) -> Figure:
-    """One error of the last trailer against time: the start (linear) and all of it (log-log)."""
-    fig = new_figure(12.0, 5.0)
-    a1, a2 = fig.subplots(1, 2)
-    colors = run_colors(len(items))
-    for (label, r), c in zip(items, colors):
-        e = r.errors[:, column]
-        t = r.t
-        keep = t <= 5.0
-        a1.plot(t[keep], e[keep], color=c, lw=1.3, label=_start_label(label, r))
-        a2.loglog(t[1:], np.maximum(np.abs(e[1:]), 1e-12), color=c, lw=1.1)
-    tt = items[0][1].t[1:] if items else np.array([1.0])
-    alpha_u = items[0][1].config["gains"][0] if items else 10.0
-    a2.loglog(tt, 1.0 / (alpha_u * tt), color="0.4", lw=0.8, ls=":", label="1 / (α_u t)")
-    a1.axhline(0.0, color="0.5", lw=0.6)
-    a1.set_xlabel("t (s)")
-    a1.set_ylabel(f"{name} error of the last trailer (m)")
-    a1.set_title("first 5 s")
-    a2.set_xlabel("t (s)")
-    a2.set_ylabel(f"|{name} error| (m)")
-    a2.set_ylim(1e-6, 10.0)
-    a2.set_title("whole run, log-log")
-    for a in (a1, a2):
-        a.grid(True, alpha=0.3, which="both")
-    a1.legend(fontsize=7)
-    a2.legend(fontsize=8)
-    fig.suptitle(title)
-    return fig
-
-
-def inputs_figure(items: Sequence[tuple[str, Result]], title: str, t_max: float = 3.0) -> Figure:
-    """The tractor's inputs u_0 and ω_0 against time."""
-    fig = new_figure(11.0, 7.0)
-    a1, a2 = fig.subplots(2, 1, sharex=True)
-    colors = run_colors(len(items))
-    for (label, r), c in zip(items, colors):
-        t = r.t[:-1]
-        keep = t <= t_max
-        a1.plot(t[keep], r.tractor_input[keep, 1], color=c, lw=1.1, label=_start_label(label, r))
-        a2.plot(t[keep], r.tractor_input[keep, 0], color=c, lw=1.1)
-    a1.set_ylabel("u_0 (m/s)")
-    a2.set_ylabel("ω_0 (rad/s)")
-    a2.set_xlabel("t (s)")
-    a1.set_title(f"{title} (first {t_max:g} s; later both decay towards 0)")
-    for a in (a1, a2):
-        a.grid(True, alpha=0.3)
-    a1.legend(fontsize=7, ncol=2)
-    return fig
-
-
-def lyapunov_figure(items: Sequence[tuple[str, Result]], title: str, t_zoom: float = 2.0) -> Figure:
-    """V of eq. (15) against time: the first seconds (linear) and the whole run (log)."""
-    fig = new_figure(12.0, 5.5)
-    a1, a2 = fig.subplots(1, 2)
-    colors = run_colors(len(items))
-    for (label, r), c in zip(items, colors):
-        V = r.lyapunov
-        k = r.t <= t_zoom
-        a1.plot(r.t[k], V[k], color=c, lw=1.2, label=_start_label(label, r))
-        a2.semilogy(r.t, np.maximum(V, 1e-300), color=c, lw=1.2)
-    a1.set_ylabel("V = exp(-|x| / (x² + y²))  (dimensionless)")
-    a1.set_title(f"first {t_zoom:g} s")
-    a1.set_ylim(-0.02, 1.02)
-    a2.set_title("whole run, log scale: V never increases")
-    for a in (a1, a2):
-        a.set_xlabel("t (s)")
-        a.grid(True, alpha=0.3)
-    a1.legend(fontsize=7)
-    fig.suptitle(title)
-    return fig
-
-
-def _by_scenario(jobs: Sequence[Any], results: Sequence[Result]) -> dict[str, dict[str, Result]]:
-    groups: dict[str, dict[str, Result]] = {}
-    for j, r in zip(jobs, results):
-        if j.set == "slip":
-            groups.setdefault(j.scenario, {})[j.variant] = r
-    return groups
-
-
-def slip_paths_figure(groups: Mapping[str, Mapping[str, Result]], t_zoom: float = 0.8) -> Figure:
-    """Paths with and without slip and estimators: whole runs (top) and the pulse (bottom)."""
-    cols = max(len(groups), 1)
-    fig = new_figure(6.0 * cols, 11.0)
-    axes = np.atleast_2d(fig.subplots(2, cols, squeeze=False))
-    for j, (name, runs) in enumerate(groups.items()):
-        top, bottom = axes[0, j], axes[1, j]
-        for variant, r in runs.items():
-            st = VARIANT_STYLE.get(variant, {"color": "C0", "ls": "-", "label": variant})
-            p = r.state[:, :2]
-            top.plot(p[:, 0], p[:, 1], color=st["color"], ls=st["ls"], lw=1.3, label=st["label"])
-            k = r.t <= t_zoom
-            bottom.plot(p[k, 0], p[k, 1], color=st["color"], ls=st["ls"], lw=1.5, label=st["label"])
-            pulse = (r.slip[:, 0] != 0) | (r.slip[:, 1] != 0)
-            if pulse.any():
-                idx = np.flatnonzero(pulse)
-                bottom.plot(p[idx[[0, -1]], 0], p[idx[[0, -1]], 1], "o", color=st["color"], ms=4)
-        any_run = next(iter(runs.values()))
-        draw_vehicle(top, any_run.state[0], any_run.vehicle, color="0.7", alpha=0.5)
-        draw_goal(top, any_run.goal, 0.2)
-        top.set_title(f"{_start_label(name, any_run)}: whole run")
-        bottom.set_title(f"{name}: first {t_zoom:g} s (dots: pulse start and end)")
-        for a in (top, bottom):
-            a.set_aspect("equal", adjustable="datalim")
-            a.set_xlabel("x (m)")
-            a.set_ylabel("y (m)")
-            a.grid(True, alpha=0.3)
-        bottom.legend(fontsize=8)
-    fig.suptitle("Last trailer's path under the slip pulse of eq. 26, with and without estimators")
-    return fig
-
-
-def slip_errors_figure(groups: Mapping[str, Mapping[str, Result]], t_max: float = 3.0) -> Figure:
-    """Deviation from the slip-free run, and slip estimates against the true slip."""
-    cols = max(len(groups), 1)
-    fig = new_figure(6.0 * cols, 11.0)
-    axes = fig.subplots(3, cols, squeeze=False)
-    for j, (name, runs) in enumerate(groups.items()):
-        nominal = runs.get("nominal")
-        a_dev, a_w, a_u = axes[0, j], axes[1, j], axes[2, j]
-        for variant, r in runs.items():
-            st = VARIANT_STYLE.get(variant, {"color": "C0", "ls": "-", "label": variant})
-            if nominal is not None and variant != "nominal":
-                d = np.linalg.norm(r.state[:, :2] - nominal.state[:, :2], axis=-1)
-                k = r.t <= t_max
-                a_dev.semilogy(
-                    r.t[k], np.maximum(d[k], 1e-9), color=st["color"], lw=1.3, label=st["label"]
-                )
-            if variant in ("paper", "model"):
-                t = r.t[:-1]
-                k = t <= 0.4
-                a_w.plot(t[k], r.slip_estimate[k, 0], color=st["color"], lw=1.2, label=st["label"])
-                a_u.plot(t[k], r.slip_estimate[k, 1], color=st["color"], lw=1.2, label=st["label"])
-        slipped = next((r for v, r in runs.items() if v != "nominal"), None)
-        if slipped is not None:
-            t = slipped.t[:-1]
-            k = t <= 0.4
-            a_w.plot(t[k], slipped.slip[k, 0], color="black", lw=0.9, ls=":", label="true slip")
-            a_u.plot(t[k], slipped.slip[k, 1], color="black", lw=0.9, ls=":", label="true slip")
-        a_dev.set_title(f"{name}: distance from the slip-free path")
-        a_dev.set_ylabel("deviation of P_n (m)")
-        a_dev.set_xlabel("t (s)")
-        a_dev.set_ylim(bottom=1e-7)
-        a_w.set_ylabel("δ_ω, estimate (rad/s)")
-        a_u.set_ylabel("δ_u, estimate (m/s)")
-        a_u.set_xlabel("t (s)")
-        for a in (a_dev, a_w, a_u):
-            a.grid(True, alpha=0.3, which="both")
-            a.legend(fontsize=7)
-    fig.suptitle("Slip pulse of eq. 26: error from the slip-free run, and what the estimators see")
-    return fig
-
-
-def reproduce_figures(
-    jobs: Sequence[Any], results: Sequence[Result], out: Path, progress: bool = True
-) -> list[Path]:
-    """Write ``fig3.png`` ... ``fig10.png`` of ``ntrailer reproduce`` into ``out``."""
-    from tqdm import tqdm
-
-    pos = [(j.label, r) for j, r in zip(jobs, results) if j.set == "positions"]
-    ori = [(j.label, r) for j, r in zip(jobs, results) if j.set == "orientations"]
-    groups = _by_scenario(jobs, results)
-    makers = {
-        "fig3.png": lambda: paths_figure(
-            pos,
-            "Fig. 3: 3-trailer vehicle from different initial "
-            "positions (train straight, heading 0)",
-        ),
-        "fig4.png": lambda: error_figure(pos, 0, "x", "Fig. 4: x error of the last trailer"),
-        "fig5.png": lambda: error_figure(pos, 1, "y", "Fig. 5: y error of the last trailer"),
-        "fig6.png": lambda: inputs_figure(pos, "Fig. 6: tractor inputs"),
-        "fig7.png": lambda: lyapunov_figure(
-            pos, "Fig. 7: Lyapunov function V (eq. 15) along the runs of Fig. 3"
-        ),
-        "fig8.png": lambda: paths_figure(
-            ori, "Fig. 8: different initial positions and orientations"
-        ),
-        "fig9.png": lambda: slip_paths_figure(groups),
-        "fig10.png": lambda: slip_errors_figure(groups),
-    }
-    written = []
-    for name, make in tqdm(makers.items(), desc="drawing", unit="fig", disable=not progress):
-        fig = make()
-        save_figure(fig, out / name)
-        written.append(out / name)
-    return written
-
-
-# --- Region of attraction (ntrailer sweep) ----------------------------------------
-
-
-def _marker_size(X: FloatArray, Y: FloatArray, panel_width_in: float) -> float:
-    """Marker area (pt²) that about tiles the plane (grid spacing, or area per start)."""
-    span = max(float(np.ptp(X)), float(np.ptp(Y)), 1e-9)
-    points_per_unit = 0.7 * panel_width_in * 72.0 / (1.1 * span)
-    ux, uy = np.unique(X), np.unique(Y)
-    if len(ux) * len(uy) <= 1.05 * len(X) and len(ux) > 1:
-        spacing = span / (max(len(ux), len(uy)) - 1)
-    else:
-        spacing = span / math.sqrt(max(len(X), 1))
-    return float(np.clip((0.9 * spacing * points_per_unit) ** 2, 1.0, 400.0))
-
-
-def _axis_label(name: str) -> str:
-    unit = {
-        "x": "m",
-        "y": "m",
-        "L": "m",
-        "Lh": "m",
-        "u_max": "m/s",
-        "w_max": "rad/s",
-        "kz": "rad/s",
-        "alpha_u": "1/(m s)",
-        "alpha_w": "1/s",
-        "slip_scale": "1",
-    }
-    return f"{name} ({unit.get(name, 'rad')})"
-
-
-def roa_figure(sweep: Any, table: Mapping[str, np.ndarray], max_panels: int = 12) -> Figure:
-    """Start positions coloured by outcome: settling time if clean, else two colours.
-
-    Converged-but-folded runs (some |β_i| past its limit) and failed ones (not
-    settled within the duration) each have their own colour. One panel per
-    combination of the varied columns other than the two plotted (``x`` and ``y``
-    when they vary).
-    """
-    from matplotlib import colormaps
-    from matplotlib.colors import Normalize
-    from matplotlib.lines import Line2D
-
-    cols = list(sweep.columns)
-    if "x" in cols and "y" in cols:
-        ax_cols = ["x", "y"]
-    elif len(cols) >= 2:
-        ax_cols = cols[:2]
-    elif cols:
-        ax_cols = [cols[0]]
-    else:
-        ax_cols = []
-    rest = [c for c in cols if c not in ax_cols]
-    keys = [tuple(table[c][i] for c in rest) for i in range(len(table["run"]))]
-    combos = sorted(set(keys))
-    shown = combos[:max_panels]
-    ncol = min(len(shown), 3)
-    nrow = math.ceil(len(shown) / ncol)
-    fig = new_figure(max(9.0, 5.2 * ncol + 1.2), max(7.0, 4.8 * nrow + 1.0))
-    axes = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False)).ravel()
-    settle = table["settling_time"]
-    norm = Normalize(vmin=0.0, vmax=float(np.nanmax(settle)) if np.isfinite(settle).any() else 1.0)
-    cmap = colormaps["viridis"]
-    runs = len(table["run"])
-    mappable = None
-    for ax, combo in zip(axes, shown):
-        sel = np.array([k == combo for k in keys])
-        X = table[ax_cols[0]][sel] if ax_cols else np.zeros(sel.sum())
-        Y = table[ax_cols[1]][sel] if len(ax_cols) > 1 else np.zeros(sel.sum())
-        size = _marker_size(X, Y, fig.get_figwidth() / ncol)
-        clean = table["clean"][sel]
-        folded = table["converged"][sel] & ~clean
-        failed = ~table["converged"][sel]
-        mappable = ax.scatter(
-            X[clean],
-            Y[clean],
-            c=settle[sel][clean],
-            cmap=cmap,
-            norm=norm,
-            s=size,
-            marker="s",
-            linewidths=0,
-        )
-        ax.scatter(X[folded], Y[folded], color="tab:orange", s=size, marker="s", linewidths=0)
-        ax.scatter(X[failed], Y[failed], color="tab:red", s=size, marker="x", linewidths=1.0)
-        if ax_cols[:2] == ["x", "y"]:
-            draw_goal(ax, sweep.base.goal, 0.04 * (np.ptp(X) + np.ptp(Y) + 0.1))
-            ax.set_aspect("equal", adjustable="datalim")
-        if ax_cols:
-            ax.set_xlabel(_axis_label(ax_cols[0]))
-        if len(ax_cols) > 1:
-            ax.set_ylabel(_axis_label(ax_cols[1]))
-        n_sel = int(sel.sum())
-        label = ", ".join(f"{c} = {v:g}" for c, v in zip(rest, combo))
-        ax.set_title(
-            f"{label + ': ' if label else ''}clean {clean.sum() / n_sel:.1%}, "
-            f"folded {folded.sum() / n_sel:.1%}, failed {failed.sum() / n_sel:.1%}",
-            fontsize=9,
-        )
-        ax.grid(True, alpha=0.3)
-    for ax in axes[len(shown) :]:
-        ax.set_visible(False)
-    if mappable is not None:
-        fig.colorbar(mappable, ax=list(axes[: len(shown)]), label="settling time, clean runs (s)")
-    handles = [
-        Line2D(
-            [], [], marker="s", ls="none", color=cmap(0.5), label="clean: settled, no jackknife"
-        ),
-        Line2D(
-            [],
-            [],
-            marker="s",
-            ls="none",
-            color="tab:orange",
-            label="settled, but a joint passed beta_max",
-        ),
-        Line2D([], [], marker="x", ls="none", color="tab:red", label="not settled (1 cm, 1°)"),
-    ]
-    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=9, bbox_to_anchor=(0.5, 0.0))
-    more = f" (first {max_panels} of {len(combos)} panels)" if len(combos) > max_panels else ""
-    fig.suptitle(f"Region of attraction: {runs} runs of {sweep.base.duration:g} s{more}")
-    engine = fig.get_layout_engine()
-    if engine is not None:
-        engine.set(rect=(0, 0.05, 1, 0.95))  # type: ignore[call-arg]
-    return fig
+def plot_run(result: Result, path: str | Path, snapshots: int = 5) -> None:
+    """Deprecated: ``save_figure(run_figure(result, snapshots), path)``; removed in 0.2."""
+    warnings.warn(
+        "ntrailer.plot.plot_run is deprecated and will be removed in 0.2; "
+        "use save_figure(run_figure(result), path)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    save_figure(run_figure(result, snapshots), path)

@@ -33,6 +33,7 @@ import numpy as np
 
 from .config import KEYS, RunConfig
 from .errors import InputError
+from .figures.paper import FIGURES
 from .files import atomic_write
 from .result import Result
 from .simulate import simulate
@@ -41,7 +42,6 @@ from .slip import ESTIMATORS
 __all__ = ["Job", "Scenarios", "default_scenarios_path", "load_scenarios", "reproduce", "run_jobs"]
 
 SETS = ("positions", "orientations", "slip")
-FIGURES = tuple(f"fig{i}.png" for i in range(3, 11))
 
 
 def default_scenarios_path() -> Path:
@@ -290,7 +290,10 @@ def reproduce(
     ``strategy`` (``paper`` or ``safe``), if given, overrides the scenario file's.
     Returns the paths written.
     """
-    from . import plot
+    from tqdm import tqdm
+
+    from .figures.paper import gallery
+    from .plot import save_figure
 
     sc = load_scenarios(scenarios)
     if strategy is not None:
@@ -304,7 +307,13 @@ def reproduce(
     results = run_jobs(sc.jobs, workers, progress)
     out.mkdir(parents=True, exist_ok=True)
     rows = summary_rows(sc.jobs, results)
-    written = plot.reproduce_figures(sc.jobs, results, out, progress=progress)
+    written = []
+    figures = gallery(sc.jobs, results)
+    for name, fig in tqdm(
+        figures, total=len(FIGURES), desc="drawing", unit="fig", disable=not progress
+    ):
+        save_figure(fig, out / name)
+        written.append(out / name)
     data = {"schema": "ntrailer.reproduce/1", "scenarios": sc.path, "runs": rows}
     atomic_write(out / "summary.json", lambda f: json.dump(data, f, indent=1, allow_nan=False))
     atomic_write(out / "summary.md", lambda f: f.write(summary_markdown(rows, sc.path)))

@@ -352,7 +352,8 @@ def run_sweep(
     summary = _summary(sweep, table, elapsed, scheduler)
     atomic_write(out / "runs.csv", lambda f: f.write(_csv(table)))
     atomic_write(out / "summary.json", lambda f: json.dump(summary, f, indent=1, allow_nan=False))
-    from .plot import roa_figure, save_figure
+    from .figures.roa import roa_figure
+    from .plot import save_figure
 
     save_figure(roa_figure(sweep, table), out / "roa.png")
     return summary

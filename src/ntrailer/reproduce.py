@@ -217,7 +217,7 @@ def _row(job: Job, r: Result, nominal: Result | None) -> dict[str, Any]:
         "slip": r.config["slip"],
         "estimator": r.config["estimator"],
         "strategy": r.config.get("strategy", "paper"),
-        "phases": list(r.phases),
+        "phases": [dict(p) for p in r.phases],
         "initial": r.config["initial"],
         "final_position_error": s["final_position_error"],
         "final_heading_error": s["final_heading_error"],

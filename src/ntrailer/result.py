@@ -12,7 +12,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,7 +23,7 @@ from .files import atomic_write
 from .vehicle import Vehicle, joint_angles, positions, state_labels
 
 # atomic_write moved to ntrailer.files; re-exported here for one release (0.1.x), then dropped
-__all__ = ["SCHEMA", "Result", "atomic_write", "goal_errors", "summarize"]
+__all__ = ["SCHEMA", "PhaseRecord", "Result", "atomic_write", "goal_errors", "summarize"]
 
 SCHEMA = "ntrailer.result/1"
 SETTLE_POSITION = 0.01  # m
@@ -112,6 +112,37 @@ def summarize(
     }
 
 
+class PhaseRecord(dict[str, Any]):
+    """One phase switch of a run, ``{"t": s, "name": str}``, read-only.
+
+    A ``dict`` (so ``p["t"]``, JSON and ``dict(p)`` work as for any mapping) whose
+    mutating methods raise ``TypeError``: a :class:`Result` is immutable, its phases
+    too. ``dict(p)`` gives a mutable copy.
+
+    Examples
+    --------
+    >>> p = PhaseRecord(t=1.25, name="park")
+    >>> p["name"], dict(p)
+    ('park', {'t': 1.25, 'name': 'park'})
+    >>> p["t"] = 0.0
+    Traceback (most recent call last):
+    ...
+    TypeError: a Result's phases are read-only; copy one with dict(phase)
+    """
+
+    __slots__ = ()
+
+    def _read_only(self, *args: Any, **kwargs: Any) -> NoReturn:
+        raise TypeError("a Result's phases are read-only; copy one with dict(phase)")
+
+    __setitem__ = __delitem__ = _read_only
+    clear = pop = popitem = setdefault = update = __ior__ = _read_only
+
+    def __reduce__(self) -> tuple[type[PhaseRecord], tuple[dict[str, Any]]]:
+        # pickle and copy rebuild it whole (they would otherwise call __setitem__)
+        return (type(self), (dict(self),))
+
+
 def _frozen(a: Any) -> FloatArray:
     arr = np.array(a, dtype=float)
     arr.setflags(write=False)
@@ -149,10 +180,11 @@ class Result:
         ``(ω_0, u_0)`` the law asked for, before the actuator limits.
     measured_state : ndarray, shape (K, n+3), or None
         What the controller saw at each sample, when noise or delay is on.
-    phases : tuple of dict
+    phases : tuple of PhaseRecord
         ``{"t": s, "name": str}`` at every phase switch, in order: ``approach``
         (tractor-led, forward) and ``park`` (the law); a run of ``strategy =
-        "paper"`` is one ``park`` phase from ``t = 0``.
+        "paper"`` is one ``park`` phase from ``t = 0`` (the default). Any sequence
+        of mappings is accepted; each result keeps read-only copies of its own.
     """
 
     config: dict[str, Any]
@@ -166,9 +198,10 @@ class Result:
     slip_estimate_raw: FloatArray | None = None
     tractor_command: FloatArray | None = None
     measured_state: FloatArray | None = None
-    phases: tuple[dict[str, Any], ...] = ({"t": 0.0, "name": "park"},)
+    phases: tuple[dict[str, Any], ...] = (PhaseRecord(t=0.0, name="park"),)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "phases", tuple(PhaseRecord(p) for p in self.phases))
         for name in ("t", "state", "tractor_input", "trailer_command", "slip", "slip_estimate"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
         for name, default in (
@@ -296,7 +329,7 @@ class Result:
             "slip": self.slip.tolist(),
             "slip_estimate": self.slip_estimate.tolist(),
             "lyapunov": self.lyapunov.tolist(),
-            "phases": list(self.phases),
+            "phases": [dict(p) for p in self.phases],
             "summary": self.summary,
             **extra,
         }

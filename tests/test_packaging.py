@@ -73,3 +73,26 @@ def test_the_wheel_ships_every_package_file_and_its_presets_work(tmp_path):
     assert run.returncode == 0, run.stderr
     names = [line.split()[0] for line in run.stdout.splitlines()]
     assert names == sorted(p.stem for p in (ROOT / "src/ntrailer/data/presets").glob("*.toml"))
+
+
+def test_every_module_imports_without_the_optional_extras():
+    # pytest imports every module of src/ntrailer to collect its doctests: a module
+    # that needed dask at import time would break the collection for users without it
+    code = (
+        "import importlib, pkgutil, sys\n"
+        "for name in ('dask', 'distributed'):\n"
+        "    sys.modules[name] = None  # importing it raises ImportError\n"
+        "import ntrailer\n"
+        "names = [m.name for m in pkgutil.walk_packages(ntrailer.__path__, 'ntrailer.')]\n"
+        "for name in names:\n"
+        "    importlib.import_module(name)\n"
+        "print(len(names))\n"
+    )
+    src = str(ROOT / "src")
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(filter(None, [src, os.environ.get("PYTHONPATH")])),
+    }
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert run.returncode == 0, run.stderr
+    assert int(run.stdout) >= 15

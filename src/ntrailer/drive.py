@@ -47,6 +47,13 @@ def differential_drive(v0: ArrayLike, track: float, wheel_radius: float) -> Floa
     -------
     ndarray, shape (..., 2)
         Left and right wheel angular speeds (rad/s).
+
+    Examples
+    --------
+    A left turn at 1 m/s: the left wheel turns slower.
+
+    >>> differential_drive([0.5, 1.0], track=0.4, wheel_radius=0.1)
+    array([ 9., 11.])
     """
     v0 = np.asarray(v0, dtype=float)
     w, u = v0[..., 0], v0[..., 1]
@@ -55,7 +62,13 @@ def differential_drive(v0: ArrayLike, track: float, wheel_radius: float) -> Floa
 
 
 def differential_drive_inverse(wheels: ArrayLike, track: float, wheel_radius: float) -> FloatArray:
-    """``(ω_0, u_0)`` from the wheel speeds ``(ω_L, ω_R)`` (rad/s)."""
+    """``(ω_0, u_0)`` from the wheel speeds ``(ω_L, ω_R)`` (rad/s).
+
+    The inverse of :func:`differential_drive`.
+
+    >>> differential_drive_inverse([9.0, 11.0], track=0.4, wheel_radius=0.1)
+    array([0.5, 1. ])
+    """
     wheels = np.asarray(wheels, dtype=float)
     left, right = wheels[..., 0] * wheel_radius, wheels[..., 1] * wheel_radius
     return np.stack([(right - left) / track, 0.5 * (left + right)], axis=-1)
@@ -74,7 +87,18 @@ def car_like(v0: ArrayLike, wheelbase: float) -> FloatArray:
     Returns
     -------
     ndarray, shape (..., 2)
-        ``φ`` in ``(-π/2, π/2]`` (``±π/2`` where ``u_0 = 0`` and ``ω_0 != 0``) and ``u_0``.
+        ``φ`` in ``(-π/2, π/2]`` (``π/2`` where ``u_0 = 0`` and ``ω_0 != 0``, either sign;
+        ``0`` at rest) and ``u_0``.
+
+    Examples
+    --------
+    Reversing with the same ``ω_0`` steers the other way; turning on the spot needs
+    ``φ = π/2``, which no car reaches:
+
+    >>> car_like([[0.5, 1.0], [0.5, -1.0], [1.0, 0.0]], wheelbase=0.3).round(4)
+    array([[ 0.1489,  1.    ],
+           [-0.1489, -1.    ],
+           [ 1.5708,  0.    ]])
     """
     v0 = np.asarray(v0, dtype=float)
     w, u = v0[..., 0], v0[..., 1]
@@ -85,7 +109,13 @@ def car_like(v0: ArrayLike, wheelbase: float) -> FloatArray:
 
 
 def car_like_inverse(steer: ArrayLike, wheelbase: float) -> FloatArray:
-    """``(ω_0, u_0)`` from ``(φ, u_0)``: ``ω_0 = u_0 tan φ / ℓ``."""
+    """``(ω_0, u_0)`` from ``(φ, u_0)``: ``ω_0 = u_0 tan φ / ℓ``.
+
+    The inverse of :func:`car_like` where ``u_0 != 0``.
+
+    >>> car_like_inverse(car_like([0.5, -1.0], wheelbase=0.3), wheelbase=0.3).round(12)
+    array([ 0.5, -1. ])
+    """
     steer = np.asarray(steer, dtype=float)
     phi, u = steer[..., 0], steer[..., 1]
     return np.stack([u * np.tan(phi) / wheelbase, u], axis=-1)

@@ -22,6 +22,7 @@ from .control import goal_frame as goal_frame
 from .control import lyapunov as lyapunov
 from .control import paper_law as paper_law
 from .control import wrap_angle as wrap_angle
+from .controller import Controller as Controller
 from .errors import InputError as InputError
 from .result import Result as Result
 from .simulate import SimulationError as SimulationError

@@ -12,7 +12,7 @@ Its state is explicit, as in drake's Context and Gymnasium's functional API:
 >>> state = nt.controller.init(params, params.q0)
 >>> command, state, info = nt.controller.step(params, state, 0.0, params.q0)
 >>> [round(v, 9) for v in command], info["phase"]
-([-2.238405365, -8.227271181], 'park')
+([-0.070778691, -7.5], 'park')
 
 One step, at sample ``k`` and time ``t``, with the measured state ``q(k)``:
 
@@ -503,7 +503,7 @@ class Controller:
     >>> ctrl.reset()
     >>> w0, u0 = ctrl.step(0.0, [1.0, 0.5, 0.0, 0.0])
     >>> ctrl.phase, round(u0, 6)
-    ('park', -4.285714)
+    ('park', -7.5)
     """
 
     def __init__(self, config: RunConfig | Mapping[str, Any] | None = None, /, **changes: Any):

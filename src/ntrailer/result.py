@@ -1,63 +1,35 @@
 """The immutable result of a run, read alike by plots, the JSON writer and the CLI.
 
 The JSON form is versioned (``"schema": "ntrailer.result/1"``) and documented in
-``docs/result-schema.md``.
+``docs/result-schema.md``. Files are written with :func:`ntrailer.files.atomic_write`
+(re-exported here for one release, for code that imported it from this module).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .control import lyapunov
 from .errors import InputError
+from .files import atomic_write
 from .vehicle import Vehicle, joint_angles, positions, state_labels
 
-__all__ = ["SCHEMA", "Result", "atomic_write", "goal_errors", "summarize"]
+# atomic_write moved to ntrailer.files; re-exported here for one release (0.1.x), then dropped
+__all__ = ["SCHEMA", "PhaseRecord", "Result", "atomic_write", "goal_errors", "summarize"]
 
 SCHEMA = "ntrailer.result/1"
 SETTLE_POSITION = 0.01  # m
 SETTLE_HEADING = math.radians(1.0)  # rad
 
 FloatArray = NDArray[np.floating[Any]]
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write(path: str | Path, write: Any, mode: str = "w") -> None:
-    """Write a file through a temporary file in the same folder, then rename it.
-
-    ``write(fileobj)`` fills the file. If it raises, no file is left at ``path``.
-    """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, mode) as f:
-            write(f)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def wrap_angles(a: FloatArray) -> FloatArray:
@@ -140,6 +112,37 @@ def summarize(
     }
 
 
+class PhaseRecord(dict[str, Any]):
+    """One phase switch of a run, ``{"t": s, "name": str}``, read-only.
+
+    A ``dict`` (so ``p["t"]``, JSON and ``dict(p)`` work as for any mapping) whose
+    mutating methods raise ``TypeError``: a :class:`Result` is immutable, its phases
+    too. ``dict(p)`` gives a mutable copy.
+
+    Examples
+    --------
+    >>> p = PhaseRecord(t=1.25, name="park")
+    >>> p["name"], dict(p)
+    ('park', {'t': 1.25, 'name': 'park'})
+    >>> p["t"] = 0.0
+    Traceback (most recent call last):
+    ...
+    TypeError: a Result's phases are read-only; copy one with dict(phase)
+    """
+
+    __slots__ = ()
+
+    def _read_only(self, *args: Any, **kwargs: Any) -> NoReturn:
+        raise TypeError("a Result's phases are read-only; copy one with dict(phase)")
+
+    __setitem__ = __delitem__ = _read_only
+    clear = pop = popitem = setdefault = update = __ior__ = _read_only
+
+    def __reduce__(self) -> tuple[type[PhaseRecord], tuple[dict[str, Any]]]:
+        # pickle and copy rebuild it whole (they would otherwise call __setitem__)
+        return (type(self), (dict(self),))
+
+
 def _frozen(a: Any) -> FloatArray:
     arr = np.array(a, dtype=float)
     arr.setflags(write=False)
@@ -177,10 +180,11 @@ class Result:
         ``(ω_0, u_0)`` the law asked for, before the actuator limits.
     measured_state : ndarray, shape (K, n+3), or None
         What the controller saw at each sample, when noise or delay is on.
-    phases : tuple of dict
+    phases : tuple of PhaseRecord
         ``{"t": s, "name": str}`` at every phase switch, in order: ``approach``
         (tractor-led, forward) and ``park`` (the law); a run of ``strategy =
-        "paper"`` is one ``park`` phase from ``t = 0``.
+        "paper"`` is one ``park`` phase from ``t = 0`` (the default). Any sequence
+        of mappings is accepted; each result keeps read-only copies of its own.
     """
 
     config: dict[str, Any]
@@ -194,9 +198,10 @@ class Result:
     slip_estimate_raw: FloatArray | None = None
     tractor_command: FloatArray | None = None
     measured_state: FloatArray | None = None
-    phases: tuple[dict[str, Any], ...] = ({"t": 0.0, "name": "park"},)
+    phases: tuple[dict[str, Any], ...] = (PhaseRecord(t=0.0, name="park"),)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "phases", tuple(PhaseRecord(p) for p in self.phases))
         for name in ("t", "state", "tractor_input", "trailer_command", "slip", "slip_estimate"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
         for name, default in (
@@ -324,7 +329,7 @@ class Result:
             "slip": self.slip.tolist(),
             "slip_estimate": self.slip_estimate.tolist(),
             "lyapunov": self.lyapunov.tolist(),
-            "phases": list(self.phases),
+            "phases": [dict(p) for p in self.phases],
             "summary": self.summary,
             **extra,
         }

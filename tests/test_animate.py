@@ -36,7 +36,7 @@ def test_animation_frame_count_and_from_json(tmp_path, capsys):
         (["--out", "x.gif", "--fps", "0"], "fps = 0.0 must be > 0"),
         (["--out", "x.gif", "--stride", "0"], "--stride '0' must be >= 1"),
         (["--out", "x.gif", "--from", "missing.json"], "does not exist"),
-        (["--out", "x.gif", "--dt", "-1"], "dt = -1 must be > 0"),
+        (["--out", "x.gif", "--dt", "-1"], "dt = -1 s must be > 0"),
     ],
 )
 def test_bad_animate_input(tmp_path, capsys, monkeypatch, flags, message):

@@ -111,14 +111,14 @@ BAD = [
     (["--initial", "1,inf,0,0,0,0"], "initial = inf is not a finite number"),
     (["--initial", "1,x,0,0,0,0"], "'x' is not a number"),
     (["--goal", "1,2"], "goal has 2 values; it needs 3"),
-    (["--dt", "0"], "dt = 0 must be > 0"),
-    (["--dt", "-0.001"], "dt = -0.001 must be > 0"),
-    (["--duration", "0"], "duration = 0 must be > 0"),
-    (["--duration", "-3"], "duration = -3 must be > 0"),
+    (["--dt", "0"], "dt = 0 s must be > 0"),
+    (["--dt", "-0.001"], "dt = -0.001 s must be > 0"),
+    (["--duration", "0"], "duration = 0 s must be > 0"),
+    (["--duration", "-3"], "duration = -3 s must be > 0"),
     (["--duration", "1", "--dt", "2"], "dt = 2 s is longer than duration = 1 s"),
     (["--substeps", "0"], "substeps = 0 must be >= 1"),
     (["--substeps", "1.5"], "--substeps '1.5' is not an integer"),
-    (["--trailers", "-1"], "trailers = -1 must be an integer >= 0"),
+    (["--trailers", "-1"], "trailers = -1 must be >= 0"),
     (["--trailers", "two"], "--trailers 'two' is not an integer"),
     (["--slip", "wobble"], "unknown slip profile 'wobble'"),
     (["--slip", "constant:1"], "slip profile 'constant' takes DW,DU, got 1"),
@@ -254,5 +254,5 @@ def test_unwritable_output_is_one_line_and_leaves_no_file(tmp_path, capsys):
 
 def test_input_error_is_a_value_error():
     assert issubclass(nt.InputError, ValueError)
-    with pytest.raises(nt.InputError, match="dt = -1 must be > 0"):
+    with pytest.raises(nt.InputError, match="dt = -1 s must be > 0"):
         RunConfig(dt=-1)

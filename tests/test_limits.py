@@ -256,15 +256,15 @@ def test_preset_then_config_then_flags(tmp_path, capsys):
 
 
 BAD = [
-    (["--u-max", "0"], "u_max = 0 must be > 0"),
-    (["--w-max", "-1"], "w_max = -1 must be > 0"),
+    (["--u-max", "0"], "u_max = 0 m/s must be > 0"),
+    (["--w-max", "-1"], "w_max = -1 rad/s must be > 0"),
     (["--du-max", "nan"], "du_max = nan is not a finite number"),
     (["--dw-max", "x"], "--dw-max 'x' is not a number"),
     (["--saturation", "squash"], "unknown saturation 'squash'; use one of: scale, clip"),
     (["--beta-max", "1,2"], "beta_max has 2 values; give 1 (for every joint) or n = 3"),
     (["--beta-max", "1,-2,1"], "beta_max_2 = -2 rad must be > 0"),
     (["--noise", "0.1"], "noise has 1 values; it needs 2"),
-    (["--noise", "0.1,-0.1"], "noise: sigma_ang = -0.1 must be >= 0"),
+    (["--noise", "0.1,-0.1"], "noise: sigma_ang = -0.1 rad must be >= 0"),
     (["--seed", "1.5"], "--seed '1.5' is not an integer"),
     (["--delay", "-1"], "delay = -1 samples must be >= 0"),
     (["--kz", "0"], "kz = 0 rad/s must be > 0"),

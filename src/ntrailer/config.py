@@ -1,55 +1,38 @@
-"""One validated, frozen description of a run: from TOML, from flags, or from Python.
+"""One validated, frozen description of a run: from TOML, from flags, from JSON or from Python.
 
-A run is described by the flat keys below; the same keys are used by the TOML
-files of ``ntrailer simulate --config``, by the ``"config"`` entry of a JSON
-result (so that a result can be rerun) and, as ``--key`` flags, by the CLI.
+A run is described by flat keys, declared once in :data:`TABLE`: each :class:`Key`
+gives its type, allowed values, unit, default, help text and command-line group. From
+that table come the checks of :class:`RunConfig` and its sub-configs, the reading of
+TOML files (:func:`load_toml`) and JSON results (:meth:`RunConfig.from_mapping`), the
+JSON form (:meth:`RunConfig.to_dict`), the ``--key`` flags of the CLI
+(``ntrailer.cli.add_run_arguments``), the README's flag table (:func:`markdown_table`),
+the template ``examples/run.toml`` (:func:`toml_template`), the table below and the
+parameters of :class:`RunConfig`.
 
-============  ==========================  =================================================
-key           type                        meaning (units)
-============  ==========================  =================================================
-trailers      int >= 0                    number of trailers ``n``
-L             float or list of n floats   ``L_i`` (m), hitch to the axle of unit ``i``, > 0
-Lh            float or list of n floats   ``Lh_i`` (m), axle of unit ``i-1`` back to the hitch
-initial       list of n+3 floats          ``q(0) = (x_n, y_n, θ_0..θ_n)`` (m, m, rad...)
-goal          list of 3 floats            goal pose ``(x_d, y_d, θ_d)`` of the last trailer
-duration      float > 0                   simulated time (s)
-dt            float > 0                   sample time of controller and estimator (s)
-substeps      int >= 1                    RK4 steps per sample
-gains         list of 2 floats            ``(α_u, α_ω)`` of eq. (16)
-slip          str                         slip profile spec (:mod:`ntrailer.slip`)
-estimator     str                         ``none``, ``paper`` or ``model``
-open_loop     list of 2 floats            constant tractor input ``(ω_0, u_0)``; no law
-law           str                         ``paper`` (eq. 16) or ``normalized``
-strategy      str                         ``paper`` (the law alone) or ``safe``
-kz            float > 0 or inf            model estimator's filter bandwidth (rad/s); default
-                                          10 with noise or delay, else inf (no filter)
-u_max, w_max  float > 0                   limits on ``|u_0|`` (m/s), ``|ω_0|`` (rad/s)
-du_max        float > 0                   limit on ``|du_0/dt|`` (m/s²)
-dw_max        float > 0                   limit on ``|dω_0/dt|`` (rad/s²)
-saturation    str                         ``scale`` (keeps the direction) or ``clip``
-beta_max      float or list of n floats   joint limit: ``|β_i| >`` it is a jackknife (rad)
-stop_on_jackknife  bool                   end the run at the first jackknife
-noise         list of 2 floats >= 0       σ of measured positions (m) and angles (rad)
-seed          int                         seed of the measurement noise
-delay         int >= 0                    measurement delay (samples)
-track         float > 0                   differential-drive tractor: wheel track (m)
-wheel_radius  float > 0                   differential-drive tractor: wheel radius (m)
-wheelbase     float > 0                   car-like tractor: wheelbase (m)
-steer_max     float in (0, π/2)           car-like tractor: steering limit (rad)
-============  ==========================  =================================================
+{keys}
 
-Unset limits (``u_max`` and the others) mean no limit. The keys ``track`` and
-``wheel_radius`` go together; ``steer_max`` needs ``wheelbase``.
+Every number is finite and within the range shown (at most ``1e6`` in magnitude, in
+SI units, unless its row says otherwise), so that an absurd value is refused as bad
+input rather than failing inside a run. ``inf`` is allowed only where the row says so.
+In JSON, which has no infinity, it is written as the string ``"inf"``. Unset limits
+(``u_max`` and the others) mean no limit. The keys ``track`` and ``wheel_radius`` go
+together; ``steer_max`` needs ``wheelbase``. ``description`` (free text) is allowed
+and ignored, so that a preset file serves as a ``--config`` file too.
 
 Every check lives here or in the dataclass it builds (:class:`~ntrailer.vehicle.Vehicle`,
-:class:`~ntrailer.control.Gains`, :class:`~ntrailer.slip.SlipProfile`), and each
-raises ``ValueError`` with a one-line message naming the bad value.
+:class:`~ntrailer.control.Gains`, :class:`~ntrailer.slip.SlipProfile`, :class:`Sensing`,
+:class:`Estimation`, :class:`Drive`), and each raises :class:`~ntrailer.errors.InputError`
+(a ``ValueError``) with a one-line message naming the key and the bad value.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import numbers
+import re
+import textwrap
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -59,82 +42,952 @@ from typing import Any
 from .control import Gains, Limits, SafeStrategy
 from .errors import InputError
 from .slip import ESTIMATORS, SlipFunction, SlipProfile, parse_slip
-from .vehicle import Vehicle
+from .vehicle import Vehicle, state_labels
 
-__all__ = ["KEYS", "RunConfig", "list_presets", "load_preset", "load_toml"]
+__all__ = [
+    "KEYS",
+    "TABLE",
+    "Drive",
+    "Estimation",
+    "Key",
+    "Option",
+    "Range",
+    "RunConfig",
+    "Sensing",
+    "default_initial",
+    "list_presets",
+    "load_preset",
+    "load_toml",
+    "markdown_table",
+    "toml_template",
+]
 
-KEYS = (
-    "trailers",
-    "L",
-    "Lh",
-    "initial",
-    "goal",
-    "duration",
-    "dt",
-    "substeps",
-    "gains",
-    "slip",
-    "estimator",
-    "open_loop",
-    "law",
-    "strategy",
-    "kz",
-    "u_max",
-    "w_max",
-    "du_max",
-    "dw_max",
-    "saturation",
-    "beta_max",
-    "stop_on_jackknife",
-    "noise",
-    "seed",
-    "delay",
-    "track",
-    "wheel_radius",
-    "wheelbase",
-    "steer_max",
-)
-"""The keys a configuration mapping may hold."""
-
+CAP = 1e6
+"""The largest magnitude (SI units) of any number of a run unless its key says otherwise."""
+MAX_TRAILERS = 100
+"""The most trailers a run may have."""
+MAX_SUBSTEPS = 1000
+"""The most RK4 steps per sample."""
 MAX_SAMPLES = 50_000_000
+"""The most samples, ``ceil(duration / dt)``, a run may have."""
+MAX_SEED = 2**63 - 1
+"""The largest seed (it fits a signed 64-bit integer)."""
+MAX_SIGMA_POS = 1000.0
+"""The largest standard deviation of the position noise (m)."""
+KZ_NOISY = 10.0
+"""The paper's ``k_z`` (rad/s): the filter bandwidth used when the measurements are noisy."""
 LAWS = ("paper", "normalized")
 STRATEGIES = ("paper", "safe")
 SATURATIONS = ("scale", "clip")
 LIMIT_KEYS = ("u_max", "w_max", "du_max", "dw_max")
 DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max")
+VEHICLE_KEYS = ("trailers", "L", "Lh")
+IGNORED_KEYS = ("description",)
+"""Keys a configuration file may hold that do not change the run."""
 
 InputFunction = Callable[[float], tuple[float, float]]
 """An open-loop tractor input: time (s) -> ``(ω_0, u_0)`` (rad/s, m/s)."""
 
+_ASCII = {
+    "π": "pi",
+    "θ": "theta",
+    "α": "alpha",
+    "ω": "omega",
+    "β": "beta",
+    "σ": "sigma",
+    "δ": "delta",
+    "…": "...",
+    "≤": "<=",
+    "≥": ">=",
+    "∈": "in",
+    "−": "-",
+    "–": "-",
+    "×": "x",
+    "·": " ",
+    "√": "sqrt ",
+    "²": "^2",
+    "⁶³": "^63",
+}
 
-def _number(key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{key} = {value!r} must be a number, not {type(value).__name__}")
+
+def _ascii(text: str) -> str:
+    """``text`` with its Greek letters and symbols spelled out, for ``--help`` and errors."""
+    for symbol, spelled in _ASCII.items():
+        text = text.replace(symbol, spelled)
+    return text
+
+
+def _num(x: float) -> str:
+    """A number as the docs write it: ``0``, ``0.05``, ``1000``, ``1e6``."""
+    if abs(x) >= 1e5 and math.log10(abs(x)).is_integer():
+        return ("-" if x < 0 else "") + f"1e{int(math.log10(abs(x)))}"
+    return f"{x:g}"
+
+
+def _unit(unit: str) -> str:
+    return f" {_ascii(unit)}" if unit else ""
+
+
+# -- allowed values ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Range:
+    """The allowed values of one number: from ``lo`` to ``hi``, each end open or closed.
+
+    Parameters
+    ----------
+    lo, hi : float
+        The bounds (in the key's unit).
+    lo_open, hi_open : bool
+        Whether the bound itself is excluded.
+    inf : bool
+        Whether ``+inf`` is allowed too (for "no limit" or "no filter").
+    integer : bool
+        Whether the number is an integer (the docs write ``lo … hi``).
+    hi_name : str
+        How the docs write ``hi`` when it is not a plain number (``"π/2"``).
+    """
+
+    lo: float = -CAP
+    hi: float = CAP
+    lo_open: bool = False
+    hi_open: bool = False
+    inf: bool = False
+    integer: bool = False
+    hi_name: str = ""
+
+    def allows(self, x: float) -> bool:
+        """True when ``x`` is in the range (never for NaN)."""
+        if x == math.inf:
+            return self.inf
+        above = x > self.lo if self.lo_open else x >= self.lo
+        return above and (x < self.hi if self.hi_open else x <= self.hi)
+
+    def check(self, label: str, x: float, unit: str = "", hint: str = "") -> None:
+        """Raise :class:`InputError` naming ``label = x`` unless ``x`` is allowed."""
+        if self.allows(x):
+            return
+        if math.isnan(x) or (math.isinf(x) and not self.inf):
+            raise InputError(f"{label} = {x} is not a finite number{hint}")
+        shown = f"{label} = {x if self.integer else format(x, 'g')}{_unit(unit)}"
+        if x < self.lo or (self.lo_open and x == self.lo):
+            op = ">" if self.lo_open else ">="
+            raise InputError(f"{shown} must be {op} {_num(self.lo)}{hint}")
+        if x != math.inf and (x > self.hi or (self.hi_open and x == self.hi)):
+            op = "<" if self.hi_open else "<="
+            raise InputError(f"{shown} must be {op} {_ascii(self._hi())}{hint}")
+
+    def _hi(self) -> str:
+        return self.hi_name or _num(self.hi)
+
+    def text(self) -> str:
+        """The range as the docs write it, e.g. ``(0, 1e6]``, ``1 … 1000``."""
+        if self.integer:
+            out = f"{_num(self.lo)} … {self._hi()}"
+        else:
+            out = (
+                ("(" if self.lo_open else "[")
+                + f"{_num(self.lo)}, {self._hi()}"
+                + (")" if self.hi_open else "]")
+            )
+        return out + (" or inf" if self.inf else "")
+
+
+POSITIVE = Range(0.0, CAP, lo_open=True)
+ANY = Range()
+
+
+def _number(name: str, value: Any) -> float:
+    if type(value) is float or type(value) is int:  # the common case, without the ABCs
+        return float(value)
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InputError(f"{name} = {value!r} must be a number, not {type(value).__name__}")
     return float(value)
 
 
-def _finite(key: str, value: Any) -> float:
-    x = _number(key, value)
-    if not math.isfinite(x):
-        raise InputError(f"{key} = {x} is not a finite number")
-    return x
+def _describe(f: object) -> str:
+    return "callable:" + getattr(f, "__qualname__", type(f).__name__)
 
 
-def _integer(key: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError(f"{key} = {value!r} must be an integer, not {type(value).__name__}")
-    return int(value)
+def _refuse_callable(name: str, value: Any) -> None:
+    if isinstance(value, str) and value.startswith("callable:"):
+        raise InputError(
+            f"{name} = {value!r} was a Python callable and cannot be rerun from a file; "
+            "pass the callable again from Python"
+        )
 
 
-def _numbers(key: str, value: Any, count: int | None = None) -> tuple[float, ...]:
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        value = [value]
-    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
-        raise InputError(f"{key} = {value!r} must be a list of numbers")
-    items = tuple(_finite(key, v) for v in value)
-    if count is not None and len(items) != count:
-        raise InputError(f"{key} has {len(items)} values; it needs {count}")
-    return items
+def _split_floats(flag: str, text: str) -> list[float]:
+    out = []
+    for item in (s.strip() for s in text.split(",")):
+        try:
+            out.append(float(item))
+        except ValueError:
+            raise InputError(f"{flag} {text!r}: {item!r} is not a number") from None
+    return out
+
+
+class Kind:
+    """How the values of one key are typed and checked, read, written and parsed.
+
+    ``check`` takes what Python code may pass to :class:`RunConfig` and returns the
+    value stored; ``decode`` turns a TOML or JSON value into such a value; ``encode``
+    turns a stored value into its JSON form; ``parse`` turns the text of a flag into a
+    TOML-like value.
+    """
+
+    py_type = ""
+
+    def metavar(self) -> str:
+        """The flag's placeholder when the key gives none."""
+        return ""
+
+    def check(self, key: Key, value: Any, n: int) -> Any:
+        """The checked, normalized value of ``key`` for a vehicle of ``n`` trailers."""
+        raise NotImplementedError
+
+    def decode(self, key: Key, value: Any) -> Any:
+        """The Python value of a TOML or JSON ``value`` (``"inf"``: infinity)."""
+        return value
+
+    def encode(self, value: Any) -> Any:
+        """The JSON form of a checked value (``inf`` as ``"inf"``)."""
+        return value
+
+    def parse(self, key: Key, text: str) -> Any:
+        """The value of the flag text ``text``."""
+        return text
+
+    def allowed(self) -> str:
+        """The allowed values as the docs write them."""
+        return ""
+
+
+def _encode_float(x: float) -> float | str:
+    return "inf" if x == math.inf else float(x)
+
+
+@dataclass(frozen=True)
+class Real(Kind):
+    """One number.
+
+    Parameters
+    ----------
+    range : Range
+        The allowed values.
+    optional : bool
+        ``None`` is allowed (unset).
+    inf_is_none : bool
+        ``inf`` means unset, and is stored as ``None``.
+    null : float or None
+        What a JSON ``null`` reads as (``None``: unset).
+    """
+
+    range: Range = POSITIVE
+    optional: bool = False
+    inf_is_none: bool = False
+    null: float | None = None
+
+    @property
+    def py_type(self) -> str:  # type: ignore[override]  # noqa: D102
+        return "float or None" if self.optional else "float"
+
+    def check(self, key: Key, value: Any, n: int) -> float | None:  # noqa: D102
+        if value is None and self.optional:
+            return None
+        x = _number(key.name, value)
+        if x == math.inf and self.inf_is_none:
+            return None
+        self.range.check(key.name, x, key.unit, key.hint)
+        return x
+
+    def decode(self, key: Key, value: Any) -> Any:  # noqa: D102
+        if value is None:
+            return self.null
+        if value == "inf" and (self.range.inf or self.inf_is_none):
+            return math.inf
+        return value
+
+    def encode(self, value: Any) -> Any:  # noqa: D102
+        return None if value is None else _encode_float(value)
+
+    def parse(self, key: Key, text: str) -> float:  # noqa: D102
+        try:
+            return float(text)
+        except ValueError:
+            raise InputError(f"{key.flag} {text!r} is not a number") from None
+
+    def allowed(self) -> str:  # noqa: D102
+        return self.range.text() + ("; inf: none" if self.inf_is_none else "")
+
+
+@dataclass(frozen=True)
+class Integer(Kind):
+    """One integer in ``range``."""
+
+    range: Range = Range(0, CAP, integer=True)
+    py_type = "int"
+
+    def check(self, key: Key, value: Any, n: int) -> int:  # noqa: D102
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise InputError(
+                f"{key.name} = {value!r} must be an integer, not {type(value).__name__}"
+            )
+        i = int(value)
+        self.range.check(key.name, i, key.unit, key.hint)
+        return i
+
+    def parse(self, key: Key, text: str) -> int:  # noqa: D102
+        try:
+            return int(text)
+        except ValueError:
+            raise InputError(f"{key.flag} {text!r} is not an integer") from None
+
+    def allowed(self) -> str:  # noqa: D102
+        return self.range.text()
+
+
+@dataclass(frozen=True)
+class Reals(Kind):
+    """A list of numbers: a fixed count, a state (``n + 3``) or one per joint (1 or ``n``).
+
+    Parameters
+    ----------
+    count : int or {"state", "joints"}
+        How many numbers: exactly ``count``; ``n + 3`` (a state; ``None`` gives
+        :func:`default_initial`); or 1 or ``n`` (one per joint, a single value is
+        used for every joint).
+    ranges : tuple of Range
+        The allowed values of each element (one range is used for all).
+    names : tuple of str
+        The elements' names in error messages (default ``key_i``).
+    units : tuple of str
+        The elements' units in error messages (default the key's unit).
+    optional : bool
+        ``None`` is allowed (unset).
+    callables : bool
+        A callable of time is allowed instead (``open_loop``).
+    """
+
+    count: int | str = 2
+    ranges: tuple[Range, ...] = (ANY,)
+    names: tuple[str, ...] = ()
+    units: tuple[str, ...] = ()
+    optional: bool = False
+    callables: bool = False
+
+    @property
+    def py_type(self) -> str:  # type: ignore[override]  # noqa: D102
+        return "tuple of float" + (" or None" if self.optional else "")
+
+    def numbers(self, key: Key, value: Any) -> tuple[float, ...]:
+        """The numbers of ``value`` (one number is a list of one), typed and finite."""
+        if type(value) is not tuple and type(value) is not list:
+            if isinstance(value, numbers.Real) and not isinstance(value, bool):
+                value = [value]
+            elif isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+                raise InputError(f"{key.name} = {value!r} must be a list of numbers")
+        out = tuple(_number(key.name, v) for v in value)
+        for x in out:
+            if not math.isfinite(x) and not (x == math.inf and self.inf):
+                raise InputError(f"{key.name} = {x} is not a finite number")
+        return out
+
+    @property
+    def inf(self) -> bool:
+        """True when an element may be ``inf``."""
+        return any(r.inf for r in self.ranges)
+
+    def check(self, key: Key, value: Any, n: int) -> Any:  # noqa: D102
+        if value is None and self.count == "state":
+            return default_initial(n)
+        if value is None and self.optional:
+            return None
+        if self.callables and callable(value):
+            return value
+        items = self.numbers(key, value)
+        names, units = self.names, self.units
+        if self.count == "state":
+            if len(items) != n + 3:
+                raise InputError(
+                    f"{key.name} has {len(items)} values; with {n} trailer(s) it needs "
+                    f"n + 3 = {n + 3}: x_n, y_n, theta_0..theta_{n}"
+                )
+            names = state_labels(n)
+            units = ("m", "m") + ("rad",) * (n + 1)
+        elif self.count == "joints":
+            if len(items) == 1:
+                items = items * n
+            elif len(items) != n:
+                raise InputError(
+                    f"{key.name} has {len(items)} values; give 1 (for every joint) or n = {n}"
+                )
+        elif len(items) != self.count:
+            raise InputError(f"{key.name} has {len(items)} values; it needs {self.count}")
+        for i, x in enumerate(items):
+            r = self.ranges[min(i, len(self.ranges) - 1)]
+            if not r.allows(x):
+                label = f"{key.name}: {_ascii(names[i])}" if names else f"{key.name}_{i + 1}"
+                r.check(label, x, units[i] if units else key.unit, key.hint)
+        return items
+
+    def decode(self, key: Key, value: Any) -> Any:  # noqa: D102
+        _refuse_callable(key.name, value)
+        if not self.inf:
+            return value
+        if isinstance(value, list):
+            return [math.inf if v == "inf" else v for v in value]
+        return math.inf if value == "inf" else value
+
+    def encode(self, value: Any) -> Any:  # noqa: D102
+        if value is None:
+            return None
+        if callable(value):
+            return _describe(value)
+        return [_encode_float(x) for x in value]
+
+    def parse(self, key: Key, text: str) -> list[float]:  # noqa: D102
+        return _split_floats(key.flag, text)
+
+    def allowed(self) -> str:  # noqa: D102
+        if len(self.ranges) > 1:
+            items = zip(self.names, self.ranges, self.units)
+            return ", ".join(f"{name} ∈ {r.text()}{_unit(u)}" for name, r, u in items)
+        return ("each in " if self.count != 1 else "") + self.ranges[0].text()
+
+
+@dataclass(frozen=True)
+class GainsPair(Kind):
+    """The gains ``(α_u, α_ω)``: a :class:`~ntrailer.control.Gains` or two numbers."""
+
+    range: Range = POSITIVE
+    py_type = "Gains or (float, float)"
+
+    def check(self, key: Key, value: Any, n: int) -> Gains:  # noqa: D102
+        if not isinstance(value, Gains):
+            shape = Reals(2, names=("alpha_u", "alpha_w"), units=("1/(m s)", "1/s"))
+            items = shape.check(key, value, n)
+            try:
+                value = Gains(*items)  # Gains refuses values <= 0 itself
+            except InputError as exc:
+                raise InputError(f"{key.name}: {exc}") from None
+        for name, unit in (("alpha_u", "1/(m s)"), ("alpha_w", "1/s")):
+            self.range.check(f"{key.name}: {name}", getattr(value, name), unit, key.hint)
+        return value
+
+    def encode(self, value: Any) -> Any:  # noqa: D102
+        return [value.alpha_u, value.alpha_w]
+
+    def parse(self, key: Key, text: str) -> list[float]:  # noqa: D102
+        return _split_floats(key.flag, text)
+
+    def allowed(self) -> str:  # noqa: D102
+        return "each in " + self.range.text()
+
+
+@dataclass(frozen=True)
+class Choice(Kind):
+    """One of a few names."""
+
+    options: tuple[str, ...] = ()
+    py_type = "str"
+
+    def metavar(self) -> str:  # noqa: D102
+        return "{" + ",".join(self.options) + "}"
+
+    def check(self, key: Key, value: Any, n: int) -> str:  # noqa: D102
+        if not isinstance(value, str):
+            raise InputError(f"{key.name} = {value!r} must be a string")
+        if value not in self.options:
+            raise InputError(f"unknown {key.name} {value!r}; use one of: {', '.join(self.options)}")
+        return value
+
+    def allowed(self) -> str:  # noqa: D102
+        return "one of " + ", ".join(self.options)
+
+
+@dataclass(frozen=True)
+class SlipSpec(Kind):
+    """A slip profile: a text spec, or from Python a profile or a callable of time.
+
+    The spec is parsed by :func:`~ntrailer.slip.parse_slip` into a
+    :class:`~ntrailer.slip.SlipProfile`, whose every value must be in ``range``.
+    """
+
+    range: Range = ANY
+    py_type = "str, SlipProfile or callable"
+
+    def check(self, key: Key, value: Any, n: int) -> Any:  # noqa: D102
+        if isinstance(value, str):
+            value = parse_slip(value)
+        if isinstance(value, SlipProfile):
+            for i, p in enumerate(value.params, start=1):
+                self.range.check(f"{key.name} {value.kind}: value {i}", p, "", key.hint)
+            return value
+        if callable(value):
+            return value
+        raise InputError(f"{key.name} = {value!r} must be a spec or a callable of time")
+
+    def decode(self, key: Key, value: Any) -> Any:  # noqa: D102
+        if not isinstance(value, str):
+            raise InputError(f"{key.name} = {value!r} must be a string")
+        _refuse_callable(key.name, value)
+        return value
+
+    def encode(self, value: Any) -> Any:  # noqa: D102
+        return value.spec if isinstance(value, SlipProfile) else _describe(value)
+
+    def allowed(self) -> str:  # noqa: D102
+        return "every value in " + self.range.text()
+
+
+@dataclass(frozen=True)
+class Switch(Kind):
+    """True or false: a flag on the command line."""
+
+    py_type = "bool"
+
+    def check(self, key: Key, value: Any, n: int) -> bool:  # noqa: D102
+        if not isinstance(value, bool):
+            raise InputError(f"{key.name} = {value!r} must be true or false")
+        return value
+
+    def parse(self, key: Key, text: Any) -> bool:  # noqa: D102
+        return bool(text)
+
+    def allowed(self) -> str:  # noqa: D102
+        return "a flag (true or false in TOML)"
+
+
+# -- the table -----------------------------------------------------------------------
+
+GROUPS = {
+    "run": "run (flags override --config)",
+    "limits": "actuator and joint limits",
+    "sensing": "sensing and estimation",
+    "drive": "drive outputs (extra columns in the JSON result)",
+}
+"""The command line's argument groups of run keys: id -> title."""
+
+
+@dataclass(frozen=True)
+class Key:
+    """One run key: everything the checks, the files, the flags and the docs need.
+
+    Parameters
+    ----------
+    name : str
+        The key in TOML and JSON, the field of :class:`RunConfig` (except ``trailers``,
+        ``L`` and ``Lh``, which make its ``vehicle``) and, with dashes, the flag.
+    kind : Kind
+        Its type and allowed values.
+    meaning : str
+        What it is, in a few words (Markdown; the help text spells symbols out).
+    default : object
+        The value used when it is not given (``None``: unset).
+    unit : str
+        Its SI unit(s), if any.
+    metavar : str
+        The flag's placeholder (default: the kind's).
+    group : str
+        The flag's argument group, a key of :data:`GROUPS`.
+    default_text : str
+        How the docs state the default, when the value alone does not say it.
+    allowed_text : str
+        How the docs state the allowed values, when the kind alone does not say it.
+    hint : str
+        Appended to its error messages.
+    example : object
+        A value for the template when the default is unset.
+    py_type : str
+        Its Python type in the docs (default: the kind's).
+    """
+
+    name: str
+    kind: Kind
+    meaning: str
+    default: Any
+    unit: str = ""
+    metavar: str = ""
+    group: str = "run"
+    default_text: str = ""
+    allowed_text: str = ""
+    hint: str = ""
+    example: Any = None
+    py_type: str = ""
+
+    @property
+    def flag(self) -> str:
+        """The command-line flag, ``--`` and the name with dashes for underscores."""
+        return "--" + self.name.replace("_", "-")
+
+    @property
+    def placeholder(self) -> str:
+        """The flag's placeholder (empty for a switch)."""
+        return self.metavar or self.kind.metavar()
+
+    def check(self, value: Any, n: int) -> Any:
+        """The checked value (see :meth:`Kind.check`)."""
+        return self.kind.check(self, value, n)
+
+    def parse(self, text: str) -> Any:
+        """The TOML-like value of a flag's text (see :meth:`Kind.parse`)."""
+        return self.kind.parse(self, text)
+
+    def default_doc(self) -> str:
+        """The default as the docs state it."""
+        if self.default_text:
+            return self.default_text
+        d = self.default
+        if isinstance(d, bool):
+            return "on" if d else "off"
+        if isinstance(d, (tuple, list)):
+            return ", ".join(_num(x) for x in d)
+        if isinstance(d, (int, float)):
+            return _num(d)
+        return "none" if d is None else str(d)
+
+    def allowed(self) -> str:
+        """The allowed values as the docs state them."""
+        return self.allowed_text or self.kind.allowed()
+
+    def meaning_doc(self) -> str:
+        """The meaning with the unit, as the docs state it."""
+        return self.meaning + (f" ({self.unit})" if self.unit else "")
+
+    def help(self) -> str:
+        """The flag's ``--help`` text: meaning, unit, default and allowed values."""
+        text = f"{self.meaning_doc()}; default {self.default_doc()}"
+        if not isinstance(self.kind, (Choice, Switch)):  # their metavar or flag says it
+            text += f"; {self.allowed()}"
+        return _ascii(text)
+
+
+_LIMIT = Real(POSITIVE, optional=True, inf_is_none=True)
+_LENGTH = Real(POSITIVE, optional=True)
+_JOINTS = "; one value for every joint or n values"
+
+TABLE: tuple[Key, ...] = (
+    Key(
+        name="trailers",
+        kind=Integer(Range(0, MAX_TRAILERS, integer=True)),
+        meaning="number of trailers n",
+        default=3,
+        metavar="N",
+    ),
+    Key(
+        name="L",
+        kind=Reals("joints", (POSITIVE,)),
+        meaning="L_i, from the hitch of joint i back to the axle of unit i" + _JOINTS,
+        default=0.05,
+        unit="m",
+        metavar="A[,B,...]",
+    ),
+    Key(
+        name="Lh",
+        kind=Reals("joints", (ANY,)),
+        meaning="Lh_i, from the axle of unit i−1 back to the hitch of joint i (< 0: in front "
+        "of the axle; 0: on it, open loop only)" + _JOINTS,
+        default=0.17,
+        unit="m",
+        metavar="A[,B,...]",
+    ),
+    Key(
+        name="initial",
+        kind=Reals("state", (ANY,), optional=True),
+        meaning="the start q(0) = (x_n, y_n, θ_0, …, θ_n)",
+        default=None,
+        unit="m, m, rad…",
+        metavar="X,Y,TH0,...,THN",
+        default_text="1, 0.5, 0, …, 0",
+        allowed_text="n + 3 values, each in " + ANY.text(),
+        example=(1.0, 0.5, 0.0, 0.0, 0.0, 0.0),
+    ),
+    Key(
+        name="goal",
+        kind=Reals(3, (ANY,), ("x_d", "y_d", "θ_d"), ("m", "m", "rad")),
+        meaning="goal pose (x_d, y_d, θ_d) of the last trailer",
+        default=(0.0, 0.0, 0.0),
+        unit="m, m, rad",
+        metavar="X,Y,TH",
+    ),
+    Key(
+        name="duration",
+        kind=Real(POSITIVE),
+        meaning="simulated time; the run has ceil(duration / dt) samples",
+        default=20.0,
+        unit="s",
+        metavar="T",
+    ),
+    Key(
+        name="dt",
+        kind=Real(POSITIVE),
+        meaning="sample time of the controller and the estimator",
+        default=1e-3,
+        unit="s",
+        metavar="DT",
+        allowed_text="(0, duration], at most " + f"{MAX_SAMPLES:,}".replace(",", " ") + " samples",
+    ),
+    Key(
+        name="substeps",
+        kind=Integer(Range(1, MAX_SUBSTEPS, integer=True)),
+        meaning="fixed RK4 steps per sample",
+        default=1,
+        metavar="K",
+    ),
+    Key(
+        name="gains",
+        kind=GainsPair(),
+        meaning="(α_u, α_ω) of eq. 16",
+        default=(10.0, 3.0),
+        unit="1/(m·s), 1/s",
+        metavar="AU,AW",
+    ),
+    Key(
+        name="slip",
+        kind=SlipSpec(),
+        meaning="slip (δ_ω, δ_u) of the last trailer: `none`, `paper` (δ = (1, 1) for "
+        "0.05 ≤ t ≤ 0.2 s, eq. 26), `constant:DW,DU`, `step:T0,DW,DU`, `pulse:T0,T1,DW,DU`, "
+        "`sine:AW,AU,FREQ_HZ[,PHASE]`",
+        default="none",
+        unit="rad/s, m/s",
+        metavar="SPEC",
+    ),
+    Key(
+        name="estimator",
+        kind=Choice(ESTIMATORS),
+        meaning="slip estimator feeding eq. 21: `paper` (eqs. 17–19) or `model` (a one-sample "
+        "prediction of the slip-free model)",
+        default="none",
+    ),
+    Key(
+        name="open_loop",
+        kind=Reals(2, (ANY,), ("ω_0", "u_0"), ("rad/s", "m/s"), True, callables=True),
+        meaning="constant tractor input (ω_0, u_0) instead of the law",
+        default=None,
+        unit="rad/s, m/s",
+        metavar="W0,U0",
+        default_text="unset: closed loop",
+        example=(0.2, 0.5),
+        py_type="(float, float), callable or None",
+    ),
+    Key(
+        name="law",
+        kind=Choice(LAWS),
+        meaning="the last trailer's law: `paper` (eq. 16) or `normalized` (u_n / √r: settles "
+        "1.75–3.3× sooner, V still non-increasing)",
+        default="paper",
+    ),
+    Key(
+        name="strategy",
+        kind=Choice(STRATEGIES),
+        meaning="`paper`: the law alone; `safe`: where the law would pull the last trailer "
+        "forward, first drive tractor-led to a staging pose, then reverse in without folding",
+        default="paper",
+    ),
+    Key(
+        name="u_max",
+        kind=_LIMIT,
+        meaning="limit on |u_0|",
+        default=None,
+        unit="m/s",
+        metavar="U",
+        group="limits",
+        example=0.8,
+    ),
+    Key(
+        name="w_max",
+        kind=_LIMIT,
+        meaning="limit on |ω_0|",
+        default=None,
+        unit="rad/s",
+        metavar="W",
+        group="limits",
+        example=1.2,
+    ),
+    Key(
+        name="du_max",
+        kind=_LIMIT,
+        meaning="limit on |du_0/dt|",
+        default=None,
+        unit="m/s²",
+        metavar="A",
+        group="limits",
+        example=0.5,
+    ),
+    Key(
+        name="dw_max",
+        kind=_LIMIT,
+        meaning="limit on |dω_0/dt|",
+        default=None,
+        unit="rad/s²",
+        metavar="B",
+        group="limits",
+        example=1.5,
+    ),
+    Key(
+        name="saturation",
+        kind=Choice(SATURATIONS),
+        meaning="`scale`: one factor for (ω_0, u_0), keeps the last trailer's direction and V "
+        "non-increasing; `clip`: each component",
+        default="scale",
+        group="limits",
+    ),
+    Key(
+        name="beta_max",
+        kind=Reals("joints", (Range(0.0, CAP, lo_open=True, inf=True),)),
+        meaning="joint limit: beyond it, |β_i| is a jackknife" + _JOINTS,
+        default=math.pi / 2,
+        unit="rad",
+        metavar="RAD[,RAD...]",
+        group="limits",
+        default_text="π/2",
+        allowed_text="each in (0, 1e6] or inf (no limit)",
+        hint=" (inf: no limit)",
+        py_type="float or tuple of float",
+    ),
+    Key(
+        name="stop_on_jackknife",
+        kind=Switch(),
+        meaning="end the run at the first jackknife",
+        default=False,
+        group="limits",
+    ),
+    Key(
+        name="noise",
+        kind=Reals(
+            2,
+            (Range(0.0, MAX_SIGMA_POS), Range(0.0, math.pi, hi_name="π")),
+            ("σ_pos", "σ_ang"),
+            ("m", "rad"),
+        ),
+        meaning="standard deviations (σ_pos, σ_ang) of the Gaussian noise on the measured "
+        "positions and headings",
+        default=(0.0, 0.0),
+        unit="m, rad",
+        metavar="SIGMA_POS,SIGMA_ANG",
+        group="sensing",
+        example=(0.0005, 0.005),
+    ),
+    Key(
+        name="seed",
+        kind=Integer(Range(0, MAX_SEED, integer=True, hi_name="2⁶³ − 1")),
+        meaning="seed of the measurement noise",
+        default=0,
+        metavar="S",
+        group="sensing",
+    ),
+    Key(
+        name="delay",
+        kind=Integer(Range(0, MAX_SAMPLES, integer=True)),
+        meaning="measurement delay: the controller sees the state of `delay` samples ago",
+        default=0,
+        unit="samples",
+        metavar="N",
+        group="sensing",
+        allowed_text="0 … samples − 1",
+    ),
+    Key(
+        name="kz",
+        kind=Real(Range(0.0, CAP, lo_open=True, inf=True), optional=True, null=math.inf),
+        meaning="bandwidth of the `model` estimator's first-order filter",
+        default=None,
+        unit="rad/s",
+        metavar="RAD_S",
+        group="sensing",
+        default_text="10 with noise or delay, else inf (no filter)",
+        allowed_text="(0, 1e6] or inf (no filter)",
+        hint=" (inf: no filter)",
+        example=30.0,
+    ),
+    Key(
+        name="track",
+        kind=_LENGTH,
+        meaning="differential-drive tractor: wheel track (with wheel_radius); adds wheel "
+        "speeds to the result",
+        default=None,
+        unit="m",
+        metavar="M",
+        group="drive",
+        example=0.45,
+    ),
+    Key(
+        name="wheel_radius",
+        kind=_LENGTH,
+        meaning="differential-drive tractor: wheel radius (with track)",
+        default=None,
+        unit="m",
+        metavar="M",
+        group="drive",
+        example=0.08,
+    ),
+    Key(
+        name="wheelbase",
+        kind=_LENGTH,
+        meaning="car-like tractor: wheelbase; adds the steering angle to the result",
+        default=None,
+        unit="m",
+        metavar="M",
+        group="drive",
+        example=0.4,
+    ),
+    Key(
+        name="steer_max",
+        kind=Real(Range(0.0, math.pi / 2, True, True, hi_name="π/2"), optional=True),
+        meaning="car-like tractor: steering limit (needs wheelbase)",
+        default=None,
+        unit="rad",
+        metavar="RAD",
+        group="drive",
+        example=0.6,
+    ),
+)
+"""Every run key, in the order of the docs and of :meth:`RunConfig.to_dict`."""
+
+KEY: dict[str, Key] = {k.name: k for k in TABLE}
+"""The keys of :data:`TABLE` by name."""
+KEYS: tuple[str, ...] = tuple(KEY)
+"""The keys a configuration mapping may hold (besides the ignored ``description``)."""
+DEFAULTS: dict[str, Any] = {k.name: k.default for k in TABLE}
+"""Every key's default value (``None``: unset)."""
+FIELD_KEYS: tuple[Key, ...] = tuple(k for k in TABLE if k.name not in VEHICLE_KEYS)
+"""The keys that are fields of :class:`RunConfig` (the others make its vehicle)."""
+
+
+@dataclass(frozen=True)
+class Option:
+    """A flag that is not a run key: where the keys come from, or what a command writes.
+
+    Parameters
+    ----------
+    flags : tuple of str
+        Its option strings, e.g. ``("-q", "--quiet")``.
+    metavar : str
+        Its placeholder (empty for a switch).
+    help : str
+        What it does.
+    """
+
+    flags: tuple[str, ...]
+    metavar: str
+    help: str
+
+    def help_text(self) -> str:
+        """The ``--help`` text, symbols spelled out."""
+        return _ascii(self.help)
+
+
+SOURCES = (
+    Option(("--preset",), "NAME", "start from a shipped preset (`ntrailer presets` lists them)"),
+    Option(
+        ("--config",),
+        "FILE",
+        "TOML file of run keys, named like the flags with underscores for dashes (template: "
+        "`examples/run.toml`); read after the preset, before the flags",
+    ),
+)
+"""The flags that read run keys from a preset or a file."""
 
 
 def default_initial(n: int) -> tuple[float, ...]:
@@ -146,164 +999,150 @@ def default_initial(n: int) -> tuple[float, ...]:
     return (1.0, 0.5) + (0.0,) * (n + 1)
 
 
+def _check_fields(obj: object, names: Sequence[str], n: int = 0) -> None:
+    for name in names:
+        object.__setattr__(obj, name, KEY[name].check(getattr(obj, name), n))
+
+
+# -- sub-configs ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """What the controller measures: the state, with seeded Gaussian noise, some samples late.
+
+    Parameters
+    ----------
+    {parameters}
+    """
+
+    noise: tuple[float, float] = DEFAULTS["noise"]
+    seed: int = DEFAULTS["seed"]
+    delay: int = DEFAULTS["delay"]
+
+    def __post_init__(self) -> None:
+        _check_fields(self, ("noise", "seed", "delay"))
+
+    @property
+    def noisy(self) -> bool:
+        """True when the measurements are noisy or delayed."""
+        return self.noise != (0.0, 0.0) or self.delay > 0
+
+
+@dataclass(frozen=True)
+class Estimation:
+    """The slip estimator and the bandwidth of its filter.
+
+    Parameters
+    ----------
+    {parameters}
+    """
+
+    estimator: str = DEFAULTS["estimator"]
+    kz: float = math.inf
+
+    def __post_init__(self) -> None:
+        if self.kz is None:
+            raise InputError("kz = None: an Estimation needs the resolved bandwidth (inf: none)")
+        _check_fields(self, ("estimator", "kz"))
+
+    @property
+    def filtered(self) -> bool:
+        """True when the ``model`` estimate goes through a filter (``kz`` finite)."""
+        return math.isfinite(self.kz)
+
+
+@dataclass(frozen=True)
+class Drive:
+    """What the tractor's actuators take: wheel speeds, a steering angle, or neither.
+
+    Parameters
+    ----------
+    {parameters}
+    """
+
+    track: float | None = DEFAULTS["track"]
+    wheel_radius: float | None = DEFAULTS["wheel_radius"]
+    wheelbase: float | None = DEFAULTS["wheelbase"]
+    steer_max: float | None = DEFAULTS["steer_max"]
+
+    def __post_init__(self) -> None:
+        _check_fields(self, DRIVE_KEYS)
+        if (self.track is None) != (self.wheel_radius is None):
+            raise InputError("track and wheel_radius go together: give both or neither")
+        if self.steer_max is not None and self.wheelbase is None:
+            raise InputError("steer_max needs wheelbase (a car-like tractor)")
+
+    @property
+    def differential(self) -> bool:
+        """True for a differential-drive tractor (``track`` and ``wheel_radius`` set)."""
+        return self.track is not None
+
+    @property
+    def car_like(self) -> bool:
+        """True for a car-like tractor (``wheelbase`` set)."""
+        return self.wheelbase is not None
+
+
+def _default_vehicle() -> Vehicle:
+    return Vehicle.uniform(DEFAULTS["trailers"], DEFAULTS["L"], DEFAULTS["Lh"])
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """Everything that defines one simulation; validated on construction.
 
+    The fields are the keys of :data:`TABLE`, except that ``trailers``, ``L`` and
+    ``Lh`` make ``vehicle``. :attr:`sensing`, :attr:`estimation`, :attr:`drive`,
+    :attr:`limits`, :attr:`gains` and :attr:`vehicle` group them.
+
     Parameters
     ----------
     vehicle : Vehicle
-        Geometry (the paper's: ``n = 3``, ``L_i = 0.05`` m, ``Lh_i = 0.17`` m).
-    initial : tuple of float, length n + 3, optional
-        ``q(0) = (x_n, y_n, θ_0..θ_n)`` (m, m, rad...); default :func:`default_initial`.
-    goal : tuple of float, length 3
-        Goal pose ``(x_d, y_d, θ_d)`` (m, m, rad) of the last trailer.
-    duration : float
-        Simulated time (s); the run has ``ceil(duration / dt)`` samples.
-    dt : float
-        Sample time (s) of the controller and estimator.
-    substeps : int
-        Fixed RK4 steps per sample.
-    gains : Gains or (α_u, α_ω)
-    slip : str, SlipProfile or callable
-        Slip of the last trailer (:mod:`ntrailer.slip`).
-    estimator : {"none", "paper", "model"}
-    open_loop : (ω_0, u_0), callable or None
-        If given, no controller runs: the tractor input is this constant (rad/s, m/s)
-        or this function of time.
-    law : {"paper", "normalized"}
-        The last trailer's law (:mod:`ntrailer.control`).
-    strategy : {"paper", "safe"}
-        ``paper``: the law alone. ``safe``: where the law would pull the last trailer
-        forward, first drive tractor-led to a staging pose on the goal's +x side, then
-        reverse in with the law under a speed bound (:class:`~ntrailer.control.SafeStrategy`).
-    kz : float, optional
-        Bandwidth (rad/s) of the first-order filter on the ``model`` estimate; ``inf``
-        turns the filter off. Default: the paper's ``k_z = 10`` when the measurements
-        are noisy or delayed, none (``inf``) when they are exact, since the filter is
-        there to reject measurement noise and only delays an exact estimate.
-    u_max, w_max, du_max, dw_max : float or None
-        Actuator limits on the tractor input and its rate (m/s, rad/s, m/s², rad/s²).
-    saturation : {"scale", "clip"}
-        ``scale`` divides ``(ω_0, u_0)`` by one common factor (the last trailer keeps
-        its direction of motion); ``clip`` clips each component.
-    beta_max : float or tuple of float
-        Joint limits (rad), one for all joints or one per joint.
-    stop_on_jackknife : bool
-        End the run at the first sample where some ``|β_i| > beta_max_i``.
-    noise : (σ_pos, σ_ang)
-        Standard deviations of the Gaussian measurement noise (m, rad).
-    seed : int
-        Seed of the noise generator.
-    delay : int
-        The controller sees the state of ``delay`` samples ago.
-    track, wheel_radius : float or None
-        Differential-drive tractor (m): adds wheel speeds to the result.
-    wheelbase, steer_max : float or None
-        Car-like tractor (m, rad): adds the steering angle to the result.
+        Geometry: the keys ``trailers``, ``L`` and ``Lh``; default the paper's
+        (``n = 3``, ``L_i = 0.05`` m, ``Lh_i = 0.17`` m).
+    {parameters}
     """
 
-    vehicle: Vehicle = field(default_factory=Vehicle)
-    initial: tuple[float, ...] | None = None
-    goal: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    duration: float = 20.0  # s
-    dt: float = 1e-3  # s
-    substeps: int = 1
-    gains: Gains = field(default_factory=Gains)
-    slip: SlipProfile | SlipFunction = field(default_factory=SlipProfile)
-    estimator: str = "none"
-    open_loop: tuple[float, float] | InputFunction | None = None
-    law: str = "paper"
-    strategy: str = "paper"
-    kz: float | None = None  # rad/s; None: 10 (the paper's k_z) if noisy, else inf
-    u_max: float | None = None  # m/s
-    w_max: float | None = None  # rad/s
-    du_max: float | None = None  # m/s^2
-    dw_max: float | None = None  # rad/s^2
-    saturation: str = "scale"
-    beta_max: float | tuple[float, ...] = math.pi / 2  # rad
-    stop_on_jackknife: bool = False
-    noise: tuple[float, float] = (0.0, 0.0)  # m, rad
-    seed: int = 0
-    delay: int = 0  # samples
-    track: float | None = None  # m
-    wheel_radius: float | None = None  # m
-    wheelbase: float | None = None  # m
-    steer_max: float | None = None  # rad
+    vehicle: Vehicle = field(default_factory=_default_vehicle)
+    initial: tuple[float, ...] | None = DEFAULTS["initial"]
+    goal: tuple[float, float, float] = DEFAULTS["goal"]
+    duration: float = DEFAULTS["duration"]
+    dt: float = DEFAULTS["dt"]
+    substeps: int = DEFAULTS["substeps"]
+    gains: Gains = field(default_factory=lambda: Gains(*DEFAULTS["gains"]))
+    slip: SlipProfile | SlipFunction = field(default_factory=lambda: parse_slip(DEFAULTS["slip"]))
+    estimator: str = DEFAULTS["estimator"]
+    open_loop: tuple[float, float] | InputFunction | None = DEFAULTS["open_loop"]
+    law: str = DEFAULTS["law"]
+    strategy: str = DEFAULTS["strategy"]
+    u_max: float | None = DEFAULTS["u_max"]
+    w_max: float | None = DEFAULTS["w_max"]
+    du_max: float | None = DEFAULTS["du_max"]
+    dw_max: float | None = DEFAULTS["dw_max"]
+    saturation: str = DEFAULTS["saturation"]
+    beta_max: float | tuple[float, ...] = DEFAULTS["beta_max"]
+    stop_on_jackknife: bool = DEFAULTS["stop_on_jackknife"]
+    noise: tuple[float, float] = DEFAULTS["noise"]
+    seed: int = DEFAULTS["seed"]
+    delay: int = DEFAULTS["delay"]
+    kz: float | None = DEFAULTS["kz"]
+    track: float | None = DEFAULTS["track"]
+    wheel_radius: float | None = DEFAULTS["wheel_radius"]
+    wheelbase: float | None = DEFAULTS["wheelbase"]
+    steer_max: float | None = DEFAULTS["steer_max"]
 
     def __post_init__(self) -> None:
-        put = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
         if not isinstance(self.vehicle, Vehicle):
             raise InputError(f"vehicle = {self.vehicle!r} must be a Vehicle")
         n = self.vehicle.n
-        if self.initial is None:
-            put("initial", default_initial(n))
-        else:
-            initial = _numbers("initial", self.initial)
-            if len(initial) != n + 3:
-                raise InputError(
-                    f"initial has {len(initial)} values; with {n} trailer(s) it needs "
-                    f"n + 3 = {n + 3}: x_n, y_n, theta_0..theta_{n}"
-                )
-            put("initial", initial)
-        put("goal", _numbers("goal", self.goal, 3))
-        for key in ("duration", "dt"):
-            value = _finite(key, getattr(self, key))
-            if value <= 0.0:
-                raise InputError(f"{key} = {value:g} must be > 0")
-            put(key, value)
-        beta = _numbers("beta_max", self.beta_max)
-        if len(beta) == 1:
-            beta = beta * n
-        elif len(beta) != n:
-            raise InputError(
-                f"beta_max has {len(beta)} values; give 1 (for every joint) or n = {n}"
-            )
-        for i, b in enumerate(beta, start=1):
-            if b <= 0.0:
-                raise InputError(f"beta_max_{i} = {b:g} rad must be > 0")
-        put("beta_max", beta)
-        for key in (*LIMIT_KEYS, "track", "wheel_radius", "wheelbase", "steer_max"):
-            value = getattr(self, key)
-            if value is not None:
-                x = _finite(key, value)
-                if x <= 0.0:
-                    raise InputError(f"{key} = {x:g} must be > 0")
-                put(key, x)
-        if (self.track is None) != (self.wheel_radius is None):
-            raise InputError("track and wheel_radius go together: give both or neither")
-        if self.steer_max is not None:
-            if self.wheelbase is None:
-                raise InputError("steer_max needs wheelbase (a car-like tractor)")
-            if not self.steer_max < math.pi / 2:
-                raise InputError(f"steer_max = {self.steer_max:g} rad must be < pi/2")
-        for key, choices in (("law", LAWS), ("saturation", SATURATIONS), ("strategy", STRATEGIES)):
-            if getattr(self, key) not in choices:
-                raise InputError(
-                    f"unknown {key} {getattr(self, key)!r}; use one of: {', '.join(choices)}"
-                )
-        noise = _numbers("noise", self.noise, 2)
-        if self.kz is None:
-            noisy = noise != (0.0, 0.0) or (isinstance(self.delay, int) and self.delay > 0)
-            put("kz", 10.0 if noisy else math.inf)
-        kz = _number("kz", self.kz)
-        if math.isnan(kz) or kz <= 0.0:
-            raise InputError(f"kz = {kz:g} rad/s must be > 0 (inf: no filter)")
-        put("kz", kz)
-        noise = _numbers("noise", self.noise, 2)
-        for name, x in zip(("sigma_pos", "sigma_ang"), noise):
-            if x < 0.0:
-                raise InputError(f"noise: {name} = {x:g} must be >= 0")
-        put("noise", noise)
-        put("seed", _integer("seed", self.seed))
-        delay = _integer("delay", self.delay)
-        if delay < 0:
-            raise InputError(f"delay = {delay} samples must be >= 0")
-        put("delay", delay)
-        if not isinstance(self.stop_on_jackknife, bool):
-            raise InputError(
-                f"stop_on_jackknife = {self.stop_on_jackknife!r} must be true or false"
-            )
+        for name, value in zip(VEHICLE_KEYS, (n, self.vehicle.L, self.vehicle.Lh)):
+            KEY[name].check(value, n)
+        _check_fields(self, [k.name for k in FIELD_KEYS], n)
+        self._check_together()
+
+    def _check_together(self) -> None:
+        """The rules that join keys (each key alone is checked by the table)."""
         if self.dt > self.duration:
             raise InputError(f"dt = {self.dt:g} s is longer than duration = {self.duration:g} s")
         if self.samples > MAX_SAMPLES:
@@ -311,23 +1150,14 @@ class RunConfig:
                 f"duration / dt = {self.duration:g} / {self.dt:g} gives {self.samples} samples; "
                 f"at most {MAX_SAMPLES} are allowed"
             )
-        substeps = _integer("substeps", self.substeps)
-        if substeps < 1:
-            raise InputError(f"substeps = {substeps} must be >= 1")
-        put("substeps", substeps)
-        if not isinstance(self.gains, Gains):
-            alpha = _numbers("gains", self.gains, 2)
-            put("gains", Gains(*alpha))
-        if isinstance(self.slip, str):
-            put("slip", parse_slip(self.slip))
-        elif not callable(self.slip):
-            raise InputError(f"slip = {self.slip!r} must be a spec or a callable of time")
-        if self.estimator not in ESTIMATORS:
+        if self.delay >= self.samples:
             raise InputError(
-                f"unknown estimator {self.estimator!r}; use one of: {', '.join(ESTIMATORS)}"
+                f"delay = {self.delay} samples must be < the run's {self.samples} samples "
+                "(duration / dt)"
             )
-        if self.open_loop is not None and not callable(self.open_loop):
-            put("open_loop", _numbers("open_loop", self.open_loop, 2))
+        if self.kz is None:
+            object.__setattr__(self, "kz", self._auto_kz())
+        self.drive  # noqa: B018  (track with wheel_radius, steer_max with wheelbase)
         if self.open_loop is None:
             self.vehicle.require_invertible()
         elif self.strategy != "paper":
@@ -343,6 +1173,14 @@ class RunConfig:
                         f"give beta_max > {need:g} rad"
                     )
 
+    def _auto_kz(self) -> float:
+        """The default ``kz``: the paper's 10 rad/s with noise or delay, else no filter.
+
+        The filter is there to reject measurement noise; on an exact estimate it only
+        adds a lag.
+        """
+        return KZ_NOISY if self.noisy else math.inf
+
     @property
     def samples(self) -> int:
         """Number of samples ``K = ceil(duration / dt)`` (a hair of round-off forgiven)."""
@@ -350,7 +1188,7 @@ class RunConfig:
 
     @property
     def limits(self) -> Limits:
-        """The actuator limits as a :class:`~ntrailer.control.Limits`."""
+        """The actuator limits as a :class:`~ntrailer.control.Limits` (``inf``: none)."""
 
         def get(v: float | None) -> float:
             return math.inf if v is None else v
@@ -358,6 +1196,22 @@ class RunConfig:
         return Limits(
             get(self.w_max), get(self.u_max), get(self.dw_max), get(self.du_max), self.saturation
         )
+
+    @property
+    def sensing(self) -> Sensing:
+        """The measurement noise and delay as a :class:`Sensing`."""
+        return Sensing(self.noise, self.seed, self.delay)
+
+    @property
+    def estimation(self) -> Estimation:
+        """The estimator and its resolved filter bandwidth as an :class:`Estimation`."""
+        assert self.kz is not None
+        return Estimation(self.estimator, self.kz)
+
+    @property
+    def drive(self) -> Drive:
+        """The tractor's drive geometry as a :class:`Drive`."""
+        return Drive(self.track, self.wheel_radius, self.wheelbase, self.steer_max)
 
     @property
     def noisy(self) -> bool:
@@ -370,97 +1224,69 @@ class RunConfig:
         return self.open_loop is None
 
     def replace(self, **changes: Any) -> RunConfig:
-        """A copy with some fields changed (and validated again)."""
+        """A copy with some fields changed (and validated again).
+
+        A ``kz`` at its automatic value (:attr:`kz` default) follows changes of
+        ``noise`` and ``delay``; pass ``kz`` to pin it.
+        """
+        if "kz" not in changes and {"noise", "delay"} & set(changes):
+            if self.kz == self._auto_kz():
+                changes["kz"] = None
         return dataclasses.replace(self, **changes)
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any], source: str = "config") -> RunConfig:
-        """Build a config from the flat keys of the module table (TOML, JSON or flags).
+        """Build a config from the flat keys of :data:`TABLE` (TOML, JSON or flags).
+
+        Missing keys take their defaults. ``"inf"`` reads as infinity where a key
+        allows it, and ``null`` as unset (for ``kz``: infinity, as earlier versions
+        wrote it). ``description`` is allowed and ignored.
 
         Raises
         ------
-        ValueError
+        InputError
             For an unknown key (named), a value of the wrong type, or a bad value.
         """
-        unknown = [k for k in mapping if k not in KEYS]
-        if unknown:
-            raise InputError(f"{source}: unknown key {unknown[0]!r}; known keys: {', '.join(KEYS)}")
-        m = dict(mapping)
-        n = _integer("trailers", m.get("trailers", 3))
-        vehicle = Vehicle.uniform(
-            n, _numbers("L", m.get("L", 0.05)), _numbers("Lh", m.get("Lh", 0.17))
-        )
-        kwargs: dict[str, Any] = {"vehicle": vehicle}
-        for key in ("initial", "goal", "gains", "open_loop", "noise", "beta_max"):
-            if key in m and m[key] is not None:
-                kwargs[key] = _numbers(key, m[key])
-        for key in ("duration", "dt", "kz", *LIMIT_KEYS, *DRIVE_KEYS):
-            if key in m and m[key] is not None:
-                kwargs[key] = _number(key, m[key])
-        if "kz" in m and m["kz"] is None:
-            kwargs["kz"] = math.inf  # how to_dict writes an unfiltered estimator
-        for key in ("substeps", "seed", "delay"):
-            if key in m:
-                kwargs[key] = _integer(key, m[key])
-        for key in ("slip", "estimator", "law", "saturation", "strategy"):
-            if key in m:
-                if not isinstance(m[key], str):
-                    raise InputError(f"{key} = {m[key]!r} must be a string")
-                kwargs[key] = m[key]
-        if "stop_on_jackknife" in m:
-            kwargs["stop_on_jackknife"] = m["stop_on_jackknife"]
-        return cls(**kwargs)
+        _check_names(mapping, source)
+        m = {k: KEY[k].kind.decode(KEY[k], v) for k, v in mapping.items() if k in KEY}
+        n = KEY["trailers"].check(m.get("trailers", DEFAULTS["trailers"]), 0)
+        lengths = []
+        for k in ("L", "Lh"):
+            kind = KEY[k].kind
+            assert isinstance(kind, Reals)
+            lengths.append(kind.numbers(KEY[k], m.get(k, DEFAULTS[k])))  # Vehicle counts them
+        vehicle = Vehicle.uniform(n, *lengths)
+        kwargs = {k: v for k, v in m.items() if k not in VEHICLE_KEYS}
+        return cls(vehicle=vehicle, **kwargs)
 
     def to_dict(self) -> dict[str, Any]:
-        """The flat, JSON-ready form of this config (:meth:`from_mapping` reads it back).
+        """The flat, JSON-ready form of this config, every key resolved.
 
-        A callable slip profile or open-loop input cannot be serialized; it is
-        recorded as ``"callable:<name>"`` and such a config is not rerunnable.
+        :meth:`from_mapping` reads it back to an equal config. Infinity is written as
+        ``"inf"``, so ``json.dumps(..., allow_nan=False)`` takes it. A callable slip
+        profile or open-loop input cannot be serialized; it is recorded as
+        ``"callable:<name>"`` and such a config is not rerunnable.
         """
+        out = {}
+        veh = self.vehicle
+        for key in TABLE:
+            value = {"trailers": veh.n, "L": veh.L, "Lh": veh.Lh}.get(key.name)
+            if value is None:
+                value = getattr(self, key.name)
+            out[key.name] = key.kind.encode(value)
+        return out
 
-        def describe(f: object) -> str:
-            return "callable:" + getattr(f, "__qualname__", type(f).__name__)
 
-        if isinstance(self.slip, SlipProfile):
-            slip = self.slip.spec
-        else:
-            slip = describe(self.slip)
-        if self.open_loop is None or not callable(self.open_loop):
-            open_loop: Any = None if self.open_loop is None else list(self.open_loop)
-        else:
-            open_loop = describe(self.open_loop)
-        assert self.initial is not None
-        return {
-            "trailers": self.vehicle.n,
-            "L": list(self.vehicle.L),
-            "Lh": list(self.vehicle.Lh),
-            "initial": list(self.initial),
-            "goal": list(self.goal),
-            "duration": self.duration,
-            "dt": self.dt,
-            "substeps": self.substeps,
-            "gains": [self.gains.alpha_u, self.gains.alpha_w],
-            "slip": slip,
-            "estimator": self.estimator,
-            "open_loop": open_loop,
-            "law": self.law,
-            "strategy": self.strategy,
-            "kz": None if self.kz is None or math.isinf(self.kz) else self.kz,  # null: inf
-            "u_max": self.u_max,
-            "w_max": self.w_max,
-            "du_max": self.du_max,
-            "dw_max": self.dw_max,
-            "saturation": self.saturation,
-            "beta_max": list(self.beta_max),  # type: ignore[arg-type]
-            "stop_on_jackknife": self.stop_on_jackknife,
-            "noise": list(self.noise),
-            "seed": self.seed,
-            "delay": self.delay,
-            "track": self.track,
-            "wheel_radius": self.wheel_radius,
-            "wheelbase": self.wheelbase,
-            "steer_max": self.steer_max,
-        }
+def _check_names(mapping: Mapping[str, Any], source: str) -> None:
+    unknown = [k for k in mapping if k not in KEY and k not in IGNORED_KEYS]
+    if unknown:
+        raise InputError(f"{source}: unknown key {unknown[0]!r}; known keys: {', '.join(KEYS)}")
+    text = mapping.get("description", "")
+    if not isinstance(text, str):
+        raise InputError(f"{source}: description = {text!r} must be a string")
+
+
+# -- files ---------------------------------------------------------------------------
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
@@ -468,7 +1294,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
 
     Raises
     ------
-    ValueError
+    InputError
         If the file is missing, does not parse (with the parser's line and column),
         or has a key that is not in :data:`KEYS` (named).
     """
@@ -483,11 +1309,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"config file {str(path)!r} does not parse: {exc}") from None
-    unknown = [k for k in data if k not in KEYS]
-    if unknown:
-        raise InputError(
-            f"config file {str(path)!r}: unknown key {unknown[0]!r}; known keys: {', '.join(KEYS)}"
-        )
+    _check_names(data, f"config file {str(path)!r}")
     return data
 
 
@@ -512,7 +1334,7 @@ def load_preset(name: str) -> dict[str, Any]:
 
     Raises
     ------
-    ValueError
+    InputError
         For an unknown name (the known ones are listed).
     """
     files = _preset_files()
@@ -521,3 +1343,131 @@ def load_preset(name: str) -> dict[str, Any]:
     data = tomllib.loads(files[name].read_text(encoding="utf-8"))
     data.pop("description", None)
     return data
+
+
+# -- docs ----------------------------------------------------------------------------
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def _flag_cell(flags: Sequence[str], metavar: str) -> str:
+    return (
+        ", ".join(f"`{f}`" for f in flags[:-1])
+        + (", " if flags[1:] else "")
+        + (f"`{flags[-1]} {metavar}`" if metavar else f"`{flags[-1]}`")
+    )
+
+
+def markdown_table(extra: Sequence[Option] = ()) -> str:
+    """The README's flag table: one row per run key, then ``--preset``, ``--config``, ``extra``.
+
+    Parameters
+    ----------
+    extra : sequence of Option
+        Further flags of a command (``simulate``'s outputs), in rows of their own.
+
+    Returns
+    -------
+    str
+        A Markdown table with the columns flag, meaning (units), default and allowed values.
+    """
+    lines = ["| flag | meaning (units) | default | allowed |", "|---|---|---|---|"]
+    for k in TABLE:
+        cells = (_flag_cell([k.flag], k.placeholder), k.meaning_doc(), k.default_doc(), k.allowed())
+        lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
+    for opt in (*SOURCES, *extra):
+        lines.append(f"| {_flag_cell(opt.flags, opt.metavar)} | {_cell(opt.help)} | | |")
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, float):
+        return "inf" if value == math.inf else repr(value)
+    return str(value)
+
+
+def toml_template() -> str:
+    """The text of ``examples/run.toml``: every key, commented out, with its default.
+
+    Keys whose default is unset show an example value. Uncommented as they stand,
+    the lines make a valid configuration.
+    """
+    lines = [
+        "# A run of `ntrailer simulate --config run.toml`: every run key, commented out.",
+        "# Uncomment and change what you need; flags given on the command line override",
+        "# this file. Units: m, rad, s. Numbers are finite and at most 1e6 in magnitude",
+        "# unless a key says otherwise; `inf` is allowed where it says so.",
+        "# (Generated by ntrailer.config.toml_template(); the tests keep it current.)",
+        "",
+        "# Free text, ignored: a preset file's description works here too.",
+        'description = "the paper\'s defaults"',
+    ]
+    for k in TABLE:
+        value = k.default if k.default is not None else k.example
+        text = f"{k.meaning_doc()}. Default {k.default_doc()}; allowed: {k.allowed()}."
+        text = re.sub(r"([\[(]-?[\w.]+), ", "\\1,\xa0", text)  # keep intervals on one line
+        lines += [
+            "",
+            *textwrap.wrap(
+                text[0].upper() + text[1:],
+                88,
+                initial_indent="# ",
+                subsequent_indent="# ",
+                break_on_hyphens=False,
+            ),
+        ]
+        lines.append(f"# {k.name} = {_toml_value(value)}")
+    return "\n".join(lines).replace("\xa0", " ") + "\n"
+
+
+def _rst(text: str) -> str:
+    return re.sub(r"`([^`]+)`", r"``\1``", text).replace("|", "\\|")
+
+
+def _rst_table() -> str:
+    head = [("key", "allowed", "default", "meaning (units)")]
+    rows = [
+        tuple(_rst(c) for c in row)
+        for row in head + [(k.name, k.allowed(), k.default_doc(), k.meaning_doc()) for k in TABLE]
+    ]
+    widths = [max(len(r[i]) for r in rows) for i in range(3)] + [len(rows[0][3])]
+    rule = "  ".join("=" * w for w in widths)
+    body = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
+    return "\n".join([rule, body[0], rule, *body[1:], rule])
+
+
+def _parameters(cls: type, resolved: Mapping[str, tuple[str, str]] = {}) -> str:  # noqa: B006
+    """The numpydoc parameters of ``cls``'s fields that are run keys, from the table.
+
+    ``resolved`` maps a field to its own ``(type, default)`` where they differ from the key's.
+    """
+    out: list[str] = []
+    indent = "    "
+    for f in dataclasses.fields(cls):
+        if f.name not in KEY:
+            continue
+        k = KEY[f.name]
+        py_type, default = resolved.get(f.name, (k.py_type or k.kind.py_type, k.default_doc()))
+        text = f"{_rst(k.meaning_doc())}. Default: {_rst(default)}. Allowed: {_rst(k.allowed())}."
+        out.append(("" if not out else indent) + f"{f.name} : {py_type}")
+        out.append(indent + "    " + text[0].upper() + text[1:])
+    return "\n".join(out)
+
+
+__doc__ = __doc__.replace("{keys}", _rst_table())
+for _cls, _resolved in (
+    (RunConfig, {}),
+    (Sensing, {}),
+    (Estimation, {"kz": ("float", "inf (no filter); RunConfig resolves its own")}),
+    (Drive, {}),
+):
+    assert _cls.__doc__ is not None
+    _cls.__doc__ = _cls.__doc__.replace("{parameters}", _parameters(_cls, _resolved))

@@ -401,7 +401,8 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
     beta = result.joint_angles
     for i in range(beta.shape[1]):
         a3.plot(t, beta[:, i], lw=1.0, label=f"beta_{i + 1}")
-    for j, b in enumerate(sorted(set(np.atleast_1d(cfg["beta_max"]).tolist()))):
+    limits = {float(b) for b in np.atleast_1d(cfg["beta_max"]).tolist()}  # JSON: "inf"
+    for j, b in enumerate(sorted(b for b in limits if np.isfinite(b))):
         a3.axhline(b, color="crimson", lw=0.8, ls=":")
         a3.axhline(-b, color="crimson", lw=0.8, ls=":", label="beta_max" if j == 0 else None)
     a3.set_ylabel("joint angle (rad)")

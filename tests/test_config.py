@@ -4,12 +4,14 @@ import argparse
 import dataclasses
 import json
 import math
+import re
 import time
+from pathlib import Path
 
 import pytest
 
 import ntrailer as nt
-from ntrailer.cli import build_parser, main, resolve_run
+from ntrailer.cli import build_parser, flag_table, main, resolve_run
 from ntrailer.config import (
     DEFAULTS,
     FIELD_KEYS,
@@ -25,9 +27,13 @@ from ntrailer.config import (
     list_presets,
     load_preset,
     load_toml,
+    markdown_table,
 )
 from ntrailer.control import Limits
 from ntrailer.errors import InputError
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
 
 
 def _simulate_parser() -> argparse.ArgumentParser:
@@ -141,6 +147,33 @@ def test_flags_reach_the_config(tmp_path):
 
 
 # -- the docs --------------------------------------------------------------------------
+
+
+def _readme_table() -> str:
+    text = README.read_text(encoding="utf-8")
+    m = re.search(
+        r"<!-- The flag table is generated.*?-->\n\n(.*?)\n<!-- End of the generated", text, re.S
+    )
+    assert m, "README.md lost the markers around its flag table"
+    return m.group(1)
+
+
+def test_readme_flag_table_is_the_generated_one():
+    assert _readme_table() == flag_table(), (
+        "README.md's flag table is stale: paste in `python -c 'from ntrailer.cli import "
+        'flag_table; print(flag_table(), end="")\'`'
+    )
+
+
+def test_readme_has_a_row_for_every_key_and_the_other_flags():
+    rows = [line for line in _readme_table().splitlines()[2:]]
+    firsts = [row.split(" | ")[0] for row in rows]
+    for key in TABLE:
+        assert any(f.startswith(f"| `{key.flag}") for f in firsts), key.name
+    for flag in ("--strategy", "--preset", "--config", "--json", "--plot", "-q"):
+        assert any(f"`{flag}" in f for f in firsts), flag
+    assert len(rows) == len(TABLE) + 5
+    assert markdown_table().count("\n") == len(TABLE) + 2 + 2
 
 
 def test_docstrings_list_every_key():

@@ -17,12 +17,22 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from . import __version__
-from .config import RunConfig, list_presets, load_preset, load_toml
+from .config import (
+    GROUPS,
+    SOURCES,
+    TABLE,
+    Option,
+    RunConfig,
+    Switch,
+    list_presets,
+    load_preset,
+    load_toml,
+    markdown_table,
+)
 from .errors import InputError
 from .simulate import SimulationError, simulate
-from .slip import ESTIMATORS
 
-__all__ = ["main"]
+__all__ = ["add_run_arguments", "build_parser", "flag_table", "main", "resolve_run"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -36,26 +46,11 @@ class _UsageError(Exception):
     """A bad value found after parsing; reported like a parser error (exit 2)."""
 
 
-def _floats(flag: str, text: str) -> list[float]:
-    items = [s.strip() for s in text.split(",")]
-    out = []
-    for item in items:
-        try:
-            out.append(float(item))
-        except ValueError:
-            raise _UsageError(f"{flag} {text!r}: {item!r} is not a number") from None
-    return out
-
-
 def _float(flag: str, text: str) -> float:
     try:
         return float(text)
     except ValueError:
         raise _UsageError(f"{flag} {text!r} is not a number") from None
-
-
-def _text(flag: str, text: str) -> str:
-    return text
 
 
 def _int(flag: str, text: str) -> int:
@@ -65,139 +60,64 @@ def _int(flag: str, text: str) -> int:
         raise _UsageError(f"{flag} {text!r} is not an integer") from None
 
 
-# flag -> (config key, converter)
-_RUN_FLAGS: dict[str, tuple[str, Any]] = {
-    "trailers": ("trailers", _int),
-    "L": ("L", _floats),
-    "Lh": ("Lh", _floats),
-    "initial": ("initial", _floats),
-    "goal": ("goal", _floats),
-    "duration": ("duration", _float),
-    "dt": ("dt", _float),
-    "substeps": ("substeps", _int),
-    "gains": ("gains", _floats),
-    "slip": ("slip", _text),
-    "estimator": ("estimator", _text),
-    "open_loop": ("open_loop", _floats),
-    "law": ("law", _text),
-    "strategy": ("strategy", _text),
-    "kz": ("kz", _float),
-    "u_max": ("u_max", _float),
-    "w_max": ("w_max", _float),
-    "du_max": ("du_max", _float),
-    "dw_max": ("dw_max", _float),
-    "saturation": ("saturation", _text),
-    "beta_max": ("beta_max", _floats),
-    "stop_on_jackknife": ("stop_on_jackknife", lambda f, s: bool(s)),
-    "noise": ("noise", _floats),
-    "seed": ("seed", _int),
-    "delay": ("delay", _int),
-    "track": ("track", _float),
-    "wheel_radius": ("wheel_radius", _float),
-    "wheelbase": ("wheelbase", _float),
-    "steer_max": ("steer_max", _float),
-}
+def _add_option(group: Any, opt: Option) -> None:
+    if opt.metavar:
+        group.add_argument(*opt.flags, metavar=opt.metavar, help=_help(opt.help_text()))
+    else:
+        group.add_argument(*opt.flags, action="store_true", help=_help(opt.help_text()))
+
+
+def _help(text: str) -> str:
+    return text.replace("%", "%%")
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    """The flags that describe a run (shared by every command that simulates)."""
-    g = p.add_argument_group("run (flags override --config)")
-    g.add_argument(
-        "--preset", metavar="NAME", help="start from a shipped preset (`ntrailer presets`)"
-    )
-    g.add_argument("--config", metavar="FILE", help="TOML file of run keys (over the preset)")
-    g.add_argument("--trailers", metavar="N", help="number of trailers n >= 0 (default 3)")
-    g.add_argument(
-        "--L", metavar="A[,B,...]", help="L_i (m): one for all joints or n values (0.05)"
-    )
-    g.add_argument(
-        "--Lh", metavar="A[,B,...]", help="Lh_i (m): one for all joints or n values (0.17)"
-    )
-    g.add_argument(
-        "--initial", metavar="X,Y,TH0,...,THN", help="q(0) (m, m, rad...); default 1,0.5,0..."
-    )
-    g.add_argument("--goal", metavar="X,Y,TH", help="goal pose of the last trailer (default 0,0,0)")
-    g.add_argument("--duration", metavar="T", help="simulated time, s (default 20)")
-    g.add_argument("--dt", metavar="DT", help="sample time, s (default 0.001)")
-    g.add_argument("--substeps", metavar="K", help="RK4 steps per sample (default 1)")
-    g.add_argument("--gains", metavar="AU,AW", help="alpha_u, alpha_omega of eq. 16 (default 10,3)")
-    g.add_argument(
-        "--slip",
-        metavar="SPEC",
-        help="none | paper | constant:DW,DU | step:T0,DW,DU | pulse:T0,T1,DW,DU | "
-        "sine:AW,AU,FREQ_HZ[,PHASE] (rad/s, m/s; default none)",
-    )
-    g.add_argument(
-        "--estimator",
-        metavar="{" + ",".join(ESTIMATORS) + "}",
-        help="slip estimator (default none)",
-    )
-    g.add_argument(
-        "--open-loop",
-        dest="open_loop",
-        metavar="W0,U0",
-        help="constant tractor input (rad/s, m/s); no law",
-    )
-    g.add_argument(
-        "--law", metavar="{paper,normalized}", help="last trailer's law: eq. 16 or a faster one"
-    )
-    g.add_argument(
-        "--strategy",
-        metavar="{paper,safe}",
-        help="paper: the law alone (default); safe: drive tractor-led to a staging pose where "
-        "the law would pull the last trailer forward, then reverse in without folding",
-    )
-    lim = p.add_argument_group("actuator and joint limits")
-    lim.add_argument("--u-max", dest="u_max", metavar="U", help="|u_0| limit, m/s (none)")
-    lim.add_argument("--w-max", dest="w_max", metavar="W", help="|omega_0| limit, rad/s (none)")
-    lim.add_argument("--du-max", dest="du_max", metavar="A", help="|du_0/dt| limit, m/s^2 (none)")
-    lim.add_argument(
-        "--dw-max", dest="dw_max", metavar="B", help="|domega_0/dt| limit, rad/s^2 (none)"
-    )
-    lim.add_argument(
-        "--saturation",
-        metavar="{scale,clip}",
-        help="scale: one factor for (omega_0, u_0), keeps the direction (default); clip: each",
-    )
-    lim.add_argument(
-        "--beta-max",
-        dest="beta_max",
-        metavar="RAD[,RAD...]",
-        help="joint limit, one for all joints or n values; beyond it: jackknife (pi/2)",
-    )
-    lim.add_argument(
-        "--stop-on-jackknife",
-        dest="stop_on_jackknife",
-        action="store_const",
-        const="1",
-        help="end the run at the first jackknife",
-    )
-    sen = p.add_argument_group("sensing and estimation")
-    sen.add_argument("--noise", metavar="SIGMA_POS,SIGMA_ANG", help="measurement noise (m, rad)")
-    sen.add_argument("--seed", metavar="S", help="seed of the noise (0)")
-    sen.add_argument("--delay", metavar="N", help="measurement delay in samples (0)")
-    sen.add_argument(
-        "--kz", metavar="RAD_S", help="model estimator's filter bandwidth, rad/s (10; inf: none)"
-    )
-    drv = p.add_argument_group("drive outputs (extra columns in the JSON result)")
-    drv.add_argument("--track", metavar="M", help="differential drive: wheel track, m")
-    drv.add_argument("--wheel-radius", dest="wheel_radius", metavar="M", help="wheel radius, m")
-    drv.add_argument("--wheelbase", metavar="M", help="car-like tractor: wheelbase, m")
-    drv.add_argument("--steer-max", dest="steer_max", metavar="RAD", help="steering limit, rad")
+    """The flags that describe a run (shared by every command that simulates).
+
+    One flag per key of :data:`ntrailer.config.TABLE`, in the key's argument group,
+    after ``--preset`` and ``--config``.
+    """
+    groups = {gid: p.add_argument_group(title) for gid, title in GROUPS.items()}
+    for opt in SOURCES:
+        _add_option(groups["run"], opt)
+    for key in TABLE:
+        g = groups[key.group]
+        if isinstance(key.kind, Switch):
+            g.add_argument(
+                key.flag, dest=key.name, action="store_const", const=True, help=_help(key.help())
+            )
+        else:
+            g.add_argument(key.flag, dest=key.name, metavar=key.placeholder, help=_help(key.help()))
 
 
 def resolve_run(args: argparse.Namespace) -> RunConfig:
-    """The validated config of a run: the TOML file, then the flags over it."""
+    """The validated config of a run: the preset, then the TOML file, then the flags."""
     mapping: dict[str, Any] = {}
     if getattr(args, "preset", None):
         mapping.update(load_preset(args.preset))
     if args.config:
         mapping.update(load_toml(args.config))
-    for dest, (key, convert) in _RUN_FLAGS.items():
-        value = getattr(args, dest, None)
+    for key in TABLE:
+        value = getattr(args, key.name, None)
         if value is not None:
-            mapping[key] = convert("--" + dest.replace("_", "-"), value)
+            mapping[key.name] = key.parse(value)
     return RunConfig.from_mapping(mapping, source=args.config or "config")
+
+
+OUTPUTS = (
+    Option(("--json",), "PATH", "write the result (schema ntrailer.result/1)"),
+    Option(("--plot",), "PATH.png", "draw the paths and the vehicle"),
+    Option(("-q", "--quiet"), "", "print no summary"),
+)
+"""The output flags of ``ntrailer simulate``."""
+
+
+def flag_table() -> str:
+    """The README's table of ``ntrailer simulate``'s flags, from the config's table.
+
+    See :func:`~ntrailer.config.markdown_table`; the tests keep README.md equal to it.
+    """
+    return markdown_table(OUTPUTS)
 
 
 def _summary_text(result: Any) -> str:
@@ -307,7 +227,7 @@ def _cmd_presets(args: argparse.Namespace) -> int:
 
 def _run_flags_given(args: argparse.Namespace) -> list[str]:
     given = [f for f, v in (("--config", args.config), ("--preset", args.preset)) if v]
-    return given + ["--" + d.replace("_", "-") for d in _RUN_FLAGS if getattr(args, d) is not None]
+    return given + [k.flag for k in TABLE if getattr(args, k.name) is not None]
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
@@ -344,9 +264,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_run_arguments(sim)
     out = sim.add_argument_group("output")
-    out.add_argument("--json", metavar="PATH", help="write the result (schema ntrailer.result/1)")
-    out.add_argument("--plot", metavar="PATH.png", help="draw the paths and the vehicle")
-    out.add_argument("-q", "--quiet", action="store_true", help="print no summary")
+    for opt in OUTPUTS:
+        _add_option(out, opt)
     sim.set_defaults(handler=_cmd_simulate)
 
     rep = sub.add_parser(

@@ -28,12 +28,14 @@ from ntrailer.config import (
     load_preset,
     load_toml,
     markdown_table,
+    toml_template,
 )
 from ntrailer.control import Limits
 from ntrailer.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+TEMPLATE = ROOT / "examples" / "run.toml"
 
 
 def _simulate_parser() -> argparse.ArgumentParser:
@@ -467,6 +469,30 @@ def test_replace_lets_an_automatic_kz_follow_the_noise():
 
 
 # -- files -----------------------------------------------------------------------------
+
+
+def test_template_is_current_and_loads():
+    assert TEMPLATE.read_text(encoding="utf-8") == toml_template(), (
+        "examples/run.toml is stale: write ntrailer.config.toml_template() to it"
+    )
+    data = load_toml(TEMPLATE)
+    assert set(data) == {"description"}
+    assert RunConfig.from_mapping(data) == RunConfig()
+
+
+def test_template_uncommented_is_a_valid_config(tmp_path):
+    text = TEMPLATE.read_text(encoding="utf-8")
+    lines = [re.sub(r"^# (\w+ = )", r"\1", line) for line in text.splitlines()]
+    p = tmp_path / "all.toml"
+    p.write_text("\n".join(lines) + "\n")
+    data = load_toml(p)
+    assert set(data) == set(KEYS) | {"description"}
+    cfg = RunConfig.from_mapping(data)
+    assert cfg.track == 0.45 and cfg.kz == 30.0 and cfg.open_loop == (0.2, 0.5)
+
+
+def test_template_works_on_the_command_line(capsys):
+    assert main(["simulate", "--config", str(TEMPLATE), "--duration", "0.2", "-q"]) == 0
 
 
 @pytest.mark.parametrize("name", sorted(list_presets()))

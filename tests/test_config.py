@@ -30,8 +30,8 @@ from ntrailer.config import (
     markdown_table,
     toml_template,
 )
-from ntrailer.control import Limits
 from ntrailer.errors import InputError
+from ntrailer.limits import Limits
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"

@@ -39,9 +39,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .control import Gains, Limits, SafeStrategy
+from .control import Gains
 from .errors import InputError
+from .limits import Limits
 from .slip import ESTIMATORS, SlipFunction, SlipProfile, parse_slip
+from .strategy import SafeStrategy
 from .vehicle import Vehicle, state_labels
 
 __all__ = [
@@ -1188,7 +1190,7 @@ class RunConfig:
 
     @property
     def limits(self) -> Limits:
-        """The actuator limits as a :class:`~ntrailer.control.Limits` (``inf``: none)."""
+        """The actuator limits as a :class:`~ntrailer.limits.Limits` (``inf``: none)."""
 
         def get(v: float | None) -> float:
             return math.inf if v is None else v

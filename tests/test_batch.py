@@ -139,12 +139,17 @@ def test_a_run_that_stops_being_finite_is_a_failed_status_not_nan():
     assert failed["failure_time"] == pytest.approx(0.102)  # the first sample after t > 0.1
     assert failed["settling_time"] is None
     assert b.failed.tolist() == [False, True]
+    # the largest input the config allows (1e6 m/s) passes |q_i| = 1e9 m after 1000 s
     huge = nt.RunConfig(
-        vehicle=nt.Vehicle.uniform(0), initial=(0, 0, 0), open_loop=(0.0, 2e12), duration=0.5
+        vehicle=nt.Vehicle.uniform(0),
+        initial=(0, 0, 0),
+        open_loop=(0.0, 1e6),
+        dt=1.0,
+        duration=2000.0,
     )
     s = simulate_batch([huge]).summary(0)
-    assert s["status"] == "diverged" and s["failure_time"] == pytest.approx(0.001)
-    with pytest.raises(nt.SimulationError, match="diverged at t = 0.001 s"):
+    assert s["status"] == "diverged" and s["failure_time"] == pytest.approx(1001.0)
+    with pytest.raises(nt.SimulationError, match="diverged at t = 1001 s"):
         nt.simulate(huge)
 
 

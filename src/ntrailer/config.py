@@ -409,15 +409,12 @@ class Reals(Kind):
         if self.callables and callable(value):
             return value
         items = self.numbers(key, value)
-        names, units = self.names, self.units
         if self.count == "state":
             if len(items) != n + 3:
                 raise InputError(
                     f"{key.name} has {len(items)} values; with {n} trailer(s) it needs "
                     f"n + 3 = {n + 3}: x_n, y_n, theta_0..theta_{n}"
                 )
-            names = state_labels(n)
-            units = ("m", "m") + ("rad",) * (n + 1)
         elif self.count == "joints":
             if len(items) == 1:
                 items = items * n
@@ -427,12 +424,20 @@ class Reals(Kind):
                 )
         elif len(items) != self.count:
             raise InputError(f"{key.name} has {len(items)} values; it needs {self.count}")
+        last = len(self.ranges) - 1
         for i, x in enumerate(items):
-            r = self.ranges[min(i, len(self.ranges) - 1)]
+            r = self.ranges[i if i < last else last]
             if not r.allows(x):
-                label = f"{key.name}: {_ascii(names[i])}" if names else f"{key.name}_{i + 1}"
-                r.check(label, x, units[i] if units else key.unit, key.hint)
+                self._refuse(key, i, x, r, n)
         return items
+
+    def _refuse(self, key: Key, i: int, x: float, r: Range, n: int) -> None:
+        """Raise the error for element ``i``, named and with its unit."""
+        names, units = self.names, self.units
+        if self.count == "state":
+            names, units = state_labels(n), ("m", "m") + ("rad",) * (n + 1)
+        label = f"{key.name}: {_ascii(names[i])}" if names else f"{key.name}_{i + 1}"
+        r.check(label, x, units[i] if units else key.unit, key.hint)
 
     def decode(self, key: Key, value: Any) -> Any:  # noqa: D102
         _refuse_callable(key.name, value)

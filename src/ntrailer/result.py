@@ -341,41 +341,177 @@ class Result:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Result:
-        """Rebuild a result from :meth:`to_dict`'s form, checking the schema.
+        """Rebuild a result from :meth:`to_dict`'s form, checking it against the schema.
 
-        Unknown keys are ignored, in the config too (a newer writer may add some);
-        ``RunConfig.from_mapping(result.config)`` checks them when rerunning.
+        The checks (``docs/result-schema.md``): the schema name; the arrays' shapes,
+        number types and finiteness; and the config keys a result is read with
+        (``trailers``, ``L``, ``Lh``, ``dt``, ``goal``, ``beta_max``, ``slip``,
+        ``estimator``) agreeing with the arrays. Unknown keys are ignored, in the config
+        too (a newer writer may add some); ``RunConfig.from_mapping(result.config)``
+        checks the whole config when rerunning.
+
+        Parameters
+        ----------
+        data : mapping
+            The parsed JSON object (or the same keys with numpy arrays).
+
+        Returns
+        -------
+        Result
+
+        Raises
+        ------
+        InputError
+            One line naming the first entry that is missing or wrong.
         """
-        if data.get("schema") != SCHEMA:
-            raise InputError(
-                f"not an ntrailer result: schema = {data.get('schema')!r}, expected {SCHEMA!r}"
-            )
-        return cls(
-            config=dict(data["config"]),
-            t=data["t"],
-            state=data["state"],
-            tractor_input=data["tractor_input"],
-            trailer_command=data["trailer_command"],
-            slip=data["slip"],
-            slip_estimate=data["slip_estimate"],
-            summary=dict(data["summary"]),
-            slip_estimate_raw=data.get("slip_estimate_raw"),
-            tractor_command=data.get("tractor_command"),
-            measured_state=data.get("measured_state"),
-            phases=tuple(data.get("phases", [{"t": 0.0, "name": "park"}])),
-        )
+        fields = _checked_fields(data)
+        return cls(**fields)
 
     @classmethod
     def from_json(cls, path: str | Path) -> Result:
-        """Read a result written by :meth:`to_json`."""
+        """Read a result written by :meth:`to_json`, checked as by :meth:`from_dict`.
+
+        Parameters
+        ----------
+        path : str or Path
+
+        Returns
+        -------
+        Result
+
+        Raises
+        ------
+        InputError
+            A missing or unreadable file, bad JSON, or a result that fails the checks.
+        """
+        where = f"result file {str(path)!r}"
         try:
             with open(path, encoding="utf-8") as f:
                 data = json.load(f)
         except FileNotFoundError:
-            raise InputError(f"result file {str(path)!r} does not exist") from None
-        except (OSError, json.JSONDecodeError) as exc:
-            raise InputError(f"result file {str(path)!r} cannot be read: {exc}") from None
+            raise InputError(f"{where} does not exist") from None
+        except json.JSONDecodeError as exc:
+            raise InputError(f"{where} is not valid JSON: {exc}") from None
+        except (OSError, UnicodeDecodeError, RecursionError) as exc:
+            reason = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+            raise InputError(f"{where} cannot be read: {reason}") from None
         try:
             return cls.from_dict(data)
-        except (KeyError, TypeError) as exc:
-            raise InputError(f"result file {str(path)!r} lacks a valid entry: {exc}") from None
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}") from None
+
+
+def _check_array(
+    data: Mapping[str, Any], key: str, shape: tuple[int, ...], required: bool = True
+) -> FloatArray | None:
+    """``data[key]`` as a finite float array of ``shape`` (-1: any length)."""
+    if key not in data or data[key] is None:
+        if required:
+            raise InputError(f"{key} is missing")
+        return None
+    value = data[key]
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError):
+        arr = None
+    if arr is None or arr.dtype == object:
+        raise InputError(f"{key} is not a regular array of numbers (rows of unequal length?)")
+    if arr.dtype.kind not in "fiu" or arr.dtype == bool:
+        raise InputError(f"{key} must hold numbers, not {arr.dtype.kind!r}-type values")
+    if arr.ndim != len(shape) or any(s not in (-1, a) for s, a in zip(shape, arr.shape)):
+        want = " x ".join("any" if s < 0 else str(s) for s in shape)
+        raise InputError(f"{key} has shape {' x '.join(map(str, arr.shape))}; it needs {want}")
+    arr = arr.astype(float)
+    if not np.isfinite(arr).all():
+        k = int(np.flatnonzero(~np.isfinite(arr.reshape(-1)))[0])
+        raise InputError(f"{key} holds a value that is not finite ({arr.reshape(-1)[k]})")
+    return arr
+
+
+def _check_numbers(config: Mapping[str, Any], key: str, count: int | None) -> list[float]:
+    value = config.get(key)
+    items = value if isinstance(value, list | tuple) else [value]
+    out: list[float] = []
+    for v in items:
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise InputError(f"config.{key} = {value!r} must be finite numbers")
+        out.append(float(v))
+    if count is not None and len(out) != count:
+        raise InputError(f"config.{key} has {len(out)} values; it needs {count}")
+    return out
+
+
+def _checked_fields(data: Any) -> dict[str, Any]:
+    """The keyword arguments of :class:`Result` from a result mapping, every entry checked."""
+    if not isinstance(data, Mapping):
+        raise InputError(
+            f"not an ntrailer result: the top level is a {type(data).__name__}, not an object"
+        )
+    if data.get("schema") != SCHEMA:
+        raise InputError(
+            f"not an ntrailer result: schema = {data.get('schema')!r}, expected {SCHEMA!r}"
+        )
+    config = data.get("config")
+    if not isinstance(config, Mapping):
+        raise InputError("config is missing or not an object")
+    n = config.get("trailers")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+        raise InputError(f"config.trailers = {n!r} must be an integer >= 0")
+    t = _check_array(data, "t", (-1,))
+    assert t is not None
+    K = len(t) - 1
+    if K < 1:
+        raise InputError(f"t has {len(t)} sample times; a run has at least 2")
+    if t[0] != 0.0 or not (np.diff(t) > 0.0).all():
+        raise InputError("t must start at 0 and increase")
+    state = _check_array(data, "state", (-1, -1))
+    assert state is not None
+    if state.shape[1] != n + 3:
+        raise InputError(
+            f"state has {state.shape[1]} columns, but config.trailers = {n} needs n + 3 = {n + 3}"
+        )
+    if state.shape[0] != K + 1:
+        raise InputError(f"state has {state.shape[0]} rows; t has {K + 1} sample times")
+    L, Lh = _check_numbers(config, "L", n), _check_numbers(config, "Lh", n)
+    try:
+        Vehicle(tuple(L), tuple(Lh))
+    except ValueError as exc:
+        raise InputError(f"config: {exc}") from None
+    (dt,) = _check_numbers(config, "dt", 1)
+    if dt <= 0.0:
+        raise InputError(f"config.dt = {dt!r} must be > 0")
+    if not np.allclose(t, np.arange(K + 1) * dt, rtol=1e-6, atol=1e-9 * dt):
+        raise InputError(f"t does not step by config.dt = {dt!r} s")
+    _check_numbers(config, "goal", 3)
+    beta = config.get("beta_max")
+    limits = beta if isinstance(beta, list | tuple) else [beta]
+    for b in limits:  # null: no limit
+        if b is not None and (isinstance(b, bool) or not isinstance(b, int | float) or b <= 0):
+            raise InputError(f"config.beta_max = {beta!r} must be numbers > 0 (or null)")
+    if beta is not None and len(limits) not in (1, n):
+        raise InputError(f"config.beta_max has {len(limits)} values; it needs 1 or n = {n}")
+    for key in ("slip", "estimator"):
+        if not isinstance(config.get(key), str):
+            raise InputError(f"config.{key} = {config.get(key)!r} must be a string")
+    fields: dict[str, Any] = {"config": dict(config), "t": t, "state": state}
+    for key in ("tractor_input", "trailer_command", "slip", "slip_estimate"):
+        fields[key] = _check_array(data, key, (K, 2))
+    for key in ("slip_estimate_raw", "tractor_command"):
+        fields[key] = _check_array(data, key, (K, 2), required=False)
+    fields["measured_state"] = _check_array(data, "measured_state", (K, n + 3), required=False)
+    summary = data.get("summary")
+    if not isinstance(summary, Mapping):
+        raise InputError("summary is missing or not an object")
+    fields["summary"] = dict(summary)
+    phases = data.get("phases", [{"t": 0.0, "name": "park"}])
+    if not isinstance(phases, list | tuple) or not phases:
+        raise InputError(f"phases = {phases!r} must be a non-empty list")
+    for p in phases:
+        ok = isinstance(p, Mapping) and isinstance(p.get("name"), str)
+        tp = p.get("t") if isinstance(p, Mapping) else None
+        if not ok or isinstance(tp, bool) or not isinstance(tp, int | float):
+            raise InputError(f"phases: {p!r} must be {{'t': seconds, 'name': text}}")
+        if not math.isfinite(tp):
+            raise InputError(f"phases: t = {tp!r} is not finite")
+    fields["phases"] = tuple(dict(p) for p in phases)
+    return fields

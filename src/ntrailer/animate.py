@@ -21,7 +21,54 @@ from .files import atomic_path
 from .plot import draw_goal, draw_vehicle, length_scale, new_figure, phase_at
 from .result import Result
 
-__all__ = ["animate", "frame_indices"]
+__all__ = ["MAX_FPS", "MIN_FPS", "animate", "check_dpi", "check_fps", "frame_indices"]
+
+MIN_FPS = 0.1
+"""The lowest frame rate (one frame every 10 s)."""
+MAX_FPS = 60.0
+"""The highest frame rate (GIF viewers slow down faster ones)."""
+
+
+def check_fps(fps: float) -> float:
+    """Refuse a frame rate outside ``MIN_FPS .. MAX_FPS`` (nan and inf included).
+
+    Parameters
+    ----------
+    fps : float
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    InputError
+    """
+    if not fps > 0:
+        raise InputError(f"fps = {fps} must be > 0")
+    if not MIN_FPS <= fps <= MAX_FPS:
+        raise InputError(f"fps = {fps} must be from {MIN_FPS:g} to {MAX_FPS:g}")
+    return float(fps)
+
+
+def check_dpi(dpi: int) -> int:
+    """Refuse a resolution outside 10 .. 600 dots per inch.
+
+    Parameters
+    ----------
+    dpi : int
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    InputError
+    """
+    if isinstance(dpi, bool) or not isinstance(dpi, int) or not 10 <= dpi <= 600:
+        raise InputError(f"dpi = {dpi!r} must be an integer from 10 to 600")
+    return dpi
 
 
 def frame_indices(result: Result, fps: float, stride: int | None = None) -> list[int]:
@@ -29,8 +76,7 @@ def frame_indices(result: Result, fps: float, stride: int | None = None) -> list
 
     The default stride plays the run in real time at ``fps`` frames per second.
     """
-    if not fps > 0:
-        raise InputError(f"fps = {fps} must be > 0")
+    check_fps(fps)
     dt = float(result.config["dt"])
     if stride is None:
         stride = max(1, round(1.0 / (fps * dt)))
@@ -169,10 +215,8 @@ def animate(
     from tqdm import tqdm
 
     out = Path(out)
-    if not fps > 0:
-        raise InputError(f"fps = {fps} must be > 0")
-    if isinstance(dpi, bool) or not isinstance(dpi, int) or not 10 <= dpi <= 600:
-        raise InputError(f"dpi = {dpi!r} must be an integer from 10 to 600")
+    check_fps(fps)
+    check_dpi(dpi)
     writer = _writer(out, fps)
     folder = out.parent if str(out.parent) else Path(".")
     if not folder.is_dir():  # before any rendering

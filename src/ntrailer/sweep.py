@@ -15,7 +15,16 @@ base slip profile's amplitudes). Values: ``A:B:N`` (N points from A to B), ``A|B
 
 Outputs in ``DIR``: ``runs.csv`` (one row per run), ``summary.json`` (counts, shares and
 distributions) and ``roa.png`` (the region of attraction: start positions coloured by
-outcome and settling time).
+outcome and settling time). They appear together, or not at all.
+
+A run is
+
+* **converged** when it settled within ``--duration``: at its last sample the last
+  trailer is within 1 cm and 1 degree of the goal, and it stayed there from its
+  settling time on (``docs/result-schema.md``, ``settling_time``);
+* **clean** when it converged and no joint went past ``beta_max`` (no jackknife);
+* **failed** (``status``) when its state stopped being finite: its row then has the
+  reason in ``failure``, empty numbers, and counts as neither converged nor clean.
 """
 
 from __future__ import annotations
@@ -36,8 +45,18 @@ import numpy as np
 from .config import RunConfig
 from .errors import InputError
 from .files import atomic_write
+from .outputs import Outputs
 
-__all__ = ["Sweep", "parse_box", "parse_grid", "parse_params", "plan_sweep", "run_sweep"]
+__all__ = [
+    "Sweep",
+    "check_scheduler",
+    "count_runs",
+    "parse_box",
+    "parse_grid",
+    "parse_params",
+    "plan_sweep",
+    "run_sweep",
+]
 
 PARAMS = ("alpha_u", "alpha_w", "L", "Lh", "u_max", "w_max", "kz", "slip_scale")
 
@@ -198,6 +217,40 @@ def _scaled_slip(profile: Any, s: float) -> Any:
     return SlipProfile("sine", (p[0] * s, p[1] * s, *p[2:]))
 
 
+def count_runs(
+    grid: Mapping[str, Sequence[float]] | None = None,
+    samples: int | None = None,
+    box: Mapping[str, tuple[float, float]] | None = None,
+    params: Mapping[str, Sequence[float]] | None = None,
+) -> int:
+    """The number of runs of a sweep, with its rules checked, before anything is built.
+
+    Parameters
+    ----------
+    grid, samples, box, params
+        As for :func:`plan_sweep`.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    InputError
+        ``--grid`` with ``--samples``, ``--box`` without ``--samples`` or the reverse.
+    """
+    if grid and samples:
+        raise InputError("give --grid or --samples, not both")
+    if samples is not None and samples < 1:
+        raise InputError(f"--samples {samples} must be >= 1")
+    if box and not samples:
+        raise InputError("--box needs --samples")
+    if samples and not box:
+        raise InputError("--samples needs --box (e.g. 'x=-2:2,y=-2:2')")
+    starts = math.prod(len(v) for v in grid.values()) if grid else (samples or 1)
+    return starts * math.prod(len(v) for v in (params or {}).values())
+
+
 def plan_sweep(
     base: RunConfig,
     grid: Mapping[str, Sequence[float]] | None = None,
@@ -210,20 +263,15 @@ def plan_sweep(
 
     Every run's config is validated here, before any simulation.
     """
-    if grid and samples:
-        raise InputError("give --grid or --samples, not both")
-    if samples is not None and samples < 1:
-        raise InputError(f"--samples {samples} must be >= 1")
-    if box and not samples:
-        raise InputError("--box needs --samples")
+    count_runs(grid, samples, box, params)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"--seed {seed!r} must be an integer >= 0")
     start_cols: list[str] = []
     start_rows: np.ndarray
     if grid:
         start_cols = list(grid)
         start_rows = np.array(list(itertools.product(*grid.values())), dtype=float)
-    elif samples:
-        if not box:
-            raise InputError("--samples needs --box (e.g. 'x=-2:2,y=-2:2')")
+    elif samples and box:
         rng = np.random.default_rng(seed)
         start_cols = list(box)
         lo = np.array([b[0] for b in box.values()])
@@ -255,14 +303,44 @@ def plan_sweep(
 
 def _run_chunk(
     base: dict[str, Any], columns: Sequence[str], rows: list[list[float]], threads: int | None
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Simulate one chunk of a sweep (a Dask task, or a local step)."""
     from .batch import simulate_batch
 
     sweep = Sweep(RunConfig.from_mapping(base), tuple(columns), np.array(rows, dtype=float))
     configs = [sweep.config(i) for i in range(len(rows))]
     out = simulate_batch(configs, threads=threads)
-    return out.metrics, out.max_joint_angles
+    return out.metrics, out.max_joint_angles, out.final_state
+
+
+def check_scheduler(address: str) -> None:
+    """Refuse a Dask scheduler address that cannot name one (before any work).
+
+    Parameters
+    ----------
+    address : str
+        e.g. ``tcp://host:8786``; without ``scheme://`` Dask assumes ``tcp``.
+
+    Raises
+    ------
+    InputError
+        Dask distributed is not installed, or the address is malformed or has an
+        unknown scheme.
+    """
+    try:
+        from distributed.comm.addressing import parse_address
+        from distributed.comm.registry import get_backend
+    except ImportError:
+        raise InputError(_NEEDS_DASK) from None
+    if not address.strip():
+        raise InputError("--scheduler '' is not an address; give e.g. tcp://host:8786")
+    try:
+        scheme, location = parse_address(address)
+        get_backend(scheme)
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"--scheduler {address!r}: {exc}") from None
+    if not location:
+        raise InputError(f"--scheduler {address!r} names no host; give e.g. tcp://host:8786")
 
 
 def run_sweep(
@@ -303,78 +381,111 @@ def run_sweep(
     base = sweep.base.to_dict()
     if any(isinstance(v, str) and v.startswith("callable:") for v in base.values()):
         raise InputError("a sweep cannot use Python callables")
-    runs = len(sweep.rows)
-    starts = list(range(0, runs, chunk))
-    pieces = [sweep.rows[s : s + chunk].tolist() for s in starts]
-    metrics: list[np.ndarray | None] = [None] * len(pieces)
-    betas: list[np.ndarray | None] = [None] * len(pieces)
-    if scheduler is None:
-        from .batch import simulate_batch
-
-        simulate_batch([sweep.config(0).replace(duration=sweep.base.dt)], threads=1)  # compile
-    t0 = time.perf_counter()
-    bar = tqdm(total=runs, desc="sweep", unit="run", disable=not progress, smoothing=0.1)
-    try:
+    if scheduler is not None:
+        check_scheduler(scheduler)
+    with Outputs() as outputs:
+        folder = outputs.folder("--out", out)  # checked before any work
+        runs = len(sweep.rows)
+        starts = list(range(0, runs, chunk))
+        pieces = [sweep.rows[s : s + chunk].tolist() for s in starts]
+        parts: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * len(pieces)
         if scheduler is None:
-            for i, rows in enumerate(pieces):
-                metrics[i], betas[i] = _run_chunk(base, sweep.columns, rows, workers)
-                bar.update(len(rows))
-        else:
-            try:
-                from distributed import Client, as_completed
-            except ImportError:
-                raise InputError(
-                    "--scheduler needs Dask distributed: pip install 'ntrailer[dask]'"
-                ) from None
-            try:
-                client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise InputError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
-            try:
-                futures = {
-                    client.submit(_run_chunk, base, sweep.columns, rows, 1, pure=False): i
-                    for i, rows in enumerate(pieces)
-                }
-                for fut in as_completed(futures):
-                    i = futures[fut]
-                    metrics[i], betas[i] = fut.result()
-                    bar.update(len(pieces[i]))
-            finally:
-                client.close()
-    finally:
-        bar.close()
-    elapsed = time.perf_counter() - t0
-    M = np.concatenate([m for m in metrics if m is not None])
-    Bm = np.concatenate([b for b in betas if b is not None])
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    table = _table(sweep, M, Bm)
-    summary = _summary(sweep, table, elapsed, scheduler)
-    atomic_write(out / "runs.csv", lambda f: f.write(_csv(table)))
-    atomic_write(out / "summary.json", lambda f: json.dump(summary, f, indent=1, allow_nan=False))
-    from .figures.roa import roa_figure
-    from .plot import save_figure
+            from .batch import simulate_batch
 
-    save_figure(roa_figure(sweep, table), out / "roa.png")
+            simulate_batch([sweep.config(0).replace(duration=sweep.base.dt)], threads=1)  # compile
+        t0 = time.perf_counter()
+        bar = tqdm(total=runs, desc="sweep", unit="run", disable=not progress, smoothing=0.1)
+        try:
+            if scheduler is None:
+                for i, rows in enumerate(pieces):
+                    parts[i] = _run_chunk(base, sweep.columns, rows, workers)
+                    bar.update(len(rows))
+            else:
+                _run_on_dask(scheduler, base, sweep.columns, pieces, parts, bar)
+        finally:
+            bar.close()
+        elapsed = time.perf_counter() - t0
+        done = [p for p in parts if p is not None]
+        M = np.concatenate([p[0] for p in done])
+        Bm = np.concatenate([p[1] for p in done])
+        final = np.concatenate([p[2] for p in done])
+        table = _table(sweep, M, Bm, final)
+        summary = _summary(sweep, table, elapsed, scheduler)
+        staging = outputs.stage_folder(folder)
+        atomic_write(staging / "runs.csv", lambda f: f.write(_csv(table)))
+        atomic_write(
+            staging / "summary.json", lambda f: json.dump(summary, f, indent=1, allow_nan=False)
+        )
+        from .figures.roa import roa_figure
+        from .plot import save_figure
+
+        save_figure(roa_figure(sweep, table), staging / "roa.png")
+        outputs.commit()
     return summary
 
 
-def _table(sweep: Sweep, M: np.ndarray, Bm: np.ndarray) -> dict[str, np.ndarray]:
+def _run_on_dask(
+    scheduler: str,
+    base: dict[str, Any],
+    columns: Sequence[str],
+    pieces: Sequence[list[list[float]]],
+    parts: list[Any],
+    bar: Any,
+) -> None:
+    """Run the chunks on a Dask cluster, filling ``parts`` in place."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise InputError(_NEEDS_DASK) from None
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise InputError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+    try:
+        futures = {
+            client.submit(_run_chunk, base, columns, rows, 1, pure=False): i
+            for i, rows in enumerate(pieces)
+        }
+        for fut in as_completed(futures):
+            i = futures[fut]
+            parts[i] = fut.result()
+            bar.update(len(pieces[i]))
+    finally:
+        client.close()
+
+
+FAILED_STATE = "the state stopped being finite"
+_NEEDS_DASK = "--scheduler needs Dask distributed: pip install 'ntrailer[dask]'"
+
+
+def _table(
+    sweep: Sweep, M: np.ndarray, Bm: np.ndarray, final: np.ndarray | None = None
+) -> dict[str, np.ndarray]:
     from .batch import METRICS
 
     cols = {c: sweep.rows[:, j] for j, c in enumerate(sweep.columns)}
-    m = {name: M[:, j] for j, name in enumerate(METRICS)}
-    converged = ~np.isnan(m["settling_time"])
-    jack = ~np.isnan(m["jackknife_time"])
+    m = {name: M[:, j].copy() for j, name in enumerate(METRICS)}
+    Bm = Bm.copy()
+    failed = ~np.isfinite(m["final_position_error"]) | ~np.isfinite(m["final_heading_error"])
+    if final is not None:
+        failed |= ~np.isfinite(final).all(axis=1)
+    for name in m:  # a failed run's numbers mean nothing: empty, never calm-looking
+        if name not in ("samples",):
+            m[name][failed] = np.nan
+    Bm[failed] = np.nan
+    converged = ~np.isnan(m["settling_time"]) & ~failed
+    jack = ~np.isnan(m["jackknife_time"]) & ~failed
     table: dict[str, np.ndarray] = {
         "run": np.arange(len(M)),
         **cols,
+        "status": np.where(failed, "failed", "ok"),
+        "failure": np.where(failed, FAILED_STATE, ""),
         "converged": converged,
         "clean": converged & ~jack,
         "settling_time": m["settling_time"],
         "final_position_error": m["final_position_error"],
         "final_heading_error": m["final_heading_error"],
-        "max_joint_angle": Bm.max(axis=1) if Bm.shape[1] else np.zeros(len(M)),
+        "max_joint_angle": Bm.max(axis=1) if Bm.shape[1] else np.where(failed, np.nan, 0.0),
     }
     for i in range(Bm.shape[1]):
         table[f"max_beta_{i + 1}"] = Bm[:, i]
@@ -402,6 +513,8 @@ def _csv(table: Mapping[str, np.ndarray]) -> str:
             v = c[i]
             if c.dtype == bool:
                 row.append("true" if v else "false")
+            elif c.dtype.kind == "U":
+                row.append(str(v))
             elif isinstance(v, (np.integer, int)):
                 row.append(str(int(v)))
             elif np.isnan(v):
@@ -432,6 +545,7 @@ def _summary(
 ) -> dict[str, Any]:
     runs = len(t["run"])
     conv, clean, jack = t["converged"], t["clean"], t["jackknife"]
+    failed = t["status"] == "failed"
     K = sweep.base.samples
     return {
         "schema": "ntrailer.sweep/1",
@@ -446,6 +560,11 @@ def _summary(
             "jackknifed": int(jack.sum()),
             "clean": int(clean.sum()),
             "converged_but_folded": int((conv & jack).sum()),
+            "failed": int(failed.sum()),
+        },
+        "failures": {
+            str(reason): int((t["failure"] == reason).sum())
+            for reason in sorted(set(t["failure"][failed].tolist()))
         },
         "converged_share": float(conv.mean()),
         "clean_share": float(clean.mean()),

@@ -35,6 +35,7 @@ from .config import KEYS, RunConfig
 from .errors import InputError
 from .figures.paper import FIGURES
 from .files import atomic_write
+from .outputs import Outputs
 from .result import Result
 from .simulate import simulate
 from .slip import ESTIMATORS
@@ -107,6 +108,8 @@ def load_scenarios(path: str | Path | None = None) -> Scenarios:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise _fail(p, f"does not parse: {exc}") from None
+    except OSError as exc:
+        raise _fail(p, f"cannot be read: {exc.strerror or exc}") from None
     for key in data:
         if key not in ("common", "slip", "run"):
             raise _fail(p, f"unknown key {key!r}; use [common], [slip] and [[run]]")
@@ -137,6 +140,8 @@ def load_scenarios(path: str | Path | None = None) -> Scenarios:
     jobs: list[Job] = []
     names: set[str] = set()
     for i, run in enumerate(runs, start=1):
+        if not isinstance(run, dict):
+            raise _fail(p, f"run {i} = {run!r} must be a table ([[run]] with keys)")
         name = run.get("name", f"run{i}")
         where = f"run {name!r}"
         if not isinstance(name, str) or not name:
@@ -301,20 +306,22 @@ def reproduce(
         for j in jobs:
             RunConfig.from_mapping(j.mapping)
         sc = Scenarios(sc.path, jobs)
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {str(out)!r} exists and is not a folder")
-    results = run_jobs(sc.jobs, workers, progress)
-    out.mkdir(parents=True, exist_ok=True)
-    rows = summary_rows(sc.jobs, results)
-    written = []
-    figures = gallery(sc.jobs, results)
-    for name, fig in tqdm(
-        figures, total=len(FIGURES), desc="drawing", unit="fig", disable=not progress
-    ):
-        save_figure(fig, out / name)
-        written.append(out / name)
-    data = {"schema": "ntrailer.reproduce/1", "scenarios": sc.path, "runs": rows}
-    atomic_write(out / "summary.json", lambda f: json.dump(data, f, indent=1, allow_nan=False))
-    atomic_write(out / "summary.md", lambda f: f.write(summary_markdown(rows, sc.path)))
-    return [*written, out / "summary.md", out / "summary.json"]
+    with Outputs() as outputs:
+        folder = outputs.folder("--out", out)  # checked before any work
+        results = run_jobs(sc.jobs, workers, progress)
+        rows = summary_rows(sc.jobs, results)
+        staging = outputs.stage_folder(folder)
+        names = []
+        figures = gallery(sc.jobs, results)
+        for name, fig in tqdm(
+            figures, total=len(FIGURES), desc="drawing", unit="fig", disable=not progress
+        ):
+            save_figure(fig, staging / name)
+            names.append(name)
+        data = {"schema": "ntrailer.reproduce/1", "scenarios": sc.path, "runs": rows}
+        atomic_write(
+            staging / "summary.json", lambda f: json.dump(data, f, indent=1, allow_nan=False)
+        )
+        atomic_write(staging / "summary.md", lambda f: f.write(summary_markdown(rows, sc.path)))
+        outputs.commit()
+    return [Path(out) / name for name in (*names, "summary.md", "summary.json")]

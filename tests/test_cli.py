@@ -245,10 +245,10 @@ def test_internal_error_is_one_line_exit_1(monkeypatch, capsys):
 
 def test_unwritable_output_is_one_line_and_leaves_no_file(tmp_path, capsys):
     target = tmp_path / "taken.json"
-    target.mkdir()  # a folder stands where the file should go
-    assert main(["simulate", "--duration", "0.1", "--json", str(target), "-q"]) == 1
+    target.mkdir()  # a folder stands where the file should go: refused before the run
+    assert main(["simulate", "--duration", "0.1", "--json", str(target), "-q"]) == 2
     err = capsys.readouterr().err
-    assert "cannot read or write a file" in err and err.count("\n") == 1
+    assert "is a folder" in err and err.count("\n") == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["taken.json"]
 
 

@@ -10,8 +10,10 @@ Angles are in radians, lengths in metres, times in seconds.
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -221,18 +223,42 @@ def _summary_text(result: Any) -> str:
     return "\n".join(lines)
 
 
-def _cmd_simulate(args: argparse.Namespace) -> int:
-    config = resolve_run(args)
-    for path, suffix in ((args.json, ".json"), (args.plot, ".png")):
-        if path is not None and not path.lower().endswith(suffix):
-            raise _UsageError(f"output {path!r} must end in {suffix}")
-    result = simulate(config)
-    if args.json:
-        result.to_json(args.json)
-    if args.plot:
-        from .plot import run_figure, save_figure
+def _progress(args: argparse.Namespace) -> bool:
+    """Progress bars only on a terminal, or when asked for with ``--progress``."""
+    if args.quiet:
+        return False
+    return bool(args.progress) or sys.stderr.isatty()
 
-        save_figure(run_figure(result), args.plot)
+
+def _check_seed(config: RunConfig) -> None:
+    """Refuse a negative seed (numpy seeds only with integers >= 0) as bad input, not a bug."""
+    if config.seed < 0:
+        raise _UsageError(f"seed = {config.seed} must be an integer >= 0")
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .budget import for_run
+    from .outputs import Outputs
+
+    config = resolve_run(args)
+    _check_seed(config)
+    with Outputs() as out:  # every output checked before the work, written all or none
+        js = out.file("--json", args.json, (".json",))
+        png = out.file("--plot", args.plot, (".png",))
+        npz = out.file("--npz", args.npz, (".npz",))
+        for_run(config, json=js, plot=png, npz=npz).check(force=args.force)
+        result = simulate(config)
+        if js is not None:
+            result.to_json(out.stage(js))
+        if png is not None:
+            from .plot import run_figure, save_figure
+
+            save_figure(run_figure(result), out.stage(png))
+        if npz is not None:
+            from .npz import write_npz
+
+            write_npz(result, out.stage(npz))
+        out.commit()
     if not args.quiet:
         print(_summary_text(result))
     return 0
@@ -248,15 +274,21 @@ def _positive_int(flag: str, value: str | None) -> int | None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .budget import for_runs
+    from .outputs import check_folder
     from .reproduce import load_scenarios, reproduce
 
-    load_scenarios(args.scenarios)  # every check before any work
+    sc = load_scenarios(args.scenarios)  # every check before any work
     workers = _positive_int("--workers", args.workers)
+    check_folder("--out", args.out)
+    override = {"strategy": args.strategy} if args.strategy is not None else {}
+    configs = [RunConfig.from_mapping({**j.mapping, **override}) for j in sc.jobs]
+    for_runs(configs, workers or os.cpu_count() or 1).check(force=args.force)
     written = reproduce(
         args.out,
         args.scenarios,
         workers=workers,
-        progress=not args.quiet,
+        progress=_progress(args),
         strategy=args.strategy,
     )
     if not args.quiet:
@@ -266,20 +298,34 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import parse_box, parse_grid, parse_params, plan_sweep, run_sweep
+    from .budget import for_sweep
+    from .outputs import check_folder
+    from .sweep import (
+        check_scheduler,
+        count_runs,
+        parse_box,
+        parse_grid,
+        parse_params,
+        plan_sweep,
+        run_sweep,
+    )
 
     base = resolve_run(args)
+    _check_seed(base)
     n = base.vehicle.n
-    grid = parse_grid(args.grid, n) if args.grid else None
-    box = parse_box(args.box, n) if args.box else None
+    grid = parse_grid(args.grid, n) if args.grid is not None else None
+    box = parse_box(args.box, n) if args.box is not None else None
     params = parse_params(args.param or [])
     samples = _positive_int("--samples", args.samples)
     seed = _int("--seed", args.seed) if args.seed is not None else 0
     workers = _positive_int("--workers", args.workers)
     chunk = _positive_int("--chunk", args.chunk) or 256
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise _UsageError(f"--out {args.out!r} exists and is not a folder")
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+    out = check_folder("--out", args.out)
+    runs = count_runs(grid, samples, box, params)
+    varied = len(grid or box or {}) + len(params)
+    for_sweep(base, runs, varied, chunk, out).check(force=args.force)
     sweep = plan_sweep(base, grid=grid, samples=samples, box=box, seed=seed, params=params)
     summary = run_sweep(
         sweep,
@@ -287,14 +333,17 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         workers=workers,
         chunk=chunk,
         scheduler=args.scheduler,
-        progress=not args.quiet,
+        progress=_progress(args),
     )
     if not args.quiet:
         rate = summary["vehicle_steps_per_s"]
+        failed = summary["counts"]["failed"]
         print(
             f"ntrailer sweep: {summary['runs']} runs in {summary['elapsed_s']:.1f} s "
             f"({rate / 1e6:.2f} M vehicle-steps/s); converged {summary['converged_share']:.1%}, "
-            f"clean {summary['clean_share']:.1%}; wrote {out}/runs.csv, summary.json, roa.png"
+            f"clean {summary['clean_share']:.1%}"
+            + (f", failed {failed}" if failed else "")
+            + f"; wrote {out}/runs.csv, summary.json, roa.png"
         )
     return 0
 
@@ -310,26 +359,69 @@ def _run_flags_given(args: argparse.Namespace) -> list[str]:
     return given + ["--" + d.replace("_", "-") for d in _RUN_FLAGS if getattr(args, d) is not None]
 
 
-def _cmd_animate(args: argparse.Namespace) -> int:
-    from .animate import _writer, animate
+def _read_result(path: str) -> Any:
+    """A saved result (``.json`` or ``.npz``), its size budgeted before it is read."""
+    from .budget import for_from_file
+    from .npz import read_npz
     from .result import Result
 
-    fps = _float("--fps", args.fps)
+    p = Path(path)
+    for_from_file(p).check()
+    return read_npz(p) if p.suffix.lower() == ".npz" else Result.from_json(p)
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from .animate import _writer, animate, check_dpi, check_fps
+    from .budget import Budget, add_animation, for_run
+    from .outputs import check_file
+
+    try:
+        fps = check_fps(_float("--fps", args.fps))
+    except InputError as exc:
+        raise _UsageError(f"--fps {args.fps!r}: {exc}") from None
     stride = _positive_int("--stride", args.stride)
-    dpi = _positive_int("--dpi", args.dpi)
-    out = Path(args.out)
-    _writer(out, fps if fps > 0 else 1.0)  # a bad suffix or a missing ffmpeg: before any work
+    dpi = check_dpi(_positive_int("--dpi", args.dpi) or 80)
+    _writer(Path(args.out), fps)  # a bad suffix or a missing ffmpeg: before any work
+    out = check_file("--out", args.out, (".gif", ".mp4"))
+    gif = out.suffix.lower() == ".gif"
     if args.from_json:
         flags = _run_flags_given(args)
         if flags:
             raise _UsageError(f"--from cannot be combined with run flags ({', '.join(flags)})")
-        result = Result.from_json(args.from_json)
+        result = _read_result(args.from_json)
+        samples, dt = len(result.t) - 1, float(result.config["dt"])
+        budget = Budget("this animation")
     else:
-        result = simulate(resolve_run(args))
-    count = animate(result, out, fps=fps, stride=stride, dpi=dpi or 80, progress=not args.quiet)
+        config = resolve_run(args)
+        _check_seed(config)
+        samples, dt = config.samples, config.dt
+        budget = for_run(config, what="this animation")
+    if stride is not None and stride > samples:
+        raise _UsageError(f"--stride {stride} is more than the run's {samples} samples")
+    add_animation(budget, samples, dt, fps, stride, dpi, gif)
+    budget.check(force=args.force)
+    if not args.from_json:
+        result = simulate(config)
+    count = animate(result, out, fps=fps, stride=stride, dpi=dpi, progress=_progress(args))
     if not args.quiet:
         print(f"ntrailer animate: wrote {count} frames to {out}")
     return 0
+
+
+def _add_progress(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--progress",
+        action="store_true",
+        help="show progress bars even when stderr is not a terminal",
+    )
+
+
+def _add_force(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="go past the caps on work, frames and runs (never the memory or disk check)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -346,7 +438,11 @@ def build_parser() -> argparse.ArgumentParser:
     out = sim.add_argument_group("output")
     out.add_argument("--json", metavar="PATH", help="write the result (schema ntrailer.result/1)")
     out.add_argument("--plot", metavar="PATH.png", help="draw the paths and the vehicle")
+    out.add_argument(
+        "--npz", metavar="PATH.npz", help="write the result's arrays in binary (long runs)"
+    )
     out.add_argument("-q", "--quiet", action="store_true", help="print no summary")
+    _add_force(sim)
     sim.set_defaults(handler=_cmd_simulate)
 
     rep = sub.add_parser(
@@ -360,6 +456,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--workers", metavar="N", help="processes (default: all cores)")
     rep.add_argument("--strategy", metavar="{paper,safe}", help="override the scenarios' strategy")
     rep.add_argument("-q", "--quiet", action="store_true", help="no progress bars or summary")
+    _add_progress(rep)
+    _add_force(rep)
     rep.set_defaults(handler=_cmd_reproduce)
 
     ani = sub.add_parser(
@@ -369,12 +467,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_run_arguments(ani)
     a = ani.add_argument_group("animation")
-    a.add_argument("--from", dest="from_json", metavar="RESULT.json", help="animate a saved result")
+    a.add_argument(
+        "--from",
+        dest="from_json",
+        metavar="RESULT",
+        help="animate a saved result (.json, or .npz of simulate --npz)",
+    )
     a.add_argument("--out", required=True, metavar="PATH", help="run.gif, or run.mp4 (ffmpeg)")
-    a.add_argument("--fps", default="25", metavar="FPS", help="frames per second (25)")
+    a.add_argument("--fps", default="25", metavar="FPS", help="frames per second, 0.1 to 60 (25)")
     a.add_argument("--stride", metavar="K", help="samples per frame (default: real time)")
     a.add_argument("--dpi", metavar="DPI", help="resolution of the 8 x 6.5 in frames (80)")
     a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _add_progress(ani)
+    _add_force(ani)
     ani.set_defaults(handler=_cmd_animate)
 
     swp = sub.add_parser(
@@ -396,6 +501,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--chunk", metavar="N", help="runs per batch or Dask task (256)")
     sw.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster")
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    _add_progress(swp)
+    _add_force(swp)
     swp.set_defaults(handler=_cmd_sweep)
 
     pre = sub.add_parser("presets", help="list the shipped presets", description="List presets.")
@@ -442,7 +549,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``ntrailer`` command line; return the exit status.
 
     0: success; 1: the run failed (the state diverged, a file could not be
-    written, or an internal error); 2: bad input (:class:`~ntrailer.errors.InputError`).
+    written, or an internal error); 2: bad input (:class:`~ntrailer.errors.InputError`),
+    a budget refusal included (:mod:`ntrailer.budget`).
     """
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -450,29 +558,55 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "handler", None) is None:
         parser.print_help()
         return 2
+    debug = bool(os.environ.get("NTRAILER_DEBUG"))
+    mpl_log = logging.getLogger("matplotlib")
+    mpl_level = mpl_log.level
     try:
-        return int(args.handler(args))
+        with warnings.catch_warnings():
+            if not debug:  # Python's and matplotlib's warnings are for developers
+                warnings.simplefilter("ignore")
+                mpl_log.setLevel(logging.ERROR)
+            return int(args.handler(args))
     except (InputError, _UsageError) as exc:
-        print(f"ntrailer {args.command}: error: {exc}", file=sys.stderr)
+        print(f"ntrailer {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except SimulationError as exc:
-        print(f"ntrailer {args.command}: run failed: {exc}", file=sys.stderr)
+        print(f"ntrailer {args.command}: run failed: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except MemoryError:
+        if debug:
+            raise
+        print(
+            f"ntrailer {args.command}: out of memory, beyond the budget's estimate; "
+            "use a shorter --duration or a larger --dt",
+            file=sys.stderr,
+        )
         return 1
     except OSError as exc:
-        print(f"ntrailer {args.command}: cannot read or write a file: {exc}", file=sys.stderr)
+        print(
+            f"ntrailer {args.command}: cannot read or write a file: {_one_line(exc)}",
+            file=sys.stderr,
+        )
         return 1
     except KeyboardInterrupt:
         print(f"ntrailer {args.command}: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug: say so in one line, with a way to see more
-        if os.environ.get("NTRAILER_DEBUG"):
+        if debug:
             raise
         print(
-            f"ntrailer {args.command}: internal error ({type(exc).__name__}: {exc}); "
+            f"ntrailer {args.command}: internal error ({type(exc).__name__}: {_one_line(exc)}); "
             "please report it; NTRAILER_DEBUG=1 shows the traceback",
             file=sys.stderr,
         )
         return 1
+    finally:
+        mpl_log.setLevel(mpl_level)
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line (a message may quote a file's newlines)."""
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 if __name__ == "__main__":

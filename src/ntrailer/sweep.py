@@ -341,6 +341,19 @@ def check_scheduler(address: str) -> None:
         raise InputError(f"--scheduler {address!r}: {exc}") from None
     if not location:
         raise InputError(f"--scheduler {address!r} names no host; give e.g. tcp://host:8786")
+    if scheme in ("tcp", "tls"):  # refused or unknown hosts answer at once, not after 10 s
+        import socket
+
+        from distributed.comm.addressing import parse_host_port
+
+        try:
+            host, port = parse_host_port(location, 8786)
+            socket.create_connection((host, port), timeout=5.0).close()
+        except (ValueError, TypeError) as exc:
+            raise InputError(f"--scheduler {address!r}: {exc}") from None
+        except OSError as exc:
+            reason = exc.strerror or str(exc) or type(exc).__name__
+            raise InputError(f"--scheduler {address!r}: cannot connect ({reason})") from None
 
 
 def run_sweep(

@@ -83,6 +83,10 @@ def read_npz(path: str | Path) -> Result:
     where = f"result file {str(path)!r}"
     data: dict[str, Any] = {}
     try:
+        with open(path, "rb") as f:
+            magic = f.read(4)
+        if magic != b"PK\x03\x04":
+            raise InputError(f"{where} is not an NPZ file (no zip header)")
         with np.load(path, allow_pickle=False) as z:
             names = set(z.files)
             for name in (*ARRAYS, *_TEXT):
@@ -90,8 +94,11 @@ def read_npz(path: str | Path) -> Result:
                     data[name] = z[name]
     except FileNotFoundError:
         raise InputError(f"{where} does not exist") from None
+    except InputError:
+        raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise InputError(f"{where} is not a readable NPZ file: {exc}") from None
+        reason = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+        raise InputError(f"{where} is not a readable NPZ file: {reason}") from None
     try:
         for name in _TEXT:
             if name in data:

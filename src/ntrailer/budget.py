@@ -65,7 +65,7 @@ MEMORY_ENV = "NTRAILER_MEMORY"
 """Environment variable that lowers the memory the budget sees (e.g. ``4G``); never raises it."""
 
 # Bytes per number, measured with tracemalloc on n = 3 runs (docs/limits.md).
-RECORD_BYTES = 48  # the single-run loop: Python floats in lists, then arrays, then copies
+RECORD_BYTES = 64  # the single-run loop: Python floats in lists, then arrays, then copies
 JSON_MEMORY_BYTES = 64  # Result.to_dict: nested lists of Python floats
 JSON_DISK_BYTES = 20  # JSON text (about 17 measured)
 NPZ_BYTES = 8  # float64, written array by array
@@ -316,7 +316,9 @@ class Budget:
             ways,
         )
         self.add_work(
-            f"{_count(K)} samples x {_count(config.substeps)} substeps x {_count(n + 1)} units"
+            f"{_count(K)} samples x {_count(config.substeps)} substep"
+            + ("s" if config.substeps != 1 else "")
+            + f" x {_count(n + 1)} units"
             + (f" x {runs} runs" if runs > 1 else ""),
             runs * work(config),
             [*ways, "fewer --substeps"] if config.substeps > 1 else ways,

@@ -468,6 +468,7 @@ def _run_on_dask(
 
 
 FAILED_STATE = "the state stopped being finite"
+FAILED_DIVERGED = "the state diverged (|q_i| > 1e9)"
 _NEEDS_DASK = "--scheduler needs Dask distributed: pip install 'ntrailer[dask]'"
 
 
@@ -479,11 +480,17 @@ def _table(
     cols = {c: sweep.rows[:, j] for j, c in enumerate(sweep.columns)}
     m = {name: M[:, j].copy() for j, name in enumerate(METRICS)}
     Bm = Bm.copy()
-    failed = ~np.isfinite(m["final_position_error"]) | ~np.isfinite(m["final_heading_error"])
+    code = m.get("status", np.zeros(len(M)))
+    failed = (code >= 2) | ~np.isfinite(m["final_position_error"])
     if final is not None:
         failed |= ~np.isfinite(final).all(axis=1)
+    failure = np.full(len(M), "", dtype=object)
+    at = m.get("failure_time", np.full(len(M), np.nan))
+    for k in np.flatnonzero(failed):
+        why = FAILED_DIVERGED if code[k] == 3 else FAILED_STATE
+        failure[k] = why if np.isnan(at[k]) else f"{why} at t = {at[k]:g} s"
     for name in m:  # a failed run's numbers mean nothing: empty, never calm-looking
-        if name not in ("samples",):
+        if name not in ("samples", "status", "failure_time"):
             m[name][failed] = np.nan
     Bm[failed] = np.nan
     converged = ~np.isnan(m["settling_time"]) & ~failed
@@ -492,7 +499,7 @@ def _table(
         "run": np.arange(len(M)),
         **cols,
         "status": np.where(failed, "failed", "ok"),
-        "failure": np.where(failed, FAILED_STATE, ""),
+        "failure": failure.astype(str),
         "converged": converged,
         "clean": converged & ~jack,
         "settling_time": m["settling_time"],
@@ -569,15 +576,16 @@ def _summary(
         "runs": runs,
         "counts": {
             "converged": int(conv.sum()),
-            "not_converged": int((~conv).sum()),
+            "not_converged": int((~conv & ~failed).sum()),
             "jackknifed": int(jack.sum()),
             "clean": int(clean.sum()),
             "converged_but_folded": int((conv & jack).sum()),
             "failed": int(failed.sum()),
         },
         "failures": {
-            str(reason): int((t["failure"] == reason).sum())
-            for reason in sorted(set(t["failure"][failed].tolist()))
+            str(reason): int(sum(str(f).startswith(reason) for f in t["failure"][failed]))
+            for reason in (FAILED_STATE, FAILED_DIVERGED)
+            if any(str(f).startswith(reason) for f in t["failure"][failed])
         },
         "converged_share": float(conv.mean()),
         "clean_share": float(clean.mean()),

@@ -39,6 +39,7 @@ __all__ = [
     "MAX_WORK",
     "MEMORY_ENV",
     "MEMORY_SHARE",
+    "WORK_RATE",
     "Budget",
     "BudgetError",
     "available_memory",
@@ -51,9 +52,12 @@ MEMORY_SHARE = 0.5
 MAX_WORK = 10**10
 """Unit-steps (samples x substeps x units x runs) one command may do without ``--force``.
 
-About a quarter of an hour of the compiled batch engine on two cores (about 11 million
-unit-steps per second and core at n = 3, ``docs/performance.md``).
+About 8 minutes at :data:`WORK_RATE`, longer on a busy machine.
 """
+
+WORK_RATE = 2 * 10**7
+"""Unit-steps per second of the compiled engine on two cores, for the messages: 5 million
+vehicle-steps per second at n = 3 (``docs/performance.md``)."""
 
 MAX_FRAMES = 5000
 """Frames one animation may have without ``--force`` (200 s of film at 25 fps)."""
@@ -65,7 +69,7 @@ MEMORY_ENV = "NTRAILER_MEMORY"
 """Environment variable that lowers the memory the budget sees (e.g. ``4G``); never raises it."""
 
 # Bytes per number, measured with tracemalloc on n = 3 runs (docs/limits.md).
-RECORD_BYTES = 64  # the single-run loop: Python floats in lists, then arrays, then copies
+RECORD_BYTES = 24  # the engine's record (float64), then the Result's copies: 16 measured
 JSON_MEMORY_BYTES = 64  # Result.to_dict: nested lists of Python floats
 JSON_DISK_BYTES = 20  # JSON text (about 17 measured)
 NPZ_BYTES = 8  # float64, written array by array
@@ -106,6 +110,22 @@ def format_bytes(n: float) -> str:
 
 def _count(n: float) -> str:
     return f"{n:,.0f}" if n < 1e15 else f"{n:.3g}"
+
+
+def _work_text(config: Any) -> str:
+    sub = config.substeps
+    return (
+        f"{_count(config.samples)} samples x {_count(sub)} substep{'s' if sub != 1 else ''}"
+        f" x {_count(config.vehicle.n + 1)} units"
+    )
+
+
+def _duration(work: float) -> str:
+    seconds = work / WORK_RATE
+    for unit, size in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if seconds >= 2 * size:
+            return f"about {seconds / size:.3g} {unit}"
+    return f"about {seconds:.2g} s"
 
 
 def _ways(ways: Sequence[str]) -> str:
@@ -306,7 +326,7 @@ class Budget:
             Ways out (default :func:`run_ways`).
         """
         ways = list(run_ways(config) if ways is None else ways)
-        K, n = config.samples, config.vehicle.n
+        K = config.samples
         kept = runs if kept is None else kept
         numbers = recorded_numbers(config)
         self.add_memory(
@@ -316,10 +336,7 @@ class Budget:
             ways,
         )
         self.add_work(
-            f"{_count(K)} samples x {_count(config.substeps)} substep"
-            + ("s" if config.substeps != 1 else "")
-            + f" x {_count(n + 1)} units"
-            + (f" x {runs} runs" if runs > 1 else ""),
+            _work_text(config) + (f" x {runs} runs" if runs > 1 else ""),
             runs * work(config),
             [*ways, "fewer --substeps"] if config.substeps > 1 else ways,
         )
@@ -355,8 +372,8 @@ class Budget:
         if total > MAX_WORK:
             big = max(self.work, key=lambda i: i.amount)
             raise BudgetError(
-                f"the work is {total:.3g} unit-steps ({big.name}), past the cap of "
-                f"{MAX_WORK:.0e} (about 15 min of the compiled engine); "
+                f"the work is {total:.3g} unit-steps ({big.name}; {_duration(total)} at "
+                f"{WORK_RATE / 1e6:g} M unit-steps/s), past the cap of {MAX_WORK:.0e}; "
                 f"use {_ways([*big.ways, '--force to run it anyway'])}"
             )
 
@@ -670,8 +687,7 @@ def for_sweep(
     )
     b.add_disk(folder, "runs.csv", runs * row * JSON_DISK_BYTES, ways)
     b.add_work(
-        f"{_count(runs)} runs x {_count(base.samples)} samples x {base.substeps} substeps x "
-        f"{_count(base.vehicle.n + 1)} units",
+        f"{_count(runs)} runs x {_work_text(base)}",
         runs * work(base),
         [*ways, *run_ways(base)],
     )

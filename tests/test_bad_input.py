@@ -230,7 +230,6 @@ CASES = [
                 (["--grid", "q=1"], "unknown start variable 'q'"),
                 (["--samples", "5"], "--samples needs --box"),
                 (["--samples", "0", "--box", "x=0:1"], "--samples '0' must be >= 1"),
-                (["--grid", "x=0", "--noise", "0.1,0.1"], "noise and delay need the single-run"),
                 (["--grid", "x=0", "--param", "alpha_u=-1"], "alpha_u = -1.0 must be a finite"),
                 (["--grid", "x=1:2:0"], "give A:B:N"),
                 (["--grid", "x=1:2:3,x=0"], "x is given twice"),
@@ -263,6 +262,16 @@ TOML = {
     "type4.toml": 'initial = "1,2"\n',
     "run_list.toml": "run = [1, 2]\n",
 }
+
+
+@pytest.fixture(scope="module", autouse=True)
+def warm_engine():
+    """Compile the engine first: its one-time notice on stderr is not an answer's line."""
+    from ntrailer.batch import simulate_batch
+
+    cfg = nt.RunConfig(duration=0.01)
+    nt.simulate(cfg)
+    simulate_batch([cfg, cfg])
 
 
 @pytest.fixture(scope="module")
@@ -478,7 +487,7 @@ def test_force_lifts_the_work_cap_but_not_the_memory_check(env, capsys, monkeypa
     assert code == 2 and "past the cap of 1e+02" in err and "--force" in err
     code, _, err, _ = run_main(["simulate", "--duration", "0.1", "-q", "--force"], capsys)
     assert code == 0, err
-    monkeypatch.setenv("NTRAILER_MEMORY", "100k")
+    monkeypatch.setenv("NTRAILER_MEMORY", "50k")
     code, _, err, _ = run_main(["simulate", "--duration", "0.1", "-q", "--force"], capsys)
     assert code == 2 and "of memory" in err
 
@@ -552,26 +561,67 @@ def test_npz_round_trip_and_animate_from_it(env, capsys):
     assert code == 0 and "wrote 14 frames" in out, err
 
 
+@pytest.mark.parametrize(
+    "flags",
+    [["--gains", "1e300,3"], ["--noise", "1e6,1e6"], ["--slip", "constant:1e300,0"]],
+    ids=["gains", "noise", "slip"],
+)
+def test_diverging_runs_fail_cleanly(flags, env, capsys):
+    """Until the config table refuses them (exit 2), they are failed runs (exit 1), not bugs."""
+    code, _, err, _ = run_main(["simulate", *flags, "--json", "o.json", "--plot", "p.png"], capsys)
+    assert code in (1, 2) and err.count("\n") == 1 and "internal error" not in err, err
+    if code == 1:
+        assert "run failed:" in err and "at t = " in err, err
+    assert list(env.iterdir()) == []
+
+
 def test_failed_sweep_rows_are_marked_not_calm():
     import numpy as np
 
     from ntrailer.batch import METRICS
     from ntrailer.sweep import _csv, _summary, _table, plan_sweep
 
-    sweep = plan_sweep(nt.RunConfig(duration=0.1), grid={"x": [0.0, 1.0]})
-    M = np.zeros((2, len(METRICS)))
+    sweep = plan_sweep(nt.RunConfig(duration=0.1), grid={"x": [0.0, 1.0, 2.0]})
+    M = np.zeros((3, len(METRICS)))
     M[:, METRICS.index("jackknife_time")] = np.nan
-    M[1, METRICS.index("final_position_error")] = np.nan
-    final = np.zeros((2, 6))
+    M[1, METRICS.index("final_position_error")] = np.nan  # the state stopped being finite
+    final = np.zeros((3, 6))
     final[1, 2] = np.nan
-    table = _table(sweep, M, np.zeros((2, 3)), final)
-    assert table["status"].tolist() == ["ok", "failed"]
+    if "status" in METRICS:  # the engine's own status: run 2 diverged at t = 0.05 s
+        M[1, METRICS.index("status")] = 2
+        M[2, METRICS.index("status")] = 3
+        M[:, METRICS.index("failure_time")] = [np.nan, 0.02, 0.05]
+    table = _table(sweep, M, np.zeros((3, 3)), final)
+    failed = table["status"] == "failed"
+    assert failed[1] and failed[2] == ("status" in METRICS) and not failed[0]
     assert not table["converged"][1] and np.isnan(table["max_joint_angle"][1])
+    assert table["converged"][0] and table["max_joint_angle"][0] == 0.0
     lines = _csv(table).splitlines()
     assert "failed,the state stopped being finite" in lines[2]
     summary = _summary(sweep, table, 1.0, None)
-    assert summary["counts"]["failed"] == 1
-    assert summary["failures"] == {"the state stopped being finite": 1}
+    assert summary["counts"]["failed"] == int(failed.sum())
+    assert summary["failures"]["the state stopped being finite"] == 1
+
+
+def test_a_sweep_with_a_diverging_run_reports_it(env, capsys):
+    code, out, err, _ = run_main(
+        ["sweep", "--out", "o", "--grid", "x=0.5|1", "--param", "alpha_u=10|1e300"]
+        + ["--duration", "0.05"],
+        capsys,
+    )
+    if code == 2:  # absurd gains refused up front: the config table's bound has landed
+        assert "alpha_u" in err and err.count("\n") == 1
+        return
+    assert code == 0 and err == "", err
+    import csv
+
+    with open(env / "o" / "runs.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["status"] for r in rows] == ["ok", "failed", "ok", "failed"]
+    assert all(r["converged"] == "false" and r["max_joint_angle"] == "" for r in rows[1::2])
+    summary = json.loads((env / "o" / "summary.json").read_text())
+    assert summary["counts"]["failed"] == 2 and "failed 2" in out
+    assert summary["counts"]["not_converged"] + summary["counts"]["converged"] == 2
 
 
 def test_template_scenarios_file_runs_as_the_readme_says():

@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
-from .result import Result, atomic_write
+from .files import atomic_write
+from .result import Result
 
 __all__ = ["ARRAYS", "read_npz", "write_npz"]
 

@@ -13,6 +13,7 @@ commit that fails half-way puts back what it had replaced.
 from __future__ import annotations
 
 import os
+import secrets
 import shutil
 import tempfile
 from collections.abc import Sequence
@@ -119,10 +120,27 @@ class Outputs:
 
     Examples
     --------
-    >>> with Outputs() as out:  # doctest: +SKIP
-    ...     js = out.file("--json", "o.json", (".json",))
-    ...     result.to_json(out.stage(js))
+    >>> import pathlib, tempfile
+    >>> scratch = tempfile.TemporaryDirectory()
+    >>> folder = pathlib.Path(scratch.name)
+    >>> with Outputs() as out:
+    ...     a = out.file("--json", folder / "a.json", (".json",))
+    ...     b = out.file("--plot", folder / "b.png", (".png",))
+    ...     _ = out.stage(a).write_text("{}")
+    ...     _ = out.stage(b).write_bytes(b"PNG")
     ...     out.commit()
+    >>> sorted(p.name for p in folder.iterdir())
+    ['a.json', 'b.png']
+    >>> with Outputs() as out:  # a failure before the commit: nothing is written
+    ...     c = out.file("--json", folder / "c.json", (".json",))
+    ...     _ = out.stage(c).write_text("{}")
+    ...     raise RuntimeError("the plot failed")
+    Traceback (most recent call last):
+    ...
+    RuntimeError: the plot failed
+    >>> sorted(p.name for p in folder.iterdir())
+    ['a.json', 'b.png']
+    >>> scratch.cleanup()
     """
 
     def __init__(self) -> None:
@@ -198,11 +216,13 @@ class Outputs:
             Renamed to ``target`` by :meth:`commit`, removed by :meth:`discard`.
         """
         folder = target.parent if str(target.parent) else Path(".")
-        fd, name = tempfile.mkstemp(
-            dir=folder, prefix=f".{target.name}.", suffix=f".partial{target.suffix}"
-        )
-        os.close(fd)
-        staged = Path(name)
+        while True:
+            staged = folder / f".{target.name}.{secrets.token_hex(4)}.partial{target.suffix}"
+            try:  # 0o666: the umask applies, as for open(); O_EXCL: never reuse a name
+                os.close(os.open(staged, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            except FileExistsError:
+                continue
+            break
         self._staged.append((staged, target))
         return staged
 

@@ -422,11 +422,11 @@ def test_bad_input_as_a_program(argv, tmp_path, inputs, read_only):
 def test_second_output_failing_removes_the_first(env, capsys, monkeypatch):
     import ntrailer.plot
 
-    def broken_plot(result, path):
+    def broken_save(fig, path, *args, **kwargs):
         Path(path).write_bytes(b"half a PNG")
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(ntrailer.plot, "plot_run", broken_plot)
+    monkeypatch.setattr(ntrailer.plot, "save_figure", broken_save)
     (env / "o.json").write_text("the old result\n")  # an earlier output stays as it was
     code, _, err, _ = run_main(
         ["simulate", "--duration", "0.2", "--json", "o.json", "--plot", "p.png", "--npz", "r.npz"],
@@ -526,14 +526,14 @@ def test_warnings_and_matplotlib_logs_never_reach_stderr(env, capsys, monkeypatc
 
     import ntrailer.plot
 
-    real = ntrailer.plot.plot_run
+    real = ntrailer.plot.run_figure
 
-    def noisy(result, path):
+    def noisy(result, *args, **kwargs):
         warnings.warn("a warning from deep inside", UserWarning, stacklevel=1)
         logging.getLogger("matplotlib.text").warning("posx and posy should be finite values")
-        real(result, path)
+        return real(result, *args, **kwargs)
 
-    monkeypatch.setattr(ntrailer.plot, "plot_run", noisy)
+    monkeypatch.setattr(ntrailer.plot, "run_figure", noisy)
     code, _, err, _ = run_main(["simulate", "--duration", "0.2", "--plot", "p.png", "-q"], capsys)
     assert code == 0 and err == ""
 

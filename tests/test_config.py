@@ -100,8 +100,13 @@ BEFORE = [
 ]
 
 
+ADDED_SINCE = {"--npz", "--force"}  # issue 14's outputs and caps
+
+
 def test_flags_metavars_and_groups_unchanged():
-    assert _options(_simulate_parser()) == BEFORE
+    options = _options(_simulate_parser())
+    assert [o for o in options if o[0][-1] not in ADDED_SINCE] == BEFORE
+    assert {o[0][-1] for o in options} - {o[0][-1] for o in BEFORE} == ADDED_SINCE
 
 
 def test_every_key_has_its_flag_in_its_group():
@@ -172,9 +177,9 @@ def test_readme_has_a_row_for_every_key_and_the_other_flags():
     firsts = [row.split(" | ")[0] for row in rows]
     for key in TABLE:
         assert any(f.startswith(f"| `{key.flag}") for f in firsts), key.name
-    for flag in ("--strategy", "--preset", "--config", "--json", "--plot", "-q"):
+    for flag in ("--strategy", "--preset", "--config", "--json", "--plot", "--npz", "-q"):
         assert any(f"`{flag}" in f for f in firsts), flag
-    assert len(rows) == len(TABLE) + 5
+    assert len(rows) == len(TABLE) + 6
     assert markdown_table().count("\n") == len(TABLE) + 2 + 2
 
 

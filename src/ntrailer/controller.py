@@ -155,18 +155,18 @@ def step_into(
     ring = S_QPREV + m + n
     offsets = S_QPREV + m
     to = trig_offset(m)
-    # 1. the input applied over the previous sample
-    if k > 0:
-        slot = (k - 1) % R
+    est = int(P[P_EST])
+    # 1. the input applied over the previous sample (the estimators' memory)
+    if k > 0 and est != 0:
+        slot = 0 if D == 0 else (k - 1) % R
         S[ring + 4 * slot] = aw
         S[ring + 4 * slot + 1] = au
     # 2. the slip estimate, from the previous measurement and the input that moved
     #    the plant into this one (applied `delay` samples before the previous one)
-    est = int(P[P_EST])
     raw_w, raw_u = 0.0, 0.0
     j = k - 1 - D
     if k > 0 and est != 0 and j >= 0:
-        slot = j % R
+        slot = 0 if D == 0 else j % R
         if est == 1:
             raw_w, raw_u = paper_estimate(
                 qm, 0, S, S_QPREV, m, S[ring + 4 * slot + 2], S[ring + 4 * slot + 3], dt
@@ -246,12 +246,13 @@ def step_into(
     if phase == 1 and P[P_STRAT] == 1.0:
         w_max, u_max = P[P_PKW], P[P_PKU]
     w0, u0 = limit(w0, u0, aw, au, w_max, u_max, P[P_DWMAX], P[P_DUMAX], P[P_SCALE] == 1.0, dt)
-    # the new state
-    slot = k % R
-    S[ring + 4 * slot + 2] = wn
-    S[ring + 4 * slot + 3] = un
-    for i in range(m):
-        S[S_QPREV + i] = qm[i]
+    # the new state (the measurement and the command are kept for the estimators)
+    if est != 0:
+        slot = 0 if D == 0 else k % R
+        S[ring + 4 * slot + 2] = wn
+        S[ring + 4 * slot + 3] = un
+        for i in range(m):
+            S[S_QPREV + i] = qm[i]
     S[S_K] = k + 1
     S[S_PHASE] = phase
     S[S_DW], S[S_DU] = dh_w, dh_u

@@ -112,7 +112,9 @@ def sample(
     dx, dy = q[0] - goal[0], q[1] - goal[1]
     ex, ey = goal[3] * dx + goal[4] * dy, -goal[4] * dx + goal[3] * dy
     eth = wrap_angle(q[m - 1] - goal[2])
-    if not (math.hypot(ex, ey) <= SETTLE_POSITION and abs(eth) <= SETTLE_HEADING):
+    # hypot only near the goal (the square's test is only a shortcut, never the verdict)
+    far = ex * ex + ey * ey > 4.0 * SETTLE_POSITION * SETTLE_POSITION
+    if far or not (math.hypot(ex, ey) <= SETTLE_POSITION and abs(eth) <= SETTLE_HEADING):
         acc[_LAST_OUT] = k
     if k > 0:
         for i in range(n):
@@ -143,17 +145,17 @@ def applied(acc: FloatArray, w0: float, u0: float) -> None:
 @jit
 def check_state(acc: FloatArray, q: FloatArray, t: float) -> bool:
     """Mark the run failed at ``t`` if ``q`` is not finite or has diverged; True if so."""
+    bad = False
+    for i in range(q.shape[0]):
+        bad |= not abs(q[i]) <= STATE_LIMIT  # true for NaN too
+    if not bad:
+        return False
+    acc[_STATUS] = 3.0
     for i in range(q.shape[0]):
         if not math.isfinite(q[i]):
             acc[_STATUS] = 2.0
-            acc[_FAIL_T] = t
-            return True
-    for i in range(q.shape[0]):
-        if abs(q[i]) > STATE_LIMIT:
-            acc[_STATUS] = 3.0
-            acc[_FAIL_T] = t
-            return True
-    return False
+    acc[_FAIL_T] = t
+    return True
 
 
 @jit

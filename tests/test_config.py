@@ -78,7 +78,7 @@ BEFORE = [
     (("--estimator",), "{none,paper,model}", RUN),
     (("--open-loop",), "W0,U0", RUN),
     (("--law",), "{paper,normalized}", RUN),
-    (("--strategy",), "{paper,safe}", RUN),
+    (("--strategy",), "{paper,safe,dock}", RUN),
     (("--u-max",), "U", LIM),
     (("--w-max",), "W", LIM),
     (("--du-max",), "A", LIM),

@@ -2,19 +2,80 @@
 
 Every function of the sampled-data step (law, chains, RK4 plant step, estimators,
 filter, limits, strategy) is written once as a small scalar function and decorated
-with :data:`jit`. numba compiles it on first use and caches the machine code next
-to the module. With the environment variable ``NUMBA_DISABLE_JIT=1`` the same
-functions run as plain Python, so a debugger can step through them.
+with :func:`jit`. numba compiles it on first use and caches the machine code on
+disk. With the environment variable ``NUMBA_DISABLE_JIT=1`` the same functions run
+as plain Python, so a debugger can step through them.
+
+The cache lives in a folder named by a hash of the sources of every compiled module
+(:data:`COMPILED`) and numba's version: numba's own cache key is the timestamp of
+the file that defines a function, so an engine compiled with an older version of a
+callee in another module would otherwise be loaded as it was. The folder is under
+``$NUMBA_CACHE_DIR`` if it is set, else the user's cache folder
+(``$XDG_CACHE_HOME`` or ``~/.cache``), ``ntrailer/``.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
 import numba
 
-__all__ = ["jit", "jit_parallel"]
+__all__ = ["COMPILED", "CACHE_DIR", "jit", "jit_parallel"]
 
-jit = numba.njit(cache=True, nogil=True, fastmath=False)
+F = TypeVar("F", bound=Callable[..., Any])
+
+COMPILED = (
+    "_jit",
+    "_engine",
+    "control",
+    "controller",
+    "limits",
+    "metrics",
+    "plant",
+    "slip",
+    "strategy",
+    "vehicle",
+)
+"""The modules whose functions are compiled (a test keeps this list complete)."""
+
+
+def _cache_dir() -> str:
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha256(numba.__version__.encode())
+    for name in COMPILED:
+        digest.update((here / f"{name}.py").read_bytes())
+    base = os.environ.get("NUMBA_CACHE_DIR")
+    if base:
+        root = Path(base) / "ntrailer"
+    else:
+        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "ntrailer"
+    return str(root / digest.hexdigest()[:16])
+
+
+CACHE_DIR = _cache_dir()
+"""Where the compiled step is cached (see the module docstring)."""
+
+
+def _compile(options: dict[str, Any]) -> Callable[[F], F]:
+    decorate = numba.njit(**options)
+
+    def wrap(f: F) -> F:
+        previous = numba.config.CACHE_DIR
+        numba.config.CACHE_DIR = CACHE_DIR  # read once, when the dispatcher is made
+        try:
+            return decorate(f)  # type: ignore[no-any-return]
+        finally:
+            numba.config.CACHE_DIR = previous
+
+    return wrap
+
+
+jit = _compile(dict(cache=True, nogil=True, fastmath=False))
 """Compile a scalar function: no Python objects, no exceptions, no allocation in loops."""
 
-jit_parallel = numba.njit(cache=True, nogil=True, fastmath=False, parallel=True)
+jit_parallel = _compile(dict(cache=True, nogil=True, fastmath=False, parallel=True))
 """Compile a loop over vehicles that runs on every numba thread (``prange``)."""

@@ -77,7 +77,8 @@ class BatchResult:
 
     def summary(self, i: int) -> dict[str, Any]:
         """Run ``i``'s summary, in the form of :attr:`Result.summary <ntrailer.Result>`."""
-        return mt.summary(self.metrics[i], self.max_joint_angles[i])
+        beta = mt.final_joint_angles(np.asarray(self.configs[i].initial), self.final_state[i])
+        return mt.summary(self.metrics[i], self.max_joint_angles[i], beta)
 
     @property
     def failed(self) -> NDArray[np.bool_]:

@@ -43,7 +43,7 @@ from .control import Gains
 from .errors import InputError
 from .limits import Limits
 from .slip import ESTIMATORS, SlipFunction, SlipProfile, parse_slip
-from .strategy import SafeStrategy
+from .strategy import STRATEGIES, DockStrategy, SafeStrategy
 from .vehicle import Vehicle, state_labels
 
 __all__ = [
@@ -79,7 +79,6 @@ MAX_SIGMA_POS = 1000.0
 KZ_NOISY = 10.0
 """The paper's ``k_z`` (rad/s): the filter bandwidth used when the measurements are noisy."""
 LAWS = ("paper", "normalized")
-STRATEGIES = ("paper", "safe")
 SATURATIONS = ("scale", "clip")
 LIMIT_KEYS = ("u_max", "w_max", "du_max", "dw_max")
 DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max")
@@ -790,7 +789,8 @@ TABLE: tuple[Key, ...] = (
         name="strategy",
         kind=Choice(STRATEGIES),
         meaning="`paper`: the law alone; `safe`: where the law would pull the last trailer "
-        "forward, first drive tractor-led to a staging pose, then reverse in without folding",
+        "forward, first drive tractor-led to a staging pose, then reverse in without folding; "
+        "`dock`: approach, reverse along the goal's axis and stop, the whole train straight",
         default="paper",
     ),
     Key(
@@ -1169,13 +1169,16 @@ class RunConfig:
             self.vehicle.require_invertible()
         elif self.strategy != "paper":
             raise InputError(f"strategy {self.strategy!r} needs closed loop (no open_loop)")
-        if self.strategy == "safe":
+        if self.strategy == "dock":
+            DockStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
+        if self.strategy in ("safe", "dock"):
             SafeStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
             need = 2.0 * SafeStrategy.STAGE_BETA
             for i, b in enumerate(self.beta_max, start=1):  # type: ignore[arg-type]
                 if b <= need:
                     raise InputError(
-                        f"beta_max_{i} = {b:g} rad is too small for strategy 'safe': its "
+                        f"beta_max_{i} = {b:g} rad is too small for strategy "
+                        f"{self.strategy!r}: its "
                         f"staging pose allows joints up to {SafeStrategy.STAGE_BETA:g} rad, so "
                         f"give beta_max > {need:g} rad"
                     )

@@ -49,7 +49,16 @@ from .errors import InputError
 from .limits import limit
 from .plant import advance
 from .slip import ESTIMATOR_CODES, estimate_model_into, paper_estimate
-from .strategy import PHASES, STRATEGIES, SafeStrategy, approach, phase_after
+from .strategy import (
+    PHASES,
+    STRATEGIES,
+    DockStrategy,
+    SafeStrategy,
+    approach,
+    dock_phase_after,
+    phase_after,
+    reverse_command,
+)
 from .vehicle import last_velocity, tractor_input
 
 __all__ = ["Controller", "ControllerParams", "init", "params", "step"]
@@ -61,8 +70,9 @@ P_N, P_DT, P_SUB, P_XD, P_YD, P_THD, P_CG, P_SG = 0, 1, 2, 3, 4, 5, 6, 7
 P_AU, P_AW, P_LAW, P_EST, P_KZG, P_STRAT, P_OPEN = 8, 9, 10, 11, 12, 13, 14
 P_WMAX, P_UMAX, P_DWMAX, P_DUMAX, P_SCALE, P_DELAY = 15, 16, 17, 18, 19, 20
 P_PKW, P_PKU, P_OLW, P_OLU = 21, 22, 23, 24
-P_SAFE = 25  # 12 values: SafeStrategy.as_array()
-P_SIZE = 37
+P_SAFE = 25  # 12 values: SafeStrategy.as_array() (the approach of safe and dock)
+P_DOCK = 37  # 10 values: DockStrategy.as_array()
+P_SIZE = 47
 
 # --- the state vector S ------------------------------------------------------------------
 S_K, S_PHASE, S_DW, S_DU, S_RAWW, S_RAWU, S_OUTW, S_OUTU = 0, 1, 2, 3, 4, 5, 6, 7
@@ -98,9 +108,9 @@ def init_into(P: FloatArray, q0: FloatArray, S: FloatArray) -> None:
     n = m - 3
     for i in range(S.shape[0]):
         S[i] = 0.0
-    safe = P[P_STRAT] == 1.0
-    S[S_PHASE] = -1.0 if safe else 1.0
-    S[S_PTIME] = np.nan if safe else 0.0
+    staged = P[P_STRAT] != 0.0  # safe and dock decide their phase at the first sample
+    S[S_PHASE] = -1.0 if staged else 1.0
+    S[S_PTIME] = np.nan if staged else 0.0
     for i in range(m):
         S[S_QPREV + i] = q0[i]
     off = S_QPREV + m
@@ -215,24 +225,54 @@ def step_into(
         qm[0], qm[1], qm[m - 1], P[P_XD], P[P_YD], P[P_THD], P[P_CG], P[P_SG]
     )
     phase = int(S[S_PHASE])
-    if phase != 1:
+    strategy = int(P[P_STRAT])
+    if (strategy == 1 and phase != 1) or (strategy == 2 and phase != 3):
         bmax = 0.0
         for i in range(n):
             bb = abs(qm[2 + i] - qm[3 + i] - S[offsets + i])
             if bb > bmax:
                 bmax = bb
-        phase = phase_after(phase, ex, ey, eth, bmax, P, P_SAFE)
-        if phase == 1:
-            S[S_PTIME] = t
+        before = phase
+        if strategy == 1:
+            phase = phase_after(phase, ex, ey, eth, bmax, P, P_SAFE)
+        else:
+            phase = dock_phase_after(phase, ex, ey, eth, bmax, P, P_DOCK)
+        if (phase == 1 or phase == 2) and before != phase:
+            S[S_PTIME] = t  # the final manoeuvre (park, reverse) begins
     # 4. the command: the approach, the law through the inverse chain, or open loop
     known = False
     if phase == 0:
         w0, u0 = approach(
-            qm, 0, G, P[P_XD], P[P_YD], P[P_THD], P[P_CG], P[P_SG], P, P_SAFE, aw, au, dt
+            qm,
+            0,
+            G,
+            P[P_XD],
+            P[P_YD],
+            P[P_THD],
+            P[P_CG],
+            P[P_SG],
+            P,
+            P_SAFE,
+            P[P_SAFE],
+            aw,
+            au,
+            dt,
         )
         wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
+    elif phase == 2 and au > 0.0 and S[S_UN] >= 0.0:
+        # staged while driving forward: brake along the line, tractor-led, before the
+        # last trailer reverses (pulled forward, the joints would fold)
+        w0, u0 = approach(
+            qm, 0, G, P[P_XD], P[P_YD], P[P_THD], P[P_CG], P[P_SG], P, P_SAFE, 0.0, aw, au, dt
+        )
+        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
+    elif phase == 3:  # stopped at the goal: hold still
+        w0, u0, wn, un = 0.0, 0.0, 0.0, 0.0
     elif P[P_OPEN] == 0.0:
-        wl, ul = law(int(P[P_LAW]), ex, ey, eth, P[P_AU], P[P_AW])
+        if phase == 2:
+            wl, ul = reverse_command(ex, ey, eth, S[S_UN] + S[S_DU], P, P_DOCK, dt)
+        else:
+            wl, ul = law(int(P[P_LAW]), ex, ey, eth, P[P_AU], P[P_AW])
         wn, un = wl - dh_w, ul - dh_u
         w0, u0 = tractor_input(qm, 0, wn, un, G, W, to)
         known = True
@@ -328,10 +368,13 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
     P[P_SCALE] = 1.0 if lim.mode == "scale" else 0.0
     P[P_DELAY] = config.delay
     P[P_PKW], P[P_PKU] = lim.w_max, lim.u_max
-    if config.strategy == "safe":
+    if config.strategy in ("safe", "dock"):
         safe = SafeStrategy.for_vehicle(veh, lim.u_max, lim.w_max)
         P[P_SAFE : P_SAFE + 12] = safe.as_array()
+    if config.strategy == "safe":
         P[P_PKW], P[P_PKU] = min(lim.w_max, safe.park_w_max), min(lim.u_max, safe.park_u_max)
+    if config.strategy == "dock":
+        P[P_DOCK : P_DOCK + 10] = DockStrategy.for_vehicle(veh, lim.u_max, lim.du_max).as_array()
     if config.open_loop is not None:
         P[P_OPEN] = 1.0
         if not callable(config.open_loop):

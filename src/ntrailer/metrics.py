@@ -16,6 +16,10 @@ Definitions:
 * **joint angles** are tracked continuously: ``β_i = θ_{i-1} - θ_i`` minus the
   multiple of 2π that puts ``β_i(0)`` in ``(-π, π]``.
 * **jackknife**: the first sample at which some ``|β_i| > beta_max_i``.
+* **docked** at a sample: settled, every ``|β_i| <=`` :data:`DOCK_BETA` (1°), and the
+  tractor input applied from that sample on exactly ``(0, 0)`` (at the last sample,
+  the input applied last). The *dock time* is the first sample time after which the
+  run stays docked to the end; ``docked`` says whether it is docked at the end.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ __all__ = [
     "SETTLE_POSITION",
     "STATUS",
     "applied",
+    "final_joint_angles",
     "finish",
     "sample",
     "start",
@@ -45,6 +50,7 @@ FloatArray = NDArray[np.float64]
 
 SETTLE_POSITION = 0.01  # m
 SETTLE_HEADING = math.radians(1.0)  # rad
+DOCK_BETA = math.radians(1.0)  # rad: every joint within this of straight when docked
 STATE_LIMIT = 1e9  # |q_i| beyond this (m or rad) is a diverged run
 
 STATUS = ("ok", "stopped_on_jackknife", "non_finite", "diverged")
@@ -65,12 +71,15 @@ METRICS = (
     "park_time",
     "status",
     "failure_time",
+    "docked",
+    "dock_time",
 )
 """Columns of a metrics row (:func:`finish`); NaN where a value does not exist."""
 
 # the accumulator's slots
 _LAST_OUT, _JK_T, _JK_J, _JK_A, _MAX_W, _MAX_U, _STATUS, _FAIL_T, _STEPS = range(9)
-ACCUMULATOR = 9
+_POSED, _LAST_UNDOCKED, _LAST_W, _LAST_U = range(9, 13)
+ACCUMULATOR = 13
 
 
 @jit
@@ -86,6 +95,10 @@ def start(acc: FloatArray, max_beta: FloatArray, offsets: FloatArray, q0: FloatA
     acc[_STATUS] = 0.0
     acc[_FAIL_T] = np.nan
     acc[_STEPS] = 0.0
+    acc[_POSED] = 0.0
+    acc[_LAST_UNDOCKED] = -1.0
+    acc[_LAST_W] = 0.0
+    acc[_LAST_U] = 0.0
     for i in range(n):
         b0 = q0[2 + i] - q0[3 + i]
         offsets[i] = b0 - wrap_angle(b0)
@@ -114,13 +127,16 @@ def sample(
     eth = wrap_angle(q[m - 1] - goal[2])
     # hypot only near the goal (the square's test is only a shortcut, never the verdict)
     far = ex * ex + ey * ey > 4.0 * SETTLE_POSITION * SETTLE_POSITION
-    if far or not (math.hypot(ex, ey) <= SETTLE_POSITION and abs(eth) <= SETTLE_HEADING):
+    settled = not far and math.hypot(ex, ey) <= SETTLE_POSITION and abs(eth) <= SETTLE_HEADING
+    if not settled:
         acc[_LAST_OUT] = k
-    if k > 0:
-        for i in range(n):
-            b = abs(q[2 + i] - q[3 + i] - offsets[i])
-            if b > max_beta[i]:
-                max_beta[i] = b
+    straight = True
+    for i in range(n):
+        b = abs(q[2 + i] - q[3 + i] - offsets[i])
+        straight = straight and b <= DOCK_BETA
+        if k > 0 and b > max_beta[i]:
+            max_beta[i] = b
+    acc[_POSED] = 1.0 if settled and straight else 0.0
     if math.isnan(acc[_JK_T]):
         for i in range(n):
             bt = q[2 + i] - q[3 + i] - offsets[i]
@@ -134,7 +150,11 @@ def sample(
 
 @jit
 def applied(acc: FloatArray, w0: float, u0: float) -> None:
-    """Account for the tractor input applied over a sample."""
+    """Account for the tractor input applied over a sample (after :func:`sample` of it)."""
+    if not (acc[_POSED] == 1.0 and w0 == 0.0 and u0 == 0.0):
+        acc[_LAST_UNDOCKED] = acc[_STEPS]
+    acc[_LAST_W] = w0
+    acc[_LAST_U] = u0
     acc[_STEPS] += 1.0
     if abs(w0) > acc[_MAX_W]:
         acc[_MAX_W] = abs(w0)
@@ -188,9 +208,25 @@ def finish(
     row[10] = park_time
     row[11] = acc[_STATUS]
     row[12] = acc[_FAIL_T]
+    # the last sample: docked if posed with the last input (0, 0) still held
+    held = acc[_LAST_W] == 0.0 and acc[_LAST_U] == 0.0
+    docked = acc[_POSED] == 1.0 and held and acc[_STATUS] < 2.0
+    row[13] = 1.0 if docked else 0.0
+    row[14] = (acc[_LAST_UNDOCKED] + 1.0) * dt if docked else np.nan
 
 
-def summary(row: FloatArray, max_beta: FloatArray) -> dict[str, Any]:
+def final_joint_angles(q0: FloatArray, q: FloatArray) -> list[float]:
+    """The tracked joint angles ``β_i`` (rad) of the state ``q`` of a run that began at ``q0``."""
+    out = []
+    for i in range(len(q0) - 3):
+        b0 = q0[2 + i] - q0[3 + i]
+        out.append(float(q[2 + i] - q[3 + i] - (b0 - wrap_angle(b0))))
+    return out
+
+
+def summary(
+    row: FloatArray, max_beta: FloatArray, final_beta: list[float] | None = None
+) -> dict[str, Any]:
     """The ``"summary"`` of a result from a metrics row and the largest ``|β_i|``.
 
     Keys: ``final_position_error`` (m), ``final_heading_error`` (rad),
@@ -220,4 +256,7 @@ def summary(row: FloatArray, max_beta: FloatArray) -> dict[str, Any]:
         "stopped_on_jackknife": bool(m["stopped_on_jackknife"]),
         "status": STATUS[int(m["status"])],
         "failure_time": None if math.isnan(m["failure_time"]) else m["failure_time"],
+        "docked": bool(m["docked"]),
+        "dock_time": None if math.isnan(m["dock_time"]) else m["dock_time"],
+        "final_joint_angles": final_beta,
     }

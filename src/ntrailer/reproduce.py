@@ -292,7 +292,7 @@ def reproduce(
 ) -> list[Path]:
     """Run every scenario, then write Figs 3-10, ``summary.md`` and ``summary.json`` in ``out``.
 
-    ``strategy`` (``paper`` or ``safe``), if given, overrides the scenario file's.
+    ``strategy`` (``paper``, ``safe`` or ``dock``), if given, overrides the scenario file's.
     Returns the paths written.
     """
     from tqdm import tqdm

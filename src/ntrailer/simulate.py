@@ -142,7 +142,8 @@ def simulate(config: RunConfig | None = None, /, plant: Any = None, **changes: A
 
     out = run_engine([config], record=True)
     row, beta = out["rows"][0], out["max_beta"][0]
-    summary = mt.summary(row, beta)
+    final = mt.final_joint_angles(np.asarray(config.initial), out["final"][0])
+    summary = mt.summary(row, beta, final)
     steps = int(row[mt.METRICS.index("samples")])
     rec = out["record"][0, :steps]
     if summary["status"] in ("non_finite", "diverged"):
@@ -280,7 +281,7 @@ def _simulate_plant(config: RunConfig, plant: Any) -> Result:
         q = qn
     row = np.empty(len(mt.METRICS))
     mt.finish(acc, q, goal, dt, S[S_PTIME], row)
-    summary = mt.summary(row, max_beta)
+    summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, q))
     if summary["status"] in ("non_finite", "diverged"):
         raise SimulationError(_failure(summary, rec[:steps, :2]))
     return _result(

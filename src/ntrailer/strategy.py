@@ -39,6 +39,8 @@ __all__ = [
     "DIRECT_HEADING",
     "DIRECT_REVERSE",
     "DIRECT_X",
+    "DOCK_FIELDS",
+    "DockStrategy",
     "FIELDS",
     "PHASES",
     "STAGE_BETA",
@@ -47,17 +49,20 @@ __all__ = [
     "approach",
     "approach_input",
     "direct",
+    "dock_phase_after",
     "phase_after",
+    "reverse_command",
     "pose_of_tractor",
     "staged",
     "tractor_pose",
 ]
 
-STRATEGIES = ("paper", "safe")
-"""The strategies by name (``--strategy``): the law alone, or approach then park."""
+STRATEGIES = ("paper", "safe", "dock")
+"""The strategies by name (``--strategy``): the law alone; approach then park with the
+law; approach, reverse along the goal's axis and stop (the whole train straight)."""
 
-PHASES = ("approach", "park")
-"""Phase names by code (0, 1); -1 is "not decided yet" (before the first sample)."""
+PHASES = ("approach", "park", "reverse", "stop")
+"""Phase names by code (0..3); -1 is "not decided yet" (before the first sample)."""
 
 DIRECT_X = 0.0  # m: parked directly only on the goal's +x side (goal frame),
 DIRECT_HEADING = math.pi / 3  # rad: heading within this of the goal's,
@@ -315,6 +320,7 @@ def approach(
     sg: float,
     sp: NDArray[np.float64],
     so: int,
+    speed: float,
     w_prev: float,
     u_prev: float,
     dt: float,
@@ -329,7 +335,8 @@ def approach(
                    \mathrm{wrap}(\theta_{ref} - \theta_0), \pm\frac{u_0}{R}\Big)
 
     with the tractor's pose ``(x_0, y_0, θ_0)`` in the goal frame, look-ahead ``ℓ``,
-    top speed ``v`` and smallest radius ``R`` (``sp``, :meth:`SafeStrategy.as_array`);
+    top speed ``v`` (``speed``; 0 brakes along the line) and smallest radius ``R``
+    (``sp``, :meth:`SafeStrategy.as_array`);
     ``u_0`` and ``ω_0`` move from the previous applied input ``(w_prev, u_prev)`` at
     most by ``accel dt`` and ``steer_rate dt``, and the turn never gets tighter than
     ``R`` at the current speed. In forward motion the trailers follow stably.
@@ -341,12 +348,12 @@ def approach(
     """
     x0, y0, th0 = pose_of_tractor(X, xo, G)
     _, gy, gth = to_goal_frame(x0, y0, th0, xd, yd, thd, cg, sg)
-    speed, radius, look = sp[so + 0], sp[so + 1], sp[so + 2]
+    radius, look = sp[so + 1], sp[so + 2]
     lu = sp[so + 7] * dt
     u = u_prev + max(-lu, min(lu, speed - u_prev))
     ref = -math.atan2(gy, look)
     w_lim = u / radius
-    w = 2.0 * speed / look * wrap_angle(ref - gth)
+    w = 2.0 * max(speed, u) / look * wrap_angle(ref - gth)
     w = max(-w_lim, min(w_lim, w))
     lw = sp[so + 8] * dt
     w = w_prev + max(-lw, min(lw, w - w_prev))
@@ -396,7 +403,173 @@ def approach_input(
         math.sin(thd),
         strategy.as_array(),
         0,
+        strategy.speed,
         applied[0],
         applied[1],
         dt,
     )
+
+
+# --- The dock strategy: approach, reverse along the goal's axis, stop ------------------
+
+DOCK_FIELDS = (
+    "x_stage",
+    "lateral",
+    "heading",
+    "beta",
+    "speed",
+    "decel",
+    "accel",
+    "k_heading",
+    "k_lateral",
+    "x_direct",
+)
+"""The order of :meth:`DockStrategy.as_array`, which the compiled functions index."""
+
+
+@dataclass(frozen=True)
+class DockStrategy:
+    r"""Parameters of ``--strategy dock``: the whole train straight and stopped at the goal.
+
+    What a driver does. Unless the train already stands straight on the goal's +x
+    axis far enough out, the tractor first drives forward, leading the train onto
+    the axis (the approach of :class:`SafeStrategy`), until the last trailer is at
+    least ``x_stage`` out, within ``lateral`` of the axis and ``heading`` of its
+    direction, with every joint within ``beta`` of straight (*staged*). Then the
+    last trailer reverses along the axis with a path-following law mapped to the
+    tractor through the inverse chain (eq. 9),
+
+    .. math::
+
+        u_n \to -\min\big(v,\ \sqrt{2 a x}\big), \qquad
+        \omega_n = k_\theta\, |u_n|\,\big(\theta_d - \theta\big), \quad
+        \theta_d = -\operatorname{sign}(u_n) \arctan(k_y\, y),
+
+    (goal frame; ``u_n`` moves towards its target at most by ``accel dt``), whose
+    errors decay with the distance travelled, not with time, and whose speed
+    profile stops the last trailer exactly at the goal in finite time. Reversing
+    with ``Lh_i > 0`` is the stable direction of the joints (``docs/paper-notes.md``,
+    internal dynamics), so the train straightens on the way. At the goal the tractor
+    stops, ``(ω_0, u_0) = (0, 0)``, and holds it.
+
+    Attributes
+    ----------
+    x_stage : float
+        Staging distance (m) of the last trailer from the goal, along its axis.
+    lateral, heading, beta : float
+        Staging tolerances: lateral offset (m), heading (rad), joint angles (rad).
+    speed : float
+        Top reversing speed of the last trailer (m/s).
+    decel, accel : float
+        Deceleration of the stopping profile and acceleration limit (m/s²).
+    k_heading : float
+        ``k_θ`` (1/m): heading gain per metre travelled.
+    k_lateral : float
+        ``k_y`` (1/m): lateral gain.
+    x_direct : float
+        A start already staged but nearer than ``x_stage`` reverses directly if it is
+        at least this far out (m).
+    """
+
+    x_stage: float = 1.0  # m
+    lateral: float = 0.02  # m
+    heading: float = 0.05  # rad
+    beta: float = 0.05  # rad
+    speed: float = 1.0  # m/s
+    decel: float = 0.5  # m/s^2
+    accel: float = 1.0  # m/s^2
+    k_heading: float = 12.0  # 1/m
+    k_lateral: float = 3.0  # 1/m
+    x_direct: float = 0.6  # m
+
+    @classmethod
+    def for_vehicle(
+        cls,
+        vehicle: Vehicle,
+        u_max: float = math.inf,
+        du_max: float = math.inf,
+    ) -> DockStrategy:
+        """Scale the dock to a vehicle and fit it within the actuator limits.
+
+        With the train's length ``Λ = Σ (L_i + |Lh_i|)``: the last trailer stages
+        ``max(1, 1.5 Λ)`` out, which leaves the path follower (critically damped, a
+        decay length of ``2 / k_θ``) enough distance to bring 2 cm and 0.05 rad to
+        well under 1 mm and 1°. It reverses at up to ``min(1, u_max)`` m/s and
+        brakes at ``min(0.5, du_max / 2)`` m/s².
+        """
+        for i, lh in enumerate(vehicle.Lh, start=1):
+            if lh <= 0.0:
+                raise InputError(
+                    f"strategy 'dock' needs every Lh_i > 0, but Lh_{i} = {lh:g}: with a hitch "
+                    "on or in front of an axle, reversing is unstable in that joint "
+                    "(docs/strategy.md)"
+                )
+        length = sum(L + abs(lh) for L, lh in zip(vehicle.L, vehicle.Lh))
+        return cls(
+            x_stage=max(1.0, 1.5 * length),
+            speed=min(1.0, u_max),
+            decel=min(0.5, 0.5 * du_max),
+            accel=min(1.0, du_max),
+            x_direct=max(0.6, 0.75 * length),
+        )
+
+    def as_array(self) -> NDArray[np.float64]:
+        """The parameters in the order the compiled functions read them (:data:`DOCK_FIELDS`)."""
+        return np.array([float(getattr(self, f)) for f in DOCK_FIELDS])
+
+
+@jit
+def _dock_aligned(
+    x: float, y: float, theta: float, beta_abs_max: float, dp: NDArray[np.float64], do: int
+) -> bool:
+    return abs(y) <= dp[do + 1] and abs(theta) <= dp[do + 2] and beta_abs_max <= dp[do + 3]
+
+
+@jit
+def dock_phase_after(
+    phase: int,
+    x: float,
+    y: float,
+    theta: float,
+    beta_abs_max: float,
+    dp: NDArray[np.float64],
+    do: int,
+) -> int:
+    """The dock's phase (:data:`PHASES`) after a measurement, given the phase before it.
+
+    ``-1``: reverse directly if the train stands staged at least ``x_direct`` out,
+    else approach. ``0`` (approach): reverse once staged ``x_stage`` out. ``2``
+    (reverse): stop once the last trailer has reached the goal's line (``x <= 0``).
+    ``3`` (stop) stays.
+    """
+    if phase == -1:
+        if x >= dp[do + 9] and _dock_aligned(x, y, theta, beta_abs_max, dp, do):
+            return 2
+        return 0
+    if phase == 0:
+        if x >= dp[do] and _dock_aligned(x, y, theta, beta_abs_max, dp, do):
+            return 2
+        return 0
+    if phase == 2 and x <= 0.0:
+        return 3
+    return phase
+
+
+@jit
+def reverse_command(
+    x: float, y: float, theta: float, un_prev: float, dp: NDArray[np.float64], do: int, dt: float
+) -> tuple[float, float]:
+    """The last trailer's ``(ω_n, u_n)`` of the dock's reverse phase (:class:`DockStrategy`).
+
+    ``x, y, θ``: the last trailer in the goal frame; ``un_prev``: its previous
+    commanded ``u_n`` (m/s), from which ``u_n`` moves by at most ``accel dt``.
+    """
+    target = -min(dp[do + 4], math.sqrt(2.0 * dp[do + 5] * max(x, 0.0)))
+    step = dp[do + 6] * dt
+    u = un_prev + max(-step, min(step, target - un_prev))
+    if x <= 0.0:
+        u = 0.0
+    s = 1.0 if u < 0.0 else -1.0  # theta_d = -sign(u) atan(k_y y)
+    theta_d = s * math.atan(dp[do + 8] * y)
+    w = dp[do + 7] * abs(u) * wrap_angle(theta_d - theta)
+    return w, u

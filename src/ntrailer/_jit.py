@@ -64,12 +64,13 @@ def _compile(options: dict[str, Any]) -> Callable[[F], F]:
     decorate = numba.njit(**options)
 
     def wrap(f: F) -> F:
-        previous = numba.config.CACHE_DIR
-        numba.config.CACHE_DIR = CACHE_DIR  # read once, when the dispatcher is made
+        config: Any = numba.config
+        previous = config.CACHE_DIR
+        config.CACHE_DIR = CACHE_DIR  # read once, when the dispatcher is made
         try:
-            return decorate(f)  # type: ignore[no-any-return]
+            return decorate(f)
         finally:
-            numba.config.CACHE_DIR = previous
+            config.CACHE_DIR = previous
 
     return wrap
 

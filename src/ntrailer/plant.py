@@ -1,4 +1,4 @@
-r"""Plants: what the controller drives. The protocol, and the kinematic RK4 plant.
+r"""Plants: what the controller drives. The protocol, the kinematic RK4 plant, a replayed log.
 
 A plant holds the true state of a vehicle and advances it one sample at a time
 under a tractor input held over the sample (zero-order hold). Any object with
@@ -11,6 +11,11 @@ these methods is a plant (:class:`Plant`):
   return the state at ``t + dt``;
 * ``state() -> q``: the current true state.
 
+Headings must be continuous along a run (``θ_i`` not wrapped to ``(-π, π]``): the
+loop of :func:`ntrailer.simulate` measures the joint angles and the slip from their
+differences. (A :class:`~ntrailer.controller.Controller` in a user's own loop
+unwraps what it is given; the loop around a plant does not.)
+
 A plant may also offer ``true_slip() -> (δ_ω, δ_u)``: the slip that acted over the
 last sample, recorded in the result's ``slip``.
 
@@ -22,6 +27,10 @@ paper, constant, step, pulse``, or a callable with ``piecewise_constant = True``
 is held over each RK4 step at its value at the step's midpoint: a pulse whose edges
 fall on step boundaries (the paper's, at 1 ms) then acts for exactly its length,
 where sampling it at the RK4 stages would weigh each edge with a spurious ``h/6``.
+
+:class:`ReplayPlant` is the smallest plant: it replays a recorded (or hand-made)
+state sequence, whatever the input, to compute a log's summary or what the
+controller would have commanded along it.
 """
 
 from __future__ import annotations
@@ -37,7 +46,7 @@ from .errors import InputError
 from .slip import SlipProfile, slip_value
 from .vehicle import Vehicle, rate, rate_known
 
-__all__ = ["KinematicPlant", "Plant", "advance", "slip_table"]
+__all__ = ["KinematicPlant", "Plant", "ReplayPlant", "advance", "slip_table"]
 
 FloatArray = NDArray[np.float64]
 SlipFunction = Callable[[float], tuple[float, float]]
@@ -290,3 +299,87 @@ class KinematicPlant:
         )
         self._q = out
         return out.copy()
+
+
+class ReplayPlant:
+    """A plant that replays a recorded state sequence (a recorded log), whatever the input.
+
+    An example of the plant protocol (:class:`Plant`) that is useful on its own: it
+    runs a recorded log, or a hand-made trajectory, through :func:`ntrailer.simulate`,
+    whose result then holds the log's summary (settling time, largest joint angles,
+    jackknife; :mod:`ntrailer.metrics`) and, as its tractor inputs, what the
+    controller would have commanded along the log. :meth:`advance` ignores the input
+    and the slip and returns the next recorded state.
+
+    Parameters
+    ----------
+    states : array_like, shape (K + 1, n + 3)
+        The true states at the sample times ``0, dt, …, K dt``, each
+        ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...), finite, headings continuous (not
+        wrapped: the joint angles are their differences). A run of the log has
+        ``K`` samples at most: the configuration's ``initial`` must be ``states[0]``
+        and its duration at most ``K dt``.
+    dt : float, optional
+        The log's sample time (s); if given, :meth:`advance` refuses another one.
+
+    Examples
+    --------
+    A lone trailer (n = 1) that enters the 1 cm ball around the goal at sample 2:
+
+    >>> import ntrailer as nt
+    >>> log = [[x, 0.0, 0.0, 0.0] for x in (0.05, 0.03, 0.005, 0.004)]
+    >>> cfg = nt.RunConfig(vehicle=nt.Vehicle.uniform(1, L=0.5, Lh=0.2),
+    ...                    initial=log[0], dt=0.1, duration=0.3)
+    >>> nt.simulate(cfg, plant=ReplayPlant(log, dt=0.1)).summary["settling_time"]
+    0.2
+    """
+
+    def __init__(self, states: ArrayLike, dt: float | None = None) -> None:
+        try:
+            arr = np.array(states, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("a replayed log must be a (K + 1, n + 3) array of numbers") from None
+        if arr.ndim != 2 or arr.shape[0] < 1 or arr.shape[1] < 3:
+            raise InputError(
+                f"a replayed log must have shape (K + 1, n + 3) with n + 3 >= 3, got {arr.shape}"
+            )
+        if not np.isfinite(arr).all():
+            row = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
+            raise InputError(f"the replayed log's state {row} is not finite: {arr[row].tolist()}")
+        if dt is not None and not (isinstance(dt, (int, float)) and 0.0 < dt < np.inf):
+            raise InputError(f"dt = {dt!r} must be a positive number of seconds")
+        arr.setflags(write=False)
+        self.states = arr
+        self.dt = None if dt is None else float(dt)
+        self._k = 0
+
+    @property
+    def samples(self) -> int:
+        """Number of samples ``K`` the log covers."""
+        return self.states.shape[0] - 1
+
+    def reset(self, q0: ArrayLike) -> None:
+        """Rewind to the log's first state, which must be ``q0``."""
+        q = np.asarray(q0, dtype=float)
+        if q.shape != self.states[0].shape or not np.array_equal(q, self.states[0]):
+            raise InputError(
+                f"the replayed log starts at {self.states[0].tolist()}, not at q0 = "
+                f"{q.tolist()}; set the run's initial state to the log's first"
+            )
+        self._k = 0
+
+    def state(self) -> FloatArray:
+        """A copy of the current recorded state."""
+        return self.states[self._k].copy()
+
+    def advance(self, t: float, v0: tuple[float, float], dt: float, slip: Any = None) -> FloatArray:
+        """The next recorded state (``v0`` and ``slip`` are ignored)."""
+        if self.dt is not None and not np.isclose(dt, self.dt, rtol=1e-12, atol=0.0):
+            raise InputError(f"the replayed log was sampled every {self.dt:g} s, not {dt:g} s")
+        if self._k >= self.samples:
+            raise InputError(
+                f"the replayed log has {self.samples} samples; the run asked for more "
+                "(shorten its duration)"
+            )
+        self._k += 1
+        return self.states[self._k].copy()

@@ -340,22 +340,82 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
     return ControllerParams(config, P, veh.coefficients)
 
 
-def _measurement(params: ControllerParams, q: ArrayLike) -> FloatArray:
-    """``q`` as a float array of the right length and finite, or InputError."""
+def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = None) -> FloatArray:
+    """``q`` as a new float array of the right length and finite, or InputError.
+
+    Only real numbers are measurements: text (even ``"1.0"``), booleans and ``None``
+    are refused, where numpy would convert them. Given the controller state ``S``,
+    the headings are also unwrapped against its last measurement
+    (:func:`check_and_unwrap`).
+    """
     m = params.n + 3
-    try:
-        arr = np.asarray(q, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"the measured state must be {m} numbers, got {q!r}") from None
-    if arr.shape != (m,):
-        raise InputError(
-            f"the measured state must have n + 3 = {m} entries (x_n, y_n, theta_0..theta_"
-            f"{params.n}), got shape {arr.shape}"
-        )
-    if not np.isfinite(arr).all():
-        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
+    if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (m,):
+        arr = q.copy()  # the common case, fast
+    else:
+        try:
+            raw = np.asarray(q)
+        except (TypeError, ValueError):
+            raise InputError(f"the measured state must be {m} numbers, got {q!r}") from None
+        if raw.dtype.kind not in "iuf" and not (raw.dtype.kind == "O" and _all_real(raw)):
+            raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
+        arr = np.array(raw, dtype=float)
+        if arr.shape != (m,):
+            raise InputError(
+                f"the measured state must have n + 3 = {m} entries (x_n, y_n, theta_0..theta_"
+                f"{params.n}), got shape {arr.shape}"
+            )
+    bad = check_and_unwrap(arr, _NO_STATE if S is None else S, S is not None)
+    if bad >= 0:
         raise InputError(f"the measured state's entry {bad} is {arr[bad]}, not a finite number")
     return arr
+
+
+_NO_STATE = np.zeros(0)
+
+
+def _all_real(raw: NDArray[Any]) -> bool:
+    """Whether every element of an object array is a real number (not text, bool or None)."""
+    return all(
+        isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+        for v in raw.ravel()
+    )
+
+
+def _real(name: str, value: Any) -> float:
+    """``value`` as a finite float, or InputError (text, booleans and None refused)."""
+    if type(value) is float and math.isfinite(value):
+        return value  # the common case, fast
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        raise InputError(f"{name} = {value!r} must be a real number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(f"{name} = {v} must be finite")
+    return v
+
+
+@jit
+def check_and_unwrap(q: FloatArray, S: FloatArray, unwrap: bool) -> int:
+    """The index of the first entry of ``q`` that is not finite, or -1 (compiled).
+
+    If every entry is finite and ``unwrap`` is set, each heading of ``q`` moves, in
+    place, by the multiple of 2π that brings it within π of the last measurement's
+    (in the state ``S``); a heading that changed by at most π stays exactly as it
+    is. A sensor's yaw wrapped to ``(-π, π]`` then reads as the continuous heading
+    that the joint angles, the estimators and the strategy difference.
+    """
+    m = q.shape[0]
+    for i in range(m):
+        if not math.isfinite(q[i]):
+            return i
+    if unwrap:
+        two_pi = 2.0 * math.pi
+        for i in range(2, m):
+            d = q[i] - S[S_QPREV + i]
+            if abs(d) > math.pi:
+                q[i] -= two_pi * round(d / two_pi)
+    return -1
 
 
 def init(params: ControllerParams, q0: ArrayLike | None = None) -> FloatArray:
@@ -423,27 +483,27 @@ def step(
     InputError
         For a measurement of the wrong length or with a non-finite entry.
     """
-    q = _measurement(params, q_measured)
+    tk = _real("t", t)
     S = np.array(state, dtype=float)
     if S.shape != (params.state_size,):
         raise InputError(f"the controller state must have {params.state_size} entries")
+    q = _measurement(params, q_measured, S)
     aw, au = (S[S_OUTW], S[S_OUTU]) if applied is None else _pair("applied", applied)
     olw, olu = (params.P[P_OLW], params.P[P_OLU])
     if open_loop is not None:
         olw, olu = _pair("open_loop", open_loop)
     W = np.empty(work_size(params.n))
-    w0, u0, _ = step_into(params.P, params.G, S, W, float(t), q, aw, au, olw, olu)
+    w0, u0, _ = step_into(params.P, params.G, S, W, tk, q, aw, au, olw, olu)
     return (w0, u0), S, _info(S)
 
 
 def _pair(name: str, value: Any) -> tuple[float, float]:
+    """``(ω_0, u_0)`` as two finite floats, or InputError."""
     try:
-        a, b = (float(v) for v in value)
+        a, b = value
     except (TypeError, ValueError):
         raise InputError(f"{name} must be (omega_0, u_0), got {value!r}") from None
-    if not (math.isfinite(a) and math.isfinite(b)):
-        raise InputError(f"{name} = ({a}, {b}) must be finite")
-    return a, b
+    return _real(f"{name}[0] (omega_0)", a), _real(f"{name}[1] (u_0)", b)
 
 
 class Controller:
@@ -494,8 +554,9 @@ class Controller:
 
     def reset(self, q0: ArrayLike | None = None, t0: float = 0.0) -> None:
         """Start again from ``q0`` (default: the configured ``initial``) at time ``t0`` (s)."""
+        t0 = _real("t0", t0)
         self._S = init(self.params, q0)
-        self._t0 = float(t0)
+        self._t0 = t0
 
     @property
     def state(self) -> FloatArray:
@@ -523,8 +584,9 @@ class Controller:
             For a measurement of the wrong length or with a non-finite entry; the
             controller's state is then unchanged.
         """
-        q = _measurement(self.params, q_measured)
         S = self._S
+        q = _measurement(self.params, q_measured, S)
+        tk = _real("t", t)
         P = self.params.P
         if applied is None:
             aw, au = S[S_OUTW], S[S_OUTU]
@@ -532,8 +594,8 @@ class Controller:
             aw, au = _pair("applied", applied)
         olw, olu = P[P_OLW], P[P_OLU]
         if self._open_loop is not None:
-            olw, olu = _pair("open_loop", self._open_loop(t))
-        w0, u0, _ = step_into(P, self.params.G, S, self._W, float(t), q, aw, au, olw, olu)
+            olw, olu = _pair("open_loop", self._open_loop(tk))
+        w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu)
         return w0, u0
 
     @property

@@ -14,14 +14,20 @@ Its state is explicit, as in drake's Context and Gymnasium's functional API:
 >>> [round(v, 9) for v in command], info["phase"]
 ([-0.070778691, -7.5], 'park')
 
-One step, at sample ``k`` and time ``t``, with the measured state ``q(k)``:
+One step, at sample ``k`` and time ``t``, with the measured state ``q(k)``
+(``docs/controller.md`` has the details, the state vector and the parameters):
 
+0. (:func:`step` and :class:`Controller`) checks the measurement and moves each
+   heading by the multiple of 2π that brings it within π of the previous
+   measurement's, so that a sensor's yaw wrapped to ``(-π, π]`` reads as the
+   continuous heading;
 1. records the tractor input actually applied over the previous sample
    (``applied``; by default the controller's own last command);
-2. estimates the slip from the previous measurement and the input applied then
-   (``paper``: eqs. 17-19; ``model``: a one-sample prediction, :mod:`ntrailer.slip`),
-   pairing each measurement with the input that moved the plant into it when the
-   measurement is ``delay`` samples old, and filters it with bandwidth ``k_z``:
+2. estimates the slip from the previous measurement (``paper``: eqs. 17-19, against
+   the last trailer's command of then; ``model``: a one-sample prediction under the
+   tractor input applied then, :mod:`ntrailer.slip`), pairing each measurement with
+   the sample that moved the plant into it when the measurement is ``delay``
+   samples old, and filters the ``model`` estimate with bandwidth ``k_z``:
    ``δ̂ ← δ̂ + (1 - e^{-k_z Δt})(δ̂_raw - δ̂)``;
 3. decides the strategy's phase (:mod:`ntrailer.strategy`);
 4. computes the last trailer's command ``v_n = law(q) - δ̂`` (eqs. 16, 21) and the
@@ -460,12 +466,13 @@ def step(
     state : ndarray
         From :func:`init` or a previous step; not modified.
     t : float
-        Time of the measurement (s).
+        Time of the measurement (s); steps are ``dt`` apart.
     q_measured : array_like, shape (n + 3,)
-        ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...).
+        ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...); headings may be wrapped.
     applied : (ω_0, u_0), optional
         The input the tractor actually applied over the previous sample (rad/s, m/s),
-        where it differs from the last command (default: the last command).
+        where it differs from the last command (default: the last command); see
+        :meth:`Controller.step`.
     open_loop : (ω_0, u_0), optional
         The open-loop input at ``t``, for a configuration with a callable ``open_loop``.
 
@@ -481,7 +488,8 @@ def step(
     Raises
     ------
     InputError
-        For a measurement of the wrong length or with a non-finite entry.
+        For a measurement of the wrong length, not real numbers or not finite, a
+        bad ``t``, ``applied`` or ``open_loop``, or a state of the wrong length.
     """
     tk = _real("t", t)
     S = np.array(state, dtype=float)
@@ -553,7 +561,22 @@ class Controller:
         return self.params.config
 
     def reset(self, q0: ArrayLike | None = None, t0: float = 0.0) -> None:
-        """Start again from ``q0`` (default: the configured ``initial``) at time ``t0`` (s)."""
+        """Start again from ``q0`` (default: the configured ``initial``) at time ``t0`` (s).
+
+        Parameters
+        ----------
+        q0 : array_like, shape (n + 3,), optional
+            The state at the start (m, m, rad...); it fixes the joint angles' branch
+            (``β_i(0)`` in ``(-π, π]``) and is the first "previous measurement".
+        t0 : float
+            The time of ``q0`` (s), for the caller's bookkeeping: the commands do not
+            depend on it (each :meth:`step` takes its own ``t``).
+
+        Raises
+        ------
+        InputError
+            For a bad ``q0`` or ``t0``; the controller's state is then unchanged.
+        """
         t0 = _real("t0", t0)
         self._S = init(self.params, q0)
         self._t0 = t0
@@ -571,18 +594,30 @@ class Controller:
         Parameters
         ----------
         t : float
-            Time of the measurement (s); call once per sample, every ``dt``.
+            Time of the measurement (s); call once per sample, every ``dt`` (the
+            estimator assumes that spacing; ``t`` itself only stamps the park time
+            and feeds an open-loop callable).
         q_measured : array_like, shape (n + 3,)
-            ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...).
+            ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...), ``delay`` samples old if the
+            configuration says so. Headings may be wrapped (any multiple of 2π).
         applied : (ω_0, u_0), optional
-            What the tractor actually applied over the previous sample, where it
-            differs from the last command (default: the last command).
+            What the tractor actually held over the previous sample (rad/s, m/s),
+            where it differs from the last command (default: the last command). It
+            feeds the rate limits, the ``model`` estimator and the safe strategy's
+            approach; at the first step after :meth:`reset` it is the input held
+            before the start (default ``(0, 0)``: at rest).
+
+        Returns
+        -------
+        (omega_0, u_0) : (float, float)
+            The tractor command within the limits (rad/s, m/s), to hold until the
+            next step.
 
         Raises
         ------
         InputError
-            For a measurement of the wrong length or with a non-finite entry; the
-            controller's state is then unchanged.
+            For a measurement of the wrong length, not real numbers or not finite,
+            or a bad ``t`` or ``applied``; the controller's state is then unchanged.
         """
         S = self._S
         q = _measurement(self.params, q_measured, S)

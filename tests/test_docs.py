@@ -89,3 +89,46 @@ def test_tracked_text_has_no_control_bytes():
             if m:
                 found.append(f"{path.relative_to(ROOT)}:{lineno}: byte {m.group()!r}")
     assert found == []
+
+
+def _python_blocks(path, after=None):
+    text = path.read_text(encoding="utf-8")
+    if after is not None:
+        text = text[text.index(after) :]
+    return re.findall(r"```python\n(.*?)```", text, re.S)
+
+
+def test_the_readme_python_section_runs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # it writes run.json and run.png
+    blocks = _python_blocks(ROOT / "README.md", after="## Python")
+    assert len(blocks) >= 2
+    ns = {}
+    for block in blocks:
+        exec(compile(block, "README.md", "exec"), ns)
+    assert (tmp_path / "run.json").is_file() and (tmp_path / "run.png").is_file()
+    ctrl = ns["ctrl"]
+    assert ctrl.phase == "park" and ctrl.config.limits.u_max == 1.0
+    # the README's hand loop is simulate(), and the replayed log is the run it replays
+    np.testing.assert_array_equal(ns["vehicle"].state(), nt.simulate(ctrl.config).state[-1])
+    assert ns["log"].summary == ns["r3"].summary
+
+
+def test_the_controller_page_runs_and_prints_what_it_says(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    ns = {}
+    for block in _python_blocks(ROOT / "docs" / "controller.md"):
+        exec(compile(block, "docs/controller.md", "exec"), ns)
+    out = capsys.readouterr().out.splitlines()
+    assert out[:5] == [
+        "park (0.0, 0.0)",
+        "[-0.070779, -7.5] park 26",
+        "5.6 mm from the goal",
+        "left the 100 m box at t = 0.027 s",
+        "5.06 mm from the goal after 20 s",
+    ]
+    assert out[5].startswith("{'time': 0.137, 'joint': 2, 'angle': -1.58") and out[5].endswith(
+        " 3.203"
+    )
+    text = " ".join((ROOT / "docs" / "controller.md").read_text(encoding="utf-8").split())
+    for quoted in ("[-0.070779, -7.5] park 26", "5.6 mm", "t = 0.027 s", "5.06", "3.203"):
+        assert quoted in text  # the page's prose and comments quote what its code prints

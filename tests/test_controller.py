@@ -125,6 +125,12 @@ EXACT = {
         "duration": 10.0,
     },
     "safe strategy from -x": {"initial": (-1, 1, 0, 0, 0, 0), "strategy": "safe", "duration": 30.0},
+    # the approach turns the train by more than pi: a heading is never taken to have wrapped
+    "safe strategy, turning round": {
+        "initial": (2, 2, 3, 3, 3, 3),
+        "strategy": "safe",
+        "duration": 20.0,
+    },
     "substeps, smooth slip": {
         "substeps": 3,
         "slip": "sine:0.5,0.3,2",
@@ -159,6 +165,9 @@ def test_the_exact_cases_exercise_what_they_name():
     safe = nt.simulate(nt.RunConfig(**EXACT["safe strategy from -x"]))
     assert [p["name"] for p in safe.phases] == ["approach", "park"]
     assert safe.summary["settling_time"] is not None
+    turning = nt.simulate(nt.RunConfig(**EXACT["safe strategy, turning round"]))
+    assert np.abs(turning.state[:, 2:] - turning.state[0, 2:]).max() > 4.0
+    assert turning.summary["settling_time"] is not None
     noisy = nt.simulate(nt.RunConfig(**EXACT["noise and delay"]))
     lag = noisy.measured_state[2:] - noisy.state[:-3]  # measured k = true k - 2, plus noise
     assert 0.0003 < lag[:, 0].std() < 0.0007  # sigma_pos = 0.0005
@@ -354,6 +363,26 @@ def test_the_pure_step_never_changes_the_state_it_is_given():
         plant.advance(k * config.dt, command, config.dt, config.slip)
         S = new
     assert info["sample"] == 200
+
+
+@pytest.mark.parametrize("estimator", ["none", "paper", "model"])
+def test_the_state_holds_the_last_measurement_unwrapped(estimator):
+    """docs/controller.md: entries 13 .. 13 + n + 2 are q(k - 1), whatever the estimator."""
+    ctrl = nt.Controller(estimator=estimator, open_loop=(2.0, 0.5), duration=5.0)
+    ctrl.reset()
+    plant = KinematicPlant(ctrl.config.vehicle)
+    plant.reset(ctrl.config.initial)
+    m = ctrl.config.vehicle.n + 3
+    for k in range(ctrl.config.samples):  # the tractor turns by 10 rad
+        q = plant.state()
+        command = ctrl.step(k * ctrl.config.dt, _wrap_headings(q))
+        np.testing.assert_allclose(ctrl.state[13 : 13 + m], q, rtol=0, atol=1e-12)
+        plant.advance(k * ctrl.config.dt, command, ctrl.config.dt, None)
+    assert abs(q[2] - ctrl.config.initial[2]) > 9.0
+
+
+def _wrap_headings(q):
+    return np.r_[q[:2], _wrap(q[2:])]
 
 
 def _wrap(a):

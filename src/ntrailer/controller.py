@@ -352,7 +352,8 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
     Only real numbers are measurements: text (even ``"1.0"``), booleans and ``None``
     are refused, where numpy would convert them. Given the controller state ``S``,
     the headings are also unwrapped against its last measurement
-    (:func:`check_and_unwrap`).
+    (:func:`check_and_unwrap`), and, without an estimator, stored as its last
+    measurement: call it after every other check of a step.
     """
     m = params.n + 3
     if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (m,):
@@ -370,7 +371,10 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
                 f"the measured state must have n + 3 = {m} entries (x_n, y_n, theta_0..theta_"
                 f"{params.n}), got shape {arr.shape}"
             )
-    bad = check_and_unwrap(arr, _NO_STATE if S is None else S, S is not None)
+    if S is None:
+        bad = check_and_unwrap(arr, _NO_STATE, False, False)
+    else:
+        bad = check_and_unwrap(arr, S, True, params.P[P_EST] == 0.0)
     if bad >= 0:
         raise InputError(f"the measured state's entry {bad} is {arr[bad]}, not a finite number")
     return arr
@@ -402,14 +406,16 @@ def _real(name: str, value: Any) -> float:
 
 
 @jit
-def check_and_unwrap(q: FloatArray, S: FloatArray, unwrap: bool) -> int:
+def check_and_unwrap(q: FloatArray, S: FloatArray, unwrap: bool, keep: bool) -> int:
     """The index of the first entry of ``q`` that is not finite, or -1 (compiled).
 
     If every entry is finite and ``unwrap`` is set, each heading of ``q`` moves, in
     place, by the multiple of 2π that brings it within π of the last measurement's
     (in the state ``S``); a heading that changed by at most π stays exactly as it
     is. A sensor's yaw wrapped to ``(-π, π]`` then reads as the continuous heading
-    that the joint angles, the estimators and the strategy difference.
+    that the joint angles, the estimators and the strategy difference. With
+    ``keep``, ``q`` then becomes the state's last measurement: :func:`step_into`
+    keeps it only for its estimators, and without one the unwrapping needs it.
     """
     m = q.shape[0]
     for i in range(m):
@@ -421,6 +427,9 @@ def check_and_unwrap(q: FloatArray, S: FloatArray, unwrap: bool) -> int:
             d = q[i] - S[S_QPREV + i]
             if abs(d) > math.pi:
                 q[i] -= two_pi * round(d / two_pi)
+        if keep:
+            for i in range(m):
+                S[S_QPREV + i] = q[i]
     return -1
 
 
@@ -495,11 +504,11 @@ def step(
     S = np.array(state, dtype=float)
     if S.shape != (params.state_size,):
         raise InputError(f"the controller state must have {params.state_size} entries")
-    q = _measurement(params, q_measured, S)
     aw, au = (S[S_OUTW], S[S_OUTU]) if applied is None else _pair("applied", applied)
     olw, olu = (params.P[P_OLW], params.P[P_OLU])
     if open_loop is not None:
         olw, olu = _pair("open_loop", open_loop)
+    q = _measurement(params, q_measured, S)
     W = np.empty(work_size(params.n))
     w0, u0, _ = step_into(params.P, params.G, S, W, tk, q, aw, au, olw, olu)
     return (w0, u0), S, _info(S)
@@ -619,9 +628,8 @@ class Controller:
             For a measurement of the wrong length, not real numbers or not finite,
             or a bad ``t`` or ``applied``; the controller's state is then unchanged.
         """
-        S = self._S
-        q = _measurement(self.params, q_measured, S)
         tk = _real("t", t)
+        S = self._S
         P = self.params.P
         if applied is None:
             aw, au = S[S_OUTW], S[S_OUTU]
@@ -630,6 +638,7 @@ class Controller:
         olw, olu = P[P_OLW], P[P_OLU]
         if self._open_loop is not None:
             olw, olu = _pair("open_loop", self._open_loop(tk))
+        q = _measurement(self.params, q_measured, S)  # the last check: it may store q
         w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu)
         return w0, u0
 

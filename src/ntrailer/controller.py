@@ -14,14 +14,20 @@ Its state is explicit, as in drake's Context and Gymnasium's functional API:
 >>> [round(v, 9) for v in command], info["phase"]
 ([-0.070778691, -7.5], 'park')
 
-One step, at sample ``k`` and time ``t``, with the measured state ``q(k)``:
+One step, at sample ``k`` and time ``t``, with the measured state ``q(k)``
+(``docs/controller.md`` has the details, the state vector and the parameters):
 
+0. (:func:`step` and :class:`Controller`) checks the measurement and moves each
+   heading by the multiple of 2π that brings it within π of the previous
+   measurement's, so that a sensor's yaw wrapped to ``(-π, π]`` reads as the
+   continuous heading;
 1. records the tractor input actually applied over the previous sample
    (``applied``; by default the controller's own last command);
-2. estimates the slip from the previous measurement and the input applied then
-   (``paper``: eqs. 17-19; ``model``: a one-sample prediction, :mod:`ntrailer.slip`),
-   pairing each measurement with the input that moved the plant into it when the
-   measurement is ``delay`` samples old, and filters it with bandwidth ``k_z``:
+2. estimates the slip from the previous measurement (``paper``: eqs. 17-19, against
+   the last trailer's command of then; ``model``: a one-sample prediction under the
+   tractor input applied then, :mod:`ntrailer.slip`), pairing each measurement with
+   the sample that moved the plant into it when the measurement is ``delay``
+   samples old, and filters the ``model`` estimate with bandwidth ``k_z``:
    ``δ̂ ← δ̂ + (1 - e^{-k_z Δt})(δ̂_raw - δ̂)``;
 3. decides the strategy's phase (:mod:`ntrailer.strategy`);
 4. computes the last trailer's command ``v_n = law(q) - δ̂`` (eqs. 16, 21) and the
@@ -383,22 +389,91 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
     return ControllerParams(config, P, veh.coefficients)
 
 
-def _measurement(params: ControllerParams, q: ArrayLike) -> FloatArray:
-    """``q`` as a float array of the right length and finite, or InputError."""
+def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = None) -> FloatArray:
+    """``q`` as a new float array of the right length and finite, or InputError.
+
+    Only real numbers are measurements: text (even ``"1.0"``), booleans and ``None``
+    are refused, where numpy would convert them. Given the controller state ``S``,
+    the headings are also unwrapped against its last measurement
+    (:func:`check_and_unwrap`), and, without an estimator, stored as its last
+    measurement: call it after every other check of a step.
+    """
     m = params.n + 3
-    try:
-        arr = np.asarray(q, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"the measured state must be {m} numbers, got {q!r}") from None
-    if arr.shape != (m,):
-        raise InputError(
-            f"the measured state must have n + 3 = {m} entries (x_n, y_n, theta_0..theta_"
-            f"{params.n}), got shape {arr.shape}"
-        )
-    if not np.isfinite(arr).all():
-        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
+    if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (m,):
+        arr = q.copy()  # the common case, fast
+    else:
+        try:
+            raw = np.asarray(q)
+        except (TypeError, ValueError):
+            raise InputError(f"the measured state must be {m} numbers, got {q!r}") from None
+        if raw.dtype.kind not in "iuf" and not (raw.dtype.kind == "O" and _all_real(raw)):
+            raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
+        arr = np.array(raw, dtype=float)
+        if arr.shape != (m,):
+            raise InputError(
+                f"the measured state must have n + 3 = {m} entries (x_n, y_n, theta_0..theta_"
+                f"{params.n}), got shape {arr.shape}"
+            )
+    if S is None:
+        bad = check_and_unwrap(arr, _NO_STATE, False, False)
+    else:
+        bad = check_and_unwrap(arr, S, True, params.P[P_EST] == 0.0)
+    if bad >= 0:
         raise InputError(f"the measured state's entry {bad} is {arr[bad]}, not a finite number")
     return arr
+
+
+_NO_STATE = np.zeros(0)
+
+
+def _all_real(raw: NDArray[Any]) -> bool:
+    """Whether every element of an object array is a real number (not text, bool or None)."""
+    return all(
+        isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+        for v in raw.ravel()
+    )
+
+
+def _real(name: str, value: Any) -> float:
+    """``value`` as a finite float, or InputError (text, booleans and None refused)."""
+    if type(value) is float and math.isfinite(value):
+        return value  # the common case, fast
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        raise InputError(f"{name} = {value!r} must be a real number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(f"{name} = {v} must be finite")
+    return v
+
+
+@jit
+def check_and_unwrap(q: FloatArray, S: FloatArray, unwrap: bool, keep: bool) -> int:
+    """The index of the first entry of ``q`` that is not finite, or -1 (compiled).
+
+    If every entry is finite and ``unwrap`` is set, each heading of ``q`` moves, in
+    place, by the multiple of 2π that brings it within π of the last measurement's
+    (in the state ``S``); a heading that changed by at most π stays exactly as it
+    is. A sensor's yaw wrapped to ``(-π, π]`` then reads as the continuous heading
+    that the joint angles, the estimators and the strategy difference. With
+    ``keep``, ``q`` then becomes the state's last measurement: :func:`step_into`
+    keeps it only for its estimators, and without one the unwrapping needs it.
+    """
+    m = q.shape[0]
+    for i in range(m):
+        if not math.isfinite(q[i]):
+            return i
+    if unwrap:
+        two_pi = 2.0 * math.pi
+        for i in range(2, m):
+            d = q[i] - S[S_QPREV + i]
+            if abs(d) > math.pi:
+                q[i] -= two_pi * round(d / two_pi)
+        if keep:
+            for i in range(m):
+                S[S_QPREV + i] = q[i]
+    return -1
 
 
 def init(params: ControllerParams, q0: ArrayLike | None = None) -> FloatArray:
@@ -443,12 +518,13 @@ def step(
     state : ndarray
         From :func:`init` or a previous step; not modified.
     t : float
-        Time of the measurement (s).
+        Time of the measurement (s); steps are ``dt`` apart.
     q_measured : array_like, shape (n + 3,)
-        ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...).
+        ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...); headings may be wrapped.
     applied : (ω_0, u_0), optional
         The input the tractor actually applied over the previous sample (rad/s, m/s),
-        where it differs from the last command (default: the last command).
+        where it differs from the last command (default: the last command); see
+        :meth:`Controller.step`.
     open_loop : (ω_0, u_0), optional
         The open-loop input at ``t``, for a configuration with a callable ``open_loop``.
 
@@ -464,9 +540,10 @@ def step(
     Raises
     ------
     InputError
-        For a measurement of the wrong length or with a non-finite entry.
+        For a measurement of the wrong length, not real numbers or not finite, a
+        bad ``t``, ``applied`` or ``open_loop``, or a state of the wrong length.
     """
-    q = _measurement(params, q_measured)
+    tk = _real("t", t)
     S = np.array(state, dtype=float)
     if S.shape != (params.state_size,):
         raise InputError(f"the controller state must have {params.state_size} entries")
@@ -474,19 +551,19 @@ def step(
     olw, olu = (params.P[P_OLW], params.P[P_OLU])
     if open_loop is not None:
         olw, olu = _pair("open_loop", open_loop)
+    q = _measurement(params, q_measured, S)
     W = np.empty(work_size(params.n))
-    w0, u0, _ = step_into(params.P, params.G, S, W, float(t), q, aw, au, olw, olu)
+    w0, u0, _ = step_into(params.P, params.G, S, W, tk, q, aw, au, olw, olu)
     return (w0, u0), S, _info(S)
 
 
 def _pair(name: str, value: Any) -> tuple[float, float]:
+    """``(ω_0, u_0)`` as two finite floats, or InputError."""
     try:
-        a, b = (float(v) for v in value)
+        a, b = value
     except (TypeError, ValueError):
         raise InputError(f"{name} must be (omega_0, u_0), got {value!r}") from None
-    if not (math.isfinite(a) and math.isfinite(b)):
-        raise InputError(f"{name} = ({a}, {b}) must be finite")
-    return a, b
+    return _real(f"{name}[0] (omega_0)", a), _real(f"{name}[1] (u_0)", b)
 
 
 class Controller:
@@ -536,9 +613,25 @@ class Controller:
         return self.params.config
 
     def reset(self, q0: ArrayLike | None = None, t0: float = 0.0) -> None:
-        """Start again from ``q0`` (default: the configured ``initial``) at time ``t0`` (s)."""
+        """Start again from ``q0`` (default: the configured ``initial``) at time ``t0`` (s).
+
+        Parameters
+        ----------
+        q0 : array_like, shape (n + 3,), optional
+            The state at the start (m, m, rad...); it fixes the joint angles' branch
+            (``β_i(0)`` in ``(-π, π]``) and is the first "previous measurement".
+        t0 : float
+            The time of ``q0`` (s), for the caller's bookkeeping: the commands do not
+            depend on it (each :meth:`step` takes its own ``t``).
+
+        Raises
+        ------
+        InputError
+            For a bad ``q0`` or ``t0``; the controller's state is then unchanged.
+        """
+        t0 = _real("t0", t0)
         self._S = init(self.params, q0)
-        self._t0 = float(t0)
+        self._t0 = t0
 
     @property
     def state(self) -> FloatArray:
@@ -553,20 +646,32 @@ class Controller:
         Parameters
         ----------
         t : float
-            Time of the measurement (s); call once per sample, every ``dt``.
+            Time of the measurement (s); call once per sample, every ``dt`` (the
+            estimator assumes that spacing; ``t`` itself only stamps the park time
+            and feeds an open-loop callable).
         q_measured : array_like, shape (n + 3,)
-            ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...).
+            ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...), ``delay`` samples old if the
+            configuration says so. Headings may be wrapped (any multiple of 2π).
         applied : (ω_0, u_0), optional
-            What the tractor actually applied over the previous sample, where it
-            differs from the last command (default: the last command).
+            What the tractor actually held over the previous sample (rad/s, m/s),
+            where it differs from the last command (default: the last command). It
+            feeds the rate limits, the ``model`` estimator and the safe strategy's
+            approach; at the first step after :meth:`reset` it is the input held
+            before the start (default ``(0, 0)``: at rest).
+
+        Returns
+        -------
+        (omega_0, u_0) : (float, float)
+            The tractor command within the limits (rad/s, m/s), to hold until the
+            next step.
 
         Raises
         ------
         InputError
-            For a measurement of the wrong length or with a non-finite entry; the
-            controller's state is then unchanged.
+            For a measurement of the wrong length, not real numbers or not finite,
+            or a bad ``t`` or ``applied``; the controller's state is then unchanged.
         """
-        q = _measurement(self.params, q_measured)
+        tk = _real("t", t)
         S = self._S
         P = self.params.P
         if applied is None:
@@ -575,8 +680,9 @@ class Controller:
             aw, au = _pair("applied", applied)
         olw, olu = P[P_OLW], P[P_OLU]
         if self._open_loop is not None:
-            olw, olu = _pair("open_loop", self._open_loop(t))
-        w0, u0, _ = step_into(P, self.params.G, S, self._W, float(t), q, aw, au, olw, olu)
+            olw, olu = _pair("open_loop", self._open_loop(tk))
+        q = _measurement(self.params, q_measured, S)  # the last check: it may store q
+        w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu)
         return w0, u0
 
     @property

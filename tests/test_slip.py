@@ -101,3 +101,16 @@ def test_model_estimator_with_sensitivity_solves_least_squares():
     q = pred + truth[0] * sw + truth[1] * su
     est = estimate_model(list(q), list(pred), dt, (list(pred + sw), list(pred + su)))
     assert est == pytest.approx(truth, rel=1e-9)
+
+
+def test_paper_estimator_does_not_read_a_saturated_input_as_slip():
+    """It compares the motion with the velocity of the input applied, not the one asked for."""
+    import ntrailer as nt
+
+    r = nt.simulate(estimator="paper", u_max=0.5, duration=2.0)
+    assert np.abs(r.tractor_command[:, 1]).max() > 5.0  # the limit cuts the command hard
+    # what remains is the drift within a sample that eqs. (17)-(19) read as slip
+    assert np.abs(r.slip_estimate_raw[1:]).max() < 0.02
+    pulse = nt.simulate(estimator="paper", u_max=0.5, slip="paper", duration=0.4)
+    inside = (pulse.t[:-1] >= 0.1) & (pulse.t[:-1] <= 0.2)
+    np.testing.assert_allclose(pulse.slip_estimate_raw[inside, 1], 1.0, atol=0.05)

@@ -53,6 +53,7 @@ from .config import RunConfig
 from .control import LAW_CODES, law, to_goal_frame, wrap_angle
 from .errors import InputError
 from .limits import limit
+from .metrics import STATE_LIMIT
 from .plant import advance
 from .slip import ESTIMATOR_CODES, estimate_model_into, paper_estimate
 from .strategy import (
@@ -177,6 +178,12 @@ def step_into(
         slot = 0 if D == 0 else (k - 1) % R
         S[ring + 4 * slot] = aw
         S[ring + 4 * slot + 1] = au
+        if est == 1:
+            # the paper's estimator compares the motion with the last trailer's velocity
+            # under the input actually applied (the command, unless a limit cut it)
+            wa, ua = last_velocity(S, S_QPREV, aw, au, G, W, 9 * m)
+            S[ring + 4 * slot + 2] = wa
+            S[ring + 4 * slot + 3] = ua
     # 2. the slip estimate, from the previous measurement and the input that moved
     #    the plant into this one (applied `delay` samples before the previous one)
     raw_w, raw_u = 0.0, 0.0
@@ -419,7 +426,10 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
     else:
         bad = check_and_unwrap(arr, S, True, params.P[P_EST] == 0.0)
     if bad >= 0:
-        raise InputError(f"the measured state's entry {bad} is {arr[bad]}, not a finite number")
+        raise InputError(
+            f"the measured state's entry {bad} is {arr[bad]}, not a finite number within "
+            f"|q_i| <= {STATE_LIMIT:g} (m, rad)"
+        )
     return arr
 
 
@@ -450,7 +460,7 @@ def _real(name: str, value: Any) -> float:
 
 @jit
 def check_and_unwrap(q: FloatArray, S: FloatArray, unwrap: bool, keep: bool) -> int:
-    """The index of the first entry of ``q`` that is not finite, or -1 (compiled).
+    """The index of the first entry of ``q`` not finite within ``|q_i| <= 1e9``, or -1 (compiled).
 
     If every entry is finite and ``unwrap`` is set, each heading of ``q`` moves, in
     place, by the multiple of 2π that brings it within π of the last measurement's
@@ -462,7 +472,7 @@ def check_and_unwrap(q: FloatArray, S: FloatArray, unwrap: bool, keep: bool) -> 
     """
     m = q.shape[0]
     for i in range(m):
-        if not math.isfinite(q[i]):
+        if not abs(q[i]) <= STATE_LIMIT:  # not finite, or past the model's range
             return i
     if unwrap:
         two_pi = 2.0 * math.pi

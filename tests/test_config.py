@@ -100,7 +100,7 @@ BEFORE = [
 ]
 
 
-ADDED_SINCE = {"--npz", "--force"}  # issue 14's outputs and caps
+ADDED_SINCE = {"--npz", "--force", "--steer-rate-max"}  # issues 14 and 10
 
 
 def test_flags_metavars_and_groups_unchanged():
@@ -380,6 +380,10 @@ BAD = {
     "track": [(0, "track = 0 m must be > 0"), (0.3, "track and wheel_radius go together")],
     "wheel_radius": [(0.05, "track and wheel_radius go together")],
     "wheelbase": [(-1, "wheelbase = -1 m must be > 0")],
+    "steer_rate_max": [
+        (0.0, "steer_rate_max = 0 rad/s must be > 0"),
+        (0.3, "steer_rate_max needs steer_max and wheelbase"),
+    ],
     "steer_max": [
         (1.6, "steer_max = 1.6 rad must be < pi/2"),
         (0.5, "steer_max needs wheelbase"),

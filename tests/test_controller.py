@@ -367,7 +367,7 @@ def test_the_pure_step_never_changes_the_state_it_is_given():
 
 @pytest.mark.parametrize("estimator", ["none", "paper", "model"])
 def test_the_state_holds_the_last_measurement_unwrapped(estimator):
-    """docs/controller.md: entries 13 .. 13 + n + 2 are q(k - 1), whatever the estimator."""
+    """docs/controller.md: entries 14 .. 14 + n + 2 are q(k - 1), whatever the estimator."""
     ctrl = nt.Controller(estimator=estimator, open_loop=(2.0, 0.5), duration=5.0)
     ctrl.reset()
     plant = KinematicPlant(ctrl.config.vehicle)
@@ -376,7 +376,7 @@ def test_the_state_holds_the_last_measurement_unwrapped(estimator):
     for k in range(ctrl.config.samples):  # the tractor turns by 10 rad
         q = plant.state()
         command = ctrl.step(k * ctrl.config.dt, _wrap_headings(q))
-        np.testing.assert_allclose(ctrl.state[13 : 13 + m], q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ctrl.state[14 : 14 + m], q, rtol=0, atol=1e-12)
         plant.advance(k * ctrl.config.dt, command, ctrl.config.dt, None)
     assert abs(q[2] - ctrl.config.initial[2]) > 9.0
 

@@ -283,3 +283,41 @@ def test_bad_new_flags(tmp_path, capsys, flags, message):
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert not path.exists()
+
+
+def test_car_like_tractor_constraints_hold_under_dock():
+    """|ω_0| <= |u_0| tan(φ_max)/ℓ and |dφ/dt| <= φ_rate on every applied input."""
+    import math
+
+    import numpy as np
+
+    import ntrailer as nt
+
+    ell, phi_max, phi_rate = 0.4, 0.5, 0.6
+    r = nt.simulate(
+        initial=(-1.0, 1.0, 0, 0, 0, 0),
+        strategy="dock",
+        u_max=1.0,
+        w_max=4.0,
+        wheelbase=ell,
+        steer_max=phi_max,
+        steer_rate_max=phi_rate,
+        duration=40.0,
+    )
+    w, u = r.tractor_input.T
+    assert np.all(np.abs(w) <= np.abs(u) * math.tan(phi_max) / ell * (1 + 1e-12) + 1e-15)
+    car = r.drive["car_like"]
+    assert car["max_abs_steering_angle"] <= phi_max + 1e-12
+    assert car["max_abs_steering_rate"] <= phi_rate * (1 + 1e-9)
+    assert car["over_limit"] == 0 and car["over_rate_limit"] == 0
+    assert r.summary["docked"] and r.summary["jackknife"] is None
+
+
+def test_the_paper_law_reports_how_far_it_oversteps_a_car_like_tractor():
+    import ntrailer as nt
+
+    r = nt.simulate(wheelbase=0.4, steer_max=0.5, steer_rate_max=0.6, duration=5.0)
+    car = r.drive["car_like"]
+    # the law turns the tractor in place as u_n -> 0: far past what front wheels can do
+    assert car["max_abs_steering_angle"] > 0.5 and car["over_limit"] > 0
+    assert car["max_abs_steering_rate"] > 0.6 and car["over_rate_limit"] > 0

@@ -30,6 +30,7 @@ from .controller import (
     S_DW,
     S_PHASE,
     S_PTIME,
+    S_QPREV,
     S_RAWU,
     S_RAWW,
     S_UN,
@@ -96,7 +97,7 @@ def run_one(
     D = int(P[P_DELAY])
     tabled = kind >= 6
     work = np.empty(10 * m + 12 + 2 * n)  # controller.work_size(n)
-    S = np.empty(13 + m + n + 4 * (D + 1))
+    S = np.empty(S_QPREV + m + n + 4 * (D + 1))  # controller.state_size
     ring = np.empty((D + 1, m))
     acc = np.empty(mt.ACCUMULATOR)
     offsets = np.empty(n)

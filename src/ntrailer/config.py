@@ -81,7 +81,7 @@ KZ_NOISY = 10.0
 LAWS = ("paper", "normalized")
 SATURATIONS = ("scale", "clip")
 LIMIT_KEYS = ("u_max", "w_max", "du_max", "dw_max")
-DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max")
+DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max", "steer_rate_max")
 VEHICLE_KEYS = ("trailers", "L", "Lh")
 IGNORED_KEYS = ("description",)
 """Keys a configuration file may hold that do not change the run."""
@@ -97,6 +97,7 @@ _ASCII = {
     "β": "beta",
     "σ": "sigma",
     "δ": "delta",
+    "φ": "phi",
     "…": "...",
     "≤": "<=",
     "≥": ">=",
@@ -942,12 +943,24 @@ TABLE: tuple[Key, ...] = (
     Key(
         name="steer_max",
         kind=Real(Range(0.0, math.pi / 2, True, True, hi_name="π/2"), optional=True),
-        meaning="car-like tractor: steering limit (needs wheelbase)",
+        meaning="car-like tractor: steering limit (needs wheelbase); the dock strategy keeps "
+        "|ω_0| <= |u_0| tan(steer_max) / wheelbase, other strategies report how far they pass it",
         default=None,
         unit="rad",
         metavar="RAD",
         group="drive",
         example=0.6,
+    ),
+    Key(
+        name="steer_rate_max",
+        kind=_LIMIT,
+        meaning="car-like tractor: limit on the steering rate |dφ/dt| (needs steer_max), "
+        "kept by the dock strategy",
+        default=None,
+        unit="rad/s",
+        metavar="RAD_S",
+        group="drive",
+        example=0.3,
     ),
 )
 """Every run key, in the order of the docs and of :meth:`RunConfig.to_dict`."""
@@ -1072,6 +1085,7 @@ class Drive:
     wheel_radius: float | None = DEFAULTS["wheel_radius"]
     wheelbase: float | None = DEFAULTS["wheelbase"]
     steer_max: float | None = DEFAULTS["steer_max"]
+    steer_rate_max: float | None = DEFAULTS["steer_rate_max"]
 
     def __post_init__(self) -> None:
         _check_fields(self, DRIVE_KEYS)
@@ -1079,6 +1093,8 @@ class Drive:
             raise InputError("track and wheel_radius go together: give both or neither")
         if self.steer_max is not None and self.wheelbase is None:
             raise InputError("steer_max needs wheelbase (a car-like tractor)")
+        if self.steer_rate_max is not None and self.steer_max is None:
+            raise InputError("steer_rate_max needs steer_max and wheelbase (a car-like tractor)")
 
     @property
     def differential(self) -> bool:
@@ -1138,6 +1154,7 @@ class RunConfig:
     wheel_radius: float | None = DEFAULTS["wheel_radius"]
     wheelbase: float | None = DEFAULTS["wheelbase"]
     steer_max: float | None = DEFAULTS["steer_max"]
+    steer_rate_max: float | None = DEFAULTS["steer_rate_max"]
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, Vehicle):
@@ -1221,7 +1238,9 @@ class RunConfig:
     @property
     def drive(self) -> Drive:
         """The tractor's drive geometry as a :class:`Drive`."""
-        return Drive(self.track, self.wheel_radius, self.wheelbase, self.steer_max)
+        return Drive(
+            self.track, self.wheel_radius, self.wheelbase, self.steer_max, self.steer_rate_max
+        )
 
     @property
     def noisy(self) -> bool:

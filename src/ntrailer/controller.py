@@ -52,7 +52,7 @@ from ._jit import jit
 from .config import RunConfig
 from .control import LAW_CODES, law, to_goal_frame, wrap_angle
 from .errors import InputError
-from .limits import limit
+from .limits import car_like, limit
 from .metrics import STATE_LIMIT
 from .plant import advance
 from .slip import ESTIMATOR_CODES, estimate_model_into, paper_estimate
@@ -79,12 +79,13 @@ P_WMAX, P_UMAX, P_DWMAX, P_DUMAX, P_SCALE, P_DELAY = 15, 16, 17, 18, 19, 20
 P_PKW, P_PKU, P_OLW, P_OLU = 21, 22, 23, 24
 P_SAFE = 25  # 12 values: SafeStrategy.as_array() (the approach of safe and dock)
 P_DOCK = 37  # 10 values: DockStrategy.as_array()
-P_SIZE = 47
+P_CAR, P_ELL, P_PHIMAX, P_PHIRATE = 47, 48, 49, 50  # a car-like tractor's constraints
+P_SIZE = 51
 
 # --- the state vector S ------------------------------------------------------------------
 S_K, S_PHASE, S_DW, S_DU, S_RAWW, S_RAWU, S_OUTW, S_OUTU = 0, 1, 2, 3, 4, 5, 6, 7
-S_WN, S_UN, S_WANTW, S_WANTU, S_PTIME = 8, 9, 10, 11, 12
-S_QPREV = 13  # then m values of the previous measurement, n joint offsets, the ring
+S_WN, S_UN, S_WANTW, S_WANTU, S_PTIME, S_PHI = 8, 9, 10, 11, 12, 13
+S_QPREV = 14  # then m values of the previous measurement, n joint offsets, the ring
 
 # --- the scratch vector W (offsets in units of m = n + 3) --------------------------------
 # [0, 6m): RK4 work; [6m, 9m): the model estimator's three predictions; [9m, 10m): a
@@ -299,6 +300,8 @@ def step_into(
     if phase == 1 and P[P_STRAT] == 1.0:
         w_max, u_max = P[P_PKW], P[P_PKU]
     w0, u0 = limit(w0, u0, aw, au, w_max, u_max, P[P_DWMAX], P[P_DUMAX], P[P_SCALE] == 1.0, dt)
+    if P[P_CAR] == 1.0:  # a car-like tractor cannot turn in place, nor steer at once
+        w0, u0, S[S_PHI] = car_like(w0, u0, S[S_PHI], P[P_ELL], P[P_PHIMAX], P[P_PHIRATE], dt)
     # the new state (the measurement and the command are kept for the estimators)
     if est != 0:
         slot = 0 if D == 0 else k % R
@@ -381,8 +384,15 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
     P[P_SCALE] = 1.0 if lim.mode == "scale" else 0.0
     P[P_DELAY] = config.delay
     P[P_PKW], P[P_PKU] = lim.w_max, lim.u_max
+    drive = config.drive
+    car = config.strategy == "dock" and drive.steer_max is not None
+    if car:
+        assert drive.wheelbase is not None and drive.steer_max is not None
+        P[P_CAR], P[P_ELL], P[P_PHIMAX] = 1.0, drive.wheelbase, drive.steer_max
+        P[P_PHIRATE] = math.inf if drive.steer_rate_max is None else drive.steer_rate_max
     if config.strategy in ("safe", "dock"):
-        safe = SafeStrategy.for_vehicle(veh, lim.u_max, lim.w_max)
+        turn = drive.wheelbase / math.tan(drive.steer_max) if car else 0.0  # type: ignore[operator, arg-type]
+        safe = SafeStrategy.for_vehicle(veh, lim.u_max, lim.w_max, min_radius=turn)
         P[P_SAFE : P_SAFE + 12] = safe.as_array()
     if config.strategy == "safe":
         P[P_PKW], P[P_PKU] = min(lim.w_max, safe.park_w_max), min(lim.u_max, safe.park_u_max)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from ._jit import jit
 
-__all__ = ["Limits", "SATURATIONS", "fit", "limit", "limit_input"]
+__all__ = ["Limits", "SATURATIONS", "car_like", "fit", "limit", "limit_input"]
 
 SATURATIONS = ("scale", "clip")
 """``scale``: one common factor for ``(ω_0, u_0)``; ``clip``: each component on its own."""
@@ -135,3 +135,49 @@ def limit_input(
         limits.mode == "scale",
         dt,
     )
+
+
+@jit
+def car_like(
+    w: float,
+    u: float,
+    phi_prev: float,
+    wheelbase: float,
+    phi_max: float,
+    phi_rate: float,
+    dt: float,
+) -> tuple[float, float, float]:
+    r"""Bring ``(ω_0, u_0)`` within what a car-like tractor can do; return it with its steering.
+
+    A tractor that steers its front wheels by ``φ`` turns at
+    ``ω_0 = u_0 \tan φ / ℓ``: it cannot turn in place, ``|φ| <= φ_max`` and
+    ``|dφ/dt| <= φ_rate``. The steering angle the command asks for,
+    ``φ = \arctan(ℓ ω_0 / u_0)``, is clipped to ``±φ_max``, moved from ``phi_prev``
+    by at most ``φ_rate dt``, and ``ω_0`` follows from it; ``u_0`` is kept. At
+    ``u_0 = 0`` the tractor does not turn and the steering stays.
+
+    Parameters
+    ----------
+    w, u : float
+        Command ``(ω_0, u_0)`` (rad/s, m/s).
+    phi_prev : float
+        Steering angle over the previous sample (rad).
+    wheelbase : float
+        ``ℓ`` (m).
+    phi_max, phi_rate : float
+        Steering limit (rad, < π/2) and steering-rate limit (rad/s; ``inf``: none).
+    dt : float
+        Sample time (s).
+
+    Returns
+    -------
+    (omega_0, u_0, phi) : tuple of float
+    """
+    if u == 0.0:
+        return 0.0, 0.0, phi_prev
+    phi = math.atan(wheelbase * w / u)
+    phi = max(-phi_max, min(phi_max, phi))
+    if phi_rate < math.inf:
+        step = phi_rate * dt
+        phi = phi_prev + max(-step, min(step, phi - phi_prev))
+    return u * math.tan(phi) / wheelbase, u, phi

@@ -293,6 +293,17 @@ class Result:
                 "over_limit": int(over.sum()),
                 "first_over_limit": float(self.t[first[0]]) if first.size else None,
             }
+            # how fast the steering had to turn (an input held at u_0 = 0 keeps its angle)
+            rate_limit = cfg.get("steer_rate_max")
+            dt = float(cfg["dt"])
+            at_rest = (self.tractor_input[:, 0] == 0.0) & (self.tractor_input[:, 1] == 0.0)
+            held = np.maximum.accumulate(np.where(at_rest, 0, np.arange(len(steer))))
+            angle = steer[held, 0]  # at rest the wheels keep the angle they had
+            rate = np.abs(np.diff(angle)) / dt if len(steer) > 1 else np.zeros(0)
+            out["car_like"]["steer_rate_max"] = rate_limit
+            out["car_like"]["max_abs_steering_rate"] = float(rate.max()) if rate.size else 0.0
+            if rate_limit is not None:
+                out["car_like"]["over_rate_limit"] = int((rate > rate_limit * (1 + 1e-9)).sum())
         return out or None
 
     def to_dict(self) -> dict[str, Any]:

@@ -145,7 +145,11 @@ class SafeStrategy:
 
     @classmethod
     def for_vehicle(
-        cls, vehicle: Vehicle, u_max: float = math.inf, w_max: float = math.inf
+        cls,
+        vehicle: Vehicle,
+        u_max: float = math.inf,
+        w_max: float = math.inf,
+        min_radius: float = 0.0,
     ) -> SafeStrategy:
         """Scale the strategy to a vehicle and fit it within the actuator limits.
 
@@ -156,7 +160,8 @@ class SafeStrategy:
         a forward-moving train amplifies a change of ``ω_0`` by about ``1 + Lh_i/L_i``
         at every joint before the joints catch up; it stages at least
         ``Λ`` (0.6 m at least) out. The law's circle must have a radius of at least
-        ``2ℓ``. Every speed respects ``u_max`` and ``w_max``.
+        ``2ℓ``. Every speed respects ``u_max`` and ``w_max``; a car-like tractor's
+        turning radius (``min_radius``, m) bounds the approach's turns too.
         """
         for i, lh in enumerate(vehicle.Lh, start=1):
             if lh <= 0.0:
@@ -170,7 +175,7 @@ class SafeStrategy:
             length = sum(L + abs(lh) for L, lh in zip(vehicle.L, vehicle.Lh))
         else:
             longest = length = 0.2
-        radius = max(0.5, 2.0 * longest)
+        radius = max(0.5, 2.0 * longest, min_radius)
         speed = min(1.0, u_max, w_max * radius)
         # a forward-moving train amplifies a change of omega_0 by about 1 + Lh_i/L_i at
         # every joint before the joints catch up: steer the more slowly, the larger the

@@ -235,3 +235,23 @@ def test_result_is_immutable_and_round_trips(tmp_path):
     assert back.summary == r.summary
     rerun = nt.simulate(nt.RunConfig.from_mapping(back.config))
     np.testing.assert_array_equal(rerun.state, r.state)
+
+
+class _InfinitePlant:
+    """A plant whose state holds +inf and -inf at once after its first sample."""
+
+    def reset(self, q0):
+        self.q = np.array(q0, dtype=float)
+
+    def state(self):
+        return self.q.copy()
+
+    def advance(self, t, v0, dt, slip):
+        self.q = np.array([math.inf, -math.inf, 1e300, -1e300, 0.0, 0.0])
+        return self.q.copy()
+
+
+def test_the_finiteness_check_cannot_crash_on_plus_and_minus_inf():
+    """math.fsum raised on +inf with -inf and on huge values; the check now cannot."""
+    with pytest.raises(nt.SimulationError, match="stopped being finite at t = 0.001 s"):
+        nt.simulate(plant=_InfinitePlant(), duration=0.01)

@@ -163,7 +163,6 @@ def _result(
     rec: np.ndarray,
     measured: np.ndarray | None,
     summary: dict[str, Any],
-    plant: str = "kinematic",
 ) -> Result:
     steps = len(rec)
     return Result(
@@ -290,5 +289,4 @@ def _simulate_plant(config: RunConfig, plant: Any) -> Result:
         rec[:steps],
         measured[:steps] if config.noisy else None,
         summary,
-        plant=type(plant).__name__,
     )

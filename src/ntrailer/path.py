@@ -76,7 +76,7 @@ DEFAULT_FOLLOW_BETA = math.pi / 6  # rad
 """The default bound (rad) on the steady joint angles of :func:`min_follow_radius`."""
 
 _COLUMNS = ("x", "y", "direction")
-_BLOCK = 1 << 20  # elements per block of the point-segment distance arrays
+_BLOCK = 1 << 15  # point-segment pairs per block of the distance arrays (cache-sized)
 
 
 def _wrap(a: FloatArray) -> FloatArray:
@@ -128,7 +128,7 @@ def _check_geometry(
     if directions.shape != (n - 1,):
         raise InputError(
             f"{name} has {n} points but {directions.shape[0]} directions; give one per "
-            f"segment ({n - 1}) or one per point ({n})"
+            f"segment ({n - 1}), or to Path.from_arrays one per point ({n})"
         )
     wrong = (directions != 1) & (directions != -1)
     if wrong.any():
@@ -147,7 +147,7 @@ def _check_geometry(
         kappa = np.abs(_curvature(points, directions))
         tight = kappa > 1.0 / min_radius
         if tight.any():
-            k = int(np.argmax(kappa))
+            k = int(np.argmax(tight))  # the first, as for every other check
             i = k + 1
             x, y = points[i]
             radius = 1.0 / kappa[k]
@@ -328,7 +328,7 @@ class Path:
     @property
     def length(self) -> float:
         """Total length (m) of the polyline, reverse and forward sections alike."""
-        return float(self.segment_lengths.sum())
+        return float(self.arc_length[-1])
 
     @property
     def table(self) -> FloatArray:
@@ -691,15 +691,18 @@ def min_follow_radius(
 
     Why this bound. Reversing the last trailer along a path through the inverse
     chain, the joints are internal dynamics that settle, at the rate
-    ``|u_{i-1}| / Lh_i``, on the steady turn of the path's curvature; measured on
-    the paper's train and on longer ones (``tests/test_path.py``), they approach it
-    from straight without overshoot and overshoot it by less than 10 % when the
-    curvature flips sign. The default ``beta_max = π/6`` (30°) therefore keeps the
-    joints of the tightest allowed turn at half of the 60° that a path-following
-    run must never exceed (issue 10), leaving the other half for those transients
-    and for the follower's corrections. The bound also keeps every unit's radius
-    ``R_{i-1} > 0``, where the steady turn, and with it the stability of the
-    reverse, ceases to exist.
+    ``|u_{i-1}| / Lh_i``, on the steady turn of the path's curvature. Measured
+    (``tests/test_path.py``) on the paper's train and the trains of
+    ``docs/strategy.md``, reversing along arcs of radius ``R``: from straight onto
+    the arc the joints approach the steady turn without overshoot; where the
+    curvature flips sign (an S-curve) they overshoot it, the largest joint reaching
+    1.04 ``beta_max`` on the paper's train and up to 1.56 ``beta_max`` on the n = 5
+    train with ``L = (0.3, 0.2, 0.25, 0.2, 0.3)``; a slalom of shorter arcs stays
+    below that. The default ``beta_max = π/6`` (30°) therefore keeps the joints of
+    the tightest allowed path below 47°, under the 60° that a path-following run
+    must never exceed (issue 10), with the rest left for the follower's
+    corrections. The bound also keeps every unit's radius ``R_{i-1} > 0``, where the
+    steady turn, and with it the stability of the reverse, ceases to exist.
 
     For the paper's train (n = 3, ``L_i = 0.05``, ``Lh_i = 0.17`` m) this is 0.48 m;
     the safe strategy's ``train_radius`` (twice the longest unit) is 0.44 m, where
@@ -779,8 +782,9 @@ def nearest(path: Path, xy: ArrayLike) -> tuple[FloatArray, FloatArray, IntArray
 
     Exact point-to-segment distances over all segments (a point is not matched
     to its progress along the path: near a cusp or where the path passes close
-    to itself, the nearest part counts). Vectorized in blocks of about 1e6
-    point-segment pairs.
+    to itself, the nearest part counts). Vectorized in blocks of about 3e4
+    point-segment pairs (about 13 ns a pair: 0.3 s for 60 000 samples of a
+    400-point path).
 
     Parameters
     ----------
@@ -802,23 +806,30 @@ def nearest(path: Path, xy: ArrayLike) -> tuple[FloatArray, FloatArray, IntArray
         raise InputError(f"points of shape {P.shape}: give (..., 2), x and y in m")
     shape = P.shape[:-1]
     P = P.reshape(-1, 2)
-    A = path.points[:-1]
-    D = np.diff(path.points, axis=0)
-    length2 = (D * D).sum(axis=1)
+    ax, ay = path.points[:-1, 0], path.points[:-1, 1]
+    dx, dy = np.diff(path.points[:, 0]), np.diff(path.points[:, 1])
+    seg_len = path.segment_lengths
+    inv2 = 1.0 / (seg_len * seg_len)
     s0 = path.arc_length[:-1]
-    seg_len = np.sqrt(length2)
     dist = np.empty(P.shape[0])
     s = np.empty(P.shape[0])
     seg = np.empty(P.shape[0], dtype=np.int64)
-    step = max(1, _BLOCK // A.shape[0])
+    step = max(1, _BLOCK // ax.shape[0])
     for k in range(0, P.shape[0], step):
-        Q = P[k : k + step, None, :] - A[None, :, :]  # (b, m, 2)
-        t = np.clip((Q * D).sum(axis=2) / length2, 0.0, 1.0)
-        E = Q - t[..., None] * D
-        d2 = (E * E).sum(axis=2)
-        j = np.argmin(d2, axis=1)
+        qx = P[k : k + step, 0, None] - ax  # (b, m): from each segment's start
+        qy = P[k : k + step, 1, None] - ay
+        t = qx * dx
+        t += qy * dy
+        t *= inv2
+        np.clip(t, 0.0, 1.0, out=t)  # the nearest point's fraction along the segment
+        qx -= t * dx
+        qy -= t * dy
+        qx *= qx
+        qy *= qy
+        qx += qy  # squared distance
+        j = np.argmin(qx, axis=1)
         rows = np.arange(j.shape[0])
-        dist[k : k + step] = np.sqrt(d2[rows, j])
+        dist[k : k + step] = np.sqrt(qx[rows, j])
         s[k : k + step] = s0[j] + t[rows, j] * seg_len[j]
         seg[k : k + step] = j
     return dist.reshape(shape), s.reshape(shape), seg.reshape(shape)

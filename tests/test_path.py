@@ -88,6 +88,11 @@ BAD_FILES = [
     ("x,y,direction\n0,0,nan\n1,0,-1\n", ["line 2", "direction = 'nan'"]),
     ("x,y,direction\n0,0,\n1,0,-1\n2,0,-1\n", ["line 2", "direction is empty"]),
     ("x,y,direction\n0,0,-1\n1,0,-1\n2,0,1\n", ["line 4", "direction = +1 differs", "(-1)"]),
+    ("x,y,direction\n0,0,\n1,abc,-1\n", ["line 2", "direction is empty"]),  # the first error
+    ("x,y\n0,0\n1e10,0\n", ["line 3", "x = 1e+10 m is beyond ±1e+09 m"]),
+    ('x,y\n0,0\n"1,0\n', ["line 3", "1 value(s)"]),  # an open quote
+    ("x,y\n0,0\n1,\x000\n", ["line 3", "y = '\\x000' is not a number"]),
+    ("x,y\n0,0\n1," + "0" * 200_000 + "\n", ["line 3", "not CSV", "field larger"]),
     # blank lines are skipped but counted
     ("x,y\n\n0,0\n\n1,abc\n", ["line 5", "y = 'abc'"]),
     (b"x,y\n0,0\n\xff,1\n", ["not UTF-8"]),

@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError
+from .metrics import STATE_LIMIT
 from .vehicle import Vehicle
 
 __all__ = [
@@ -125,6 +126,13 @@ def _check_geometry(
     if bad.any():
         i, j = (int(k) for k in np.argwhere(bad)[0])
         raise InputError(f"{label(i)}: {'xy'[j]} = {points[i, j]} is not a finite number")
+    far = np.abs(points) > STATE_LIMIT
+    if far.any():
+        i, j = (int(k) for k in np.argwhere(far)[0])
+        raise InputError(
+            f"{label(i)}: {'xy'[j]} = {points[i, j]:g} m is beyond ±{STATE_LIMIT:g} m, "
+            "where a run counts as diverged"
+        )
     if directions.shape != (n - 1,):
         raise InputError(
             f"{name} has {n} points but {directions.shape[0]} directions; give one per "
@@ -456,8 +464,7 @@ def load_path(
       (``1``, ``+1`` or ``-1``) of the segment that **starts** at this point:
       ``+1`` the last trailer moves forward to the next point, ``-1`` in reverse.
       The last row starts no segment: its direction may be left empty, and if
-      given must equal the row before it (so a file that gives each point the
-      direction in which the trailer moves there is read as meant);
+      given must equal the row before it;
     * blank lines are skipped; there are no comments.
 
     Without a ``direction`` column every segment takes ``direction``.
@@ -481,10 +488,11 @@ def load_path(
     ------
     InputError
         One line naming the file, the line and the value: a missing or
-        unreadable file, no or a bad header, a row of the wrong width, a value
-        that is not a number, NaN or infinite, a direction not ±1, fewer than 2
-        points, a repeated point (a zero-length segment), more than
-        :data:`MAX_POINTS` points, a turn tighter than ``min_radius``.
+        unreadable file, no or a bad header, a row of the wrong width or not
+        CSV, a value that is not a number, NaN, infinite or beyond ±1e9 m, a
+        direction not ±1 (or empty before the last row), fewer than 2 points, a
+        repeated point (a zero-length segment), more than :data:`MAX_POINTS`
+        points, a turn tighter than ``min_radius``.
     """
     name = f"path file {os.fspath(file)!r}"
     default = _check_direction(direction, "direction")
@@ -531,7 +539,15 @@ def _parse(handle: Any, name: str) -> tuple[list[tuple[float, float, float]], li
     rows: list[tuple[float, float, float]] = []
     lines: list[int] = []
     index: dict[str, int] = {}
-    for record in reader:
+    empty = 0  # the line of a row whose direction is empty: allowed on the last row only
+    records = iter(reader)
+    while True:
+        try:
+            record = next(records)
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            raise InputError(f"{name}, line {reader.line_num}: not CSV ({exc})") from None
         fields = [f.strip() for f in record]
         if not any(fields):
             continue
@@ -546,6 +562,11 @@ def _parse(handle: Any, name: str) -> tuple[list[tuple[float, float, float]], li
                 f"{name}, line {line}: {len(fields)} value(s) but the header has "
                 f"{len(header)} column(s) ({','.join(header)})"
             )
+        if empty:
+            raise InputError(
+                f"{name}, line {empty}: direction is empty; give +1 or -1 "
+                "(only the last row may leave it empty)"
+            )
         if len(rows) >= MAX_POINTS:
             raise InputError(f"{name} has more than {MAX_POINTS} points; at most that many")
         x = _number(fields[index["x"]], "x", name, line)
@@ -553,20 +574,13 @@ def _parse(handle: Any, name: str) -> tuple[list[tuple[float, float, float]], li
         d = math.nan
         if "direction" in index:
             d = _direction(fields[index["direction"]], name, line)
+            empty = line if math.isnan(d) else 0
         rows.append((x, y, d))
         lines.append(line)
     if header is None:
         raise InputError(
             f"{name} is empty; its first line must be the header 'x,y' or 'x,y,direction'"
         )
-    # an empty direction is allowed on the last row only
-    if "direction" in index:
-        for k, (_, _, d) in enumerate(rows[:-1]):
-            if math.isnan(d):
-                raise InputError(
-                    f"{name}, line {lines[k]}: direction is empty; give +1 or -1 "
-                    "(only the last row may leave it empty)"
-                )
     return rows, lines, "direction" in index
 
 
@@ -638,8 +652,9 @@ def steady_turn(vehicle: Vehicle, radius: ArrayLike) -> tuple[FloatArray, FloatA
 
     with ``β_i`` of the sign of the turn (positive for a left turn). This is the
     fixed point of the inverse chain (eq. 9) for ``ω_n = u_n / R_n``, forward or
-    reverse. Reversing, joint ``i`` relaxes to it at the rate ``|u_{i-1}| / Lh_i``
-    (``u_{i-1} = u_n R_{i-1} / R_n``): stable while ``Lh_i > 0`` and ``R_{i-1} > 0``.
+    reverse. Linearized there, each joint on its own, joint ``i`` relaxes at the
+    rate ``-u_{i-1} / Lh_i`` (``u_{i-1} = u_n R_{i-1} / R_n``): reversing, stable
+    while ``Lh_i > 0`` and ``R_{i-1} > 0``; forward, only with ``Lh_i < 0``.
     When ``R_i² + L_i² <= Lh_i²`` no steady turn exists (the tractor would have to
     turn about a point ahead of its own axle): the angles and radii from there on
     are NaN.
@@ -672,9 +687,9 @@ def steady_turn(vehicle: Vehicle, radius: ArrayLike) -> tuple[FloatArray, FloatA
     for i in range(n, 0, -1):
         L, Lh = vehicle.L[i - 1], vehicle.Lh[i - 1]
         square = r * r + L * L - Lh * Lh
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore"):
             prev = np.where(square > 0.0, np.sqrt(np.maximum(square, 0.0)), np.nan)
-        beta[..., i - 1] = np.arctan(L / r) + np.arctan2(Lh, prev)
+            beta[..., i - 1] = np.arctan(L / r) + np.arctan2(Lh, prev)
         radii[..., i - 1] = prev
         r = prev
     return beta, radii

@@ -78,7 +78,7 @@ BEFORE = [
     (("--estimator",), "{none,paper,model}", RUN),
     (("--open-loop",), "W0,U0", RUN),
     (("--law",), "{paper,normalized}", RUN),
-    (("--strategy",), "{paper,safe,dock}", RUN),
+    (("--strategy",), "{paper,safe,dock,follow}", RUN),
     (("--u-max",), "U", LIM),
     (("--w-max",), "W", LIM),
     (("--du-max",), "A", LIM),
@@ -100,7 +100,7 @@ BEFORE = [
 ]
 
 
-ADDED_SINCE = {"--npz", "--force", "--steer-rate-max"}  # issues 14 and 10
+ADDED_SINCE = {"--npz", "--force", "--steer-rate-max", "--path", "--direction"}  # 14, 10
 
 
 def test_flags_metavars_and_groups_unchanged():
@@ -380,6 +380,14 @@ BAD = {
     "track": [(0, "track = 0 m must be > 0"), (0.3, "track and wheel_radius go together")],
     "wheel_radius": [(0.05, "track and wheel_radius go together")],
     "wheelbase": [(-1, "wheelbase = -1 m must be > 0")],
+    "path": [
+        (3, "path = 3 must be the name of a CSV path file"),
+        ("no-such-file.csv", "no-such-file.csv"),
+    ],
+    "direction": [
+        (2, "direction = 2"),
+        (0, "direction = 0 must be -1 (reverse) or +1 (forward)"),
+    ],
     "steer_rate_max": [
         (0.0, "steer_rate_max = 0 rad/s must be > 0"),
         (0.3, "steer_rate_max needs steer_max and wheelbase"),
@@ -399,6 +407,8 @@ def test_every_key_has_bad_cases():
 @pytest.mark.parametrize("key, value, message", CASES, ids=[f"{k}={v!r}" for k, v, _ in CASES])
 def test_bad_value_is_an_input_error_naming_it(key, value, message):
     extra = {"wheelbase": 1.0} if key == "steer_max" and value != 0.5 else {}
+    if key == "path":
+        extra = {"strategy": "follow"}
     with pytest.raises(InputError) as info:
         RunConfig.from_mapping({key: value, **extra})
     text = str(info.value)

@@ -88,6 +88,7 @@ def run_one(
     row,
     max_beta,
     final,
+    path,
 ):
     m = q0.shape[0]
     n = m - 3
@@ -97,7 +98,7 @@ def run_one(
     D = int(P[P_DELAY])
     tabled = kind >= 6
     work = np.empty(10 * m + 12 + 2 * n)  # controller.work_size(n)
-    S = np.empty(S_QPREV + m + n + 4 * (D + 1))  # controller.state_size
+    S = np.empty(S_QPREV + m + n + 4 * (D + 1) + 1)  # controller.state_size
     ring = np.empty((D + 1, m))
     acc = np.empty(mt.ACCUMULATOR)
     offsets = np.empty(n)
@@ -136,7 +137,7 @@ def run_one(
             olw, olu = ol_table[k, 0], ol_table[k, 1]
         else:
             olw, olu = P[P_OLW], P[P_OLU]
-        w0, u0, known = step_into(P, G, S, work, t, qm, aw, au, olw, olu)
+        w0, u0, known = step_into(P, G, S, work, t, qm, aw, au, olw, olu, path)
         aw, au = w0, u0
         mt.applied(acc, w0, u0)
         # 3. the plant over one sample, with the true slip
@@ -219,6 +220,7 @@ def run_vehicle(
     rows,
     max_beta,
     final,
+    paths,
 ):
     z = v - v  # index 0 of v's type: the shared dummy row of an unused input
     run_one(
@@ -244,6 +246,7 @@ def run_vehicle(
         rows[v],
         max_beta[v],
         final[v],
+        paths[v],
     )
 
 
@@ -271,6 +274,7 @@ def run(
     rows,
     max_beta,
     final,
+    paths,
 ):
     """Every vehicle of a batch, spread over numba's threads."""
     for v in nb.prange(q0.shape[0]):
@@ -298,6 +302,7 @@ def run(
             rows,
             max_beta,
             final,
+            paths,
         )
 
 
@@ -325,6 +330,7 @@ def run_serial(
     rows,
     max_beta,
     final,
+    paths,
 ):
     """Every vehicle of a batch on the calling thread (no thread pool: fork-safe)."""
     for v in range(q0.shape[0]):
@@ -352,4 +358,5 @@ def run_serial(
             rows,
             max_beta,
             final,
+            paths,
         )

@@ -176,6 +176,10 @@ def run_engine(
         if ol_tabled[i]:
             ol_table[i] = _tabulate_input(c.open_loop, K, dt)
     stop = np.array([c.stop_on_jackknife and n > 0 for c in configs])
+    rows_path = max(len(x.T) for x in ps)
+    paths = np.zeros((B, rows_path, 5))
+    for i, x in enumerate(ps):
+        paths[i, : len(x.T)] = x.T
     states = np.zeros((B, K + 1, m) if record else (1, 1, m))
     rec = np.zeros((B, K, 13) if record else (1, 1, 13))
     meas = np.zeros((B, K, m) if record and noisy.any() else (1, 1, m))
@@ -209,6 +213,7 @@ def run_engine(
             rows,
             max_beta,
             final,
+            paths,
         )
     finally:
         nb.set_num_threads(old)

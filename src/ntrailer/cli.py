@@ -372,7 +372,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--scenarios", metavar="FILE", help="TOML scenario file (default: shipped)")
     rep.add_argument("--workers", metavar="N", help="processes (default: all cores)")
     rep.add_argument(
-        "--strategy", metavar="{paper,safe,dock}", help="override the scenarios' strategy"
+        "--strategy",
+        metavar="{paper,safe,dock,follow}",
+        help="override the scenarios' strategy",
     )
     rep.add_argument("-q", "--quiet", action="store_true", help="no progress bars or summary")
     _add_progress(rep)

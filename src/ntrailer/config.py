@@ -31,6 +31,7 @@ import dataclasses
 import json
 import math
 import numbers
+import os
 import re
 import textwrap
 import tomllib
@@ -550,6 +551,47 @@ class SlipSpec(Kind):
 
 
 @dataclass(frozen=True)
+class PathFile(Kind):
+    """A path for the last trailer: a CSV file's name, or from Python a ``Path``.
+
+    The file is read and checked by :func:`ntrailer.path.load_path` when the
+    configuration is made (:attr:`RunConfig.follow_path`); a ``Path`` object is
+    written to JSON as its points and directions, so that a result reruns.
+    """
+
+    py_type = "str, ntrailer.path.Path or None"
+
+    def check(self, key: Key, value: Any, n: int) -> Any:  # noqa: D102
+        from .path import Path as TrailerPath
+
+        if value is None or isinstance(value, (str, TrailerPath)):
+            return value
+        if isinstance(value, os.PathLike):
+            return os.fspath(value)
+        raise InputError(f"{key.name} = {value!r} must be the name of a CSV path file")
+
+    def decode(self, key: Key, value: Any) -> Any:  # noqa: D102
+        from .path import Path as TrailerPath
+
+        if isinstance(value, Mapping) and set(value) == {"points", "directions"}:
+            return TrailerPath.from_arrays(value["points"], value["directions"])
+        if value is None or isinstance(value, str):
+            return value
+        raise InputError(f"{key.name} = {value!r} must be the name of a CSV path file")
+
+    def encode(self, value: Any) -> Any:  # noqa: D102
+        if value is None or isinstance(value, str):
+            return value
+        return {"points": value.points.tolist(), "directions": value.directions.tolist()}
+
+    def metavar(self) -> str:  # noqa: D102
+        return "FILE"
+
+    def allowed(self) -> str:  # noqa: D102
+        return "a CSV file (read only by strategy `follow`)"
+
+
+@dataclass(frozen=True)
 class Switch(Kind):
     """True or false: a flag on the command line."""
 
@@ -793,6 +835,24 @@ TABLE: tuple[Key, ...] = (
         "forward, first drive tractor-led to a staging pose, then reverse in without folding; "
         "`dock`: approach, reverse along the goal's axis and stop, the whole train straight",
         default="paper",
+    ),
+    Key(
+        name="path",
+        kind=PathFile(),
+        meaning="strategy `follow`: CSV file of the last trailer's path, header `x,y` and an "
+        "optional `direction` column (+1 forward, -1 reverse)",
+        default=None,
+        unit="m",
+        metavar="FILE",
+        example="examples/paths/s_curve.csv",
+    ),
+    Key(
+        name="direction",
+        kind=Integer(Range(-1, 1, integer=True)),
+        meaning="strategy `follow`: direction along a path file without a `direction` column, "
+        "-1 reverse or +1 forward",
+        default=-1,
+        metavar="D",
     ),
     Key(
         name="u_max",
@@ -1139,6 +1199,8 @@ class RunConfig:
     open_loop: tuple[float, float] | InputFunction | None = DEFAULTS["open_loop"]
     law: str = DEFAULTS["law"]
     strategy: str = DEFAULTS["strategy"]
+    path: Any = DEFAULTS["path"]
+    direction: int = DEFAULTS["direction"]
     u_max: float | None = DEFAULTS["u_max"]
     w_max: float | None = DEFAULTS["w_max"]
     du_max: float | None = DEFAULTS["du_max"]
@@ -1186,9 +1248,15 @@ class RunConfig:
             self.vehicle.require_invertible()
         elif self.strategy != "paper":
             raise InputError(f"strategy {self.strategy!r} needs closed loop (no open_loop)")
-        if self.strategy == "dock":
+        if self.direction == 0:
+            raise InputError("direction = 0 must be -1 (reverse) or +1 (forward)")
+        if self.strategy in ("dock", "follow"):
             DockStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
-        if self.strategy in ("safe", "dock"):
+        if self.strategy == "follow" and self.path is None:
+            raise InputError("strategy 'follow' needs a path (--path FILE)")
+        if self.strategy == "follow":
+            object.__setattr__(self, "_follow_path", self._load_path())
+        if self.strategy in ("safe", "dock", "follow"):
             SafeStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
             need = 2.0 * SafeStrategy.STAGE_BETA
             for i, b in enumerate(self.beta_max, start=1):  # type: ignore[arg-type]
@@ -1199,6 +1267,25 @@ class RunConfig:
                         f"staging pose allows joints up to {SafeStrategy.STAGE_BETA:g} rad, so "
                         f"give beta_max > {need:g} rad"
                     )
+
+    def _load_path(self) -> Any:
+        from .path import Path as TrailerPath
+        from .path import load_path, min_follow_radius
+
+        turn = 0.0
+        if self.wheelbase is not None and self.steer_max is not None:
+            turn = self.wheelbase / math.tan(self.steer_max)
+        radius = min_follow_radius(self.vehicle, tractor_radius=turn)
+        if isinstance(self.path, TrailerPath):
+            return TrailerPath.from_arrays(
+                self.path.points, self.path.directions, min_radius=radius
+            )
+        return load_path(self.path, self.direction, min_radius=radius)
+
+    @property
+    def follow_path(self) -> Any:
+        """The checked :class:`ntrailer.path.Path` of strategy ``follow`` (None otherwise)."""
+        return getattr(self, "_follow_path", None)
 
     def _auto_kz(self) -> float:
         """The default ``kz``: the paper's 10 rad/s with noise or delay, else no filter.

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -63,7 +63,12 @@ from .strategy import (
     SafeStrategy,
     approach,
     dock_phase_after,
+    follow_frame,
+    follow_segment,
+    follow_table,
+    follow_tractor,
     phase_after,
+    pose_of_tractor,
     reverse_command,
 )
 from .vehicle import last_velocity, tractor_input
@@ -80,7 +85,8 @@ P_PKW, P_PKU, P_OLW, P_OLU = 21, 22, 23, 24
 P_SAFE = 25  # 12 values: SafeStrategy.as_array() (the approach of safe and dock)
 P_DOCK = 37  # 10 values: DockStrategy.as_array()
 P_CAR, P_ELL, P_PHIMAX, P_PHIRATE = 47, 48, 49, 50  # a car-like tractor's constraints
-P_SIZE = 51
+P_TRACK = 51  # 12 values: the approach's parameters for the follower's forward sections
+P_SIZE = 63
 
 # --- the state vector S ------------------------------------------------------------------
 S_K, S_PHASE, S_DW, S_DU, S_RAWW, S_RAWU, S_OUTW, S_OUTU = 0, 1, 2, 3, 4, 5, 6, 7
@@ -105,8 +111,11 @@ def trig_offset(m: int) -> int:
 
 
 def state_size(n: int, delay: int) -> int:
-    """Length of the controller state for ``n`` trailers and a ``delay`` (samples)."""
-    return S_QPREV + (n + 3) + n + 4 * (delay + 1)
+    """Length of the controller state for ``n`` trailers and a ``delay`` (samples).
+
+    The last entry is the follower's path segment (strategy ``follow``).
+    """
+    return S_QPREV + (n + 3) + n + 4 * (delay + 1) + 1
 
 
 @jit
@@ -140,6 +149,7 @@ def step_into(
     au: float,
     olw: float,
     olu: float,
+    T: FloatArray,
 ) -> tuple[float, float, bool]:
     """One controller step on the state ``S``, in place (compiled; see the module docstring).
 
@@ -157,6 +167,8 @@ def step_into(
         Tractor input actually applied over the previous sample (rad/s, m/s).
     olw, olu : float
         Open-loop input at this sample, used when ``P[P_OPEN]`` is set.
+    T : ndarray, shape (N, 5)
+        The path of strategy ``follow`` (:func:`ntrailer.strategy.follow_table`).
 
     Returns
     -------
@@ -240,6 +252,25 @@ def step_into(
     )
     phase = int(S[S_PHASE])
     strategy = int(P[P_STRAT])
+    seg_at = S.shape[0] - 1
+    d_left, y_l, th_l, kappa = 0.0, 0.0, 0.0, 0.0
+    if strategy == 3 and phase != 3:
+        # the follower: the last trailer's segment, its section, the next section at a cusp
+        if phase == -1:
+            S[seg_at] = 0.0
+            phase = 2 if T[0, 3] < 0.0 else 4
+            S[S_PTIME] = t
+        seg = follow_segment(T, int(S[seg_at]), qm[0], qm[1])
+        d_left, y_l, th_l, kappa = follow_frame(T, seg, qm[0], qm[1], qm[m - 1])
+        if d_left <= 0.0 and abs(S[S_UN]) <= P[P_DOCK + 6] * dt:  # arrived, standing
+            last = int(T[seg, 4])
+            if last >= T.shape[0] - 1:
+                phase = 3
+            else:  # a cusp: on along the next section
+                seg = last
+                phase = 2 if T[seg, 3] < 0.0 else 4
+                d_left, y_l, th_l, kappa = follow_frame(T, seg, qm[0], qm[1], qm[m - 1])
+        S[seg_at] = seg
     if (strategy == 1 and phase != 1) or (strategy == 2 and phase != 3):
         bmax = 0.0
         for i in range(n):
@@ -282,8 +313,23 @@ def step_into(
         wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
     elif phase == 3:  # stopped at the goal: hold still
         w0, u0, wn, un = 0.0, 0.0, 0.0, 0.0
+    elif phase == 4:  # a forward section: tractor-led along the path (pulled, the joints fold)
+        seg = int(S[seg_at])
+        x0, y0, th0 = pose_of_tractor(qm, 0, G)
+        j = follow_tractor(T, seg, x0, y0)
+        xa, ya, psi = T[j, 0], T[j, 1], math.atan2(T[j + 1, 1] - T[j, 1], T[j + 1, 0] - T[j, 0])
+        speed = min(P[P_DOCK + 4], math.sqrt(2.0 * P[P_DOCK + 5] * max(d_left, 0.0)))
+        w0, u0 = approach(
+            qm, 0, G, xa, ya, psi, math.cos(psi), math.sin(psi), P, P_TRACK, speed, aw, au, dt
+        )
+        if d_left <= 0.0:
+            w0, u0 = 0.0, 0.0
+        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
     elif P[P_OPEN] == 0.0:
-        if phase == 2:
+        if phase == 2 and strategy == 3:  # a reverse section of the path
+            wl, ul = reverse_command(d_left, y_l, th_l, S[S_UN] + S[S_DU], P, P_DOCK, dt)
+            wl += kappa * abs(ul)  # the path turns under the trailer
+        elif phase == 2:
             wl, ul = reverse_command(ex, ey, eth, S[S_UN] + S[S_DU], P, P_DOCK, dt)
         else:
             wl, ul = law(int(P[P_LAW]), ex, ey, eth, P[P_AU], P[P_AW])
@@ -326,16 +372,20 @@ class ControllerParams:
     ----------
     config : RunConfig
         The configuration they were built from.
-    P : ndarray, shape (37,)
+    P : ndarray, shape (51,)
         Flat parameter vector (goal, gains, law, estimator and filter gain, strategy,
-        limits, delay, the safe strategy's parameters), read-only.
+        limits, delay, the strategies' parameters, a car-like tractor's), read-only.
     G : ndarray, shape (n, 8)
         :attr:`Vehicle.coefficients`.
+    T : ndarray, shape (N, 5)
+        The path of strategy ``follow`` (:func:`ntrailer.strategy.follow_table`); two
+        rows of zeros for the other strategies.
     """
 
     config: RunConfig
     P: FloatArray
     G: FloatArray
+    T: FloatArray = field(default_factory=lambda: np.zeros((2, 5)))
 
     @property
     def n(self) -> int:
@@ -385,25 +435,33 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
     P[P_DELAY] = config.delay
     P[P_PKW], P[P_PKU] = lim.w_max, lim.u_max
     drive = config.drive
-    car = config.strategy == "dock" and drive.steer_max is not None
+    car = config.strategy in ("dock", "follow") and drive.steer_max is not None
     if car:
         assert drive.wheelbase is not None and drive.steer_max is not None
         P[P_CAR], P[P_ELL], P[P_PHIMAX] = 1.0, drive.wheelbase, drive.steer_max
         P[P_PHIRATE] = math.inf if drive.steer_rate_max is None else drive.steer_rate_max
-    if config.strategy in ("safe", "dock"):
+    if config.strategy in ("safe", "dock", "follow"):
         turn = drive.wheelbase / math.tan(drive.steer_max) if car else 0.0  # type: ignore[operator, arg-type]
         safe = SafeStrategy.for_vehicle(veh, lim.u_max, lim.w_max, min_radius=turn)
         P[P_SAFE : P_SAFE + 12] = safe.as_array()
     if config.strategy == "safe":
         P[P_PKW], P[P_PKU] = min(lim.w_max, safe.park_w_max), min(lim.u_max, safe.park_u_max)
-    if config.strategy == "dock":
+    if config.strategy in ("dock", "follow"):
         P[P_DOCK : P_DOCK + 10] = DockStrategy.for_vehicle(veh, lim.u_max, lim.du_max).as_array()
+    if config.strategy == "follow":
+        # forward along a path the tractor leads; it looks ahead less than the approach,
+        # which only has to reach a line (the path's curvature is bounded by the file check)
+        track = replace(safe, lookahead=max(0.3, 2.0 * turn), radius=max(0.3, turn))
+        P[P_TRACK : P_TRACK + 12] = track.as_array()
     if config.open_loop is not None:
         P[P_OPEN] = 1.0
         if not callable(config.open_loop):
             P[P_OLW], P[P_OLU] = config.open_loop
     P.setflags(write=False)
-    return ControllerParams(config, P, veh.coefficients)
+    path = config.follow_path
+    T = follow_table(path) if path is not None else np.zeros((2, 5))
+    T.setflags(write=False)
+    return ControllerParams(config, P, veh.coefficients, T)
 
 
 def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = None) -> FloatArray:
@@ -573,7 +631,7 @@ def step(
         olw, olu = _pair("open_loop", open_loop)
     q = _measurement(params, q_measured, S)
     W = np.empty(work_size(params.n))
-    w0, u0, _ = step_into(params.P, params.G, S, W, tk, q, aw, au, olw, olu)
+    w0, u0, _ = step_into(params.P, params.G, S, W, tk, q, aw, au, olw, olu, params.T)
     return (w0, u0), S, _info(S)
 
 
@@ -702,7 +760,7 @@ class Controller:
         if self._open_loop is not None:
             olw, olu = _pair("open_loop", self._open_loop(tk))
         q = _measurement(self.params, q_measured, S)  # the last check: it may store q
-        w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu)
+        w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self.params.T)
         return w0, u0
 
     @property

@@ -89,6 +89,15 @@ def _failure(summary: dict[str, Any], inputs: np.ndarray) -> str:
     )
 
 
+def _track(config: RunConfig, states: np.ndarray, summary: dict[str, Any]) -> None:
+    """Add strategy ``follow``'s tracking errors to a summary (:mod:`ntrailer.path`)."""
+    path = config.follow_path
+    if path is not None:
+        from .path import tracking_metrics
+
+        summary.update(tracking_metrics(path, states))
+
+
 def _phases(codes: np.ndarray, dt: float) -> tuple[dict[str, Any], ...]:
     from .strategy import PHASES
 
@@ -148,6 +157,7 @@ def simulate(config: RunConfig | None = None, /, plant: Any = None, **changes: A
     rec = out["record"][0, :steps]
     if summary["status"] in ("non_finite", "diverged"):
         raise SimulationError(_failure(summary, rec[:, :2]))
+    _track(config, out["states"][0, : steps + 1], summary)
     return _result(
         config,
         out["states"][0, : steps + 1],
@@ -250,7 +260,7 @@ def _simulate_plant(config: RunConfig, plant: Any) -> Result:
         olw, olu = P[23], P[24]
         if open_loop is not None:
             olw, olu = (float(v) for v in open_loop(t))
-        w0, u0, _ = step_into(P, G, S, W, t, np.array(qm, dtype=float), aw, au, olw, olu)
+        w0, u0, _ = step_into(P, G, S, W, t, np.array(qm, dtype=float), aw, au, olw, olu, cp.T)
         aw, au = w0, u0
         mt.applied(acc, w0, u0)
         qn = np.array(plant.advance(t, (w0, u0), dt, slip), dtype=float)
@@ -283,6 +293,7 @@ def _simulate_plant(config: RunConfig, plant: Any) -> Result:
     summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, q))
     if summary["status"] in ("non_finite", "diverged"):
         raise SimulationError(_failure(summary, rec[:steps, :2]))
+    _track(config, np.array(states[: steps + 1]), summary)
     return _result(
         config,
         np.array(states[: steps + 1]),

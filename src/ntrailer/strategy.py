@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,12 +58,13 @@ __all__ = [
     "tractor_pose",
 ]
 
-STRATEGIES = ("paper", "safe", "dock")
+STRATEGIES = ("paper", "safe", "dock", "follow")
 """The strategies by name (``--strategy``): the law alone; approach then park with the
-law; approach, reverse along the goal's axis and stop (the whole train straight)."""
+law; approach, reverse along the goal's axis and stop (the whole train straight); follow
+a path with the last trailer (reversing), stopping at each cusp and at its end."""
 
-PHASES = ("approach", "park", "reverse", "stop")
-"""Phase names by code (0..3); -1 is "not decided yet" (before the first sample)."""
+PHASES = ("approach", "park", "reverse", "stop", "forward")
+"""Phase names by code (0..4); -1 is "not decided yet" (before the first sample)."""
 
 DIRECT_X = 0.0  # m: parked directly only on the goal's +x side (goal frame),
 DIRECT_HEADING = math.pi / 3  # rad: heading within this of the goal's,
@@ -578,3 +580,85 @@ def reverse_command(
     theta_d = s * math.atan(dp[do + 8] * y)
     w = dp[do + 7] * abs(u) * wrap_angle(theta_d - theta)
     return w, u
+
+
+# --- The follow strategy: the last trailer along a path ---------------------------------
+
+FOLLOW_COLUMNS = 5
+"""Columns of the follower's path table: x, y (m), arc length s (m), direction of the
+segment from this point (+1 forward, -1 reverse) and the index of its section's last point."""
+
+
+def follow_table(path: Any) -> NDArray[np.float64]:
+    """The table the compiled follower reads, from a :class:`ntrailer.path.Path`."""
+    table = np.zeros((len(path.points), FOLLOW_COLUMNS))
+    table[:, :4] = path.table
+    for first, last in path.sections:
+        table[first:last, 4] = last
+    table[-1, 4] = len(path.points) - 1
+    return table
+
+
+@jit
+def _segment_frame(T: NDArray[np.float64], i: int) -> tuple[float, float, float, float]:
+    """Segment ``i``'s start point, its heading ``ψ`` (rad) and its length (m)."""
+    dx = T[i + 1, 0] - T[i, 0]
+    dy = T[i + 1, 1] - T[i, 1]
+    return T[i, 0], T[i, 1], math.atan2(dy, dx), math.hypot(dx, dy)
+
+
+@jit
+def follow_segment(T: NDArray[np.float64], i: int, x: float, y: float) -> int:
+    """Move from segment ``i`` along its section while the point has passed its end."""
+    last = int(T[i, 4])
+    while i + 1 < last:
+        x0, y0, psi, length = _segment_frame(T, i)
+        tau = ((x - x0) * math.cos(psi) + (y - y0) * math.sin(psi)) / length
+        if tau <= 1.0:
+            break
+        i += 1
+    return i
+
+
+@jit
+def follow_frame(
+    T: NDArray[np.float64], i: int, x: float, y: float, theta: float
+) -> tuple[float, float, float, float]:
+    """The last trailer in the frame of its path segment ``i``.
+
+    Returns ``(d, y_l, θ_l, κ)``: the distance left to the end of the section (m),
+    the lateral offset (m) and heading (rad) in the frame whose x axis is the heading
+    the trailer should have there (along the segment forward, against it reversing),
+    and the path's curvature at the segment (1/m, positive to the left of travel).
+    """
+    x0, y0, psi, length = _segment_frame(T, i)
+    reverse = T[i, 3] < 0.0
+    heading = psi + math.pi if reverse else psi
+    c, s = math.cos(heading), math.sin(heading)
+    dx, dy = x - x0, y - y0
+    y_l = -s * dx + c * dy
+    theta_l = wrap_angle(theta - heading)
+    tau = (dx * math.cos(psi) + dy * math.sin(psi)) / length
+    last = int(T[i, 4])
+    d = T[last, 2] - (T[i, 2] + tau * length)
+    kappa = 0.0
+    if i + 2 <= last:
+        _, _, psi2, length2 = _segment_frame(T, i + 1)
+        kappa = wrap_angle(psi2 - psi) / (0.5 * (length + length2))
+    return d, y_l, theta_l, kappa
+
+
+@jit
+def follow_tractor(T: NDArray[np.float64], i: int, x0: float, y0: float) -> int:
+    """The segment of ``i``'s section (from ``i`` on) nearest to the tractor at ``(x0, y0)``."""
+    last = int(T[i, 4])
+    best, found = math.inf, i
+    for j in range(i, last):
+        xa, ya, psi, length = _segment_frame(T, j)
+        c, s = math.cos(psi), math.sin(psi)
+        dx, dy = x0 - xa, y0 - ya
+        tau = min(1.0, max(0.0, (dx * c + dy * s) / length))
+        dist = math.hypot(dx - tau * length * c, dy - tau * length * s)
+        if dist < best:
+            best, found = dist, j
+    return found

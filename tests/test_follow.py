@@ -1,0 +1,94 @@
+"""Issue 10: `--strategy follow --path FILE`, the last trailer along a path."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ntrailer as nt
+from ntrailer.cli import main
+from ntrailer.path import lateral_errors, load_path
+
+PATHS = Path(__file__).resolve().parents[1] / "examples" / "paths"
+STRAIGHT = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def _run(path, **kw):
+    cfg = dict(strategy="follow", path=str(PATHS / path), initial=STRAIGHT, duration=30.0)
+    cfg.update(u_max=0.5, w_max=4.0)
+    cfg.update(kw)
+    return nt.simulate(**cfg)
+
+
+def test_reverse_s_curve_meets_the_issue_targets():
+    """Two 2 m arcs of radius 1.5 m, reversing at 0.5 m/s: RMS <= 5 mm, max <= 2 cm."""
+    r = _run("s_curve.csv")
+    s = r.summary
+    # the errors, computed here independently of the summary
+    e = lateral_errors(load_path(PATHS / "s_curve.csv"), r.state[:, :2])
+    assert s["tracking_error_rms"] == pytest.approx(math.sqrt(np.mean(e**2)), rel=1e-9)
+    assert s["tracking_error_rms"] <= 0.005 and s["tracking_error_max"] <= 0.02
+    assert s["end_error"] <= 0.01
+    assert np.abs(r.joint_angles).max() < math.radians(60)
+    assert [p["name"] for p in r.phases] == ["reverse", "stop"]
+    assert np.abs(r.tractor_input[:, 1]).max() <= 0.5 + 1e-12
+    k = round(r.phases[-1]["t"] / r.config["dt"])
+    np.testing.assert_array_equal(r.tractor_input[k:], 0.0)  # stopped, and it stays
+    assert np.all(r.trailer_command[:k, 1] <= 1e-12)  # the last trailer only reverses
+
+
+def test_reverse_s_curve_with_the_slip_pulse_and_the_model_estimator():
+    with_est = _run("s_curve.csv", slip="paper", estimator="model").summary
+    without = _run("s_curve.csv", slip="paper").summary
+    assert with_est["tracking_error_rms"] <= 0.01
+    assert with_est["tracking_error_rms"] < without["tracking_error_rms"]
+
+
+def test_a_circle_arc_is_followed_reversing_and_forward():
+    rev = _run("arc.csv").summary
+    assert rev["tracking_error_rms"] <= 0.005 and rev["end_error"] <= 0.01
+    start = load_path(PATHS / "arc.csv", direction=1).start_state(3)
+    fwd = _run("arc.csv", direction=1, initial=tuple(start)).summary
+    # forward, the tractor leads (a last trailer pulled by the inverse chain folds): it
+    # follows the path and the trailers off-track; measured RMS 8 cm, end 4 cm
+    assert fwd["tracking_error_rms"] <= 0.1 and fwd["end_error"] <= 0.05
+    assert fwd["jackknife"] is None
+
+
+def test_a_cusp_stops_the_vehicle():
+    r = _run("cusp.csv", duration=40.0)
+    names = [p["name"] for p in r.phases]
+    assert names == ["reverse", "forward", "stop"]
+    k = round(r.phases[1]["t"] / r.config["dt"])
+    # at the cusp the last trailer and the tractor stand (within one sample's ramp)
+    ramp = 1.0 * r.config["dt"]
+    assert abs(r.trailer_command[k - 1, 1]) <= ramp
+    assert np.abs(r.tractor_input[k - 1]).max() <= 0.01
+    assert r.summary["end_error"] <= 0.01
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--strategy", "follow"], "strategy 'follow' needs a path"),
+        (["--strategy", "follow", "--path", "no-such.csv"], "no-such.csv"),
+    ],
+)
+def test_bad_follow_input_is_one_line_exit_2(argv, message, capsys, tmp_path):
+    out = tmp_path / "r.json"
+    code = main(["simulate", *argv, "--json", str(out), "-q"])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_a_path_too_tight_for_the_train_is_refused(tmp_path, capsys):
+    t = np.linspace(0.0, math.pi, 60)
+    tight = tmp_path / "tight.csv"
+    tight.write_text(
+        "x,y\n" + "".join(f"{0.2 * math.sin(a)},{0.2 * (1 - math.cos(a))}\n" for a in t)
+    )
+    code = main(["simulate", "--strategy", "follow", "--path", str(tight), "-q"])
+    err = capsys.readouterr().err
+    assert code == 2 and "radius" in err and err.count("\n") == 1

@@ -8,7 +8,11 @@ account for the summary (:mod:`ntrailer.metrics`), and record what is asked for.
 one that records everything; :func:`ntrailer.batch.simulate_batch` records only
 the summaries unless asked.
 
-Recorded columns per sample (:data:`RECORD`), after the state.
+Recorded columns per sample (:data:`RECORD`), after the state. With a record stride
+``R`` (``run_one``'s ``R``), only the samples ``k = 0, R, 2R, ...`` before the run's end
+are recorded (their state, record row and measurement), and then the final state:
+``ceil(steps / R)`` record rows and one state row more. The summary is accumulated
+from every sample whatever ``R``.
 """
 
 # ruff: noqa: D103, E501
@@ -80,6 +84,7 @@ def run_one(
     ol_table,
     ol_tabled,
     K,
+    R,
     stop_on_jackknife,
     record,
     states,
@@ -107,9 +112,8 @@ def run_one(
     qm = np.empty(m)
     init_into(P, q0, S)
     mt.start(acc, max_beta, offsets, q0)
-    if record:
-        for i in range(m):
-            states[0, i] = q[i]
+    j = 0  # recorded rows so far: samples 0, R, 2R, ...
+    failed = False
     aw, au = 0.0, 0.0
     for k in range(K + 1):
         t = k * dt
@@ -163,33 +167,37 @@ def run_one(
             trig_offset(m),
         )
         failed = mt.check_state(acc, qn, t + dt)
-        if record:
+        if record and k % R == 0:
             if tabled:
                 sw, su = rec_slip[k, 0], rec_slip[k, 1]
             else:
                 sw, su = slip_value(kind, p, 0, t + 0.5 * dt)
-            rec[k, 0] = w0
-            rec[k, 1] = u0
-            rec[k, 2] = S[S_WANTW]
-            rec[k, 3] = S[S_WANTU]
-            rec[k, 4] = S[S_WN]
-            rec[k, 5] = S[S_UN]
-            rec[k, 6] = sw
-            rec[k, 7] = su
-            rec[k, 8] = S[S_RAWW]
-            rec[k, 9] = S[S_RAWU]
-            rec[k, 10] = S[S_DW]
-            rec[k, 11] = S[S_DU]
-            rec[k, 12] = S[S_PHASE]
+            rec[j, 0] = w0
+            rec[j, 1] = u0
+            rec[j, 2] = S[S_WANTW]
+            rec[j, 3] = S[S_WANTU]
+            rec[j, 4] = S[S_WN]
+            rec[j, 5] = S[S_UN]
+            rec[j, 6] = sw
+            rec[j, 7] = su
+            rec[j, 8] = S[S_RAWW]
+            rec[j, 9] = S[S_RAWU]
+            rec[j, 10] = S[S_DW]
+            rec[j, 11] = S[S_DU]
+            rec[j, 12] = S[S_PHASE]
             if noisy:
                 for i in range(m):
-                    meas[k, i] = qm[i]
+                    meas[j, i] = qm[i]
             for i in range(m):
-                states[k + 1, i] = qn[i]
+                states[j, i] = q[i]
+            j += 1
         if failed:
             break
         for i in range(m):
             q[i] = qn[i]
+    if record:  # the last state, whatever the stride (the failing one for a failed run)
+        for i in range(m):
+            states[j, i] = qn[i] if failed else q[i]
     mt.finish(acc, q, goal, dt, S[S_PTIME], row)
     for i in range(m):
         final[i] = q[i]
@@ -212,6 +220,7 @@ def run_vehicle(
     ol_table,
     ol_tabled,
     K,
+    R,
     stop_on_jackknife,
     record,
     states,
@@ -238,6 +247,7 @@ def run_vehicle(
         ol_table[v if ol_tabled[v] else z],
         ol_tabled[v],
         K,
+        R,
         stop_on_jackknife[v],
         record,
         states[v if record else z],
@@ -266,6 +276,7 @@ def run(
     ol_table,
     ol_tabled,
     K,
+    R,
     stop_on_jackknife,
     record,
     states,
@@ -294,6 +305,7 @@ def run(
             ol_table,
             ol_tabled,
             K,
+            R,
             stop_on_jackknife,
             record,
             states,
@@ -322,6 +334,7 @@ def run_serial(
     ol_table,
     ol_tabled,
     K,
+    R,
     stop_on_jackknife,
     record,
     states,
@@ -350,6 +363,7 @@ def run_serial(
             ol_table,
             ol_tabled,
             K,
+            R,
             stop_on_jackknife,
             record,
             states,

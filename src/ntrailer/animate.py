@@ -72,12 +72,14 @@ def check_dpi(dpi: int) -> int:
 
 
 def frame_indices(result: Result, fps: float, stride: int | None = None) -> list[int]:
-    """The samples drawn: every ``stride``-th, and the last one.
+    """The rows of ``result`` drawn: every ``stride``-th, and the last one.
 
-    The default stride plays the run in real time at ``fps`` frames per second.
+    The default stride plays the run in real time at ``fps`` frames per second. The
+    stride counts the result's rows, its recorded samples: with a record stride ``R``
+    a row is ``R`` samples (``R·dt`` seconds) apart.
     """
     check_fps(fps)
-    dt = float(result.config["dt"])
+    dt = float(result.config["dt"]) * result.record_stride
     if stride is None:
         stride = max(1, round(1.0 / (fps * dt)))
     if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
@@ -201,7 +203,8 @@ def animate(
     fps : float
         Frames per second of the file.
     stride : int, optional
-        Samples between frames; default real-time playback (see :func:`frame_indices`).
+        Recorded samples (rows of ``result``) between frames; default real-time
+        playback (see :func:`frame_indices`).
     dpi : int
         Resolution of the 8 x 6.5 inch frames.
     progress : bool

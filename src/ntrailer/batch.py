@@ -39,7 +39,7 @@ from .metrics import METRICS
 from .plant import slip_table
 from .slip import SlipProfile
 
-__all__ = ["BatchResult", "METRICS", "simulate_batch"]
+__all__ = ["BatchResult", "METRICS", "check_record_stride", "recorded_rows", "simulate_batch"]
 
 FloatArray = NDArray[np.float64]
 
@@ -57,7 +57,10 @@ class BatchResult:
     max_joint_angles : ndarray, shape (B, n)
     final_state : ndarray, shape (B, n+3)
     states : ndarray, shape (B, K+1, n+3), or None
-        Recorded trajectories (``record=True``); rows past a stop are zero.
+        Recorded trajectories (``record=True``); rows past a stop are zero. With a
+        ``record_stride`` ``R``: ``ceil(K / R) + 1`` rows, the samples ``0, R, 2R, ...``
+        and the final state (and ``ceil(K / R)`` rows in ``inputs``, ``record`` and
+        ``measured``).
     inputs : ndarray, shape (B, K, 2), or None
         Recorded tractor inputs ``(ω_0, u_0)``.
     record : ndarray, shape (B, K, 13), or None
@@ -131,13 +134,64 @@ def _cached(dispatcher: Any) -> bool:
         return True
 
 
+def check_record_stride(record_stride: Any) -> int:
+    """Refuse a record stride that is not an integer >= 1.
+
+    Parameters
+    ----------
+    record_stride : int
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    InputError
+    """
+    if (
+        isinstance(record_stride, bool)
+        or not isinstance(record_stride, int | np.integer)
+        or record_stride < 1
+    ):
+        raise InputError(f"record_stride = {record_stride!r} must be an integer >= 1")
+    return int(record_stride)
+
+
+def recorded_rows(samples: int, record_stride: int = 1) -> int:
+    """Interval rows a run of ``samples`` samples records every ``record_stride``-th sample.
+
+    The samples ``k = 0, R, 2R, ... < samples``: ``ceil(samples / R)`` rows (the states
+    have one row more, the final state).
+
+    Parameters
+    ----------
+    samples : int
+    record_stride : int
+
+    Returns
+    -------
+    int
+    """
+    return -(-int(samples) // int(record_stride))
+
+
 def run_engine(
-    configs: Sequence[RunConfig], record: bool, threads: int | None = None
+    configs: Sequence[RunConfig],
+    record: bool,
+    threads: int | None = None,
+    record_stride: int = 1,
 ) -> dict[str, Any]:
-    """Run configs on the engine; the raw arrays (for :func:`simulate_batch` and simulate)."""
+    """Run configs on the engine; the raw arrays (for :func:`simulate_batch` and simulate).
+
+    With ``record``, the samples ``0, R, 2R, ...`` (``R = record_stride``) and the final
+    state are recorded: ``ceil(K / R)`` record rows and one state row more per run.
+    """
     import numba as nb
 
+    R = check_record_stride(record_stride)
     n, dt, K, sub = _check(configs)
+    rows_rec = recorded_rows(K, R)
     B = len(configs)
     m = n + 3
     run = _kernel(parallel=B > 1 and threads != 1)
@@ -180,9 +234,9 @@ def run_engine(
     paths = np.zeros((B, rows_path, 5))
     for i, x in enumerate(ps):
         paths[i, : len(x.T)] = x.T
-    states = np.zeros((B, K + 1, m) if record else (1, 1, m))
-    rec = np.zeros((B, K, 13) if record else (1, 1, 13))
-    meas = np.zeros((B, K, m) if record and noisy.any() else (1, 1, m))
+    states = np.zeros((B, rows_rec + 1, m) if record else (1, 1, m))
+    rec = np.zeros((B, rows_rec, 13) if record else (1, 1, 13))
+    meas = np.zeros((B, rows_rec, m) if record and noisy.any() else (1, 1, m))
     rows = np.zeros((B, len(METRICS)))
     max_beta = np.zeros((B, n))
     final = np.zeros((B, m))
@@ -205,6 +259,7 @@ def run_engine(
             ol_table,
             ol_tabled,
             K,
+            R,
             stop,
             record,
             states,
@@ -244,7 +299,10 @@ def _tabulate_input(f: Any, K: int, dt: float) -> FloatArray:
 
 
 def simulate_batch(
-    configs: Sequence[RunConfig], record: bool = False, threads: int | None = None
+    configs: Sequence[RunConfig],
+    record: bool = False,
+    threads: int | None = None,
+    record_stride: int = 1,
 ) -> BatchResult:
     """Simulate many runs at once with the compiled engine.
 
@@ -257,12 +315,15 @@ def simulate_batch(
         as well as the summaries.
     threads : int, optional
         numba threads (default: all cores).
+    record_stride : int
+        With ``record``, keep every ``record_stride``-th sample (``0, R, 2R, ...``)
+        and the final state; the summaries still see every sample.
 
     Returns
     -------
     BatchResult
     """
-    out = run_engine(configs, record, threads)
+    out = run_engine(configs, record, threads, record_stride)
     rec = out["record"]
     return BatchResult(
         configs=tuple(configs),

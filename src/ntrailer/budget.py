@@ -260,6 +260,25 @@ def run_ways(config: Any) -> list[str]:
     return ways
 
 
+RECORD_WAY = "a larger --record-stride"
+"""The way out of a recording too large: record every K-th sample (``--record-stride K``)."""
+
+
+def recorded_samples(config: Any, record_stride: int = 1) -> int:
+    """Samples a run records with ``record_stride``: ``ceil(samples / record_stride)``.
+
+    Parameters
+    ----------
+    config : RunConfig
+    record_stride : int
+
+    Returns
+    -------
+    int
+    """
+    return -(-int(config.samples) // max(1, int(record_stride)))
+
+
 @dataclass
 class Budget:
     """What one command will need; :meth:`check` refuses it before any work.
@@ -312,6 +331,7 @@ class Budget:
         runs: int = 1,
         kept: int | None = None,
         ways: Sequence[str] | None = None,
+        record_stride: int | None = None,
     ) -> None:
         """Add the work of ``runs`` single runs of ``config`` and the memory of ``kept``.
 
@@ -324,16 +344,19 @@ class Budget:
             How many of the recorded runs are in memory at once (default ``runs``).
         ways : sequence of str, optional
             Ways out (default :func:`run_ways`).
+        record_stride : int, optional
+            The run records every ``record_stride``-th sample (``--record-stride``);
+            given, the recording's ways out name a larger one.
         """
         ways = list(run_ways(config) if ways is None else ways)
-        K = config.samples
+        K = recorded_samples(config, record_stride or 1)
         kept = runs if kept is None else kept
         numbers = recorded_numbers(config)
         self.add_memory(
             f"recording {_count(K)} samples of {_count(numbers)} numbers"
             + (f" for {kept} runs" if kept > 1 else ""),
             kept * K * numbers * RECORD_BYTES,
-            ways,
+            [*ways, RECORD_WAY] if record_stride is not None else ways,
         )
         self.add_work(
             _work_text(config) + (f" x {runs} runs" if runs > 1 else ""),
@@ -543,6 +566,7 @@ def for_run(
     plot: Path | None = None,
     npz: Path | None = None,
     what: str = "this run",
+    record_stride: int = 1,
 ) -> Budget:
     """The budget of one single run and the outputs written from its result.
 
@@ -553,14 +577,18 @@ def for_run(
         The outputs of ``simulate`` (``--json``, ``--plot``, ``--npz``).
     what : str
         For the messages.
+    record_stride : int
+        The run records every ``record_stride``-th sample: the recording and the
+        outputs are that many times smaller (the work is not).
 
     Returns
     -------
     Budget
     """
     b = Budget(what)
-    b.add_run(config)
-    K, ways = config.samples, run_ways(config)
+    b.add_run(config, record_stride=record_stride)
+    K = recorded_samples(config, record_stride)
+    ways = [*run_ways(config), RECORD_WAY]
     if json is not None:
         numbers = K * json_numbers(config)
         json_ways = ["--npz instead of --json", *ways]

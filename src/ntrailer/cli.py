@@ -110,6 +110,12 @@ OUTPUTS = (
     Option(("--json",), "PATH", "write the result (schema ntrailer.result/1)"),
     Option(("--plot",), "PATH.png", "draw the paths and the vehicle"),
     Option(("--npz",), "PATH.npz", "write the result's arrays in binary (long runs)"),
+    Option(
+        ("--record-stride",),
+        "K",
+        "record every K-th sample (integer >= 1; 1): K times less memory and file, "
+        "the summary still from every sample",
+    ),
     Option(("-q", "--quiet"), "", "print no summary"),
 )
 """The output flags of ``ntrailer simulate``."""
@@ -127,8 +133,10 @@ def _summary_text(result: Any) -> str:
     s = result.summary
     settle = "not within the run" if s["settling_time"] is None else f"{s['settling_time']:.3f} s"
     lines = [
-        f"ntrailer: n = {result.vehicle.n}, {len(result.t) - 1} samples of "
-        f"{result.config['dt']:g} s, "
+        f"ntrailer: n = {result.vehicle.n}, {_samples(result)} samples of "
+        f"{result.config['dt']:g} s"
+        + (f" (every {result.record_stride}th recorded)" if result.record_stride > 1 else "")
+        + ", "
         f"slip {result.config['slip']}, estimator {result.config['estimator']}",
         f"  final position error  {s['final_position_error']:.4g} m",
         f"  final heading error   {s['final_heading_error']:.4g} rad",
@@ -142,6 +150,16 @@ def _summary_text(result: Any) -> str:
             f"  JACKKNIFE: joint {j['joint']} reached {j['angle']:.3f} rad at t = {j['time']:.3f} s"
         )
     return "\n".join(lines)
+
+
+def _samples(result: Any) -> int:
+    """The samples a result's run took (its last recorded sample, whatever its stride)."""
+    return round(float(result.t[-1]) / float(result.config["dt"]))
+
+
+def _record_stride(args: argparse.Namespace) -> int:
+    """``--record-stride`` as an integer >= 1 (default 1)."""
+    return _positive_int("--record-stride", args.record_stride) or 1
 
 
 def _progress(args: argparse.Namespace) -> bool:
@@ -163,12 +181,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     config = resolve_run(args)
     _check_seed(config)
+    stride = _record_stride(args)
     with Outputs() as out:  # every output checked before the work, written all or none
         js = out.file("--json", args.json, (".json",))
         png = out.file("--plot", args.plot, (".png",))
         npz = out.file("--npz", args.npz, (".npz",))
-        for_run(config, json=js, plot=png, npz=npz).check(force=args.force)
-        result = simulate(config)
+        for_run(config, json=js, plot=png, npz=npz, record_stride=stride).check(
+            force=args.force
+        )
+        result = simulate(config, record_stride=stride)
         if js is not None:
             result.to_json(out.stage(js))
         if png is not None:
@@ -293,6 +314,7 @@ def _read_result(path: str) -> Any:
 
 def _cmd_animate(args: argparse.Namespace) -> int:
     from .animate import _writer, animate, check_dpi, check_fps
+    from .batch import recorded_rows
     from .budget import Budget, add_animation, for_run
     from .outputs import check_file
 
@@ -305,24 +327,31 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     _writer(Path(args.out), fps)  # a bad suffix or a missing ffmpeg: before any work
     out = check_file("--out", args.out, (".gif", ".mp4"))
     gif = out.suffix.lower() == ".gif"
+    record_stride = _record_stride(args)
     if args.from_json:
         flags = _run_flags_given(args)
+        if args.record_stride is not None:
+            flags.append("--record-stride")
         if flags:
             raise _UsageError(f"--from cannot be combined with run flags ({', '.join(flags)})")
         result = _read_result(args.from_json)
-        samples, dt = len(result.t) - 1, float(result.config["dt"])
+        # frames come from the recorded samples, each record_stride samples apart
+        samples, record_stride = len(result.t) - 1, result.record_stride
+        dt = float(result.config["dt"]) * record_stride
         budget = Budget("this animation")
     else:
         config = resolve_run(args)
         _check_seed(config)
-        samples, dt = config.samples, config.dt
-        budget = for_run(config, what="this animation")
+        samples = recorded_rows(config.samples, record_stride)
+        dt = config.dt * record_stride
+        budget = for_run(config, what="this animation", record_stride=record_stride)
     if stride is not None and stride > samples:
-        raise _UsageError(f"--stride {stride} is more than the run's {samples} samples")
+        what = "recorded samples" if record_stride > 1 else "samples"
+        raise _UsageError(f"--stride {stride} is more than the run's {samples} {what}")
     add_animation(budget, samples, dt, fps, stride, dpi, gif)
     budget.check(force=args.force)
     if not args.from_json:
-        result = simulate(config)
+        result = simulate(config, record_stride=record_stride)
     count = animate(result, out, fps=fps, stride=stride, dpi=dpi, progress=_progress(args))
     if not args.quiet:
         print(f"ntrailer animate: wrote {count} frames to {out}")
@@ -396,7 +425,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a.add_argument("--out", required=True, metavar="PATH", help="run.gif, or run.mp4 (ffmpeg)")
     a.add_argument("--fps", default="25", metavar="FPS", help="frames per second, 0.1 to 60 (25)")
-    a.add_argument("--stride", metavar="K", help="samples per frame (default: real time)")
+    a.add_argument(
+        "--stride",
+        metavar="K",
+        help="recorded samples per frame (default: real time)",
+    )
+    a.add_argument(
+        "--record-stride",
+        metavar="K",
+        help="record every K-th sample of the run (integer >= 1; 1); --stride then counts "
+        "recorded samples",
+    )
     a.add_argument("--dpi", metavar="DPI", help="resolution of the 8 x 6.5 in frames (80)")
     a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_progress(ani)

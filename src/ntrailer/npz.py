@@ -4,7 +4,8 @@
 arrays of :class:`~ntrailer.result.Result` under their names in the JSON form (``t``,
 ``state``, ``tractor_input``, ...; float64, the same shapes, see
 ``docs/result-schema.md``) and the entries ``schema``, ``config``, ``summary`` and
-``phases`` as JSON text. It needs no pickle: ``np.load(path)`` reads it, and about 8
+``phases`` as JSON text, and ``record_stride`` (a 0-d integer array; read as 1
+when absent). It needs no pickle: ``np.load(path)`` reads it, and about 8
 bytes a number instead of the JSON text's 20 (and no lists of Python floats in memory
 while writing). The derived arrays (``axles``, ``lyapunov``, ``drive``) are not stored.
 """
@@ -62,6 +63,7 @@ def write_npz(result: Result, path: str | Path) -> None:
     }
     for name, value in texts.items():
         entries[name] = np.array(json.dumps(value, allow_nan=False))
+    entries["record_stride"] = np.array(result.record_stride, dtype=np.int64)
     atomic_write(path, lambda f: np.savez(f, **entries), mode="wb")
 
 
@@ -90,7 +92,7 @@ def read_npz(path: str | Path) -> Result:
             raise InputError(f"{where} is not an NPZ file (no zip header)")
         with np.load(path, allow_pickle=False) as z:
             names = set(z.files)
-            for name in (*ARRAYS, *_TEXT):
+            for name in (*ARRAYS, *_TEXT, "record_stride"):
                 if name in names:
                     data[name] = z[name]
     except FileNotFoundError:

@@ -296,8 +296,8 @@ def phase_at(result: Result, k: int) -> str:
 def draw_phases(ax: Axes, result: Result, on_path: bool) -> None:
     """Mark every phase switch after the start: on the path, or as a time line."""
     dt = float(result.config["dt"])
-    for p in result.phases[1:]:
-        k = min(int(round(p["t"] / dt)), len(result.t) - 1)
+    for p in result.phases[1:]:  # the recorded row at the switch (any record stride)
+        k = min(int(np.searchsorted(result.t, p["t"] - 1e-9 * dt)), len(result.t) - 1)
         if on_path:
             x, y = result.state[k, 0], result.state[k, 1]
             ax.plot([x], [y], marker="D", ms=7, color="black", mfc="gold", zorder=7)

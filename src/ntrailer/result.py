@@ -153,6 +153,13 @@ def _frozen(a: Any) -> FloatArray:
 class Result:
     """One simulated run. Arrays are read-only; rows are samples ``k = 0..K``.
 
+    With a :attr:`record_stride` ``R > 1`` the rows are the recorded samples only,
+    ``k = 0, R, 2R, ...`` and the last one: ``t`` steps by ``R·dt`` (its last step may
+    be shorter), and an interval row holds the values at its recorded sample (held
+    over that one sample, ``[t_k, t_k + dt)``, not over the ``R`` samples up to the
+    next row). The summary is computed from every sample whatever ``R``. "K" below
+    is then the number of recorded interval rows.
+
     Attributes
     ----------
     config : dict
@@ -185,6 +192,10 @@ class Result:
         (tractor-led, forward) and ``park`` (the law); a run of ``strategy =
         "paper"`` is one ``park`` phase from ``t = 0`` (the default). Any sequence
         of mappings is accepted; each result keeps read-only copies of its own.
+        With a record stride, a switch is seen at the first recorded sample of its
+        phase.
+    record_stride : int
+        Samples per recorded row (``simulate(record_stride=...)``); 1: every sample.
     """
 
     config: dict[str, Any]
@@ -199,8 +210,13 @@ class Result:
     tractor_command: FloatArray | None = None
     measured_state: FloatArray | None = None
     phases: tuple[dict[str, Any], ...] = (PhaseRecord(t=0.0, name="park"),)
+    record_stride: int = 1
 
     def __post_init__(self) -> None:
+        R = self.record_stride
+        if isinstance(R, bool) or not isinstance(R, int | np.integer) or R < 1:
+            raise InputError(f"record_stride = {R!r} must be an integer >= 1")
+        object.__setattr__(self, "record_stride", int(R))
         object.__setattr__(self, "phases", tuple(PhaseRecord(p) for p in self.phases))
         for name in ("t", "state", "tractor_input", "trailer_command", "slip", "slip_estimate"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
@@ -299,7 +315,8 @@ class Result:
             at_rest = (self.tractor_input[:, 0] == 0.0) & (self.tractor_input[:, 1] == 0.0)
             held = np.maximum.accumulate(np.where(at_rest, 0, np.arange(len(steer))))
             angle = steer[held, 0]  # at rest the wheels keep the angle they had
-            rate = np.abs(np.diff(angle)) / dt if len(steer) > 1 else np.zeros(0)
+            step = np.diff(self.t[: len(steer)]) if len(steer) > 1 else np.full(0, dt)
+            rate = np.abs(np.diff(angle)) / step if len(steer) > 1 else np.zeros(0)
             out["car_like"]["steer_rate_max"] = rate_limit
             out["car_like"]["max_abs_steering_rate"] = float(rate.max()) if rate.size else 0.0
             if rate_limit is not None:
@@ -319,6 +336,7 @@ class Result:
             extra["drive"] = {k: {**v, "values": v["values"].tolist()} for k, v in drive.items()}
         return {
             "schema": SCHEMA,
+            "record_stride": self.record_stride,
             "config": self.config,
             "state_labels": list(self.labels),
             "velocity_labels": ["omega", "u"],
@@ -491,8 +509,23 @@ def _checked_fields(data: Any) -> dict[str, Any]:
     (dt,) = _check_numbers(config, "dt", 1)
     if dt <= 0.0:
         raise InputError(f"config.dt = {dt!r} must be > 0")
-    if not np.allclose(t, np.arange(K + 1) * dt, rtol=1e-6, atol=1e-9 * dt):
-        raise InputError(f"t does not step by config.dt = {dt!r} s")
+    R = data.get("record_stride", 1)
+    if isinstance(R, np.ndarray) and R.shape == () and R.dtype.kind in "iu":
+        R = int(R)
+    if isinstance(R, bool) or not isinstance(R, int) or R < 1:
+        raise InputError(f"record_stride = {R!r} must be an integer >= 1")
+    samples = t / dt  # the sample index of each row
+    last = round(float(samples[-1]))
+    want = np.r_[np.arange(K) * R, last]
+    if not (K - 1) * R < last <= K * R or not np.allclose(
+        t, want * dt, rtol=1e-6, atol=1e-9 * dt
+    ):
+        if R == 1:
+            raise InputError(f"t does not step by config.dt = {dt!r} s")
+        raise InputError(
+            f"t does not step by record_stride x config.dt = {R} x {dt!r} s "
+            "(the last step may be shorter, by whole samples)"
+        )
     _check_numbers(config, "goal", 3)
     beta = config.get("beta_max")
     limits = beta if isinstance(beta, list | tuple) else [beta]
@@ -525,4 +558,5 @@ def _checked_fields(data: Any) -> dict[str, Any]:
         if not math.isfinite(tp):
             raise InputError(f"phases: t = {tp!r} is not finite")
     fields["phases"] = tuple(dict(p) for p in phases)
+    fields["record_stride"] = R
     return fields

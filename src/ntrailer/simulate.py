@@ -27,7 +27,7 @@ from .config import RunConfig
 from .errors import InputError
 from .result import Result
 
-__all__ = ["SimulationError", "rk4_step", "simulate"]
+__all__ = ["SimulationError", "recorded_samples", "rk4_step", "simulate"]
 
 RateFunction = Callable[[float, Sequence[float]], Sequence[float]]
 
@@ -98,17 +98,41 @@ def _track(config: RunConfig, states: np.ndarray, summary: dict[str, Any]) -> No
         summary.update(tracking_metrics(path, states))
 
 
-def _phases(codes: np.ndarray, dt: float) -> tuple[dict[str, Any], ...]:
+def _phases(codes: np.ndarray, t: np.ndarray) -> tuple[dict[str, Any], ...]:
+    """Phase switches from the recorded phase codes (row ``j`` at time ``t[j]``)."""
     from .strategy import PHASES
 
     if not len(codes):
         return ({"t": 0.0, "name": "park"},)
     change = np.flatnonzero(np.diff(codes)) + 1
     ks = np.r_[0, change]
-    return tuple({"t": float(k * dt), "name": PHASES[int(codes[k])]} for k in ks)
+    return tuple({"t": float(t[k]), "name": PHASES[int(codes[k])]} for k in ks)
 
 
-def simulate(config: RunConfig | None = None, /, plant: Any = None, **changes: Any) -> Result:
+def recorded_samples(steps: int, record_stride: int) -> np.ndarray:
+    """The sample indices a run of ``steps`` samples records: ``0, R, 2R, ... < steps``, ``steps``.
+
+    Parameters
+    ----------
+    steps : int
+        Samples the run took (``K``, or fewer after a stop).
+    record_stride : int
+        ``R``.
+
+    Returns
+    -------
+    ndarray of int, ``ceil(steps / R) + 1`` entries
+    """
+    return np.r_[np.arange(0, steps, record_stride), steps]
+
+
+def simulate(
+    config: RunConfig | None = None,
+    /,
+    plant: Any = None,
+    record_stride: int = 1,
+    **changes: Any,
+) -> Result:
     """Simulate one run of the tractor and its trailers.
 
     Parameters
@@ -120,6 +144,12 @@ def simulate(config: RunConfig | None = None, /, plant: Any = None, **changes: A
         What the controller drives (:class:`~ntrailer.plant.Plant`): default the
         kinematic RK4 plant of eqs. (1)-(4) on the compiled engine. Any object with
         ``reset(q0)``, ``advance(t, v0, dt, slip) -> q`` and ``state()`` works.
+    record_stride : int
+        Record every ``record_stride``-th sample (``k = 0, R, 2R, ...``) and the final
+        state instead of every sample, so a long run takes ``R`` times less memory and
+        file; the summary is still computed from every sample. ``t`` then steps by
+        ``R·dt`` (the last step may be shorter), and the interval rows (``slip``,
+        ``tractor_input``, ...) are the values at the recorded samples.
     **changes
         Fields of :class:`~ntrailer.config.RunConfig` to set or override, e.g.
         ``simulate(slip="paper", estimator="model")``.
@@ -145,39 +175,50 @@ def simulate(config: RunConfig | None = None, /, plant: Any = None, **changes: A
         config = RunConfig(**changes)
     elif changes:
         config = config.replace(**changes)
-    if plant is not None:
-        return _simulate_plant(config, plant)
-    from .batch import run_engine
+    from .batch import check_record_stride, recorded_rows, run_engine
 
-    out = run_engine([config], record=True)
+    R = check_record_stride(record_stride)
+    if R > 1 and config.follow_path is not None:
+        raise InputError(
+            f"record_stride = {R} cannot be used with strategy follow: its tracking errors "
+            "are computed from every recorded state; record every sample (1)"
+        )
+    if plant is not None:
+        return _simulate_plant(config, plant, R)
+    out = run_engine([config], record=True, record_stride=R)
     row, beta = out["rows"][0], out["max_beta"][0]
     final = mt.final_joint_angles(np.asarray(config.initial), out["final"][0])
     summary = mt.summary(row, beta, final)
     steps = int(row[mt.METRICS.index("samples")])
-    rec = out["record"][0, :steps]
+    rows = recorded_rows(steps, R)
+    rec = out["record"][0, :rows]
     if summary["status"] in ("non_finite", "diverged"):
         raise SimulationError(_failure(summary, rec[:, :2]))
-    _track(config, out["states"][0, : steps + 1], summary)
+    _track(config, out["states"][0, : rows + 1], summary)  # every state: R = 1 with a path
     return _result(
         config,
-        out["states"][0, : steps + 1],
+        recorded_samples(steps, R),
+        out["states"][0, : rows + 1],
         rec,
-        None if out["measured"] is None else out["measured"][0, :steps],
+        None if out["measured"] is None else out["measured"][0, :rows],
         summary,
+        R,
     )
 
 
 def _result(
     config: RunConfig,
+    ks: np.ndarray,
     states: np.ndarray,
     rec: np.ndarray,
     measured: np.ndarray | None,
     summary: dict[str, Any],
+    record_stride: int,
 ) -> Result:
-    steps = len(rec)
+    t = ks * config.dt
     return Result(
         config=config.to_dict(),
-        t=np.arange(steps + 1) * config.dt,
+        t=t,
         state=states,
         tractor_input=rec[:, 0:2],
         tractor_command=rec[:, 2:4],
@@ -186,13 +227,18 @@ def _result(
         slip_estimate_raw=rec[:, 8:10],
         slip_estimate=rec[:, 10:12],
         measured_state=measured if config.noisy else None,
-        phases=_phases(rec[:, 12], config.dt),
+        phases=_phases(rec[:, 12], t),
         summary=summary,
+        record_stride=record_stride,
     )
 
 
-def _simulate_plant(config: RunConfig, plant: Any) -> Result:
-    """The loop of :func:`simulate` around a plant of the user's, driven from Python."""
+def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Result:
+    """The loop of :func:`simulate` around a plant of the user's, driven from Python.
+
+    It records every sample (the delayed measurement needs the past states), then keeps
+    the samples of ``record_stride`` as the engine does.
+    """
     from .controller import (
         S_DU,
         S_DW,
@@ -294,10 +340,14 @@ def _simulate_plant(config: RunConfig, plant: Any) -> Result:
     if summary["status"] in ("non_finite", "diverged"):
         raise SimulationError(_failure(summary, rec[:steps, :2]))
     _track(config, np.array(states[: steps + 1]), summary)
+    ks = recorded_samples(steps, record_stride)
+    every = np.array(states[: steps + 1])
     return _result(
         config,
-        np.array(states[: steps + 1]),
-        rec[:steps],
-        measured[:steps] if config.noisy else None,
+        ks,
+        every[ks],
+        rec[ks[:-1]],
+        measured[ks[:-1]] if config.noisy else None,
         summary,
+        record_stride,
     )

@@ -50,6 +50,19 @@ SCENARIOS = [  # (file, message), from tests/test_reproduce.py
 CASES = [
     # --- issue 14: resource bounds, refused by the budget before any work ---------------
     row("substeps-1e6", ["simulate", "--substeps", "1000000"], match="substeps"),
+    row("record-stride-0", ["simulate", "--record-stride", "0"], match="--record-stride '0'"),
+    row("record-stride-neg", ["simulate", "--record-stride", "-1"], match="must be >= 1"),
+    row("record-stride-x", ["simulate", "--record-stride", "x"], match="not an integer"),
+    row(
+        "animate-record-stride-0",
+        ["animate", "--record-stride", "0", "--out", "a.gif"],
+        match="--record-stride '0'",
+    ),
+    row(
+        "animate-from-record-stride",
+        ["animate", "--from", "{in}/list.json", "--record-stride", "2", "--out", "a.gif"],
+        match="--record-stride",
+    ),
     row("duration-50000", ["simulate", "--duration", "50000"], match="memory"),
     row("duration-50000-force", ["simulate", "--duration", "50000", "--force"], match="memory"),
     row("trailers-1e6", ["simulate", "--trailers", "1000000"], match="trailers"),
@@ -489,6 +502,21 @@ def test_force_lifts_the_work_cap_but_not_the_memory_check(env, capsys, monkeypa
     monkeypatch.setenv("NTRAILER_MEMORY", "50k")
     code, _, err, _ = run_main(["simulate", "--duration", "0.1", "-q", "--force"], capsys)
     assert code == 2 and "of memory" in err
+
+
+def test_record_stride_fits_a_run_the_budget_refuses(env, capsys, monkeypatch):
+    """Refused without a stride, the message naming --record-stride; accepted with one."""
+    argv = ["simulate", "--duration", "20", "-q", "--json", "o.json"]
+    for limit, args in (("1M", argv), ("10M", argv[:4])):  # the JSON, then the recording
+        monkeypatch.setenv("NTRAILER_MEMORY", limit)
+        code, _, err, _ = run_main(args, capsys)
+        assert code == 2 and "of memory" in err and "--record-stride" in err, err
+        assert not Path("o.json").exists()
+    monkeypatch.setenv("NTRAILER_MEMORY", "1M")
+    code, _, err, _ = run_main([*argv, "--record-stride", "1000"], capsys)
+    assert code == 0, err
+    data = json.loads(Path("o.json").read_text())
+    assert data["record_stride"] == 1000 and len(data["t"]) == 21
 
 
 def test_defaults_fit_the_budget():

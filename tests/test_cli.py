@@ -233,7 +233,7 @@ def test_diverging_open_loop_is_a_clean_failure(capsys):
 def test_internal_error_is_one_line_exit_1(monkeypatch, capsys):
     import ntrailer.cli as cli
 
-    def broken(config):
+    def broken(config, **kwargs):
         raise KeyError("boom")
 
     monkeypatch.setattr(cli, "simulate", broken)

@@ -87,3 +87,73 @@ def test_phases_survive_json_pickle_copy_and_replace(tmp_path):
     p = dict(r.phases[1])
     p["t"] = 0.0
     assert r.phases[1]["t"] > 0.0 and not np.isnan(r.phases[1]["t"])
+
+
+# --- a strided result (simulate(record_stride=K)) --------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def strided():
+    return nt.simulate(duration=1.0, record_stride=70, noise=(0.01, 0.01))
+
+
+def _same(a, b):
+    assert a.record_stride == b.record_stride and a.summary == b.summary
+    for name in ("t", "state", "tractor_input", "slip", "slip_estimate", "measured_state"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+def test_a_strided_result_round_trips_through_json_and_npz(strided, tmp_path):
+    from ntrailer.npz import read_npz, write_npz
+
+    assert len(strided.t) == 16 and strided.t[-1] == pytest.approx(1.0)
+    assert np.diff(strided.t)[-1] == pytest.approx(0.02)  # the last step is shorter
+    strided.to_json(tmp_path / "r.json")
+    data = json.loads((tmp_path / "r.json").read_text())
+    assert data["record_stride"] == 70
+    _same(Result.from_json(tmp_path / "r.json"), strided)
+    write_npz(strided, tmp_path / "r.npz")
+    _same(read_npz(tmp_path / "r.npz"), strided)
+
+
+def test_an_old_result_without_record_stride_reads_as_stride_1():
+    data = nt.simulate(duration=0.1).to_dict()
+    del data["record_stride"]
+    assert Result.from_dict(data).record_stride == 1
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        ({"record_stride": 0}, "record_stride = 0 must be"),
+        ({"record_stride": "70"}, "record_stride = '70' must be"),
+        ({"record_stride": 1}, "t does not step by config.dt"),
+        ({"record_stride": 60}, "t does not step by record_stride x config.dt = 60 x"),
+        ({"record_stride": 71}, "t does not step by record_stride x"),
+    ],
+)
+def test_a_strided_t_is_checked_against_its_stride(strided, change, match):
+    data = {**strided.to_dict(), **change}
+    with pytest.raises(nt.InputError, match=match):
+        Result.from_dict(data)
+
+
+def test_a_strided_t_with_a_last_step_too_long_or_off_the_samples_is_refused(strided):
+    for last in (1.0 + 0.07, 0.98 + 0.0005):
+        data = strided.to_dict()
+        data["t"] = [*data["t"][:-1], last]
+        with pytest.raises(nt.InputError, match="t does not step"):
+            Result.from_dict(data)
+
+
+def test_animate_from_a_strided_json(strided, tmp_path):
+    from ntrailer.animate import frame_indices
+    from ntrailer.cli import main
+
+    js, gif = tmp_path / "r.json", tmp_path / "r.gif"
+    strided.to_json(js)
+    assert main(["animate", "--from", str(js), "--out", str(gif), "-q"]) == 0
+    assert gif.stat().st_size > 0
+    # real time: a row is 70 ms, so every row at 25 fps; the last always drawn
+    assert frame_indices(strided, fps=25) == list(range(16))
+    assert frame_indices(strided, fps=1) == [0, 14, 15]

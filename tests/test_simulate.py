@@ -255,3 +255,62 @@ def test_the_finiteness_check_cannot_crash_on_plus_and_minus_inf():
     """math.fsum raised on +inf with -inf and on huge values; the check now cannot."""
     with pytest.raises(nt.SimulationError, match="stopped being finite at t = 0.001 s"):
         nt.simulate(plant=_InfinitePlant(), duration=0.01)
+
+
+# --- record_stride: every K-th sample recorded, the summary from every sample ---------------
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"duration": 2.0},
+        {"duration": 2.0, "noise": (0.01, 0.01), "delay": 3, "estimator": "model"},
+        {"duration": 3.0, "strategy": "safe", "initial": (0.5, 1.0, 0.3, 0.3, 0.3, 0.3)},
+    ],
+    ids=["default", "noisy", "phases"],
+)
+@pytest.mark.parametrize("stride", [1, 7, 100, 5000])
+def test_a_strided_run_records_the_rows_of_the_full_run(changes, stride):
+    full = nt.simulate(**changes)
+    r = nt.simulate(record_stride=stride, **changes)
+    steps = len(full.t) - 1
+    ks = np.r_[np.arange(0, steps, stride), steps]
+    assert r.record_stride == stride
+    np.testing.assert_array_equal(r.state, full.state[ks])
+    np.testing.assert_array_equal(r.state[-1], full.state[-1])
+    np.testing.assert_allclose(r.t, full.t[ks], rtol=0, atol=1e-12)
+    for name in ("tractor_input", "tractor_command", "trailer_command", "slip"):
+        np.testing.assert_array_equal(getattr(r, name), getattr(full, name)[ks[:-1]])
+    np.testing.assert_array_equal(r.slip_estimate, full.slip_estimate[ks[:-1]])
+    if full.measured_state is not None:
+        np.testing.assert_array_equal(r.measured_state, full.measured_state[ks[:-1]])
+    assert r.summary == full.summary
+    assert len(r.state) == len(r.tractor_input) + 1
+    assert [p["name"] for p in r.phases] == [p["name"] for p in full.phases]
+
+
+def test_a_strided_run_stopped_on_a_jackknife_ends_on_its_stop():
+    kw = {"duration": 5.0, "initial": (-1, 1, 0, 0, 0, 0), "stop_on_jackknife": True}
+    full = nt.simulate(**kw)
+    r = nt.simulate(record_stride=300, **kw)
+    assert full.summary["stopped_on_jackknife"] and r.summary == full.summary
+    np.testing.assert_array_equal(r.state[-1], full.state[-1])
+    assert r.t[-1] == pytest.approx(full.t[-1])
+
+
+def test_a_python_plant_honours_the_record_stride():
+    from ntrailer.plant import KinematicPlant
+
+    config = nt.RunConfig(duration=1.0)
+    full = nt.simulate(config, plant=KinematicPlant(config.vehicle))
+    r = nt.simulate(config, plant=KinematicPlant(config.vehicle), record_stride=30)
+    ks = np.r_[np.arange(0, 1000, 30), 1000]
+    np.testing.assert_array_equal(r.state, full.state[ks])
+    np.testing.assert_array_equal(r.tractor_input, full.tractor_input[ks[:-1]])
+    assert r.summary == full.summary and r.record_stride == 30
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True, "2"])
+def test_a_bad_record_stride_is_refused(bad):
+    with pytest.raises(nt.InputError, match="record_stride"):
+        nt.simulate(duration=0.1, record_stride=bad)

@@ -186,9 +186,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         js = out.file("--json", args.json, (".json",))
         png = out.file("--plot", args.plot, (".png",))
         npz = out.file("--npz", args.npz, (".npz",))
-        for_run(config, json=js, plot=png, npz=npz, record_stride=stride).check(
-            force=args.force
-        )
+        for_run(config, json=js, plot=png, npz=npz, record_stride=stride).check(force=args.force)
         result = simulate(config, record_stride=stride)
         if js is not None:
             result.to_json(out.stage(js))

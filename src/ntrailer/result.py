@@ -517,9 +517,7 @@ def _checked_fields(data: Any) -> dict[str, Any]:
     samples = t / dt  # the sample index of each row
     last = round(float(samples[-1]))
     want = np.r_[np.arange(K) * R, last]
-    if not (K - 1) * R < last <= K * R or not np.allclose(
-        t, want * dt, rtol=1e-6, atol=1e-9 * dt
-    ):
+    if not (K - 1) * R < last <= K * R or not np.allclose(t, want * dt, rtol=1e-6, atol=1e-9 * dt):
         if R == 1:
             raise InputError(f"t does not step by config.dt = {dt!r} s")
         raise InputError(

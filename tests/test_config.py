@@ -100,7 +100,7 @@ BEFORE = [
 ]
 
 
-ADDED_SINCE = {"--npz", "--force", "--steer-rate-max", "--path", "--direction"}  # 14, 10
+ADDED_SINCE = {"--npz", "--force", "--steer-rate-max", "--path", "--direction", "--record-stride"}
 
 
 def test_flags_metavars_and_groups_unchanged():
@@ -177,9 +177,10 @@ def test_readme_has_a_row_for_every_key_and_the_other_flags():
     firsts = [row.split(" | ")[0] for row in rows]
     for key in TABLE:
         assert any(f.startswith(f"| `{key.flag}") for f in firsts), key.name
-    for flag in ("--strategy", "--preset", "--config", "--json", "--plot", "--npz", "-q"):
+    flags = ("--strategy", "--preset", "--config", "--json", "--plot", "--npz", "--record-stride")
+    for flag in (*flags, "-q"):
         assert any(f"`{flag}" in f for f in firsts), flag
-    assert len(rows) == len(TABLE) + 6
+    assert len(rows) == len(TABLE) + 7
     assert markdown_table().count("\n") == len(TABLE) + 2 + 2
 
 

@@ -314,3 +314,12 @@ def test_a_python_plant_honours_the_record_stride():
 def test_a_bad_record_stride_is_refused(bad):
     with pytest.raises(nt.InputError, match="record_stride"):
         nt.simulate(duration=0.1, record_stride=bad)
+
+
+def test_the_follow_strategy_refuses_a_record_stride():
+    """Its tracking errors are computed from the recorded states: a stride would change them."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "paths" / "arc.csv"
+    with pytest.raises(nt.InputError, match="strategy follow"):
+        nt.simulate(strategy="follow", path=str(path), duration=0.1, record_stride=10)

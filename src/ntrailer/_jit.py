@@ -24,7 +24,7 @@ from typing import Any, TypeVar
 
 import numba
 
-__all__ = ["COMPILED", "CACHE_DIR", "jit", "jit_parallel"]
+__all__ = ["COMPILED", "CACHE_DIR", "jit", "jit_inline", "jit_parallel"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -77,6 +77,10 @@ def _compile(options: dict[str, Any]) -> Callable[[F], F]:
 
 jit = _compile(dict(cache=True, nogil=True, fastmath=False))
 """Compile a scalar function: no Python objects, no exceptions, no allocation in loops."""
+
+jit_inline = _compile(dict(cache=True, nogil=True, fastmath=False, inline="always"))
+"""Compile a small function that numba inlines into its callers (no call boundary: a
+call with several array arguments costs more than a short body)."""
 
 jit_parallel = _compile(dict(cache=True, nogil=True, fastmath=False, parallel=True))
 """Compile a loop over vehicles that runs on every numba thread (``prange``)."""

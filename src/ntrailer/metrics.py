@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .control import wrap_angle
 
 __all__ = [
@@ -105,7 +105,7 @@ def start(acc: FloatArray, max_beta: FloatArray, offsets: FloatArray, q0: FloatA
         max_beta[i] = abs(b0 - offsets[i])
 
 
-@jit
+@jit_inline
 def sample(
     acc: FloatArray,
     max_beta: FloatArray,
@@ -124,31 +124,31 @@ def sample(
     n = m - 3
     dx, dy = q[0] - goal[0], q[1] - goal[1]
     ex, ey = goal[3] * dx + goal[4] * dy, -goal[4] * dx + goal[3] * dy
-    eth = wrap_angle(q[m - 1] - goal[2])
-    # hypot only near the goal (the square's test is only a shortcut, never the verdict)
-    far = ex * ex + ey * ey > 4.0 * SETTLE_POSITION * SETTLE_POSITION
-    settled = not far and math.hypot(ex, ey) <= SETTLE_POSITION and abs(eth) <= SETTLE_HEADING
+    # hypot and the heading only near the goal (the square's test is only a shortcut)
+    settled = False
+    if ex * ex + ey * ey <= 4.0 * SETTLE_POSITION * SETTLE_POSITION:
+        eth = wrap_angle(q[m - 1] - goal[2])
+        settled = math.hypot(ex, ey) <= SETTLE_POSITION and abs(eth) <= SETTLE_HEADING
     if not settled:
         acc[_LAST_OUT] = k
-    straight = True
+    straight = settled
+    watch = math.isnan(acc[_JK_T])
     for i in range(n):
-        b = abs(q[2 + i] - q[3 + i] - offsets[i])
+        bt = q[2 + i] - q[3 + i] - offsets[i]
+        b = abs(bt)
         straight = straight and b <= DOCK_BETA
         if k > 0 and b > max_beta[i]:
             max_beta[i] = b
-    acc[_POSED] = 1.0 if settled and straight else 0.0
-    if math.isnan(acc[_JK_T]):
-        for i in range(n):
-            bt = q[2 + i] - q[3 + i] - offsets[i]
-            if abs(bt) > beta_max[i]:
-                acc[_JK_T] = t
-                acc[_JK_J] = i + 1.0
-                acc[_JK_A] = bt
-                break
+        if watch and b > beta_max[i]:
+            acc[_JK_T] = t
+            acc[_JK_J] = i + 1.0
+            acc[_JK_A] = bt
+            watch = False
+    acc[_POSED] = 1.0 if straight else 0.0
     return not math.isnan(acc[_JK_T])
 
 
-@jit
+@jit_inline
 def applied(acc: FloatArray, w0: float, u0: float) -> None:
     """Account for the tractor input applied over a sample (after :func:`sample` of it)."""
     if not (acc[_POSED] == 1.0 and w0 == 0.0 and u0 == 0.0):
@@ -162,7 +162,7 @@ def applied(acc: FloatArray, w0: float, u0: float) -> None:
         acc[_MAX_U] = abs(u0)
 
 
-@jit
+@jit_inline
 def check_state(acc: FloatArray, q: FloatArray, t: float) -> bool:
     """Mark the run failed at ``t`` if ``q`` is not finite or has diverged; True if so."""
     bad = False

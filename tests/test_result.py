@@ -157,3 +157,28 @@ def test_animate_from_a_strided_json(strided, tmp_path):
     # real time: a row is 70 ms, so every row at 25 fps; the last always drawn
     assert frame_indices(strided, fps=25) == list(range(16))
     assert frame_indices(strided, fps=1) == [0, 14, 15]
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {},
+        {"noise": (0.01, 0.02), "seed": 3, "delay": 2},  # measured_state
+        {"track": 0.5, "wheel_radius": 0.1, "wheelbase": 0.3, "steer_max": 0.5},  # drive
+        {"strategy": "safe", "slip": "paper", "estimator": "model", "u_max": 1.0},
+    ],
+)
+def test_to_json_writes_the_bytes_of_json_dump_of_to_dict(tmp_path, changes):
+    # the writer encodes entry by entry; the file must be what json.dump would write
+    import gc
+
+    r = nt.simulate(duration=0.3, **changes)
+    path = tmp_path / "r.json"
+    was_enabled = gc.isenabled()
+    r.to_json(path)
+    assert gc.isenabled() == was_enabled  # the collector is only paused
+    expected = json.dumps(r.to_dict(), allow_nan=False)
+    assert path.read_text(encoding="utf-8") == expected
+    back = Result.from_json(path)
+    assert np.array_equal(back.state, r.state)
+    assert gc.isenabled() == was_enabled

@@ -7,9 +7,11 @@ The JSON form is versioned (``"schema": "ntrailer.result/1"``) and documented in
 
 from __future__ import annotations
 
+import gc
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NoReturn
@@ -141,6 +143,35 @@ class PhaseRecord(dict[str, Any]):
     def __reduce__(self) -> tuple[type[PhaseRecord], tuple[dict[str, Any]]]:
         # pickle and copy rebuild it whole (they would otherwise call __setitem__)
         return (type(self), (dict(self),))
+
+
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector while many small lists are made.
+
+    ``tolist()`` of a result's arrays makes hundreds of thousands of lists and
+    floats (none of them in a reference cycle); each few hundred allocations would
+    trigger a collection that walks every list made so far. Paused, building the
+    JSON form of the default run takes a quarter of the time, and reading it back
+    about half (``docs/performance.md``). The collector is re-enabled afterwards
+    if it was on.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _plain(key: str, value: Any) -> Any:
+    """An entry of :meth:`Result._entries` in JSON-ready form (arrays as nested lists)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if key == "drive":
+        return {k: {**v, "values": v["values"].tolist()} for k, v in value.items()}
+    return value
 
 
 def _frozen(a: Any) -> FloatArray:
@@ -323,50 +354,74 @@ class Result:
                 out["car_like"]["over_rate_limit"] = int((rate > rate_limit * (1 + 1e-9)).sum())
         return out or None
 
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON-ready form (schema ``ntrailer.result/1``)."""
-        extra: dict[str, Any] = {
-            "slip_estimate_raw": self.slip_estimate_raw.tolist(),  # type: ignore[union-attr]
-            "tractor_command": self.tractor_command.tolist(),  # type: ignore[union-attr]
-        }
+    def _entries(self) -> list[tuple[str, Any]]:
+        """The top-level entries of the JSON form, in order, with arrays still arrays."""
+        entries: list[tuple[str, Any]] = [
+            ("schema", SCHEMA),
+            ("record_stride", self.record_stride),
+            ("config", self.config),
+            ("state_labels", list(self.labels)),
+            ("velocity_labels", ["omega", "u"]),
+            (
+                "units",
+                {
+                    "t": "s",
+                    "state": "m, m, rad...",
+                    "axles": "m",
+                    "tractor_input": "rad/s, m/s",
+                    "trailer_command": "rad/s, m/s",
+                    "slip": "rad/s, m/s",
+                    "slip_estimate": "rad/s, m/s",
+                    "lyapunov": "1",
+                },
+            ),
+            ("t", self.t),
+            ("state", self.state),
+            ("axles", self.axles),
+            ("tractor_input", self.tractor_input),
+            ("trailer_command", self.trailer_command),
+            ("slip", self.slip),
+            ("slip_estimate", self.slip_estimate),
+            ("lyapunov", self.lyapunov),
+            ("phases", [dict(p) for p in self.phases]),
+            ("summary", self.summary),
+            ("slip_estimate_raw", self.slip_estimate_raw),
+            ("tractor_command", self.tractor_command),
+        ]
         if self.measured_state is not None:
-            extra["measured_state"] = self.measured_state.tolist()
+            entries.append(("measured_state", self.measured_state))
         drive = self.drive
         if drive is not None:
-            extra["drive"] = {k: {**v, "values": v["values"].tolist()} for k, v in drive.items()}
-        return {
-            "schema": SCHEMA,
-            "record_stride": self.record_stride,
-            "config": self.config,
-            "state_labels": list(self.labels),
-            "velocity_labels": ["omega", "u"],
-            "units": {
-                "t": "s",
-                "state": "m, m, rad...",
-                "axles": "m",
-                "tractor_input": "rad/s, m/s",
-                "trailer_command": "rad/s, m/s",
-                "slip": "rad/s, m/s",
-                "slip_estimate": "rad/s, m/s",
-                "lyapunov": "1",
-            },
-            "t": self.t.tolist(),
-            "state": self.state.tolist(),
-            "axles": self.axles.tolist(),
-            "tractor_input": self.tractor_input.tolist(),
-            "trailer_command": self.trailer_command.tolist(),
-            "slip": self.slip.tolist(),
-            "slip_estimate": self.slip_estimate.tolist(),
-            "lyapunov": self.lyapunov.tolist(),
-            "phases": [dict(p) for p in self.phases],
-            "summary": self.summary,
-            **extra,
-        }
+            entries.append(("drive", drive))
+        return entries
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON-ready form (schema ``ntrailer.result/1``)."""
+        with _collector_paused():
+            return {key: _plain(key, value) for key, value in self._entries()}
 
     def to_json(self, path: str | Path) -> None:
-        """Write the result as JSON, atomically (a temporary file, then a rename)."""
-        data = self.to_dict()
-        atomic_write(path, lambda f: json.dump(data, f, allow_nan=False))
+        """Write the result as JSON, atomically (a temporary file, then a rename).
+
+        The bytes are those of ``json.dump(result.to_dict(), f, allow_nan=False)``,
+        written faster and in less memory: each top-level entry is turned into
+        lists and encoded on its own (``json.dumps``, the C encoder's one-shot
+        path), then written in one call, so only one array's lists exist at a time
+        and the file gets a few dozen writes instead of ``json.dump``'s hundreds of
+        thousands of small chunks (``docs/performance.md``).
+        """
+        entries = self._entries()
+
+        def write(f: Any) -> None:
+            sep = "{"
+            for key, value in entries:
+                with _collector_paused():
+                    text = json.dumps(_plain(key, value), allow_nan=False)
+                f.write(f"{sep}{json.dumps(key)}: {text}")
+                sep = ", "
+            f.write("}")
+
+        atomic_write(path, write)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Result:
@@ -415,7 +470,7 @@ class Result:
         """
         where = f"result file {str(path)!r}"
         try:
-            with open(path, encoding="utf-8") as f:
+            with open(path, encoding="utf-8") as f, _collector_paused():
                 data = json.load(f)
         except FileNotFoundError:
             raise InputError(f"{where} does not exist") from None

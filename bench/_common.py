@@ -53,6 +53,29 @@ def machine() -> str:
     )
 
 
+_SPIN = "s = 0\nfor i in range(15_000_000):\n    s += i"
+
+
+def effective_cores(rounds: int = 2) -> float:
+    """How many cores this machine gives right now: one busy process, then two at once.
+
+    ``2 t_1 / t_2``: 2.0 on two free cores, about 1.0 when other tenants of the host
+    take the second one (the best of ``rounds``).
+    """
+    best = 0.0
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", _SPIN], check=True)
+        one = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", _SPIN]) for _ in range(2)]
+        for p in procs:
+            p.wait()
+        two = time.perf_counter() - t0
+        best = max(best, 2.0 * one / two)
+    return best
+
+
 def add_old_argument(ap: Any) -> None:
     """``--old PATH``: the previous release's ``src`` folder (default ``$NTRAILER_OLD_SRC``)."""
     ap.add_argument(

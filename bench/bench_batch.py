@@ -18,7 +18,7 @@ import timeit
 import numpy as np
 
 import ntrailer as nt
-from _common import SRC, add_old_argument, machine, old_src, run_child
+from _common import SRC, add_old_argument, effective_cores, machine, old_src, run_child
 from ntrailer.batch import simulate_batch
 
 
@@ -101,7 +101,10 @@ def main():
     simulate_batch(configs(3, 2, 10), threads=1)  # compile (or load the cache)
     simulate_batch(configs(3, 2, 10), threads=2)
     print(machine())
-    print(f"best of {repeats} repeats per figure")
+    print(
+        f"best of {repeats} repeats per figure; effective cores now {effective_cores():.2f} "
+        "(2.0: both cores free)"
+    )
     print(
         "\n| n | batch | M vehicle-steps/s, 1 thread | M vehicle-steps/s, 2 threads | "
         "ns per vehicle-step (1 thread) |"

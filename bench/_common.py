@@ -131,16 +131,19 @@ def wall(argv: Sequence[str], src: Path, cwd: str | None = None, **extra: str) -
     return elapsed
 
 
-def ntrailer_command(*args: str, no_scipy: bool = False) -> list[str]:
+def ntrailer_command(*args: str, no_scipy: bool = False, freeze: bool = False) -> list[str]:
     """``ntrailer ARGS`` as this interpreter runs the console script.
 
     With ``no_scipy``, scipy is hidden from the child (as in an install of ntrailer's
     own dependencies, which do not include it): numba imports ``scipy.linalg`` when it
     loads compiled code if scipy is installed, and python-control (the dev extra)
-    brings scipy in.
+    brings scipy in. With ``freeze``, ``gc.freeze()`` runs after ``main`` returns, so
+    that the interpreter's shutdown does not walk every object numba made (an option
+    measured for the whole command's time, not what the console script does).
     """
     hide = "import sys; sys.modules['scipy'] = None; " if no_scipy else "import sys; "
-    code = hide + "from ntrailer.cli import main; sys.argv[0] = 'ntrailer'; sys.exit(main())"
+    run = "rc = main(); import gc; gc.freeze(); sys.exit(rc)" if freeze else "sys.exit(main())"
+    code = hide + "from ntrailer.cli import main; sys.argv[0] = 'ntrailer'; " + run
     return [sys.executable, "-c", code, *args]
 
 

@@ -92,6 +92,11 @@ def bench_simulate(repeats: int, old: Path | None) -> None:
         variants = {
             ("this tree", "--json out.json", "yes"): (SRC, ("--json", json_out), False),
             ("this tree", "--json out.json", "no"): (SRC, ("--json", json_out), True),
+            ("this tree", "--json out.json, gc.freeze() at exit", "no"): (
+                SRC,
+                ("--json", json_out),
+                "freeze",
+            ),
             ("this tree", "--npz out.npz", "yes"): (SRC, ("--npz", npz_out), False),
             ("this tree", "--npz out.npz", "no"): (SRC, ("--npz", npz_out), True),
             ("this tree", "(no output)", "yes"): (SRC, (), False),
@@ -102,15 +107,19 @@ def bench_simulate(repeats: int, old: Path | None) -> None:
             variants[("previous", "--json out.json", "no")] = (old, ("--json", json_out), True)
             variants[("previous", "(no output)", "yes")] = (old, (), False)
             variants[("previous", "(no output)", "no")] = (old, (), True)
+
+        def command(args, hide):
+            return ntrailer_command("simulate", *args, no_scipy=bool(hide), freeze=hide == "freeze")
+
         for src, args, hide in variants.values():  # warm: the cache, the file system
-            wall(ntrailer_command("simulate", *args, no_scipy=hide), src)
+            wall(command(args, hide), src)
         best = dict.fromkeys(variants, float("inf"))
         for _ in range(repeats):
             for key, (src, args, hide) in variants.items():
                 for p in (json_out, npz_out):
                     if os.path.exists(p):
                         os.remove(p)
-                t = wall(ntrailer_command("simulate", *args, no_scipy=hide), src)
+                t = wall(command(args, hide), src)
                 best[key] = min(best[key], t)
         python = best_of(lambda: subprocess.run([sys.executable, "-c", "pass"]), repeats)
         rows = [[*key, f"{t:.2f}"] for key, t in best.items()]
@@ -161,7 +170,7 @@ def bench_simulate(repeats: int, old: Path | None) -> None:
                     "the run",
                     "JSON write",
                     "(NPZ write)",
-                    "rest: argparse, checks, summary, exit",
+                    "rest: argparse, checks, summary, interpreter exit",
                     "whole --json",
                 ],
                 rows,

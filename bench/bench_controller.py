@@ -98,7 +98,7 @@ def parts(number: int, repeats: int) -> list[list[str]]:
     best = interleaved(
         {
             "whole": lambda: ctrl.step(0.0, q),
-            "check": lambda: ctl._measurement(p, q),
+            "check": lambda: ctl._measurement(p, q, S),
             "compiled": lambda: ctl.step_into(p.P, p.G, S, W, 0.0, qa, 0.0, 0.0, 0.0, 0.0),
             "dispatch": lambda: nothing(p.P, p.G, S, W, 0.0, qa, 0.0, 0.0, 0.0, 0.0),
             "empty": lambda: None,
@@ -109,7 +109,7 @@ def parts(number: int, repeats: int) -> list[list[str]]:
     rest = best["whole"] - best["check"] - best["compiled"]
     rows = [
         ("the whole Controller.step(t, list)", best["whole"]),
-        ("checking the measurement (np.asarray, shape, isfinite)", best["check"]),
+        ("checking and unwrapping the measurement (_measurement)", best["check"]),
         ("the compiled step_into called from Python", best["compiled"]),
         ("  of which numba's dispatch (a no-op with the same 10 arguments)", best["dispatch"]),
         ("  of which the step itself", best["compiled"] - best["dispatch"]),

@@ -209,31 +209,17 @@ def main() -> None:
     )
 
     # where ntrailer's time goes
-    import importlib
-
     from ntrailer.batch import run_engine
-
-    sim_mod = importlib.import_module("ntrailer.simulate")  # the module, not the function
 
     cfg = nt.RunConfig(duration=DURATION, initial=Q0)
     t_cfg = best_of(lambda: nt.RunConfig(duration=DURATION, initial=Q0), args.repeats)
     t_eng = best_of(lambda: run_engine([cfg], record=True), args.repeats)
-    raw = run_engine([cfg], record=True)
     steps = len(T) - 1
-    t_res = best_of(
-        lambda: sim_mod._result(
-            cfg,
-            raw["states"][0, : steps + 1],
-            raw["record"][0, :steps],
-            None,
-            nt.metrics.summary(raw["rows"][0], raw["max_beta"][0]),
-        ),
-        args.repeats,
-    )
     print(
         f"\nntrailer's {t_nt * 1e3:.1f} ms: the config {t_cfg * 1e3:.2f} ms, the engine "
         f"(parameters, arrays, the compiled loop: {steps} samples) {t_eng * 1e3:.1f} ms "
-        f"({t_eng / steps * 1e9:.0f} ns a sample), the Result {t_res * 1e3:.2f} ms"
+        f"({t_eng / steps * 1e9:.0f} ns a sample), the summary and the Result "
+        f"{(t_nt - t_cfg - t_eng) * 1e3:.1f} ms"
     )
 
     if old is not None:

@@ -86,21 +86,21 @@ def parts(number: int, repeats: int) -> list[list[str]]:
     p = ctrl.params
     S = ctrl.state
     W = np.empty(ctl.work_size(3))
-    ctl.step_into(p.P, p.G, S, W, 0.0, qa, 0.0, 0.0, 0.0, 0.0)
+    ctl.step_into(p.P, p.G, S, W, 0.0, qa, 0.0, 0.0, 0.0, 0.0, p.T)
 
     import numba
 
     @numba.njit
-    def nothing(P, G, S, W, t, q, aw, au, olw, olu):  # the same arguments, no work
+    def nothing(P, G, S, W, t, q, aw, au, olw, olu, T):  # the same arguments, no work
         return 0.0, 0.0, False
 
-    nothing(p.P, p.G, S, W, 0.0, qa, 0.0, 0.0, 0.0, 0.0)
+    nothing(p.P, p.G, S, W, 0.0, qa, 0.0, 0.0, 0.0, 0.0, p.T)
     best = interleaved(
         {
             "whole": lambda: ctrl.step(0.0, q),
             "check": lambda: ctl._measurement(p, q, S),
-            "compiled": lambda: ctl.step_into(p.P, p.G, S, W, 0.0, qa, 0.0, 0.0, 0.0, 0.0),
-            "dispatch": lambda: nothing(p.P, p.G, S, W, 0.0, qa, 0.0, 0.0, 0.0, 0.0),
+            "compiled": lambda: ctl.step_into(p.P, p.G, S, W, 0.0, qa, 0.0, 0.0, 0.0, 0.0, p.T),
+            "dispatch": lambda: nothing(p.P, p.G, S, W, 0.0, qa, 0.0, 0.0, 0.0, 0.0, p.T),
             "empty": lambda: None,
         },
         number,
@@ -111,7 +111,7 @@ def parts(number: int, repeats: int) -> list[list[str]]:
         ("the whole Controller.step(t, list)", best["whole"]),
         ("checking and unwrapping the measurement (_measurement)", best["check"]),
         ("the compiled step_into called from Python", best["compiled"]),
-        ("  of which numba's dispatch (a no-op with the same 10 arguments)", best["dispatch"]),
+        ("  of which numba's dispatch (a no-op with the same 11 arguments)", best["dispatch"]),
         ("  of which the step itself", best["compiled"] - best["dispatch"]),
         ("the rest (attribute reads, the applied input, the method call)", rest),
         ("(an empty lambda: timeit's own cost)", best["empty"]),

@@ -33,10 +33,10 @@ DT = 1e-3
 
 
 @numba.njit
-def steps(P, G, Q, S, W):
+def steps(P, G, Q, S, W, T):
     s = 0.0
     for k in range(Q.shape[0]):
-        w0, u0, known = ctl.step_into(P, G, S, W, k * DT, Q[k], 0.0, 0.0, 0.0, 0.0)
+        w0, u0, known = ctl.step_into(P, G, S, W, k * DT, Q[k], 0.0, 0.0, 0.0, 0.0, T)
         s += w0
     return s
 
@@ -80,7 +80,7 @@ def main() -> None:
     goal = np.array([0.0, 0.0, 0.0, 1.0, 0.0])
     beta_max = np.full(3, np.pi / 2)
     parts = {
-        "controller step (step_into)": lambda: steps(p.P, p.G, Q, ctl.init(p), W),
+        "controller step (step_into)": lambda: steps(p.P, p.G, Q, ctl.init(p), W, p.T),
         "plant RK4 step (advance)": lambda: plants(p.G, Q, V, W, out, False),
         "plant RK4 step, trig reused": lambda: plants(p.G, Q, V, W, out, True),
         "summary per sample (sample, applied, check_state)": lambda: summaries(

@@ -645,7 +645,7 @@ def sweep_columns(n: int, varied: int) -> int:
     -------
     int
     """
-    return varied + n + 15
+    return varied + n + 18
 
 
 def for_sweep(

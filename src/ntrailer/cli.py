@@ -222,6 +222,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from .budget import for_sweep
     from .outputs import check_folder
     from .sweep import (
+        check_color_by,
         check_scheduler,
         count_runs,
         parse_box,
@@ -241,6 +242,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     seed = _int("--seed", args.seed) if args.seed is not None else 0
     workers = _positive_int("--workers", args.workers)
     chunk = _positive_int("--chunk", args.chunk) or 256
+    color_by = check_color_by(args.color_by, base)
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
     out = check_folder("--out", args.out)
@@ -255,14 +257,17 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         chunk=chunk,
         scheduler=args.scheduler,
         progress=_progress(args),
+        color_by=color_by,
     )
     if not args.quiet:
         rate = summary["vehicle_steps_per_s"]
         failed = summary["counts"]["failed"]
+        docked = summary["docked_share"]
         print(
             f"ntrailer sweep: {summary['runs']} runs in {summary['elapsed_s']:.1f} s "
             f"({rate / 1e6:.2f} M vehicle-steps/s); converged {summary['converged_share']:.1%}, "
             f"clean {summary['clean_share']:.1%}"
+            + (f", docked {docked:.1%}" if base.strategy == "dock" or docked else "")
             + (f", failed {failed}" if failed else "")
             + f"; wrote {out}/runs.csv, summary.json, roa.png"
         )
@@ -419,6 +424,12 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", metavar="N", help="threads of the batch engine (all cores)")
     sw.add_argument("--chunk", metavar="N", help="runs per batch or Dask task (256)")
     sw.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster")
+    sw.add_argument(
+        "--color-by",
+        metavar="{settling,docked}",
+        help="roa.png: colour clean starts by settling time, or docked ones by dock time "
+        "(default: docked for --strategy dock, else settling)",
+    )
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     _add_progress(swp)
     _add_force(swp)

@@ -15,7 +15,8 @@ base slip profile's amplitudes). Values: ``A:B:N`` (N points from A to B), ``A|B
 
 Outputs in ``DIR``: ``runs.csv`` (one row per run), ``summary.json`` (counts, shares and
 distributions) and ``roa.png`` (the region of attraction: start positions coloured by
-outcome and settling time). They appear together, or not at all.
+outcome and settling time, or with ``color_by="docked"`` by dock time). They appear
+together, or not at all (``docs/result-schema.md``, "Sweep outputs").
 
 A run is
 
@@ -23,8 +24,12 @@ A run is
   trailer is within 1 cm and 1 degree of the goal, and it stayed there from its
   settling time on (``docs/result-schema.md``, ``settling_time``);
 * **clean** when it converged and no joint went past ``beta_max`` (no jackknife);
+* **docked** when, at its last sample, the last trailer is within 1 cm and 1 degree of
+  the goal, every joint within 1 degree of straight and the tractor's input ``(0, 0)``
+  has been held since its ``dock_time`` (``docs/result-schema.md``, ``docked``);
 * **failed** (``status``) when its state stopped being finite: its row then has the
-  reason in ``failure``, empty numbers, and counts as neither converged nor clean.
+  reason in ``failure``, empty numbers, and counts as neither converged, clean nor
+  docked.
 """
 
 from __future__ import annotations
@@ -48,7 +53,9 @@ from .files import atomic_write
 from .outputs import Outputs
 
 __all__ = [
+    "COLOR_BY",
     "Sweep",
+    "check_color_by",
     "check_scheduler",
     "count_runs",
     "parse_box",
@@ -59,6 +66,9 @@ __all__ = [
 ]
 
 PARAMS = ("alpha_u", "alpha_w", "L", "Lh", "u_max", "w_max", "kz", "slip_scale")
+COLOR_BY = ("settling", "docked")
+"""What ``roa.png`` colours the starts by (``--color-by``): the settling time of the clean
+runs, or the dock time of the docked ones."""
 
 
 def _start_names(n: int) -> tuple[str, ...]:
@@ -301,16 +311,21 @@ def plan_sweep(
     return sweep
 
 
+Chunk = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""What a chunk of runs gives back: metrics rows, largest ``|β_i|``, final and initial states."""
+
+
 def _run_chunk(
     base: dict[str, Any], columns: Sequence[str], rows: list[list[float]], threads: int | None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> Chunk:
     """Simulate one chunk of a sweep (a Dask task, or a local step)."""
     from .batch import simulate_batch
 
     sweep = Sweep(RunConfig.from_mapping(base), tuple(columns), np.array(rows, dtype=float))
     configs = [sweep.config(i) for i in range(len(rows))]
     out = simulate_batch(configs, threads=threads)
-    return out.metrics, out.max_joint_angles, out.final_state
+    initial = np.array([c.initial for c in configs], dtype=float).reshape(out.final_state.shape)
+    return out.metrics, out.max_joint_angles, out.final_state, initial
 
 
 def check_scheduler(address: str) -> None:
@@ -363,6 +378,7 @@ def run_sweep(
     chunk: int = 256,
     scheduler: str | None = None,
     progress: bool = True,
+    color_by: str | None = None,
 ) -> dict[str, Any]:
     """Run a planned sweep and write ``runs.csv``, ``summary.json`` and ``roa.png`` in ``out``.
 
@@ -379,14 +395,24 @@ def run_sweep(
         Address of a Dask distributed scheduler; the chunks run there.
     progress : bool
         Show a progress bar with an ETA.
+    color_by : {"settling", "docked"}, optional
+        What ``roa.png`` colours the starts by (:data:`COLOR_BY`); default ``"docked"``
+        for ``strategy = "dock"``, else ``"settling"``.
 
     Returns
     -------
     dict
         The summary written to ``summary.json``.
+
+    Raises
+    ------
+    InputError
+        A bad ``chunk``, ``workers``, ``color_by`` or scheduler, a base run with a
+        Python callable, or an output folder that cannot be written (before any work).
     """
     from tqdm import tqdm
 
+    color_by = check_color_by(color_by, sweep.base)
     if chunk < 1:
         raise InputError(f"--chunk {chunk} must be >= 1")
     if workers is not None and workers < 1:
@@ -401,7 +427,7 @@ def run_sweep(
         runs = len(sweep.rows)
         starts = list(range(0, runs, chunk))
         pieces = [sweep.rows[s : s + chunk].tolist() for s in starts]
-        parts: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * len(pieces)
+        parts: list[Chunk | None] = [None] * len(pieces)
         if scheduler is None:
             from .batch import simulate_batch
 
@@ -422,7 +448,8 @@ def run_sweep(
         M = np.concatenate([p[0] for p in done])
         Bm = np.concatenate([p[1] for p in done])
         final = np.concatenate([p[2] for p in done])
-        table = _table(sweep, M, Bm, final)
+        initial = np.concatenate([p[3] for p in done])
+        table = _table(sweep, M, Bm, final, initial)
         summary = _summary(sweep, table, elapsed, scheduler)
         staging = outputs.stage_folder(folder)
         atomic_write(staging / "runs.csv", lambda f: f.write(_csv(table)))
@@ -432,9 +459,36 @@ def run_sweep(
         from .figures.roa import roa_figure
         from .plot import save_figure
 
-        save_figure(roa_figure(sweep, table), staging / "roa.png")
+        save_figure(roa_figure(sweep, table, color_by=color_by), staging / "roa.png")
         outputs.commit()
     return summary
+
+
+def check_color_by(color_by: str | None, base: RunConfig) -> str:
+    """The colouring of ``roa.png``: ``color_by`` checked, or the default for ``base``.
+
+    Parameters
+    ----------
+    color_by : str or None
+        One of :data:`COLOR_BY`, or None for the default: ``"docked"`` when the base
+        run's strategy is ``"dock"``, else ``"settling"``.
+    base : RunConfig
+        The sweep's base run.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    InputError
+        ``color_by`` is not one of :data:`COLOR_BY`.
+    """
+    if color_by is None:
+        return "docked" if base.strategy == "dock" else "settling"
+    if color_by not in COLOR_BY:
+        raise InputError(f"--color-by {color_by!r}: use {' or '.join(COLOR_BY)}")
+    return color_by
 
 
 def _run_on_dask(
@@ -472,9 +526,37 @@ FAILED_DIVERGED = "the state diverged (|q_i| > 1e9)"
 _NEEDS_DASK = "--scheduler needs Dask distributed: pip install 'ntrailer[dask]'"
 
 
+def _final_max_beta(final: np.ndarray, initial: np.ndarray) -> np.ndarray:
+    """Largest final ``|β_i|`` of every run (rad), tracked from its start as the summary's.
+
+    Row by row :func:`ntrailer.metrics.final_joint_angles`: ``β_i = θ_{i-1} - θ_i`` minus
+    the multiple of 2π that puts ``β_i(0)`` in ``(-π, π]``; 0 for n = 0, NaN for a
+    state that is not finite.
+    """
+    from .metrics import final_joint_angles
+
+    out = np.zeros(len(final))
+    for k in range(len(final)):
+        if not np.isfinite(final[k]).all() or not np.isfinite(initial[k]).all():
+            out[k] = np.nan
+            continue
+        beta = final_joint_angles(initial[k], final[k])
+        out[k] = max((abs(b) for b in beta), default=0.0)
+    return out
+
+
 def _table(
-    sweep: Sweep, M: np.ndarray, Bm: np.ndarray, final: np.ndarray | None = None
+    sweep: Sweep,
+    M: np.ndarray,
+    Bm: np.ndarray,
+    final: np.ndarray | None = None,
+    initial: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
+    """The columns of ``runs.csv``, in order (``docs/result-schema.md``, "Sweep outputs").
+
+    ``initial`` (the runs' start states) defaults to the plan's; without ``final`` the
+    final joint angles are unknown (NaN).
+    """
     from .batch import METRICS
 
     cols = {c: sweep.rows[:, j] for j, c in enumerate(sweep.columns)}
@@ -519,6 +601,19 @@ def _table(
             "park_time": m["park_time"],
         }
     )
+    runs = len(M)
+    docked = np.zeros(runs, bool)
+    dock_time = np.full(runs, np.nan)
+    if "docked" in m:
+        docked = (m["docked"] == 1.0) & ~failed
+        dock_time = np.where(docked, m["dock_time"], np.nan)
+    final_beta = np.full(runs, np.nan)
+    if final is not None:
+        if initial is None:
+            initial = np.array([sweep.config(i).initial for i in range(runs)], dtype=float)
+        final_beta = _final_max_beta(final, initial.reshape(final.shape))
+        final_beta[failed] = np.nan
+    table.update({"docked": docked, "dock_time": dock_time, "final_max_joint_angle": final_beta})
     return table
 
 
@@ -564,7 +659,7 @@ def _summary(
     sweep: Sweep, t: Mapping[str, np.ndarray], elapsed: float, scheduler: str | None
 ) -> dict[str, Any]:
     runs = len(t["run"])
-    conv, clean, jack = t["converged"], t["clean"], t["jackknife"]
+    conv, clean, jack, docked = t["converged"], t["clean"], t["jackknife"], t["docked"]
     failed = t["status"] == "failed"
     K = sweep.base.samples
     return {
@@ -581,6 +676,8 @@ def _summary(
             "clean": int(clean.sum()),
             "converged_but_folded": int((conv & jack).sum()),
             "failed": int(failed.sum()),
+            "docked": int(docked.sum()),
+            "docked_but_folded": int((docked & jack).sum()),
         },
         "failures": {
             str(reason): int(sum(str(f).startswith(reason) for f in t["failure"][failed]))
@@ -589,9 +686,12 @@ def _summary(
         },
         "converged_share": float(conv.mean()),
         "clean_share": float(clean.mean()),
+        "docked_share": float(docked.mean()),
         "settling_time": _dist(t["settling_time"]),
+        "dock_time": _dist(t["dock_time"]),
         "final_position_error": _dist(t["final_position_error"]),
         "max_joint_angle": _dist(t["max_joint_angle"]),
+        "final_max_joint_angle": _dist(t["final_max_joint_angle"]),
         "max_abs_u0": _dist(t["max_abs_u0"]),
         "max_abs_w0": _dist(t["max_abs_w0"]),
         "elapsed_s": elapsed,

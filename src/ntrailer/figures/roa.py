@@ -73,13 +73,58 @@ def _axis_label(name: str) -> str:
     return f"{name} ({unit.get(name, 'rad')})"
 
 
-def roa_figure(sweep: SweepPlan, table: Mapping[str, np.ndarray], max_panels: int = 12) -> Figure:
-    """Start positions coloured by outcome: settling time if clean, else two colours.
+_SETTLING_LEGEND = (
+    ("clean: settled, no jackknife", "s", None),
+    ("settled, but a joint passed beta_max", "s", "tab:orange"),
+    ("not settled (1 cm, 1°)", "x", "tab:red"),
+)
+_DOCKED_LEGEND = (
+    ("docked: 1 cm, 1°, every |β_i| ≤ 1°, stopped; no jackknife", "s", None),
+    ("not docked within the run, no jackknife", "s", "tab:gray"),
+    ("a joint passed beta_max (folded)", "s", "tab:orange"),
+    ("failed: the state stopped being finite", "x", "tab:red"),
+)
 
-    Converged-but-folded runs (some ``|β_i|`` past its limit) and failed ones (not
-    settled within the duration) each have their own colour. One panel per
-    combination of the varied columns other than the two plotted (``x`` and ``y``
-    when they vary).
+
+def _outcomes(
+    table: Mapping[str, np.ndarray], sel: NDArray[np.bool_], color_by: str
+) -> tuple[NDArray[np.bool_], FloatArray, list[NDArray[np.bool_]], list[str]]:
+    """The coloured runs, their times and the other outcomes (masks and title words)."""
+    if color_by == "settling":
+        clean = table["clean"][sel]
+        folded = table["converged"][sel] & ~clean
+        failed = ~table["converged"][sel]
+        return clean, table["settling_time"][sel], [folded, failed], ["folded", "failed"]
+    runs = int(sel.sum())
+    jack = table["jackknife"][sel] if "jackknife" in table else np.zeros(runs, bool)
+    failed = (table["status"][sel] == "failed") if "status" in table else np.zeros(runs, bool)
+    folded = jack & ~failed
+    docked = table["docked"][sel] & ~folded & ~failed
+    not_docked = ~docked & ~folded & ~failed
+    return (
+        docked,
+        table["dock_time"][sel],
+        [not_docked, folded, failed],
+        ["not docked", "folded", "failed"],
+    )
+
+
+def roa_figure(
+    sweep: SweepPlan,
+    table: Mapping[str, np.ndarray],
+    max_panels: int = 12,
+    color_by: str = "settling",
+) -> Figure:
+    """Start positions coloured by outcome: settling (or dock) time, else by failure.
+
+    With ``color_by="settling"``, clean runs are coloured by their settling time;
+    converged-but-folded runs (some ``|β_i|`` past its limit) and failed ones (not
+    settled within the duration) each have their own colour. With
+    ``color_by="docked"``, docked runs without a jackknife are coloured by their dock
+    time, and runs not docked within the duration, folded ones (a jackknife, docked or
+    not) and failed ones (the state stopped being finite) each have their own colour.
+    One panel per combination of the varied columns other than the two plotted
+    (``x`` and ``y`` when they vary).
 
     Parameters
     ----------
@@ -87,18 +132,30 @@ def roa_figure(sweep: SweepPlan, table: Mapping[str, np.ndarray], max_panels: in
         The plan (``ntrailer.sweep.Sweep``).
     table : mapping of str to ndarray
         The columns of ``runs.csv``: ``run``, the varied columns, ``converged``,
-        ``clean`` (bool) and ``settling_time`` (s, NaN if not settled) at least.
+        ``clean`` (bool) and ``settling_time`` (s, NaN if not settled) at least; with
+        ``color_by="docked"`` also ``docked`` (bool) and ``dock_time`` (s, NaN if not
+        docked), and ``jackknife`` (bool) and ``status`` (``"ok"``/``"failed"``) if
+        known.
     max_panels : int
         At most this many panels are drawn (the title says how many were left out).
+    color_by : {"settling", "docked"}
+        What colours the starts.
 
     Returns
     -------
     matplotlib.figure.Figure
+
+    Raises
+    ------
+    ValueError
+        ``color_by`` is neither ``"settling"`` nor ``"docked"``.
     """
     from matplotlib import colormaps
     from matplotlib.colors import Normalize
     from matplotlib.lines import Line2D
 
+    if color_by not in ("settling", "docked"):
+        raise ValueError(f"color_by {color_by!r}: use 'settling' or 'docked'")
     cols = list(sweep.columns)
     if "x" in cols and "y" in cols:
         ax_cols = ["x", "y"]
@@ -116,8 +173,9 @@ def roa_figure(sweep: SweepPlan, table: Mapping[str, np.ndarray], max_panels: in
     nrow = math.ceil(len(shown) / ncol)
     fig = new_figure(max(9.0, 5.2 * ncol + 1.2), max(7.0, 4.8 * nrow + 1.0))
     axes = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False)).ravel()
-    settle = table["settling_time"]
-    norm = Normalize(vmin=0.0, vmax=float(np.nanmax(settle)) if np.isfinite(settle).any() else 1.0)
+    legend = _SETTLING_LEGEND if color_by == "settling" else _DOCKED_LEGEND
+    times = table["settling_time" if color_by == "settling" else "dock_time"]
+    norm = Normalize(vmin=0.0, vmax=float(np.nanmax(times)) if np.isfinite(times).any() else 1.0)
     cmap = colormaps["viridis"]
     runs = len(table["run"])
     mappable = None
@@ -126,21 +184,22 @@ def roa_figure(sweep: SweepPlan, table: Mapping[str, np.ndarray], max_panels: in
         X = table[ax_cols[0]][sel] if ax_cols else np.zeros(sel.sum())
         Y = table[ax_cols[1]][sel] if len(ax_cols) > 1 else np.zeros(sel.sum())
         size = _marker_size(X, Y, fig.get_figwidth() / ncol)
-        clean = table["clean"][sel]
-        folded = table["converged"][sel] & ~clean
-        failed = ~table["converged"][sel]
+        good, t_good, others, words = _outcomes(table, sel, color_by)
         mappable = ax.scatter(
-            X[clean],
-            Y[clean],
-            c=settle[sel][clean],
+            X[good],
+            Y[good],
+            c=t_good[good],
             cmap=cmap,
             norm=norm,
             s=size,
             marker="s",
             linewidths=0,
         )
-        ax.scatter(X[folded], Y[folded], color="tab:orange", s=size, marker="s", linewidths=0)
-        ax.scatter(X[failed], Y[failed], color="tab:red", s=size, marker="x", linewidths=1.0)
+        for mask, (_, marker, color) in zip(others, legend[1:]):
+            if marker == "x":
+                ax.scatter(X[mask], Y[mask], color=color, s=size, marker="x", linewidths=1.0)
+            else:
+                ax.scatter(X[mask], Y[mask], color=color, s=size, marker="s", linewidths=0)
         if ax_cols[:2] == ["x", "y"]:
             draw_goal(ax, sweep.base.goal, 0.04 * (np.ptp(X) + np.ptp(Y) + 0.1))
             ax.set_aspect("equal", adjustable="datalim")
@@ -150,31 +209,33 @@ def roa_figure(sweep: SweepPlan, table: Mapping[str, np.ndarray], max_panels: in
             ax.set_ylabel(_axis_label(ax_cols[1]))
         n_sel = int(sel.sum())
         label = ", ".join(f"{c} = {v:g}" for c, v in zip(rest, combo))
-        ax.set_title(
-            f"{label + ': ' if label else ''}clean {clean.sum() / n_sel:.1%}, "
-            f"folded {folded.sum() / n_sel:.1%}, failed {failed.sum() / n_sel:.1%}",
-            fontsize=9,
-        )
+        shares = [f"{'clean' if color_by == 'settling' else 'docked'} {good.sum() / n_sel:.1%}"]
+        shares += [f"{w} {m.sum() / n_sel:.1%}" for w, m in zip(words, others)]
+        ax.set_title(f"{label + ': ' if label else ''}{', '.join(shares)}", fontsize=9)
         ax.grid(True, alpha=0.3)
     for ax in axes[len(shown) :]:
         ax.set_visible(False)
     if mappable is not None:
-        fig.colorbar(mappable, ax=list(axes[: len(shown)]), label="settling time, clean runs (s)")
+        what = "settling time, clean runs" if color_by == "settling" else "dock time, docked runs"
+        fig.colorbar(mappable, ax=list(axes[: len(shown)]), label=f"{what} (s)")
     handles = [
         Line2D(
-            [], [], marker="s", ls="none", color=cmap(0.5), label="clean: settled, no jackknife"
-        ),
-        Line2D(
             [],
             [],
-            marker="s",
+            marker=marker,
             ls="none",
-            color="tab:orange",
-            label="settled, but a joint passed beta_max",
-        ),
-        Line2D([], [], marker="x", ls="none", color="tab:red", label="not settled (1 cm, 1°)"),
+            color=cmap(0.5) if color is None else color,
+            label=text,
+        )
+        for text, marker, color in legend
     ]
-    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=9, bbox_to_anchor=(0.5, 0.0))
+    fig.legend(
+        handles=handles,
+        loc="lower center",
+        ncol=len(handles),
+        fontsize=9 if len(handles) <= 3 else 8,
+        bbox_to_anchor=(0.5, 0.0),
+    )
     more = f" (first {max_panels} of {len(combos)} panels)" if len(combos) > max_panels else ""
     fig.suptitle(f"Region of attraction: {runs} runs of {sweep.base.duration:g} s{more}")
     engine = fig.get_layout_engine()

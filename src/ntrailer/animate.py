@@ -18,7 +18,15 @@ import numpy as np
 
 from .errors import InputError
 from .files import atomic_path
-from .plot import draw_goal, draw_vehicle, length_scale, new_figure, phase_at
+from .plot import (
+    PHASE_LABELS,
+    draw_goal,
+    draw_vehicle,
+    length_scale,
+    new_figure,
+    phase_at,
+    phase_color,
+)
 from .result import Result
 
 __all__ = ["MAX_FPS", "MIN_FPS", "animate", "check_dpi", "check_fps", "frame_indices"]
@@ -238,7 +246,10 @@ def animate(
     ax.set_ylabel("y (m)")
     ax.grid(True, alpha=0.3)
     cfg = result.config
-    ax.set_title(f"n = {veh.n}, slip {cfg['slip']}, estimator {cfg['estimator']}")
+    strategy = cfg.get("strategy", "paper")
+    ax.set_title(
+        f"n = {veh.n}, strategy {strategy}, slip {cfg['slip']}, estimator {cfg['estimator']}"
+    )
     draw_goal(ax, result.goal, 0.6 * scale + 0.05)
     from matplotlib import colormaps
 
@@ -255,7 +266,22 @@ def animate(
         )[0]
         for i in range(veh.n + 1)
     ]
-    ax.legend(loc="upper right", fontsize=8)
+    handles, _ = ax.get_legend_handles_labels()
+    phased = len(result.phases) > 1
+    if phased:  # the vehicle's colour says the phase (and puts it in the GIF's palette)
+        from matplotlib.patches import Patch
+
+        names = list(dict.fromkeys(str(p["name"]) for p in result.phases))
+        handles += [
+            Patch(
+                facecolor=phase_color(name),
+                edgecolor="black",
+                alpha=0.85,
+                label=PHASE_LABELS.get(name, name),
+            )
+            for name in names
+        ]
+    ax.legend(handles=handles, loc="upper right", fontsize=8)
     clock = ax.text(
         0.02,
         0.97,
@@ -272,19 +298,25 @@ def animate(
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
     errors = result.errors
+    dock_time = result.summary.get("dock_time") if strategy == "dock" else None
     bar = tqdm(total=len(frames), desc="rendering", unit="frame", disable=not progress)
     try:
         with atomic_path(out) as tmp, writer(tmp, canvas.get_width_height(), fps) as sink:
             for k in frames:
                 canvas.restore_region(background)
-                artists = draw_vehicle(ax, result.state[k], veh, color="tab:orange", alpha=0.85)
+                phase = phase_at(result, k)
+                color = phase_color(phase) if phased else "tab:orange"
+                artists = draw_vehicle(ax, result.state[k], veh, color=color, alpha=0.85)
                 for i, line in enumerate(traces):
                     line.set_data(axles[: k + 1, i, 0], axles[: k + 1, i, 1])
                 dist = float(np.hypot(errors[k, 0], errors[k, 1]))
                 text = f"t = {result.t[k]:6.2f} s   |error| = {dist:.3f} m"
-                if len(result.phases) > 1:
-                    text += f"   phase: {phase_at(result, k)}"
+                if phased:
+                    text += f"\nphase: {PHASE_LABELS.get(phase, phase)}"
+                if dock_time is not None and result.t[k] >= dock_time - 1e-12:
+                    text += f"   DOCKED at {dock_time:.2f} s"
                 clock.set_text(text)
+                clock.set_color(color if phased else "black")
                 for artist in (*traces, *artists, clock):
                     ax.draw_artist(artist)
                 sink.add(np.asarray(canvas.buffer_rgba()))

@@ -33,6 +33,9 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = [
+    "OTHER_PHASE_COLOR",
+    "PHASE_COLORS",
+    "PHASE_LABELS",
     "VehicleShape",
     "draw_goal",
     "draw_paths",
@@ -41,6 +44,8 @@ __all__ = [
     "length_scale",
     "new_figure",
     "phase_at",
+    "phase_color",
+    "phase_spans",
     "run_colors",
     "run_figure",
     "save_figure",
@@ -293,23 +298,102 @@ def phase_at(result: Result, k: int) -> str:
     return name
 
 
-def draw_phases(ax: Axes, result: Result, on_path: bool) -> None:
-    """Mark every phase switch after the start: on the path, or as a time line."""
+PHASE_COLORS = {
+    "approach": "tab:blue",
+    "park": "tab:green",
+    "reverse": "tab:purple",
+    "stop": "tab:red",
+}
+"""The colour of every phase of the strategies (``ntrailer.strategy.PHASES``); a phase
+of another name is drawn in :data:`OTHER_PHASE_COLOR`."""
+OTHER_PHASE_COLOR = "0.3"
+PHASE_LABELS = {
+    "approach": "approach: tractor-led, forward",
+    "park": "park: the paper's law",
+    "reverse": "reverse: along the goal's axis",
+    "stop": "stop: (ω_0, u_0) = (0, 0) held",
+}
+"""What every phase does, as the figures label it."""
+
+
+def phase_color(name: str) -> str:
+    """The colour a phase is drawn in (:data:`PHASE_COLORS`, else :data:`OTHER_PHASE_COLOR`)."""
+    return PHASE_COLORS.get(name, OTHER_PHASE_COLOR)
+
+
+def phase_spans(result: Result) -> list[tuple[str, float, float]]:
+    """Every phase as ``(name, start, end)`` (s), in order, the last one ending at ``t_K``.
+
+    Examples
+    --------
+    >>> import ntrailer as nt
+    >>> phase_spans(nt.simulate(duration=0.5))
+    [('park', 0.0, 0.5)]
+    """
+    end = float(result.t[-1])
+    ps = result.phases
+    return [
+        (str(p["name"]), float(p["t"]), float(ps[j + 1]["t"]) if j + 1 < len(ps) else end)
+        for j, p in enumerate(ps)
+    ]
+
+
+def draw_phases(ax: Axes, result: Result, on_path: bool, names: bool = False) -> None:
+    """Mark every phase switch after the start, each in its phase's colour.
+
+    Parameters
+    ----------
+    ax : Axes
+    result : Result
+    on_path : bool
+        True: a diamond on the last trailer's path where each phase begins, with its
+        name and time. False (a time axis): when the run has more than one phase,
+        every phase's interval shaded in its colour and a dashed line at every switch.
+    names : bool
+        On a time axis, also write every phase's name at the top of its interval.
+    """
     dt = float(result.config["dt"])
-    for p in result.phases[1:]:
-        k = min(int(round(p["t"] / dt)), len(result.t) - 1)
-        if on_path:
+    if on_path:
+        for p in result.phases[1:]:
+            k = min(int(round(p["t"] / dt)), len(result.t) - 1)
             x, y = result.state[k, 0], result.state[k, 1]
-            ax.plot([x], [y], marker="D", ms=7, color="black", mfc="gold", zorder=7)
+            color = phase_color(p["name"])
+            ax.plot([x], [y], marker="D", ms=7, color="black", mfc=color, zorder=7)
             ax.annotate(
                 f"{p['name']} at {p['t']:.2f} s",
                 (x, y),
                 xytext=(8, -12),
                 textcoords="offset points",
                 fontsize=8,
+                color=color,
             )
-        else:
-            ax.axvline(p["t"], color="0.3", lw=0.8, ls="--")
+        return
+    if len(result.phases) < 2:
+        return
+    for j, (name, start, end) in enumerate(phase_spans(result)):
+        color = phase_color(name)
+        ax.axvspan(start, end, color=color, alpha=0.07, lw=0, zorder=0)
+        if j:
+            ax.axvline(start, color=color, lw=0.9, ls="--")
+        if names and end > start:
+            ax.text(
+                0.5 * (start + end),
+                0.97,
+                name,
+                transform=ax.get_xaxis_transform(),
+                ha="center",
+                va="top",
+                fontsize=8,
+                color=color,
+            )
+
+
+def _dock_text(result: Result) -> str:
+    """``", docked at T s"`` or ``", not docked"`` for a dock run, else nothing."""
+    if result.config.get("strategy") != "dock":
+        return ""
+    t = result.summary.get("dock_time")
+    return ", not docked" if t is None else f", docked at {t:.2f} s"
 
 
 def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
@@ -381,7 +465,7 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
     strategy = cfg.get("strategy", "paper")
     ax.set_title(
         f"n = {result.vehicle.n}, strategy {strategy}, slip {cfg['slip']}, "
-        f"estimator {cfg['estimator']}"
+        f"estimator {cfg['estimator']}" + _dock_text(result)
     )
     t = result.t
     e = result.errors
@@ -411,7 +495,7 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
         a3.legend(fontsize=8, ncol=2)
     for a in (a1, a2, a3):
         a.grid(True, alpha=0.3)
-        draw_phases(a, result, on_path=False)
+        draw_phases(a, result, on_path=False, names=a is a1)
     return fig
 
 

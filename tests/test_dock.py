@@ -312,3 +312,58 @@ def test_the_animation_colours_the_vehicle_by_phase(tmp_path, capsys):
     # the last frame (stop) shows more of the stop colour than the first (approach)
     assert has(last, PHASE_COLORS["stop"]) > has(first, PHASE_COLORS["stop"]) + 50
     assert has(first, PHASE_COLORS["approach"]) > has(last, PHASE_COLORS["approach"]) + 50
+
+
+SHORT = """
+[common]
+duration = 20.0
+dt = 0.002
+u_max = 1.0
+w_max = 4.0
+
+[slip]
+estimators = ["model"]
+
+[[run]]
+name = "A"
+set = "positions"
+initial = [-1.0, 0.5, 0.0, 0.0, 0.0, 0.0]
+
+[[run]]
+name = "B"
+set = "orientations"
+initial = [-0.8, -0.6, 1.0, 1.0, 1.0, 1.0]
+
+[[run]]
+name = "C"
+set = "slip"
+initial = [-0.9, 0.4, 0.0, 0.0, 0.0, 0.0]
+"""
+
+
+def test_reproduce_with_the_dock_strategy_reports_every_dock(tmp_path, capsys):
+    from PIL import Image
+
+    scenarios = tmp_path / "short.toml"
+    scenarios.write_text(SHORT)
+    out = tmp_path / "figs"
+    args = ["reproduce", "--out", str(out), "--scenarios", str(scenarios), "--strategy", "dock"]
+    assert main([*args, "--workers", "1", "-q"]) == 0, capsys.readouterr().err
+    data = json.loads((out / "summary.json").read_text())
+    rows = {r["label"]: r for r in data["runs"]}
+    assert set(rows) == {"A", "B", "C no slip", "C slip+model"}
+    for row in rows.values():
+        assert row["strategy"] == "dock"
+        assert [p["name"] for p in row["phases"]] == ["approach", "reverse", "stop"]
+        assert row["docked"] is True and 0.0 < row["dock_time"] < 20.0
+    direct = nt.simulate(
+        initial=(-1.0, 0.5, 0, 0, 0, 0), duration=20.0, dt=0.002, strategy="dock", **LIMITS
+    )
+    assert rows["A"]["dock_time"] == direct.summary["dock_time"]
+    assert rows["A"]["final_joint_angles"] == direct.summary["final_joint_angles"]
+    md = (out / "summary.md").read_text()
+    header = [line for line in md.splitlines() if line.startswith("|")][0]
+    assert header.endswith("| docked (s) |")
+    assert f"| {rows['A']['dock_time']:.2f} |" in md
+    with Image.open(out / "fig3.png") as im:
+        assert im.format == "PNG"

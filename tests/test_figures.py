@@ -162,3 +162,31 @@ def test_axis_labels_carry_units():
     assert roa._axis_label("x") == "x (m)"
     assert roa._axis_label("alpha_u") == "alpha_u (1/(m s))"
     assert roa._axis_label("beta_2") == "beta_2 (rad)"
+
+
+def test_roa_figure_by_docked_colours_dock_times_and_three_other_outcomes():
+    X, Y = np.meshgrid([-1.0, 0.0, 1.0, 2.0], [-1.0, 1.0])
+    x, y = X.ravel(), Y.ravel()
+    docked = np.array([1, 1, 1, 0, 0, 1, 0, 0], bool)
+    jack = np.array([0, 0, 0, 0, 1, 1, 0, 0], bool)  # run 5 docked, but folded on the way
+    failed = np.array([0, 0, 0, 0, 0, 0, 0, 1], bool)
+    table = _table(["x", "y"], [x, y], docked & ~jack, docked, np.where(docked, 3.0, np.nan))
+    table["docked"] = docked
+    table["dock_time"] = np.where(docked, [5.0, 6.0, 7.0, 0, 0, 8.0, 0, 0], np.nan)
+    table["jackknife"] = jack
+    table["status"] = np.where(failed, "failed", "ok")
+    fig = roa.roa_figure(_plan(["x", "y"]), table, color_by="docked")
+    ax = fig.axes[0]
+    assert ax.get_title() == "docked 37.5%, not docked 25.0%, folded 25.0%, failed 12.5%"
+    good, not_docked, folded, bad = ax.collections[:4]
+    np.testing.assert_array_equal(good.get_array(), [5.0, 6.0, 7.0])
+    np.testing.assert_array_equal(not_docked.get_offsets(), [[2.0, -1.0], [1.0, 1.0]])
+    np.testing.assert_array_equal(folded.get_offsets(), [[-1.0, 1.0], [0.0, 1.0]])
+    np.testing.assert_array_equal(bad.get_offsets(), [[2.0, 1.0]])
+    colours = {tuple(c.get_facecolor()[0]) for c in (not_docked, folded, bad)}
+    assert len(colours) == 3  # distinct
+    assert fig.axes[-1].get_ylabel() == "dock time, docked runs (s)"
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert len(labels) == 4 and labels[0].startswith("docked")
+    with pytest.raises(ValueError, match="color_by 'time'"):
+        roa.roa_figure(_plan(["x", "y"]), table, color_by="time")

@@ -233,6 +233,9 @@ def _row(job: Job, r: Result, nominal: Result | None) -> dict[str, Any]:
         "max_joint_angles": s["max_joint_angles"],
         "jackknife": s["jackknife"],
         "max_deviation_from_slip_free": None,
+        "docked": s.get("docked", False),
+        "dock_time": s.get("dock_time"),
+        "final_joint_angles": s.get("final_joint_angles"),
     }
     if nominal is not None and r.config["slip"] != "none":
         d = np.linalg.norm(r.state[:, :2] - nominal.state[:, :2], axis=-1)
@@ -256,18 +259,27 @@ def _fmt(x: Any, spec: str) -> str:
 
 
 def summary_markdown(rows: Sequence[Mapping[str, Any]], source: str) -> str:
-    """The ``summary.md`` table."""
+    """The ``summary.md`` table; with a ``dock`` run, a column with its dock time too."""
+    dock = any(r.get("strategy") == "dock" for r in rows)
     lines = [
         "# ntrailer reproduce: summary",
         "",
         f"Scenarios: `{Path(source).name}`. Errors at the end of each run; settling: first time "
         "after which the last trailer stays within 1 cm and 1° of the goal; deviation: the "
-        "largest distance of the last trailer from the matching slip-free run.",
+        "largest distance of the last trailer from the matching slip-free run."
+        + (
+            " Docked: first time after which the last trailer stays within 1 cm and 1° of "
+            "the goal, every |β_i| within 1° and the tractor's input (0, 0) (– if not docked "
+            "at the end)."
+            if dock
+            else ""
+        ),
         "",
         "| run | set | slip | estimator | initial (x, y, θ_n) | final pos. err. (m) | "
         "final head. err. (rad) | settling (s) | max abs u_0 (m/s) | max abs ω_0 (rad/s) | "
-        "max abs β_i (rad) | jackknife (> β_max) | max deviation (m) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "max abs β_i (rad) | jackknife (> β_max) | max deviation (m) |"
+        + (" docked (s) |" if dock else ""),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|" + ("---|" if dock else ""),
     ]
     for r in rows:
         ini = r["initial"]
@@ -279,6 +291,7 @@ def summary_markdown(rows: Sequence[Mapping[str, Any]], source: str) -> str:
             f"{r['final_heading_error']:.2e} | {_fmt(r['settling_time'], '.2f')} | "
             f"{r['max_abs_u0']:.3g} | {r['max_abs_w0']:.3g} | {r['max_joint_angle']:.2f} | "
             f"{jk_text} | {_fmt(r['max_deviation_from_slip_free'], '.2e')} |"
+            + (f" {_fmt(r.get('dock_time'), '.2f')} |" if dock else "")
         )
     return "\n".join(lines) + "\n"
 

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from ..plot import draw_goal, draw_vehicle, new_figure, run_colors
+from ..plot import draw_goal, draw_vehicle, new_figure, phase_color, run_colors
 from ..result import Result
 
 if TYPE_CHECKING:
@@ -79,7 +79,8 @@ def _start_label(label: str, r: Result) -> str:
 def paths_figure(items: Sequence[tuple[str, Result]], title: str) -> Figure:
     """Paths of several runs (last trailer solid, tractor dashed), the vehicle at start and end.
 
-    Figs 3 and 8 (10 x 8.5 in).
+    Figs 3 and 8 (10 x 8.5 in). Where a run's strategy switches phase, a diamond in the
+    colour of the phase it begins (:func:`ntrailer.plot.phase_color`).
 
     Parameters
     ----------
@@ -102,10 +103,36 @@ def paths_figure(items: Sequence[tuple[str, Result]], title: str) -> Figure:
         ax.plot(ax_[:, 0, 0], ax_[:, 0, 1], color=c, lw=0.8, ls="--", alpha=0.7, zorder=4)
         draw_vehicle(ax, r.state[0], r.vehicle, color=c, alpha=0.55)
         draw_vehicle(ax, r.state[-1], r.vehicle, color=c, alpha=0.35)
+        for p in r.phases[1:]:  # where the strategy switches, in the new phase's colour
+            k = min(int(round(p["t"] / float(r.config["dt"]))), len(r.t) - 1)
+            ax.plot(
+                [r.state[k, 0]],
+                [r.state[k, 1]],
+                marker="D",
+                ms=5,
+                mec="black",
+                mew=0.6,
+                mfc=phase_color(p["name"]),
+                ls="none",
+                zorder=7,
+            )
     if items:
         draw_goal(ax, items[0][1].goal, 0.25)
     ax.plot([], [], color="0.3", lw=1.6, label="last trailer (controlled) P_n")
     ax.plot([], [], color="0.3", lw=0.8, ls="--", label="tractor P_0")
+    switched = dict.fromkeys(str(p["name"]) for _, r in items for p in r.phases[1:])
+    for name in switched:
+        ax.plot(
+            [],
+            [],
+            marker="D",
+            ms=5,
+            mec="black",
+            mew=0.6,
+            mfc=phase_color(name),
+            ls="none",
+            label=f"{name} begins",
+        )
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

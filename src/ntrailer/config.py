@@ -833,7 +833,8 @@ TABLE: tuple[Key, ...] = (
         kind=Choice(STRATEGIES),
         meaning="`paper`: the law alone; `safe`: where the law would pull the last trailer "
         "forward, first drive tractor-led to a staging pose, then reverse in without folding; "
-        "`dock`: approach, reverse along the goal's axis and stop, the whole train straight",
+        "`dock`: approach, reverse along the goal's axis and stop, the whole train straight; "
+        "`follow`: the last trailer along `--path`, stopping at cusps and at the end",
         default="paper",
     ),
     Key(

@@ -367,3 +367,60 @@ def test_reproduce_with_the_dock_strategy_reports_every_dock(tmp_path, capsys):
     assert f"| {rows['A']['dock_time']:.2f} |" in md
     with Image.open(out / "fig3.png") as im:
         assert im.format == "PNG"
+
+
+# --- docs/dock.md: its commands run, and its Python reads what they write ---------------
+
+
+def _dock_page():
+    from pathlib import Path
+
+    return (Path(__file__).resolve().parents[1] / "docs" / "dock.md").read_text(encoding="utf-8")
+
+
+def test_the_dock_page_commands_run_and_its_python_reads_their_outputs(
+    tmp_path, monkeypatch, capsys
+):
+    import re
+    import shlex
+
+    page = _dock_page()
+    block = page[page.index("## Reproduce") :]
+    (sh,) = re.findall(r"```sh\n(.*?)```", block, re.S)
+    (py,) = re.findall(r"```python\n(.*?)```", block, re.S)
+    lines = [line for line in sh.splitlines() if line.startswith("ntrailer sweep")]
+    assert len(lines) == 13
+    monkeypatch.chdir(tmp_path)
+    tiny = "x=1.5|2,y=0|0.05,theta=0"  # starts that dock within a few seconds
+    for line in lines:
+        args = shlex.split(line.replace('"$G"', tiny))[1:]
+        args = [tiny if a.startswith("x=-4:4") else a for a in args]
+        k = args.index("--duration")
+        args[k + 1] = "12"
+        assert main([*args, "-q"]) == 0, (line, capsys.readouterr().err)
+    capsys.readouterr()
+    exec(compile(py, "docs/dock.md", "exec"), {})
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 6
+    assert out[0].startswith("| dock | 1.0000 | 1.0000 |")
+    assert out[-1].startswith("4 starts clean under the paper's law")
+
+
+def test_the_dock_page_quotes_the_example_run():
+    page = " ".join(_dock_page().split())
+    r = nt.simulate(initial=(-1, 1, 0, 0, 0, 0), strategy="dock", duration=30.0, **LIMITS)
+    s = r.summary
+    names = [(p["name"], p["t"]) for p in r.phases]
+    assert [n for n, _ in names] == ["approach", "reverse", "stop"]
+
+    def e(x):  # 2.5e-7, as the page writes it
+        mantissa, exponent = f"{x:.1e}".split("e")
+        return f"{mantissa}e{int(exponent)}"
+
+    quoted = (
+        f"The first docks at {s['dock_time']:.2f} s: approach 0–{names[1][1]:.2f} s, "
+        f"reverse {names[1][1]:.2f}–{names[2][1]:.2f} s, then stop, with final errors of "
+        f"{e(s['final_position_error'])} m and {e(abs(s['final_heading_error']))} rad and "
+        f"every joint within {e(max(map(abs, s['final_joint_angles'])))} rad of straight."
+    )
+    assert quoted in page

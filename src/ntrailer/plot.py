@@ -350,7 +350,8 @@ def draw_phases(ax: Axes, result: Result, on_path: bool, names: bool = False) ->
         name and time. False (a time axis): when the run has more than one phase,
         every phase's interval shaded in its colour and a dashed line at every switch.
     names : bool
-        On a time axis, also write every phase's name at the top of its interval.
+        On a time axis, also write every phase's name above its interval (if it spans
+        at least 4 % of the run).
     """
     dt = float(result.config["dt"])
     if on_path:
@@ -370,19 +371,20 @@ def draw_phases(ax: Axes, result: Result, on_path: bool, names: bool = False) ->
         return
     if len(result.phases) < 2:
         return
+    total = float(result.t[-1] - result.t[0])
     for j, (name, start, end) in enumerate(phase_spans(result)):
         color = phase_color(name)
         ax.axvspan(start, end, color=color, alpha=0.07, lw=0, zorder=0)
         if j:
             ax.axvline(start, color=color, lw=0.9, ls="--")
-        if names and end > start:
+        if names and end - start >= 0.04 * total:  # too short a phase is not named
             ax.text(
                 0.5 * (start + end),
-                0.97,
+                1.01,  # above the plot, clear of its legend
                 name,
                 transform=ax.get_xaxis_transform(),
                 ha="center",
-                va="top",
+                va="bottom",
                 fontsize=8,
                 color=color,
             )
@@ -474,6 +476,7 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
     a1.semilogy(t, np.maximum(dist, 1e-12), label="distance to goal (m)")
     a1.semilogy(t, np.maximum(np.abs(e[:, 2]), 1e-12), label="|heading error| (rad)")
     a1.axhline(0.01, color="0.5", lw=0.8, ls=":", label="1 cm")
+    a1.axhline(math.radians(1.0), color="0.5", lw=0.8, ls="-.", label="1° (rad)")
     a1.set_ylim(bottom=1e-4)
     a1.set_ylabel("error")
     a1.legend(fontsize=8)

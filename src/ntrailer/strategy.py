@@ -485,7 +485,7 @@ class DockStrategy:
     speed: float = 1.0  # m/s
     decel: float = 0.5  # m/s^2
     accel: float = 1.0  # m/s^2
-    k_heading: float = 12.0  # 1/m
+    k_heading: float = 24.0  # 1/m
     k_lateral: float = 3.0  # 1/m
     x_direct: float = 0.6  # m
 

@@ -92,3 +92,29 @@ def test_a_path_too_tight_for_the_train_is_refused(tmp_path, capsys):
     code = main(["simulate", "--strategy", "follow", "--path", str(tight), "-q"])
     err = capsys.readouterr().err
     assert code == 2 and "radius" in err and err.count("\n") == 1
+
+
+def test_a_follow_sweep_writes_each_runs_tracking_errors(tmp_path, capsys):
+    """runs.csv and summary.json carry the tracking errors, equal to single runs'."""
+    import csv
+    import json
+
+    out = tmp_path / "sw"
+    flags = ["--strategy", "follow", "--path", str(PATHS / "arc.csv"), "--duration", "5"]
+    flags += ["--u-max", "0.5", "--w-max", "4", "-q"]
+    code = main(["sweep", "--out", str(out), "--grid", "x=-0.05|0.03,y=0|0.02,theta=0", *flags])
+    assert code == 0, capsys.readouterr().err
+    with open(out / "runs.csv") as f:
+        rows = list(csv.DictReader(f))
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(rows[0])[-3:] == ["tracking_error_rms", "tracking_error_max", "end_error"]
+    rms = []
+    for row in rows:
+        x, y = float(row["x"]), float(row["y"])
+        s = _run("arc.csv", initial=(x, y, 0.0, 0.0, 0.0, 0.0), duration=5.0).summary
+        for key in ("tracking_error_rms", "tracking_error_max", "end_error"):
+            assert float(row[key]) == pytest.approx(s[key], rel=1e-12)
+        rms.append(s["tracking_error_rms"])
+    assert summary["tracking_error_rms"]["max"] == pytest.approx(max(rms))
+    assert summary["tracking_error_rms"]["median"] == pytest.approx(np.median(rms))
+    assert min(rms) < 0.01 < max(float(r["tracking_error_max"]) for r in rows) < 0.1

@@ -316,10 +316,30 @@ def test_a_bad_record_stride_is_refused(bad):
         nt.simulate(duration=0.1, record_stride=bad)
 
 
-def test_the_follow_strategy_refuses_a_record_stride():
-    """Its tracking errors are computed from the recorded states: a stride would change them."""
+def test_a_strided_follow_run_keeps_the_tracking_errors_of_every_sample():
+    """The engine accounts for the tracking errors at every sample, whatever the stride."""
     from pathlib import Path
 
+    from ntrailer.path import load_path, tracking_metrics
+    from ntrailer.plant import KinematicPlant
+
     path = Path(__file__).resolve().parents[1] / "examples" / "paths" / "arc.csv"
-    with pytest.raises(nt.InputError, match="strategy follow"):
-        nt.simulate(strategy="follow", path=str(path), duration=0.1, record_stride=10)
+    config = nt.RunConfig(
+        strategy="follow", path=str(path), duration=6.0, u_max=0.5, w_max=4.0, initial=(0.0,) * 6
+    )
+    full = nt.simulate(config)
+    strided = nt.simulate(config, record_stride=250)
+    assert strided.summary == full.summary
+    # the errors of the full run's states, computed here the vectorised way (path.py)
+    expected = tracking_metrics(load_path(path), full.state)
+    for key, value in expected.items():
+        assert full.summary[key] == pytest.approx(value, rel=1e-9, abs=1e-15)
+    assert 1e-5 < full.summary["tracking_error_max"] < 0.02
+    # a strided run's own states would give other errors: the summary is not theirs
+    assert tracking_metrics(load_path(path), strided.state) != expected
+    # a plant driven from Python accounts for them the same way
+    python = nt.simulate(config, plant=KinematicPlant(config.vehicle), record_stride=250)
+    for key in expected:
+        assert python.summary[key] == pytest.approx(full.summary[key], rel=1e-12)
+    # other strategies carry no tracking errors
+    assert "tracking_error_rms" not in nt.simulate(duration=0.1).summary

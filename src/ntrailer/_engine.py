@@ -29,6 +29,7 @@ from .controller import (
     P_DT,
     P_OLU,
     P_OLW,
+    P_STRAT,
     P_SUB,
     S_DU,
     S_DW,
@@ -112,12 +113,15 @@ def run_one(
     qm = np.empty(m)
     init_into(P, q0, S)
     mt.start(acc, max_beta, offsets, q0)
+    npts = mt.path_points(path) if P[P_STRAT] == 3.0 else 0  # strategy follow's path
     j = 0  # recorded rows so far: samples 0, R, 2R, ...
     failed = False
     aw, au = 0.0, 0.0
     for k in range(K + 1):
         t = k * dt
         jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
+        if npts >= 2:
+            mt.track(acc, path, npts, q)
         if k == K:
             break
         if stop_on_jackknife and jackknifed:

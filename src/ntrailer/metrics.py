@@ -73,13 +73,18 @@ METRICS = (
     "failure_time",
     "docked",
     "dock_time",
+    "tracking_error_rms",
+    "tracking_error_max",
+    "end_error",
 )
-"""Columns of a metrics row (:func:`finish`); NaN where a value does not exist."""
+"""Columns of a metrics row (:func:`finish`); NaN where a value does not exist (the
+tracking errors exist only for strategy ``follow``: :func:`track`)."""
 
 # the accumulator's slots
 _LAST_OUT, _JK_T, _JK_J, _JK_A, _MAX_W, _MAX_U, _STATUS, _FAIL_T, _STEPS = range(9)
 _POSED, _LAST_UNDOCKED, _LAST_W, _LAST_U = range(9, 13)
-ACCUMULATOR = 13
+_TRACK_SUM, _TRACK_MAX, _TRACK_N, _TRACK_END = range(13, 17)
+ACCUMULATOR = 17
 
 
 @jit
@@ -99,6 +104,10 @@ def start(acc: FloatArray, max_beta: FloatArray, offsets: FloatArray, q0: FloatA
     acc[_LAST_UNDOCKED] = -1.0
     acc[_LAST_W] = 0.0
     acc[_LAST_U] = 0.0
+    acc[_TRACK_SUM] = 0.0
+    acc[_TRACK_MAX] = 0.0
+    acc[_TRACK_N] = 0.0
+    acc[_TRACK_END] = np.nan
     for i in range(n):
         b0 = q0[2 + i] - q0[3 + i]
         offsets[i] = b0 - wrap_angle(b0)
@@ -146,6 +155,45 @@ def sample(
             watch = False
     acc[_POSED] = 1.0 if straight else 0.0
     return not math.isnan(acc[_JK_T])
+
+
+@jit
+def path_points(T: FloatArray) -> int:
+    """How many points a follower's path table holds (its padding rows are zeros).
+
+    Column 4 of :func:`ntrailer.strategy.follow_table` is the index of each point's
+    section's last point, the path's last index on its last real row.
+    """
+    last = 0.0
+    for i in range(T.shape[0]):
+        last = max(last, T[i, 4])
+    return int(last) + 1
+
+
+@jit
+def track(acc: FloatArray, T: FloatArray, npts: int, q: FloatArray) -> None:
+    """Account for the distance of the last trailer's axle midpoint from the path.
+
+    The exact point-to-segment distance to the nearest of the polyline's segments
+    (:func:`ntrailer.path.lateral_errors`, which computes it vectorised from the
+    recorded states), and the distance to the path's last point (``end_error`` if
+    this sample is the run's last). ``T`` is the follower's path table with ``npts``
+    points (:func:`path_points`).
+    """
+    x, y = q[0], q[1]
+    best = np.inf
+    for i in range(npts - 1):
+        dx, dy = T[i + 1, 0] - T[i, 0], T[i + 1, 1] - T[i, 1]
+        qx, qy = x - T[i, 0], y - T[i, 1]
+        f = (qx * dx + qy * dy) * (1.0 / (dx * dx + dy * dy))
+        f = min(max(f, 0.0), 1.0)
+        ex, ey = qx - f * dx, qy - f * dy
+        best = min(best, ex * ex + ey * ey)
+    d = math.sqrt(best) if math.isfinite(x) and math.isfinite(y) else np.nan
+    acc[_TRACK_SUM] += d * d
+    acc[_TRACK_MAX] = max(acc[_TRACK_MAX], d)
+    acc[_TRACK_N] += 1.0
+    acc[_TRACK_END] = math.hypot(x - T[npts - 1, 0], y - T[npts - 1, 1])
 
 
 @jit_inline
@@ -213,6 +261,10 @@ def finish(
     docked = acc[_POSED] == 1.0 and held and acc[_STATUS] < 2.0
     row[13] = 1.0 if docked else 0.0
     row[14] = (acc[_LAST_UNDOCKED] + 1.0) * dt if docked else np.nan
+    tracked = acc[_TRACK_N] > 0.0
+    row[15] = math.sqrt(acc[_TRACK_SUM] / acc[_TRACK_N]) if tracked else np.nan
+    row[16] = acc[_TRACK_MAX] if tracked else np.nan
+    row[17] = acc[_TRACK_END]
 
 
 def final_joint_angles(q0: FloatArray, q: FloatArray) -> list[float]:
@@ -233,7 +285,9 @@ def summary(
     ``max_joint_angle`` and ``max_joint_angles`` (rad), ``settling_time`` (s or
     None), ``jackknife`` (None or ``{"time", "joint", "angle"}``), ``max_abs_w0``
     (rad/s), ``max_abs_u0`` (m/s), ``stopped_on_jackknife``, ``status``
-    (:data:`STATUS`) and ``failure_time`` (s or None).
+    (:data:`STATUS`), ``failure_time`` (s or None), ``docked``, ``dock_time`` (s or
+    None), ``final_joint_angles`` (rad) and, for strategy ``follow`` only,
+    ``tracking_error_rms``, ``tracking_error_max`` and ``end_error`` (m; :func:`track`).
     """
     m = dict(zip(METRICS, row.tolist()))
     jk = None
@@ -259,4 +313,9 @@ def summary(
         "docked": bool(m["docked"]),
         "dock_time": None if math.isnan(m["dock_time"]) else m["dock_time"],
         "final_joint_angles": final_beta,
+        **(
+            {}
+            if math.isnan(m["tracking_error_rms"])
+            else {k: m[k] for k in ("tracking_error_rms", "tracking_error_max", "end_error")}
+        ),
     }

@@ -89,15 +89,6 @@ def _failure(summary: dict[str, Any], inputs: np.ndarray) -> str:
     )
 
 
-def _track(config: RunConfig, states: np.ndarray, summary: dict[str, Any]) -> None:
-    """Add strategy ``follow``'s tracking errors to a summary (:mod:`ntrailer.path`)."""
-    path = config.follow_path
-    if path is not None:
-        from .path import tracking_metrics
-
-        summary.update(tracking_metrics(path, states))
-
-
 def _phases(codes: np.ndarray, t: np.ndarray) -> tuple[dict[str, Any], ...]:
     """Phase switches from the recorded phase codes (row ``j`` at time ``t[j]``)."""
     from .strategy import PHASES
@@ -178,11 +169,6 @@ def simulate(
     from .batch import check_record_stride, recorded_rows, run_engine
 
     R = check_record_stride(record_stride)
-    if R > 1 and config.follow_path is not None:
-        raise InputError(
-            f"record_stride = {R} cannot be used with strategy follow: its tracking errors "
-            "are computed from every recorded state; record every sample (1)"
-        )
     if plant is not None:
         return _simulate_plant(config, plant, R)
     out = run_engine([config], record=True, record_stride=R)
@@ -194,7 +180,6 @@ def simulate(
     rec = out["record"][0, :rows]
     if summary["status"] in ("non_finite", "diverged"):
         raise SimulationError(_failure(summary, rec[:, :2]))
-    _track(config, out["states"][0, : rows + 1], summary)  # every state: R = 1 with a path
     return _result(
         config,
         recorded_samples(steps, R),
@@ -292,9 +277,12 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
     stop = config.stop_on_jackknife and n > 0
     aw = au = 0.0
     steps = 0
+    npts = mt.path_points(cp.T) if config.follow_path is not None else 0
     for k in range(K + 1):
         t = k * dt
         jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
+        if npts >= 2:
+            mt.track(acc, cp.T, npts, q)
         if k == K:
             break
         if stop and jackknifed:
@@ -339,7 +327,6 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
     summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, q))
     if summary["status"] in ("non_finite", "diverged"):
         raise SimulationError(_failure(summary, rec[:steps, :2]))
-    _track(config, np.array(states[: steps + 1]), summary)
     ks = recorded_samples(steps, record_stride)
     every = np.array(states[: steps + 1])
     return _result(

@@ -523,6 +523,8 @@ def _run_on_dask(
 
 FAILED_STATE = "the state stopped being finite"
 FAILED_DIVERGED = "the state diverged (|q_i| > 1e9)"
+TRACKING = ("tracking_error_rms", "tracking_error_max", "end_error")
+"""What a sweep of strategy ``follow`` adds to ``runs.csv`` (m; :func:`ntrailer.metrics.track`)."""
 _NEEDS_DASK = "--scheduler needs Dask distributed: pip install 'ntrailer[dask]'"
 
 
@@ -614,6 +616,8 @@ def _table(
         final_beta = _final_max_beta(final, initial.reshape(final.shape))
         final_beta[failed] = np.nan
     table.update({"docked": docked, "dock_time": dock_time, "final_max_joint_angle": final_beta})
+    if sweep.base.follow_path is not None:  # strategy follow: how well each run tracked
+        table.update({name: m[name] for name in TRACKING})
     return table
 
 
@@ -694,6 +698,7 @@ def _summary(
         "final_max_joint_angle": _dist(t["final_max_joint_angle"]),
         "max_abs_u0": _dist(t["max_abs_u0"]),
         "max_abs_w0": _dist(t["max_abs_w0"]),
+        **{name: _dist(t[name]) for name in TRACKING if name in t},
         "elapsed_s": elapsed,
         "vehicle_steps_per_s": runs * K / elapsed if elapsed > 0 else None,
         "scheduler": scheduler,

@@ -118,3 +118,37 @@ def test_a_follow_sweep_writes_each_runs_tracking_errors(tmp_path, capsys):
     assert summary["tracking_error_rms"]["max"] == pytest.approx(max(rms))
     assert summary["tracking_error_rms"]["median"] == pytest.approx(np.median(rms))
     assert min(rms) < 0.01 < max(float(r["tracking_error_max"]) for r in rows) < 0.1
+
+
+def test_a_follow_result_keeps_its_path_through_json_and_npz(tmp_path):
+    from ntrailer.npz import read_npz, write_npz
+
+    r = _run("cusp.csv", duration=1.0)
+    path = load_path(PATHS / "cusp.csv")
+    np.testing.assert_array_equal(r.reference_path[:, :2], path.points)
+    assert set(np.unique(r.reference_path[:, 2])) == {-1.0, 1.0}  # the cusp's two sections
+    r.to_json(tmp_path / "r.json")
+    back = nt.Result.from_json(tmp_path / "r.json")
+    np.testing.assert_array_equal(back.reference_path, r.reference_path)
+    write_npz(r, tmp_path / "r.npz")
+    np.testing.assert_array_equal(read_npz(tmp_path / "r.npz").reference_path, r.reference_path)
+    assert nt.simulate(duration=0.1).reference_path is None
+    data = r.to_dict()
+    data["reference_path"] = [[0.0, 0.0, 2.0], [1.0, 0.0, 1.0]]
+    with pytest.raises(nt.InputError, match="reference_path"):
+        nt.Result.from_dict(data)
+
+
+def test_the_run_figure_of_a_follow_run_draws_the_path_and_its_tracking_error():
+    from ntrailer.plot import run_figure
+
+    r = _run("arc.csv", duration=3.0)
+    fig = run_figure(r)
+    paths, errors = fig.axes[0], fig.axes[1]
+    ref = [ln for ln in paths.get_lines() if ln.get_label() == "reference path"]
+    assert len(ref) == 1
+    np.testing.assert_array_equal(ref[0].get_xydata(), r.reference_path[:, :2])
+    labels = [ln.get_label() for ln in errors.get_lines()]
+    assert "distance from path (m)" in labels and "distance to goal (m)" not in labels
+    lateral = errors.get_lines()[labels.index("distance from path (m)")].get_ydata()
+    assert np.sqrt(np.mean(lateral**2)) == pytest.approx(r.summary["tracking_error_rms"], rel=1e-6)

@@ -35,8 +35,10 @@ ARRAYS = (
     "slip_estimate_raw",
     "tractor_command",
     "measured_state",
+    "reference_path",
 )
-"""The arrays an NPZ result holds (``measured_state`` only with noise or delay)."""
+"""The arrays an NPZ result holds (``measured_state`` only with noise or delay,
+``reference_path`` only for strategy ``follow``)."""
 
 _TEXT = ("schema", "config", "summary", "phases")
 

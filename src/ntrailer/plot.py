@@ -425,7 +425,12 @@ def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
         ax.annotate(
             f"t = {result.t[k]:.2f} s", P, xytext=(6, 6), textcoords="offset points", fontsize=8
         )
-    draw_goal(ax, result.goal, 0.6 * length_scale(veh) + 0.05)
+    ref = result.reference_path
+    if ref is not None:  # strategy follow: the path and its end, not a goal pose
+        ax.plot(ref[:, 0], ref[:, 1], color="k", lw=0.8, ls=":", label="reference path", zorder=3)
+        ax.plot(*ref[-1, :2], "kx", ms=8, mew=1.5, zorder=5)
+    else:
+        draw_goal(ax, result.goal, 0.6 * length_scale(veh) + 0.05)
     draw_phases(ax, result, on_path=True)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
@@ -472,9 +477,19 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
     t = result.t
     e = result.errors
     a1 = fig.add_subplot(grid[0, 1])
-    dist = np.hypot(e[:, 0], e[:, 1])
-    a1.semilogy(t, np.maximum(dist, 1e-12), label="distance to goal (m)")
-    a1.semilogy(t, np.maximum(np.abs(e[:, 2]), 1e-12), label="|heading error| (rad)")
+    ref = result.reference_path
+    if ref is None:
+        dist = np.hypot(e[:, 0], e[:, 1])
+        a1.semilogy(t, np.maximum(dist, 1e-12), label="distance to goal (m)")
+        a1.semilogy(t, np.maximum(np.abs(e[:, 2]), 1e-12), label="|heading error| (rad)")
+    else:  # strategy follow: the tracking error and the distance still to go
+        from .path import Path, lateral_errors
+
+        path = Path.from_arrays(ref[:, :2], ref[:-1, 2])
+        lateral = lateral_errors(path, result.state[:, :2])
+        to_end = np.hypot(*(result.state[:, :2] - ref[-1, :2]).T)
+        a1.semilogy(t, np.maximum(lateral, 1e-12), label="distance from path (m)")
+        a1.semilogy(t, np.maximum(to_end, 1e-12), label="distance to its end (m)")
     a1.axhline(0.01, color="0.5", lw=0.8, ls=":", label="1 cm")
     a1.axhline(math.radians(1.0), color="0.5", lw=0.8, ls="-.", label="1° (rad)")
     a1.set_ylim(bottom=1e-4)

@@ -227,6 +227,10 @@ class Result:
         phase.
     record_stride : int
         Samples per recorded row (``simulate(record_stride=...)``); 1: every sample.
+    reference_path : ndarray, shape (N, 3), or None
+        Strategy ``follow``: the path the last trailer followed, ``x, y`` (m) and the
+        direction of the segment from each point (+1 forward, -1 reverse), so that a
+        result read back draws and checks its tracking without the path file.
     """
 
     config: dict[str, Any]
@@ -242,6 +246,7 @@ class Result:
     measured_state: FloatArray | None = None
     phases: tuple[dict[str, Any], ...] = (PhaseRecord(t=0.0, name="park"),)
     record_stride: int = 1
+    reference_path: FloatArray | None = None
 
     def __post_init__(self) -> None:
         R = self.record_stride
@@ -257,8 +262,9 @@ class Result:
         ):
             value = getattr(self, name)
             object.__setattr__(self, name, default if value is None else _frozen(value))
-        if self.measured_state is not None:
-            object.__setattr__(self, "measured_state", _frozen(self.measured_state))
+        for name in ("measured_state", "reference_path"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, _frozen(getattr(self, name)))
 
     @property
     def vehicle(self) -> Vehicle:
@@ -390,6 +396,8 @@ class Result:
         ]
         if self.measured_state is not None:
             entries.append(("measured_state", self.measured_state))
+        if self.reference_path is not None:
+            entries.append(("reference_path", self.reference_path))
         drive = self.drive
         if drive is not None:
             entries.append(("drive", drive))
@@ -596,6 +604,10 @@ def _checked_fields(data: Any) -> dict[str, Any]:
     for key in ("slip_estimate_raw", "tractor_command"):
         fields[key] = _check_array(data, key, (K, 2), required=False)
     fields["measured_state"] = _check_array(data, "measured_state", (K, n + 3), required=False)
+    ref = _check_array(data, "reference_path", (-1, 3), required=False)
+    if ref is not None and (len(ref) < 2 or not np.isin(ref[:, 2], (-1.0, 1.0)).all()):
+        raise InputError("reference_path needs >= 2 rows of x, y and a direction of +1 or -1")
+    fields["reference_path"] = ref
     summary = data.get("summary")
     if not isinstance(summary, Mapping):
         raise InputError("summary is missing or not an object")

@@ -215,7 +215,16 @@ def _result(
         phases=_phases(rec[:, 12], t),
         summary=summary,
         record_stride=record_stride,
+        reference_path=_reference_path(config),
     )
+
+
+def _reference_path(config: RunConfig) -> np.ndarray | None:
+    """Strategy ``follow``'s path as the result keeps it: ``x, y, direction`` per point."""
+    path = config.follow_path
+    if path is None:
+        return None
+    return np.column_stack([path.points, path.table[:, 3]])
 
 
 def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Result:

@@ -152,3 +152,15 @@ def test_the_run_figure_of_a_follow_run_draws_the_path_and_its_tracking_error():
     assert "distance from path (m)" in labels and "distance to goal (m)" not in labels
     lateral = errors.get_lines()[labels.index("distance from path (m)")].get_ydata()
     assert np.sqrt(np.mean(lateral**2)) == pytest.approx(r.summary["tracking_error_rms"], rel=1e-6)
+
+
+def test_a_follow_run_is_judged_against_its_paths_end():
+    r = _run("arc.csv", duration=12.0)
+    path = load_path(PATHS / "arc.csv")
+    end = (*path.points[-1], path.trailer_heading[-1])
+    assert r.goal == pytest.approx(end, abs=1e-15)
+    s = r.summary
+    assert s["final_position_error"] == pytest.approx(s["end_error"], rel=1e-12)
+    np.testing.assert_allclose(np.hypot(*r.errors[-1, :2]), s["end_error"], rtol=1e-12)
+    assert s["end_error"] <= 0.01 and abs(s["final_heading_error"]) < math.radians(1)
+    assert s["settling_time"] is not None  # settled at the path's end, not at the origin

@@ -200,7 +200,7 @@ def run_engine(
     G = np.stack([x.G for x in ps]) if n else np.zeros((B, 0, 8))
     q0 = np.array([c.initial for c in configs], dtype=float).reshape(B, m)
     goal = np.array(
-        [(*c.goal, math.cos(c.goal[2]), math.sin(c.goal[2])) for c in configs], dtype=float
+        [(*c.target, math.cos(c.target[2]), math.sin(c.target[2])) for c in configs], dtype=float
     )
     beta_max = np.array([c.beta_max for c in configs], dtype=float).reshape(B, n)
     noisy = np.array([c.noisy for c in configs])

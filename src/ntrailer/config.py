@@ -756,7 +756,7 @@ TABLE: tuple[Key, ...] = (
     Key(
         name="goal",
         kind=Reals(3, (ANY,), ("x_d", "y_d", "θ_d"), ("m", "m", "rad")),
-        meaning="goal pose (x_d, y_d, θ_d) of the last trailer",
+        meaning="goal pose (x_d, y_d, θ_d) of the last trailer (strategy `follow`: its path's end)",
         default=(0.0, 0.0, 0.0),
         unit="m, m, rad",
         metavar="X,Y,TH",
@@ -1287,6 +1287,20 @@ class RunConfig:
     def follow_path(self) -> Any:
         """The checked :class:`ntrailer.path.Path` of strategy ``follow`` (None otherwise)."""
         return getattr(self, "_follow_path", None)
+
+    @property
+    def target(self) -> tuple[float, float, float]:
+        """The pose a run is judged against (m, m, rad): settling, docking, final error.
+
+        :attr:`goal`, except for strategy ``follow``, which ends at its path's end:
+        the last point, with the last trailer's heading there
+        (:attr:`ntrailer.path.Path.trailer_heading`).
+        """
+        path = self.follow_path
+        if path is None:
+            return self.goal
+        x, y = path.points[-1]
+        return (float(x), float(y), float(path.trailer_heading[-1]))
 
     def _auto_kz(self) -> float:
         """The default ``kz``: the paper's 10 rad/s with noise or delay, else no filter.

@@ -273,7 +273,17 @@ class Result:
 
     @property
     def goal(self) -> tuple[float, float, float]:
-        """Goal pose ``(x_d, y_d, θ_d)`` (m, m, rad)."""
+        """Goal pose ``(x_d, y_d, θ_d)`` (m, m, rad): what :attr:`errors` are measured from.
+
+        The config's ``goal``, or for strategy ``follow`` the end of its
+        :attr:`reference_path` (:attr:`RunConfig.target <ntrailer.RunConfig.target>`).
+        """
+        ref = self.reference_path
+        if ref is not None:
+            from .path import Path
+
+            heading = Path.from_arrays(ref[:, :2], ref[:-1, 2]).trailer_heading[-1]
+            return (float(ref[-1, 0]), float(ref[-1, 1]), float(heading))
         g = self.config["goal"]
         return (float(g[0]), float(g[1]), float(g[2]))
 

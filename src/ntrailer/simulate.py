@@ -269,7 +269,8 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
     offsets = np.empty(n)
     max_beta = np.empty(n)
     mt.start(acc, max_beta, offsets, q0)
-    goal = np.array([*config.goal, math.cos(config.goal[2]), math.sin(config.goal[2])])
+    target = config.target
+    goal = np.array([*target, math.cos(target[2]), math.sin(target[2])])
     beta_max = np.array(config.beta_max, dtype=float).reshape(n)
     noise = None
     if config.noise != (0.0, 0.0):

@@ -424,3 +424,87 @@ def test_the_dock_page_quotes_the_example_run():
         f"every joint within {e(max(map(abs, s['final_joint_angles'])))} rad of straight."
     )
     assert quoted in page
+
+
+# --- a car-like tractor whose inverse chain oversteers: the LQ reverse ------------------
+
+# the truck with two off-axle trailers of fatrop's OCP example (docs/dock.md)
+TRUCK = {
+    "vehicle": nt.Vehicle((1.1, 0.8), (0.1, 0.2)),
+    "wheelbase": 0.4,
+    "steer_max": math.pi / 6,
+    "steer_rate_max": math.pi / 10,
+    "u_max": 0.2,
+    "du_max": 1.0,
+    "beta_max": (math.pi / 2, math.pi / 2),
+    "initial": (0.0,) * 5,
+    "strategy": "dock",
+}
+
+
+def _car_constraints_hold(r, ell, phi_max, phi_rate):
+    w, u = r.tractor_input.T
+    assert np.all(np.abs(w) <= np.abs(u) * math.tan(phi_max) / ell * (1 + 1e-12) + 1e-15)
+    car = r.drive["car_like"]
+    assert car["max_abs_steering_angle"] <= phi_max + 1e-12
+    assert car["max_abs_steering_rate"] <= phi_rate * (1 + 1e-9)
+
+
+def test_the_lq_gains_stabilise_the_linearised_reverse():
+    """Checked on a linearisation made here from the numpy model (not the compiled one)."""
+    from ntrailer.strategy import reverse_gains
+    from ntrailer.vehicle import state_derivative
+
+    for veh, ell, phi, rate in [
+        (nt.Vehicle((1.1, 0.8), (0.1, 0.2)), 0.4, math.pi / 6, math.pi / 10),
+        (nt.Vehicle(), 0.4, 0.5, 0.6),
+        (nt.Vehicle((0.5,), (0.3,)), 1.0, 0.6, math.inf),
+    ]:
+        K, decay = reverse_gains(veh, ell, phi, rate, speed=0.5)
+        n = veh.n
+        assert K.shape == (n + 3,)
+
+        def g(z, veh=veh):  # (y_n, θ_0..θ_n, κ): per metre of the tractor, reversing
+            q = np.r_[0.0, z[:-1]]
+            return state_derivative(q, (z[-1], -1.0), veh)[1:]
+
+        A = np.zeros((n + 3, n + 3))
+        for j in range(n + 3):
+            e = np.zeros(n + 3)
+            e[j] = 1e-7
+            A[: n + 2, j] = (g(e) - g(-e)) / 2e-7
+        B = np.zeros((n + 3, 1))
+        B[-1] = 1.0
+        eig = np.linalg.eigvals(A - B @ K[None, :])
+        assert eig.real.max() < 0.0
+        assert decay == pytest.approx(-eig.real.max(), rel=1e-5)
+        assert not np.all(np.linalg.eigvals(A).real < 0.0)  # the reverse alone is not stable
+
+
+def test_the_chain_is_kept_where_it_does_not_oversteer_the_tractor():
+    from ntrailer.controller import P_REV, params
+
+    paper = params(strategy="dock", wheelbase=0.4, steer_max=0.5, steer_rate_max=0.6)
+    assert paper.P[P_REV] == 0.0 and not paper.P[-6:].any()  # the chain, results unchanged
+    truck = params(nt.RunConfig(**TRUCK, goal=(0.0, -2.0, math.pi / 2)))
+    assert truck.P[P_REV] == 1.0 and truck.P[-5:].any()
+
+
+def test_the_truck_reverses_straight_into_a_goal_behind_it():
+    """On the axis 8 m out: the profile's time, 8 m at 0.2 m/s plus the ramps."""
+    r = nt.simulate(nt.RunConfig(**TRUCK, goal=(-8.0, 0.0, 0.0), duration=45.0))
+    s = r.summary
+    ramps = 0.2 / (2 * 1.0) + 0.2 / (2 * 0.5)  # accel 1 m/s², the stop's decel 0.5 m/s²
+    assert s["docked"] and s["dock_time"] == pytest.approx(8.0 / 0.2 + ramps, abs=0.1)
+    assert [p["name"] for p in r.phases] == ["reverse", "stop"]
+    _car_constraints_hold(r, 0.4, math.pi / 6, math.pi / 10)
+
+
+def test_the_truck_docks_at_fatrops_goal_within_its_steering():
+    """The inverse chain folded it (beta_1 0.63 rad, then stood still): docs/dock.md."""
+    r = nt.simulate(nt.RunConfig(**TRUCK, goal=(0.0, -2.0, math.pi / 2), duration=320.0))
+    s = r.summary
+    assert s["docked"] and s["jackknife"] is None
+    assert s["final_position_error"] <= 1e-4 and max(map(abs, s["final_joint_angles"])) < 1e-3
+    _car_constraints_hold(r, 0.4, math.pi / 6, math.pi / 10)
+    assert [p["name"] for p in r.phases] == ["approach", "reverse", "stop"]

@@ -70,6 +70,7 @@ from .strategy import (
     phase_after,
     pose_of_tractor,
     reverse_command,
+    reverse_gains,
 )
 from .vehicle import last_velocity, tractor_input
 
@@ -86,7 +87,9 @@ P_SAFE = 25  # 12 values: SafeStrategy.as_array() (the approach of safe and dock
 P_DOCK = 37  # 10 values: DockStrategy.as_array()
 P_CAR, P_ELL, P_PHIMAX, P_PHIRATE = 47, 48, 49, 50  # a car-like tractor's constraints
 P_TRACK = 51  # 12 values: the approach's parameters for the follower's forward sections
-P_SIZE = 63
+P_REV = 63  # 1: the dock reverses by the LQ steering feedback (a car-like tractor)
+P_SIZE = 64  # then the feedback's n + 3 gains (strategy.reverse_gains), zero if unused
+STAGE_DECAYS = 5.0  # the LQ reverse stages this many of its slowest decay lengths out
 
 # --- the state vector S ------------------------------------------------------------------
 S_K, S_PHASE, S_DW, S_DU, S_RAWW, S_RAWU, S_OUTW, S_OUTU = 0, 1, 2, 3, 4, 5, 6, 7
@@ -329,6 +332,8 @@ def step_into(
         if phase == 2 and strategy == 3:  # a reverse section of the path
             wl, ul = reverse_command(d_left, y_l, th_l, S[S_UN] + S[S_DU], P, P_DOCK, dt)
             wl += kappa * abs(ul)  # the path turns under the trailer
+        elif phase == 2 and P[P_REV] == 1.0:
+            wl, ul = 0.0, 0.0  # the LQ reverse commands the tractor itself (below)
         elif phase == 2:
             wl, ul = reverse_command(ex, ey, eth, S[S_UN] + S[S_DU], P, P_DOCK, dt)
         else:
@@ -336,6 +341,10 @@ def step_into(
         wn, un = wl - dh_w, ul - dh_u
         w0, u0 = tractor_input(qm, 0, wn, un, G, W, to)
         known = True
+        if phase == 2 and P[P_REV] == 1.0:
+            w0, u0 = lq_reverse(qm, P, S[S_PHI], ex, ey, eth, au, dt)
+            wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
+            known = False
     else:
         w0, u0 = olw, olu
         wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
@@ -372,9 +381,10 @@ class ControllerParams:
     ----------
     config : RunConfig
         The configuration they were built from.
-    P : ndarray, shape (51,)
+    P : ndarray, shape (64 + n + 3,)
         Flat parameter vector (goal, gains, law, estimator and filter gain, strategy,
-        limits, delay, the strategies' parameters, a car-like tractor's), read-only.
+        limits, delay, the strategies' parameters, a car-like tractor's, the LQ
+        reverse's gains), read-only (``docs/controller.md``).
     G : ndarray, shape (n, 8)
         :attr:`Vehicle.coefficients`.
     T : ndarray, shape (N, 5)
@@ -414,8 +424,8 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
         config = RunConfig(**changes)
     elif changes:
         config = config.replace(**changes)
-    P = np.zeros(P_SIZE)
     veh = config.vehicle
+    P = np.zeros(P_SIZE + veh.n + 3)
     dt = config.dt
     xd, yd, thd = config.goal
     P[P_N] = veh.n
@@ -447,7 +457,13 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
     if config.strategy == "safe":
         P[P_PKW], P[P_PKU] = min(lim.w_max, safe.park_w_max), min(lim.u_max, safe.park_u_max)
     if config.strategy in ("dock", "follow"):
-        P[P_DOCK : P_DOCK + 10] = DockStrategy.for_vehicle(veh, lim.u_max, lim.du_max).as_array()
+        dock = DockStrategy.for_vehicle(veh, lim.u_max, lim.du_max)
+        if config.strategy == "dock" and car and _chain_oversteers(veh, dock, P):
+            K, decay = reverse_gains(veh, P[P_ELL], P[P_PHIMAX], P[P_PHIRATE], dock.speed)
+            P[P_REV] = 1.0
+            P[P_SIZE:] = K
+            dock = replace(dock, x_stage=max(dock.x_stage, STAGE_DECAYS / decay))
+        P[P_DOCK : P_DOCK + 10] = dock.as_array()
     if config.strategy == "follow":
         # forward along a path the tractor leads; it looks ahead less than the approach,
         # which only has to reach a line (the path's curvature is bounded by the file check)
@@ -462,6 +478,50 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
     T = follow_table(path) if path is not None else np.zeros((2, 5))
     T.setflags(write=False)
     return ControllerParams(config, P, veh.coefficients, T)
+
+
+@jit
+def lq_reverse(
+    qm: FloatArray,
+    P: FloatArray,
+    phi: float,
+    ex: float,
+    ey: float,
+    eth: float,
+    au: float,
+    dt: float,
+) -> tuple[float, float]:
+    """The dock's reverse for a car-like tractor: the LQ steering feedback (``reverse_gains``).
+
+    The tractor reverses at the dock's speed profile (on the last trailer's distance
+    to go, from the applied ``au``), and its turn per metre ``κ = ω_0 / |u_0|`` moves
+    by ``dκ/ds = -K z`` over the distance it covers this sample.
+    """
+    m = qm.shape[0]
+    _, u = reverse_command(ex, ey, eth, au, P, P_DOCK, dt)
+    kappa = -math.tan(phi) / P[P_ELL]  # reversing: ω_0 = u_0 tan φ / ℓ = κ |u_0|
+    g = P_SIZE
+    dk = P[g] * ey + P[g + m - 1] * kappa
+    for i in range(m - 2):
+        dk += P[g + 1 + i] * wrap_angle(qm[2 + i] - P[P_THD])
+    kappa -= dk * abs(u) * dt
+    return kappa * abs(u), u
+
+
+def _chain_oversteers(vehicle: Any, dock: DockStrategy, P: FloatArray) -> bool:
+    """Whether the dock's reverse through the inverse chain asks a car-like tractor too much.
+
+    From a straight train the chain turns the tractor ``Π L_i / Lh_i`` times as
+    tightly as the last trailer (eq. 9 at ``β = 0``), and at the staging tolerances
+    the reverse law asks the last trailer for up to
+    ``k_θ (arctan(k_y lateral) + heading)`` per metre. If that exceeds
+    ``tan φ_max / ℓ``, the steering limit would cut the chain (``docs/dock.md``).
+    """
+    amplification = 1.0
+    for L, lh in zip(vehicle.L, vehicle.Lh):
+        amplification *= L / lh
+    wanted = dock.k_heading * (math.atan(dock.k_lateral * dock.lateral) + dock.heading)
+    return amplification * wanted > math.tan(P[P_PHIMAX]) / P[P_ELL]
 
 
 def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = None) -> FloatArray:

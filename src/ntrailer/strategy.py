@@ -582,6 +582,84 @@ def reverse_command(
     return w, u
 
 
+def reverse_gains(
+    vehicle: Vehicle,
+    wheelbase: float,
+    steer_max: float,
+    steer_rate: float = math.inf,
+    speed: float = 1.0,
+) -> tuple[NDArray[np.float64], float]:
+    r"""LQ state feedback of the dock's reverse with a car-like tractor: gains and decay rate.
+
+    A car-like tractor reverses only along curves of its steering, ``ω_0 = u_0 \tan φ / ℓ``
+    with ``|φ| <= φ_max``, and steers no faster than ``dφ/dt``. The inverse chain
+    (eq. 9) asks it, from a straight train, to turn by ``Π L_i / Lh_i`` times the rate
+    it wants of the last trailer (44 times for the truck of fatrop's example): the
+    steering limit cuts that, the joints leave the chain's assumption and the train
+    folds (docs/dock.md, "A car-like tractor"). So for a car-like tractor the reverse
+    is a state feedback on the steering instead, designed on the linearization of
+    eqs. (1)-(4) about reversing straight along the goal's axis, per metre the
+    tractor travels (the gains then hold at any speed):
+
+    .. math::
+
+        z = (y_n,\ θ_0 - θ_d, …, θ_n - θ_d,\ κ), \qquad
+        \frac{dz}{ds} = A z + B \frac{dκ}{ds},
+
+    with ``κ = ω_0 / |u_0|`` the tractor's turn per metre (the steering's state, so
+    that the design knows how fast it can change) and ``s`` the tractor's distance.
+    The gains minimise ``∫ zᵀ Q z + r (dκ/ds)² ds`` (scipy's continuous-time
+    algebraic Riccati equation), with Bryson's scales: 5 cm lateral, 0.05 rad per
+    heading, the steering's ``κ_max = \tan φ_max / ℓ``, and for ``dκ/ds`` the
+    steering rate at the reversing speed, ``dφ/dt / (ℓ v)`` (``4 κ_max`` per metre
+    without a rate limit).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    wheelbase, steer_max, steer_rate : float
+        ``ℓ`` (m), ``φ_max`` (rad), ``dφ/dt`` limit (rad/s, ``inf``: none).
+    speed : float
+        Reversing speed (m/s) the rate scale is taken at.
+
+    Returns
+    -------
+    gains : ndarray, shape (n + 3,)
+        ``K``: the steering changes by ``dκ/ds = -K z``.
+    decay : float
+        The slowest closed-loop decay rate (1/m): errors shrink at least as
+        ``exp(-decay s)``.
+    """
+    from scipy.linalg import solve_continuous_are  # imported here: only this needs it
+
+    from .vehicle import state_rate
+
+    n = vehicle.n
+    size = n + 2
+
+    def f(z: NDArray[np.float64], kappa: float) -> NDArray[np.float64]:
+        return state_rate(np.r_[0.0, z], kappa, -1.0, vehicle)[1:]
+
+    eps = 1e-6
+    A = np.zeros((size + 1, size + 1))
+    for j in range(size):
+        e = np.zeros(size)
+        e[j] = eps
+        A[:size, j] = (f(e, 0.0) - f(-e, 0.0)) / (2.0 * eps)
+    zero = np.zeros(size)
+    A[:size, size] = (f(zero, eps) - f(zero, -eps)) / (2.0 * eps)
+    B = np.zeros((size + 1, 1))
+    B[size, 0] = 1.0
+    k_max = math.tan(steer_max) / wheelbase
+    rate = steer_rate / (wheelbase * speed) if math.isfinite(steer_rate) else 4.0 * k_max
+    Q = np.diag([1.0 / 0.05**2] + [1.0 / 0.05**2] * (n + 1) + [1.0 / k_max**2])
+    R = np.array([[1.0 / rate**2]])
+    X = solve_continuous_are(A, B, Q, R)
+    K = (R[0, 0] ** -1 * (B.T @ X))[0]
+    decay = float(-np.max(np.linalg.eigvals(A - B @ K[None, :]).real))
+    return K, decay
+
+
 # --- The follow strategy: the last trailer along a path ---------------------------------
 
 FOLLOW_COLUMNS = 5

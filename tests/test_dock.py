@@ -508,3 +508,20 @@ def test_the_truck_docks_at_fatrops_goal_within_its_steering():
     assert s["final_position_error"] <= 1e-4 and max(map(abs, s["final_joint_angles"])) < 1e-3
     _car_constraints_hold(r, 0.4, math.pi / 6, math.pi / 10)
     assert [p["name"] for p in r.phases] == ["approach", "reverse", "stop"]
+
+
+def test_the_riccati_solver_agrees_with_scipys():
+    """strategy.care against scipy (in the dev extra, through python-control)."""
+    linalg = pytest.importorskip("scipy.linalg")
+    from ntrailer.strategy import care
+
+    rng = np.random.default_rng(3)
+    for size in (2, 4, 6, 9):
+        A = rng.normal(size=(size, size)) / math.sqrt(size)
+        B = rng.normal(size=(size, 1))
+        Q = np.diag(rng.uniform(0.5, 400.0, size))
+        R = np.array([[rng.uniform(0.01, 2.0)]])
+        X = care(A, B, Q, R)
+        np.testing.assert_allclose(X, linalg.solve_continuous_are(A, B, Q, R), rtol=1e-7, atol=1e-9)
+    with pytest.raises(ValueError, match="stabilising|inaccurate"):  # a mode B cannot reach
+        care(np.diag([1.0, -1.0]), np.array([[0.0], [1.0]]), np.eye(2), np.eye(1))

@@ -582,6 +582,41 @@ def reverse_command(
     return w, u
 
 
+def care(
+    A: NDArray[np.float64], B: NDArray[np.float64], Q: NDArray[np.float64], R: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    r"""The stabilising solution ``X`` of ``AᵀX + XA - XBR⁻¹BᵀX + Q = 0``.
+
+    By the stable invariant subspace of the Hamiltonian matrix
+    ``[[A, -BR⁻¹Bᵀ], [-Q, -Aᵀ]]`` (its eigenvectors ``[U₁; U₂]`` of the eigenvalues
+    with negative real part give ``X = U₂ U₁⁻¹``), in numpy. scipy's
+    ``solve_continuous_are`` does the same more robustly (by a Schur form), but
+    with scipy installed every ``ntrailer`` command starts 0.2-0.3 s slower
+    (numba imports it to look for BLAS; ``docs/performance.md``), a high price
+    for the few small systems (``n + 3`` states) solved here. ``tests/test_dock.py``
+    compares the two. The solution is checked: a residual above 1e-8 of the
+    equation's largest term raises ``ValueError``.
+    """
+    size = A.shape[0]
+    G = B @ np.linalg.solve(R, B.T)
+    H = np.block([[A, -G], [-Q, -A.T]])
+    w, V = np.linalg.eig(H)
+    stable = V[:, w.real < 0.0]
+    if stable.shape[1] != size:
+        raise ValueError("the Riccati equation has no stabilising solution (not stabilisable)")
+    try:
+        X = np.real(stable[size:] @ np.linalg.inv(stable[:size]))
+    except np.linalg.LinAlgError:
+        raise ValueError("the Riccati equation has no stabilising solution") from None
+    X = 0.5 * (X + X.T)
+    XA, XGX = X @ A, X @ G @ X
+    error = float(np.abs(XA.T + XA - XGX + Q).max())
+    scale = max(float(np.abs(XA).max()), float(np.abs(XGX).max()), float(np.abs(Q).max()))
+    if not error <= 1e-8 * scale:
+        raise ValueError(f"inaccurate Riccati solution: residual {error:.1e} of {scale:.1e}")
+    return X
+
+
 def reverse_gains(
     vehicle: Vehicle,
     wheelbase: float,
@@ -608,8 +643,8 @@ def reverse_gains(
 
     with ``κ = ω_0 / |u_0|`` the tractor's turn per metre (the steering's state, so
     that the design knows how fast it can change) and ``s`` the tractor's distance.
-    The gains minimise ``∫ zᵀ Q z + r (dκ/ds)² ds`` (scipy's continuous-time
-    algebraic Riccati equation), with Bryson's scales: 5 cm lateral, 0.05 rad per
+    The gains minimise ``∫ zᵀ Q z + r (dκ/ds)² ds`` (the continuous-time algebraic
+    Riccati equation, :func:`care`), with Bryson's scales: 5 cm lateral, 0.05 rad per
     heading, the steering's ``κ_max = \tan φ_max / ℓ``, and for ``dκ/ds`` the
     steering rate at the reversing speed, ``dφ/dt / (ℓ v)`` (``4 κ_max`` per metre
     without a rate limit).
@@ -630,8 +665,6 @@ def reverse_gains(
         The slowest closed-loop decay rate (1/m): errors shrink at least as
         ``exp(-decay s)``.
     """
-    from scipy.linalg import solve_continuous_are  # imported here: only this needs it
-
     from .vehicle import state_rate
 
     n = vehicle.n
@@ -654,7 +687,7 @@ def reverse_gains(
     rate = steer_rate / (wheelbase * speed) if math.isfinite(steer_rate) else 4.0 * k_max
     Q = np.diag([1.0 / 0.05**2] + [1.0 / 0.05**2] * (n + 1) + [1.0 / k_max**2])
     R = np.array([[1.0 / rate**2]])
-    X = solve_continuous_are(A, B, Q, R)
+    X = care(A, B, Q, R)
     K = (R[0, 0] ** -1 * (B.T @ X))[0]
     decay = float(-np.max(np.linalg.eigvals(A - B @ K[None, :]).real))
     return K, decay

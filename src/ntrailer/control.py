@@ -144,7 +144,9 @@ def law(
     u = alpha_u * sign(x) * ((y * y - x * x) * c - 2.0 * x * y * s)
     w = alpha_w * wrap_angle(math.atan2(2.0 * x * y, x * x - y * y) - theta)
     if code == 1:
-        r = math.hypot(x, y)
+        # not math.hypot: CPython's own differs from libm's (numba's) in the last bit
+        # for about 0.6 % of arguments, and plain Python must compute the same bits
+        r = math.sqrt(x * x + y * y)
         u = u / math.sqrt(r) if r > 0.0 else 0.0
     return w, u
 

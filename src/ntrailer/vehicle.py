@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._jit import jit
+from ._trig import sincos
 from .errors import InputError
 
 __all__ = [
@@ -400,6 +401,10 @@ def rate(
 ) -> None:
     """Compiled :func:`state_derivative` of one state (eqs. 1-4), written into ``OUT``.
 
+    Its sines and cosines are :func:`ntrailer._trig.sincos`, as in the lane engine
+    (:mod:`ntrailer._lanes`) and :func:`tractor_input`, so that every path computes the
+    same bits.
+
     Parameters
     ----------
     X, xo : ndarray, int
@@ -421,16 +426,16 @@ def rate(
     for i in range(n):
         th = X[xo + 3 + i]
         b = th_prev - th
-        c = math.cos(b)
-        s = math.sin(b)
+        s, c = sincos(b)
         w, u = -G[i, 2] * c * w + G[i, 3] * s * u, G[i, 4] * s * w + c * u
         OUT[oo + 3 + i] = w
         th_prev = th
     w += dw
     u += du
     OUT[oo + n + 2] = w
-    OUT[oo] = u * math.cos(th_prev)
-    OUT[oo + 1] = u * math.sin(th_prev)
+    s, c = sincos(th_prev)
+    OUT[oo] = u * c
+    OUT[oo + 1] = u * s
 
 
 @jit
@@ -465,9 +470,9 @@ def rate_known(
     w += dw
     u += du
     OUT[oo + n + 2] = w
-    th = X[xo + n + 2]
-    OUT[oo] = u * math.cos(th)
-    OUT[oo + 1] = u * math.sin(th)
+    s, c = sincos(X[xo + n + 2])
+    OUT[oo] = u * c
+    OUT[oo + 1] = u * s
 
 
 @jit
@@ -480,8 +485,8 @@ def last_velocity(
     """
     m = G.shape[0] + 3
     rate(X, xo, w0, u0, G, 0.0, 0.0, BUF, bo)
-    th = X[xo + m - 1]
-    return BUF[bo + m - 1], BUF[bo] * math.cos(th) + BUF[bo + 1] * math.sin(th)
+    s, c = sincos(X[xo + m - 1])
+    return BUF[bo + m - 1], BUF[bo] * c + BUF[bo + 1] * s
 
 
 @jit
@@ -516,7 +521,7 @@ def tractor_input(
     w, u = wn, un
     for i in range(n - 1, -1, -1):
         b = X[xo + 2 + i] - X[xo + 3 + i]
-        c, s = math.cos(b), math.sin(b)
+        s, c = sincos(b)
         T[to + i] = c
         T[to + n + i] = s
         w, u = -G[i, 5] * c * w + G[i, 6] * s * u, G[i, 7] * s * w + c * u

@@ -34,12 +34,23 @@ from numpy.typing import NDArray
 from . import metrics as mt
 from .config import RunConfig
 from .controller import params as controller_params
+from .controller import state_size
 from .errors import InputError
 from .metrics import METRICS
 from .plant import slip_table
 from .slip import SlipProfile
 
-__all__ = ["BatchResult", "METRICS", "check_record_stride", "recorded_rows", "simulate_batch"]
+__all__ = [
+    "BatchResult",
+    "ENGINES",
+    "METRICS",
+    "check_engine",
+    "check_record_stride",
+    "choose_lanes",
+    "lanes_support",
+    "recorded_rows",
+    "simulate_batch",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -105,16 +116,17 @@ def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int]:
     return shape
 
 
-def _kernel(parallel: bool) -> Any:
-    """The compiled engine; says so on stderr while it compiles for the first time.
+def _kernel(parallel: bool, lanes: bool = False) -> Any:
+    """The compiled engine (scalar or lanes); says so on stderr while it first compiles.
 
     A batch of one, or one thread, runs on the calling thread (``run_serial``): no
     thread pool is started, so a process that forks afterwards (a process pool)
     stays safe.
     """
-    from . import _engine
+    from . import _engine, _lanes
 
-    kernel = _engine.run if parallel else _engine.run_serial
+    module: Any = _lanes if lanes else _engine
+    kernel = module.run if parallel else module.run_serial
     if hasattr(kernel, "signatures") and not kernel.signatures and not _cached(kernel):
         print(
             "ntrailer: compiling the engine (first use only, 10-20 s; cached afterwards)...",
@@ -176,25 +188,93 @@ def recorded_rows(samples: int, record_stride: int = 1) -> int:
     return -(-int(samples) // int(record_stride))
 
 
+ENGINES = ("auto", "lanes", "scalar")
+"""The batch engines by name: ``lanes`` (:mod:`ntrailer._lanes`, vehicles in SIMD lanes),
+``scalar`` (:mod:`ntrailer._engine`, one loop per vehicle), and ``auto``: the lanes when
+they support every run of the batch (:func:`lanes_support`), else the scalar engine."""
+
+
+def lanes_support(config: RunConfig) -> str | None:
+    """Why the lane engine cannot run ``config`` (None if it can).
+
+    It runs every strategy, law, estimator, limit and named slip profile, summaries
+    only; not noise or delay, nor a slip or open-loop input given as a callable.
+    """
+    if config.noise != (0.0, 0.0):
+        return "noise"
+    if config.delay > 0:
+        return "a measurement delay"
+    if not isinstance(config.slip, SlipProfile):
+        return "a slip callable"
+    if callable(config.open_loop):
+        return "an open-loop callable"
+    return None
+
+
+def check_engine(engine: Any) -> str:
+    """Refuse an engine name that is not one of :data:`ENGINES`.
+
+    Parameters
+    ----------
+    engine : str
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    InputError
+    """
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise InputError(f"engine = {engine!r} must be one of {', '.join(ENGINES)}")
+    return engine
+
+
+def choose_lanes(configs: Sequence[RunConfig], record: bool, engine: str) -> bool:
+    """Whether ``engine`` runs ``configs`` on the lanes (``auto``: whenever they can).
+
+    Raises
+    ------
+    InputError
+        ``engine = "lanes"`` for a batch that the lane engine cannot run.
+    """
+    if engine == "scalar":
+        return False
+    why = "a record (it keeps summaries only)" if record else None
+    for i, c in enumerate(configs):
+        if why is not None:
+            break
+        reason = lanes_support(c)
+        if reason is not None:
+            why = f"{reason} (run {i})"
+    if why is not None and engine == "lanes":
+        raise InputError(f"engine = 'lanes' does not support {why}; use engine 'scalar' or 'auto'")
+    return why is None
+
+
 def run_engine(
     configs: Sequence[RunConfig],
     record: bool,
     threads: int | None = None,
     record_stride: int = 1,
+    engine: str = "auto",
 ) -> dict[str, Any]:
     """Run configs on the engine; the raw arrays (for :func:`simulate_batch` and simulate).
 
     With ``record``, the samples ``0, R, 2R, ...`` (``R = record_stride``) and the final
     state are recorded: ``ceil(K / R)`` record rows and one state row more per run.
+    ``engine`` is one of :data:`ENGINES`; both engines give the same rows, bit for bit.
     """
     import numba as nb
 
     R = check_record_stride(record_stride)
+    lanes = choose_lanes(configs, record, check_engine(engine))
     n, dt, K, sub = _check(configs)
     rows_rec = recorded_rows(K, R)
     B = len(configs)
     m = n + 3
-    run = _kernel(parallel=B > 1 and threads != 1)
+    run = _kernel(parallel=B > 1 and threads != 1, lanes=lanes)
     ps = [controller_params(c) for c in configs]
     P = np.stack([x.P for x in ps])
     G = np.stack([x.G for x in ps]) if n else np.zeros((B, 0, 8))
@@ -244,32 +324,40 @@ def run_engine(
     if threads is not None:
         nb.set_num_threads(max(1, min(threads, nb.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
     try:
-        run(
-            P,
-            G,
-            beta_max,
-            goal,
-            q0,
-            noise,
-            noisy,
-            kind,
-            p,
-            table,
-            rec_slip,
-            ol_table,
-            ol_tabled,
-            K,
-            R,
-            stop,
-            record,
-            states,
-            rec,
-            meas,
-            rows,
-            max_beta,
-            final,
-            paths,
-        )
+        if lanes:
+            from ._lanes import LANES
+
+            ssize = state_size(n, 0)
+            GT = np.ascontiguousarray(G.transpose(1, 2, 0))
+            args = (P, G, GT, beta_max, goal, q0, kind, p.ravel(), K, stop, rows, max_beta)
+            run(*args, final, paths, ssize, LANES)
+        else:
+            run(
+                P,
+                G,
+                beta_max,
+                goal,
+                q0,
+                noise,
+                noisy,
+                kind,
+                p,
+                table,
+                rec_slip,
+                ol_table,
+                ol_tabled,
+                K,
+                R,
+                stop,
+                record,
+                states,
+                rec,
+                meas,
+                rows,
+                max_beta,
+                final,
+                paths,
+            )
     finally:
         nb.set_num_threads(old)
     return {
@@ -303,6 +391,7 @@ def simulate_batch(
     record: bool = False,
     threads: int | None = None,
     record_stride: int = 1,
+    engine: str = "auto",
 ) -> BatchResult:
     """Simulate many runs at once with the compiled engine.
 
@@ -318,12 +407,15 @@ def simulate_batch(
     record_stride : int
         With ``record``, keep every ``record_stride``-th sample (``0, R, 2R, ...``)
         and the final state; the summaries still see every sample.
+    engine : {"auto", "lanes", "scalar"}
+        The lane engine (:mod:`ntrailer._lanes`), the scalar one, or the lanes when
+        they support the batch (:data:`ENGINES`): the same summaries, bit for bit.
 
     Returns
     -------
     BatchResult
     """
-    out = run_engine(configs, record, threads, record_stride)
+    out = run_engine(configs, record, threads, record_stride, engine)
     rec = out["record"]
     return BatchResult(
         configs=tuple(configs),

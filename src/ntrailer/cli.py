@@ -277,6 +277,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         progress=_progress(args),
         color_by=color_by,
+        engine=args.engine,
     )
     if not args.quiet:
         rate = summary["vehicle_steps_per_s"]
@@ -461,6 +462,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--box", metavar="SPEC", help='e.g. "x=-2:2,y=-2:2,theta=-3.1416:3.1416"')
     sw.add_argument("--param", action="append", metavar="SPEC", help='e.g. "alpha_u=5|10|20"')
     sw.add_argument("--workers", metavar="N", help="threads of the batch engine (all cores)")
+    sw.add_argument(
+        "--engine",
+        metavar="{auto,lanes,scalar}",
+        default="auto",
+        help="batch engine: vehicles in SIMD lanes, one loop per vehicle, or the lanes "
+        "where they can run the sweep (auto; the same results, bit for bit)",
+    )
     sw.add_argument("--chunk", metavar="N", help="runs per batch or Dask task (256)")
     sw.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster")
     sw.add_argument(

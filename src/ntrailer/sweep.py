@@ -316,14 +316,18 @@ Chunk = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 def _run_chunk(
-    base: dict[str, Any], columns: Sequence[str], rows: list[list[float]], threads: int | None
+    base: dict[str, Any],
+    columns: Sequence[str],
+    rows: list[list[float]],
+    threads: int | None,
+    engine: str = "auto",
 ) -> Chunk:
     """Simulate one chunk of a sweep (a Dask task, or a local step)."""
     from .batch import simulate_batch
 
     sweep = Sweep(RunConfig.from_mapping(base), tuple(columns), np.array(rows, dtype=float))
     configs = [sweep.config(i) for i in range(len(rows))]
-    out = simulate_batch(configs, threads=threads)
+    out = simulate_batch(configs, threads=threads, engine=engine)
     initial = np.array([c.initial for c in configs], dtype=float).reshape(out.final_state.shape)
     return out.metrics, out.max_joint_angles, out.final_state, initial
 
@@ -379,6 +383,7 @@ def run_sweep(
     scheduler: str | None = None,
     progress: bool = True,
     color_by: str | None = None,
+    engine: str = "auto",
 ) -> dict[str, Any]:
     """Run a planned sweep and write ``runs.csv``, ``summary.json`` and ``roa.png`` in ``out``.
 
@@ -398,6 +403,9 @@ def run_sweep(
     color_by : {"settling", "docked"}, optional
         What ``roa.png`` colours the starts by (:data:`COLOR_BY`); default ``"docked"``
         for ``strategy = "dock"``, else ``"settling"``.
+    engine : {"auto", "lanes", "scalar"}
+        The batch engine (:data:`ntrailer.batch.ENGINES`): the lanes where they can run
+        the sweep, or either one by name (the same rows, bit for bit).
 
     Returns
     -------
@@ -422,6 +430,9 @@ def run_sweep(
         raise InputError("a sweep cannot use Python callables")
     if scheduler is not None:
         check_scheduler(scheduler)
+    from .batch import check_engine, choose_lanes
+
+    choose_lanes([sweep.config(0)], False, check_engine(engine))  # refused before any work
     with Outputs() as outputs:
         folder = outputs.folder("--out", out)  # checked before any work
         runs = len(sweep.rows)
@@ -437,10 +448,10 @@ def run_sweep(
         try:
             if scheduler is None:
                 for i, rows in enumerate(pieces):
-                    parts[i] = _run_chunk(base, sweep.columns, rows, workers)
+                    parts[i] = _run_chunk(base, sweep.columns, rows, workers, engine)
                     bar.update(len(rows))
             else:
-                _run_on_dask(scheduler, base, sweep.columns, pieces, parts, bar)
+                _run_on_dask(scheduler, base, sweep.columns, pieces, parts, bar, engine)
         finally:
             bar.close()
         elapsed = time.perf_counter() - t0
@@ -498,6 +509,7 @@ def _run_on_dask(
     pieces: Sequence[list[list[float]]],
     parts: list[Any],
     bar: Any,
+    engine: str = "auto",
 ) -> None:
     """Run the chunks on a Dask cluster, filling ``parts`` in place."""
     try:
@@ -510,7 +522,7 @@ def _run_on_dask(
         raise InputError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
     try:
         futures = {
-            client.submit(_run_chunk, base, columns, rows, 1, pure=False): i
+            client.submit(_run_chunk, base, columns, rows, 1, engine, pure=False): i
             for i, rows in enumerate(pieces)
         }
         for fut in as_completed(futures):

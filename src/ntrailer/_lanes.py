@@ -1,0 +1,305 @@
+"""The lane engine: the batch loop with the plant of a block of vehicles in SIMD lanes.
+
+The scalar engine (:mod:`ntrailer._engine`) runs each vehicle's loop on its own;
+its RK4 plant costs about half of a vehicle-step, most of it the ``n + 1`` sines and
+cosines of every stage, libm calls that LLVM cannot vectorise. Here a block of
+``L`` vehicles advances together: their states are kept as structure-of-arrays,
+``X[i, b]`` (state component ``i`` of lane ``b``), and every loop of the plant
+(:func:`rate_lanes`, :func:`advance_lanes`) runs over the lanes innermost, with the
+project's branch-free :func:`ntrailer._trig.sincos`, so that LLVM turns it into SIMD
+code (AVX2 or AVX-512 registers, four or eight lanes at once).
+
+The rest of a step stays scalar per lane: the controller
+(:func:`ntrailer.controller.step_into`) and the summary (:mod:`ntrailer.metrics`)
+are the very functions of the scalar engine, called on each lane. The plant does
+exactly the operations of :func:`ntrailer.plant.advance` in the same order (no
+fused multiply-adds, no reassociation: ``fastmath`` is off), so the metrics rows are
+bit for bit those of the scalar engine (``tests/test_lanes.py``).
+
+Supported (:func:`supported`): every strategy, law, estimator, filter, limit and
+named slip profile, without noise or delay, without a tabulated slip or open-loop
+callable, and without a record (summaries only). :func:`ntrailer.batch.run_engine`
+falls back to the scalar engine for anything else. Blocks go to numba's threads.
+"""
+
+# ruff: noqa: D103, E501
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from . import metrics as mt
+from ._jit import jit, jit_parallel
+from ._trig import sincos
+from .controller import P_DT, P_OLU, P_OLW, P_STRAT, P_SUB, S_PTIME, init_into, step_into
+from .slip import slip_value
+
+LANES = 64
+"""Vehicles per block (a few kB of state per block: it stays in the L1 cache)."""
+
+
+@jit
+def rate_lanes(X, w0, u0, GT, lo, dw, du, OUT, w, u, nl):
+    """:func:`ntrailer.vehicle.rate` of ``nl`` lanes: ``X[:, b]`` to ``OUT[:, b]``.
+
+    ``GT[i, c, lo + b]`` is lane ``b``'s :attr:`~ntrailer.vehicle.Vehicle.coefficients`
+    ``[i, c]``; ``w0, u0, dw, du`` are per lane; ``w, u`` are scratch of ``nl``.
+    """
+    m = X.shape[0]
+    n = m - 3
+    for b in range(nl):
+        OUT[2, b] = w0[b]
+        w[b] = w0[b]
+        u[b] = u0[b]
+    for i in range(n):
+        for b in range(nl):
+            s, c = sincos(X[2 + i, b] - X[3 + i, b])
+            wb, ub = w[b], u[b]
+            g = lo + b
+            wn = -GT[i, 2, g] * c * wb + GT[i, 3, g] * s * ub
+            un = GT[i, 4, g] * s * wb + c * ub
+            w[b] = wn
+            u[b] = un
+            OUT[3 + i, b] = wn
+    for b in range(nl):
+        wb = w[b] + dw[b]
+        ub = u[b] + du[b]
+        OUT[n + 2, b] = wb
+        s, c = sincos(X[n + 2, b])
+        OUT[0, b] = ub * c
+        OUT[1, b] = ub * s
+
+
+@jit
+def advance_lanes(X, t, w0, u0, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, w, u, nl):
+    """:func:`ntrailer.plant.advance` of ``nl`` lanes over one sample, in place on ``X``.
+
+    Lane ``b`` has slip code ``kind[lo + b]`` and parameters ``p[4 (lo + b):]``
+    (named profiles only); ``DW, DU`` (3, nl) take the slip of the three stage times.
+    """
+    m = X.shape[0]
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    for j in range(sub):
+        ts = t + j * h
+        for b in range(nl):
+            kd = kind[lo + b]
+            po = 4 * (lo + b)
+            if kd != 5:  # piecewise constant: held at the step's midpoint
+                dw, du = slip_value(kd, p, po, ts + 0.5 * h)
+                DW[0, b], DU[0, b] = dw, du
+                DW[1, b], DU[1, b] = dw, du
+                DW[2, b], DU[2, b] = dw, du
+            else:
+                DW[0, b], DU[0, b] = slip_value(kd, p, po, ts)
+                DW[1, b], DU[1, b] = slip_value(kd, p, po, ts + h2)
+                DW[2, b], DU[2, b] = slip_value(kd, p, po, ts + h)
+        rate_lanes(X, w0, u0, GT, lo, DW[0], DU[0], K1, w, u, nl)
+        for i in range(m):
+            for b in range(nl):
+                XS[i, b] = X[i, b] + h2 * K1[i, b]
+        rate_lanes(XS, w0, u0, GT, lo, DW[1], DU[1], K2, w, u, nl)
+        for i in range(m):
+            for b in range(nl):
+                XS[i, b] = X[i, b] + h2 * K2[i, b]
+        rate_lanes(XS, w0, u0, GT, lo, DW[1], DU[1], K3, w, u, nl)
+        for i in range(m):
+            for b in range(nl):
+                XS[i, b] = X[i, b] + h * K3[i, b]
+        rate_lanes(XS, w0, u0, GT, lo, DW[2], DU[2], K4, w, u, nl)
+        for i in range(m):
+            for b in range(nl):
+                X[i, b] = X[i, b] + h6 * (K1[i, b] + 2.0 * (K2[i, b] + K3[i, b]) + K4[i, b])
+
+
+@jit
+def run_block(
+    lo,
+    hi,
+    P,
+    G,
+    GT,
+    beta_max,
+    goal,
+    q0,
+    kind,
+    p,
+    K,
+    stop_on_jackknife,
+    rows,
+    max_beta,
+    final,
+    paths,
+    ssize,
+):
+    """The loop of :func:`ntrailer._engine.run_one` for vehicles ``lo`` to ``hi - 1`` at once."""
+    nl = hi - lo
+    m = q0.shape[1]
+    n = m - 3
+    dt = P[lo, P_DT]
+    sub = int(P[lo, P_SUB])
+    h = dt / sub
+    Q = np.empty((nl, m))  # each lane's state, contiguous, for the scalar parts
+    X = np.empty((m, nl))  # the same, in lanes
+    S = np.empty((nl, ssize))
+    W = np.empty((nl, 10 * m + 12 + 2 * n))  # controller.work_size(n)
+    acc = np.empty((nl, mt.ACCUMULATOR))
+    offsets = np.empty((nl, n))
+    K1, K2, K3, K4, XS = (
+        np.empty((m, nl)),
+        np.empty((m, nl)),
+        np.empty((m, nl)),
+        np.empty((m, nl)),
+        np.empty((m, nl)),
+    )
+    DW, DU = np.empty((3, nl)), np.empty((3, nl))
+    w, u = np.empty(nl), np.empty(nl)
+    aw, au = np.zeros(nl), np.zeros(nl)
+    alive = np.ones(nl, dtype=np.bool_)
+    npts = np.zeros(nl, dtype=np.int64)
+    for b in range(nl):
+        v = lo + b
+        for i in range(m):
+            Q[b, i] = q0[v, i]
+            X[i, b] = q0[v, i]
+        init_into(P[v], q0[v], S[b])
+        mt.start(acc[b], max_beta[v], offsets[b], q0[v])
+        if P[v, P_STRAT] == 3.0:
+            npts[b] = mt.path_points(paths[v])
+    left = nl
+    for k in range(K + 1):
+        t = k * dt
+        for b in range(nl):
+            if not alive[b]:
+                continue
+            v = lo + b
+            q = Q[b]
+            jackknifed = mt.sample(acc[b], max_beta[v], offsets[b], q, k, t, goal[v], beta_max[v])
+            if npts[b] >= 2:
+                mt.track(acc[b], paths[v], npts[b], q)
+            if k == K:
+                continue
+            if stop_on_jackknife[v] and jackknifed:
+                mt.stop(acc[b])
+                alive[b] = False
+                left -= 1
+                aw[b], au[b] = 0.0, 0.0
+                for i in range(m):
+                    X[i, b] = 0.0  # a harmless lane until the block ends
+                continue
+            w0, u0, _ = step_into(
+                P[v], G[v], S[b], W[b], t, q, aw[b], au[b], P[v, P_OLW], P[v, P_OLU], paths[v]
+            )
+            aw[b], au[b] = w0, u0
+            mt.applied(acc[b], w0, u0)
+        if k == K or left == 0:
+            break
+        advance_lanes(X, t, aw, au, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, w, u, nl)
+        for b in range(nl):
+            if not alive[b]:
+                continue
+            for i in range(m):
+                W[b, i] = X[i, b]  # the new state, contiguous (W[b] is free between steps)
+            if mt.check_state(acc[b], W[b, :m], t + dt):
+                alive[b] = False  # the run ends at its last finite state
+                left -= 1
+                aw[b], au[b] = 0.0, 0.0
+                for i in range(m):
+                    X[i, b] = 0.0
+                continue
+            for i in range(m):
+                Q[b, i] = X[i, b]
+    for b in range(nl):
+        v = lo + b
+        mt.finish(acc[b], Q[b], goal[v], dt, S[b, S_PTIME], rows[v])
+        for i in range(m):
+            final[v, i] = Q[b, i]
+
+
+@jit_parallel
+def run(
+    P,
+    G,
+    GT,
+    beta_max,
+    goal,
+    q0,
+    kind,
+    p,
+    K,
+    stop_on_jackknife,
+    rows,
+    max_beta,
+    final,
+    paths,
+    ssize,
+    lanes,
+):
+    """Every vehicle of a batch, in blocks of ``lanes`` spread over numba's threads."""
+    B = q0.shape[0]
+    blocks = (B + lanes - 1) // lanes
+    for j in nb.prange(blocks):
+        lo = j * lanes
+        run_block(
+            lo,
+            min(lo + lanes, B),
+            P,
+            G,
+            GT,
+            beta_max,
+            goal,
+            q0,
+            kind,
+            p,
+            K,
+            stop_on_jackknife,
+            rows,
+            max_beta,
+            final,
+            paths,
+            ssize,
+        )
+
+
+@jit
+def run_serial(
+    P,
+    G,
+    GT,
+    beta_max,
+    goal,
+    q0,
+    kind,
+    p,
+    K,
+    stop_on_jackknife,
+    rows,
+    max_beta,
+    final,
+    paths,
+    ssize,
+    lanes,
+):
+    """Every vehicle of a batch on the calling thread (no thread pool: fork-safe)."""
+    B = q0.shape[0]
+    for lo in range(0, B, lanes):
+        run_block(
+            lo,
+            min(lo + lanes, B),
+            P,
+            G,
+            GT,
+            beta_max,
+            goal,
+            q0,
+            kind,
+            p,
+            K,
+            stop_on_jackknife,
+            rows,
+            max_beta,
+            final,
+            paths,
+            ssize,
+        )

@@ -1,0 +1,120 @@
+"""The lane engine (ntrailer._lanes) against the scalar engine: the same rows, bit for bit."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ntrailer as nt
+from ntrailer import _lanes
+from ntrailer.batch import lanes_support, simulate_batch
+from ntrailer.errors import InputError
+
+PATHS = Path(__file__).resolve().parents[1] / "examples" / "paths"
+OTHER = nt.Vehicle.uniform(3, L=[0.3, 0.25, 0.35], Lh=[0.1, 0.05, 0.2])
+ZERO = (0.0,) * 6
+CAR = dict(wheelbase=0.4, steer_max=math.pi / 6, steer_rate_max=math.pi / 10, du_max=1.0)
+
+# every supported option (each entry is one run of the batch), n = 3
+EVERY_OPTION = [
+    dict(),
+    dict(law="normalized", goal=(0.5, -0.3, 0.4), vehicle=OTHER),
+    dict(estimator="paper", slip="paper"),
+    dict(estimator="model", slip="paper", kz=30.0),
+    dict(estimator="model", slip="sine:0.5,0.2,1"),
+    dict(estimator="paper", slip="constant:0.1,0.05"),
+    dict(slip="step:0.2,0.3,0.0", estimator="none"),
+    dict(slip="pulse:0.2,0.6,0.5,0.2", estimator="model"),
+    dict(u_max=0.5, w_max=2.0, saturation="clip", vehicle=OTHER),
+    dict(u_max=0.5, w_max=2.0, dw_max=5.0, du_max=2.0),
+    dict(strategy="safe", initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0)),
+    dict(strategy="dock", initial=(1.5, 0.5, 0.0, 0.0, 0.0, 0.0)),
+    dict(strategy="dock", initial=(1.5, 0.5, 0.0, 0.0, 0.0, 0.0), **CAR),
+    dict(strategy="follow", path=str(PATHS / "arc.csv"), initial=ZERO, u_max=0.5, w_max=4.0),
+    dict(open_loop=(0.2, 0.5)),
+    dict(initial=(0.5, 1.0, 0.0, 1.4, -1.4, 0.0), stop_on_jackknife=True, beta_max=0.5),
+    dict(initial=(-1.0, 1e-3, 3.0, 3.0, -3.2, 3.1), vehicle=OTHER),
+]
+
+
+def _same(a, b):
+    same_nan = np.isnan(a) & np.isnan(b)
+    return bool(((a == b) | same_nan).all())
+
+
+@pytest.mark.parametrize(("substeps", "threads"), [(1, 2), (3, 1)])
+def test_lanes_give_the_scalar_rows_bit_for_bit(substeps, threads, monkeypatch):
+    """Every option, a partial block (5 lanes of 8 in the last), one or two threads."""
+    monkeypatch.setattr(_lanes, "LANES", 8)
+    configs = []
+    for i, kw in enumerate(EVERY_OPTION * 2):
+        kw = dict(kw)
+        kw.setdefault("substeps", substeps)
+        kw.setdefault("initial", (1.0 - 0.1 * i, 0.5 + 0.05 * i, 0.1, 0.0, -0.1, 0.05))
+        configs.append(nt.RunConfig(duration=3.0, **kw))
+    configs = configs[:37]
+    assert all(lanes_support(c) is None for c in configs)
+    a = simulate_batch(configs, threads=threads, engine="scalar")
+    b = simulate_batch(configs, threads=threads, engine="lanes")
+    for i in range(len(configs)):
+        assert _same(a.metrics[i], b.metrics[i]), (i, a.metrics[i], b.metrics[i])
+    assert _same(a.max_joint_angles, b.max_joint_angles)
+    assert np.array_equal(a.final_state, b.final_state)
+    statuses = set(a.metrics[:, nt.batch.METRICS.index("status")])
+    assert {0.0, 1.0} <= statuses  # finished, stopped on a jackknife
+
+
+def test_a_diverged_lane_ends_as_in_the_scalar_engine():
+    """The largest input the config allows passes |q_i| = 1e9 m after 1000 s (test_batch)."""
+    base = nt.RunConfig(vehicle=nt.Vehicle.uniform(1), initial=(0.0,) * 4, dt=1.0, duration=1500.0)
+    configs = [base.replace(open_loop=(0.0, 1e6)), base.replace(open_loop=(0.01, 0.5)), base]
+    a = simulate_batch(configs, engine="scalar", threads=1)
+    b = simulate_batch(configs, engine="lanes", threads=1)
+    assert a.summary(0)["status"] == "diverged" and a.summary(1)["status"] == "ok"
+    assert all(_same(a.metrics[i], b.metrics[i]) for i in range(3))
+    assert np.array_equal(a.final_state, b.final_state)
+
+
+def test_a_single_run_equals_its_lane(monkeypatch):
+    """simulate (scalar, recorded) and a batch on the lanes agree bit for bit."""
+    cfg = nt.RunConfig(duration=5.0, estimator="model", slip="paper")
+    r = nt.simulate(cfg)
+    b = simulate_batch([cfg, cfg.replace(initial=(1.0, 1.0, 0.0, 0.0, 0.0, 0.0))], engine="lanes")
+    assert np.array_equal(b.final_state[0], r.state[-1])
+    assert b.summary(0) == r.summary
+
+
+def test_auto_picks_the_engine_and_lanes_refuses_what_it_cannot_run():
+    cfgs = [nt.RunConfig(duration=0.05), nt.RunConfig(duration=0.05, delay=1)]
+    assert lanes_support(cfgs[1]) == "a measurement delay"
+    assert lanes_support(nt.RunConfig(noise=(0.001, 0.01))) == "noise"
+    for record in (False, True):  # the scalar engine, no error
+        out = simulate_batch(cfgs, record=record)
+        assert out.metrics.shape[0] == 2
+    with pytest.raises(InputError, match=r"does not support a measurement delay \(run 1\)"):
+        simulate_batch(cfgs, engine="lanes")
+    with pytest.raises(InputError, match="a record"):
+        simulate_batch(cfgs[:1], record=True, engine="lanes")
+    with pytest.raises(InputError, match="engine = 'simd' must be one of auto, lanes, scalar"):
+        simulate_batch(cfgs, engine="simd")
+
+
+def test_sweep_engines_write_the_same_runs(tmp_path, capsys):
+    """`ntrailer sweep --engine lanes|scalar`: the same runs.csv; a bad name is exit 2."""
+    from ntrailer.cli import main
+
+    grid = ["--grid", "x=-1.5:1.5:5,y=-1:1:3,theta=0|1", "--duration", "4", "-q"]
+    tables = {}
+    for engine in ("lanes", "scalar"):
+        out = tmp_path / engine
+        assert main(["sweep", "--out", str(out), "--engine", engine, *grid]) == 0
+        tables[engine] = (out / "runs.csv").read_text()
+    assert tables["lanes"] == tables["scalar"] and tables["lanes"].count("\n") == 31
+    assert main(["sweep", "--out", str(tmp_path / "bad"), "--engine", "gpu", *grid]) == 2
+    err = capsys.readouterr().err
+    assert "engine = 'gpu' must be one of auto, lanes, scalar" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "bad").exists()
+    flags = ["--delay", "1", "--engine", "lanes", *grid]
+    assert main(["sweep", "--out", str(tmp_path / "delay"), *flags]) == 2
+    assert "does not support a measurement delay (run 0)" in capsys.readouterr().err

@@ -32,7 +32,34 @@ import numpy as np
 from . import metrics as mt
 from ._jit import jit, jit_parallel
 from ._trig import sincos
-from .controller import P_DT, P_OLU, P_OLW, P_STRAT, P_SUB, S_PTIME, init_into, step_into
+from .control import law, to_goal_frame
+from .controller import (
+    P_AU,
+    P_AW,
+    P_CAR,
+    P_CG,
+    P_DT,
+    P_DUMAX,
+    P_DWMAX,
+    P_EST,
+    P_LAW,
+    P_OLU,
+    P_OLW,
+    P_OPEN,
+    P_SCALE,
+    P_SG,
+    P_STRAT,
+    P_SUB,
+    P_THD,
+    P_UMAX,
+    P_WMAX,
+    P_XD,
+    P_YD,
+    S_PTIME,
+    init_into,
+    step_into,
+)
+from .limits import limit
 from .slip import slip_value
 
 LANES = 64
@@ -69,6 +96,31 @@ def rate_lanes(X, w0, u0, GT, lo, dw, du, OUT, w, u, nl):
         s, c = sincos(X[n + 2, b])
         OUT[0, b] = ub * c
         OUT[1, b] = ub * s
+
+
+@jit
+def tractor_lanes(X, wn, un, GT, lo, w, u, nl):
+    """:func:`ntrailer.vehicle.tractor_input` of ``nl`` lanes: ``(ω_0, u_0)`` to ``w, u``."""
+    n = X.shape[0] - 3
+    for b in range(nl):
+        w[b] = wn[b]
+        u[b] = un[b]
+    for i in range(n - 1, -1, -1):
+        for b in range(nl):
+            s, c = sincos(X[2 + i, b] - X[3 + i, b])
+            wb, ub = w[b], u[b]
+            g = lo + b
+            w[b] = -GT[i, 5, g] * c * wb + GT[i, 6, g] * s * ub
+            u[b] = GT[i, 7, g] * s * wb + c * ub
+
+
+@jit
+def plain(P):
+    """Whether a controller is the paper's law alone (the lanes' own controller step).
+
+    Strategy ``paper``, estimator ``none``, closed loop, a differential-drive tractor.
+    """
+    return P[P_STRAT] == 0.0 and P[P_EST] == 0.0 and P[P_OPEN] == 0.0 and P[P_CAR] == 0.0
 
 
 @jit
@@ -157,6 +209,8 @@ def run_block(
     w, u = np.empty(nl), np.empty(nl)
     aw, au = np.zeros(nl), np.zeros(nl)
     alive = np.ones(nl, dtype=np.bool_)
+    fast = np.zeros(nl, dtype=np.bool_)
+    wl, ul = np.zeros(nl), np.zeros(nl)
     npts = np.zeros(nl, dtype=np.int64)
     for b in range(nl):
         v = lo + b
@@ -167,6 +221,8 @@ def run_block(
         mt.start(acc[b], max_beta[v], offsets[b], q0[v])
         if P[v, P_STRAT] == 3.0:
             npts[b] = mt.path_points(paths[v])
+        fast[b] = plain(P[v])
+    some_fast = fast.any()
     left = nl
     for k in range(K + 1):
         t = k * dt
@@ -188,6 +244,21 @@ def run_block(
                 for i in range(m):
                     X[i, b] = 0.0  # a harmless lane until the block ends
                 continue
+            if fast[b]:  # step_into's steps for this case, its tractor input in lanes below
+                ex, ey, eth = to_goal_frame(
+                    q[0],
+                    q[1],
+                    q[m - 1],
+                    P[v, P_XD],
+                    P[v, P_YD],
+                    P[v, P_THD],
+                    P[v, P_CG],
+                    P[v, P_SG],
+                )
+                cw, cu = law(int(P[v, P_LAW]), ex, ey, eth, P[v, P_AU], P[v, P_AW])
+                wl[b] = cw - 0.0  # the estimate of estimator none: exactly zero
+                ul[b] = cu - 0.0
+                continue
             w0, u0, _ = step_into(
                 P[v], G[v], S[b], W[b], t, q, aw[b], au[b], P[v, P_OLW], P[v, P_OLU], paths[v]
             )
@@ -195,6 +266,25 @@ def run_block(
             mt.applied(acc[b], w0, u0)
         if k == K or left == 0:
             break
+        if some_fast:
+            tractor_lanes(X, wl, ul, GT, lo, w, u, nl)
+            for b in range(nl):
+                if fast[b] and alive[b]:
+                    v = lo + b
+                    w0, u0 = limit(
+                        w[b],
+                        u[b],
+                        aw[b],
+                        au[b],
+                        P[v, P_WMAX],
+                        P[v, P_UMAX],
+                        P[v, P_DWMAX],
+                        P[v, P_DUMAX],
+                        P[v, P_SCALE] == 1.0,
+                        dt,
+                    )
+                    aw[b], au[b] = w0, u0
+                    mt.applied(acc[b], w0, u0)
         advance_lanes(X, t, aw, au, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, w, u, nl)
         for b in range(nl):
             if not alive[b]:

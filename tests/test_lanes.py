@@ -118,3 +118,16 @@ def test_sweep_engines_write_the_same_runs(tmp_path, capsys):
     flags = ["--delay", "1", "--engine", "lanes", *grid]
     assert main(["sweep", "--out", str(tmp_path / "delay"), *flags]) == 2
     assert "does not support a measurement delay (run 0)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("vehicles", [1, 7, 64, 65, 400, 10_201])
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_blocks_are_at_most_lanes_wide_and_shared_evenly(vehicles, threads):
+    width = _lanes.lane_width(vehicles, threads)
+    blocks = -(-vehicles // width)
+    assert 1 <= width <= _lanes.LANES
+    assert (blocks - 1) * width < vehicles <= blocks * width
+    if vehicles >= threads * _lanes.LANES:  # every thread gets as many blocks
+        assert blocks % threads == 0
+    if vehicles >= threads:  # and none is left idle
+        assert blocks >= threads

@@ -66,6 +66,17 @@ LANES = 64
 """Vehicles per block (a few kB of state per block: it stays in the L1 cache)."""
 
 
+def lane_width(vehicles: int, threads: int) -> int:
+    """Lanes per block: at most :data:`LANES`, and as many blocks for every thread.
+
+    A batch that is a few blocks long would leave a thread idle while the other ends
+    its last block; the blocks are made narrower so that each thread gets the same
+    number (400 vehicles on 2 threads: 8 blocks of 50).
+    """
+    per_thread = -(-vehicles // (threads * LANES))  # blocks per thread
+    return max(1, -(-vehicles // (threads * per_thread)))
+
+
 @jit
 def rate_lanes(X, w0, u0, GT, lo, dw, du, OUT, w, u, nl):
     """:func:`ntrailer.vehicle.rate` of ``nl`` lanes: ``X[:, b]`` to ``OUT[:, b]``.

@@ -325,12 +325,13 @@ def run_engine(
         nb.set_num_threads(max(1, min(threads, nb.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
     try:
         if lanes:
-            from ._lanes import LANES
+            from ._lanes import lane_width
 
             ssize = state_size(n, 0)
             GT = np.ascontiguousarray(G.transpose(1, 2, 0))
             args = (P, G, GT, beta_max, goal, q0, kind, p.ravel(), K, stop, rows, max_beta)
-            run(*args, final, paths, ssize, LANES)
+            width = lane_width(B, nb.get_num_threads() if B > 1 and threads != 1 else 1)
+            run(*args, final, paths, ssize, width)
         else:
             run(
                 P,

@@ -1,0 +1,179 @@
+"""The lane engine against the scalar engine and a numpy reference (docs/performance.md).
+
+Run: python bench/bench_lanes.py [--quick] [--asm]
+
+Vehicle-step as in bench_batch.py (n = 3 unless said, the paper's law, estimator none,
+no limits, batch of starts in [0.5, 2]^2). Each figure is the best of several repeats,
+the engines measured in turn so that a busy spell hits them alike; quote the ratios.
+``--asm`` compiles the lane kernels afresh (a temporary numba cache) and counts the
+SIMD registers in their machine code: ymm (AVX2, 4 lanes of float64), zmm (AVX-512).
+"""
+
+import argparse
+import os
+import re
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+
+def rates(cfgs, threads, engines, repeats):
+    from ntrailer.batch import simulate_batch
+
+    steps = len(cfgs) * cfgs[0].samples
+    best = dict.fromkeys(engines, np.inf)
+    for _ in range(repeats):
+        for e in engines:
+            t0 = time.perf_counter()
+            simulate_batch(cfgs, threads=threads, engine=e)
+            best[e] = min(best[e], time.perf_counter() - t0)
+    return {e: steps / best[e] for e in engines}
+
+
+def numpy_reference(cfgs):
+    """The same step vectorised over the batch in numpy (paper law, estimator none)."""
+    from ntrailer.vehicle import Vehicle
+
+    veh: Vehicle = cfgs[0].vehicle
+    n = veh.n
+    L, Lh = np.array(veh.L), np.array(veh.Lh)
+    q = np.array([c.initial for c in cfgs], dtype=float)
+    au, aw = cfgs[0].gains.alpha_u, cfgs[0].gains.alpha_w
+    dt, K = cfgs[0].dt, cfgs[0].samples
+
+    def rate(q, w0, u0):
+        out = np.empty_like(q)
+        out[:, 2] = w0
+        w, u = w0, u0
+        for i in range(n):
+            b = q[:, 2 + i] - q[:, 3 + i]
+            c, s = np.cos(b), np.sin(b)
+            w, u = -Lh[i] / L[i] * c * w + s / L[i] * u, Lh[i] * s * w + c * u
+            out[:, 3 + i] = w
+        th = q[:, n + 2]
+        out[:, 0], out[:, 1] = u * np.cos(th), u * np.sin(th)
+        return out
+
+    t0 = time.perf_counter()
+    for _ in range(K):
+        x, y, th = q[:, 0], q[:, 1], q[:, n + 2]
+        eth = np.mod(th + np.pi, 2 * np.pi) - np.pi
+        sign = np.where(x >= 0, 1.0, -1.0)
+        un = au * sign * ((y * y - x * x) * np.cos(eth) - 2 * x * y * np.sin(eth))
+        e = np.arctan2(2 * x * y, x * x - y * y) - eth
+        wn = aw * (np.mod(e + np.pi, 2 * np.pi) - np.pi)
+        w, u = wn, un
+        for i in range(n - 1, -1, -1):
+            b = q[:, 2 + i] - q[:, 3 + i]
+            c, s = np.cos(b), np.sin(b)
+            w, u = -L[i] / Lh[i] * c * w + s / Lh[i] * u, L[i] * s * w + c * u
+        k1 = rate(q, w, u)
+        k2 = rate(q + 0.5 * dt * k1, w, u)
+        k3 = rate(q + 0.5 * dt * k2, w, u)
+        k4 = rate(q + dt * k3, w, u)
+        q = q + dt / 6 * (k1 + 2 * (k2 + k3) + k4)
+        bad = ~(np.abs(q) <= 1e9).all(axis=1)  # the check_state of the engines
+        d = np.hypot(x, y)
+        _ = bad.any(), (d <= 0.01).sum(), np.abs(w).max(), np.abs(u).max()
+    return len(cfgs) * K / (time.perf_counter() - t0)
+
+
+def asm_report():
+    import numba
+
+    from ntrailer import _lanes
+
+    m, nl, n = 6, 64, 3
+    X, GT = np.random.rand(m, nl), np.random.rand(n, 8, nl)
+    v = np.random.rand(nl)
+    kind, p = np.zeros(nl, dtype=np.int64), np.zeros(4 * nl)
+    D = np.zeros((3, nl))
+    ks = [np.empty((m, nl)) for _ in range(5)]
+    w, u = v.copy(), v.copy()
+    _lanes.advance_lanes(X, 0.0, v, v, GT, 0, kind, p, 1, 1e-3, D, D.copy(), *ks, w, u, nl)
+    _lanes.tractor_lanes(X, v, v, GT, 0, v.copy(), v.copy(), nl)
+    print(f"numba {numba.__version__}; SIMD registers in the lane kernels' machine code:")
+    for f in (_lanes.rate_lanes, _lanes.advance_lanes, _lanes.tractor_lanes):
+        for a in f.inspect_asm().values():
+            counts = {r: len(re.findall(rf"%{r}\d+", a)) for r in ("xmm", "ymm", "zmm")}
+            print(f"  {f.__name__}: {counts}")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="fewer steps and repeats")
+    ap.add_argument("--asm", action="store_true", help="only count SIMD registers")
+    args = ap.parse_args()
+    if args.asm:
+        os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp()  # cached code cannot be inspected
+        asm_report()
+        return
+    sys.path.insert(0, os.path.dirname(__file__))
+    from _common import effective_cores, machine
+    from bench_batch import configs
+    from ntrailer import _lanes
+    from ntrailer.batch import simulate_batch
+
+    repeats = 2 if args.quick else 3
+    work = 3e6 if args.quick else 1e7  # vehicle-steps per figure at n = 3
+    for th in (1, 2):
+        simulate_batch(configs(3, 2, 10), threads=th, engine="lanes")
+        simulate_batch(configs(3, 2, 10), threads=th, engine="scalar")
+    print(machine())
+    print(f"best of {repeats}, engines in turn; effective cores now {effective_cores():.2f}")
+    batch = 2_000 if args.quick else 10_000
+    print("\n| n | threads | scalar M/s | lanes M/s | lanes / scalar | lanes ns/step (1 thread) |")
+    print("|---|---|---|---|---|---|")
+    for n in (1, 3, 10, 30):
+        steps = int(max(100, work * 3 / max(n, 1) / batch))
+        cfgs = configs(n, batch, steps)
+        for th in (1, 2):
+            r = rates(cfgs, th, ("scalar", "lanes"), repeats)
+            ns = f"{1e9 / r['lanes']:.0f}" if th == 1 else ""
+            print(
+                f"| {n} | {th} | {r['scalar'] / 1e6:.2f} | {r['lanes'] / 1e6:.2f} | "
+                f"{r['lanes'] / r['scalar']:.2f} | {ns} |"
+            )
+    cfgs = configs(3, batch, int(work / batch))
+    print("\nblock size (n = 3, 1 thread), M vehicle-steps/s: ", end="")
+    best = {}
+    for _ in range(repeats):
+        for lanes in (8, 16, 32, 64, 128, 256):
+            _lanes.LANES = lanes
+            t0 = time.perf_counter()
+            simulate_batch(cfgs, threads=1, engine="lanes")
+            best[lanes] = min(best.get(lanes, np.inf), time.perf_counter() - t0)
+    _lanes.LANES = 64
+    steps = len(cfgs) * cfgs[0].samples
+    print(", ".join(f"{k} {steps / v / 1e6:.2f}" for k, v in best.items()))
+    small = configs(3, 1000 if args.quick else 2000, 100)
+    t_np = max(numpy_reference(small) for _ in range(repeats))
+    r = rates(cfgs, 1, ("lanes",), repeats)["lanes"]
+    print(
+        f"\nnumpy vectorised reference of the same step (n = 3, batch {len(small)}, 1 thread "
+        f"of numpy): {t_np / 1e6:.2f} M/s; lanes {r / 1e6:.2f} M/s, {r / t_np:.1f} times"
+    )
+    print("\nestimators and strategies (n = 3, 2 threads), M vehicle-steps/s:")
+    print("| case | scalar | lanes | lanes / scalar |")
+    print("|---|---|---|---|")
+    few = configs(3, batch // 5, int(work / batch))
+    cases = {
+        "estimator paper, slip pulse": dict(estimator="paper", slip="paper"),
+        "estimator model, slip pulse": dict(estimator="model", slip="paper"),
+        "strategy safe": dict(strategy="safe"),
+        "strategy dock": dict(strategy="dock"),
+        "limits u 0.5, w 2": dict(u_max=0.5, w_max=2.0),
+    }
+    for name, kw in cases.items():
+        cs = [c.replace(**kw) for c in few]
+        r = rates(cs, 2, ("scalar", "lanes"), repeats)
+        print(
+            f"| {name} | {r['scalar'] / 1e6:.2f} | {r['lanes'] / 1e6:.2f} | "
+            f"{r['lanes'] / r['scalar']:.2f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()

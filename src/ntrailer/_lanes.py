@@ -7,19 +7,24 @@ cosines of every stage, libm calls that LLVM cannot vectorise. Here a block of
 ``X[i, b]`` (state component ``i`` of lane ``b``), and every loop of the plant
 (:func:`rate_lanes`, :func:`advance_lanes`) runs over the lanes innermost, with the
 project's branch-free :func:`ntrailer._trig.sincos`, so that LLVM turns it into SIMD
-code (AVX2 or AVX-512 registers, four or eight lanes at once).
+code (on this project's machine AVX2: ymm registers, four float64 lanes at once).
 
-The rest of a step stays scalar per lane: the controller
-(:func:`ntrailer.controller.step_into`) and the summary (:mod:`ntrailer.metrics`)
-are the very functions of the scalar engine, called on each lane. The plant does
-exactly the operations of :func:`ntrailer.plant.advance` in the same order (no
-fused multiply-adds, no reassociation: ``fastmath`` is off), so the metrics rows are
-bit for bit those of the scalar engine (``tests/test_lanes.py``).
+The paper's law alone (strategy ``paper``, estimator ``none``, closed loop, a
+differential-drive tractor: :func:`plain`) has the lanes' own controller step: the
+goal frame, :func:`ntrailer.control.law` and :func:`ntrailer.limits.limit` per lane,
+the inverse chain of eq. 9 in lanes (:func:`tractor_lanes`). Every other controller
+runs :func:`ntrailer.controller.step_into` on its lane, and the summary is
+:mod:`ntrailer.metrics` per lane: the very functions of the scalar engine. The lane
+kernels do exactly the operations of :func:`ntrailer.plant.advance` and
+:func:`ntrailer.vehicle.tractor_input` in the same order (no fused multiply-adds, no
+reassociation: ``fastmath`` is off), so the metrics rows are bit for bit those of the
+scalar engine (``tests/test_lanes.py``).
 
-Supported (:func:`supported`): every strategy, law, estimator, filter, limit and
-named slip profile, without noise or delay, without a tabulated slip or open-loop
-callable, and without a record (summaries only). :func:`ntrailer.batch.run_engine`
-falls back to the scalar engine for anything else. Blocks go to numba's threads.
+Supported (:func:`ntrailer.batch.lanes_support`): every strategy, law, estimator,
+filter, limit and named slip profile, without noise or delay, without a slip or
+open-loop callable, and without a record (summaries only);
+:func:`ntrailer.batch.run_engine` falls back to the scalar engine for anything else.
+Blocks of at most :data:`LANES` vehicles go to numba's threads (:func:`lane_width`).
 """
 
 # ruff: noqa: D103, E501

@@ -15,6 +15,10 @@ times the integrator needs them. Without ``record``, a vehicle keeps no
 trajectory: its summary is accumulated on the fly, so a batch costs memory only in
 its number of vehicles.
 
+Batches without noise, delay, callables or a record run on the lane engine
+(:mod:`ntrailer._lanes`: blocks of vehicles with their plant in SIMD lanes), which gives
+the same rows bit for bit; ``engine="scalar"`` keeps the one-loop-per-vehicle engine.
+
 A run whose state stops being finite (or leaves ``|q_i| <= 1e9``) ends there with
 the status ``non_finite`` (``diverged``) and its failure time in its summary.
 """

@@ -31,6 +31,7 @@ F = TypeVar("F", bound=Callable[..., Any])
 COMPILED = (
     "_jit",
     "_engine",
+    "_gym",
     "control",
     "controller",
     "limits",

@@ -1,0 +1,93 @@
+"""``ExpertPolicy``: :class:`ntrailer.Controller` as a policy in the parking env's action space.
+
+The controller (the paper's law, a strategy, the slip estimator, the limits) runs at
+the env's step, ``control_period · dt``, with its model estimator predicting over the
+same ``control_period · substeps`` RK4 steps as the plant. At each call it reads the
+measured state behind the observation (the true state plus the configured noise,
+with continuous headings) and the input the env applied, and returns its command
+divided by the limits: exactly the action that makes the env apply that command.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..config import MAX_SUBSTEPS
+from ..controller import Controller
+from ..errors import InputError
+
+__all__ = ["ExpertPolicy"]
+
+
+class ExpertPolicy:
+    """The controller as a policy: ``action = expert(obs)`` (module docstring).
+
+    Parameters
+    ----------
+    env : ParkingEnv or ParkingVectorEnv, possibly wrapped
+        The env it acts in; it reads the env's measured state and applied input.
+    **changes
+        Run keys for the controller, over the env's configuration, e.g.
+        ``strategy="safe"``, ``estimator="model"``, ``gains=(10, 3)``.
+
+    Examples
+    --------
+    >>> from ntrailer.envs import ExpertPolicy, ParkingEnv
+    >>> env = ParkingEnv(trailers=1, L=0.5, Lh=0.2)
+    >>> expert = ExpertPolicy(env)
+    >>> obs, info = env.reset(seed=3)
+    >>> done = False
+    >>> while not done:
+    ...     obs, reward, terminated, truncated, info = env.step(expert(obs))
+    ...     done = terminated or truncated
+    >>> info["is_success"], info["jackknife"]
+    (True, False)
+    """
+
+    def __init__(self, env: Any, **changes: Any) -> None:
+        base = getattr(env, "unwrapped", env)
+        core = getattr(base, "_core", None)
+        if core is None:
+            raise InputError(
+                f"ExpertPolicy needs a ParkingEnv or ParkingVectorEnv, got {type(env).__name__}"
+            )
+        self.env = base
+        self._core = core
+        period = core.options.control_period
+        cfg = core.config
+        sub = min(MAX_SUBSTEPS, period * cfg.substeps)
+        self.config = cfg.replace(dt=core.step_time, substeps=sub, **changes)
+        if self.config.strategy == "follow":
+            raise InputError("ExpertPolicy parks at the goal: use strategy paper, safe or dock")
+        self._controllers = [Controller(self.config) for _ in range(core.count)]
+        self._episodes = np.zeros(core.count, dtype=np.int64)
+        lim = cfg.limits
+        self._scale = np.array([lim.w_max, lim.u_max])
+
+    @property
+    def controllers(self) -> list[Controller]:
+        """The controller of every env (one for a single env)."""
+        return self._controllers
+
+    def __call__(self, obs: Any = None) -> NDArray[np.float32]:
+        """The action for the env's current state (``obs`` is not needed: the state is read).
+
+        Returns ``(2,)`` for a single env and ``(num_envs, 2)`` for a vector env.
+        """
+        c = self._core
+        out = np.empty((c.count, 2))
+        for i, ctrl in enumerate(self._controllers):
+            q = c.QM[i]
+            k = int(c.STEPS[i])
+            if k == 0 or c.episodes[i] != self._episodes[i]:  # a new episode
+                ctrl.reset(q)
+                self._episodes[i] = c.episodes[i]
+                applied = (0.0, 0.0)
+            else:
+                applied = (float(c.APP[i, 0]), float(c.APP[i, 1]))
+            out[i] = ctrl.step(k * c.step_time, q, applied)
+        a = np.clip(out / self._scale, -1.0, 1.0).astype(np.float32)
+        return a[0] if c.count == 1 and not hasattr(self.env, "num_envs") else a

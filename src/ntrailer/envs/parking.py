@@ -1,0 +1,595 @@
+r"""``ntrailer/Parking-v0``: park the last trailer at the goal, goal-conditioned (``docs/gym.md``).
+
+The environment is the kinematic plant of eqs. (1)-(4) under the configured slip,
+stepped by the engine's compiled RK4 step (:func:`ntrailer.plant.advance`, through
+:mod:`ntrailer._gym`). Its options are the run keys of :data:`ntrailer.config.TABLE`
+(the same validated :class:`~ntrailer.config.RunConfig` as :func:`ntrailer.simulate`)
+and the env's own (:class:`EnvOptions`).
+
+Spaces, in the form of highway-env's ``parking-v0``:
+
+* **action** ``Box(-1, 1, (2,))``: ``(a_0, a_1)`` scaled to ``(ω_0, u_0) = (a_0 ω_max,
+  a_1 u_max)``, held for ``control_period`` engine samples of ``dt``, after the rate
+  limits ``du_max``, ``dw_max`` (over the env step, against the input applied over
+  the previous step);
+* **observation** ``Dict``: ``observation`` = ``(x/s, y/s, cos θ, sin θ, cos β_1,
+  sin β_1, …, cos β_n, sin β_n, ω_0/ω_max, u_0/u_max)``: the last trailer's pose
+  ``(x, y, θ)`` in the goal frame with the position over ``position_scale`` ``s``
+  (m), every joint angle, the input applied over the last step as a fraction of the
+  limits (``4 + 2n + 2`` entries); ``achieved_goal`` its first four entries;
+  ``desired_goal`` the goal in the same form, ``(0, 0, 1, 0)``. With ``noise``, all
+  of them come from the measured state (the true state plus the configured Gaussian
+  noise, drawn from the env's seed);
+* **reward** :func:`compute_reward` of the achieved and desired goals, plus
+  ``jackknife_reward`` at a jackknife;
+* **info**: ``is_success`` (the true last trailer within 1 cm and 1° of the goal, and
+  with ``success="docked"`` every ``|β_i| <= 1°`` too), ``jackknife`` (some
+  ``|β_i| > beta_max_i``), ``beta`` (rad), ``slip`` (the true ``(δ_ω, δ_u)``, its mean
+  over the step, rad/s and m/s) and ``time`` (s);
+* **end**: ``terminated`` at success or jackknife, ``truncated`` once ``duration``
+  has passed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from .. import _gym
+from ..config import KEYS, RunConfig
+from ..errors import InputError
+from ..metrics import SETTLE_HEADING, SETTLE_POSITION
+from ..slip import SlipProfile
+
+__all__ = ["ENV_ID", "ENV_RUN_DEFAULTS", "EnvOptions", "ParkingEnv", "compute_reward"]
+
+FloatArray = NDArray[np.float64]
+
+ENV_ID = "ntrailer/Parking-v0"
+ENV_RUN_DEFAULTS: dict[str, Any] = {
+    "u_max": 1.0,
+    "w_max": 4.0,
+    "duration": 60.0,
+    "strategy": "dock",
+}
+"""Run keys whose default differs in the env: the action needs finite limits, an
+episode lasts 60 s, and the expert docks (``strategy`` only matters to the expert)."""
+
+SUCCESS_MODES = ("pose", "docked")
+START_MODES = ("random", "initial")
+MAX_CONTROL_PERIOD = 100_000
+RENDER_SIZE = 480  # pixels, square
+
+
+@dataclass(frozen=True)
+class EnvOptions:
+    """The env's own options, besides the run keys (validated on construction).
+
+    Parameters
+    ----------
+    start : {"random", "initial"}
+        ``random``: every episode starts at a random pose (``start_half_width``,
+        ``start_beta``); ``initial``: at the configured ``initial`` state. A reset's
+        ``options={"initial": q0}`` overrides both for one episode.
+    control_period : int
+        Engine samples of ``dt`` per env step (the action is held over them); default
+        10, so 10 ms with the default ``dt`` of 1 ms.
+    start_half_width : float
+        Random starts put the last trailer uniformly in the square ``[-w, w]²`` of the
+        goal frame (m), its heading uniform in ``[-π, π)``; default 2 m.
+    start_beta : float
+        The joint angles of random starts are uniform in ``[-b, b]`` (rad); default 0:
+        the train starts straight. Below every ``beta_max_i``.
+    success : {"pose", "docked"}
+        ``pose``: the last trailer within 1 cm and 1° of the goal; ``docked``: and every
+        ``|β_i| <= 1°`` (the train in line with it).
+    position_scale : float
+        ``s`` (m): the observation's positions are ``x / s``, ``y / s``; default 1 m.
+    reward_weights : tuple of 4 floats
+        ``w`` of :func:`compute_reward` for ``(x/s, y/s, cos θ, sin θ)``; default
+        ``(1, 1, 0.2, 0.2)``.
+    reward_p : float
+        ``p`` of :func:`compute_reward`; default 0.5 (highway-env's).
+    jackknife_reward : float
+        Added to the reward of the step that jackknifes (≤ 0); default -100. Ending the
+        episode also ends its negative rewards, so a smaller penalty can make folding
+        the train pay.
+    """
+
+    start: str = "random"
+    control_period: int = 10
+    start_half_width: float = 2.0
+    start_beta: float = 0.0
+    success: str = "pose"
+    position_scale: float = 1.0
+    reward_weights: tuple[float, float, float, float] = (1.0, 1.0, 0.2, 0.2)
+    reward_p: float = 0.5
+    jackknife_reward: float = -100.0
+
+    def __post_init__(self) -> None:
+        if self.start not in START_MODES:
+            raise InputError(f"start = {self.start!r} must be one of {', '.join(START_MODES)}")
+        cp = self.control_period
+        if isinstance(cp, bool) or not isinstance(cp, (int, np.integer)):
+            raise InputError(f"control_period = {cp!r} must be an integer number of samples")
+        if not 1 <= cp <= MAX_CONTROL_PERIOD:
+            raise InputError(f"control_period = {cp} must be in [1, {MAX_CONTROL_PERIOD}] samples")
+        object.__setattr__(self, "control_period", int(cp))
+        _positive("start_half_width", self.start_half_width, "m")
+        _real("start_beta", self.start_beta, "rad")
+        if not 0.0 <= self.start_beta < math.pi / 2:
+            raise InputError(f"start_beta = {self.start_beta!r} rad must be in [0, pi/2)")
+        if self.success not in SUCCESS_MODES:
+            raise InputError(f"success = {self.success!r} must be one of {', '.join(SUCCESS_MODES)}")
+        _positive("position_scale", self.position_scale, "m")
+        w = self.reward_weights
+        try:
+            w = tuple(float(_real(f"reward_weights[{i}]", v)) for i, v in enumerate(w))
+        except TypeError:
+            raise InputError(f"reward_weights = {w!r} must be 4 numbers") from None
+        if len(w) != 4 or min(w) < 0.0 or max(w) == 0.0:
+            raise InputError(
+                f"reward_weights = {self.reward_weights!r} must be 4 numbers >= 0, not all 0"
+            )
+        object.__setattr__(self, "reward_weights", w)
+        _positive("reward_p", self.reward_p)
+        _real("jackknife_reward", self.jackknife_reward)
+        if self.jackknife_reward > 0.0:
+            raise InputError(f"jackknife_reward = {self.jackknife_reward!r} must be <= 0")
+
+
+OPTION_NAMES = tuple(f.name for f in fields(EnvOptions))
+
+
+def _real(name: str, value: Any, unit: str = "") -> float:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        raise InputError(f"{name} = {value!r} must be a number" + (f" ({unit})" if unit else ""))
+    v = float(value)
+    if not (math.isfinite(v) and abs(v) <= 1e6):
+        raise InputError(f"{name} = {value!r} must be finite, at most 1e6 in magnitude")
+    return v
+
+
+def _positive(name: str, value: Any, unit: str = "") -> None:
+    if not _real(name, value, unit) > 0.0:
+        raise InputError(f"{name} = {value!r} must be > 0" + (f" {unit}" if unit else ""))
+
+
+def build_config(config: RunConfig | Mapping[str, Any] | None, keys: Mapping[str, Any]) -> RunConfig:
+    """The env's run configuration, checked for what the env supports.
+
+    ``config`` (a :class:`RunConfig`, used as it is, or a mapping of run keys) and
+    ``keys`` (run keys, flat as in TOML) are merged over :data:`ENV_RUN_DEFAULTS`.
+    """
+    unknown = [k for k in keys if k not in KEYS]
+    if unknown:
+        raise InputError(
+            f"{ENV_ID}: unknown option {unknown[0]!r}; env options: {', '.join(OPTION_NAMES)}; "
+            f"run keys: {', '.join(KEYS)}"
+        )
+    if isinstance(config, RunConfig):
+        cfg = RunConfig.from_mapping({**config.to_dict(), **keys}) if keys else config
+    else:
+        if config is not None and not isinstance(config, Mapping):
+            raise InputError(f"config = {config!r} must be a RunConfig or a mapping of run keys")
+        mapping = {**ENV_RUN_DEFAULTS, **(config or {}), **keys}
+        mapping = {k: list(v) if isinstance(v, tuple) else v for k, v in mapping.items()}
+        cfg = RunConfig.from_mapping(mapping, source=ENV_ID)
+    for name in ("u_max", "w_max"):
+        if getattr(cfg, name) is None:
+            raise InputError(
+                f"{name} is unset: the env scales its actions to the limits; give a finite {name}"
+            )
+    if cfg.open_loop is not None:
+        raise InputError("open_loop is set: the env's actions drive the tractor; leave it unset")
+    if cfg.delay:
+        raise InputError(f"delay = {cfg.delay}: the env has no measurement delay; give 0")
+    if not isinstance(cfg.slip, SlipProfile):
+        raise InputError("slip is a callable: the env takes a named slip profile (e.g. 'paper')")
+    if cfg.strategy == "follow":
+        raise InputError("strategy 'follow' follows a path, not a goal; use paper, safe or dock")
+    if cfg.steer_max is not None:
+        raise InputError(
+            "steer_max is set: the env does not model a car-like tractor's steering; leave it unset"
+        )
+    return cfg
+
+
+def compute_reward(
+    achieved_goal: ArrayLikeF,
+    desired_goal: ArrayLikeF,
+    info: Any = None,
+    weights: tuple[float, ...] = EnvOptions.reward_weights,
+    p: float = EnvOptions.reward_p,
+) -> FloatArray | float:
+    r"""The goal reward, vectorized: :math:`r = -\big(\sum_j w_j |a_j - d_j|\big)^p`.
+
+    The weighted p-norm form of highway-env's ``parking-v0``, which hindsight experience
+    replay evaluates on relabelled goals.
+
+    Parameters
+    ----------
+    achieved_goal, desired_goal : array_like, shape (..., 4)
+        ``(x/s, y/s, cos θ, sin θ)`` in the goal frame.
+    info : dict or array of dicts, optional
+        Unused (the reward depends on the goals alone).
+    weights : 4 floats
+        ``w`` (default ``(1, 1, 0.2, 0.2)``).
+    p : float
+        Default 0.5.
+
+    Returns
+    -------
+    ndarray of shape (...,), or a float for single goals.
+
+    Examples
+    --------
+    >>> float(compute_reward([0.04, 0.0, 1.0, 0.0], [0.0, 0.0, 1.0, 0.0]))
+    -0.2
+    >>> compute_reward(np.zeros((5, 4)), np.zeros((5, 4))).shape
+    (5,)
+    """
+    a = np.asarray(achieved_goal, dtype=float)
+    d = np.asarray(desired_goal, dtype=float)
+    r = -np.power(np.abs(a - d) @ np.asarray(weights, dtype=float), p)
+    return float(r) if r.ndim == 0 else r
+
+
+ArrayLikeF = Any
+
+
+class Core:
+    """What the single and the vector env share: config, options, spaces, arrays, starts."""
+
+    def __init__(self, config: RunConfig, options: EnvOptions, count: int) -> None:
+        self.config = config
+        self.options = options
+        veh = config.vehicle
+        n = veh.n
+        self.n = n
+        m = n + 3
+        self.m = m
+        self.count = count
+        for b in np.asarray(config.beta_max, dtype=float).reshape(n):
+            if options.start_beta >= b:
+                raise InputError(
+                    f"start_beta = {options.start_beta:g} rad must be below beta_max = {b:g} rad "
+                    "(a start would be a jackknife)"
+                )
+        self.step_time = options.control_period * config.dt
+        if self.step_time > config.duration * (1.0 + 1e-12):
+            raise InputError(
+                f"control_period x dt = {self.step_time:g} s is longer than duration = "
+                f"{config.duration:g} s"
+            )
+        self.max_steps = max(1, math.ceil(config.duration / self.step_time - 1e-9))
+        lim = config.limits
+        xd, yd, thd = config.goal
+        E = np.zeros(_gym.E_SIZE)
+        E[_gym.E_WMAX], E[_gym.E_UMAX] = lim.w_max, lim.u_max
+        E[_gym.E_DWMAX], E[_gym.E_DUMAX] = lim.dw_max, lim.du_max
+        E[_gym.E_SCALE] = 1.0 if lim.mode == "scale" else 0.0
+        E[_gym.E_DT], E[_gym.E_SUB] = config.dt, config.substeps
+        E[_gym.E_PERIOD] = options.control_period
+        E[_gym.E_XD], E[_gym.E_YD], E[_gym.E_THD] = xd, yd, thd
+        E[_gym.E_CG], E[_gym.E_SG] = math.cos(thd), math.sin(thd)
+        E[_gym.E_POS_SCALE] = options.position_scale
+        E[_gym.E_DOCKED] = 1.0 if options.success == "docked" else 0.0
+        E[_gym.E_TOL_POS], E[_gym.E_TOL_HEAD] = SETTLE_POSITION, SETTLE_HEADING
+        E.setflags(write=False)
+        self.E = E
+        self.G = veh.coefficients
+        self.beta_max = np.array(config.beta_max, dtype=float).reshape(n)
+        slip = config.slip
+        assert isinstance(slip, SlipProfile)
+        self.kind, self.p = slip.code, slip.array
+        sp, sa = config.noise
+        self.sigma = np.array([sp, sp] + [sa] * (n + 1))
+        self.noisy = bool(self.sigma.any())
+        # per-env arrays
+        B = count
+        self.Q = np.zeros((B, m))
+        self.QM = np.zeros((B, m))
+        self.OFF = np.zeros((B, n))
+        self.APP = np.zeros((B, 2))
+        self.STEPS = np.zeros(B, dtype=np.int64)
+        self.NOISE = np.zeros((B, m))
+        self.WORK = np.empty((B, 6 * m))
+        self.OBS = np.zeros((B, 6 + 2 * n))
+        self.ACH = np.zeros((B, 4))
+        self.FLAGS = np.zeros((B, 2), dtype=np.bool_)
+        self.BETA = np.zeros((B, n))
+        self.SLIP = np.zeros((B, 2))
+        self.desired = np.array([0.0, 0.0, 1.0, 0.0])
+        self.initial = np.array(config.initial, dtype=float)
+        self.episodes = np.zeros(B, dtype=np.int64)
+
+    # -- spaces ----------------------------------------------------------------------
+    def observation_space(self) -> spaces.Dict:
+        """The single env's observation space (bounds of every entry)."""
+        size = self.OBS.shape[1]
+        big = np.full(4, np.inf)
+        lo = np.r_[-big[:2], -np.ones(size - 2)]
+        hi = -lo
+        g = spaces.Box(np.r_[-big[:2], -1.0, -1.0], np.r_[big[:2], 1.0, 1.0], dtype=np.float64)
+        return spaces.Dict(
+            {
+                "observation": spaces.Box(lo, hi, dtype=np.float64),
+                "achieved_goal": g,
+                "desired_goal": g,
+            }
+        )
+
+    @staticmethod
+    def action_space() -> spaces.Box:
+        """``Box(-1, 1, (2,))``."""
+        return spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+
+    # -- episodes --------------------------------------------------------------------
+    def start_state(self, rng: np.random.Generator, initial: Any = None) -> FloatArray:
+        """A start: ``initial``, the configured one, or one drawn from ``rng``."""
+        n = self.n
+        if initial is not None:
+            return _check_state(initial, self.m)
+        if self.options.start == "initial":
+            return self.initial.copy()
+        w = self.options.start_half_width
+        x, y = rng.uniform(-w, w, size=2)
+        th = rng.uniform(-math.pi, math.pi)
+        b = self.options.start_beta
+        beta = rng.uniform(-b, b, size=n) if b > 0.0 else np.zeros(n)
+        xd, yd, thd = self.config.goal
+        c, s = math.cos(thd), math.sin(thd)
+        q = np.empty(self.m)
+        q[0], q[1] = xd + c * x - s * y, yd + s * x + c * y
+        q[2 + n] = thd + th
+        for i in range(n, 0, -1):  # theta_{i-1} = theta_i + beta_i
+            q[1 + i] = q[2 + i] + beta[i - 1]
+        return q
+
+    def reset_env(self, i: int, rng: np.random.Generator, initial: Any = None) -> None:
+        """Put env ``i`` at a start; its observation, goal and flags are then current."""
+        q = self.start_state(rng, initial)
+        n, m = self.n, self.m
+        self.Q[i] = q
+        b0 = q[2 : 2 + n] - q[3 : 3 + n]
+        self.OFF[i] = b0 - np.array([_wrap(v) for v in b0])
+        self.APP[i] = 0.0
+        self.STEPS[i] = 0
+        self.SLIP[i] = 0.0
+        self.episodes[i] += 1
+        self.QM[i] = q + rng.standard_normal(m) * self.sigma if self.noisy else q
+        _gym.features(self.QM[i], 0.0, 0.0, self.E, self.OBS[i], self.ACH[i])
+        success, jack = _gym.judge(self.Q[i], self.OFF[i], self.E, self.beta_max, self.BETA[i])
+        self.FLAGS[i] = (success, jack)
+
+    def draw_noise(self, i: int, rng: np.random.Generator) -> None:
+        """This step's measurement noise of env ``i``."""
+        self.NOISE[i] = rng.standard_normal(self.m) * self.sigma
+
+    def run(self, actions: FloatArray, active: NDArray[np.bool_], parallel: bool) -> None:
+        """Step the active envs in one compiled call."""
+        kernel = _gym.step_parallel if parallel else _gym.step_serial
+        kernel(
+            self.E,
+            self.G,
+            self.beta_max,
+            self.kind,
+            self.p,
+            self.Q,
+            self.OFF,
+            self.APP,
+            self.STEPS,
+            actions,
+            self.NOISE,
+            self.noisy,
+            self.WORK,
+            self.QM,
+            self.OBS,
+            self.ACH,
+            self.FLAGS,
+            self.BETA,
+            self.SLIP,
+            active,
+        )
+
+    def rewards(self) -> FloatArray:
+        """Every env's reward for its current goals and flags."""
+        o = self.options
+        r = compute_reward(self.ACH, self.desired, None, o.reward_weights, o.reward_p)
+        assert isinstance(r, np.ndarray)
+        return r + np.where(self.FLAGS[:, 1], o.jackknife_reward, 0.0)
+
+    def check_actions(self, actions: Any, shape: tuple[int, ...]) -> FloatArray:
+        """Actions as a float array of ``shape``, finite, or InputError."""
+        try:
+            a = np.asarray(actions, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"the action must be numbers of shape {shape}, got {actions!r}") from None
+        if a.shape != shape:
+            a = a.reshape(shape) if a.size == math.prod(shape) else a
+        if a.shape != shape:
+            raise InputError(f"the action must have shape {shape}, got {np.shape(actions)}")
+        if not np.isfinite(a).all():
+            raise InputError(f"the action must be finite, got {a.tolist()}")
+        return np.ascontiguousarray(a)
+
+    # -- drawing -----------------------------------------------------------------------
+    def frame(self, i: int) -> NDArray[np.uint8]:
+        """An RGB picture of env ``i`` (the train from the existing drawing code)."""
+        from ..plot import draw_goal, draw_vehicle, length_scale, new_figure
+
+        veh = self.config.vehicle
+        px = RENDER_SIZE / 100.0
+        fig = new_figure(px, px, layout=None)
+        ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+        xd, yd, thd = self.config.goal
+        span = self.options.start_half_width * math.sqrt(2.0) + sum(veh.L) + sum(map(abs, veh.Lh))
+        span += 2.0 * length_scale(veh)
+        ax.set_xlim(xd - span, xd + span)
+        ax.set_ylim(yd - span, yd + span)
+        ax.set_aspect("equal")
+        ax.set_axis_off()
+        draw_goal(ax, self.config.goal, 0.5 * length_scale(veh) + 0.1)
+        draw_vehicle(ax, self.Q[i], veh, color="C1" if self.FLAGS[i, 1] else "C0")
+        fig.canvas.draw()
+        rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
+        return np.ascontiguousarray(rgba[:, :, :3])
+
+
+def _wrap(a: float) -> float:
+    from ..control import wrap_angle
+
+    return float(wrap_angle(float(a)))
+
+
+def _check_state(q: Any, m: int) -> FloatArray:
+    try:
+        arr = np.array(q, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"options['initial'] must be {m} numbers, got {q!r}") from None
+    if arr.shape != (m,) or not np.isfinite(arr).all():
+        raise InputError(
+            f"options['initial'] must be {m} finite numbers (x_n, y_n, theta_0..theta_n), "
+            f"got {np.asarray(q).tolist()}"
+        )
+    return arr
+
+
+class ParkingEnv(gym.Env[dict[str, FloatArray], NDArray[np.float32]]):
+    """Park the last trailer at the goal: a goal-conditioned Gymnasium env (module docstring).
+
+    Parameters
+    ----------
+    config : RunConfig or mapping, optional
+        The run (only the keys that shape the plant and the episode matter: trailers,
+        L, Lh, goal, duration, dt, substeps, slip, limits, saturation, beta_max, noise;
+        the controller's keys configure :class:`~ntrailer.envs.ExpertPolicy`); a
+        mapping holds run keys as in TOML, over :data:`ENV_RUN_DEFAULTS`.
+    render_mode : {None, "rgb_array"}
+    **options
+        :class:`EnvOptions` fields and run keys (flat, as in TOML: ``trailers=1``).
+
+    Raises
+    ------
+    InputError
+        For a bad or unsupported option (open_loop, delay, a callable slip, strategy
+        follow, steer_max, unset limits), named in a one-line message.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        config: RunConfig | Mapping[str, Any] | None = None,
+        render_mode: str | None = None,
+        **options: Any,
+    ) -> None:
+        mine = {k: options.pop(k) for k in list(options) if k in OPTION_NAMES}
+        self.config = build_config(config, options)
+        self.options = EnvOptions(**mine)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InputError(f"render_mode = {render_mode!r} must be None or 'rgb_array'")
+        self.render_mode = render_mode
+        self._core = Core(self.config, self.options, 1)
+        self.metadata = {**self.metadata, "render_fps": min(60.0, 1.0 / self._core.step_time)}
+        self.observation_space = self._core.observation_space()
+        self.action_space = self._core.action_space()
+        self._active = np.ones(1, dtype=np.bool_)
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Steps before truncation: ``ceil(duration / (control_period dt))``."""
+        return self._core.max_steps
+
+    @property
+    def true_state(self) -> FloatArray:
+        """A copy of the true state ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad; headings continuous)."""
+        return self._core.Q[0].copy()
+
+    @property
+    def measured_state(self) -> FloatArray:
+        """A copy of the measured state behind the last observation (the true one without noise)."""
+        return self._core.QM[0].copy()
+
+    @property
+    def applied(self) -> tuple[float, float]:
+        """The tractor input ``(ω_0, u_0)`` applied over the last step (rad/s, m/s)."""
+        a = self._core.APP[0]
+        return float(a[0]), float(a[1])
+
+    @property
+    def elapsed_steps(self) -> int:
+        """Steps taken in this episode."""
+        return int(self._core.STEPS[0])
+
+    def _obs(self) -> dict[str, FloatArray]:
+        c = self._core
+        return {
+            "observation": c.OBS[0].copy(),
+            "achieved_goal": c.ACH[0].copy(),
+            "desired_goal": c.desired.copy(),
+        }
+
+    def _info(self) -> dict[str, Any]:
+        c = self._core
+        return {
+            "is_success": bool(c.FLAGS[0, 0]),
+            "jackknife": bool(c.FLAGS[0, 1]),
+            "beta": c.BETA[0].copy(),
+            "slip": c.SLIP[0].copy(),
+            "time": float(c.STEPS[0] * c.step_time),
+        }
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, FloatArray], dict[str, Any]]:
+        """Start an episode: at ``options["initial"]`` if given, else a random start.
+
+        ``seed`` reseeds the env's generator (starts and noise), as in Gymnasium.
+        """
+        super().reset(seed=seed)
+        initial = None
+        if options:
+            unknown = [k for k in options if k != "initial"]
+            if unknown:
+                raise InputError(f"reset option {unknown[0]!r} is unknown; the one option is 'initial'")
+            initial = options.get("initial")
+        self._core.reset_env(0, self.np_random, initial)
+        return self._obs(), self._info()
+
+    def step(
+        self, action: Any
+    ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+        """Hold the action for one env step (``control_period`` engine samples)."""
+        c = self._core
+        a = c.check_actions(action, (1, 2))
+        if c.noisy:
+            c.draw_noise(0, self.np_random)
+        c.run(a, self._active, parallel=False)
+        reward = float(c.rewards()[0])
+        terminated = bool(c.FLAGS[0, 0] or c.FLAGS[0, 1])
+        truncated = bool(c.STEPS[0] >= c.max_steps) and not terminated
+        return self._obs(), reward, terminated, truncated, self._info()
+
+    def compute_reward(
+        self, achieved_goal: Any, desired_goal: Any, info: Any
+    ) -> FloatArray | float:
+        """:func:`compute_reward` with this env's weights and ``p`` (vectorized)."""
+        o = self.options
+        return compute_reward(achieved_goal, desired_goal, info, o.reward_weights, o.reward_p)
+
+    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+        """With ``render_mode="rgb_array"``, a ``(480, 480, 3)`` picture of the train."""
+        if self.render_mode is None:
+            return None
+        return self._core.frame(0)

@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 from .. import _gym
 from ..config import KEYS, RunConfig
 from ..errors import InputError
-from ..metrics import SETTLE_HEADING, SETTLE_POSITION
+from ..metrics import SETTLE_HEADING, SETTLE_POSITION, STATE_LIMIT
 from ..slip import SlipProfile
 
 __all__ = ["ENV_ID", "ENV_RUN_DEFAULTS", "EnvOptions", "ParkingEnv", "compute_reward"]
@@ -240,7 +240,10 @@ def compute_reward(
     """
     a = np.asarray(achieved_goal, dtype=float)
     d = np.asarray(desired_goal, dtype=float)
-    r = -np.power(np.abs(a - d) @ np.asarray(weights, dtype=float), p)
+    e = np.abs(a - d)
+    w = weights
+    # summed term by term: the same bits for one goal and for a batch (no BLAS)
+    r = -np.power(w[0] * e[..., 0] + w[1] * e[..., 1] + w[2] * e[..., 2] + w[3] * e[..., 3], p)
     return float(r) if r.ndim == 0 else r
 
 
@@ -317,7 +320,7 @@ class Core:
     def observation_space(self) -> spaces.Dict:
         """The single env's observation space (bounds of every entry)."""
         size = self.OBS.shape[1]
-        big = np.full(4, np.inf)
+        big = np.full(4, STATE_LIMIT / self.options.position_scale)  # the model's range
         lo = np.r_[-big[:2], -np.ones(size - 2)]
         hi = -lo
         g = spaces.Box(np.r_[-big[:2], -1.0, -1.0], np.r_[big[:2], 1.0, 1.0], dtype=np.float64)

@@ -62,12 +62,14 @@ class ParkingVectorEnv(VectorEnv):  # type: ignore[misc]
             raise InputError(f"num_envs = {num_envs!r} must be an integer")
         if not 1 <= num_envs <= MAX_ENVS:
             raise InputError(f"num_envs = {num_envs} must be in [1, {MAX_ENVS}]")
-        try:
-            mode = AutoresetMode(autoreset_mode)
-        except ValueError:
+        modes = {m.value.lower(): m for m in AutoresetMode}
+        key = autoreset_mode.value if isinstance(autoreset_mode, AutoresetMode) else autoreset_mode
+        mode = modes.get(str(key).lower().replace("_", ""))
+        if mode is None:
             raise InputError(
-                f"autoreset_mode = {autoreset_mode!r} must be next_step or disabled"
-            ) from None
+                f"autoreset_mode = {autoreset_mode!r} must be AutoresetMode.NEXT_STEP or "
+                "DISABLED (or 'next_step', 'disabled')"
+            )
         if mode == AutoresetMode.SAME_STEP:
             raise InputError("autoreset_mode same_step is not supported; use next_step or disabled")
         if render_mode not in (None, "rgb_array"):

@@ -1,0 +1,326 @@
+"""The Gymnasium environments: API, seeding, reward, vector env, expert, bad options."""
+
+import importlib.util
+import math
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium", reason="the gym extra (pip install 'ntrailer[gym]')")
+
+import ntrailer as nt  # noqa: E402
+from ntrailer.envs import (  # noqa: E402
+    ENV_ID,
+    ExpertPolicy,
+    ParkingEnv,
+    ParkingVectorEnv,
+    compute_reward,
+)
+from ntrailer.plant import KinematicPlant  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+ONE = {"trailers": 1, "L": 0.3, "Lh": 0.2}
+GEOMETRY = {0: {"trailers": 0}, 1: ONE, 3: {"trailers": 3}}
+
+
+@pytest.mark.parametrize("n", [0, 1, 3])
+def test_check_env_passes(n):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(ENV_ID, render_mode="rgb_array", **GEOMETRY[n]).unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any warning of the checker fails the test
+        check_env(env, skip_render_check=False)
+    obs, _ = env.reset(seed=0)
+    assert obs["observation"].shape == (6 + 2 * n,)
+    assert env.observation_space.contains(obs)
+
+
+def _rollout(env, seed, steps, action_seed=7):
+    rng = np.random.default_rng(action_seed)
+    obs, info = env.reset(seed=seed)
+    out = [obs["observation"]]
+    for _ in range(steps):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 2))
+        out.append(np.r_[obs["observation"], r, term, trunc])
+        if term or trunc:
+            obs, info = env.reset()
+            out.append(obs["observation"])
+    return np.concatenate(out)
+
+
+def test_seeding_makes_resets_and_episodes_reproducible():
+    opts = dict(noise=(0.001, 0.01), slip="paper", duration=0.3, **ONE)
+    a = _rollout(ParkingEnv(**opts), 11, 80)
+    b = _rollout(ParkingEnv(**opts), 11, 80)
+    assert np.array_equal(a, b)  # bit for bit, noise and autoreset starts included
+    c = _rollout(ParkingEnv(**opts), 12, 80)
+    assert a.shape != c.shape or not np.array_equal(a, c)
+    # a random start covers the square and any heading; the train starts straight
+    env = ParkingEnv(trailers=3)
+    starts = np.array([env.reset(seed=s)[0]["observation"] for s in range(300)])
+    assert np.abs(starts[:, :2]).max() <= 2.0 and np.abs(starts[:, :2]).max() > 1.9
+    heading = np.arctan2(starts[:, 3], starts[:, 2])
+    assert heading.min() < -3.0 and heading.max() > 3.0
+    assert np.array_equal(starts[:, 4:10:2], np.ones((300, 3)))  # cos beta_i = 1
+
+
+def test_compute_reward_is_vectorized_and_matches_the_step_reward():
+    env = ParkingEnv(**ONE)
+    obs, info = env.reset(seed=0)
+    obs, r, term, trunc, info = env.step(np.array([0.3, 0.5], dtype=np.float32))
+    assert not info["jackknife"]
+    assert r == env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info)
+    a = np.random.default_rng(0).normal(size=(7, 4))
+    d = np.random.default_rng(1).normal(size=(7, 4))
+    batch = env.compute_reward(a, d, [info] * 7)
+    assert batch.shape == (7,)
+    single = [env.compute_reward(a[i], d[i], info) for i in range(7)]
+    assert np.allclose(batch, single, rtol=0, atol=0)
+    # the weighted p-norm form: -(sum w |a - d|)^p, zero at the goal
+    w = np.array(env.options.reward_weights)
+    assert np.allclose(batch, -np.sqrt(np.abs(a - d) @ w), rtol=1e-15)
+    assert compute_reward(a, a).tolist() == [0.0] * 7
+    assert compute_reward(a.reshape(7, 1, 4), d.reshape(7, 1, 4)).shape == (7, 1)
+
+
+def test_the_step_is_the_compiled_plant_under_the_scaled_action():
+    env = ParkingEnv(slip="constant:0.1,0.2", control_period=10, substeps=2, **ONE)
+    env.reset(seed=4)
+    q0 = env.true_state
+    obs, r, term, trunc, info = env.step([0.5, -0.25])
+    w0, u0 = 0.5 * 4.0, -0.25 * 1.0  # the env's default limits
+    assert env.applied == (w0, u0)
+    plant = KinematicPlant(env.config.vehicle, substeps=2)
+    plant.reset(q0)
+    for k in range(10):
+        q = plant.advance(k * 1e-3, (w0, u0), 1e-3, env.config.slip)
+    assert np.array_equal(env.true_state, q)
+    assert info["slip"].tolist() == pytest.approx([0.1, 0.2], rel=1e-12)
+    assert obs["observation"][-2:].tolist() == [0.5, -0.25]
+    assert info["time"] == pytest.approx(0.01)
+    # actions beyond the box are clipped; rate limits act over the env step (10 ms)
+    env = ParkingEnv(du_max=2.0, **ONE)
+    env.reset(seed=0)
+    env.step([3.0, 1.0])  # scale (the default saturation): one factor, 0.02 / 1
+    assert env.applied == pytest.approx((0.08, 0.02), rel=1e-12)
+    env = ParkingEnv(du_max=2.0, saturation="clip", **ONE)
+    env.reset(seed=0)
+    env.step([3.0, 1.0])
+    assert env.applied == pytest.approx((4.0, 0.02), rel=1e-12)
+
+
+def test_success_and_jackknife_end_the_episode():
+    env = ParkingEnv(**ONE)
+    env.reset(options={"initial": [0.004, 0.0, 0.0, 0.0]})
+    obs, r, term, trunc, info = env.step([0.0, 0.0])
+    assert term and not trunc and info["is_success"] and not info["jackknife"]
+    docked = ParkingEnv(success="docked", **ONE)
+    docked.reset(options={"initial": [0.004, 0.0, 0.1, 0.0]})  # at the goal, bent 0.1 rad
+    assert not docked.step([0.0, 0.0])[4]["is_success"]
+    # reversing while turning folds the lone trailer: a jackknife, with its penalty
+    env.reset(seed=1)
+    for _ in range(2000):
+        obs, r, term, trunc, info = env.step([1.0, -1.0])
+        if term:
+            break
+    assert term and info["jackknife"] and not info["is_success"]
+    assert abs(info["beta"][0]) > math.pi / 2
+    assert r == pytest.approx(env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info) - 100.0)
+    # truncation at the time limit
+    env = ParkingEnv(duration=0.05, **ONE)
+    env.reset(seed=0)
+    flags = [env.step([0.0, 0.0])[2:4] for _ in range(5)]
+    assert flags == [(False, False)] * 4 + [(False, True)]
+    assert env.max_episode_steps == 5
+
+
+def test_the_vector_env_equals_single_envs_stepped_alike():
+    opts = dict(noise=(0.001, 0.01), slip="pulse:0.02,0.2,0.5,0.3", duration=0.4, **ONE)
+    N = 5
+    vec = ParkingVectorEnv(num_envs=N, **opts)
+    singles = [ParkingEnv(**opts) for _ in range(N)]
+    obs, info = vec.reset(seed=21)
+    for i, env in enumerate(singles):
+        o, inf = env.reset(seed=21 + i)
+        assert np.array_equal(obs["observation"][i], o["observation"])
+    rng = np.random.default_rng(3)
+    ended = np.zeros(N, dtype=bool)
+    resets = 0
+    for _ in range(150):
+        actions = rng.uniform(-1, 1, (N, 2)).astype(np.float32)
+        obs, rew, term, trunc, info = vec.step(actions)
+        for i, env in enumerate(singles):
+            if ended[i]:  # NEXT_STEP: this step resets the env, its action ignored
+                o, inf = env.reset()
+                r, te, tr = 0.0, False, False
+                resets += 1
+            else:
+                o, r, te, tr, inf = env.step(actions[i])
+            for key in o:
+                assert np.array_equal(obs[key][i], o[key])
+            assert (rew[i], term[i], trunc[i]) == (r, te, tr)
+            for key in ("is_success", "jackknife", "beta", "slip", "time"):
+                assert np.array_equal(info[key][i], inf[key]), key
+        ended = term | trunc
+    assert resets >= N  # every env went through autoreset at least once
+    assert vec.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+
+
+def test_the_vector_env_without_autoreset_and_its_spaces():
+    vec = ParkingVectorEnv(num_envs=3, autoreset_mode="disabled", duration=0.02, **ONE)
+    obs, _ = vec.reset(seed=0)
+    assert vec.observation_space.contains(obs)
+    assert vec.action_space.shape == (3, 2)
+    vec.step(np.zeros((3, 2)))
+    *_, trunc, _ = vec.step(np.zeros((3, 2)))
+    assert trunc.all()
+    with pytest.raises(nt.InputError, match="has ended; reset it first"):
+        vec.step(np.zeros((3, 2)))
+    mask = np.array([True, False, True])
+    vec.reset(options={"reset_mask": mask})
+    with pytest.raises(nt.InputError, match="env 1 has ended"):
+        vec.step(np.zeros((3, 2)))
+
+
+def test_registered_ids_make_the_envs():
+    env = gym.make(ENV_ID, trailers=1, L=0.3, Lh=0.2)
+    assert isinstance(env.unwrapped, ParkingEnv) and env.unwrapped.config.vehicle.n == 1
+    vec = gym.make_vec(ENV_ID, num_envs=4, vectorization_mode="vector_entry_point", trailers=2)
+    assert isinstance(vec.unwrapped, ParkingVectorEnv) and vec.num_envs == 4
+    # without importing ntrailer.envs first: the module:id form imports it
+    code = (
+        "import gymnasium as gym; e = gym.make('ntrailer.envs:ntrailer/Parking-v0'); "
+        "print(type(e.unwrapped).__name__, e.reset(seed=0)[0]['observation'].shape)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["ParkingEnv", "(12,)"]
+
+
+def test_without_gymnasium_the_import_says_what_to_install():
+    code = (
+        "import sys; sys.modules['gymnasium'] = None\n"
+        "import ntrailer\n"
+        "try:\n    import ntrailer.envs\nexcept ImportError as e:\n    print(e)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "ntrailer.envs needs gymnasium: pip install 'ntrailer[gym]'\n"
+    code = "import sys, ntrailer, ntrailer.cli; print('gymnasium' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.stdout == "False\n"  # the package imports gymnasium only when asked
+
+
+def test_render_draws_the_train():
+    env = ParkingEnv(render_mode="rgb_array", **ONE)
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (480, 480, 3) and first.dtype == np.uint8
+    assert len(np.unique(first.reshape(-1, 3), axis=0)) > 10  # more than a blank canvas
+    for _ in range(100):
+        env.step([0.0, 1.0])
+    assert not np.array_equal(env.render(), first)  # the train moved
+    assert ParkingEnv(**ONE).render() is None
+
+
+def _study():
+    spec = importlib.util.spec_from_file_location("gym_study", ROOT / "examples" / "gym_study.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("strategy", ["dock", "safe"])
+def test_the_expert_parks_where_random_actions_fold_the_train(strategy):
+    study = _study()
+    expert = study.study("expert", 24, seed=100, strategy=strategy, trailers=3)
+    assert expert["success_rate"] == 1.0 and expert["jackknife_rate"] == 0.0
+    assert 3.0 < expert["time_to_success_median"] < 30.0
+    rand = study.study("random", 24, seed=100, trailers=3)
+    assert rand["success_rate"] < 0.1
+
+
+def test_the_expert_on_a_single_env_with_slip_noise_and_the_estimator():
+    env = ParkingEnv(slip="paper", estimator="model", noise=(0.0005, 0.005), **ONE)
+    expert = ExpertPolicy(env)
+    assert expert.config.dt == pytest.approx(0.01) and expert.config.substeps == 10
+    for seed in range(3):
+        obs, info = env.reset(seed=seed)
+        done = False
+        while not done:
+            action = expert(obs)
+            assert action.shape == (2,) and env.action_space.contains(action)
+            obs, r, term, trunc, info = env.step(action)
+            done = term or trunc
+        assert info["is_success"] and not info["jackknife"]
+    assert expert.controllers[0].slip_estimate != (0.0, 0.0)  # the estimator ran
+
+
+BAD = [
+    ({"control_period": 0}, "control_period = 0 must be in"),
+    ({"control_period": 2.5}, "control_period = 2.5 must be an integer"),
+    ({"control_period": True}, "control_period = True must be an integer"),
+    ({"start": "anywhere"}, "start = 'anywhere' must be one of random, initial"),
+    ({"start_half_width": -1.0}, "start_half_width = -1.0 must be > 0"),
+    ({"start_half_width": math.inf}, "start_half_width = inf must be finite"),
+    ({"start_beta": 2.0}, r"start_beta = 2.0 rad must be in \[0, pi/2\)"),
+    ({"start_beta": 0.5, "beta_max": 0.4}, "start_beta = 0.5 rad must be below beta_max"),
+    ({"success": "close"}, "success = 'close' must be one of pose, docked"),
+    ({"position_scale": 0}, "position_scale = 0 must be > 0"),
+    ({"reward_weights": (1.0, 1.0)}, "reward_weights = .* must be 4 numbers"),
+    ({"reward_weights": (1, 1, -1, 0)}, "must be 4 numbers >= 0"),
+    ({"reward_weights": "abcd"}, r"reward_weights\[0\] = 'a' must be a number"),
+    ({"reward_p": 0.0}, "reward_p = 0.0 must be > 0"),
+    ({"jackknife_reward": 5.0}, "jackknife_reward = 5.0 must be <= 0"),
+    ({"colour": "red"}, "unknown option 'colour'; env options: start, control_period"),
+    ({"open_loop": (0.0, 1.0)}, "strategy .dock. needs closed loop"),
+    ({"open_loop": (0.0, 1.0), "strategy": "paper"}, "open_loop is set"),
+    ({"delay": 2}, "delay = 2: the env has no measurement delay"),
+    ({"strategy": "follow", "path": "examples/paths/s_curve.csv"}, "strategy 'follow'"),
+    ({"wheelbase": 0.4, "steer_max": 0.5}, "steer_max is set"),
+    ({"dt": 0.01, "duration": 0.05}, "control_period x dt = 0.1 s is longer than duration"),
+    ({"trailers": -1}, "trailers"),
+    ({"u_max": -1.0}, "u_max"),
+    ({"render_mode": "human"}, "render_mode = 'human' must be None or 'rgb_array'"),
+]
+
+
+@pytest.mark.parametrize("options, message", BAD)
+def test_bad_options_are_refused_in_one_line(options, message):
+    for make in (ParkingEnv, lambda **o: ParkingVectorEnv(num_envs=2, **o)):
+        with pytest.raises(nt.InputError, match=message) as err:
+            make(**options)
+        assert "\n" not in str(err.value)
+
+
+def test_bad_calls_are_refused():
+    with pytest.raises(nt.InputError, match="u_max is unset"):
+        ParkingEnv(nt.RunConfig())
+    assert ParkingEnv(nt.RunConfig(u_max=0.5, w_max=1.0)).config.u_max == 0.5
+    env = ParkingEnv(**ONE)
+    env.reset(seed=0)
+    with pytest.raises(nt.InputError, match="the action must be finite"):
+        env.step([math.nan, 0.0])
+    with pytest.raises(nt.InputError, match=r"the action must have shape \(1, 2\)"):
+        env.step([0.0, 0.0, 0.0])
+    with pytest.raises(nt.InputError, match="options\\['initial'\\] must be 4 finite numbers"):
+        env.reset(options={"initial": [0.0, 0.0]})
+    with pytest.raises(nt.InputError, match="reset option 'goal' is unknown"):
+        env.reset(options={"goal": [0.0, 0.0, 0.0]})
+    for bad in (0, 2.5, True):
+        with pytest.raises(nt.InputError, match="num_envs"):
+            ParkingVectorEnv(num_envs=bad)
+    with pytest.raises(nt.InputError, match="same_step is not supported"):
+        ParkingVectorEnv(num_envs=2, autoreset_mode="same_step")
+    vec = ParkingVectorEnv(num_envs=2)
+    with pytest.raises(nt.InputError, match="call reset"):
+        vec.step(np.zeros((2, 2)))
+    with pytest.raises(nt.InputError, match="seed has 3 entries"):
+        vec.reset(seed=[1, 2, 3])
+    with pytest.raises(nt.InputError, match="ExpertPolicy needs a ParkingEnv"):
+        ExpertPolicy(object())

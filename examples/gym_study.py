@@ -74,13 +74,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--strategy", default="dock", choices=("paper", "safe", "dock"))
     ap.add_argument("--success", default="pose", choices=("pose", "docked"))
+    ap.add_argument("--slip", default="none", help="the true slip, e.g. paper")
+    ap.add_argument("--estimator", default="none", choices=("none", "paper", "model"))
+    ap.add_argument("--noise", default="0,0", help="SIGMA_POS,SIGMA_ANG (m, rad)")
     ap.add_argument("--json", help="write the rows to this JSON file")
     args = ap.parse_args(argv)
+    extra = {}
+    if args.slip != "none":
+        extra["slip"] = args.slip
+    if args.estimator != "none":
+        extra["estimator"] = args.estimator
+    noise = tuple(float(v) for v in args.noise.split(","))
+    if noise != (0.0, 0.0):
+        extra["noise"] = noise
     rows = []
     for n in args.trailers or [3, 1]:
         for policy in ("expert", "random"):
             row = study(
-                policy, args.resets, args.seed, args.strategy, success=args.success, **CASES[n]
+                policy,
+                args.resets,
+                args.seed,
+                args.strategy,
+                success=args.success,
+                **CASES[n],
+                **extra,
             )
             rows.append(row)
             print(

@@ -171,6 +171,18 @@ def test_the_vector_env_equals_single_envs_stepped_alike():
     assert vec.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
 
 
+def test_the_vector_env_gives_the_same_bits_on_any_number_of_threads():
+    runs = []
+    for threads in (None, 1, 2):
+        vec = ParkingVectorEnv(num_envs=64, threads=threads, duration=0.1, **ONE)
+        vec.reset(seed=5)
+        rng = np.random.default_rng(0)
+        for _ in range(15):
+            obs, rew, *_ = vec.step(rng.uniform(-1, 1, (64, 2)))
+        runs.append(np.c_[obs["observation"], rew])
+    assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
+
+
 def test_the_vector_env_without_autoreset_and_its_spaces():
     vec = ParkingVectorEnv(num_envs=3, autoreset_mode="disabled", duration=0.02, **ONE)
     obs, _ = vec.reset(seed=0)
@@ -315,6 +327,9 @@ def test_bad_calls_are_refused():
     for bad in (0, 2.5, True):
         with pytest.raises(nt.InputError, match="num_envs"):
             ParkingVectorEnv(num_envs=bad)
+    for bad in (0, 1.5, 10_000):
+        with pytest.raises(nt.InputError, match="threads"):
+            ParkingVectorEnv(num_envs=2, threads=bad)
     with pytest.raises(nt.InputError, match="same_step is not supported"):
         ParkingVectorEnv(num_envs=2, autoreset_mode="same_step")
     vec = ParkingVectorEnv(num_envs=2)

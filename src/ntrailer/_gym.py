@@ -153,13 +153,15 @@ def step_env(
     q = Q[i]
     work = WORK[i]
     t0 = STEPS[i] * period * dt
+    # the period's samples as one call of their period * sub RK4 steps: the same steps
+    # as sample by sample, at the times t0 + j h (equal to the samples' within round-off)
+    advance(q, 0, t0, w0, u0, G, kind, p, 0, _NO_TABLE, 0, period * sub, h, work, q, 0, False, work, 0)
     sw, su = 0.0, 0.0
-    for s in range(period):
-        t = t0 + s * dt
-        advance(q, 0, t, w0, u0, G, kind, p, 0, _NO_TABLE, 0, sub, h, work, q, 0, False, work, 0)
-        dw, du = slip_value(kind, p, 0, t + 0.5 * dt)
-        sw += dw
-        su += du
+    if kind != 0:
+        for s in range(period):
+            dw, du = slip_value(kind, p, 0, t0 + (s + 0.5) * dt)
+            sw += dw
+            su += du
     SLIP[i, 0] = sw / period
     SLIP[i, 1] = su / period
     APP[i, 0] = w0

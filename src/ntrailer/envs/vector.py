@@ -46,6 +46,9 @@ class ParkingVectorEnv(VectorEnv):  # type: ignore[misc]
         ``next_step`` (default) or ``disabled``.
     render_mode : {None, "rgb_array"}
         ``render()`` then gives one picture per env.
+    threads : int, optional
+        numba threads for the step (default: numba's, all cores); 1 steps the envs on
+        the calling thread, which is faster on a machine whose cores are busy.
     **options
         :class:`~ntrailer.envs.EnvOptions` fields and run keys, as for the single env.
     """
@@ -56,8 +59,18 @@ class ParkingVectorEnv(VectorEnv):  # type: ignore[misc]
         config: RunConfig | Mapping[str, Any] | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
+        threads: int | None = None,
         **options: Any,
     ) -> None:
+        if threads is not None:
+            import numba
+
+            top = numba.config.NUMBA_NUM_THREADS
+            if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)):
+                raise InputError(f"threads = {threads!r} must be an integer")
+            if not 1 <= threads <= top:
+                raise InputError(f"threads = {threads} must be in [1, {top}] (numba's threads)")
+        self.threads = threads
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
             raise InputError(f"num_envs = {num_envs!r} must be an integer")
         if not 1 <= num_envs <= MAX_ENVS:
@@ -196,12 +209,27 @@ class ParkingVectorEnv(VectorEnv):  # type: ignore[misc]
         if c.noisy:
             for i in np.flatnonzero(active):
                 c.draw_noise(int(i), self._rngs[i])
-        c.run(a, active, parallel=True)
+        self._run(a, active)
         rewards = np.where(active, c.rewards(), 0.0)
         terminated = (c.FLAGS[:, 0] | c.FLAGS[:, 1]) & active
         truncated = (c.STEPS >= c.max_steps) & ~terminated & active
         self._autoreset = terminated | truncated
         return self._obs(), rewards, terminated, truncated, self._info()
+
+    def _run(self, actions: FloatArray, active: NDArray[np.bool_]) -> None:
+        if self.threads is None:
+            self._core.run(actions, active, parallel=True)
+        elif self.threads == 1:
+            self._core.run(actions, active, parallel=False)
+        else:
+            import numba
+
+            before = numba.get_num_threads()
+            numba.set_num_threads(self.threads)
+            try:
+                self._core.run(actions, active, parallel=True)
+            finally:
+                numba.set_num_threads(before)
 
     def compute_reward(
         self, achieved_goal: Any, desired_goal: Any, info: Any

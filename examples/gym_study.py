@@ -27,9 +27,7 @@ CASES = {  # the paper's geometry for n = 3; docs/strategy.md's for n = 1
 }
 
 
-def study(
-    policy: str, resets: int, seed: int = 0, strategy: str = "dock", **options
-) -> dict:
+def study(policy: str, resets: int, seed: int = 0, strategy: str = "dock", **options) -> dict:
     """Success rate and time to success of ``policy`` ("expert" or "random") over ``resets``."""
     env = ParkingVectorEnv(num_envs=resets, strategy=strategy, **options)
     obs, info = env.reset(seed=seed)

@@ -130,7 +130,16 @@ def test_success_and_jackknife_end_the_episode():
             break
     assert term and info["jackknife"] and not info["is_success"]
     assert abs(info["beta"][0]) > math.pi / 2
-    assert r == pytest.approx(env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info) - 100.0)
+    goal_reward = env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info)
+    left = env.max_episode_steps - env.elapsed_steps + 1
+    assert r == goal_reward * left  # as if it stood there, folded, to the time limit
+    fixed = ParkingEnv(jackknife_reward=-5.0, **ONE)
+    fixed.reset(seed=1)
+    for _ in range(2000):
+        obs, r, term, trunc, info = fixed.step([1.0, -1.0])
+        if term:
+            break
+    assert r == fixed.compute_reward(obs["achieved_goal"], obs["desired_goal"], info) - 5.0
     # truncation at the time limit
     env = ParkingEnv(duration=0.05, **ONE)
     env.reset(seed=0)
@@ -289,6 +298,7 @@ BAD = [
     ({"reward_weights": "abcd"}, r"reward_weights\[0\] = 'a' must be a number"),
     ({"reward_p": 0.0}, "reward_p = 0.0 must be > 0"),
     ({"jackknife_reward": 5.0}, "jackknife_reward = 5.0 must be <= 0"),
+    ({"jackknife_reward": "never"}, "jackknife_reward = 'never' must be 'remaining' or a number"),
     ({"colour": "red"}, "unknown option 'colour'; env options: start, control_period"),
     ({"open_loop": (0.0, 1.0)}, "strategy .dock. needs closed loop"),
     ({"open_loop": (0.0, 1.0), "strategy": "paper"}, "open_loop is set"),
@@ -339,3 +349,13 @@ def test_bad_calls_are_refused():
         vec.reset(seed=[1, 2, 3])
     with pytest.raises(nt.InputError, match="ExpertPolicy needs a ParkingEnv"):
         ExpertPolicy(object())
+
+
+def test_the_gym_page_runs_and_prints_what_it_says(capsys):
+    import re
+
+    text = (ROOT / "docs" / "gym.md").read_text(encoding="utf-8")
+    block = re.findall(r"```python\n(.*?)```", text, re.S)[0]
+    exec(compile(block, "docs/gym.md", "exec"), {})
+    printed = capsys.readouterr().out.strip()
+    assert f"print(info[\"is_success\"], info[\"time\"])  # {printed}" in block

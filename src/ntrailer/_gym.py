@@ -83,9 +83,7 @@ def judge(
     """
     m = q.shape[0]
     n = m - 3
-    ex, ey, eth = to_goal_frame(
-        q[0], q[1], q[m - 1], E[E_XD], E[E_YD], E[E_THD], E[E_CG], E[E_SG]
-    )
+    ex, ey, eth = to_goal_frame(q[0], q[1], q[m - 1], E[E_XD], E[E_YD], E[E_THD], E[E_CG], E[E_SG])
     success = math.hypot(ex, ey) <= E[E_TOL_POS] and abs(wrap_angle(eth)) <= E[E_TOL_HEAD]
     jack = False
     for i in range(n):
@@ -155,7 +153,9 @@ def step_env(
     t0 = STEPS[i] * period * dt
     # the period's samples as one call of their period * sub RK4 steps: the same steps
     # as sample by sample, at the times t0 + j h (equal to the samples' within round-off)
-    advance(q, 0, t0, w0, u0, G, kind, p, 0, _NO_TABLE, 0, period * sub, h, work, q, 0, False, work, 0)
+    advance(
+        q, 0, t0, w0, u0, G, kind, p, 0, _NO_TABLE, 0, period * sub, h, work, q, 0, False, work, 0
+    )
     sw, su = 0.0, 0.0
     if kind != 0:
         for s in range(period):
@@ -178,15 +178,99 @@ def step_env(
 
 
 @jit
-def step_serial(E, G, beta_max, kind, p, Q, OFF, APP, STEPS, A, NOISE, noisy, WORK, QM, OBS, ACH, FLAGS, BETA, SLIP, active):  # type: ignore[no-untyped-def]  # noqa: D103
+def step_serial(
+    E,
+    G,
+    beta_max,
+    kind,
+    p,
+    Q,
+    OFF,
+    APP,
+    STEPS,
+    A,
+    NOISE,
+    noisy,
+    WORK,
+    QM,
+    OBS,
+    ACH,
+    FLAGS,
+    BETA,
+    SLIP,
+    active,
+):  # noqa: D103
     for i in range(Q.shape[0]):
         if active[i]:
-            step_env(i, E, G, beta_max, kind, p, Q, OFF, APP, STEPS, A, NOISE, noisy, WORK, QM, OBS, ACH, FLAGS, BETA, SLIP)
+            step_env(
+                i,
+                E,
+                G,
+                beta_max,
+                kind,
+                p,
+                Q,
+                OFF,
+                APP,
+                STEPS,
+                A,
+                NOISE,
+                noisy,
+                WORK,
+                QM,
+                OBS,
+                ACH,
+                FLAGS,
+                BETA,
+                SLIP,
+            )
 
 
 @jit_parallel
-def step_parallel(E, G, beta_max, kind, p, Q, OFF, APP, STEPS, A, NOISE, noisy, WORK, QM, OBS, ACH, FLAGS, BETA, SLIP, active):  # type: ignore[no-untyped-def]
+def step_parallel(
+    E,
+    G,
+    beta_max,
+    kind,
+    p,
+    Q,
+    OFF,
+    APP,
+    STEPS,
+    A,
+    NOISE,
+    noisy,
+    WORK,
+    QM,
+    OBS,
+    ACH,
+    FLAGS,
+    BETA,
+    SLIP,
+    active,
+):
     """:func:`step_serial` over numba's threads."""
     for i in nb.prange(Q.shape[0]):
         if active[i]:
-            step_env(i, E, G, beta_max, kind, p, Q, OFF, APP, STEPS, A, NOISE, noisy, WORK, QM, OBS, ACH, FLAGS, BETA, SLIP)
+            step_env(
+                i,
+                E,
+                G,
+                beta_max,
+                kind,
+                p,
+                Q,
+                OFF,
+                APP,
+                STEPS,
+                A,
+                NOISE,
+                noisy,
+                WORK,
+                QM,
+                OBS,
+                ACH,
+                FLAGS,
+                BETA,
+                SLIP,
+            )

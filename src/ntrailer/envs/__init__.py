@@ -30,12 +30,12 @@ try:
 except ImportError:  # pragma: no cover - the dev extra installs it
     raise ImportError(NEEDS_GYM) from None
 
-from .expert import ExpertPolicy as ExpertPolicy
-from .parking import ENV_ID as ENV_ID
-from .parking import EnvOptions as EnvOptions
-from .parking import ParkingEnv as ParkingEnv
-from .parking import compute_reward as compute_reward
-from .vector import ParkingVectorEnv as ParkingVectorEnv
+from .expert import ExpertPolicy as ExpertPolicy  # noqa: E402
+from .parking import ENV_ID as ENV_ID  # noqa: E402
+from .parking import EnvOptions as EnvOptions  # noqa: E402
+from .parking import ParkingEnv as ParkingEnv  # noqa: E402
+from .parking import compute_reward as compute_reward  # noqa: E402
+from .vector import ParkingVectorEnv as ParkingVectorEnv  # noqa: E402
 
 __all__ = [
     "ENV_ID",

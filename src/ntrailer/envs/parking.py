@@ -20,8 +20,8 @@ Spaces, in the form of highway-env's ``parking-v0``:
   ``desired_goal`` the goal in the same form, ``(0, 0, 1, 0)``. With ``noise``, all
   of them come from the measured state (the true state plus the configured Gaussian
   noise, drawn from the env's seed);
-* **reward** :func:`compute_reward` of the achieved and desired goals, plus
-  ``jackknife_reward`` at a jackknife;
+* **reward** :func:`compute_reward` of the achieved and desired goals; at a
+  jackknife, that times the steps left (``jackknife_reward``);
 * **info**: ``is_success`` (the true last trailer within 1 cm and 1° of the goal, and
   with ``success="docked"`` every ``|β_i| <= 1°`` too), ``jackknife`` (some
   ``|β_i| > beta_max_i``), ``beta`` (rad), ``slip`` (the true ``(δ_ω, δ_u)``, its mean
@@ -97,10 +97,13 @@ class EnvOptions:
         ``(1, 1, 0.2, 0.2)``.
     reward_p : float
         ``p`` of :func:`compute_reward`; default 0.5 (highway-env's).
-    jackknife_reward : float
-        Added to the reward of the step that jackknifes (≤ 0); default -100. Ending the
-        episode also ends its negative rewards, so a smaller penalty can make folding
-        the train pay.
+    jackknife_reward : "remaining" or float
+        The reward of the step that jackknifes. ``remaining`` (the default): the goal
+        reward of that step times the steps left to the time limit, counting it, as if
+        the train stood there, folded, until the end; ending the episode then never
+        pays. A number (≤ 0): the goal reward plus that fixed penalty (highway-env's
+        ``collision_reward``), which makes folding the train early pay whenever it is
+        smaller than the negative rewards it ends.
     """
 
     start: str = "random"
@@ -111,7 +114,7 @@ class EnvOptions:
     position_scale: float = 1.0
     reward_weights: tuple[float, float, float, float] = (1.0, 1.0, 0.2, 0.2)
     reward_p: float = 0.5
-    jackknife_reward: float = -100.0
+    jackknife_reward: float | str = "remaining"
 
     def __post_init__(self) -> None:
         if self.start not in START_MODES:
@@ -127,22 +130,31 @@ class EnvOptions:
         if not 0.0 <= self.start_beta < math.pi / 2:
             raise InputError(f"start_beta = {self.start_beta!r} rad must be in [0, pi/2)")
         if self.success not in SUCCESS_MODES:
-            raise InputError(f"success = {self.success!r} must be one of {', '.join(SUCCESS_MODES)}")
+            raise InputError(
+                f"success = {self.success!r} must be one of {', '.join(SUCCESS_MODES)}"
+            )
         _positive("position_scale", self.position_scale, "m")
-        w = self.reward_weights
+        given: Any = self.reward_weights
         try:
-            w = tuple(float(_real(f"reward_weights[{i}]", v)) for i, v in enumerate(w))
+            w = tuple(float(_real(f"reward_weights[{i}]", v)) for i, v in enumerate(given))
         except TypeError:
-            raise InputError(f"reward_weights = {w!r} must be 4 numbers") from None
+            raise InputError(f"reward_weights = {given!r} must be 4 numbers") from None
         if len(w) != 4 or min(w) < 0.0 or max(w) == 0.0:
             raise InputError(
                 f"reward_weights = {self.reward_weights!r} must be 4 numbers >= 0, not all 0"
             )
         object.__setattr__(self, "reward_weights", w)
         _positive("reward_p", self.reward_p)
-        _real("jackknife_reward", self.jackknife_reward)
-        if self.jackknife_reward > 0.0:
-            raise InputError(f"jackknife_reward = {self.jackknife_reward!r} must be <= 0")
+        if self.jackknife_reward != "remaining":
+            if isinstance(self.jackknife_reward, str):
+                raise InputError(
+                    f"jackknife_reward = {self.jackknife_reward!r} must be 'remaining' or a "
+                    "number <= 0"
+                )
+            v = _real("jackknife_reward", self.jackknife_reward)
+            if v > 0.0:
+                raise InputError(f"jackknife_reward = {self.jackknife_reward!r} must be <= 0")
+            object.__setattr__(self, "jackknife_reward", v)
 
 
 OPTION_NAMES = tuple(f.name for f in fields(EnvOptions))
@@ -164,7 +176,9 @@ def _positive(name: str, value: Any, unit: str = "") -> None:
         raise InputError(f"{name} = {value!r} must be > 0" + (f" {unit}" if unit else ""))
 
 
-def build_config(config: RunConfig | Mapping[str, Any] | None, keys: Mapping[str, Any]) -> RunConfig:
+def build_config(
+    config: RunConfig | Mapping[str, Any] | None, keys: Mapping[str, Any]
+) -> RunConfig:
     """The env's run configuration, checked for what the env supports.
 
     ``config`` (a :class:`RunConfig`, used as it is, or a mapping of run keys) and
@@ -376,7 +390,7 @@ class Core:
         self.FLAGS[i] = (success, jack)
 
     def draw_noise(self, i: int, rng: np.random.Generator) -> None:
-        """This step's measurement noise of env ``i``."""
+        """Draw the measurement noise of env ``i`` for its next step."""
         self.NOISE[i] = rng.standard_normal(self.m) * self.sigma
 
     def run(self, actions: FloatArray, active: NDArray[np.bool_], parallel: bool) -> None:
@@ -410,14 +424,20 @@ class Core:
         o = self.options
         r = compute_reward(self.ACH, self.desired, None, o.reward_weights, o.reward_p)
         assert isinstance(r, np.ndarray)
-        return r + np.where(self.FLAGS[:, 1], o.jackknife_reward, 0.0)
+        jack = self.FLAGS[:, 1]
+        if o.jackknife_reward == "remaining":
+            left = self.max_steps - self.STEPS + 1  # this step and the ones it ends
+            return np.where(jack, r * np.maximum(left, 1), r)
+        return r + np.where(jack, o.jackknife_reward, 0.0)
 
     def check_actions(self, actions: Any, shape: tuple[int, ...]) -> FloatArray:
         """Actions as a float array of ``shape``, finite, or InputError."""
         try:
             a = np.asarray(actions, dtype=float)
         except (TypeError, ValueError):
-            raise InputError(f"the action must be numbers of shape {shape}, got {actions!r}") from None
+            raise InputError(
+                f"the action must be numbers of shape {shape}, got {actions!r}"
+            ) from None
         if a.shape != shape:
             a = a.reshape(shape) if a.size == math.prod(shape) else a
         if a.shape != shape:
@@ -436,12 +456,21 @@ class Core:
         fig = new_figure(px, px, layout=None)
         ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
         xd, yd, thd = self.config.goal
-        span = self.options.start_half_width * math.sqrt(2.0) + sum(veh.L) + sum(map(abs, veh.Lh))
-        span += 2.0 * length_scale(veh)
+        w = self.options.start_half_width
+        span = w + sum(veh.L) + sum(map(abs, veh.Lh)) + 2.0 * length_scale(veh)
         ax.set_xlim(xd - span, xd + span)
         ax.set_ylim(yd - span, yd + span)
         ax.set_aspect("equal")
         ax.set_axis_off()
+        c, s = math.cos(thd), math.sin(thd)
+        corners = np.array([(-w, -w), (w, -w), (w, w), (-w, w), (-w, -w)])
+        ax.plot(
+            xd + c * corners[:, 0] - s * corners[:, 1],
+            yd + s * corners[:, 0] + c * corners[:, 1],
+            ls="--",
+            lw=0.8,
+            color="0.7",
+        )  # the square of random starts
         draw_goal(ax, self.config.goal, 0.5 * length_scale(veh) + 0.1)
         draw_vehicle(ax, self.Q[i], veh, color="C1" if self.FLAGS[i, 1] else "C0")
         fig.canvas.draw()
@@ -468,7 +497,7 @@ def _check_state(q: Any, m: int) -> FloatArray:
     return arr
 
 
-class ParkingEnv(gym.Env[dict[str, FloatArray], NDArray[np.float32]]):
+class ParkingEnv(gym.Env[dict[str, Any], Any]):
     """Park the last trailer at the goal: a goal-conditioned Gymnasium env (module docstring).
 
     Parameters
@@ -565,14 +594,14 @@ class ParkingEnv(gym.Env[dict[str, FloatArray], NDArray[np.float32]]):
         if options:
             unknown = [k for k in options if k != "initial"]
             if unknown:
-                raise InputError(f"reset option {unknown[0]!r} is unknown; the one option is 'initial'")
+                raise InputError(
+                    f"reset option {unknown[0]!r} is unknown; the one option is 'initial'"
+                )
             initial = options.get("initial")
         self._core.reset_env(0, self.np_random, initial)
         return self._obs(), self._info()
 
-    def step(
-        self, action: Any
-    ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
         """Hold the action for one env step (``control_period`` engine samples)."""
         c = self._core
         a = c.check_actions(action, (1, 2))
@@ -591,7 +620,7 @@ class ParkingEnv(gym.Env[dict[str, FloatArray], NDArray[np.float32]]):
         o = self.options
         return compute_reward(achieved_goal, desired_goal, info, o.reward_weights, o.reward_p)
 
-    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+    def render(self) -> NDArray[np.uint8] | None:
         """With ``render_mode="rgb_array"``, a ``(480, 480, 3)`` picture of the train."""
         if self.render_mode is None:
             return None

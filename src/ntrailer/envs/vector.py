@@ -33,7 +33,7 @@ FloatArray = NDArray[np.float64]
 MAX_ENVS = 10_000_000
 
 
-class ParkingVectorEnv(VectorEnv):  # type: ignore[misc]
+class ParkingVectorEnv(VectorEnv):
     """``num_envs`` parking envs in one compiled call, with autoreset (module docstring).
 
     Parameters
@@ -65,7 +65,8 @@ class ParkingVectorEnv(VectorEnv):  # type: ignore[misc]
         if threads is not None:
             import numba
 
-            top = numba.config.NUMBA_NUM_THREADS
+            numba_config: Any = numba.config
+            top = numba_config.NUMBA_NUM_THREADS
             if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)):
                 raise InputError(f"threads = {threads!r} must be an integer")
             if not 1 <= threads <= top:
@@ -190,7 +191,9 @@ class ParkingVectorEnv(VectorEnv):  # type: ignore[misc]
 
     def step(
         self, actions: Any
-    ) -> tuple[dict[str, FloatArray], FloatArray, NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+    ) -> tuple[
+        dict[str, FloatArray], FloatArray, NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
+    ]:
         """Step every env in one compiled call (NEXT_STEP: ended envs reset instead)."""
         if not self._rngs:
             raise InputError("call reset() before step()")

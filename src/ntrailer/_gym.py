@@ -28,7 +28,16 @@ from .metrics import DOCK_BETA
 from .plant import advance
 from .slip import slip_value
 
-__all__ = ["E_SIZE", "features", "step_env", "step_parallel", "step_serial"]
+__all__ = [
+    "E_SIZE",
+    "begin_env",
+    "begin_serial",
+    "features",
+    "judge",
+    "step_env",
+    "step_parallel",
+    "step_serial",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -94,6 +103,105 @@ def judge(
         if E[E_DOCKED] == 1.0 and abs(b) > DOCK_BETA:
             success = False
     return success, jack
+
+
+@jit
+def begin_env(
+    i: int,
+    drawn: bool,
+    E: FloatArray,
+    beta_max: FloatArray,
+    D: FloatArray,
+    Q: FloatArray,
+    OFF: FloatArray,
+    APP: FloatArray,
+    STEPS: NDArray[np.int64],
+    NOISE: FloatArray,
+    noisy: bool,
+    QM: FloatArray,
+    OBS: FloatArray,
+    ACH: FloatArray,
+    FLAGS: NDArray[np.bool_],
+    BETA: FloatArray,
+    SLIP: FloatArray,
+) -> None:
+    """Start an episode of env ``i`` (compiled).
+
+    If ``drawn``, the start comes from the draws ``D[i] = (x, y, θ, β_1..β_n)``: the last
+    trailer at ``(x, y, θ)`` in the goal frame and ``θ_{i-1} = θ_i + β_i``; otherwise
+    ``Q[i]`` already holds it. ``NOISE[i]`` is the first measurement's noise.
+    """
+    q = Q[i]
+    m = q.shape[0]
+    n = m - 3
+    if drawn:
+        d = D[i]
+        x, y = d[0], d[1]
+        c, s = E[E_CG], E[E_SG]
+        q[0] = E[E_XD] + c * x - s * y
+        q[1] = E[E_YD] + s * x + c * y
+        q[2 + n] = E[E_THD] + d[2]
+        for j in range(n, 0, -1):
+            q[1 + j] = q[2 + j] + d[2 + j]
+    for j in range(n):
+        b0 = q[2 + j] - q[3 + j]
+        OFF[i, j] = b0 - wrap_angle(b0)
+    APP[i, 0] = 0.0
+    APP[i, 1] = 0.0
+    STEPS[i] = 0
+    SLIP[i, 0] = 0.0
+    SLIP[i, 1] = 0.0
+    qm = QM[i]
+    for j in range(m):
+        qm[j] = q[j] + NOISE[i, j] if noisy else q[j]
+    features(qm, 0.0, 0.0, E, OBS[i], ACH[i])
+    success, jack = judge(q, OFF[i], E, beta_max, BETA[i])
+    FLAGS[i, 0] = success
+    FLAGS[i, 1] = jack
+
+
+@jit
+def begin_serial(
+    E,
+    beta_max,
+    D,
+    Q,
+    OFF,
+    APP,
+    STEPS,
+    NOISE,
+    noisy,
+    QM,
+    OBS,
+    ACH,
+    FLAGS,
+    BETA,
+    SLIP,
+    starting,
+    drawn,
+):
+    """:func:`begin_env` for every env with ``starting[i]`` (``drawn[i]``: from ``D[i]``)."""
+    for i in range(Q.shape[0]):
+        if starting[i]:
+            begin_env(
+                i,
+                drawn[i],
+                E,
+                beta_max,
+                D,
+                Q,
+                OFF,
+                APP,
+                STEPS,
+                NOISE,
+                noisy,
+                QM,
+                OBS,
+                ACH,
+                FLAGS,
+                BETA,
+                SLIP,
+            )
 
 
 @jit

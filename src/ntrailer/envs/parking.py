@@ -326,6 +326,7 @@ class Core:
         self.FLAGS = np.zeros((B, 2), dtype=np.bool_)
         self.BETA = np.zeros((B, n))
         self.SLIP = np.zeros((B, 2))
+        self.D = np.zeros((B, 3 + n))  # the draws of a random start
         self.desired = np.array([0.0, 0.0, 1.0, 0.0])
         self.initial = np.array(config.initial, dtype=float)
         self.episodes = np.zeros(B, dtype=np.int64)
@@ -352,42 +353,59 @@ class Core:
         return spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
 
     # -- episodes --------------------------------------------------------------------
-    def start_state(self, rng: np.random.Generator, initial: Any = None) -> FloatArray:
-        """A start: ``initial``, the configured one, or one drawn from ``rng``."""
-        n = self.n
+    def draw(self, i: int, rng: np.random.Generator, initial: Any = None) -> bool:
+        """Draw env ``i``'s next start (and its first noise); True if it comes from draws.
+
+        A random start draws ``(x, y)`` uniform in ``[-w, w]²``, ``θ`` in ``[-π, π)``
+        and, if ``start_beta`` is set, every ``β_i``; ``initial`` (or ``start="initial"``)
+        puts the start in ``Q[i]`` instead. Then the noise of the first measurement.
+        """
+        drawn = initial is None and self.options.start != "initial"
         if initial is not None:
-            return _check_state(initial, self.m)
-        if self.options.start == "initial":
-            return self.initial.copy()
-        w = self.options.start_half_width
-        x, y = rng.uniform(-w, w, size=2)
-        th = rng.uniform(-math.pi, math.pi)
-        b = self.options.start_beta
-        beta = rng.uniform(-b, b, size=n) if b > 0.0 else np.zeros(n)
-        xd, yd, thd = self.config.goal
-        c, s = math.cos(thd), math.sin(thd)
-        q = np.empty(self.m)
-        q[0], q[1] = xd + c * x - s * y, yd + s * x + c * y
-        q[2 + n] = thd + th
-        for i in range(n, 0, -1):  # theta_{i-1} = theta_i + beta_i
-            q[1 + i] = q[2 + i] + beta[i - 1]
-        return q
+            self.Q[i] = _check_state(initial, self.m)
+        elif not drawn:
+            self.Q[i] = self.initial
+        else:
+            w, b = self.options.start_half_width, self.options.start_beta
+            d = self.D[i]
+            d[0:2] = rng.uniform(-w, w, size=2)
+            d[2] = rng.uniform(-math.pi, math.pi)
+            if b > 0.0:
+                d[3:] = rng.uniform(-b, b, size=self.n)
+        if self.noisy:
+            self.NOISE[i] = rng.standard_normal(self.m) * self.sigma
+        self.episodes[i] += 1
+        return drawn
+
+    def begin(self, starting: NDArray[np.bool_], drawn: NDArray[np.bool_]) -> None:
+        """Start the episodes of the envs of ``starting`` (after :meth:`draw`), compiled."""
+        _gym.begin_serial(
+            self.E,
+            self.beta_max,
+            self.D,
+            self.Q,
+            self.OFF,
+            self.APP,
+            self.STEPS,
+            self.NOISE,
+            self.noisy,
+            self.QM,
+            self.OBS,
+            self.ACH,
+            self.FLAGS,
+            self.BETA,
+            self.SLIP,
+            starting,
+            drawn,
+        )
 
     def reset_env(self, i: int, rng: np.random.Generator, initial: Any = None) -> None:
         """Put env ``i`` at a start; its observation, goal and flags are then current."""
-        q = self.start_state(rng, initial)
-        n, m = self.n, self.m
-        self.Q[i] = q
-        b0 = q[2 : 2 + n] - q[3 : 3 + n]
-        self.OFF[i] = b0 - np.array([_wrap(v) for v in b0])
-        self.APP[i] = 0.0
-        self.STEPS[i] = 0
-        self.SLIP[i] = 0.0
-        self.episodes[i] += 1
-        self.QM[i] = q + rng.standard_normal(m) * self.sigma if self.noisy else q
-        _gym.features(self.QM[i], 0.0, 0.0, self.E, self.OBS[i], self.ACH[i])
-        success, jack = _gym.judge(self.Q[i], self.OFF[i], self.E, self.beta_max, self.BETA[i])
-        self.FLAGS[i] = (success, jack)
+        starting = np.zeros(self.count, dtype=np.bool_)
+        starting[i] = True
+        drawn = np.zeros(self.count, dtype=np.bool_)
+        drawn[i] = self.draw(i, rng, initial)
+        self.begin(starting, drawn)
 
     def draw_noise(self, i: int, rng: np.random.Generator) -> None:
         """Draw the measurement noise of env ``i`` for its next step."""
@@ -476,12 +494,6 @@ class Core:
         fig.canvas.draw()
         rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
         return np.ascontiguousarray(rgba[:, :, :3])
-
-
-def _wrap(a: float) -> float:
-    from ..control import wrap_angle
-
-    return float(wrap_angle(float(a)))
 
 
 def _check_state(q: Any, m: int) -> FloatArray:

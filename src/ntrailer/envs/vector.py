@@ -184,8 +184,7 @@ class ParkingVectorEnv(VectorEnv):
             mask = np.asarray(options["reset_mask"])
             if mask.shape != (N,) or mask.dtype != np.bool_:
                 raise InputError(f"reset_mask must be {N} booleans")
-        for i in np.flatnonzero(mask):
-            self._core.reset_env(int(i), self._rngs[i])
+        self._begin(mask)
         self._autoreset[mask] = False
         return self._obs(), self._info()
 
@@ -206,8 +205,8 @@ class ParkingVectorEnv(VectorEnv):
                 f"env {int(np.flatnonzero(ended)[0])} has ended; reset it first "
                 "(reset(options={'reset_mask': mask}))"
             )
-        for i in np.flatnonzero(ended):
-            c.reset_env(int(i), self._rngs[i])
+        if ended.any():
+            self._begin(ended)
         active = ~ended
         if c.noisy:
             for i in np.flatnonzero(active):
@@ -218,6 +217,14 @@ class ParkingVectorEnv(VectorEnv):
         truncated = (c.STEPS >= c.max_steps) & ~terminated & active
         self._autoreset = terminated | truncated
         return self._obs(), rewards, terminated, truncated, self._info()
+
+    def _begin(self, starting: NDArray[np.bool_]) -> None:
+        """Draw the starts of the envs of ``starting`` from their generators; begin them."""
+        c = self._core
+        drawn = np.zeros(self.num_envs, dtype=np.bool_)
+        for i in np.flatnonzero(starting):
+            drawn[i] = c.draw(int(i), self._rngs[i])
+        c.begin(starting, drawn)
 
     def _run(self, actions: FloatArray, active: NDArray[np.bool_]) -> None:
         if self.threads is None:

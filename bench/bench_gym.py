@@ -18,17 +18,21 @@ from _common import effective_cores, machine
 from ntrailer.envs import ExpertPolicy, ParkingEnv, ParkingVectorEnv
 
 
-def vector_rate(num_envs, steps, repeats, threads=None):
-    env = ParkingVectorEnv(num_envs=num_envs, trailers=3, threads=threads)
+def vector_rate(num_envs, steps, repeats, threads=None, amplitude=1.0, **options):
+    env = ParkingVectorEnv(num_envs=num_envs, trailers=3, threads=threads, **options)
     env.reset(seed=0)
-    actions = np.random.default_rng(0).uniform(-0.2, 0.2, (steps, num_envs, 2))
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-amplitude, amplitude, (steps, num_envs, 2))
     env.step(actions[0])  # compiled and warm
     best, best_kernel = np.inf, np.inf
+    ends = 0
     for _ in range(repeats):
         env.reset(seed=0)
+        ends = 0
         t0 = time.perf_counter()
         for a in actions:
-            env.step(a)
+            _, _, term, trunc, _ = env.step(a)
+            ends += int((term | trunc).sum())
         best = min(best, time.perf_counter() - t0)
         active = np.ones(num_envs, dtype=bool)
         env.reset(seed=0)
@@ -36,14 +40,15 @@ def vector_rate(num_envs, steps, repeats, threads=None):
         for a in actions:
             env._run(a, active)
         best_kernel = min(best_kernel, time.perf_counter() - t0)
-    return num_envs * steps / best, num_envs * steps / best_kernel
+    return num_envs * steps / best, num_envs * steps / best_kernel, ends / steps
 
 
-def single_loop_rate(num_envs, steps, repeats):
+def single_loop_rate(num_envs, steps, repeats, amplitude=1.0):
     envs = [ParkingEnv(trailers=3) for _ in range(num_envs)]
     for i, e in enumerate(envs):
         e.reset(seed=i)
-    actions = np.random.default_rng(0).uniform(-0.2, 0.2, (steps, num_envs, 2))
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-amplitude, amplitude, (steps, num_envs, 2))
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -78,18 +83,28 @@ def main():
     print(machine())
     print(f"effective cores: {effective_cores():.2f}")
     rows = {}
-    for threads in (1, 2):
-        rate, kernel = vector_rate(args.envs, args.steps, args.repeats, threads)
-        rows[f"vector_{threads}_threads"] = rate
-        rows[f"vector_kernel_{threads}_threads"] = kernel
-        print(
-            f"ParkingVectorEnv({args.envs}), {threads} thread(s): {rate:,.0f} env-steps/s "
-            f"(the compiled call alone: {kernel:,.0f})",
-            flush=True,
-        )
+    cases = [
+        ("random actions in the box", 1.0, {}),
+        ("actions in [-0.2, 0.2]", 0.2, {}),
+        ("random actions, noise 0.5 mm / 5 mrad", 1.0, {"noise": (0.0005, 0.005)}),
+    ]
+    for name, amplitude, options in cases:
+        for threads in (1, 2):
+            rate, kernel, ends = vector_rate(
+                args.envs, args.steps, args.repeats, threads, amplitude, **options
+            )
+            key = f"{name}, {threads} thread(s)"
+            rows[key] = {"env_steps_per_s": rate, "compiled_call": kernel, "resets": ends}
+            print(
+                f"ParkingVectorEnv({args.envs}), {key}: {rate:,.0f} env-steps/s "
+                f"(the compiled step alone: {kernel:,.0f}; {ends:.1f} autoresets a step)",
+                flush=True,
+            )
     loop_steps = max(5, args.steps // 10)
-    rows["single_loop"] = single_loop_rate(args.envs, loop_steps, max(1, args.repeats // 2))
-    print(f"Python loop over {args.envs} ParkingEnv: {rows['single_loop']:,.0f} env-steps/s")
+    for name, amplitude in (("random actions in the box", 1.0), ("actions in [-0.2, 0.2]", 0.2)):
+        rate = single_loop_rate(args.envs, loop_steps, max(1, args.repeats // 2), amplitude)
+        rows[f"Python loop, {name}"] = rate
+        print(f"Python loop over {args.envs} ParkingEnv, {name}: {rate:,.0f} env-steps/s")
     rows["expert_single"] = expert_rate(2000, max(1, args.repeats // 2))
     print(f"ParkingEnv stepped by ExpertPolicy: {rows['expert_single']:,.0f} env-steps/s")
     print(json.dumps(rows))

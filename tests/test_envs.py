@@ -358,4 +358,4 @@ def test_the_gym_page_runs_and_prints_what_it_says(capsys):
     block = re.findall(r"```python\n(.*?)```", text, re.S)[0]
     exec(compile(block, "docs/gym.md", "exec"), {})
     printed = capsys.readouterr().out.strip()
-    assert f"print(info[\"is_success\"], info[\"time\"])  # {printed}" in block
+    assert f'print(info["is_success"], info["time"])  # {printed}' in block

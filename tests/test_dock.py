@@ -525,3 +525,17 @@ def test_the_riccati_solver_agrees_with_scipys():
         np.testing.assert_allclose(X, linalg.solve_continuous_are(A, B, Q, R), rtol=1e-7, atol=1e-9)
     with pytest.raises(ValueError, match="stabilising|inaccurate"):  # a mode B cannot reach
         care(np.diag([1.0, -1.0]), np.array([[0.0], [1.0]]), np.eye(2), np.eye(1))
+
+
+@pytest.mark.parametrize("strategy", ["safe", "dock"])
+def test_a_start_folded_past_beta_max_is_refused_before_it_runs(strategy, capsys):
+    start = "1,0,0,2,0,0"  # beta_1 = -2 rad, past the default pi/2
+    code = main(["simulate", "--strategy", strategy, "--initial", start, "--duration", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert "initial beta_1 = -2 rad is past beta_max_1 = 1.571 rad" in err
+    with pytest.raises(nt.InputError, match="initial beta_3 = -2 rad"):
+        nt.RunConfig(strategy=strategy, initial=(1, 0, 0, 0, 0, 2.0 + 2 * math.pi))  # wrapped
+    # within its bound it runs, and the paper's law takes any start (a folded one is reported)
+    nt.RunConfig(strategy=strategy, initial=(1, 0, 0, 1.5, 0, 0))
+    assert nt.simulate(initial=(1, 0, 0, 2, 0, 0), duration=0.01).summary["jackknife"]

@@ -1268,6 +1268,16 @@ class RunConfig:
                         f"staging pose allows joints up to {SafeStrategy.STAGE_BETA:g} rad, so "
                         f"give beta_max > {need:g} rad"
                     )
+            q0 = self.initial
+            for i, b in enumerate(self.beta_max, start=1):  # type: ignore[arg-type]
+                beta = q0[1 + i] - q0[2 + i]
+                beta = (beta + math.pi) % (2.0 * math.pi) - math.pi
+                if abs(beta) > b:
+                    raise InputError(
+                        f"initial beta_{i} = {beta:.4g} rad is past beta_max_{i} = {b:.4g} rad: "
+                        f"strategy {self.strategy!r} starts from a train that is not folded "
+                        "(unfold it, or raise beta_max)"
+                    )
 
     def _load_path(self) -> Any:
         from .path import Path as TrailerPath

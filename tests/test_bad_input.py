@@ -480,12 +480,19 @@ def test_sweep_writes_all_outputs_or_none(env, capsys, monkeypatch):
     def broken(*args, **kwargs):
         raise OSError(28, "No space left on device")
 
+    real = ntrailer.plot.save_figure
     monkeypatch.setattr(ntrailer.plot, "save_figure", broken)
-    code, _, err, _ = run_main(
-        ["sweep", "--out", "o", "--grid", "x=0|1", "--duration", "0.1"], capsys
-    )
+    argv = ["sweep", "--out", "o", "--grid", "x=0|1", "--duration", "0.1"]
+    code, _, err, _ = run_main(argv, capsys)
     assert code == 1 and err.count("\n") == 1
-    assert list(env.iterdir()) == []  # no runs.csv, no summary.json, not even the folder
+    assert "the finished chunks are kept, resume with: ntrailer sweep" in err, err
+    # no runs.csv, no summary.json, no roa.png: only the finished chunks (issue 15)
+    assert [p.name for p in env.iterdir()] == ["o"]
+    assert [p.name for p in (env / "o").iterdir()] == [".chunks"]
+    monkeypatch.setattr(ntrailer.plot, "save_figure", real)
+    code, _, err, _ = run_main([*argv, "--resume", "-q"], capsys)
+    assert code == 0, err
+    assert sorted(p.name for p in (env / "o").iterdir()) == ["roa.png", "runs.csv", "summary.json"]
 
 
 # --- what the budget lets through, and --force ---------------------------------------------

@@ -71,6 +71,8 @@ MEMORY_ENV = "NTRAILER_MEMORY"
 # Bytes per number, measured with tracemalloc on n = 3 runs (docs/limits.md).
 RECORD_BYTES = 24  # the engine's record (float64), then the Result's copies: 16 measured
 JSON_MEMORY_BYTES = 64  # Result.to_dict: nested lists of Python floats
+SWEEP_METRICS = 15  # the batch engine's metrics per run (ntrailer.metrics.METRICS)
+CHUNK_FILE_BYTES = 4096  # a checkpoint file's own overhead (its npz headers, measured ~2.5k)
 JSON_DISK_BYTES = 20  # JSON text (about 17 measured)
 NPZ_BYTES = 8  # float64, written array by array
 PLOT_BYTES = 40  # per plotted point: the data, matplotlib's paths, the rendering
@@ -714,6 +716,13 @@ def for_sweep(
         ["a smaller --chunk"],
     )
     b.add_disk(folder, "runs.csv", runs * row * JSON_DISK_BYTES, ways)
+    n = base.vehicle.n
+    b.add_disk(  # the checkpoints (ntrailer.checkpoint): binary, until runs.csv is written
+        folder,
+        "the sweep's checkpoints (.chunks)",
+        runs * (SWEEP_METRICS + 3 * n + 6) * 8 + -(-runs // max(1, chunk)) * CHUNK_FILE_BYTES,
+        ways,
+    )
     b.add_work(
         f"{_count(runs)} runs x {_work_text(base)}",
         runs * work(base),

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import shlex
 import sys
 import warnings
 from collections.abc import Sequence
@@ -239,8 +240,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .budget import for_sweep
+    from .checkpoint import CHUNKS
     from .outputs import check_folder
     from .sweep import (
+        DEFAULT_CHUNK,
+        SweepFailed,
+        SweepInterrupted,
         check_color_by,
         check_scheduler,
         count_runs,
@@ -260,24 +265,43 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     samples = _positive_int("--samples", args.samples)
     seed = _int("--seed", args.seed) if args.seed is not None else 0
     workers = _positive_int("--workers", args.workers)
-    chunk = _positive_int("--chunk", args.chunk) or 256
+    chunk = _positive_int("--chunk", args.chunk)  # None: 256, or the resumed sweep's
     color_by = check_color_by(args.color_by, base)
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
     out = check_folder("--out", args.out)
     runs = count_runs(grid, samples, box, params)
     varied = len(grid or box or {}) + len(params)
-    for_sweep(base, runs, varied, chunk, out).check(force=args.force)
+    for_sweep(base, runs, varied, chunk or DEFAULT_CHUNK, out).check(force=args.force)
     sweep = plan_sweep(base, grid=grid, samples=samples, box=box, seed=seed, params=params)
-    summary = run_sweep(
-        sweep,
-        out,
-        workers=workers,
-        chunk=chunk,
-        scheduler=args.scheduler,
-        progress=_progress(args),
-        color_by=color_by,
-    )
+    argv = list(getattr(args, "argv", None) or sys.argv[1:])
+    command = shlex.join(["ntrailer", *argv, *([] if "--resume" in argv else ["--resume"])])
+    try:
+        summary = run_sweep(
+            sweep,
+            out,
+            workers=workers,
+            chunk=chunk,
+            scheduler=args.scheduler,
+            progress=_progress(args),
+            color_by=color_by,
+            resume=args.resume,
+            resume_command=command,
+        )
+    except SweepInterrupted as exc:
+        print(f"ntrailer sweep: {exc}", file=sys.stderr)
+        return 130
+    except SweepFailed as exc:
+        print(f"ntrailer sweep: failed: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        if (out / CHUNKS).is_dir():  # e.g. a full disk at the end: the chunks are kept
+            raise OSError(f"{exc}; the finished chunks are kept, resume with: {command}") from None
+        raise
+    if summary.get("already_complete"):
+        if not args.quiet:
+            print(f"ntrailer sweep: {out} already holds this sweep, complete; nothing to resume")
+        return 0
     if not args.quiet:
         rate = summary["vehicle_steps_per_s"]
         failed = summary["counts"]["failed"]
@@ -461,7 +485,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--box", metavar="SPEC", help='e.g. "x=-2:2,y=-2:2,theta=-3.1416:3.1416"')
     sw.add_argument("--param", action="append", metavar="SPEC", help='e.g. "alpha_u=5|10|20"')
     sw.add_argument("--workers", metavar="N", help="threads of the batch engine (all cores)")
-    sw.add_argument("--chunk", metavar="N", help="runs per batch or Dask task (256)")
+    sw.add_argument("--chunk", metavar="N", help="runs per batch, Dask task and checkpoint (256)")
+    sw.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted sweep in --out (same flags), running only its "
+        "missing chunks",
+    )
     sw.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster")
     sw.add_argument(
         "--color-by",
@@ -524,6 +554,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(_join_negative_values(argv, _value_options(parser)))
+    args.argv = argv  # the command as given (a sweep's resume command)
     if getattr(args, "handler", None) is None:
         parser.print_help()
         return 2

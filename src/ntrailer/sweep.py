@@ -39,11 +39,15 @@ import io
 import itertools
 import json
 import math
+import os
+import signal
+import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -55,6 +59,8 @@ from .outputs import Outputs
 __all__ = [
     "COLOR_BY",
     "Sweep",
+    "SweepFailed",
+    "SweepInterrupted",
     "check_color_by",
     "check_scheduler",
     "count_runs",
@@ -316,15 +322,21 @@ Chunk = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 def _run_chunk(
-    base: dict[str, Any], columns: Sequence[str], rows: list[list[float]], threads: int | None
+    base: dict[str, Any],
+    columns: Sequence[str],
+    rows: list[list[float]],
+    threads: int | None,
+    index: int = -1,
 ) -> Chunk:
-    """Simulate one chunk of a sweep (a Dask task, or a local step)."""
+    """Simulate one chunk of a sweep, number ``index`` (a Dask task, or a local step)."""
     from .batch import simulate_batch
 
     sweep = Sweep(RunConfig.from_mapping(base), tuple(columns), np.array(rows, dtype=float))
     configs = [sweep.config(i) for i in range(len(rows))]
     out = simulate_batch(configs, threads=threads)
     initial = np.array([c.initial for c in configs], dtype=float).reshape(out.final_state.shape)
+    if os.environ.get(FAULT_ENV):
+        _chunk_fault(index)
     return out.metrics, out.max_joint_angles, out.final_state, initial
 
 
@@ -371,16 +383,130 @@ def check_scheduler(address: str) -> None:
             raise InputError(f"--scheduler {address!r}: cannot connect ({reason})") from None
 
 
+class SweepInterrupted(KeyboardInterrupt):
+    """A sweep stopped by SIGINT or SIGTERM after its chunks in flight (exit status 130).
+
+    Its finished chunks are kept in ``DIR/.chunks`` and a partial ``summary.json``
+    (``"complete": false``) is written; ``--resume`` continues it.
+
+    Attributes
+    ----------
+    summary : dict
+        The partial summary written to ``summary.json``.
+    """
+
+    def __init__(self, message: str, summary: dict[str, Any]) -> None:
+        super().__init__(message)
+        self.summary = summary
+
+
+class SweepFailed(RuntimeError):
+    """Chunks of a sweep that kept failing (their tries used up), named by run indices.
+
+    The other chunks are kept in ``DIR/.chunks`` and a partial ``summary.json`` lists the
+    failed ones (``failed_chunks``); ``--resume`` tries them again.
+
+    Attributes
+    ----------
+    summary : dict
+        The partial summary written to ``summary.json``.
+    """
+
+    def __init__(self, message: str, summary: dict[str, Any]) -> None:
+        super().__init__(message)
+        self.summary = summary
+
+
+DEFAULT_CHUNK = 256
+RETRIES = 2
+"""Tries of a chunk after its first on Dask (each after Dask's own ``allowed-failures``)."""
+
+
+class _Stop:
+    """Set by SIGINT or SIGTERM: finish the chunks in flight, then stop (a second: now)."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        if self.signal is not None:
+            raise KeyboardInterrupt
+        self.signal = signum
+
+
+@contextmanager
+def _stop_on_signals(stop: _Stop) -> Iterator[None]:
+    """SIGINT and SIGTERM set ``stop`` during the block (in the main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+FAULT_ENV = "NTRAILER_SWEEP_FAULT"
+"""A test hook: faults injected at known points, so tests of recovery are deterministic.
+
+``signal:INT:K`` (or ``TERM``): the sweep sends itself the signal once ``K`` chunks
+have finished in this session; ``exit:I:MARKER``: the process that has just computed
+chunk ``I`` exits at once, if it can create the file ``MARKER`` (so once), as a
+killed Dask worker would; ``raise:I``: chunk ``I`` raises every time it runs.
+"""
+
+
+def _fault(kind: str) -> list[str] | None:
+    spec = os.environ.get(FAULT_ENV, "")
+    parts = spec.split(":")
+    return parts[1:] if spec and parts[0] == kind else None
+
+
+def _chunk_fault(index: int) -> None:
+    """The test hook's faults of the process computing chunk ``index``."""
+    if (f := _fault("raise")) and int(f[0]) == index:
+        raise RuntimeError(f"{FAULT_ENV}: chunk {index} fails")
+    if (f := _fault("exit")) and int(f[0]) == index:
+        try:
+            os.close(os.open(":".join(f[1:]), os.O_WRONLY | os.O_CREAT | os.O_EXCL))
+        except FileExistsError:
+            return
+        os._exit(1)
+
+
+def _signal_fault(done: int) -> None:
+    """The test hook's signal, once ``done`` chunks have finished in this session."""
+    if (f := _fault("signal")) and int(f[1]) == done:
+        os.kill(os.getpid(), getattr(signal, f"SIG{f[0]}"))
+
+
+def _spans(runs: int, chunk: int) -> list[range]:
+    return [range(s, min(s + chunk, runs)) for s in range(0, runs, chunk)]
+
+
+def _runs_text(span: range) -> str:
+    return f"run {span.start}" if len(span) == 1 else f"runs {span.start}-{span.stop - 1}"
+
+
 def run_sweep(
     sweep: Sweep,
     out: str | Path,
     workers: int | None = None,
-    chunk: int = 256,
+    chunk: int | None = None,
     scheduler: str | None = None,
     progress: bool = True,
     color_by: str | None = None,
+    resume: bool = False,
+    retries: int = RETRIES,
+    resume_command: str | None = None,
 ) -> dict[str, Any]:
     """Run a planned sweep and write ``runs.csv``, ``summary.json`` and ``roa.png`` in ``out``.
+
+    Every finished chunk is kept in ``out/.chunks`` (:mod:`ntrailer.checkpoint`) until
+    the outputs are assembled from them, so an interrupted sweep loses only its chunks
+    in flight and ``resume=True`` continues it.
 
     Parameters
     ----------
@@ -389,15 +515,26 @@ def run_sweep(
         Output folder (created).
     workers : int, optional
         Threads of the local batch engine (default: all cores).
-    chunk : int
-        Runs per batch (and per Dask task).
+    chunk : int, optional
+        Runs per batch (and per Dask task), and per checkpoint; default 256, or with
+        ``resume`` the stored sweep's.
     scheduler : str, optional
         Address of a Dask distributed scheduler; the chunks run there.
     progress : bool
-        Show a progress bar with an ETA.
+        Show a progress bar: runs and chunks done, runs per second, an ETA.
     color_by : {"settling", "docked"}, optional
         What ``roa.png`` colours the starts by (:data:`COLOR_BY`); default ``"docked"``
         for ``strategy = "dock"``, else ``"settling"``.
+    resume : bool
+        Continue the sweep whose chunks are in ``out`` (same plan: grid, config,
+        versions), running only its missing chunks; a sweep already complete there is
+        not run again (its summary is returned, with ``"already_complete": True``).
+        Without it, a folder holding chunks is refused.
+    retries : int
+        On Dask, tries of a failed chunk after its first (a chunk whose worker died is
+        first retried by Dask itself, ``distributed.scheduler.allowed-failures`` times).
+    resume_command : str, optional
+        The command that resumes this sweep, for the messages and the partial summary.
 
     Returns
     -------
@@ -408,15 +545,25 @@ def run_sweep(
     ------
     InputError
         A bad ``chunk``, ``workers``, ``color_by`` or scheduler, a base run with a
-        Python callable, or an output folder that cannot be written (before any work).
+        Python callable, an output folder that cannot be written, one holding chunks
+        without ``resume``, or one whose chunks belong to another plan (before any work).
+    SweepInterrupted
+        SIGINT or SIGTERM: the finished chunks are kept, ``summary.json`` is partial.
+    SweepFailed
+        Chunks failed on every try (Dask): the others are kept, ``summary.json`` is
+        partial and names the failed chunks' runs.
     """
     from tqdm import tqdm
 
+    from .checkpoint import Checkpoints, read_plan, sweep_plan
+
     color_by = check_color_by(color_by, sweep.base)
-    if chunk < 1:
+    if chunk is not None and chunk < 1:
         raise InputError(f"--chunk {chunk} must be >= 1")
     if workers is not None and workers < 1:
         raise InputError(f"--workers {workers} must be >= 1")
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise InputError(f"retries = {retries!r} must be an integer >= 0")
     base = sweep.base.to_dict()
     if any(isinstance(v, str) and v.startswith("callable:") for v in base.values()):
         raise InputError("a sweep cannot use Python callables")
@@ -424,44 +571,143 @@ def run_sweep(
         check_scheduler(scheduler)
     with Outputs() as outputs:
         folder = outputs.folder("--out", out)  # checked before any work
+        stored = read_plan(folder)
+        if chunk is None:  # resumed: the stored sweep's (unfinished, or complete)
+            previous = stored or (_read_summary(folder) if resume else None) or {}
+            chunk = int(previous.get("chunk", DEFAULT_CHUNK)) if resume else DEFAULT_CHUNK
+        t_plan = time.perf_counter()
+        store = Checkpoints(folder, sweep_plan(base, sweep.columns, sweep.rows, chunk))
+        store.check(stored, resume)
+        if resume and stored is None and (complete := _complete_summary(folder, store.hash)):
+            return {**complete, "already_complete": True}
         runs = len(sweep.rows)
-        starts = list(range(0, runs, chunk))
-        pieces = [sweep.rows[s : s + chunk].tolist() for s in starts]
-        parts: list[Chunk | None] = [None] * len(pieces)
-        if scheduler is None:
+        spans = _spans(runs, chunk)
+        kept = store.finished(spans)
+        parts: dict[int, Chunk] = {i: p.arrays for i, p in kept.items()}
+        before: dict[str, float] = {}  # earlier sessions: the time to their last chunk
+        for p in kept.values():
+            before[p.session] = max(before.get(p.session, 0.0), p.at)
+        checkpoint_s = time.perf_counter() - t_plan
+        todo = [i for i in range(len(spans)) if i not in parts]
+        if todo and scheduler is None:
             from .batch import simulate_batch
 
             simulate_batch([sweep.config(0).replace(duration=sweep.base.dt)], threads=1)  # compile
+        stop = _Stop()
+        failed: dict[int, str] = {}
         t0 = time.perf_counter()
-        bar = tqdm(total=runs, desc="sweep", unit="run", disable=not progress, smoothing=0.1)
+        bar = tqdm(
+            total=runs,
+            initial=sum(len(spans[i]) for i in parts),
+            desc="sweep",
+            unit="run",
+            disable=not progress,
+            smoothing=0.1,
+        )
+        bar.set_postfix_str(f"chunks {len(parts)}/{len(spans)}", refresh=False)
+        if parts and todo and progress:
+            bar.write(
+                f"sweep: resuming, {len(parts)} of {len(spans)} chunks done, {len(todo)} to run"
+            )
+        finished = 0
+
+        def done(i: int, part: Chunk) -> None:
+            nonlocal finished, checkpoint_s
+            t = time.perf_counter()
+            store.write(i, spans[i], part, t - t0)
+            checkpoint_s += time.perf_counter() - t
+            parts[i] = part
+            finished += 1
+            bar.set_postfix_str(f"chunks {len(parts)}/{len(spans)}", refresh=False)
+            bar.update(len(spans[i]))
+            _signal_fault(finished)
+
         try:
-            if scheduler is None:
-                for i, rows in enumerate(pieces):
-                    parts[i] = _run_chunk(base, sweep.columns, rows, workers)
-                    bar.update(len(rows))
-            else:
-                _run_on_dask(scheduler, base, sweep.columns, pieces, parts, bar)
-        finally:
+            if todo:
+                store.start()
+            with _stop_on_signals(stop):
+                if scheduler is None:
+                    for i in todo:
+                        if stop.signal is not None:
+                            break
+                        rows = sweep.rows[spans[i].start : spans[i].stop].tolist()
+                        done(i, _run_chunk(base, sweep.columns, rows, workers, i))
+                else:
+                    pieces = {i: sweep.rows[spans[i].start : spans[i].stop].tolist() for i in todo}
+                    failed = _run_on_dask(
+                        scheduler, base, sweep.columns, pieces, done, stop, retries
+                    )
+        except BaseException:
             bar.close()
-        elapsed = time.perf_counter() - t0
-        done = [p for p in parts if p is not None]
-        M = np.concatenate([p[0] for p in done])
-        Bm = np.concatenate([p[1] for p in done])
-        final = np.concatenate([p[2] for p in done])
-        initial = np.concatenate([p[3] for p in done])
+            store.discard_if_empty()
+            raise
+        bar.close()
+        elapsed = sum(before.values()) + time.perf_counter() - t0
+        sessions = len(before) + bool(finished)
+        if len(parts) < len(spans):
+            if not parts:  # nothing finished: nothing kept, no output at all
+                store.discard_if_empty()
+            summary = _partial_summary(
+                sweep, spans, parts, failed, elapsed, scheduler, store.hash, resume_command
+            )
+            summary["sessions"] = sessions
+            summary["stopped_by"] = signal.Signals(stop.signal).name if stop.signal else None
+            _stopped(folder, summary, spans, failed, retries, resume_command)
+        ordered = [parts[i] for i in range(len(spans))]
+        M, Bm, final, initial = (np.concatenate([p[k] for p in ordered]) for k in range(4))
         table = _table(sweep, M, Bm, final, initial)
         summary = _summary(sweep, table, elapsed, scheduler)
+        summary.update(
+            plan_hash=store.hash, chunk=chunk, chunks=len(spans), sessions=max(1, sessions)
+        )
         staging = outputs.stage_folder(folder)
         atomic_write(staging / "runs.csv", lambda f: f.write(_csv(table)))
-        atomic_write(
-            staging / "summary.json", lambda f: json.dump(summary, f, indent=1, allow_nan=False)
-        )
         from .figures.roa import roa_figure
         from .plot import save_figure
 
         save_figure(roa_figure(sweep, table, color_by=color_by), staging / "roa.png")
+        summary["checkpoint_s"] = checkpoint_s
+        atomic_write(
+            staging / "summary.json", lambda f: json.dump(summary, f, indent=1, allow_nan=False)
+        )
         outputs.commit()
+        store.remove()
     return summary
+
+
+def _stopped(
+    folder: Path,
+    summary: dict[str, Any],
+    spans: Sequence[range],
+    failed: Mapping[int, str],
+    retries: int,
+    command: str | None,
+) -> NoReturn:
+    """Write a stopped sweep's partial summary, then raise what stopped it."""
+    how = f"resume with: {command}" if command else "resume it with resume=True"
+    if summary["chunks_done"]:
+        atomic_write(
+            folder / "summary.json", lambda f: json.dump(summary, f, indent=1, allow_nan=False)
+        )
+        for name in ("runs.csv", "roa.png"):  # an earlier sweep's: they would disagree
+            (folder / name).unlink(missing_ok=True)
+        where = (
+            f"{summary['chunks_done']} of {len(spans)} chunks ({summary['runs_done']} of "
+            f"{summary['runs']} runs) kept in {str(folder / '.chunks')!r}; {how}"
+        )
+    else:
+        where = "no chunk finished, nothing kept"
+    if failed:
+        first = min(failed)
+        more = f" (and {len(failed) - 1} more)" if len(failed) > 1 else ""
+        raise SweepFailed(
+            f"{len(failed)} chunk{'s' * (len(failed) > 1)} failed after {retries + 1} tries: "
+            f"chunk {first} ({_runs_text(spans[first])}): {failed[first]}{more}; {where}",
+            summary,
+        )
+    if not summary["chunks_done"]:
+        raise KeyboardInterrupt
+    raise SweepInterrupted(f"interrupted ({summary['stopped_by']}): {where}", summary)
 
 
 def check_color_by(color_by: str | None, base: RunConfig) -> str:
@@ -495,11 +741,23 @@ def _run_on_dask(
     scheduler: str,
     base: dict[str, Any],
     columns: Sequence[str],
-    pieces: Sequence[list[list[float]]],
-    parts: list[Any],
-    bar: Any,
-) -> None:
-    """Run the chunks on a Dask cluster, filling ``parts`` in place."""
+    pieces: Mapping[int, list[list[float]]],
+    done: Callable[[int, Chunk], None],
+    stop: _Stop,
+    retries: int,
+) -> dict[int, str]:
+    """Run the chunks ``pieces`` (by number) on a Dask cluster; ``done(i, part)`` for each.
+
+    At most two chunks per worker thread are submitted at a time. A chunk whose task
+    fails (its worker died ``allowed-failures`` times, or it raised) is submitted
+    again, ``retries`` times at most. Once ``stop`` is set, the chunks not yet running
+    are cancelled and those running are waited for.
+
+    Returns
+    -------
+    dict of int to str
+        The chunks that failed on every try, with the last error.
+    """
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -508,17 +766,45 @@ def _run_on_dask(
         client = Client(scheduler, timeout="10s")
     except (OSError, TimeoutError, ValueError, TypeError) as exc:
         raise InputError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+    failed: dict[int, str] = {}
     try:
-        futures = {
-            client.submit(_run_chunk, base, columns, rows, 1, pure=False): i
-            for i, rows in enumerate(pieces)
-        }
-        for fut in as_completed(futures):
-            i = futures[fut]
-            parts[i] = fut.result()
-            bar.update(len(pieces[i]))
+        queue = list(pieces)[::-1]  # popped from the end: chunk order
+        tries = dict.fromkeys(pieces, 0)
+        running: dict[Any, int] = {}
+        pending = as_completed()
+
+        def submit() -> None:
+            window = 2 * max(1, sum(client.nthreads().values()))
+            while queue and len(running) < window and stop.signal is None:
+                i = queue.pop()
+                fut = client.submit(_run_chunk, base, columns, pieces[i], 1, i, pure=False)
+                running[fut] = i
+                pending.add(fut)
+
+        submit()
+        for fut in pending:
+            i = running.pop(fut)
+            if fut.cancelled():
+                continue
+            try:
+                part = fut.result()
+            except Exception as exc:  # the worker died too often, or the chunk raised
+                tries[i] += 1
+                if tries[i] <= retries:
+                    queue.append(i)
+                else:
+                    failed[i] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:300]
+            else:
+                done(i, part)
+            if stop.signal is not None:
+                busy = {k for keys in client.processing().values() for k in keys}
+                for other in list(running):
+                    if other.key not in busy:
+                        other.cancel()
+            submit()
     finally:
         client.close()
+    return failed
 
 
 FAILED_STATE = "the state stopped being finite"
@@ -659,25 +945,16 @@ def _dist(x: np.ndarray) -> dict[str, float] | None:
     }
 
 
-def _summary(
-    sweep: Sweep, t: Mapping[str, np.ndarray], elapsed: float, scheduler: str | None
-) -> dict[str, Any]:
-    runs = len(t["run"])
-    conv, clean, jack, docked = t["converged"], t["clean"], t["jackknife"], t["docked"]
+def _counts(t: Mapping[str, np.ndarray]) -> dict[str, Any]:
+    """The counts and failures of a table's runs (``summary.json``'s ``counts``)."""
+    conv, jack, docked = t["converged"], t["jackknife"], t["docked"]
     failed = t["status"] == "failed"
-    K = sweep.base.samples
     return {
-        "schema": "ntrailer.sweep/1",
-        "base": sweep.base.to_dict(),
-        "varied": {
-            c: sorted(set(sweep.rows[:, j].tolist()))[:1000] for j, c in enumerate(sweep.columns)
-        },
-        "runs": runs,
         "counts": {
             "converged": int(conv.sum()),
             "not_converged": int((~conv & ~failed).sum()),
             "jackknifed": int(jack.sum()),
-            "clean": int(clean.sum()),
+            "clean": int(t["clean"].sum()),
             "converged_but_folded": int((conv & jack).sum()),
             "failed": int(failed.sum()),
             "docked": int(docked.sum()),
@@ -688,6 +965,26 @@ def _summary(
             for reason in (FAILED_STATE, FAILED_DIVERGED)
             if any(str(f).startswith(reason) for f in t["failure"][failed])
         },
+    }
+
+
+def _varied(sweep: Sweep) -> dict[str, list[float]]:
+    return {c: sorted(set(sweep.rows[:, j].tolist()))[:1000] for j, c in enumerate(sweep.columns)}
+
+
+def _summary(
+    sweep: Sweep, t: Mapping[str, np.ndarray], elapsed: float, scheduler: str | None
+) -> dict[str, Any]:
+    runs = len(t["run"])
+    conv, clean, docked = t["converged"], t["clean"], t["docked"]
+    K = sweep.base.samples
+    return {
+        "schema": "ntrailer.sweep/1",
+        "complete": True,
+        "base": sweep.base.to_dict(),
+        "varied": _varied(sweep),
+        "runs": runs,
+        **_counts(t),
         "converged_share": float(conv.mean()),
         "clean_share": float(clean.mean()),
         "docked_share": float(docked.mean()),
@@ -703,3 +1000,75 @@ def _summary(
         "vehicle_steps_per_s": runs * K / elapsed if elapsed > 0 else None,
         "scheduler": scheduler,
     }
+
+
+def _partial_summary(
+    sweep: Sweep,
+    spans: Sequence[range],
+    parts: Mapping[int, Chunk],
+    failed: Mapping[int, str],
+    elapsed: float,
+    scheduler: str | None,
+    plan_hash: str,
+    resume_command: str | None,
+) -> dict[str, Any]:
+    """``summary.json`` of a sweep that stopped early: what its finished chunks hold."""
+    order = sorted(parts)
+    so_far: dict[str, Any] = {}
+    done = 0
+    if order:
+        idx = np.concatenate([np.arange(spans[i].start, spans[i].stop) for i in order])
+        sub = Sweep(sweep.base, sweep.columns, sweep.rows[idx])
+        M, Bm, final, initial = (np.concatenate([parts[i][k] for i in order]) for k in range(4))
+        t = _table(sub, M, Bm, final, initial)
+        done = len(idx)
+        so_far = {
+            **_counts(t),
+            "converged_share_so_far": float(t["converged"].mean()),
+            "clean_share_so_far": float(t["clean"].mean()),
+            "docked_share_so_far": float(t["docked"].mean()),
+        }
+    return {
+        "schema": "ntrailer.sweep/1",
+        "complete": False,
+        "base": sweep.base.to_dict(),
+        "varied": _varied(sweep),
+        "runs": len(sweep.rows),
+        "runs_done": done,
+        "chunks": len(spans),
+        "chunks_done": len(parts),
+        **so_far,
+        "failed_chunks": [
+            {"chunk": i, "runs": [spans[i].start, spans[i].stop - 1], "error": failed[i]}
+            for i in sorted(failed)
+        ],
+        "elapsed_s": elapsed,
+        "vehicle_steps_per_s": done * sweep.base.samples / elapsed if elapsed > 0 else None,
+        "scheduler": scheduler,
+        "plan_hash": plan_hash,
+        "chunk": len(spans[0]),
+        "resume": resume_command,
+    }
+
+
+def _read_summary(folder: Path) -> dict[str, Any] | None:
+    """``folder/summary.json`` as a dict, or None if there is none readable."""
+    try:
+        with open(folder / "summary.json", encoding="utf-8") as f:
+            summary = json.load(f)
+    except (OSError, ValueError):
+        return None
+    return summary if isinstance(summary, dict) else None
+
+
+def _complete_summary(folder: Path, plan_hash: str) -> dict[str, Any] | None:
+    """The summary of a sweep of this plan already complete in ``folder``, if there is one."""
+    summary = _read_summary(folder)
+    if (
+        summary is not None
+        and summary.get("complete") is True
+        and summary.get("plan_hash") == plan_hash
+        and (folder / "runs.csv").is_file()
+    ):
+        return summary
+    return None

@@ -166,6 +166,8 @@ def test_a_second_interrupt_stops_at_once_and_keeps_the_chunks(tmp_path, capsys,
 
     monkeypatch.setattr(ntrailer.sweep, "_run_chunk", third_interrupted)
     assert sweep(tmp_path / "sw") == 130
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "the finished chunks are kept, resume with:" in err, err
     assert len(chunk_files(tmp_path / "sw")) == 2
 
 

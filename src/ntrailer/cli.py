@@ -291,6 +291,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     except SweepInterrupted as exc:
         print(f"ntrailer sweep: {exc}", file=sys.stderr)
         return 130
+    except KeyboardInterrupt:  # a second Ctrl-C, or one while the outputs are assembled
+        if not (out / CHUNKS).is_dir():
+            raise
+        print(
+            f"ntrailer sweep: interrupted; the finished chunks are kept, resume with: {command}",
+            file=sys.stderr,
+        )
+        return 130
     except SweepFailed as exc:
         print(f"ntrailer sweep: failed: {exc}", file=sys.stderr)
         return 1

@@ -267,3 +267,20 @@ def test_a_chunk_that_keeps_failing_is_reported_with_its_runs(cluster, tmp_path)
     run_sweep(plan, out, scheduler=local.scheduler_address, progress=False, resume=True)
     run_sweep(plan, tmp_path / "local", chunk=2, progress=False)
     assert (out / "runs.csv").read_bytes() == (tmp_path / "local" / "runs.csv").read_bytes()
+
+
+def test_an_interrupted_dask_sweep_resumes_locally(cluster, tmp_path, monkeypatch):
+    """SIGINT in the client: the chunks running finish, the queued are cancelled."""
+    local, _ = cluster
+    plan = plan_sweep(nt.RunConfig(duration=1.0), grid=DASK_GRID)
+    out = tmp_path / "dask"
+    monkeypatch.setenv(FAULT_ENV, "signal:INT:1")  # the client's process only
+    with pytest.raises(ntrailer.sweep.SweepInterrupted, match="interrupted \\(SIGINT\\)"):
+        run_sweep(plan, out, chunk=2, scheduler=local.scheduler_address, progress=False)
+    partial = json.loads((out / "summary.json").read_text())
+    assert 1 <= partial["chunks_done"] < 4 and partial["scheduler"] == local.scheduler_address
+    assert len(chunk_files(out)) == partial["chunks_done"]
+    monkeypatch.delenv(FAULT_ENV)
+    run_sweep(plan, out, progress=False, resume=True)  # on this machine, --chunk from the plan
+    run_sweep(plan, tmp_path / "local", chunk=2, progress=False)
+    assert (out / "runs.csv").read_bytes() == (tmp_path / "local" / "runs.csv").read_bytes()

@@ -1268,7 +1268,7 @@ class RunConfig:
                         f"staging pose allows joints up to {SafeStrategy.STAGE_BETA:g} rad, so "
                         f"give beta_max > {need:g} rad"
                     )
-            q0 = self.initial
+            q0 = tuple(self.initial or ())  # set by now (the default start)
             for i, b in enumerate(self.beta_max, start=1):  # type: ignore[arg-type]
                 beta = q0[1 + i] - q0[2 + i]
                 beta = (beta + math.pi) % (2.0 * math.pi) - math.pi

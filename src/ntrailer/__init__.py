@@ -14,6 +14,7 @@ Quick start
 
 __version__ = "0.1.0"
 
+from . import physics as physics
 from .config import RunConfig as RunConfig
 from .config import default_initial as default_initial
 from .config import load_toml as load_toml

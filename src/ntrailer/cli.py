@@ -88,6 +88,14 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
             g.add_argument(
                 key.flag, dest=key.name, action="store_const", const=True, help=_help(key.help())
             )
+        elif getattr(key.kind, "repeat", False):
+            g.add_argument(
+                key.flag,
+                dest=key.name,
+                metavar=key.placeholder,
+                action="append",
+                help=_help(key.help()),
+            )
         else:
             g.add_argument(key.flag, dest=key.name, metavar=key.placeholder, help=_help(key.help()))
 

@@ -592,6 +592,38 @@ class PathFile(Kind):
 
 
 @dataclass(frozen=True)
+class Patches(Kind):
+    """Ground patches of the physics plant: a list of ``(x0, x1, y0, y1, mu)``.
+
+    Each is checked by :class:`ntrailer.physics.Patch` (``x0 < x1``, ``y0 < y1``,
+    ``mu > 0``); the flag is repeated, once per patch. Stored as a tuple of tuples.
+    """
+
+    py_type = "sequence of (x0, x1, y0, y1, mu)"
+    repeat = True
+
+    def check(self, key: Key, value: Any, n: int) -> tuple[tuple[float, ...], ...]:  # noqa: D102
+        from .physics import parse_patch
+
+        if isinstance(value, str) or not isinstance(value, (list, tuple)):
+            raise InputError(f"{key.name} = {value!r} must be a list of (x0, x1, y0, y1, mu)")
+        return tuple(parse_patch(v).as_tuple() for v in value)
+
+    def encode(self, value: Any) -> Any:  # noqa: D102
+        return [list(v) for v in value]
+
+    def parse(self, key: Key, text: Any) -> Any:  # noqa: D102
+        texts = [text] if isinstance(text, str) else list(text)
+        return [_split_floats(key.flag, t) for t in texts]
+
+    def metavar(self) -> str:  # noqa: D102
+        return "X0,X1,Y0,Y1,MU"
+
+    def allowed(self) -> str:  # noqa: D102
+        return "x0 < x1, y0 < y1 (m), 0 < mu <= 100; the flag may be repeated"
+
+
+@dataclass(frozen=True)
 class Switch(Kind):
     """True or false: a flag on the command line."""
 
@@ -616,6 +648,7 @@ GROUPS = {
     "limits": "actuator and joint limits",
     "sensing": "sensing and estimation",
     "drive": "drive outputs (extra columns in the JSON result)",
+    "physics": "physics plant (needs pip install 'ntrailer[physics]')",
 }
 """The command line's argument groups of run keys: id -> title."""
 
@@ -1023,6 +1056,35 @@ TABLE: tuple[Key, ...] = (
         group="drive",
         example=0.3,
     ),
+    Key(
+        name="plant",
+        kind=Choice(("kinematic", "mujoco")),
+        meaning="what the controller drives: the kinematic model of eqs. (1)-(4), or rigid "
+        "bodies on wheels and friction in MuJoCo (`docs/physics.md`)",
+        default="kinematic",
+        group="physics",
+    ),
+    Key(
+        name="friction",
+        kind=Real(Range(0.0, 100.0, lo_open=True)),
+        meaning="physics plant: the ground's wheel friction coefficient μ (0.9: dry; read only "
+        "by plant mujoco)",
+        default=0.9,
+        metavar="MU",
+        group="physics",
+    ),
+    Key(
+        name="patch",
+        kind=Patches(),
+        meaning="physics plant: an axis-aligned patch of ground x0..x1, y0..y1 with friction "
+        "μ (ice: 0.1; read only by plant mujoco)",
+        default=(),
+        unit="m",
+        group="physics",
+        default_text="none",
+        example=[[1.0, 2.0, -5.0, 5.0, 0.1]],
+        py_type="sequence of (x0, x1, y0, y1, mu)",
+    ),
 )
 """Every run key, in the order of the docs and of :meth:`RunConfig.to_dict`."""
 
@@ -1218,6 +1280,9 @@ class RunConfig:
     wheelbase: float | None = DEFAULTS["wheelbase"]
     steer_max: float | None = DEFAULTS["steer_max"]
     steer_rate_max: float | None = DEFAULTS["steer_rate_max"]
+    plant: str = DEFAULTS["plant"]
+    friction: float = DEFAULTS["friction"]
+    patch: tuple[tuple[float, float, float, float, float], ...] = DEFAULTS["patch"]
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, Vehicle):

@@ -3,9 +3,10 @@
 ``simulate --npz PATH`` writes it and ``animate --from PATH.npz`` reads it. It holds the
 arrays of :class:`~ntrailer.result.Result` under their names in the JSON form (``t``,
 ``state``, ``tractor_input``, ...; float64, the same shapes, see
-``docs/result-schema.md``) and the entries ``schema``, ``config``, ``summary`` and
-``phases`` as JSON text, and ``record_stride`` (a 0-d integer array; read as 1
-when absent). It needs no pickle: ``np.load(path)`` reads it, and about 8
+``docs/result-schema.md``) and the entries ``schema``, ``config``, ``summary``,
+``phases`` and ``plant`` as JSON text (``plant`` read as ``"kinematic"`` when
+absent), and ``record_stride`` (a 0-d integer array; read as 1 when absent). It needs
+no pickle: ``np.load(path)`` reads it, and about 8
 bytes a number instead of the JSON text's 20 (and no lists of Python floats in memory
 while writing). The derived arrays (``axles``, ``lyapunov``, ``drive``) are not stored.
 """
@@ -38,7 +39,7 @@ ARRAYS = (
 )
 """The arrays an NPZ result holds (``measured_state`` only with noise or delay)."""
 
-_TEXT = ("schema", "config", "summary", "phases")
+_TEXT = ("schema", "config", "summary", "phases", "plant")
 
 
 def write_npz(result: Result, path: str | Path) -> None:
@@ -60,6 +61,7 @@ def write_npz(result: Result, path: str | Path) -> None:
         "config": result.config,
         "summary": result.summary,
         "phases": list(result.phases),
+        "plant": result.plant,
     }
     for name, value in texts.items():
         entries[name] = np.array(json.dumps(value, allow_nan=False))

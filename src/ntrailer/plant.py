@@ -229,6 +229,8 @@ class KinematicPlant:
     [0.5, 0.0]
     """
 
+    name = "kinematic"
+
     def __init__(self, vehicle: Vehicle, substeps: int = 1) -> None:
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
             raise InputError(f"substeps = {substeps!r} must be an integer >= 1")
@@ -333,6 +335,8 @@ class ReplayPlant:
     >>> nt.simulate(cfg, plant=ReplayPlant(log, dt=0.1)).summary["settling_time"]
     0.2
     """
+
+    name = "replay"
 
     def __init__(self, states: ArrayLike, dt: float | None = None) -> None:
         try:

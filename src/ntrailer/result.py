@@ -227,6 +227,10 @@ class Result:
         phase.
     record_stride : int
         Samples per recorded row (``simulate(record_stride=...)``); 1: every sample.
+    plant : str
+        What the controller drove: ``"kinematic"`` (eqs. 1-4, the default), ``"mujoco"``
+        (:class:`ntrailer.physics.MujocoPlant`), or another plant's ``name`` attribute
+        (its class name when it has none).
     """
 
     config: dict[str, Any]
@@ -242,8 +246,11 @@ class Result:
     measured_state: FloatArray | None = None
     phases: tuple[dict[str, Any], ...] = (PhaseRecord(t=0.0, name="park"),)
     record_stride: int = 1
+    plant: str = "kinematic"
 
     def __post_init__(self) -> None:
+        if not isinstance(self.plant, str) or not self.plant:
+            raise InputError(f"plant = {self.plant!r} must be a non-empty string")
         R = self.record_stride
         if isinstance(R, bool) or not isinstance(R, int | np.integer) or R < 1:
             raise InputError(f"record_stride = {R!r} must be an integer >= 1")
@@ -359,6 +366,7 @@ class Result:
         entries: list[tuple[str, Any]] = [
             ("schema", SCHEMA),
             ("record_stride", self.record_stride),
+            ("plant", self.plant),
             ("config", self.config),
             ("state_labels", list(self.labels)),
             ("velocity_labels", ["omega", "u"]),
@@ -612,4 +620,8 @@ def _checked_fields(data: Any) -> dict[str, Any]:
             raise InputError(f"phases: t = {tp!r} is not finite")
     fields["phases"] = tuple(dict(p) for p in phases)
     fields["record_stride"] = R
+    plant = data.get("plant", "kinematic")
+    if not isinstance(plant, str) or not plant:
+        raise InputError(f"plant = {plant!r} must be a non-empty string")
+    fields["plant"] = plant
     return fields

@@ -142,8 +142,10 @@ def simulate(
         <ntrailer.config.default_initial>`.
     plant : Plant, optional
         What the controller drives (:class:`~ntrailer.plant.Plant`): default the
-        kinematic RK4 plant of eqs. (1)-(4) on the compiled engine. Any object with
-        ``reset(q0)``, ``advance(t, v0, dt, slip) -> q`` and ``state()`` works.
+        config's ``plant``, the kinematic RK4 plant of eqs. (1)-(4) on the compiled
+        engine or, with ``plant = "mujoco"``, :class:`ntrailer.physics.MujocoPlant`
+        of the config. Any object with ``reset(q0)``, ``advance(t, v0, dt, slip) -> q``
+        and ``state()`` works; the result's ``plant`` is its ``name``.
     record_stride : int
         Record every ``record_stride``-th sample (``k = 0, R, 2R, ...``) and the final
         state instead of every sample, so a long run takes ``R`` times less memory and
@@ -183,6 +185,10 @@ def simulate(
             f"record_stride = {R} cannot be used with strategy follow: its tracking errors "
             "are computed from every recorded state; record every sample (1)"
         )
+    if plant is None and config.plant == "mujoco":
+        from .physics import MujocoPlant
+
+        plant = MujocoPlant.from_config(config)
     if plant is not None:
         return _simulate_plant(config, plant, R)
     out = run_engine([config], record=True, record_stride=R)
@@ -214,6 +220,7 @@ def _result(
     measured: np.ndarray | None,
     summary: dict[str, Any],
     record_stride: int,
+    plant: str = "kinematic",
 ) -> Result:
     t = ks * config.dt
     return Result(
@@ -230,6 +237,7 @@ def _result(
         phases=_phases(rec[:, 12], t),
         summary=summary,
         record_stride=record_stride,
+        plant=plant,
     )
 
 
@@ -350,4 +358,11 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
         measured[ks[:-1]] if config.noisy else None,
         summary,
         record_stride,
+        _plant_name(plant),
     )
+
+
+def _plant_name(plant: Any) -> str:
+    """A plant's ``name`` attribute, else its class name."""
+    name = getattr(plant, "name", None)
+    return name if isinstance(name, str) and name else type(plant).__name__

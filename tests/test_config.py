@@ -100,7 +100,18 @@ BEFORE = [
 ]
 
 
-ADDED_SINCE = {"--npz", "--force", "--steer-rate-max", "--path", "--direction", "--record-stride"}
+ADDED_SINCE = {
+    "--npz",
+    "--force",
+    "--steer-rate-max",
+    "--path",
+    "--direction",
+    "--record-stride",
+    "--plant",
+    "--friction",
+    "--patch",
+    "--write-mjcf",
+}
 
 
 def test_flags_metavars_and_groups_unchanged():
@@ -177,10 +188,19 @@ def test_readme_has_a_row_for_every_key_and_the_other_flags():
     firsts = [row.split(" | ")[0] for row in rows]
     for key in TABLE:
         assert any(f.startswith(f"| `{key.flag}") for f in firsts), key.name
-    flags = ("--strategy", "--preset", "--config", "--json", "--plot", "--npz", "--record-stride")
+    flags = (
+        "--strategy",
+        "--preset",
+        "--config",
+        "--json",
+        "--plot",
+        "--npz",
+        "--record-stride",
+        "--write-mjcf",
+    )
     for flag in (*flags, "-q"):
         assert any(f"`{flag}" in f for f in firsts), flag
-    assert len(rows) == len(TABLE) + 7
+    assert len(rows) == len(TABLE) + 8  # with --write-mjcf
     assert markdown_table().count("\n") == len(TABLE) + 2 + 2
 
 
@@ -392,6 +412,18 @@ BAD = {
     "steer_rate_max": [
         (0.0, "steer_rate_max = 0 rad/s must be > 0"),
         (0.3, "steer_rate_max needs steer_max and wheelbase"),
+    ],
+    "plant": [("bullet", "unknown plant 'bullet'; use one of: kinematic, mujoco")],
+    "friction": [
+        (0, "friction = 0 must be > 0"),
+        (-0.1, "friction = -0.1 must be > 0"),
+        (1000, "friction = 1000 must be <= 100"),
+    ],
+    "patch": [
+        ([[2, 1, 0, 1, 0.1]], "patch x1 = 1 m must be > x0 = 2 m"),
+        ([[0, 1, 0, 1, 0]], "patch mu = 0 must be > 0"),
+        ([[0, 1, 0, 1]], "patch [0, 1, 0, 1] has 4 values"),
+        ("0,1,0,1,0.1", "must be a list of (x0, x1, y0, y1, mu)"),
     ],
     "steer_max": [
         (1.6, "steer_max = 1.6 rad must be < pi/2"),

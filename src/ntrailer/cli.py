@@ -124,6 +124,12 @@ OUTPUTS = (
         "record every K-th sample (integer >= 1; 1): K times less memory and file, "
         "the summary still from every sample",
     ),
+    Option(
+        ("--write-mjcf",),
+        "FILE.xml",
+        "write the physics plant's MuJoCo model of this run's vehicle and ground (opens in "
+        "MuJoCo's viewer; needs no MuJoCo to write)",
+    ),
     Option(("-q", "--quiet"), "", "print no summary"),
 )
 """The output flags of ``ntrailer simulate``."""
@@ -145,7 +151,8 @@ def _summary_text(result: Any) -> str:
         f"{result.config['dt']:g} s"
         + (f" (every {result.record_stride}th recorded)" if result.record_stride > 1 else "")
         + ", "
-        f"slip {result.config['slip']}, estimator {result.config['estimator']}",
+        f"slip {result.config['slip']}, estimator {result.config['estimator']}"
+        + ("" if result.plant == "kinematic" else f", plant {result.plant}"),
         f"  final position error  {s['final_position_error']:.4g} m",
         f"  final heading error   {s['final_heading_error']:.4g} rad",
         f"  settling (1 cm, 1 deg) {settle}",
@@ -194,7 +201,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         js = out.file("--json", args.json, (".json",))
         png = out.file("--plot", args.plot, (".png",))
         npz = out.file("--npz", args.npz, (".npz",))
+        xml = out.file("--write-mjcf", args.write_mjcf, (".xml",))
         for_run(config, json=js, plot=png, npz=npz, record_stride=stride).check(force=args.force)
+        if xml is not None:
+            from .physics import config_mjcf
+
+            out.stage(xml).write_text(config_mjcf(config), encoding="utf-8")
         result = simulate(config, record_stride=stride)
         if js is not None:
             result.to_json(out.stage(js))

@@ -59,6 +59,8 @@ __all__ = [
     "MujocoPlant",
     "Patch",
     "PhysicsParams",
+    "config_mjcf",
+    "config_params",
     "mjcf",
     "parse_patch",
     "require_mujoco",
@@ -489,6 +491,27 @@ def mjcf(
     return "\n".join(out) + "\n"
 
 
+def config_params(config: Any) -> PhysicsParams:
+    """The :class:`PhysicsParams` of a run: its ``friction`` and ``patch``, the rest default."""
+    return PhysicsParams(
+        friction=getattr(config, "friction", 0.9), patches=tuple(getattr(config, "patch", ()))
+    )
+
+
+def config_mjcf(config: Any, params: PhysicsParams | None = None) -> str:
+    """The MJCF model of a :class:`~ntrailer.config.RunConfig` (``--write-mjcf``).
+
+    Needs no MuJoCo: the model is text. ``params`` default: :func:`config_params`.
+    """
+    return mjcf(
+        config.vehicle,
+        config_params(config) if params is None else params,
+        beta_max=config.beta_max,
+        track=config.track,
+        wheel_radius=config.wheel_radius,
+    )
+
+
 def _yaw(quat_or_mat: FloatArray) -> float:
     """Heading of a body from its rotation matrix (row-major 3x3, flattened)."""
     return math.atan2(quat_or_mat[3], quat_or_mat[0])
@@ -565,19 +588,12 @@ class MujocoPlant:
     def from_config(cls, config: Any, params: PhysicsParams | None = None) -> MujocoPlant:
         """The plant of a :class:`~ntrailer.config.RunConfig`: its vehicle, limits, drive.
 
-        ``params`` default: the config's ``friction`` and ``patch`` keys (if it has
-        them) on the defaults of :class:`PhysicsParams`.
+        ``params`` default: the config's ``friction`` and ``patch`` keys on the
+        defaults of :class:`PhysicsParams` (:func:`config_params`).
         """
-        if params is None:
-            kw: dict[str, Any] = {}
-            if getattr(config, "friction", None) is not None:
-                kw["friction"] = config.friction
-            if getattr(config, "patch", None):
-                kw["patches"] = tuple(config.patch)
-            params = PhysicsParams(**kw)
         return cls(
             config.vehicle,
-            params,
+            config_params(config) if params is None else params,
             beta_max=config.beta_max,
             track=config.track,
             wheel_radius=config.wheel_radius,

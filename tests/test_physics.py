@@ -207,3 +207,22 @@ def test_without_mujoco_one_line_says_how_to_install(monkeypatch, capsys):
 def test_patch_dataclass():
     p = Patch(0, 1, -2, 2, 0.1)
     assert p.contains(0.5, 0.0) and not p.contains(1.5, 0.0)
+
+
+def test_physics_sweep_runs_in_processes_and_matches_single_runs(tmp_path):
+    import csv
+
+    from ntrailer.sweep import plan_sweep, run_sweep
+
+    base = RunConfig.from_mapping(load_preset("agv")).replace(
+        duration=1.0, plant="mujoco", friction=0.5
+    )
+    sweep = plan_sweep(base, grid={"x": [2.0, 3.0], "y": [0.3]})
+    run_sweep(sweep, tmp_path / "sw", workers=2, progress=False)
+    rows = list(csv.DictReader(open(tmp_path / "sw" / "runs.csv")))
+    assert len(rows) == 2
+    for i, row in enumerate(rows):
+        one = nt.simulate(sweep.config(i))
+        assert float(row["final_position_error"]) == pytest.approx(
+            one.summary["final_position_error"], rel=1e-12
+        )

@@ -27,7 +27,7 @@ from .config import RunConfig
 from .errors import InputError
 from .result import Result
 
-__all__ = ["SimulationError", "recorded_samples", "rk4_step", "simulate"]
+__all__ = ["SimulationError", "plant_loop", "recorded_samples", "rk4_step", "simulate"]
 
 RateFunction = Callable[[float, Sequence[float]], Sequence[float]]
 
@@ -247,6 +247,33 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
     It records every sample (the delayed measurement needs the past states), then keeps
     the samples of ``record_stride`` as the engine does.
     """
+    run = plant_loop(config, plant)
+    summary, rec, steps = run["summary"], run["record"], run["steps"]
+    if summary["status"] in ("non_finite", "diverged"):
+        raise SimulationError(_failure(summary, rec[:steps, :2]))
+    every = run["states"]
+    _track(config, every, summary)
+    ks = recorded_samples(steps, record_stride)
+    return _result(
+        config,
+        ks,
+        every[ks],
+        rec[ks[:-1]],
+        run["measured"][ks[:-1]] if config.noisy else None,
+        summary,
+        record_stride,
+        _plant_name(plant),
+    )
+
+
+def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
+    """The sampled-data loop around a plant, every sample recorded; it never raises on a failure.
+
+    Returns a dict: ``row`` (the metrics row, :data:`ntrailer.metrics.METRICS`),
+    ``max_beta`` (largest ``|β_i|``), ``final`` (the last state), ``summary``,
+    ``states`` (``steps + 1`` rows), ``record`` (the interval rows), ``measured``
+    and ``steps``. :func:`simulate` and the physics sweep build on it.
+    """
     from .controller import (
         S_DU,
         S_DW,
@@ -345,21 +372,16 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
     row = np.empty(len(mt.METRICS))
     mt.finish(acc, q, goal, dt, S[S_PTIME], row)
     summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, q))
-    if summary["status"] in ("non_finite", "diverged"):
-        raise SimulationError(_failure(summary, rec[:steps, :2]))
-    _track(config, np.array(states[: steps + 1]), summary)
-    ks = recorded_samples(steps, record_stride)
-    every = np.array(states[: steps + 1])
-    return _result(
-        config,
-        ks,
-        every[ks],
-        rec[ks[:-1]],
-        measured[ks[:-1]] if config.noisy else None,
-        summary,
-        record_stride,
-        _plant_name(plant),
-    )
+    return {
+        "row": row,
+        "max_beta": max_beta,
+        "final": np.array(states[steps], dtype=float),
+        "summary": summary,
+        "states": np.array(states[: steps + 1]),
+        "record": rec,
+        "measured": measured,
+        "steps": steps,
+    }
 
 
 def _plant_name(plant: Any) -> str:

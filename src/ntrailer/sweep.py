@@ -39,6 +39,7 @@ import io
 import itertools
 import json
 import math
+import os
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -388,7 +389,8 @@ def run_sweep(
     out : path
         Output folder (created).
     workers : int, optional
-        Threads of the local batch engine (default: all cores).
+        Threads of the local batch engine, or processes of a physics sweep (``plant =
+        "mujoco"``; default: all cores).
     chunk : int
         Runs per batch (and per Dask task).
     scheduler : str, optional
@@ -428,14 +430,25 @@ def run_sweep(
         starts = list(range(0, runs, chunk))
         pieces = [sweep.rows[s : s + chunk].tolist() for s in starts]
         parts: list[Chunk | None] = [None] * len(pieces)
-        if scheduler is None:
+        physics = sweep.base.plant == "mujoco"
+        if physics:
+            if scheduler is not None:
+                raise InputError("--scheduler runs the kinematic engine only; drop --plant mujoco")
+            from .physics import require_mujoco
+
+            require_mujoco()
+            pieces = [[r] for r in sweep.rows.tolist()]  # one physics run per task
+            parts = [None] * len(pieces)
+        elif scheduler is None:
             from .batch import simulate_batch
 
             simulate_batch([sweep.config(0).replace(duration=sweep.base.dt)], threads=1)  # compile
         t0 = time.perf_counter()
         bar = tqdm(total=runs, desc="sweep", unit="run", disable=not progress, smoothing=0.1)
         try:
-            if scheduler is None:
+            if physics:
+                _run_physics(base, sweep.columns, pieces, parts, bar, workers)
+            elif scheduler is None:
                 for i, rows in enumerate(pieces):
                     parts[i] = _run_chunk(base, sweep.columns, rows, workers)
                     bar.update(len(rows))
@@ -462,6 +475,60 @@ def run_sweep(
         save_figure(roa_figure(sweep, table, color_by=color_by), staging / "roa.png")
         outputs.commit()
     return summary
+
+
+def _physics_chunk(base: dict[str, Any], columns: Sequence[str], rows: list[list[float]]) -> Chunk:
+    """Simulate runs of a sweep on the physics plant, one after the other (a process's task)."""
+    from .physics import MujocoPlant
+    from .simulate import plant_loop
+
+    sweep = Sweep(RunConfig.from_mapping(base), tuple(columns), np.array(rows, dtype=float))
+    out = []
+    for i in range(len(rows)):
+        config = sweep.config(i)
+        out.append(plant_loop(config, MujocoPlant.from_config(config)))
+    initial = np.array([sweep.config(i).initial for i in range(len(rows))], dtype=float)
+    return (
+        np.array([o["row"] for o in out]),
+        np.array([o["max_beta"] for o in out]).reshape(len(rows), -1),
+        np.array([o["final"] for o in out]),
+        initial,
+    )
+
+
+def _run_physics(
+    base: dict[str, Any],
+    columns: Sequence[str],
+    pieces: list[list[list[float]]],
+    parts: list[Chunk | None],
+    bar: Any,
+    workers: int | None,
+) -> None:
+    """Run physics chunks in ``workers`` processes (default: every core), in order of the plan.
+
+    MuJoCo steps one model on one core, so a physics sweep spreads its runs over
+    processes (spawned: no fork of a threaded parent), each task one run.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = workers or os.cpu_count() or 1
+    if n == 1 or len(pieces) == 1:
+        for i, rows in enumerate(pieces):
+            parts[i] = _physics_chunk(base, columns, rows)
+            bar.update(len(rows))
+        return
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+        futures = {
+            pool.submit(_physics_chunk, base, columns, rows): i for i, rows in enumerate(pieces)
+        }
+        from concurrent.futures import as_completed
+
+        for fut in as_completed(futures):
+            i = futures[fut]
+            parts[i] = fut.result()
+            bar.update(len(pieces[i]))
 
 
 def check_color_by(color_by: str | None, base: RunConfig) -> str:

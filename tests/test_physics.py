@@ -226,3 +226,18 @@ def test_physics_sweep_runs_in_processes_and_matches_single_runs(tmp_path):
         assert float(row["final_position_error"]) == pytest.approx(
             one.summary["final_position_error"], rel=1e-12
         )
+
+
+def test_plot_and_animation_draw_the_patches(tmp_path):
+    from ntrailer.animate import animate
+    from ntrailer.plot import draw_patches, run_figure
+
+    cfg = RunConfig.from_mapping(load_preset("agv")).replace(
+        duration=0.5, plant="mujoco", patch=((1.0, 2.0, -5.0, 5.0, 0.1), (0.0, 0.5, -1, 1, 0.3))
+    )
+    r = nt.simulate(cfg)
+    fig = run_figure(r)
+    rects = [p for p in fig.axes[0].patches if p.get_label() == "low-friction patch"]
+    assert len(rects) == 1 and "plant mujoco" in fig.axes[0].get_title()
+    assert draw_patches(fig.axes[0], nt.simulate(cfg.replace(plant="kinematic"))) == 0
+    assert animate(r, tmp_path / "a.gif", fps=5, progress=False) >= 2

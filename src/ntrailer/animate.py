@@ -21,6 +21,7 @@ from .files import atomic_path
 from .plot import (
     PHASE_LABELS,
     draw_goal,
+    draw_patches,
     draw_vehicle,
     length_scale,
     new_figure,
@@ -250,9 +251,12 @@ def animate(
     ax.grid(True, alpha=0.3)
     cfg = result.config
     strategy = cfg.get("strategy", "paper")
+    where = "" if result.plant == "kinematic" else f", plant {result.plant}"
     ax.set_title(
         f"n = {veh.n}, strategy {strategy}, slip {cfg['slip']}, estimator {cfg['estimator']}"
+        + where
     )
+    draw_patches(ax, result)
     draw_goal(ax, result.goal, 0.6 * scale + 0.05)
     from matplotlib import colormaps
 

@@ -38,6 +38,7 @@ __all__ = [
     "PHASE_LABELS",
     "VehicleShape",
     "draw_goal",
+    "draw_patches",
     "draw_paths",
     "draw_phases",
     "draw_vehicle",
@@ -398,6 +399,38 @@ def _dock_text(result: Result) -> str:
     return ", not docked" if t is None else f", docked at {t:.2f} s"
 
 
+def draw_patches(ax: Axes, result: Result) -> int:
+    """The ground patches of a physics run (``config.patch``), shaded with their ``μ``.
+
+    Draws nothing for a kinematic run, whose ground has no friction. Returns the number
+    of patches drawn. The view is not widened for them (a patch may reach far out).
+    """
+    if result.plant != "mujoco":
+        return 0
+    from matplotlib.patches import Rectangle
+
+    patches = result.config.get("patch") or []
+    for j, (x0, x1, y0, y1, mu) in enumerate(patches):
+        ax.add_patch(
+            Rectangle(
+                (x0, y0),
+                x1 - x0,
+                y1 - y0,
+                facecolor="#a6cee3",
+                edgecolor="#1f78b4",
+                alpha=0.5,
+                zorder=1,
+                label="low-friction patch" if j == 0 else None,
+            )
+        )
+        cx = min(max(0.5 * (x0 + x1), -1e3), 1e3)
+        ax.annotate(
+            f"μ = {mu:g}", (cx, min(y1, max(y0, 0.0))), fontsize=8, color="#1f78b4", zorder=2,
+            annotation_clip=True,
+        )  # fmt: skip
+    return len(patches)
+
+
 def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
     """Paths of every axle and the vehicle at a few instants, on equal axes in metres."""
     from matplotlib import colormaps
@@ -427,6 +460,11 @@ def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
         )
     draw_goal(ax, result.goal, 0.6 * length_scale(veh) + 0.05)
     draw_phases(ax, result, on_path=True)
+    ax.autoscale_view()
+    limits = ax.get_xlim(), ax.get_ylim()
+    if draw_patches(ax, result):
+        ax.set_xlim(*limits[0])
+        ax.set_ylim(*limits[1])
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -467,7 +505,9 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
     strategy = cfg.get("strategy", "paper")
     ax.set_title(
         f"n = {result.vehicle.n}, strategy {strategy}, slip {cfg['slip']}, "
-        f"estimator {cfg['estimator']}" + _dock_text(result)
+        f"estimator {cfg['estimator']}"
+        + ("" if result.plant == "kinematic" else f", plant {result.plant}")
+        + _dock_text(result)
     )
     t = result.t
     e = result.errors

@@ -6,6 +6,8 @@ The ``agv`` preset on the MuJoCo plant (``ntrailer.physics``), three strategies
 
 * ``dry``: μ = 0.9 everywhere;
 * ``ice``: an icy strip μ = 0.1 across the path, 1 <= x <= 2 (``--patch 1,2,-5,5,0.1``);
+* ``goal-ice``: ice around the goal, -1 <= x <= 0.6 (``--patch -1,0.6,-5,5,0.1``), where
+  the last trailer ends (the tractor ends 1.45 m ahead of it, on dry ground);
 * ``trailer``: dry ground, but the last trailer's tyres have μ = 0.1 (Python only:
   ``PhysicsParams(wheel_friction=(0.9, 0.9, 0.1))``).
 
@@ -32,7 +34,8 @@ from ntrailer.config import RunConfig, load_preset
 from ntrailer.physics import MujocoPlant, PhysicsParams
 
 ICE = (1.0, 2.0, -5.0, 5.0, 0.1)
-GROUNDS = ("dry", "ice", "trailer")
+GOAL_ICE = (-1.0, 0.6, -5.0, 5.0, 0.1)
+GROUNDS = ("dry", "ice", "goal-ice", "trailer")
 STRATEGIES = ("paper", "safe", "dock")
 ESTIMATORS = ("none", "paper", "model")
 
@@ -43,7 +46,11 @@ def base() -> RunConfig:
 
 def config(ground: str, strategy: str, estimator: str) -> RunConfig:
     cfg = base().replace(strategy=strategy, estimator=estimator)
-    return cfg.replace(patch=(ICE,)) if ground == "ice" else cfg
+    if ground == "ice":
+        return cfg.replace(patch=(ICE,))
+    if ground == "goal-ice":
+        return cfg.replace(patch=(GOAL_ICE,))
+    return cfg
 
 
 def plant(ground: str, cfg: RunConfig) -> MujocoPlant:
@@ -186,6 +193,22 @@ def choices() -> dict[str, dict[str, float]]:
     return {k: {a: float(b) for a, b in v.items()} for k, v in out.items()}
 
 
+def skid() -> list[dict[str, float]]:
+    """Steady circles of tractor radius 1.5 m (open loop): slip against mu g (last 5 s)."""
+    out = []
+    for mu in (0.1, 0.9):
+        for u in (0.3, 0.6, 1.0, 1.5):
+            cfg = base().replace(
+                initial=(0.0,) * 5, open_loop=(u / 1.5, u), duration=20.0, friction=mu,
+                u_max=None, w_max=None,
+            )  # fmt: skip
+            r = nt.simulate(cfg)
+            mean = np.abs(np.asarray(r.slip)[-500:]).mean(axis=0)
+            out.append({"mu": mu, "u0": u, "lateral": u * u / 1.5, "mu_g": 9.81 * mu,
+                        "mean_abs_dw": float(mean[0]), "mean_abs_du": float(mean[1])})  # fmt: skip
+    return out
+
+
 def figures(out: Path, runs: dict[tuple[str, str, str], nt.Result]) -> None:
     import matplotlib
 
@@ -193,14 +216,19 @@ def figures(out: Path, runs: dict[tuple[str, str, str], nt.Result]) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Rectangle
 
-    show = [("dry", "none"), ("ice", "none"), ("ice", "model"), ("trailer", "none"),
-            ("trailer", "model")]  # fmt: skip
-    colors = dict(zip(show, ("black", "tab:red", "tab:blue", "tab:orange", "tab:green")))
+    show = [("dry", "none"), ("ice", "none"), ("ice", "model"), ("goal-ice", "none"),
+            ("goal-ice", "model"), ("trailer", "model")]  # fmt: skip
+    colors = dict(
+        zip(show, ("black", "tab:red", "tab:blue", "tab:orange", "tab:green", "tab:purple"))
+    )
     fig, axes = plt.subplots(3, 1, figsize=(10, 9), layout="constrained")
     for ax, strategy in zip(axes, STRATEGIES):
-        x0, x1, y0, y1, _ = ICE
-        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="#a6cee3", alpha=0.5,
-                               label="ice (μ = 0.1, ground 'ice')"))  # fmt: skip
+        for (x0, x1, y0, y1, _), c, g in (
+            (ICE, "#a6cee3", "ice"),
+            (GOAL_ICE, "#fdbf6f", "goal-ice"),
+        ):
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color=c, alpha=0.4,
+                                   label=f"μ = 0.1 of ground {g}"))  # fmt: skip
         for g, e in show:
             r = runs[(g, strategy, e)]
             ax.plot(r.state[:, 0], r.state[:, 1], color=colors[(g, e)], lw=1.2,
@@ -237,7 +265,8 @@ def figures(out: Path, runs: dict[tuple[str, str, str], nt.Result]) -> None:
     plt.close(fig)
 
     fig, axes = plt.subplots(2, 2, figsize=(13, 6.5), layout="constrained", sharex=True)
-    for col, g in enumerate(("ice", "trailer")):
+    # the model estimator's slip against the true slip, on the two icy grounds
+    for col, g in enumerate(("ice", "goal-ice")):
         r = runs[(g, "paper", "model")]
         t = r.t[:-1]
         for row, name in enumerate(("δ_ω (rad/s)", "δ_u (m/s)")):
@@ -282,9 +311,11 @@ def main() -> None:
         table.append(row)
     fid = fidelity()
     cho = choices()
+    sk = skid()
     result = {
         "fidelity": fid,
         "choices": cho,
+        "skid": sk,
         "runs": table,
         "elapsed_s": time.perf_counter() - t0,
     }
@@ -296,6 +327,11 @@ def main() -> None:
     print("\nsteady circle, tractor radius 1 m, 0.2 m/s, 30 s (deg):")
     for k, v in cho.items():
         print(f"  {k}: " + ", ".join(f"{a} {b:.3f}" for a, b in v.items()))
+    print("\nsteady circles, tractor radius 1.5 m, slip over the last 5 s:")
+    for row in sk:
+        print(f"  mu {row['mu']:g}, u0 {row['u0']:g} m/s, u0^2/R {row['lateral']:.2f} m/s^2 "
+              f"(mu g {row['mu_g']:.2f}): mean |dw| {row['mean_abs_dw']:.4f} rad/s, "
+              f"mean |du| {row['mean_abs_du']:.4f} m/s")  # fmt: skip
     print()
     print("| ground | strategy | estimator | final error (m) | max \\|β\\| (rad) | jackknife "
           "| dev. from dry (m) | max true δ_ω, δ_u | rms estimate error δ_ω, δ_u "

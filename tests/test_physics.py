@@ -189,6 +189,7 @@ def test_cli_patches_friction_and_mjcf(tmp_path, capsys):
         (["--patch", "2,1,0,1,0.1"], "patch x1 = 1 m must be > x0 = 2 m"),
         (["--friction", "0"], "friction = 0 must be > 0"),
         (["--patch", "0,1,0,a,0.1"], "--patch '0,1,0,a,0.1': 'a' is not a number"),
+        (["--slip", "paper"], "slip = 'paper' acts on the kinematic plant only"),
     ):
         assert main(["simulate", "--plant", "mujoco", *flags]) == 2
         err = capsys.readouterr().err

@@ -1317,6 +1317,14 @@ class RunConfig:
             raise InputError(f"strategy {self.strategy!r} needs closed loop (no open_loop)")
         if self.direction == 0:
             raise InputError("direction = 0 must be -1 (reverse) or +1 (forward)")
+        if self.plant == "mujoco" and not (
+            isinstance(self.slip, SlipProfile) and self.slip.kind == "none"
+        ):
+            raise InputError(
+                f"slip = {KEY['slip'].kind.encode(self.slip)!r} acts on the kinematic plant only: "
+                "the physics plant's slip comes from the ground (friction, patch); "
+                "drop slip or use plant = 'kinematic'"
+            )
         if self.strategy in ("dock", "follow"):
             DockStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
         if self.strategy == "follow" and self.path is None:

@@ -77,10 +77,11 @@ def test_the_wheel_ships_every_package_file_and_its_presets_work(tmp_path):
 
 def test_every_module_imports_without_the_optional_extras():
     # pytest imports every module of src/ntrailer to collect its doctests: a module
-    # that needed dask at import time would break the collection for users without it
+    # that needed dask (or mujoco) at import time would break the collection for users
+    # without it
     code = (
         "import importlib, pkgutil, sys\n"
-        "for name in ('dask', 'distributed'):\n"
+        "for name in ('dask', 'distributed', 'mujoco'):\n"
         "    sys.modules[name] = None  # importing it raises ImportError\n"
         "import ntrailer\n"
         "names = [m.name for m in pkgutil.walk_packages(ntrailer.__path__, 'ntrailer.')]\n"

@@ -89,15 +89,6 @@ def _failure(summary: dict[str, Any], inputs: np.ndarray) -> str:
     )
 
 
-def _track(config: RunConfig, states: np.ndarray, summary: dict[str, Any]) -> None:
-    """Add strategy ``follow``'s tracking errors to a summary (:mod:`ntrailer.path`)."""
-    path = config.follow_path
-    if path is not None:
-        from .path import tracking_metrics
-
-        summary.update(tracking_metrics(path, states))
-
-
 def _phases(codes: np.ndarray, t: np.ndarray) -> tuple[dict[str, Any], ...]:
     """Phase switches from the recorded phase codes (row ``j`` at time ``t[j]``)."""
     from .strategy import PHASES
@@ -180,11 +171,6 @@ def simulate(
     from .batch import check_record_stride, recorded_rows, run_engine
 
     R = check_record_stride(record_stride)
-    if R > 1 and config.follow_path is not None:
-        raise InputError(
-            f"record_stride = {R} cannot be used with strategy follow: its tracking errors "
-            "are computed from every recorded state; record every sample (1)"
-        )
     if plant is None and config.plant == "mujoco":
         from .physics import MujocoPlant
 
@@ -200,7 +186,6 @@ def simulate(
     rec = out["record"][0, :rows]
     if summary["status"] in ("non_finite", "diverged"):
         raise SimulationError(_failure(summary, rec[:, :2]))
-    _track(config, out["states"][0, : rows + 1], summary)  # every state: R = 1 with a path
     return _result(
         config,
         recorded_samples(steps, R),
@@ -237,8 +222,17 @@ def _result(
         phases=_phases(rec[:, 12], t),
         summary=summary,
         record_stride=record_stride,
+        reference_path=_reference_path(config),
         plant=plant,
     )
+
+
+def _reference_path(config: RunConfig) -> np.ndarray | None:
+    """Strategy ``follow``'s path as the result keeps it: ``x, y, direction`` per point."""
+    path = config.follow_path
+    if path is None:
+        return None
+    return np.column_stack([path.points, path.table[:, 3]])
 
 
 def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Result:
@@ -252,7 +246,6 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
     if summary["status"] in ("non_finite", "diverged"):
         raise SimulationError(_failure(summary, rec[:steps, :2]))
     every = run["states"]
-    _track(config, every, summary)
     ks = recorded_samples(steps, record_stride)
     return _result(
         config,
@@ -310,7 +303,8 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     offsets = np.empty(n)
     max_beta = np.empty(n)
     mt.start(acc, max_beta, offsets, q0)
-    goal = np.array([*config.goal, math.cos(config.goal[2]), math.sin(config.goal[2])])
+    target = config.target
+    goal = np.array([*target, math.cos(target[2]), math.sin(target[2])])
     beta_max = np.array(config.beta_max, dtype=float).reshape(n)
     noise = None
     if config.noise != (0.0, 0.0):
@@ -327,9 +321,12 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     stop = config.stop_on_jackknife and n > 0
     aw = au = 0.0
     steps = 0
+    npts = mt.path_points(cp.T) if config.follow_path is not None else 0
     for k in range(K + 1):
         t = k * dt
         jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
+        if npts >= 2:
+            mt.track(acc, cp.T, npts, q)
         if k == K:
             break
         if stop and jackknifed:

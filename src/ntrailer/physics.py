@@ -512,9 +512,9 @@ def config_mjcf(config: Any, params: PhysicsParams | None = None) -> str:
     )
 
 
-def _yaw(quat_or_mat: FloatArray) -> float:
+def _yaw(mat: FloatArray) -> float:
     """Heading of a body from its rotation matrix (row-major 3x3, flattened)."""
-    return math.atan2(quat_or_mat[3], quat_or_mat[0])
+    return math.atan2(mat[3], mat[0])
 
 
 class MujocoPlant:
@@ -575,10 +575,6 @@ class MujocoPlant:
             int(self.model.jnt_qposadr[mujoco.mj_name2id(self.model, jnt, f"hitch{i}")])
             for i in range(1, n + 1)
         ]
-        self._hitch_dof = [
-            int(self.model.jnt_dofadr[mujoco.mj_name2id(self.model, jnt, f"hitch{i}")])
-            for i in range(1, n + 1)
-        ]
         self._theta = np.zeros(n + 1)
         self._vel = np.zeros(6)
         self._slip = (0.0, 0.0)
@@ -614,7 +610,7 @@ class MujocoPlant:
         axles, _ = positions(q, self.vehicle)
         th0 = q[2]
         qpos = self.data.qpos
-        qpos[0:3] = (axles[0, 0], axles[0, 1], self._rest_height())
+        qpos[0:3] = (axles[0, 0], axles[0, 1], self.wheel_radius)  # wheels touch the ground
         qpos[3:7] = (math.cos(th0 / 2), 0.0, 0.0, math.sin(th0 / 2))
         for i, adr in enumerate(self._hitch_qpos, start=1):
             qpos[adr] = q[2 + i] - q[1 + i]  # theta_i - theta_{i-1} = -beta_i
@@ -622,9 +618,6 @@ class MujocoPlant:
         self._theta = q[2:].copy()
         self._slip = (0.0, 0.0)
         self._q = self._measure()
-
-    def _rest_height(self) -> float:
-        return self.wheel_radius
 
     def state(self) -> FloatArray:
         """The measured state (a copy)."""

@@ -242,3 +242,19 @@ def test_plot_and_animation_draw_the_patches(tmp_path):
     assert len(rects) == 1 and "plant mujoco" in fig.axes[0].get_title()
     assert draw_patches(fig.axes[0], nt.simulate(cfg.replace(plant="kinematic"))) == 0
     assert animate(r, tmp_path / "a.gif", fps=5, progress=False) >= 2
+
+
+def test_torque_limits_slow_the_tractor_down():
+    def distance(torque_max):
+        plant = MujocoPlant(AGV, PhysicsParams(torque_max=torque_max), track=0.45,
+                            wheel_radius=0.08)  # fmt: skip
+        plant.reset(np.zeros(5))
+        for k in range(50):  # 0.5 s at 0.5 m/s asked from rest
+            q = plant.advance(0.01 * k, (0.0, 0.5), 0.01)
+        return q[0]
+
+    free, limited = distance(None), distance(0.2)
+    assert 0.2 < free < 0.25  # 0.25 m kinematically, less the servo's lag
+    # 2 wheels x 0.2 N m / 0.08 m = 5 N on 43 kg: 0.116 m/s^2, 0.0145 m in 0.5 s (less
+    # the wheels' own inertia and the trailers' rolling)
+    assert 0.8 * 0.0145 < limited < 0.0145

@@ -231,6 +231,10 @@ class Result:
         Strategy ``follow``: the path the last trailer followed, ``x, y`` (m) and the
         direction of the segment from each point (+1 forward, -1 reverse), so that a
         result read back draws and checks its tracking without the path file.
+    plant : str
+        What the controller drove: ``"kinematic"`` (eqs. 1-4, the default), ``"mujoco"``
+        (:class:`ntrailer.physics.MujocoPlant`), or another plant's ``name`` attribute
+        (its class name when it has none).
     """
 
     config: dict[str, Any]
@@ -247,8 +251,11 @@ class Result:
     phases: tuple[dict[str, Any], ...] = (PhaseRecord(t=0.0, name="park"),)
     record_stride: int = 1
     reference_path: FloatArray | None = None
+    plant: str = "kinematic"
 
     def __post_init__(self) -> None:
+        if not isinstance(self.plant, str) or not self.plant:
+            raise InputError(f"plant = {self.plant!r} must be a non-empty string")
         R = self.record_stride
         if isinstance(R, bool) or not isinstance(R, int | np.integer) or R < 1:
             raise InputError(f"record_stride = {R!r} must be an integer >= 1")
@@ -375,6 +382,7 @@ class Result:
         entries: list[tuple[str, Any]] = [
             ("schema", SCHEMA),
             ("record_stride", self.record_stride),
+            ("plant", self.plant),
             ("config", self.config),
             ("state_labels", list(self.labels)),
             ("velocity_labels", ["omega", "u"]),
@@ -634,4 +642,8 @@ def _checked_fields(data: Any) -> dict[str, Any]:
             raise InputError(f"phases: t = {tp!r} is not finite")
     fields["phases"] = tuple(dict(p) for p in phases)
     fields["record_stride"] = R
+    plant = data.get("plant", "kinematic")
+    if not isinstance(plant, str) or not plant:
+        raise InputError(f"plant = {plant!r} must be a non-empty string")
+    fields["plant"] = plant
     return fields

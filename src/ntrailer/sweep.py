@@ -514,10 +514,11 @@ def run_sweep(
     out : path
         Output folder (created).
     workers : int, optional
-        Threads of the local batch engine (default: all cores).
+        Threads of the local batch engine, or processes of a physics sweep (``plant =
+        "mujoco"``; default: all cores).
     chunk : int, optional
-        Runs per batch (and per Dask task), and per checkpoint; default 256, or with
-        ``resume`` the stored sweep's.
+        Runs per batch (and per Dask task), and per checkpoint; default 256 (a physics
+        sweep: 1), or with ``resume`` the stored sweep's.
     scheduler : str, optional
         Address of a Dask distributed scheduler; the chunks run there.
     progress : bool
@@ -567,6 +568,13 @@ def run_sweep(
     base = sweep.base.to_dict()
     if any(isinstance(v, str) and v.startswith("callable:") for v in base.values()):
         raise InputError("a sweep cannot use Python callables")
+    physics = sweep.base.plant == "mujoco"
+    if physics:
+        if scheduler is not None:
+            raise InputError("--scheduler runs the kinematic engine only; drop --plant mujoco")
+        from .physics import require_mujoco
+
+        require_mujoco()
     if scheduler is not None:
         check_scheduler(scheduler)
     with Outputs() as outputs:
@@ -574,7 +582,8 @@ def run_sweep(
         stored = read_plan(folder)
         if chunk is None:  # resumed: the stored sweep's (unfinished, or complete)
             previous = stored or (_read_summary(folder) if resume else None) or {}
-            chunk = int(previous.get("chunk", DEFAULT_CHUNK)) if resume else DEFAULT_CHUNK
+            default = PHYSICS_CHUNK if physics else DEFAULT_CHUNK
+            chunk = int(previous.get("chunk", default)) if resume else default
         t_plan = time.perf_counter()
         store = Checkpoints(folder, sweep_plan(base, sweep.columns, sweep.rows, chunk))
         store.check(stored, resume)
@@ -589,7 +598,7 @@ def run_sweep(
             before[p.session] = max(before.get(p.session, 0.0), p.at)
         checkpoint_s = time.perf_counter() - t_plan
         todo = [i for i in range(len(spans)) if i not in parts]
-        if todo and scheduler is None:
+        if todo and scheduler is None and not physics:
             from .batch import simulate_batch
 
             simulate_batch([sweep.config(0).replace(duration=sweep.base.dt)], threads=1)  # compile
@@ -626,7 +635,10 @@ def run_sweep(
             if todo:
                 store.start()
             with _stop_on_signals(stop):
-                if scheduler is None:
+                if physics:
+                    pieces = {i: sweep.rows[spans[i].start : spans[i].stop].tolist() for i in todo}
+                    _run_physics(base, sweep.columns, pieces, done, stop, workers)
+                elif scheduler is None:
                     for i in todo:
                         if stop.signal is not None:
                             break
@@ -673,6 +685,70 @@ def run_sweep(
         outputs.commit()
         store.remove()
     return summary
+
+
+PHYSICS_CHUNK = 1
+"""Runs per chunk of a physics sweep: a run takes about a second, so each is a task."""
+
+
+def _physics_chunk(base: dict[str, Any], columns: Sequence[str], rows: list[list[float]]) -> Chunk:
+    """Simulate runs of a sweep on the physics plant, one after the other (a process's task)."""
+    from .physics import MujocoPlant
+    from .simulate import plant_loop
+
+    sweep = Sweep(RunConfig.from_mapping(base), tuple(columns), np.array(rows, dtype=float))
+    configs = [sweep.config(i) for i in range(len(rows))]
+    out = [plant_loop(c, MujocoPlant.from_config(c)) for c in configs]
+    return (
+        np.array([o["row"] for o in out]),
+        np.array([o["max_beta"] for o in out]).reshape(len(rows), -1),
+        np.array([o["final"] for o in out]),
+        np.array([c.initial for c in configs], dtype=float),
+    )
+
+
+def _ignore_interrupts() -> None:
+    """A physics worker leaves SIGINT to the sweep, which stops after the runs in flight."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_physics(
+    base: dict[str, Any],
+    columns: Sequence[str],
+    pieces: Mapping[int, list[list[float]]],
+    done: Callable[[int, Chunk], None],
+    stop: _Stop,
+    workers: int | None,
+) -> None:
+    """Run physics chunks in ``workers`` processes (default: every core).
+
+    MuJoCo steps one model on one core, so a physics sweep spreads its chunks over
+    processes (spawned: no fork of a threaded parent). ``done`` gets each finished
+    chunk in this process (its checkpoint); a stop signal cancels the chunks not started.
+    """
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    n = min(workers or os.cpu_count() or 1, max(len(pieces), 1))
+    if n == 1:
+        for i, rows in pieces.items():
+            if stop.signal is not None:
+                break
+            done(i, _physics_chunk(base, columns, rows))
+        return
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_ignore_interrupts) as pool:
+        running = {
+            pool.submit(_physics_chunk, base, columns, rows): i for i, rows in pieces.items()
+        }
+        while running:
+            finished, _ = wait(running, timeout=0.5, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                done(running.pop(fut), fut.result())
+            if stop.signal is not None:
+                for fut in list(running):
+                    if fut.cancel():
+                        running.pop(fut)
 
 
 def _stopped(

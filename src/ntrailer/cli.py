@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import shlex
 import sys
 import warnings
 from collections.abc import Sequence
@@ -88,6 +89,14 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
             g.add_argument(
                 key.flag, dest=key.name, action="store_const", const=True, help=_help(key.help())
             )
+        elif getattr(key.kind, "repeat", False):
+            g.add_argument(
+                key.flag,
+                dest=key.name,
+                metavar=key.placeholder,
+                action="append",
+                help=_help(key.help()),
+            )
         else:
             g.add_argument(key.flag, dest=key.name, metavar=key.placeholder, help=_help(key.help()))
 
@@ -116,6 +125,12 @@ OUTPUTS = (
         "record every K-th sample (integer >= 1; 1): K times less memory and file, "
         "the summary still from every sample",
     ),
+    Option(
+        ("--write-mjcf",),
+        "FILE.xml",
+        "write the physics plant's MuJoCo model of this run's vehicle and ground (opens in "
+        "MuJoCo's viewer; needs no MuJoCo to write)",
+    ),
     Option(("-q", "--quiet"), "", "print no summary"),
 )
 """The output flags of ``ntrailer simulate``."""
@@ -137,7 +152,8 @@ def _summary_text(result: Any) -> str:
         f"{result.config['dt']:g} s"
         + (f" (every {result.record_stride}th recorded)" if result.record_stride > 1 else "")
         + ", "
-        f"slip {result.config['slip']}, estimator {result.config['estimator']}",
+        f"slip {result.config['slip']}, estimator {result.config['estimator']}"
+        + ("" if result.plant == "kinematic" else f", plant {result.plant}"),
         f"  final position error  {s['final_position_error']:.4g} m",
         f"  final heading error   {s['final_heading_error']:.4g} rad",
         f"  settling (1 cm, 1 deg) {settle}",
@@ -186,7 +202,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         js = out.file("--json", args.json, (".json",))
         png = out.file("--plot", args.plot, (".png",))
         npz = out.file("--npz", args.npz, (".npz",))
+        xml = out.file("--write-mjcf", args.write_mjcf, (".xml",))
         for_run(config, json=js, plot=png, npz=npz, record_stride=stride).check(force=args.force)
+        if xml is not None:
+            from .physics import config_mjcf
+
+            out.stage(xml).write_text(config_mjcf(config), encoding="utf-8")
         result = simulate(config, record_stride=stride)
         if js is not None:
             result.to_json(out.stage(js))
@@ -239,8 +260,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .budget import for_sweep
+    from .checkpoint import CHUNKS
     from .outputs import check_folder
     from .sweep import (
+        DEFAULT_CHUNK,
+        SweepFailed,
+        SweepInterrupted,
         check_color_by,
         check_scheduler,
         count_runs,
@@ -260,25 +285,52 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     samples = _positive_int("--samples", args.samples)
     seed = _int("--seed", args.seed) if args.seed is not None else 0
     workers = _positive_int("--workers", args.workers)
-    chunk = _positive_int("--chunk", args.chunk) or 256
+    chunk = _positive_int("--chunk", args.chunk)  # None: 256, or the resumed sweep's
     color_by = check_color_by(args.color_by, base)
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
     out = check_folder("--out", args.out)
     runs = count_runs(grid, samples, box, params)
     varied = len(grid or box or {}) + len(params)
-    for_sweep(base, runs, varied, chunk, out).check(force=args.force)
+    for_sweep(base, runs, varied, chunk or DEFAULT_CHUNK, out).check(force=args.force)
     sweep = plan_sweep(base, grid=grid, samples=samples, box=box, seed=seed, params=params)
-    summary = run_sweep(
-        sweep,
-        out,
-        workers=workers,
-        chunk=chunk,
-        scheduler=args.scheduler,
-        progress=_progress(args),
-        color_by=color_by,
-        engine=args.engine,
-    )
+    argv = list(getattr(args, "argv", None) or sys.argv[1:])
+    command = shlex.join(["ntrailer", *argv, *([] if "--resume" in argv else ["--resume"])])
+    try:
+        summary = run_sweep(
+            sweep,
+            out,
+            workers=workers,
+            chunk=chunk,
+            scheduler=args.scheduler,
+            progress=_progress(args),
+            color_by=color_by,
+            resume=args.resume,
+            resume_command=command,
+            engine=args.engine,
+        )
+    except SweepInterrupted as exc:
+        print(f"ntrailer sweep: {exc}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:  # a second Ctrl-C, or one while the outputs are assembled
+        if not (out / CHUNKS).is_dir():
+            raise
+        print(
+            f"ntrailer sweep: interrupted; the finished chunks are kept, resume with: {command}",
+            file=sys.stderr,
+        )
+        return 130
+    except SweepFailed as exc:
+        print(f"ntrailer sweep: failed: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        if (out / CHUNKS).is_dir():  # e.g. a full disk at the end: the chunks are kept
+            raise OSError(f"{exc}; the finished chunks are kept, resume with: {command}") from None
+        raise
+    if summary.get("already_complete"):
+        if not args.quiet:
+            print(f"ntrailer sweep: {out} already holds this sweep, complete; nothing to resume")
+        return 0
     if not args.quiet:
         rate = summary["vehicle_steps_per_s"]
         failed = summary["counts"]["failed"]
@@ -469,7 +521,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="batch engine: vehicles in SIMD lanes, one loop per vehicle, or the lanes "
         "where they can run the sweep (auto; the same results, bit for bit)",
     )
-    sw.add_argument("--chunk", metavar="N", help="runs per batch or Dask task (256)")
+    sw.add_argument("--chunk", metavar="N", help="runs per batch, Dask task and checkpoint (256)")
+    sw.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted sweep in --out (same flags), running only its "
+        "missing chunks",
+    )
     sw.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster")
     sw.add_argument(
         "--color-by",
@@ -532,6 +590,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(_join_negative_values(argv, _value_options(parser)))
+    args.argv = argv  # the command as given (a sweep's resume command)
     if getattr(args, "handler", None) is None:
         parser.print_help()
         return 2

@@ -27,7 +27,7 @@ from .config import RunConfig
 from .errors import InputError
 from .result import Result
 
-__all__ = ["SimulationError", "recorded_samples", "rk4_step", "simulate"]
+__all__ = ["SimulationError", "plant_loop", "recorded_samples", "rk4_step", "simulate"]
 
 RateFunction = Callable[[float, Sequence[float]], Sequence[float]]
 
@@ -133,8 +133,10 @@ def simulate(
         <ntrailer.config.default_initial>`.
     plant : Plant, optional
         What the controller drives (:class:`~ntrailer.plant.Plant`): default the
-        kinematic RK4 plant of eqs. (1)-(4) on the compiled engine. Any object with
-        ``reset(q0)``, ``advance(t, v0, dt, slip) -> q`` and ``state()`` works.
+        config's ``plant``, the kinematic RK4 plant of eqs. (1)-(4) on the compiled
+        engine or, with ``plant = "mujoco"``, :class:`ntrailer.physics.MujocoPlant`
+        of the config. Any object with ``reset(q0)``, ``advance(t, v0, dt, slip) -> q``
+        and ``state()`` works; the result's ``plant`` is its ``name``.
     record_stride : int
         Record every ``record_stride``-th sample (``k = 0, R, 2R, ...``) and the final
         state instead of every sample, so a long run takes ``R`` times less memory and
@@ -169,6 +171,10 @@ def simulate(
     from .batch import check_record_stride, recorded_rows, run_engine
 
     R = check_record_stride(record_stride)
+    if plant is None and config.plant == "mujoco":
+        from .physics import MujocoPlant
+
+        plant = MujocoPlant.from_config(config)
     if plant is not None:
         return _simulate_plant(config, plant, R)
     out = run_engine([config], record=True, record_stride=R)
@@ -199,6 +205,7 @@ def _result(
     measured: np.ndarray | None,
     summary: dict[str, Any],
     record_stride: int,
+    plant: str = "kinematic",
 ) -> Result:
     t = ks * config.dt
     return Result(
@@ -216,6 +223,7 @@ def _result(
         summary=summary,
         record_stride=record_stride,
         reference_path=_reference_path(config),
+        plant=plant,
     )
 
 
@@ -232,6 +240,32 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
 
     It records every sample (the delayed measurement needs the past states), then keeps
     the samples of ``record_stride`` as the engine does.
+    """
+    run = plant_loop(config, plant)
+    summary, rec, steps = run["summary"], run["record"], run["steps"]
+    if summary["status"] in ("non_finite", "diverged"):
+        raise SimulationError(_failure(summary, rec[:steps, :2]))
+    every = run["states"]
+    ks = recorded_samples(steps, record_stride)
+    return _result(
+        config,
+        ks,
+        every[ks],
+        rec[ks[:-1]],
+        run["measured"][ks[:-1]] if config.noisy else None,
+        summary,
+        record_stride,
+        _plant_name(plant),
+    )
+
+
+def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
+    """The sampled-data loop around a plant, every sample recorded; it never raises on a failure.
+
+    Returns a dict: ``row`` (the metrics row, :data:`ntrailer.metrics.METRICS`),
+    ``max_beta`` (largest ``|β_i|``), ``final`` (the last state), ``summary``,
+    ``states`` (``steps + 1`` rows), ``record`` (the interval rows), ``measured``
+    and ``steps``. :func:`simulate` and the physics sweep build on it.
     """
     from .controller import (
         S_DU,
@@ -335,16 +369,19 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
     row = np.empty(len(mt.METRICS))
     mt.finish(acc, q, goal, dt, S[S_PTIME], row)
     summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, q))
-    if summary["status"] in ("non_finite", "diverged"):
-        raise SimulationError(_failure(summary, rec[:steps, :2]))
-    ks = recorded_samples(steps, record_stride)
-    every = np.array(states[: steps + 1])
-    return _result(
-        config,
-        ks,
-        every[ks],
-        rec[ks[:-1]],
-        measured[ks[:-1]] if config.noisy else None,
-        summary,
-        record_stride,
-    )
+    return {
+        "row": row,
+        "max_beta": max_beta,
+        "final": np.array(states[steps], dtype=float),
+        "summary": summary,
+        "states": np.array(states[: steps + 1]),
+        "record": rec,
+        "measured": measured,
+        "steps": steps,
+    }
+
+
+def _plant_name(plant: Any) -> str:
+    """A plant's ``name`` attribute, else its class name."""
+    name = getattr(plant, "name", None)
+    return name if isinstance(name, str) and name else type(plant).__name__

@@ -484,6 +484,8 @@ def test_sweep_writes_all_outputs_or_none(env, capsys, monkeypatch):
     monkeypatch.setattr(ntrailer.plot, "save_figure", broken)
     argv = ["sweep", "--out", "o", "--grid", "x=0|1", "--duration", "0.1"]
     code, _, err, _ = run_main(argv, capsys)
+    # the lane engine's first compile, if this is the first sweep of the session, says so
+    err = "".join(line for line in err.splitlines(True) if not line.startswith("ntrailer: compil"))
     assert code == 1 and err.count("\n") == 1
     assert "the finished chunks are kept, resume with: ntrailer sweep" in err, err
     # no runs.csv, no summary.json, no roa.png: only the finished chunks (issue 15)

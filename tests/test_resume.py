@@ -159,10 +159,10 @@ def test_an_interrupt_before_any_chunk_leaves_nothing(tmp_path, capsys, monkeypa
 def test_a_second_interrupt_stops_at_once_and_keeps_the_chunks(tmp_path, capsys, monkeypatch):
     real = ntrailer.sweep._run_chunk
 
-    def third_interrupted(base, columns, rows, threads, index=-1):
+    def third_interrupted(base, columns, rows, threads, index=-1, engine="auto"):
         if index == 2:
             raise KeyboardInterrupt
-        return real(base, columns, rows, threads, index)
+        return real(base, columns, rows, threads, index, engine)
 
     monkeypatch.setattr(ntrailer.sweep, "_run_chunk", third_interrupted)
     assert sweep(tmp_path / "sw") == 130

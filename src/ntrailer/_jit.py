@@ -32,6 +32,8 @@ COMPILED = (
     "_jit",
     "_engine",
     "_gym",
+    "_lanes",
+    "_trig",
     "control",
     "controller",
     "limits",

@@ -327,13 +327,14 @@ def _run_chunk(
     rows: list[list[float]],
     threads: int | None,
     index: int = -1,
+    engine: str = "auto",
 ) -> Chunk:
     """Simulate one chunk of a sweep, number ``index`` (a Dask task, or a local step)."""
     from .batch import simulate_batch
 
     sweep = Sweep(RunConfig.from_mapping(base), tuple(columns), np.array(rows, dtype=float))
     configs = [sweep.config(i) for i in range(len(rows))]
-    out = simulate_batch(configs, threads=threads)
+    out = simulate_batch(configs, threads=threads, engine=engine)
     initial = np.array([c.initial for c in configs], dtype=float).reshape(out.final_state.shape)
     if os.environ.get(FAULT_ENV):
         _chunk_fault(index)
@@ -501,6 +502,7 @@ def run_sweep(
     resume: bool = False,
     retries: int = RETRIES,
     resume_command: str | None = None,
+    engine: str = "auto",
 ) -> dict[str, Any]:
     """Run a planned sweep and write ``runs.csv``, ``summary.json`` and ``roa.png`` in ``out``.
 
@@ -536,6 +538,9 @@ def run_sweep(
         first retried by Dask itself, ``distributed.scheduler.allowed-failures`` times).
     resume_command : str, optional
         The command that resumes this sweep, for the messages and the partial summary.
+    engine : {"auto", "lanes", "scalar"}
+        The batch engine (:data:`ntrailer.batch.ENGINES`): the lanes where they can run
+        the sweep, or either one by name (the same rows, bit for bit).
 
     Returns
     -------
@@ -577,6 +582,11 @@ def run_sweep(
         require_mujoco()
     if scheduler is not None:
         check_scheduler(scheduler)
+    from .batch import check_engine, choose_lanes
+
+    check_engine(engine)
+    if not physics:
+        choose_lanes([sweep.config(0)], False, engine)  # refused before any work
     with Outputs() as outputs:
         folder = outputs.folder("--out", out)  # checked before any work
         stored = read_plan(folder)
@@ -643,11 +653,11 @@ def run_sweep(
                         if stop.signal is not None:
                             break
                         rows = sweep.rows[spans[i].start : spans[i].stop].tolist()
-                        done(i, _run_chunk(base, sweep.columns, rows, workers, i))
+                        done(i, _run_chunk(base, sweep.columns, rows, workers, i, engine))
                 else:
                     pieces = {i: sweep.rows[spans[i].start : spans[i].stop].tolist() for i in todo}
                     failed = _run_on_dask(
-                        scheduler, base, sweep.columns, pieces, done, stop, retries
+                        scheduler, base, sweep.columns, pieces, done, stop, retries, engine
                     )
         except BaseException:
             bar.close()
@@ -821,6 +831,7 @@ def _run_on_dask(
     done: Callable[[int, Chunk], None],
     stop: _Stop,
     retries: int,
+    engine: str = "auto",
 ) -> dict[int, str]:
     """Run the chunks ``pieces`` (by number) on a Dask cluster; ``done(i, part)`` for each.
 
@@ -853,7 +864,7 @@ def _run_on_dask(
             window = 2 * max(1, sum(client.nthreads().values()))
             while queue and len(running) < window and stop.signal is None:
                 i = queue.pop()
-                fut = client.submit(_run_chunk, base, columns, pieces[i], 1, i, pure=False)
+                fut = client.submit(_run_chunk, base, columns, pieces[i], 1, i, engine, pure=False)
                 running[fut] = i
                 pending.add(fut)
 

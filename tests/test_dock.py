@@ -539,3 +539,16 @@ def test_a_start_folded_past_beta_max_is_refused_before_it_runs(strategy, capsys
     # within its bound it runs, and the paper's law takes any start (a folded one is reported)
     nt.RunConfig(strategy=strategy, initial=(1, 0, 0, 1.5, 0, 0))
     assert nt.simulate(initial=(1, 0, 0, 2, 0, 0), duration=0.01).summary["jackknife"]
+
+
+def test_the_cli_summary_says_when_the_run_docked(capsys, tmp_path):
+    out = tmp_path / "r.json"
+    args = ["simulate", "--preset", "truck", "--goal=-8,0,0", "--duration", "45"]
+    assert main([*args, "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    t = json.loads(out.read_text())["summary"]["dock_time"]
+    assert f"  docked                {t:.3f} s" in text.splitlines()
+    assert main([*args[:-1], "20"]) == 0  # 20 s: not there yet
+    assert "  docked                no" in capsys.readouterr().out.splitlines()
+    assert main(["simulate", "--duration", "1"]) == 0  # the paper's law: no docking line
+    assert "docked" not in capsys.readouterr().out

@@ -160,6 +160,14 @@ def _summary_text(result: Any) -> str:
         f"  max |beta_i|          {s['max_joint_angle']:.4g} rad",
         f"  max |u_0|, |omega_0|  {s['max_abs_u0']:.4g} m/s, {s['max_abs_w0']:.4g} rad/s",
     ]
+    if result.config.get("strategy") in ("dock", "follow"):
+        t = s.get("dock_time")
+        lines.append("  docked                " + ("no" if t is None else f"{t:.3f} s"))
+    if "tracking_error_rms" in s:
+        lines.append(
+            f"  tracking error (m)    rms {s['tracking_error_rms']:.4g}, "
+            f"max {s['tracking_error_max']:.4g}, end {s['end_error']:.4g}"
+        )
     if s["jackknife"]:
         j = s["jackknife"]
         lines.append(

@@ -328,12 +328,13 @@ def step_into(
         if d_left <= 0.0:
             w0, u0 = 0.0, 0.0
         wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
+    elif phase == 2 and P[P_REV] == 1.0:  # the dock's reverse by the LQ steering feedback
+        w0, u0 = lq_reverse(qm, P, S[S_PHI], ex, ey, eth, au, dt)
+        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
     elif P[P_OPEN] == 0.0:
         if phase == 2 and strategy == 3:  # a reverse section of the path
             wl, ul = reverse_command(d_left, y_l, th_l, S[S_UN] + S[S_DU], P, P_DOCK, dt)
             wl += kappa * abs(ul)  # the path turns under the trailer
-        elif phase == 2 and P[P_REV] == 1.0:
-            wl, ul = 0.0, 0.0  # the LQ reverse commands the tractor itself (below)
         elif phase == 2:
             wl, ul = reverse_command(ex, ey, eth, S[S_UN] + S[S_DU], P, P_DOCK, dt)
         else:
@@ -341,10 +342,6 @@ def step_into(
         wn, un = wl - dh_w, ul - dh_u
         w0, u0 = tractor_input(qm, 0, wn, un, G, W, to)
         known = True
-        if phase == 2 and P[P_REV] == 1.0:
-            w0, u0 = lq_reverse(qm, P, S[S_PHI], ex, ey, eth, au, dt)
-            wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
-            known = False
     else:
         w0, u0 = olw, olu
         wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._jit import jit
+from ._jit import jit_inline
+from ._trig import atan2, sincos
 from .errors import InputError
 
 __all__ = [
@@ -75,31 +76,32 @@ class Gains:
             object.__setattr__(self, name, float(value))
 
 
-@jit
+@jit_inline
 def wrap_angle(a: float) -> float:
     """Wrap an angle (rad) to ``(-π, π]``.
 
     ``a`` itself if it is in range, else ``π - ((π - a) mod 2π)``, written with
-    ``floor`` so that every path computes the same bits.
+    ``floor`` so that every path computes the same bits; both are computed and one is
+    selected, without a branch, so that a loop of it vectorises (:mod:`ntrailer._lanes`).
+    ``±inf`` and NaN give NaN.
 
     Examples
     --------
     >>> round(wrap_angle(3 * math.pi / 2), 12)
     -1.570796326795
     """
-    if -math.pi < a <= math.pi:
-        return a
     b = math.pi - a
-    return math.pi - (b - TWO_PI * math.floor(b / TWO_PI))
+    out = math.pi - (b - TWO_PI * float(np.floor(b / TWO_PI)))
+    return a if (-math.pi < a) & (a <= math.pi) else out
 
 
-@jit
+@jit_inline
 def sign(x: float) -> float:
     """The sign used by eqs. (15)-(16): ``+1`` for ``x >= 0``, ``-1`` for ``x < 0``."""
     return 1.0 if x >= 0.0 else -1.0
 
 
-@jit
+@jit_inline
 def to_goal_frame(
     x: float, y: float, theta: float, xd: float, yd: float, thd: float, cg: float, sg: float
 ) -> tuple[float, float, float]:
@@ -124,7 +126,7 @@ def goal_frame(
     return to_goal_frame(x, y, theta, xd, yd, thd, math.cos(thd), math.sin(thd))
 
 
-@jit
+@jit_inline
 def law(
     code: int, x: float, y: float, theta: float, alpha_u: float, alpha_w: float
 ) -> tuple[float, float]:
@@ -139,16 +141,21 @@ def law(
         - \theta\big)
 
     Code 1 divides that ``u_n`` by ``√(r / 1 m)`` (:func:`normalized_law`).
+
+    ``sin``, ``cos`` and ``atan2`` are the project's own (:mod:`ntrailer._trig`), and
+    both laws are computed and one selected, without branches: the lane engine runs
+    this very function in a loop over a block of vehicles, which LLVM vectorises, so
+    the scalar step and the lanes compute the same bits.
     """
-    c, s = math.cos(theta), math.sin(theta)
+    s, c = sincos(theta)
     u = alpha_u * sign(x) * ((y * y - x * x) * c - 2.0 * x * y * s)
-    w = alpha_w * wrap_angle(math.atan2(2.0 * x * y, x * x - y * y) - theta)
-    if code == 1:
-        # not math.hypot: CPython's own differs from libm's (numba's) in the last bit
-        # for about 0.6 % of arguments, and plain Python must compute the same bits
-        r = math.sqrt(x * x + y * y)
-        u = u / math.sqrt(r) if r > 0.0 else 0.0
-    return w, u
+    w = alpha_w * wrap_angle(atan2(2.0 * x * y, x * x - y * y) - theta)
+    # not math.hypot: CPython's own differs from libm's (numba's) in the last bit
+    # for about 0.6 % of arguments, and plain Python must compute the same bits
+    r = math.sqrt(x * x + y * y)
+    un = u / math.sqrt(r if r > 0.0 else 1.0)
+    un = un if r > 0.0 else 0.0
+    return w, (un if code == 1 else u)
 
 
 def paper_law(x: float, y: float, theta: float, gains: Gains = Gains()) -> tuple[float, float]:

@@ -133,11 +133,13 @@ def sample(
     n = m - 3
     dx, dy = q[0] - goal[0], q[1] - goal[1]
     ex, ey = goal[3] * dx + goal[4] * dy, -goal[4] * dx + goal[3] * dy
-    # hypot and the heading only near the goal (the square's test is only a shortcut)
+    # the distance and the heading only near the goal (the square's test is only a
+    # shortcut); sqrt, not hypot, which the lanes' loop of this test could not vectorise
     settled = False
-    if ex * ex + ey * ey <= 4.0 * SETTLE_POSITION * SETTLE_POSITION:
+    r2 = ex * ex + ey * ey
+    if r2 <= 4.0 * SETTLE_POSITION * SETTLE_POSITION:
         eth = wrap_angle(q[m - 1] - goal[2])
-        settled = math.hypot(ex, ey) <= SETTLE_POSITION and abs(eth) <= SETTLE_HEADING
+        settled = math.sqrt(r2) <= SETTLE_POSITION and abs(eth) <= SETTLE_HEADING
     if not settled:
         acc[_LAST_OUT] = k
     straight = settled

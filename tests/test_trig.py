@@ -123,7 +123,8 @@ def test_atan2_on_the_axes_diagonals_and_the_reduction_edges():
 
 def test_atan2_special_values_are_numpys():
     """Signed zeros, subnormals, infinities, NaN: every pair, bit for bit (sign included)."""
-    values = [0.0, -0.0, 5e-324, -5e-324, 1e-310, 1.0, -1.0, -2.5, 1e308, math.inf, -math.inf, math.nan]
+    values = [0.0, -0.0, 5e-324, -5e-324, 1e-310, 1.0, -1.0, -2.5, 1e308]
+    values += [math.inf, -math.inf, math.nan]
     y, x = np.meshgrid(values, values)
     got, want = _atan2(y, x), np.arctan2(y, x)
     assert _same_bits(got, want).all()

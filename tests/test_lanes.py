@@ -9,6 +9,7 @@ import pytest
 import ntrailer as nt
 from ntrailer import _lanes
 from ntrailer.batch import lanes_support, simulate_batch
+from ntrailer.controller import params as controller_params
 from ntrailer.errors import InputError
 
 PATHS = Path(__file__).resolve().parents[1] / "examples" / "paths"
@@ -63,6 +64,62 @@ def test_lanes_give_the_scalar_rows_bit_for_bit(substeps, threads, monkeypatch):
     assert np.array_equal(a.final_state, b.final_state)
     statuses = set(a.metrics[:, nt.batch.METRICS.index("status")])
     assert {0.0, 1.0} <= statuses  # finished, stopped on a jackknife
+
+
+# the paper's law alone (the lanes' own loop, _lanes.run_plain_block), n = 3
+PLAIN = [
+    dict(),
+    dict(law="normalized", goal=(0.5, -0.3, 0.4), vehicle=OTHER),
+    dict(slip="paper"),
+    dict(slip="step:0.2,0.3,0.0"),
+    dict(slip="sine:0.5,0.2,1", substeps=3),
+    dict(u_max=0.5, w_max=2.0, saturation="clip", vehicle=OTHER),
+    dict(u_max=0.5, w_max=2.0, dw_max=5.0, du_max=2.0),
+    dict(law="normalized", u_max=0.4, gains=(20.0, 5.0)),
+    dict(initial=(0.5, 1.0, 0.0, 1.4, -1.4, 0.0), stop_on_jackknife=True, beta_max=0.5),
+    dict(initial=(-1.0, 1e-3, 3.0, 3.0, -3.2, 3.1), vehicle=OTHER),
+    dict(initial=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)),  # at the goal: r = 0, settled, docked
+    dict(initial=(0.004, 0.0, 0.0, 0.0, 0.0, 0.0), goal=(0.0, 0.0, 0.0)),
+    dict(initial=(1.0, -1.0, 7.0, 7.0, 7.0, 7.0)),  # joint offsets of 2 pi
+]
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_blocks_of_the_paper_law_give_the_scalar_rows_bit_for_bit(threads, monkeypatch):
+    """Only the paper's law: every block runs the lanes' own loop (partial blocks too)."""
+    monkeypatch.setattr(_lanes, "LANES", 8)
+    configs = []
+    for i, kw in enumerate(PLAIN * 2):
+        kw = dict(kw)
+        kw.setdefault("initial", (1.0 - 0.1 * i, 0.5 + 0.05 * i, 0.1, 0.0, -0.1, 0.05))
+        kw.setdefault("substeps", 1 + i % 2)
+        configs.append(nt.RunConfig(duration=4.0, **kw))
+    # substeps, like dt and the duration, are one per batch: two batches
+    for sub in (1, 3):
+        cs = [c.replace(substeps=sub) for c in configs[:21]]
+        assert all(_lanes.plain(controller_params(c).P) for c in cs)
+        a = simulate_batch(cs, threads=threads, engine="scalar")
+        b = simulate_batch(cs, threads=threads, engine="lanes")
+        for i in range(len(cs)):
+            assert _same(a.metrics[i], b.metrics[i]), (i, a.metrics[i], b.metrics[i])
+        assert _same(a.max_joint_angles, b.max_joint_angles)
+        assert np.array_equal(a.final_state, b.final_state)
+        col = {k: a.metrics[:, nt.batch.METRICS.index(k)] for k in ("status", "docked")}
+        assert {0.0, 1.0} <= set(col["status"]) and 1.0 in col["docked"]
+
+
+def test_paper_law_lanes_that_diverge_end_as_in_the_scalar_engine(monkeypatch):
+    """dt = 0.5 s: RK4 with the paper's gains diverges from some starts, not from others."""
+    monkeypatch.setattr(_lanes, "LANES", 4)
+    base = nt.RunConfig(vehicle=nt.Vehicle.uniform(1), dt=0.5, duration=40.0)
+    starts = [(3.0, 2.0), (0.01, 0.0), (-2.0, 1.0), (0.0, 0.0), (0.02, 0.01), (5.0, -4.0)]
+    configs = [base.replace(initial=(x, y, 0.0, 0.0)) for x, y in starts]
+    a = simulate_batch(configs, engine="scalar", threads=1)
+    b = simulate_batch(configs, engine="lanes", threads=1)
+    statuses = {a.summary(i)["status"] for i in range(len(configs))}
+    assert "ok" in statuses and statuses & {"diverged", "non_finite"}
+    assert all(_same(a.metrics[i], b.metrics[i]) for i in range(len(configs)))
+    assert np.array_equal(a.final_state, b.final_state)
 
 
 def test_a_diverged_lane_ends_as_in_the_scalar_engine():

@@ -35,7 +35,7 @@ import numba as nb
 import numpy as np
 
 from . import metrics as mt
-from ._jit import jit, jit_parallel
+from ._jit import _compile, jit, jit_parallel
 from ._trig import sincos
 from .control import law, to_goal_frame
 from .controller import (
@@ -66,6 +66,11 @@ from .controller import (
 )
 from .limits import limit
 from .slip import slip_value
+
+jit_lanes = _compile(dict(cache=True, nogil=True, fastmath=False, error_model="numpy"))
+"""Compile a loop over lanes: numpy's error model, without the check of every division
+by zero that Python's model puts in the loop (a branch: LLVM would not vectorise it);
+the kernels never divide by zero (:func:`ntrailer._trig.atan2`, :func:`law_lanes`)."""
 
 LANES = 64
 """Vehicles per block (a few kB of state per block: it stays in the L1 cache)."""
@@ -115,19 +120,32 @@ def rate_lanes(X, w0, u0, GT, lo, dw, du, OUT, w, u, nl):
 
 
 @jit
+def inverse_joint(X, i, GT, lo, w, u, nl):
+    """Joint ``i`` of :func:`tractor_lanes`: ``(ω_{i+1}, u_{i+1})`` to ``(ω_i, u_i)`` in ``w, u``."""
+    for b in range(nl):
+        s, c = sincos(X[2 + i, b] - X[3 + i, b])
+        wb, ub = w[b], u[b]
+        g = lo + b
+        w[b] = -GT[i, 5, g] * c * wb + GT[i, 6, g] * s * ub
+        u[b] = GT[i, 7, g] * s * wb + c * ub
+
+
+@jit
 def tractor_lanes(X, wn, un, GT, lo, w, u, nl):
-    """:func:`ntrailer.vehicle.tractor_input` of ``nl`` lanes: ``(ω_0, u_0)`` to ``w, u``."""
+    """:func:`ntrailer.vehicle.tractor_input` of ``nl`` lanes: ``(ω_0, u_0)`` to ``w, u``.
+
+    One call of :func:`inverse_joint` a joint: with the joints' loop around the lanes'
+    loop in one function, LLVM hoists the check that the arrays do not overlap out of
+    both loops, and that check fails for a loop that counts down (the joints go from
+    the last to the first), so the lanes ran scalar code (35 ns a lane instead of 10 at
+    n = 3).
+    """
     n = X.shape[0] - 3
     for b in range(nl):
         w[b] = wn[b]
         u[b] = un[b]
     for i in range(n - 1, -1, -1):
-        for b in range(nl):
-            s, c = sincos(X[2 + i, b] - X[3 + i, b])
-            wb, ub = w[b], u[b]
-            g = lo + b
-            w[b] = -GT[i, 5, g] * c * wb + GT[i, 6, g] * s * ub
-            u[b] = GT[i, 7, g] * s * wb + c * ub
+        inverse_joint(X, i, GT, lo, w, u, nl)
 
 
 @jit
@@ -140,18 +158,21 @@ def plain(P):
 
 
 @jit
-def advance_lanes(X, t, w0, u0, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, w, u, nl):
+def advance_lanes(
+    X, t, w0, u0, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, w, u, nl, slipped
+):
     """:func:`ntrailer.plant.advance` of ``nl`` lanes over one sample, in place on ``X``.
 
     Lane ``b`` has slip code ``kind[lo + b]`` and parameters ``p[4 (lo + b):]``
     (named profiles only); ``DW, DU`` (3, nl) take the slip of the three stage times.
+    Without ``slipped`` (every lane's slip is ``none``), ``DW, DU`` must be zeros.
     """
     m = X.shape[0]
     h2 = 0.5 * h
     h6 = h / 6.0
     for j in range(sub):
         ts = t + j * h
-        for b in range(nl):
+        for b in range(nl if slipped else 0):  # DW, DU stay zero in a slip-free block
             kd = kind[lo + b]
             po = 4 * (lo + b)
             if kd != 5:  # piecewise constant: held at the step's midpoint
@@ -201,7 +222,18 @@ def run_block(
     paths,
     ssize,
 ):
-    """The loop of :func:`ntrailer._engine.run_one` for vehicles ``lo`` to ``hi - 1`` at once."""
+    """The loop of :func:`ntrailer._engine.run_one` for vehicles ``lo`` to ``hi - 1`` at once.
+
+    A block of the paper's law alone (:func:`plain`) runs :func:`run_plain_block`.
+    """
+    every = True
+    for v in range(lo, hi):
+        every = every and plain(P[v])
+    if every:
+        run_plain_block(
+            lo, hi, P, GT, beta_max, goal, q0, kind, p, K, stop_on_jackknife, rows, max_beta, final
+        )
+        return
     nl = hi - lo
     m = q0.shape[1]
     n = m - 3
@@ -301,7 +333,9 @@ def run_block(
                     )
                     aw[b], au[b] = w0, u0
                     mt.applied(acc[b], w0, u0)
-        advance_lanes(X, t, aw, au, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, w, u, nl)
+        advance_lanes(
+            X, t, aw, au, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, w, u, nl, True
+        )
         for b in range(nl):
             if not alive[b]:
                 continue
@@ -321,6 +355,166 @@ def run_block(
         mt.finish(acc[b], Q[b], goal[v], dt, S[b, S_PTIME], rows[v])
         for i in range(m):
             final[v, i] = Q[b, i]
+
+
+@jit_lanes
+def law_lanes(X, PL, wl, ul, nl):
+    """The law of every lane (``PL``: :data:`PL_ROWS` rows of lane parameters) to ``wl, ul``.
+
+    :func:`ntrailer.control.to_goal_frame` and :func:`ntrailer.control.law` themselves,
+    in a loop that LLVM vectorises (both are branch-free and inlined); ``- 0.0`` is
+    :func:`ntrailer.controller.step_into`'s estimate of estimator ``none``.
+    """
+    m = X.shape[0]
+    for b in range(nl):
+        ex, ey, eth = to_goal_frame(
+            X[0, b], X[1, b], X[m - 1, b], PL[0, b], PL[1, b], PL[2, b], PL[3, b], PL[4, b]
+        )
+        cw, cu = law(PL[5, b], ex, ey, eth, PL[6, b], PL[7, b])
+        wl[b] = cw - 0.0
+        ul[b] = cu - 0.0
+
+
+@jit_lanes
+def account_lanes(A, MB, OFF, X, k, t, GL, BM, nl):
+    """:func:`ntrailer.metrics.sample_lanes`, compiled on its own (no division checks)."""
+    mt.sample_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
+
+
+PL_ROWS = 8
+"""Rows of a block's lane parameters: x_d, y_d, θ_d, cos θ_d, sin θ_d, law, α_u, α_ω."""
+
+
+@jit
+def finish_lane(A, MB, b, q, v, goal, dt, rows, max_beta, final, acc):
+    """Write lane ``b``'s (vehicle ``v``'s) metrics row, largest joint angles and final state ``q``."""
+    for j in range(mt.ACCUMULATOR):
+        acc[j] = A[j, b]
+    mt.finish(acc, q, goal[v], dt, 0.0, rows[v])  # the paper strategy's park time: 0
+    for i in range(MB.shape[0]):
+        max_beta[v, i] = MB[i, b]
+    for i in range(q.shape[0]):
+        final[v, i] = q[i]
+
+
+@jit
+def run_plain_block(
+    lo, hi, P, GT, beta_max, goal, q0, kind, p, K, stop_on_jackknife, rows, max_beta, final
+):
+    """:func:`run_block` for a block of the paper's law alone: every step a loop over lanes.
+
+    The goal frame and the law (:func:`law_lanes`), the inverse chain, the plant and the
+    summary's accounting (:func:`ntrailer.metrics.sample_lanes`,
+    :func:`~ntrailer.metrics.applied_lanes`, :func:`~ntrailer.metrics.bad_lanes`) work on
+    the lanes' structure-of-arrays; only the limits (when a lane has some), a lane that
+    ends early (a jackknife it stops on, a state that fails) and the last sample are
+    handled lane by lane, with the scalar engine's functions.
+    """
+    nl = hi - lo
+    m = q0.shape[1]
+    n = m - 3
+    dt = P[lo, P_DT]
+    sub = int(P[lo, P_SUB])
+    h = dt / sub
+    X = np.empty((m, nl))
+    XP = np.empty((m, nl))  # the state before the sample's step (a failing lane ends there)
+    PL = np.empty((PL_ROWS, nl))
+    GL = np.empty((5, nl))
+    BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
+    A = np.empty((mt.ACCUMULATOR, nl))
+    acc = np.empty(mt.ACCUMULATOR)
+    off1, mb1 = np.empty(n), np.empty(n)
+    K1, K2, K3, K4, XS = (
+        np.empty((m, nl)),
+        np.empty((m, nl)),
+        np.empty((m, nl)),
+        np.empty((m, nl)),
+        np.empty((m, nl)),
+    )
+    DW, DU = np.zeros((3, nl)), np.zeros((3, nl))
+    wl, ul, BAD = np.empty(nl), np.empty(nl), np.empty(nl)
+    aw, au = np.zeros(nl), np.zeros(nl)  # the tractor input of the sample
+    pw, pu = np.zeros(nl), np.zeros(nl)  # the one applied over the previous sample
+    alive = np.ones(nl, dtype=np.bool_)
+    limited, slipped, stops = False, False, False
+    for b in range(nl):
+        v = lo + b
+        for i in range(m):
+            X[i, b] = q0[v, i]
+        for j, c in enumerate((P_XD, P_YD, P_THD, P_CG, P_SG, P_LAW, P_AU, P_AW)):
+            PL[j, b] = P[v, c]
+        for j in range(5):
+            GL[j, b] = goal[v, j]
+        mt.start(acc, mb1, off1, q0[v])
+        for j in range(mt.ACCUMULATOR):
+            A[j, b] = acc[j]
+        for i in range(n):
+            BM[i, b] = beta_max[v, i]
+            OFF[i, b] = off1[i]
+            MB[i, b] = mb1[i]
+        limited |= P[v, P_WMAX] < np.inf or P[v, P_UMAX] < np.inf
+        limited |= P[v, P_DWMAX] < np.inf or P[v, P_DUMAX] < np.inf
+        slipped |= kind[v] != 0
+        stops |= stop_on_jackknife[v]
+    left = nl
+    for k in range(K + 1):
+        t = k * dt
+        account_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
+        if k == K:
+            break
+        if stops:
+            for b in range(nl):
+                v = lo + b
+                if alive[b] and stop_on_jackknife[v] and not np.isnan(A[mt._JK_T, b]):
+                    A[mt._STATUS, b] = 1.0  # metrics.stop
+                    finish_lane(A, MB, b, X[:, b], v, goal, dt, rows, max_beta, final, acc)
+                    alive[b] = False
+                    left -= 1
+            if left == 0:
+                break
+        law_lanes(X, PL, wl, ul, nl)
+        tractor_lanes(X, wl, ul, GT, lo, aw, au, nl)
+        if limited:
+            for b in range(nl):
+                v = lo + b
+                aw[b], au[b] = limit(
+                    aw[b],
+                    au[b],
+                    pw[b],
+                    pu[b],
+                    P[v, P_WMAX],
+                    P[v, P_UMAX],
+                    P[v, P_DWMAX],
+                    P[v, P_DUMAX],
+                    P[v, P_SCALE] == 1.0,
+                    dt,
+                )
+                pw[b], pu[b] = aw[b], au[b]
+        mt.applied_lanes(A, aw, au, nl)
+        XP[:, :] = X
+        advance_lanes(
+            X, t, aw, au, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, wl, ul, nl, slipped
+        )
+        mt.bad_lanes(X, BAD, nl)
+        if BAD.any():
+            for b in range(nl):
+                if alive[b] and BAD[b] != 0.0:
+                    for j in range(mt.ACCUMULATOR):
+                        acc[j] = A[j, b]
+                    mt.check_state(acc, X[:, b].copy(), t + dt)
+                    A[mt._STATUS, b], A[mt._FAIL_T, b] = acc[mt._STATUS], acc[mt._FAIL_T]
+                    finish_lane(A, MB, b, XP[:, b], lo + b, goal, dt, rows, max_beta, final, acc)
+                    alive[b] = False
+                    left -= 1
+            if left == 0:
+                break
+        if left < nl:
+            for i in range(m):
+                for b in range(nl):
+                    X[i, b] = X[i, b] if alive[b] else 0.0  # a harmless lane until the block ends
+    for b in range(nl):
+        if alive[b]:
+            finish_lane(A, MB, b, X[:, b], lo + b, goal, dt, rows, max_beta, final, acc)
 
 
 @jit_parallel

@@ -159,6 +159,71 @@ def sample(
     return not math.isnan(acc[_JK_T])
 
 
+@jit_inline
+def sample_lanes(
+    A: FloatArray,
+    MB: FloatArray,
+    OFF: FloatArray,
+    X: FloatArray,
+    k: int,
+    t: float,
+    GL: FloatArray,
+    BM: FloatArray,
+    nl: int,
+) -> None:
+    """:func:`sample` for ``nl`` lanes at once, without branches (:mod:`ntrailer._lanes`).
+
+    Column ``b`` of each array is lane ``b``'s: ``A`` (:data:`ACCUMULATOR`, nl) the
+    accumulators, ``MB``, ``OFF``, ``BM`` (n, nl) the largest joint angles, the joint
+    offsets and the jackknife limits, ``X`` (n + 3, nl) the states, ``GL`` (5, nl) the
+    goals. The same operations as :func:`sample`, the decisions as selects (a lane has
+    jackknifed when ``A[_JK_T]`` is no longer NaN).
+    """
+    m = X.shape[0]
+    n = m - 3
+    for b in range(nl):
+        dx, dy = X[0, b] - GL[0, b], X[1, b] - GL[1, b]
+        ex, ey = GL[3, b] * dx + GL[4, b] * dy, -GL[4, b] * dx + GL[3, b] * dy
+        eth = wrap_angle(X[m - 1, b] - GL[2, b])
+        settled = (math.sqrt(ex * ex + ey * ey) <= SETTLE_POSITION) & (abs(eth) <= SETTLE_HEADING)
+        A[_LAST_OUT, b] = A[_LAST_OUT, b] if settled else k
+        A[_POSED, b] = 1.0 if settled else 0.0
+    for i in range(n):
+        for b in range(nl):
+            bt = X[2 + i, b] - X[3 + i, b] - OFF[i, b]
+            bb = abs(bt)
+            A[_POSED, b] = A[_POSED, b] if bb <= DOCK_BETA else 0.0
+            MB[i, b] = bb if (k > 0) & (bb > MB[i, b]) else MB[i, b]
+            hit = np.isnan(A[_JK_T, b]) & (bb > BM[i, b])
+            A[_JK_T, b] = t if hit else A[_JK_T, b]
+            A[_JK_J, b] = i + 1.0 if hit else A[_JK_J, b]
+            A[_JK_A, b] = bt if hit else A[_JK_A, b]
+
+
+@jit_inline
+def applied_lanes(A: FloatArray, W: FloatArray, U: FloatArray, nl: int) -> None:
+    """:func:`applied` for ``nl`` lanes at once (``A`` as in :func:`sample_lanes`)."""
+    for b in range(nl):
+        w0, u0 = W[b], U[b]
+        held = (A[_POSED, b] == 1.0) & (w0 == 0.0) & (u0 == 0.0)
+        A[_LAST_UNDOCKED, b] = A[_LAST_UNDOCKED, b] if held else A[_STEPS, b]
+        A[_LAST_W, b] = w0
+        A[_LAST_U, b] = u0
+        A[_STEPS, b] += 1.0
+        A[_MAX_W, b] = abs(w0) if abs(w0) > A[_MAX_W, b] else A[_MAX_W, b]
+        A[_MAX_U, b] = abs(u0) if abs(u0) > A[_MAX_U, b] else A[_MAX_U, b]
+
+
+@jit_inline
+def bad_lanes(X: FloatArray, BAD: FloatArray, nl: int) -> None:
+    """``BAD[b] = 1.0`` where :func:`check_state` would fail lane ``b``'s state, else 0.0."""
+    for b in range(nl):
+        BAD[b] = 0.0
+    for i in range(X.shape[0]):
+        for b in range(nl):
+            BAD[b] = BAD[b] if abs(X[i, b]) <= STATE_LIMIT else 1.0  # NaN too
+
+
 @jit
 def path_points(T: FloatArray) -> int:
     """How many points a follower's path table holds (its padding rows are zeros).

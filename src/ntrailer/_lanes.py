@@ -381,6 +381,49 @@ def account_lanes(A, MB, OFF, X, k, t, GL, BM, nl):
     mt.sample_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
 
 
+@jit_lanes
+def applied_and_copy(A, aw, au, X, XP, nl):
+    """:func:`ntrailer.metrics.applied_lanes`, and ``X`` copied to ``XP`` (before the step)."""
+    mt.applied_lanes(A, aw, au, nl)
+    x, xp = X.reshape(-1), XP.reshape(-1)
+    for j in range(x.shape[0]):
+        xp[j] = x[j]
+
+
+@jit_lanes
+def any_bad(X, BAD, alive, nl):
+    """:func:`ntrailer.metrics.bad_lanes`; whether a live lane has failed."""
+    mt.bad_lanes(X, BAD, nl)
+    s = 0.0
+    for b in range(nl):
+        s += BAD[b] if alive[b] else 0.0
+    return s > 0.0
+
+
+@jit_lanes
+def limit_lanes(aw, au, pw, pu, LIM, dt, nl):
+    """:func:`ntrailer.limits.limit` of every lane, in place on ``aw, au``; ``pw, pu`` become them.
+
+    ``pw, pu`` hold the input applied over the previous sample; ``LIM`` (5, nl) the
+    limits ``ω_max, u_max, dω_max, du_max`` and the saturation (1.0: scale).
+    """
+    for b in range(nl):
+        w0, u0 = limit(
+            aw[b],
+            au[b],
+            pw[b],
+            pu[b],
+            LIM[0, b],
+            LIM[1, b],
+            LIM[2, b],
+            LIM[3, b],
+            LIM[4, b] == 1.0,
+            dt,
+        )
+        aw[b], au[b] = w0, u0
+        pw[b], pu[b] = w0, u0
+
+
 PL_ROWS = 8
 """Rows of a block's lane parameters: x_d, y_d, θ_d, cos θ_d, sin θ_d, law, α_u, α_ω."""
 
@@ -420,6 +463,7 @@ def run_plain_block(
     XP = np.empty((m, nl))  # the state before the sample's step (a failing lane ends there)
     PL = np.empty((PL_ROWS, nl))
     GL = np.empty((5, nl))
+    LIM = np.empty((5, nl))
     BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
     A = np.empty((mt.ACCUMULATOR, nl))
     acc = np.empty(mt.ACCUMULATOR)
@@ -445,6 +489,8 @@ def run_plain_block(
             PL[j, b] = P[v, c]
         for j in range(5):
             GL[j, b] = goal[v, j]
+        for j, c in enumerate((P_WMAX, P_UMAX, P_DWMAX, P_DUMAX, P_SCALE)):
+            LIM[j, b] = P[v, c]
         mt.start(acc, mb1, off1, q0[v])
         for j in range(mt.ACCUMULATOR):
             A[j, b] = acc[j]
@@ -475,28 +521,12 @@ def run_plain_block(
         law_lanes(X, PL, wl, ul, nl)
         tractor_lanes(X, wl, ul, GT, lo, aw, au, nl)
         if limited:
-            for b in range(nl):
-                v = lo + b
-                aw[b], au[b] = limit(
-                    aw[b],
-                    au[b],
-                    pw[b],
-                    pu[b],
-                    P[v, P_WMAX],
-                    P[v, P_UMAX],
-                    P[v, P_DWMAX],
-                    P[v, P_DUMAX],
-                    P[v, P_SCALE] == 1.0,
-                    dt,
-                )
-                pw[b], pu[b] = aw[b], au[b]
-        mt.applied_lanes(A, aw, au, nl)
-        XP[:, :] = X
+            limit_lanes(aw, au, pw, pu, LIM, dt, nl)
+        applied_and_copy(A, aw, au, X, XP, nl)
         advance_lanes(
             X, t, aw, au, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, wl, ul, nl, slipped
         )
-        mt.bad_lanes(X, BAD, nl)
-        if BAD.any():
+        if any_bad(X, BAD, alive, nl):
             for b in range(nl):
                 if alive[b] and BAD[b] != 0.0:
                     for j in range(mt.ACCUMULATOR):

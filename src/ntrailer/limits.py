@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 
 __all__ = ["Limits", "SATURATIONS", "car_like", "fit", "limit", "limit_input"]
 
@@ -48,23 +48,30 @@ class Limits:
         return any(math.isfinite(v) for v in (self.w_max, self.u_max, self.dw_max, self.du_max))
 
 
-@jit
+@jit_inline
 def fit(a: float, b: float, a_max: float, b_max: float, scale: bool) -> tuple[float, float]:
-    """Bring ``(a, b)`` inside ``|a| <= a_max, |b| <= b_max`` (by one factor if ``scale``)."""
-    if scale:
-        c = 1.0
-        if abs(a) > a_max:
-            c = a_max / abs(a)
-        if abs(b) * c > b_max:
-            c = b_max / abs(b)
-        if c == 1.0:
-            return a, b
-        # the clip only removes round-off (a * (a_max / |a|) can exceed a_max by 1 ulp)
-        return max(-a_max, min(a_max, a * c)), max(-b_max, min(b_max, b * c))
-    return max(-a_max, min(a_max, a)), max(-b_max, min(b_max, b))
+    """Bring ``(a, b)`` inside ``|a| <= a_max, |b| <= b_max`` (by one factor if ``scale``).
+
+    With ``scale``: ``c = a_max / |a|`` if ``|a| > a_max`` (else 1), then ``c = b_max / |b|``
+    if ``|b| c > b_max``, and ``(a, b)`` itself if ``c = 1``, else ``(a c, b c)`` clipped
+    (the clip only removes round-off: ``a (a_max / |a|)`` can exceed ``a_max`` by 1 ulp).
+    Without: each clipped. Every case is computed and one selected, without branches
+    (the lane engine runs this in a vectorised loop; the divisions are by 1 where unused).
+    """
+    aa, ab = abs(a), abs(b)
+    over_a = aa > a_max
+    c = a_max / (aa if over_a else 1.0) if over_a else 1.0
+    over_b = ab * c > b_max
+    c = b_max / (ab if over_b else 1.0) if over_b else c
+    sa = max(-a_max, min(a_max, a * c))
+    sb = max(-b_max, min(b_max, b * c))
+    ka = max(-a_max, min(a_max, a))
+    kb = max(-b_max, min(b_max, b))
+    same = c == 1.0
+    return ((a if same else sa) if scale else ka), ((b if same else sb) if scale else kb)
 
 
-@jit
+@jit_inline
 def limit(
     w: float,
     u: float,
@@ -77,14 +84,20 @@ def limit(
     scale: bool,
     dt: float,
 ) -> tuple[float, float]:
-    """:func:`limit_input` on plain floats (the compiled step's form)."""
-    if w_max < math.inf or u_max < math.inf:
-        w, u = fit(w, u, w_max, u_max, scale)
-    if dw_max < math.inf or du_max < math.inf:
-        dw, du = fit(w - w_prev, u - u_prev, dw_max * dt, du_max * dt, scale)
-        w = max(-w_max, min(w_max, w_prev + dw))  # exact, despite round-off
-        u = max(-u_max, min(u_max, u_prev + du))
-    return w, u
+    """:func:`limit_input` on plain floats (the compiled step's form), without branches.
+
+    The magnitudes' :func:`fit` applies if ``w_max`` or ``u_max`` is finite, the rates'
+    if ``dw_max`` or ``du_max`` is (each computed, and selected).
+    """
+    fw, fu = fit(w, u, w_max, u_max, scale)
+    mags = (w_max < math.inf) | (u_max < math.inf)
+    w = fw if mags else w
+    u = fu if mags else u
+    dw, du = fit(w - w_prev, u - u_prev, dw_max * dt, du_max * dt, scale)
+    rw = max(-w_max, min(w_max, w_prev + dw))  # exact, despite round-off
+    ru = max(-u_max, min(u_max, u_prev + du))
+    rates = (dw_max < math.inf) | (du_max < math.inf)
+    return (rw if rates else w), (ru if rates else u)
 
 
 def limit_input(

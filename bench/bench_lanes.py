@@ -84,6 +84,7 @@ def asm_report():
     import numba
 
     from ntrailer import _lanes
+    from ntrailer import metrics as mt
 
     m, nl, n = 6, 64, 3
     X, GT = np.random.rand(m, nl), np.random.rand(n, 8, nl)
@@ -92,10 +93,26 @@ def asm_report():
     D = np.zeros((3, nl))
     ks = [np.empty((m, nl)) for _ in range(5)]
     w, u = v.copy(), v.copy()
-    _lanes.advance_lanes(X, 0.0, v, v, GT, 0, kind, p, 1, 1e-3, D, D.copy(), *ks, w, u, nl)
-    _lanes.tractor_lanes(X, v, v, GT, 0, v.copy(), v.copy(), nl)
+    T = np.empty((2 * n, nl))
+    _lanes.tractor_lanes(X, v, v, GT, 0, v.copy(), v.copy(), nl, T)
+    _lanes.advance_lanes(
+        X, 0.0, v, v, GT, 0, kind, p, 1, 1e-3, D, D.copy(), *ks, w, u, nl, False, T, True
+    )
+    _lanes.law_lanes(X, np.random.rand(_lanes.PL_ROWS, nl), v.copy(), v.copy(), nl)
+    A = np.zeros((mt.ACCUMULATOR, nl))
+    B = np.random.rand(n, nl)
+    _lanes.account_lanes(A, B.copy(), B.copy(), X, 1, 0.1, np.random.rand(5, nl), B.copy(), nl)
+    _lanes.limit_lanes(v.copy(), v.copy(), v.copy(), v.copy(), np.ones((5, nl)), 1e-3, nl)
     print(f"numba {numba.__version__}; SIMD registers in the lane kernels' machine code:")
-    for f in (_lanes.rate_lanes, _lanes.advance_lanes, _lanes.tractor_lanes):
+    kernels = (
+        _lanes.rate_lanes,
+        _lanes.advance_lanes,
+        _lanes.inverse_joint,
+        _lanes.law_lanes,
+        _lanes.account_lanes,
+        _lanes.limit_lanes,
+    )
+    for f in kernels:
         for a in f.inspect_asm().values():
             counts = {r: len(re.findall(rf"%{r}\d+", a)) for r in ("xmm", "ymm", "zmm")}
             print(f"  {f.__name__}: {counts}")

@@ -72,8 +72,8 @@ jit_lanes = _compile(dict(cache=True, nogil=True, fastmath=False, error_model="n
 by zero that Python's model puts in the loop (a branch: LLVM would not vectorise it);
 the kernels never divide by zero (:func:`ntrailer._trig.atan2`, :func:`law_lanes`)."""
 
-LANES = 64
-"""Vehicles per block (a few kB of state per block: it stays in the L1 cache)."""
+LANES = 128
+"""Vehicles per block (about 50 kB of state and scratch at n = 3: L1 and L2 cache)."""
 
 
 def lane_width(vehicles: int, threads: int) -> int:
@@ -88,11 +88,14 @@ def lane_width(vehicles: int, threads: int) -> int:
 
 
 @jit
-def rate_lanes(X, w0, u0, GT, lo, dw, du, OUT, w, u, nl):
+def rate_lanes(X, w0, u0, GT, lo, dw, du, OUT, w, u, nl, TRIG, known):
     """:func:`ntrailer.vehicle.rate` of ``nl`` lanes: ``X[:, b]`` to ``OUT[:, b]``.
 
     ``GT[i, c, lo + b]`` is lane ``b``'s :attr:`~ntrailer.vehicle.Vehicle.coefficients`
-    ``[i, c]``; ``w0, u0, dw, du`` are per lane; ``w, u`` are scratch of ``nl``.
+    ``[i, c]``; ``w0, u0, dw, du`` are per lane; ``w, u`` are scratch of ``nl``. With
+    ``known``, ``TRIG`` (2n, nl) holds the sines (rows ``i``) and cosines (rows ``n + i``)
+    of ``X``'s joint angles (:func:`inverse_joint` computed them), as the scalar plant
+    reuses its inverse chain's: the same bits, three ``sincos`` fewer a step at n = 3.
     """
     m = X.shape[0]
     n = m - 3
@@ -101,15 +104,26 @@ def rate_lanes(X, w0, u0, GT, lo, dw, du, OUT, w, u, nl):
         w[b] = w0[b]
         u[b] = u0[b]
     for i in range(n):
-        for b in range(nl):
-            s, c = sincos(X[2 + i, b] - X[3 + i, b])
-            wb, ub = w[b], u[b]
-            g = lo + b
-            wn = -GT[i, 2, g] * c * wb + GT[i, 3, g] * s * ub
-            un = GT[i, 4, g] * s * wb + c * ub
-            w[b] = wn
-            u[b] = un
-            OUT[3 + i, b] = wn
+        if known:
+            for b in range(nl):
+                s, c = TRIG[i, b], TRIG[n + i, b]
+                wb, ub = w[b], u[b]
+                g = lo + b
+                wn = -GT[i, 2, g] * c * wb + GT[i, 3, g] * s * ub
+                un = GT[i, 4, g] * s * wb + c * ub
+                w[b] = wn
+                u[b] = un
+                OUT[3 + i, b] = wn
+        else:
+            for b in range(nl):
+                s, c = sincos(X[2 + i, b] - X[3 + i, b])
+                wb, ub = w[b], u[b]
+                g = lo + b
+                wn = -GT[i, 2, g] * c * wb + GT[i, 3, g] * s * ub
+                un = GT[i, 4, g] * s * wb + c * ub
+                w[b] = wn
+                u[b] = un
+                OUT[3 + i, b] = wn
     for b in range(nl):
         wb = w[b] + dw[b]
         ub = u[b] + du[b]
@@ -120,10 +134,16 @@ def rate_lanes(X, w0, u0, GT, lo, dw, du, OUT, w, u, nl):
 
 
 @jit
-def inverse_joint(X, i, GT, lo, w, u, nl):
-    """Joint ``i`` of :func:`tractor_lanes`: ``(ω_{i+1}, u_{i+1})`` to ``(ω_i, u_i)`` in ``w, u``."""
+def inverse_joint(X, i, GT, lo, w, u, nl, TRIG):
+    """Joint ``i`` of :func:`tractor_lanes`: ``(ω_{i+1}, u_{i+1})`` to ``(ω_i, u_i)`` in ``w, u``.
+
+    The joint angle's sine and cosine go to ``TRIG[i]`` and ``TRIG[n + i]`` (:func:`rate_lanes`).
+    """
+    n = X.shape[0] - 3
     for b in range(nl):
         s, c = sincos(X[2 + i, b] - X[3 + i, b])
+        TRIG[i, b] = s
+        TRIG[n + i, b] = c
         wb, ub = w[b], u[b]
         g = lo + b
         w[b] = -GT[i, 5, g] * c * wb + GT[i, 6, g] * s * ub
@@ -131,7 +151,7 @@ def inverse_joint(X, i, GT, lo, w, u, nl):
 
 
 @jit
-def tractor_lanes(X, wn, un, GT, lo, w, u, nl):
+def tractor_lanes(X, wn, un, GT, lo, w, u, nl, TRIG):
     """:func:`ntrailer.vehicle.tractor_input` of ``nl`` lanes: ``(ω_0, u_0)`` to ``w, u``.
 
     One call of :func:`inverse_joint` a joint: with the joints' loop around the lanes'
@@ -145,7 +165,7 @@ def tractor_lanes(X, wn, un, GT, lo, w, u, nl):
         w[b] = wn[b]
         u[b] = un[b]
     for i in range(n - 1, -1, -1):
-        inverse_joint(X, i, GT, lo, w, u, nl)
+        inverse_joint(X, i, GT, lo, w, u, nl, TRIG)
 
 
 @jit
@@ -159,13 +179,36 @@ def plain(P):
 
 @jit
 def advance_lanes(
-    X, t, w0, u0, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, w, u, nl, slipped
+    X,
+    t,
+    w0,
+    u0,
+    GT,
+    lo,
+    kind,
+    p,
+    sub,
+    h,
+    DW,
+    DU,
+    K1,
+    K2,
+    K3,
+    K4,
+    XS,
+    w,
+    u,
+    nl,
+    slipped,
+    TRIG,
+    known,
 ):
     """:func:`ntrailer.plant.advance` of ``nl`` lanes over one sample, in place on ``X``.
 
     Lane ``b`` has slip code ``kind[lo + b]`` and parameters ``p[4 (lo + b):]``
     (named profiles only); ``DW, DU`` (3, nl) take the slip of the three stage times.
-    Without ``slipped`` (every lane's slip is ``none``), ``DW, DU`` must be zeros.
+    Without ``slipped`` (every lane's slip is ``none``), ``DW, DU`` must be zeros. With
+    ``known``, ``TRIG`` holds the trigonometry of ``X``'s joints (:func:`rate_lanes`).
     """
     m = X.shape[0]
     h2 = 0.5 * h
@@ -184,19 +227,19 @@ def advance_lanes(
                 DW[0, b], DU[0, b] = slip_value(kd, p, po, ts)
                 DW[1, b], DU[1, b] = slip_value(kd, p, po, ts + h2)
                 DW[2, b], DU[2, b] = slip_value(kd, p, po, ts + h)
-        rate_lanes(X, w0, u0, GT, lo, DW[0], DU[0], K1, w, u, nl)
+        rate_lanes(X, w0, u0, GT, lo, DW[0], DU[0], K1, w, u, nl, TRIG, known and j == 0)
         for i in range(m):
             for b in range(nl):
                 XS[i, b] = X[i, b] + h2 * K1[i, b]
-        rate_lanes(XS, w0, u0, GT, lo, DW[1], DU[1], K2, w, u, nl)
+        rate_lanes(XS, w0, u0, GT, lo, DW[1], DU[1], K2, w, u, nl, TRIG, False)
         for i in range(m):
             for b in range(nl):
                 XS[i, b] = X[i, b] + h2 * K2[i, b]
-        rate_lanes(XS, w0, u0, GT, lo, DW[1], DU[1], K3, w, u, nl)
+        rate_lanes(XS, w0, u0, GT, lo, DW[1], DU[1], K3, w, u, nl, TRIG, False)
         for i in range(m):
             for b in range(nl):
                 XS[i, b] = X[i, b] + h * K3[i, b]
-        rate_lanes(XS, w0, u0, GT, lo, DW[2], DU[2], K4, w, u, nl)
+        rate_lanes(XS, w0, u0, GT, lo, DW[2], DU[2], K4, w, u, nl, TRIG, False)
         for i in range(m):
             for b in range(nl):
                 X[i, b] = X[i, b] + h6 * (K1[i, b] + 2.0 * (K2[i, b] + K3[i, b]) + K4[i, b])
@@ -254,6 +297,7 @@ def run_block(
         np.empty((m, nl)),
     )
     DW, DU = np.empty((3, nl)), np.empty((3, nl))
+    TRIG = np.empty((2 * n, nl))
     w, u = np.empty(nl), np.empty(nl)
     aw, au = np.zeros(nl), np.zeros(nl)
     alive = np.ones(nl, dtype=np.bool_)
@@ -315,7 +359,7 @@ def run_block(
         if k == K or left == 0:
             break
         if some_fast:
-            tractor_lanes(X, wl, ul, GT, lo, w, u, nl)
+            tractor_lanes(X, wl, ul, GT, lo, w, u, nl, TRIG)
             for b in range(nl):
                 if fast[b] and alive[b]:
                     v = lo + b
@@ -334,7 +378,29 @@ def run_block(
                     aw[b], au[b] = w0, u0
                     mt.applied(acc[b], w0, u0)
         advance_lanes(
-            X, t, aw, au, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, w, u, nl, True
+            X,
+            t,
+            aw,
+            au,
+            GT,
+            lo,
+            kind,
+            p,
+            sub,
+            h,
+            DW,
+            DU,
+            K1,
+            K2,
+            K3,
+            K4,
+            XS,
+            w,
+            u,
+            nl,
+            True,
+            TRIG,
+            some_fast,
         )
         for b in range(nl):
             if not alive[b]:
@@ -476,6 +542,7 @@ def run_plain_block(
         np.empty((m, nl)),
     )
     DW, DU = np.zeros((3, nl)), np.zeros((3, nl))
+    TRIG = np.empty((2 * n, nl))
     wl, ul, BAD = np.empty(nl), np.empty(nl), np.empty(nl)
     aw, au = np.zeros(nl), np.zeros(nl)  # the tractor input of the sample
     pw, pu = np.zeros(nl), np.zeros(nl)  # the one applied over the previous sample
@@ -519,12 +586,34 @@ def run_plain_block(
             if left == 0:
                 break
         law_lanes(X, PL, wl, ul, nl)
-        tractor_lanes(X, wl, ul, GT, lo, aw, au, nl)
+        tractor_lanes(X, wl, ul, GT, lo, aw, au, nl, TRIG)
         if limited:
             limit_lanes(aw, au, pw, pu, LIM, dt, nl)
         applied_and_copy(A, aw, au, X, XP, nl)
         advance_lanes(
-            X, t, aw, au, GT, lo, kind, p, sub, h, DW, DU, K1, K2, K3, K4, XS, wl, ul, nl, slipped
+            X,
+            t,
+            aw,
+            au,
+            GT,
+            lo,
+            kind,
+            p,
+            sub,
+            h,
+            DW,
+            DU,
+            K1,
+            K2,
+            K3,
+            K4,
+            XS,
+            wl,
+            ul,
+            nl,
+            slipped,
+            TRIG,
+            True,
         )
         if any_bad(X, BAD, alive, nl):
             for b in range(nl):

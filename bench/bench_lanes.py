@@ -1,12 +1,14 @@
 """The lane engine against the scalar engine and a numpy reference (docs/performance.md).
 
-Run: python bench/bench_lanes.py [--quick] [--asm]
+Run: python bench/bench_lanes.py [--quick] [--asm] [--parts]
 
 Vehicle-step as in bench_batch.py (n = 3 unless said, the paper's law, estimator none,
 no limits, batch of starts in [0.5, 2]^2). Each figure is the best of several repeats,
 the engines measured in turn so that a busy spell hits them alike; quote the ratios.
 ``--asm`` compiles the lane kernels afresh (a temporary numba cache) and counts the
 SIMD registers in their machine code: ymm (AVX2, 4 lanes of float64), zmm (AVX-512).
+``--parts`` times where a step of the paper's law goes: the kernels of
+``_lanes.run_plain_block`` called in its order on one block, each left out in turn.
 """
 
 import argparse
@@ -118,11 +120,91 @@ def asm_report():
             print(f"  {f.__name__}: {counts}")
 
 
+def parts(nl=128, K=2000, repeats=3):
+    """ns per vehicle-step of each kernel of a step, in place (n = 3, one block, 1 thread)."""
+    import numba
+
+    from bench_batch import configs
+    from ntrailer import _lanes
+    from ntrailer import metrics as mt
+    from ntrailer.batch import simulate_batch
+    from ntrailer.controller import params
+
+    cf = configs(3, nl, K)
+    P = np.stack([params(c).P for c in cf])
+    G = np.stack([params(c).G for c in cf])
+    GT = np.ascontiguousarray(G.transpose(1, 2, 0))
+    X0 = np.array([c.initial for c in cf]).T.copy()
+    PL = np.stack([P[:, j] for j in (3, 4, 5, 6, 7, 10, 8, 9)])  # controller.P_XD, ...
+    GL = np.zeros((5, nl))
+    GL[3] = 1.0
+
+    @numba.njit
+    def loop(X, PL, GT, GL, K, on):
+        m, nl = X.shape
+        n = m - 3
+        A = np.zeros((mt.ACCUMULATOR, nl))
+        A[1] = np.nan  # the jackknife time
+        MB, OFF, BM = np.zeros((n, nl)), np.zeros((n, nl)), np.full((n, nl), 1.5)
+        XP, XS = np.empty((m, nl)), np.empty((m, nl))
+        K1, K2, K3, K4 = np.empty((m, nl)), np.empty((m, nl)), np.empty((m, nl)), np.empty((m, nl))
+        DW, DU, T = np.zeros((3, nl)), np.zeros((3, nl)), np.empty((2 * n, nl))
+        kind, p = np.zeros(nl, dtype=np.int64), np.zeros(4 * nl)
+        wl, ul, bad, aw, au = np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl)
+        alive = np.ones(nl, dtype=np.bool_)
+        for k in range(K):
+            t = k * 1e-3
+            if on[0]:
+                _lanes.account_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
+            if on[1]:
+                _lanes.law_lanes(X, PL, wl, ul, nl)
+            if on[2]:
+                _lanes.tractor_lanes(X, wl, ul, GT, 0, aw, au, nl, T)
+            if on[3]:
+                _lanes.applied_and_copy(A, aw, au, X, XP, nl)
+            if on[4]:
+                args = (DW, DU, K1, K2, K3, K4, XS, wl, ul, nl, False, T, on[2])
+                _lanes.advance_lanes(X, t, aw, au, GT, 0, kind, p, 1, 1e-3, *args)
+            if on[5]:
+                _lanes.any_bad(X, bad, alive, nl)
+
+    def ns(on):
+        best = np.inf
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            loop(X0.copy(), PL, GT, GL, K, on)
+            best = min(best, time.perf_counter() - t0)
+        return best / K / nl * 1e9
+
+    every = np.ones(6, dtype=np.bool_)
+    loop(X0.copy(), PL, GT, GL, 10, every)
+    simulate_batch(cf[:8], threads=1, engine="lanes")
+    t_run = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        simulate_batch(cf, threads=1, engine="lanes")
+        t_run = min(t_run, time.perf_counter() - t0)
+    whole = ns(every)
+    print(f"n = 3, one block of {nl} lanes, {K} samples, best of {repeats}, ns a vehicle-step:")
+    print(f"  simulate_batch (the block, with its Python set-up): {t_run / (K + 1) / nl * 1e9:.1f}")
+    print(f"  the kernels in turn: {whole:.1f}; each left out in turn saves:")
+    names = ("accounting", "law", "inverse chain", "applied + copy", "RK4 plant", "state check")
+    for i, name in enumerate(names):
+        on = every.copy()
+        on[i] = False
+        print(f"    {name}: {whole - ns(on):.1f}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer steps and repeats")
     ap.add_argument("--asm", action="store_true", help="only count SIMD registers")
+    ap.add_argument("--parts", action="store_true", help="only time the parts of a step")
     args = ap.parse_args()
+    if args.parts:
+        sys.path.insert(0, os.path.dirname(__file__))
+        parts()
+        return
     if args.asm:
         os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp()  # cached code cannot be inspected
         asm_report()
@@ -156,13 +238,14 @@ def main():
     cfgs = configs(3, batch, int(work / batch))
     print("\nblock size (n = 3, 1 thread), M vehicle-steps/s: ", end="")
     best = {}
+    keep = _lanes.LANES
     for _ in range(repeats):
         for lanes in (8, 16, 32, 64, 128, 256):
             _lanes.LANES = lanes
             t0 = time.perf_counter()
             simulate_batch(cfgs, threads=1, engine="lanes")
             best[lanes] = min(best.get(lanes, np.inf), time.perf_counter() - t0)
-    _lanes.LANES = 64
+    _lanes.LANES = keep
     steps = len(cfgs) * cfgs[0].samples
     print(", ".join(f"{k} {steps / v / 1e6:.2f}" for k, v in best.items()))
     small = configs(3, 1000 if args.quick else 2000, 100)

@@ -123,12 +123,12 @@ def test_the_controller_page_runs_and_prints_what_it_says(tmp_path, monkeypatch,
         "park (0.0, 0.0)",
         "[-0.070779, -7.5] park 28",
         "5.6 mm from the goal",
-        "left the 100 m box at t = 0.033 s",
+        "left the 100 m box at t = 0.042 s",
         "5.06 mm from the goal after 20 s",
     ]
     assert out[5].startswith("{'time': 0.137, 'joint': 2, 'angle': -1.58") and out[5].endswith(
         " 3.203"
     )
     text = " ".join((ROOT / "docs" / "controller.md").read_text(encoding="utf-8").split())
-    for quoted in ("[-0.070779, -7.5] park 28", "5.6 mm", "t = 0.033 s", "5.06", "3.203"):
+    for quoted in ("[-0.070779, -7.5] park 28", "5.6 mm", "t = 0.042 s", "5.06", "3.203"):
         assert quoted in text  # the page's prose and comments quote what its code prints

@@ -1,12 +1,15 @@
 """The lane engine against the scalar engine and a numpy reference (docs/performance.md).
 
-Run: python bench/bench_lanes.py [--quick] [--asm] [--parts]
+Run: python bench/bench_lanes.py [--quick] [--asm] [--parts] [--against OLD_SRC]
 
 Vehicle-step as in bench_batch.py (n = 3 unless said, the paper's law, estimator none,
 no limits, batch of starts in [0.5, 2]^2). Each figure is the best of several repeats,
 the engines measured in turn so that a busy spell hits them alike; quote the ratios.
 ``--asm`` compiles the lane kernels afresh (a temporary numba cache) and counts the
 SIMD registers in their machine code: ymm (AVX2, 4 lanes of float64), zmm (AVX-512).
+``--against OLD_SRC`` runs the issue's case (n = 3, batch 10 000, 1 000 samples, the
+set-up included, 1 and 2 threads) and the numpy reference in child processes of this
+tree and of another checkout's ``src`` folder, alternately, two rounds.
 ``--parts`` times where a step of the paper's law goes: the kernels of
 ``_lanes.run_plain_block`` called in its order on one block, each left out in turn.
 """
@@ -195,12 +198,47 @@ def parts(nl=128, K=2000, repeats=3):
         print(f"    {name}: {whole - ns(on):.1f}")
 
 
+def issue_case():
+    """One child's line: the lanes at n = 3, batch 10 000, on 1 and 2 threads; numpy."""
+    import ntrailer
+    from bench_batch import configs
+    from ntrailer.batch import simulate_batch
+
+    cf = configs(3, 10_000, 1000)
+    for th in (1, 2):
+        simulate_batch(cf[:300], threads=th, engine="lanes")
+    r = {th: rates(cf, th, ("lanes",), 2)["lanes"] for th in (1, 2)}
+    t_np = max(numpy_reference(configs(3, 1000, 100)) for _ in range(2))
+    print(
+        f"{os.path.dirname(ntrailer.__file__)}: {r[1] / 1e6:.2f} M/s on 1 thread, "
+        f"{r[2] / 1e6:.2f} on 2; numpy {t_np / 1e6:.2f} M/s, 1 thread / numpy "
+        f"{r[1] / t_np:.1f}; load {os.getloadavg()[0]:.2f}",
+        flush=True,
+    )
+
+
+def against(old_src):
+    import subprocess
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    new_src = os.path.join(os.path.dirname(here), "src")
+    code = f"import sys; sys.path.insert(0, {here!r}); import bench_lanes; bench_lanes.issue_case()"
+    for _ in range(2):
+        for src in (new_src, old_src):
+            env = dict(os.environ, PYTHONPATH=src)
+            subprocess.run([sys.executable, "-c", code], env=env, check=True)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer steps and repeats")
     ap.add_argument("--asm", action="store_true", help="only count SIMD registers")
     ap.add_argument("--parts", action="store_true", help="only time the parts of a step")
+    ap.add_argument("--against", metavar="OLD_SRC", help="this tree and OLD_SRC in turn")
     args = ap.parse_args()
+    if args.against:
+        against(args.against)
+        return
     if args.parts:
         sys.path.insert(0, os.path.dirname(__file__))
         parts()

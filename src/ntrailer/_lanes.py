@@ -9,16 +9,20 @@ cosines of every stage, libm calls that LLVM cannot vectorise. Here a block of
 project's branch-free :func:`ntrailer._trig.sincos`, so that LLVM turns it into SIMD
 code (on this project's machine AVX2: ymm registers, four float64 lanes at once).
 
-The paper's law alone (strategy ``paper``, estimator ``none``, closed loop, a
-differential-drive tractor: :func:`plain`) has the lanes' own controller step: the
-goal frame, :func:`ntrailer.control.law` and :func:`ntrailer.limits.limit` per lane,
-the inverse chain of eq. 9 in lanes (:func:`tractor_lanes`). Every other controller
-runs :func:`ntrailer.controller.step_into` on its lane, and the summary is
-:mod:`ntrailer.metrics` per lane: the very functions of the scalar engine. The lane
-kernels do exactly the operations of :func:`ntrailer.plant.advance` and
-:func:`ntrailer.vehicle.tractor_input` in the same order (no fused multiply-adds, no
-reassociation: ``fastmath`` is off), so the metrics rows are bit for bit those of the
-scalar engine (``tests/test_lanes.py``).
+A block of the paper's law alone (strategy ``paper``, estimator ``none``, closed loop,
+a differential-drive tractor: :func:`plain`) runs :func:`run_plain_block`, where every
+part of the step is a loop over the lanes: the goal frame and the law
+(:func:`law_lanes`: :func:`ntrailer.control.to_goal_frame` and
+:func:`ntrailer.control.law` themselves, branch-free, with the project's ``sincos`` and
+``atan2``), the limits (:func:`limit_lanes`: :func:`ntrailer.limits.limit`), the inverse
+chain of eq. 9 (:func:`tractor_lanes`), the plant, and the summary's accounting on
+structure-of-arrays accumulators (:func:`ntrailer.metrics.sample_lanes` and friends).
+In any other block, every other controller runs :func:`ntrailer.controller.step_into`
+on its lane, and the summary is :mod:`ntrailer.metrics` per lane. Either way the lanes
+call the very functions of the scalar engine or do exactly the operations of
+:func:`ntrailer.plant.advance` and :func:`ntrailer.vehicle.tractor_input` in the same
+order (no fused multiply-adds, no reassociation: ``fastmath`` is off), so the metrics
+rows are bit for bit those of the scalar engine (``tests/test_lanes.py``).
 
 Supported (:func:`ntrailer.batch.lanes_support`): every strategy, law, estimator,
 filter, limit and named slip profile, without noise or delay, without a slip or

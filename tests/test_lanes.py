@@ -133,9 +133,16 @@ def test_a_diverged_lane_ends_as_in_the_scalar_engine():
     assert np.array_equal(a.final_state, b.final_state)
 
 
-def test_a_single_run_equals_its_lane(monkeypatch):
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(estimator="model", slip="paper"),
+        dict(law="normalized", u_max=0.5, w_max=2.0, dw_max=5.0, goal=(0.3, -0.2, 0.5)),
+    ],
+)
+def test_a_single_run_equals_its_lane(kw):
     """simulate (scalar, recorded) and a batch on the lanes agree bit for bit."""
-    cfg = nt.RunConfig(duration=5.0, estimator="model", slip="paper")
+    cfg = nt.RunConfig(duration=5.0, **kw)
     r = nt.simulate(cfg)
     b = simulate_batch([cfg, cfg.replace(initial=(1.0, 1.0, 0.0, 0.0, 0.0, 0.0))], engine="lanes")
     assert np.array_equal(b.final_state[0], r.state[-1])

@@ -45,7 +45,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -364,6 +363,10 @@ def mjcf(
     >>> xml.count('<body name="unit'), xml.count('type="hinge"'), xml.count("<pair ")
     (3, 8, 7)
     """
+    # Imported here: xml.sax.saxutils brings urllib.request, http.client and email
+    # (about 0.03 s), which every other command would pay for at start.
+    from xml.sax.saxutils import quoteattr
+
     p = PhysicsParams() if params is None else params
     p.for_vehicle(vehicle)
     n = vehicle.n

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from . import __version__
+from ._startup import freeze_objects, skip_blas_probe
 from .config import (
     GROUPS,
     SOURCES,
@@ -595,6 +596,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     written, or an internal error); 2: bad input (:class:`~ntrailer.errors.InputError`),
     a budget refusal included (:mod:`ntrailer.budget`).
     """
+    own_process = argv is None  # this process's command line: the process ends after
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(_join_negative_values(argv, _value_options(parser)))
@@ -602,6 +604,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "handler", None) is None:
         parser.print_help()
         return 2
+    if own_process:  # a quicker start and end (ntrailer._startup)
+        freeze_objects()
+        if args.command != "presets":
+            skip_blas_probe()
     debug = bool(os.environ.get("NTRAILER_DEBUG"))
     mpl_log = logging.getLogger("matplotlib")
     mpl_level = mpl_log.level
@@ -646,6 +652,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     finally:
         mpl_log.setLevel(mpl_level)
+        if own_process:
+            freeze_objects()
 
 
 def _one_line(exc: BaseException) -> str:

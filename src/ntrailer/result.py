@@ -434,7 +434,8 @@ class Result:
         lists and encoded on its own (``json.dumps``, the C encoder's one-shot
         path), then written in one call, so only one array's lists exist at a time
         and the file gets a few dozen writes instead of ``json.dump``'s hundreds of
-        thousands of small chunks (``docs/performance.md``).
+        thousands of small chunks; and without the encoder's check for reference
+        cycles, which keeps the id of every list (``docs/performance.md``).
         """
         entries = self._entries()
 
@@ -442,7 +443,8 @@ class Result:
             sep = "{"
             for key, value in entries:
                 with _collector_paused():
-                    text = json.dumps(_plain(key, value), allow_nan=False)
+                    # fresh lists hold no cycle: skip the encoder's check for one
+                    text = json.dumps(_plain(key, value), allow_nan=False, check_circular=False)
                 f.write(f"{sep}{json.dumps(key)}: {text}")
                 sep = ", "
             f.write("}")

@@ -131,20 +131,44 @@ def wall(argv: Sequence[str], src: Path, cwd: str | None = None, **extra: str) -
     return elapsed
 
 
-def ntrailer_command(*args: str, no_scipy: bool = False, freeze: bool = False) -> list[str]:
-    """``ntrailer ARGS`` as this interpreter runs the console script.
+def ntrailer_command(*args: str, no_scipy: bool = False, without: Sequence[str] = ()) -> list[str]:
+    """``ntrailer ARGS`` as this interpreter runs the console script (``main()``, no argv).
 
     With ``no_scipy``, scipy is hidden from the child (as in an install of ntrailer's
-    own dependencies, which do not include it): numba imports ``scipy.linalg`` when it
-    loads compiled code if scipy is installed, and python-control (the dev extra)
-    brings scipy in. With ``freeze``, ``gc.freeze()`` runs after ``main`` returns, so
-    that the interpreter's shutdown does not walk every object numba made (an option
-    measured for the whole command's time, not what the console script does).
+    own dependencies, which do not include it; python-control, in the dev extra,
+    brings it in). ``without`` names steps of the command's start and end
+    (:mod:`ntrailer._startup`) to leave out, to measure what each saves: ``"probe"``
+    (numba's BLAS probe is then made, importing ``scipy.linalg`` if installed),
+    ``"freeze"`` (no ``gc.freeze()``).
     """
-    hide = "import sys; sys.modules['scipy'] = None; " if no_scipy else "import sys; "
-    run = "rc = main(); import gc; gc.freeze(); sys.exit(rc)" if freeze else "sys.exit(main())"
-    code = hide + "from ntrailer.cli import main; sys.argv[0] = 'ntrailer'; " + run
+    code = "import sys; "
+    if no_scipy:
+        code += "sys.modules['scipy'] = None; "
+    code += "import ntrailer.cli as cli; "
+    if "probe" in without:
+        code += "cli.skip_blas_probe = lambda: None; "
+    if "freeze" in without:
+        code += "cli.freeze_objects = lambda: None; "
+    code += "sys.argv[0] = 'ntrailer'; sys.exit(cli.main())"
     return [sys.executable, "-c", code, *args]
+
+
+def compile_bytecode(src: Path) -> None:
+    """Write the bytecode of ``src``'s ntrailer package (``__pycache__``), as an install does.
+
+    pip compiles a package's bytecode when it installs it, and Python writes it on
+    first import otherwise; with ``PYTHONDONTWRITEBYTECODE=1`` and no ``__pycache__``
+    (as in some sandboxes), every start compiles ntrailer's sources again (about 0.09 s).
+    """
+    import compileall
+
+    compileall.compile_dir(str(src / "ntrailer"), quiet=1)
+
+
+def drop_bytecode(src: Path) -> None:
+    """Remove the bytecode :func:`compile_bytecode` wrote (to measure a start without it)."""
+    for pyc in (src / "ntrailer" / "__pycache__").glob("*.pyc"):
+        pyc.unlink()
 
 
 def table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:

@@ -4,11 +4,14 @@ Run: python bench/bench_cli.py [--only simulate,formats,compile,sweep] [--repeat
 [--sweep-rounds N] [--old SRC]
 
 - ``simulate``: the wall time of ``ntrailer simulate --json out.json`` (and ``--npz``,
-  and no output) as child processes, best of N, the variants taken in turn; then where
-  the time goes (interpreter, imports, loading the engine from numba's cache, the
-  run, the writes), measured inside children. Each with scipy importable (as in the
-  dev extra, which python-control brings it into) and hidden (as in an install of
-  ntrailer's own dependencies).
+  and no output) as child processes, best of N, the variants taken in turn; with
+  scipy importable (as in the dev extra, which python-control brings it into) and
+  hidden (as in an install of ntrailer's own dependencies); and without each step of
+  the command's quick start and end (:mod:`ntrailer._startup`: numba's BLAS probe
+  skipped, ``gc.freeze()``), and without ntrailer's bytecode. Then where the time goes
+  (interpreter start, imports, loading the engine from numba's cache, the run, the
+  JSON write, the interpreter's exit), from time stamps inside the command's child.
+  ntrailer's bytecode is compiled first, as an install does.
 - ``formats``: size, write and read time of the JSON and NPZ forms for the default
   run (20 s) and a 200 s run, in this process; and the JSON writer's options.
 - ``compile``: the engine's first compile with an empty numba cache
@@ -38,6 +41,8 @@ from _common import (
     add_old_argument,
     best_of,
     child_env,
+    compile_bytecode,
+    drop_bytecode,
     effective_cores,
     machine,
     ntrailer_command,
@@ -47,80 +52,135 @@ from _common import (
 )
 
 BREAKDOWN = """
-import json, sys, time
+import sys, time
+stamps = [("start", time.time())]
 if {no_scipy}:
     sys.modules["scipy"] = None
-t0 = time.perf_counter()
-import ntrailer.cli
-t1 = time.perf_counter()
-from ntrailer import simulate
-simulate(duration=0.001)
-t2 = time.perf_counter()
-r = simulate()
-t3 = time.perf_counter()
-r.to_json({json_path!r})
-t4 = time.perf_counter()
-out = dict(imports=t1 - t0, load=t2 - t1, run=t3 - t2, json=t4 - t3)
-try:
-    from ntrailer.npz import write_npz
-except ImportError:
-    pass
-else:
-    write_npz(r, {npz_path!r})
-    out["npz"] = time.perf_counter() - t4
-print(json.dumps(out))
+import ntrailer.cli as cli
+stamps.append(("imports", time.time()))
+import ntrailer.result as result
+engine = sys.modules["ntrailer.simulate"]
+run = cli.simulate
+def timed_run(*args, **kwargs):
+    stamps.append(("argparse, checks", time.time()))
+    engine.simulate(duration=0.001)  # numba loads the engine from its cache
+    stamps.append(("load", time.time()))
+    r = run(*args, **kwargs)
+    stamps.append(("run", time.time()))
+    return r
+cli.simulate = timed_run
+write = result.Result.to_json
+def timed_write(self, path):
+    write(self, path)
+    stamps.append(("json", time.time()))
+result.Result.to_json = timed_write
+sys.argv = ["ntrailer", "simulate", "--json", {json_path!r}]
+rc = cli.main()
+stamps.append(("summary", time.time()))
+import atexit, json
+atexit.register(lambda: sys.stderr.write(json.dumps(stamps) + chr(10)))  # as late as can be
+sys.exit(rc)
 """
+"""``ntrailer simulate --json`` as the console script runs it, with time stamps
+between its parts (wall clock, shared with the parent: the interpreter's start is
+from the parent's launch to the first stamp, its exit from the last stamp to the
+parent seeing the child end)."""
+
+PARTS = ("start", "imports", "argparse, checks", "load", "run", "json", "summary", "exit")
 
 
 def _run_breakdown(src: Path, tmp: Path, no_scipy: bool) -> dict[str, float]:
-    code = BREAKDOWN.format(
-        no_scipy=no_scipy, json_path=str(tmp / "b.json"), npz_path=str(tmp / "b.npz")
-    )
+    code = BREAKDOWN.format(no_scipy=no_scipy, json_path=str(tmp / "b.json"))
+    t0 = time.time()
     out = subprocess.run(
         [sys.executable, "-c", code], env=child_env(src), capture_output=True, text=True
     )
+    t1 = time.time()
     if out.returncode != 0:
         raise RuntimeError(out.stderr[-2000:])
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    stamps = json.loads(out.stderr.strip().splitlines()[-1])
+    parts, before = {}, t0
+    for name, t in stamps:
+        parts[name] = t - before
+        before = t
+    parts["exit"] = t1 - before
+    parts["whole"] = t1 - t0
+    return parts
 
 
 def bench_simulate(repeats: int, old: Path | None) -> None:
     print("\n## `ntrailer simulate` as a whole command (child processes)\n")
     tmp = Path(tempfile.mkdtemp(prefix="ntrailer-bench-"))
+    trees = [("this tree", SRC)] + ([("previous", old)] if old is not None else [])
+    for _, src in trees:
+        compile_bytecode(src)
+    print(
+        "ntrailer's bytecode compiled first (as an install does; "
+        f"PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '')!r} here)\n"
+    )
     try:
         json_out, npz_out = str(tmp / "out.json"), str(tmp / "out.npz")
+        js, nz = ("--json", json_out), ("--npz", npz_out)
+        # (tree, command, scipy importable) -> (src, args, no_scipy, without, bytecode)
+        variants: dict[tuple[str, str, str], tuple[Path, tuple[str, ...], bool, tuple, bool]]
         variants = {
-            ("this tree", "--json out.json", "yes"): (SRC, ("--json", json_out), False),
-            ("this tree", "--json out.json", "no"): (SRC, ("--json", json_out), True),
-            ("this tree", "--json out.json, gc.freeze() at exit", "no"): (
+            ("this tree", "--json out.json", "yes"): (SRC, js, False, (), True),
+            ("this tree", "--json out.json", "no"): (SRC, js, True, (), True),
+            ("this tree", "--json out.json, BLAS probe made", "yes"): (
                 SRC,
-                ("--json", json_out),
-                "freeze",
+                js,
+                False,
+                ("probe",),
+                True,
             ),
-            ("this tree", "--npz out.npz", "yes"): (SRC, ("--npz", npz_out), False),
-            ("this tree", "--npz out.npz", "no"): (SRC, ("--npz", npz_out), True),
-            ("this tree", "(no output)", "yes"): (SRC, (), False),
-            ("this tree", "(no output)", "no"): (SRC, (), True),
+            ("this tree", "--json out.json, no gc.freeze()", "yes"): (
+                SRC,
+                js,
+                False,
+                ("freeze",),
+                True,
+            ),
+            ("this tree", "--json out.json, neither", "yes"): (
+                SRC,
+                js,
+                False,
+                ("probe", "freeze"),
+                True,
+            ),
+            ("this tree", "--json out.json, no bytecode", "yes"): (SRC, js, False, (), False),
+            ("this tree", "--npz out.npz", "yes"): (SRC, nz, False, (), True),
+            ("this tree", "--npz out.npz", "no"): (SRC, nz, True, (), True),
+            ("this tree", "(no output)", "yes"): (SRC, (), False, (), True),
+            ("this tree", "(no output)", "no"): (SRC, (), True, (), True),
         }
         if old is not None:
-            variants[("previous", "--json out.json", "yes")] = (old, ("--json", json_out), False)
-            variants[("previous", "--json out.json", "no")] = (old, ("--json", json_out), True)
-            variants[("previous", "(no output)", "yes")] = (old, (), False)
-            variants[("previous", "(no output)", "no")] = (old, (), True)
+            for command, args in (("--json out.json", js), ("(no output)", ())):
+                for hide in (False, True):
+                    key = ("previous", command, "no" if hide else "yes")
+                    variants[key] = (old, args, hide, (), True)
 
-        def command(args, hide):
-            return ntrailer_command("simulate", *args, no_scipy=bool(hide), freeze=hide == "freeze")
+        def timed(src, args, hide, without, bytecode):
+            for p in (json_out, npz_out):
+                if os.path.exists(p):
+                    os.remove(p)
+            if bytecode:
+                compile_bytecode(src)
+                extra = {}
+            else:
+                drop_bytecode(src)
+                extra = {"PYTHONDONTWRITEBYTECODE": "1"}
+            argv = ntrailer_command("simulate", *args, no_scipy=hide, without=without)
+            try:
+                return wall(argv, src, **extra)
+            finally:
+                compile_bytecode(src)
 
-        for src, args, hide in variants.values():  # warm: the cache, the file system
-            wall(command(args, hide), src)
+        for v in variants.values():  # warm: the cache, the file system
+            timed(*v)
         best = dict.fromkeys(variants, float("inf"))
         for _ in range(repeats):
-            for key, (src, args, hide) in variants.items():
-                for p in (json_out, npz_out):
-                    if os.path.exists(p):
-                        os.remove(p)
-                t = wall(command(args, hide), src)
-                best[key] = min(best[key], t)
+            for key, v in variants.items():
+                best[key] = min(best[key], timed(*v))
         python = best_of(lambda: subprocess.run([sys.executable, "-c", "pass"]), repeats)
         rows = [[*key, f"{t:.2f}"] for key, t in best.items()]
         print(f"best of {repeats}, the variants in turn; `python -c pass`: {python:.3f} s\n")
@@ -131,8 +191,7 @@ def bench_simulate(repeats: int, old: Path | None) -> None:
                 b = best[("this tree", "--json out.json", hide)]
                 print(f"\n--json, scipy importable: {hide}: this tree / previous = {b / a:.2f}")
 
-        print("\n### Where the time goes (inside child processes, best of each part)\n")
-        trees = [("this tree", SRC)] + ([("previous", old)] if old is not None else [])
+        print("\n### Where the time goes (the command in child processes, best of each part)\n")
         parts: dict[tuple[str, bool], dict[str, float]] = {}
         for _ in range(repeats):
             for name, src in trees:
@@ -143,35 +202,27 @@ def bench_simulate(repeats: int, old: Path | None) -> None:
                         have[k] = min(have.get(k, float("inf")), v)
         rows = []
         for (name, hide), p in parts.items():
-            whole = best[(name, "--json out.json", "no" if hide else "yes")]
-            known = python + sum(p[k] for k in ("imports", "load", "run", "json"))
+            known = sum(p.get(k, 0.0) for k in PARTS)
             rows.append(
-                [
-                    name,
-                    "no" if hide else "yes",
-                    f"{python:.3f}",
-                    f"{p['imports']:.3f}",
-                    f"{p['load']:.3f}",
-                    f"{p['run']:.3f}",
-                    f"{p['json']:.3f}",
-                    f"{p['npz']:.3f}" if "npz" in p else "-",
-                    f"{whole - known:.3f}",
-                    f"{whole:.2f}",
-                ]
+                [name, "no" if hide else "yes"]
+                + [f"{p.get(k, 0.0):.3f}" for k in PARTS]
+                + [f"{known:.3f}", f"{p['whole']:.3f}"]
             )
         print(
             table(
                 [
                     "tree",
                     "scipy",
-                    "interpreter",
+                    "interpreter start",
                     "import ntrailer.cli",
-                    "engine load (1st call)",
+                    "argparse, checks (and the BLAS probe skipped)",
+                    "engine load (numba's cache)",
                     "the run",
                     "JSON write",
-                    "(NPZ write)",
-                    "rest: argparse, checks, summary, interpreter exit",
-                    "whole --json",
+                    "summary line",
+                    "interpreter exit",
+                    "sum of the bests",
+                    "best whole",
                 ],
                 rows,
             )

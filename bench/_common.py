@@ -121,14 +121,30 @@ def run_child(code: str, src: Path, **extra: str) -> Any:
 
 def wall(argv: Sequence[str], src: Path, cwd: str | None = None, **extra: str) -> float:
     """Wall time (s) of one command run with ntrailer imported from ``src``."""
+    return wall_and_cpu(argv, src, cwd, **extra)[0]
+
+
+def wall_and_cpu(
+    argv: Sequence[str], src: Path, cwd: str | None = None, **extra: str
+) -> tuple[float, float]:
+    """Wall time and CPU time (user + system, the child's and its children's) of a command.
+
+    The CPU time does not count the waits for a core that other tenants cause, so it
+    varies less on a busy machine; it does count a second core's work.
+    """
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     out = subprocess.run(
         list(argv), env=child_env(src, **extra), cwd=cwd, capture_output=True, check=False
     )
     elapsed = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if out.returncode != 0:
         raise RuntimeError(f"{' '.join(argv)} failed:\n{out.stderr.decode()[-2000:]}")
-    return elapsed
+    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+    return elapsed, cpu
 
 
 def ntrailer_command(*args: str, no_scipy: bool = False, without: Sequence[str] = ()) -> list[str]:

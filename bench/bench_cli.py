@@ -49,6 +49,7 @@ from _common import (
     old_src,
     table,
     wall,
+    wall_and_cpu,
 )
 
 BREAKDOWN = """
@@ -171,20 +172,37 @@ def bench_simulate(repeats: int, old: Path | None) -> None:
                 extra = {"PYTHONDONTWRITEBYTECODE": "1"}
             argv = ntrailer_command("simulate", *args, no_scipy=hide, without=without)
             try:
-                return wall(argv, src, **extra)
+                return wall_and_cpu(argv, src, **extra)
             finally:
                 compile_bytecode(src)
 
         for v in variants.values():  # warm: the cache, the file system
             timed(*v)
-        best = dict.fromkeys(variants, float("inf"))
+        walls: dict[tuple[str, str, str], list[float]] = {key: [] for key in variants}
+        cpus: dict[tuple[str, str, str], list[float]] = {key: [] for key in variants}
         for _ in range(repeats):
             for key, v in variants.items():
-                best[key] = min(best[key], timed(*v))
+                w, c = timed(*v)
+                walls[key].append(w)
+                cpus[key].append(c)
+        best = {key: min(v) for key, v in walls.items()}
         python = best_of(lambda: subprocess.run([sys.executable, "-c", "pass"]), repeats)
-        rows = [[*key, f"{t:.2f}"] for key, t in best.items()]
+        rows = [
+            [
+                *key,
+                f"{best[key]:.2f}",
+                f"{sorted(walls[key])[len(walls[key]) // 2]:.2f}",
+                f"{min(cpus[key]):.2f}",
+            ]
+            for key in variants
+        ]
         print(f"best of {repeats}, the variants in turn; `python -c pass`: {python:.3f} s\n")
-        print(table(["tree", "ntrailer simulate ...", "scipy importable", "s"], rows))
+        print(
+            table(
+                ["tree", "ntrailer simulate ...", "scipy importable", "s", "median s", "CPU s"],
+                rows,
+            )
+        )
         if old is not None:
             for hide in ("yes", "no"):
                 a = best[("previous", "--json out.json", hide)]

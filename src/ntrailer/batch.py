@@ -314,10 +314,10 @@ def run_engine(
         if ol_tabled[i]:
             ol_table[i] = _tabulate_input(c.open_loop, K, dt)
     stop = np.array([c.stop_on_jackknife and n > 0 for c in configs])
-    rows_path = max(len(x.T) for x in ps)
-    paths = np.zeros((B, rows_path, 5))
+    rows_path = max(x.T.shape[0] for x in ps)  # follow's paths, or a planned dock's tables
+    paths = np.zeros((B, rows_path, max(x.T.shape[1] for x in ps)))
     for i, x in enumerate(ps):
-        paths[i, : len(x.T)] = x.T
+        paths[i, : x.T.shape[0], : x.T.shape[1]] = x.T
     states = np.zeros((B, rows_rec + 1, m) if record else (1, 1, m))
     rec = np.zeros((B, rows_rec, 13) if record else (1, 1, 13))
     meas = np.zeros((B, rows_rec, m) if record and noisy.any() else (1, 1, m))

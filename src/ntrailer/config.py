@@ -80,6 +80,7 @@ MAX_SIGMA_POS = 1000.0
 KZ_NOISY = 10.0
 """The paper's ``k_z`` (rad/s): the filter bandwidth used when the measurements are noisy."""
 LAWS = ("paper", "normalized")
+PLANNERS = ("none", "ocp")
 SATURATIONS = ("scale", "clip")
 LIMIT_KEYS = ("u_max", "w_max", "du_max", "dw_max")
 DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max", "steer_rate_max")
@@ -890,6 +891,15 @@ TABLE: tuple[Key, ...] = (
         metavar="D",
     ),
     Key(
+        name="planner",
+        kind=Choice(PLANNERS),
+        meaning="strategy `dock`: `none` stages on the goal's axis, then reverses along it; "
+        "`ocp` plans the time-optimal manoeuvre to the goal (cusps allowed, the train straight "
+        "and stopped at the end; CasADi and IPOPT, extra `planner`) and tracks it by "
+        "time-varying LQ, then stages if it did not dock",
+        default="none",
+    ),
+    Key(
         name="u_max",
         kind=_LIMIT,
         meaning="limit on |u_0|",
@@ -1265,6 +1275,7 @@ class RunConfig:
     strategy: str = DEFAULTS["strategy"]
     path: Any = DEFAULTS["path"]
     direction: int = DEFAULTS["direction"]
+    planner: str = DEFAULTS["planner"]
     u_max: float | None = DEFAULTS["u_max"]
     w_max: float | None = DEFAULTS["w_max"]
     du_max: float | None = DEFAULTS["du_max"]
@@ -1327,6 +1338,8 @@ class RunConfig:
             )
         if self.strategy in ("dock", "follow"):
             DockStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
+        if self.planner != "none":
+            self._check_planner()
         if self.strategy == "follow" and self.path is None:
             raise InputError("strategy 'follow' needs a path (--path FILE)")
         if self.strategy == "follow":
@@ -1352,6 +1365,41 @@ class RunConfig:
                         f"strategy {self.strategy!r} starts from a train that is not folded "
                         "(unfold it, or raise beta_max)"
                     )
+
+    def _check_planner(self) -> None:
+        """A planned dock: strategy ``dock``, bounded limits, the ``planner`` extra."""
+        import importlib.util
+
+        from . import planner
+
+        if self.strategy != "dock":
+            raise InputError(
+                f"planner = {self.planner!r} plans the dock: it needs strategy 'dock', "
+                f"not {self.strategy!r}"
+            )
+        planner.bounds(self, 1.0)
+        if importlib.util.find_spec("casadi") is None:
+            raise InputError(planner.EXTRA)
+
+    @property
+    def dock_plan(self) -> Any:
+        """The planned manoeuvre of ``planner = 'ocp'`` (None otherwise), computed once.
+
+        A :class:`ntrailer.planner.Plan` with its reference table
+        (:func:`ntrailer.planner.reference_table`) as ``(plan, table, h)``.
+        """
+        if self.planner == "none":
+            return None
+        cached = getattr(self, "_dock_plan", None)
+        if cached is None:
+            from . import planner
+
+            found = planner.plan(self)
+            table, h = planner.reference_table(found, self)
+            table.setflags(write=False)
+            cached = (found, table, h)
+            object.__setattr__(self, "_dock_plan", cached)
+        return cached
 
     def _load_path(self) -> Any:
         from .path import Path as TrailerPath

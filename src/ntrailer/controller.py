@@ -88,7 +88,11 @@ P_DOCK = 37  # 10 values: DockStrategy.as_array()
 P_CAR, P_ELL, P_PHIMAX, P_PHIRATE = 47, 48, 49, 50  # a car-like tractor's constraints
 P_TRACK = 51  # 12 values: the approach's parameters for the follower's forward sections
 P_REV = 63  # 1: the dock reverses by the LQ steering feedback (a car-like tractor)
-P_SIZE = 64  # then the feedback's n + 3 gains (strategy.reverse_gains), zero if unused
+P_PLAN = 64  # 1: the dock tracks a planned manoeuvre (ntrailer.planner), 2: car-like
+P_PLANH = 65  # the plan's reference step (s); the reference and gains are in T
+P_PLANK = 66  # the reference's last row (a batch pads the tables to one length)
+P_SIZE = 67  # then the feedback's n + 3 gains (strategy.reverse_gains), zero if unused
+PLAN_DOCKED = 0.01  # m, and PLAN_DOCKED rad: the plan ended docked; else the dock stages
 STAGE_DECAYS = 5.0  # the LQ reverse stages this many of its slowest decay lengths out
 
 # --- the state vector S ------------------------------------------------------------------
@@ -274,7 +278,22 @@ def step_into(
                 phase = 2 if T[seg, 3] < 0.0 else 4
                 d_left, y_l, th_l, kappa = follow_frame(T, seg, qm[0], qm[1], qm[m - 1])
         S[seg_at] = seg
-    if (strategy == 1 and phase != 1) or (strategy == 2 and phase != 3):
+    if strategy == 2 and P[P_PLAN] != 0.0 and (phase == -1 or phase == 5):
+        if phase == -1:
+            phase = 5
+            S[S_PTIME] = t
+        elif t - S[S_PTIME] >= P[P_PLANK] * P[P_PLANH] and abs(S[S_OUTU]) == 0.0:
+            # the plan is over and the tractor stands: docked, or stage and reverse
+            phase = -1
+            bmax = 0.0
+            for i in range(n):
+                bb = abs(qm[2 + i] - qm[3 + i] - S[offsets + i])
+                if bb > bmax:
+                    bmax = bb
+            tol = PLAN_DOCKED
+            if math.hypot(ex, ey) <= tol and abs(eth) <= tol and bmax <= tol:
+                phase = 3
+    if (strategy == 1 and phase != 1) or (strategy == 2 and phase != 3 and phase != 5):
         bmax = 0.0
         for i in range(n):
             bb = abs(qm[2 + i] - qm[3 + i] - S[offsets + i])
@@ -327,6 +346,9 @@ def step_into(
         )
         if d_left <= 0.0:
             w0, u0 = 0.0, 0.0
+        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
+    elif phase == 5:  # the planned manoeuvre, by its time-varying LQ regulator
+        w0, u0 = plan_command(qm, P, T, t - S[S_PTIME], au, S[S_PHI], S[S_OUTW], dt)
         wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
     elif phase == 2 and P[P_REV] == 1.0:  # the dock's reverse by the LQ steering feedback
         w0, u0 = lq_reverse(qm, P, S[S_PHI], ex, ey, eth, au, dt)
@@ -470,11 +492,73 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
         P[P_OPEN] = 1.0
         if not callable(config.open_loop):
             P[P_OLW], P[P_OLU] = config.open_loop
+    planned = config.dock_plan
+    if planned is not None:  # the dock tracks a planned manoeuvre (ntrailer.planner)
+        P[P_PLAN] = 2.0 if car else 1.0
+        P[P_PLANH] = planned[2]
+        P[P_PLANK] = planned[1].shape[0] - 1
     P.setflags(write=False)
     path = config.follow_path
-    T = follow_table(path) if path is not None else np.zeros((2, 5))
-    T.setflags(write=False)
+    if planned is not None:
+        T = planned[1]
+    else:
+        T = follow_table(path) if path is not None else np.zeros((2, 5))
+        T.setflags(write=False)
     return ControllerParams(config, P, veh.coefficients, T)
+
+
+@jit
+def plan_command(
+    qm: FloatArray,
+    P: FloatArray,
+    T: FloatArray,
+    tau: float,
+    au: float,
+    phi: float,
+    w_prev: float,
+    dt: float,
+) -> tuple[float, float]:
+    """The command of the planned manoeuvre at ``tau`` s into it (compiled).
+
+    ``T`` is :func:`ntrailer.planner.reference_table`: at its row ``k = ⌊tau / h⌋`` the
+    reference ``z_ref = (q, u_0, s)`` (interpolated linearly to ``tau``), the input
+    ``v_ref = (du_0/dt, ds/dt)`` and the gain ``K_k``. The input ``v = v_ref - K_k (z -
+    z_ref)`` moves the tractor's speed from ``au`` (applied over the previous sample) and
+    its turn ``s`` (the steering angle ``phi``, or the previous ``ω_0``) over one sample.
+    """
+    m = qm.shape[0]
+    h = P[P_PLANH]
+    last = int(P[P_PLANK])
+    r = tau / h
+    k = int(math.floor(r))
+    if k >= last:
+        k, a = last - 1, 1.0
+    else:
+        k = max(k, 0)
+        a = r - k
+    car = P[P_PLAN] == 2.0
+    s_now = phi if car else w_prev
+    va = T[k, m + 2]
+    vs = T[k, m + 3]
+    g = m + 4
+    for i in range(m + 2):
+        ref = T[k, i] + a * (T[k + 1, i] - T[k, i])
+        if i < m:
+            e = qm[i] - ref
+        elif i == m:
+            e = au - ref
+        else:
+            e = s_now - ref
+        va -= T[k, g + i] * e
+        vs -= T[k, g + m + 2 + i] * e
+    if tau >= last * h:  # after the plan: stop where it ended
+        va = -au / dt
+        vs = 0.0
+    u = au + va * dt
+    s_new = s_now + vs * dt
+    if car:
+        return u * math.tan(s_new) / P[P_ELL], u
+    return s_new, u
 
 
 @jit
@@ -765,6 +849,11 @@ class Controller:
             For a bad ``q0`` or ``t0``; the controller's state is then unchanged.
         """
         t0 = _real("t0", t0)
+        if q0 is not None and self.params.config.planner != "none":
+            # a planned dock plans from where it starts (the measurement is checked first)
+            start = _measurement(self.params, q0)
+            if not np.array_equal(start, self.params.q0):
+                self.params = params(self.params.config.replace(initial=tuple(start)))
         self._S = init(self.params, q0)
         self._t0 = t0
 

@@ -304,6 +304,8 @@ PHASE_COLORS = {
     "park": "tab:green",
     "reverse": "tab:purple",
     "stop": "tab:red",
+    "forward": "tab:cyan",
+    "plan": "tab:orange",
 }
 """The colour of every phase of the strategies (``ntrailer.strategy.PHASES``); a phase
 of another name is drawn in :data:`OTHER_PHASE_COLOR`."""
@@ -313,6 +315,8 @@ PHASE_LABELS = {
     "park": "park: the paper's law",
     "reverse": "reverse: along the goal's axis",
     "stop": "stop: (ω_0, u_0) = (0, 0) held",
+    "forward": "forward: tractor-led along the path",
+    "plan": "plan: the planned manoeuvre, by TVLQR",
 }
 """What every phase does, as the figures label it."""
 

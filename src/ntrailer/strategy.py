@@ -63,8 +63,8 @@ STRATEGIES = ("paper", "safe", "dock", "follow")
 law; approach, reverse along the goal's axis and stop (the whole train straight); follow
 a path with the last trailer (reversing), stopping at each cusp and at its end."""
 
-PHASES = ("approach", "park", "reverse", "stop", "forward")
-"""Phase names by code (0..4); -1 is "not decided yet" (before the first sample)."""
+PHASES = ("approach", "park", "reverse", "stop", "forward", "plan")
+"""Phase names by code (0..5); -1 is "not decided yet" (before the first sample)."""
 
 DIRECT_X = 0.0  # m: parked directly only on the goal's +x side (goal frame),
 DIRECT_HEADING = math.pi / 3  # rad: heading within this of the goal's,

@@ -111,6 +111,7 @@ ADDED_SINCE = {
     "--friction",
     "--patch",
     "--write-mjcf",
+    "--planner",
 }
 
 
@@ -414,6 +415,10 @@ BAD = {
         (0.3, "steer_rate_max needs steer_max and wheelbase"),
     ],
     "plant": [("bullet", "unknown plant 'bullet'; use one of: kinematic, mujoco")],
+    "planner": [
+        ("rrt", "unknown planner 'rrt'; use one of: none, ocp"),
+        ("ocp", "planner = 'ocp' plans the dock: it needs strategy 'dock', not 'paper'"),
+    ],
     "friction": [
         (0, "friction = 0 must be > 0"),
         (-0.1, "friction = -0.1 must be > 0"),

@@ -88,11 +88,12 @@ P_DOCK = 37  # 10 values: DockStrategy.as_array()
 P_CAR, P_ELL, P_PHIMAX, P_PHIRATE = 47, 48, 49, 50  # a car-like tractor's constraints
 P_TRACK = 51  # 12 values: the approach's parameters for the follower's forward sections
 P_REV = 63  # 1: the dock reverses by the LQ steering feedback (a car-like tractor)
-P_PLAN = 64  # 1: the dock tracks a planned manoeuvre (ntrailer.planner), 2: car-like
+P_PLAN = 64  # 1: the dock tracks a planned manoeuvre (ntrailer.planner; car-like)
 P_PLANH = 65  # the plan's reference step (s); the reference and gains are in T
 P_PLANK = 66  # the reference's last row (a batch pads the tables to one length)
 P_SIZE = 67  # then the feedback's n + 3 gains (strategy.reverse_gains), zero if unused
 PLAN_DOCKED = 0.01  # m, and PLAN_DOCKED rad: the plan ended docked; else the dock stages
+PLAN_LOST = 0.1  # m, and 3 PLAN_LOST rad: off the plan by this, the dock stages instead
 STAGE_DECAYS = 5.0  # the LQ reverse stages this many of its slowest decay lengths out
 
 # --- the state vector S ------------------------------------------------------------------
@@ -282,6 +283,8 @@ def step_into(
         if phase == -1:
             phase = 5
             S[S_PTIME] = t
+        elif plan_lost(qm, P, T, t - S[S_PTIME]):
+            phase = -1  # too far off the plan for its linear feedback: stage and reverse
         elif t - S[S_PTIME] >= P[P_PLANK] * P[P_PLANH] and abs(S[S_OUTU]) == 0.0:
             # the plan is over and the tractor stands: docked, or stage and reverse
             phase = -1
@@ -348,7 +351,7 @@ def step_into(
             w0, u0 = 0.0, 0.0
         wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
     elif phase == 5:  # the planned manoeuvre, by its time-varying LQ regulator
-        w0, u0 = plan_command(qm, P, T, t - S[S_PTIME], au, S[S_PHI], S[S_OUTW], dt)
+        w0, u0 = plan_command(qm, P, T, t - S[S_PTIME], au, S[S_PHI], dt)
         wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
     elif phase == 2 and P[P_REV] == 1.0:  # the dock's reverse by the LQ steering feedback
         w0, u0 = lq_reverse(qm, P, S[S_PHI], ex, ey, eth, au, dt)
@@ -494,7 +497,7 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
             P[P_OLW], P[P_OLU] = config.open_loop
     planned = config.dock_plan
     if planned is not None:  # the dock tracks a planned manoeuvre (ntrailer.planner)
-        P[P_PLAN] = 2.0 if car else 1.0
+        P[P_PLAN] = 1.0
         P[P_PLANH] = planned[2]
         P[P_PLANK] = planned[1].shape[0] - 1
     P.setflags(write=False)
@@ -508,6 +511,19 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
 
 
 @jit
+def plan_lost(qm: FloatArray, P: FloatArray, T: FloatArray, tau: float) -> bool:
+    """Whether the measurement is :data:`PLAN_LOST` off the plan's reference at ``tau``."""
+    m = qm.shape[0]
+    k = min(max(int(round(tau / P[P_PLANH])), 0), int(P[P_PLANK]))
+    if math.hypot(qm[0] - T[k, 0], qm[1] - T[k, 1]) > PLAN_LOST:
+        return True
+    for i in range(2, m):
+        if abs(qm[i] - T[k, i]) > 3.0 * PLAN_LOST:
+            return True
+    return False
+
+
+@jit
 def plan_command(
     qm: FloatArray,
     P: FloatArray,
@@ -515,16 +531,15 @@ def plan_command(
     tau: float,
     au: float,
     phi: float,
-    w_prev: float,
     dt: float,
 ) -> tuple[float, float]:
     """The command of the planned manoeuvre at ``tau`` s into it (compiled).
 
     ``T`` is :func:`ntrailer.planner.reference_table`: at its row ``k = ⌊tau / h⌋`` the
-    reference ``z_ref = (q, u_0, s)`` (interpolated linearly to ``tau``), the input
-    ``v_ref = (du_0/dt, ds/dt)`` and the gain ``K_k``. The input ``v = v_ref - K_k (z -
+    reference ``z_ref = (q, u_0, φ)`` (interpolated linearly to ``tau``), the input
+    ``v_ref = (du_0/dt, dφ/dt)`` and the gain ``K_k``. The input ``v = v_ref - K_k (z -
     z_ref)`` moves the tractor's speed from ``au`` (applied over the previous sample) and
-    its turn ``s`` (the steering angle ``phi``, or the previous ``ω_0``) over one sample.
+    its steering from ``phi`` over one sample; past the plan's end it stops.
     """
     m = qm.shape[0]
     h = P[P_PLANH]
@@ -536,8 +551,6 @@ def plan_command(
     else:
         k = max(k, 0)
         a = r - k
-    car = P[P_PLAN] == 2.0
-    s_now = phi if car else w_prev
     va = T[k, m + 2]
     vs = T[k, m + 3]
     g = m + 4
@@ -548,17 +561,14 @@ def plan_command(
         elif i == m:
             e = au - ref
         else:
-            e = s_now - ref
+            e = phi - ref
         va -= T[k, g + i] * e
         vs -= T[k, g + m + 2 + i] * e
     if tau >= last * h:  # after the plan: stop where it ended
         va = -au / dt
         vs = 0.0
     u = au + va * dt
-    s_new = s_now + vs * dt
-    if car:
-        return u * math.tan(s_new) / P[P_ELL], u
-    return s_new, u
+    return u * math.tan(phi + vs * dt) / P[P_ELL], u
 
 
 @jit

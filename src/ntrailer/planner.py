@@ -16,17 +16,18 @@ and the dock tracks it (``--planner ocp``):
       |\varphi| \le \varphi_\text{max},\; |\dot\varphi| \le \dot\varphi_\text{max},\;
       |\beta_i| \le \beta_\text{max},
 
-   on the kinematics of eqs. (1)-(4) with the tractor's speed and its turn as states,
-   ``z = (q, u_0, s)``, and their rates as inputs, ``v = (\dot u_0, \dot s)``: the turn
-   ``s`` is the steering angle ``φ`` of a car-like tractor (``ω_0 = u_0 \tan φ / ℓ``) or
-   ``ω_0`` itself. At ``T`` the last trailer is at the goal, every unit has the goal's
-   heading (the train straight) and ``u_0 = 0``. It is transcribed by multiple
-   shooting with one RK4 step per interval, as in fatrop's truck-trailer example
+   on the kinematics of eqs. (1)-(4) with the tractor's speed and steering angle as
+   states, ``z = (q, u_0, φ)``, and their rates as inputs, ``v = (\dot u_0, \dot φ)``;
+   the tractor is car-like, ``ω_0 = u_0 \tan φ / ℓ``. At ``T`` the last trailer is at
+   the goal, every unit has the goal's heading (the train straight) and ``u_0 = 0``.
+   It is transcribed by multiple shooting (``substeps`` RK4 steps per interval, the
+   joint bounds on each) as in fatrop's truck-trailer example
    (meco-group/fatrop, ``spectool/ex_truck_trailer.cpp``), and solved by IPOPT through
    CasADi (the ``planner`` extra). The bounds are the run's limits times ``margin`` (< 1),
    leaving the tracker some authority.
-2. **The reference** is the plan's input integrated by RK4 at a fine step (so that it
-   obeys the model exactly, not only at the transcription's nodes).
+2. **The reference** is the plan's input integrated by RK4 at a fine step over each
+   interval from its node (so that it obeys the model between the nodes too; from the
+   start alone it would drift off, the reverse being unstable).
 3. **The tracker** is a time-varying LQ regulator on the linearisation of that RK4 step
    along the reference (the discrete Riccati recursion, backwards from the goal), with
    Bryson's scales: ``position_scale``, ``heading_scale`` and the bounds.
@@ -83,12 +84,11 @@ class Plan:
     speed : ndarray, shape (N + 1,)
         The tractor's ``u_0`` at the nodes (m/s).
     turn : ndarray, shape (N + 1,)
-        The steering angle ``φ`` (rad) of a car-like tractor, else ``ω_0`` (rad/s).
+        The steering angle ``φ`` at the nodes (rad).
     accel, turn_rate : ndarray, shape (N,)
-        The inputs, constant over each interval: ``du_0/dt`` (m/s²) and the turn's rate
-        (rad/s, or rad/s² for ``ω_0``).
-    wheelbase : float or None
-        ``ℓ`` (m) of a car-like tractor; None: ``turn`` is ``ω_0``.
+        The inputs, constant over each interval: ``du_0/dt`` (m/s²) and ``dφ/dt`` (rad/s).
+    wheelbase : float
+        The tractor's ``ℓ`` (m).
     solve_time : float
         Wall time of the solves (s).
     iterations : int
@@ -101,7 +101,7 @@ class Plan:
     turn: FloatArray
     accel: FloatArray
     turn_rate: FloatArray
-    wheelbase: float | None
+    wheelbase: float
     solve_time: float
     iterations: int
 
@@ -122,14 +122,14 @@ class Plan:
         return float(np.trapezoid(np.abs(self.speed), self.times))
 
 
-def _model(ca: Any, L: tuple[float, ...], Lh: tuple[float, ...], wheelbase: float | None) -> Any:
-    """``f(z, v)``: eqs. (1)-(4) with the speed and the turn as states (CasADi, symbolic)."""
+def _model(ca: Any, L: tuple[float, ...], Lh: tuple[float, ...], wheelbase: float) -> Any:
+    """``f(z, v)``: eqs. (1)-(4) with the speed and the steering as states (CasADi)."""
     n = len(L)
     m = n + 3
     z = ca.SX.sym("z", m + 2)
     v = ca.SX.sym("v", 2)
     u = z[m]
-    w = u * ca.tan(z[m + 1]) / wheelbase if wheelbase is not None else z[m + 1]
+    w = u * ca.tan(z[m + 1]) / wheelbase
     rates = [w]
     for i in range(n):
         b = z[2 + i] - z[3 + i]
@@ -153,25 +153,23 @@ def _rk4(ca: Any, f: Any, m: int) -> Any:
     return ca.Function("rk4", [z, v, h], [z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
 
 
-def bounds(config: Any, margin: float) -> tuple[float, float, float, float, float | None]:
-    """``(u_max, a_max, s_max, s_rate, ℓ)`` of the plan, checked to be finite."""
+def bounds(config: Any, margin: float) -> tuple[float, float, float, float, float]:
+    """``(u_max, a_max, φ_max, φ_rate, ℓ)`` of the plan, checked (a car-like tractor)."""
     lim, drive = config.limits, config.drive
     if not math.isfinite(lim.u_max) or not math.isfinite(lim.du_max):
         raise InputError(
             f"planner 'ocp' needs finite u_max and du_max (here {lim.u_max:g} m/s and "
             f"{lim.du_max:g} m/s^2): without them the fastest manoeuvre has no bound"
         )
-    if drive.steer_max is not None:
-        assert drive.wheelbase is not None
-        rate = math.inf if drive.steer_rate_max is None else drive.steer_rate_max
-        s_max, s_rate, ell = drive.steer_max, rate, float(drive.wheelbase)
-    else:
-        if not math.isfinite(lim.w_max):
-            raise InputError(
-                "planner 'ocp' needs a finite w_max, or a car-like tractor (wheelbase and "
-                "steer_max): without them the tractor could turn arbitrarily fast"
-            )
-        s_max, s_rate, ell = lim.w_max, lim.dw_max, None
+    if drive.steer_max is None:
+        raise InputError(
+            "planner 'ocp' plans for a car-like tractor: give wheelbase and steer_max (a "
+            "tractor that turns in place lost its plan on 3 of 3 starts measured, "
+            "docs/dock.md; the staging dock serves it)"
+        )
+    assert drive.wheelbase is not None
+    rate = math.inf if drive.steer_rate_max is None else drive.steer_rate_max
+    s_max, s_rate, ell = drive.steer_max, rate, float(drive.wheelbase)
     return margin * lim.u_max, margin * lim.du_max, margin * s_max, margin * s_rate, ell
 
 
@@ -195,8 +193,8 @@ def plan(
     Parameters
     ----------
     config : RunConfig
-        Vehicle, goal, limits (``u_max``, ``du_max``; ``w_max``, ``dw_max`` or the
-        car-like tractor's ``steer_max``, ``steer_rate_max``) and ``beta_max``.
+        Vehicle, goal, limits (``u_max``, ``du_max``), the car-like tractor
+        (``wheelbase``, ``steer_max``, ``steer_rate_max``) and ``beta_max``.
     q0 : array_like, shape (n + 3,), optional
         The start (default: the configuration's ``initial``).
     intervals : int
@@ -208,7 +206,7 @@ def plan(
     margin : float
         The plan's bounds are the limits times this, in (0, 1].
     speed0, turn0 : float
-        The tractor's speed (m/s) and turn (``φ`` or ``ω_0``) at the start.
+        The tractor's speed (m/s) and steering angle (rad) at the start.
 
     Returns
     -------
@@ -243,8 +241,10 @@ def plan(
     h = T / N
     for k in range(N):
         z = Z[:, k]
-        for _ in range(substeps):
+        for j in range(substeps):
             z = step(z, V[:, k], h / substeps)
+            for i in range(n if j < substeps - 1 else 0):  # the joints between the nodes too
+                opti.subject_to(opti.bounded(-beta_max[i], z[2 + i] - z[3 + i], beta_max[i]))
         opti.subject_to(Z[:, k + 1] == z)
     opti.subject_to(Z[:, 0] == np.concatenate([q0, [speed0, turn0]]))
     opti.subject_to(Z[0, N] == xg)
@@ -340,7 +340,7 @@ def reference_table(
     Returns
     -------
     (table, h) : (ndarray, shape (K + 1, 3 (n + 3) + 8), float)
-        Row ``k`` at time ``k h``: ``z_ref`` (``q``, ``u_0``, turn), ``v_ref``, then the
+        Row ``k`` at time ``k h``: ``z_ref`` (``q``, ``u_0``, ``φ``), ``v_ref``, then the
         gain ``K_k`` (2 × (n + 5), row-major) of ``v = v_ref - K_k (z - z_ref)``; the last
         row holds the goal, zero input and the last gain. ``h`` is the step used.
     """

@@ -543,7 +543,16 @@ def test_a_start_folded_past_beta_max_is_refused_before_it_runs(strategy, capsys
 
 def test_the_cli_summary_says_when_the_run_docked(capsys, tmp_path):
     out = tmp_path / "r.json"
-    args = ["simulate", "--preset", "truck", "--planner", "none", "--goal=-8,0,0", "--duration", "45"]
+    args = [
+        "simulate",
+        "--preset",
+        "truck",
+        "--planner",
+        "none",
+        "--goal=-8,0,0",
+        "--duration",
+        "45",
+    ]
     assert main([*args, "--json", str(out)]) == 0
     text = capsys.readouterr().out
     t = json.loads(out.read_text())["summary"]["dock_time"]

@@ -197,3 +197,20 @@ def test_without_casadi_the_cli_says_what_to_install(monkeypatch, capsys):
     assert main(["simulate", "--preset", "truck"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "pip install 'ntrailer[planner]'" in err
+
+
+def test_when_no_manoeuvre_is_found_the_dock_stages_and_says_so(monkeypatch, capsys):
+    """IPOPT's failure (forced here) is no error: the run stages, the summary says why."""
+
+    def fail(config, *a, **k):
+        raise planner.PlanError("no manoeuvre found (forced by the test)")
+
+    monkeypatch.setattr(planner, "plan", fail)
+    cfg = TRUCK.replace(goal=(-8.0, 0.0, 0.0), duration=45.0)
+    assert cfg.dock_plan is None and "forced by the test" in cfg.plan_failure
+    r = nt.simulate(cfg)
+    assert [p["name"] for p in r.phases] == ["reverse", "stop"] and r.summary["docked"]
+    args = ["simulate", "--preset", "truck", "--goal=-8,0,0", "--duration", "45"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "  plan                  none: no manoeuvre found (forced by the test); the dock " in out

@@ -176,6 +176,20 @@ def _summary_text(result: Any) -> str:
     return "\n".join(lines)
 
 
+def _plan_text(config: Any) -> str:
+    """The summary's line on a planned dock's plan (empty without a planner)."""
+    if config.planner == "none":
+        return ""
+    if config.dock_plan is None:
+        return f"\n  plan                  none: {config.plan_failure}; the dock staged instead"
+    plan = config.dock_plan[0]
+    cusps = f"{plan.cusps} cusp" + ("" if plan.cusps == 1 else "s")
+    return (
+        f"\n  plan                  {plan.duration:.3f} s, {cusps}, tractor "
+        f"{plan.tractor_travel:.3g} m (IPOPT {plan.solve_time:.2g} s)"
+    )
+
+
 def _samples(result: Any) -> int:
     """The samples a result's run took (its last recorded sample, whatever its stride)."""
     return round(float(result.t[-1]) / float(result.config["dt"]))
@@ -216,6 +230,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             from .physics import config_mjcf
 
             out.stage(xml).write_text(config_mjcf(config), encoding="utf-8")
+        if config.planner != "none":
+            if not args.quiet:
+                print("ntrailer: planning the dock (CasADi, IPOPT)...", file=sys.stderr)
+            config.dock_plan  # noqa: B018  (computed once, before the run)
         result = simulate(config, record_stride=stride)
         if js is not None:
             result.to_json(out.stage(js))
@@ -229,7 +247,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             write_npz(result, out.stage(npz))
         out.commit()
     if not args.quiet:
-        print(_summary_text(result))
+        print(_summary_text(result) + _plan_text(config))
     return 0
 
 

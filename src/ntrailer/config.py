@@ -1383,10 +1383,11 @@ class RunConfig:
 
     @property
     def dock_plan(self) -> Any:
-        """The planned manoeuvre of ``planner = 'ocp'`` (None otherwise), computed once.
+        """The planned manoeuvre of ``planner = 'ocp'``, computed once; else None.
 
         A :class:`ntrailer.planner.Plan` with its reference table
-        (:func:`ntrailer.planner.reference_table`) as ``(plan, table, h)``.
+        (:func:`ntrailer.planner.reference_table`) as ``(plan, table, h)``. None too when
+        no manoeuvre was found (:attr:`plan_failure` says why): the dock then stages.
         """
         if self.planner == "none":
             return None
@@ -1394,12 +1395,23 @@ class RunConfig:
         if cached is None:
             from . import planner
 
-            found = planner.plan(self)
-            table, h = planner.reference_table(found, self)
-            table.setflags(write=False)
-            cached = (found, table, h)
+            try:
+                found = planner.plan(self)
+            except planner.PlanError as e:
+                cached = str(e)
+            else:
+                table, h = planner.reference_table(found, self)
+                table.setflags(write=False)
+                cached = (found, table, h)
             object.__setattr__(self, "_dock_plan", cached)
-        return cached
+        return None if isinstance(cached, str) else cached
+
+    @property
+    def plan_failure(self) -> str | None:
+        """Why ``planner = 'ocp'`` found no manoeuvre (None if it did, or has no planner)."""
+        if self.planner == "none" or self.dock_plan is not None:
+            return None
+        return str(getattr(self, "_dock_plan"))
 
     def _load_path(self) -> Any:
         from .path import Path as TrailerPath

@@ -175,8 +175,9 @@ def step_into(
         Tractor input actually applied over the previous sample (rad/s, m/s).
     olw, olu : float
         Open-loop input at this sample, used when ``P[P_OPEN]`` is set.
-    T : ndarray, shape (N, 5)
-        The path of strategy ``follow`` (:func:`ntrailer.strategy.follow_table`).
+    T : ndarray, shape (N, C)
+        The path of strategy ``follow`` (:func:`ntrailer.strategy.follow_table`, C = 5),
+        or a planned dock's reference and gains (:func:`ntrailer.planner.reference_table`).
 
     Returns
     -------
@@ -409,9 +410,10 @@ class ControllerParams:
         reverse's gains), read-only (``docs/controller.md``).
     G : ndarray, shape (n, 8)
         :attr:`Vehicle.coefficients`.
-    T : ndarray, shape (N, 5)
-        The path of strategy ``follow`` (:func:`ntrailer.strategy.follow_table`); two
-        rows of zeros for the other strategies.
+    T : ndarray, shape (N, C)
+        The path of strategy ``follow`` (:func:`ntrailer.strategy.follow_table`), a
+        planned dock's reference and gains (:func:`ntrailer.planner.reference_table`);
+        two rows of zeros for the other strategies.
     """
 
     config: RunConfig

@@ -267,7 +267,8 @@ def plan(
     # the initial guesses: the last trailer's pose moving evenly from the start to the
     # goal, the train straight, at the speed that covers the distance in twice the time,
     # first in the direction the goal lies in (ahead: forward), then the other; the
-    # solver finds the cusps. The faster of the solutions is taken.
+    # solver finds the cusps, and the faster solution is taken. If neither converged, a
+    # pull forward and a reverse in.
     dist = math.hypot(xg - q0[0], yg - q0[1]) + abs(th_t - q0[m - 1]) * float(sum(veh.L))
     T0 = max(1.0, 2.0 * dist / u_max)
     ahead = (xg - q0[0]) * math.cos(q0[m - 1]) + (yg - q0[1]) * math.sin(q0[m - 1])
@@ -277,14 +278,23 @@ def plan(
     status = []
     started = time.perf_counter()
     iterations = 0
-    for sign in (first, -first):
+    ramp = np.minimum(1.0, 4.0 * np.minimum(s, 1.0 - s))  # start and end standing
+    reach = float(sum(veh.L)) + 2.0 * ell / math.tan(s_max)  # a pull-out for a cusp
+    for kind in (first, -first, 0.0):
+        if kind == 0.0 and best is not None:
+            break
+        pos = np.outer(1.0 - s, q0[:2]) + np.outer(s, (xg, yg))
+        speed = kind * 0.5 * dist / T0 * ramp
+        if kind == 0.0:  # pull forward first, then reverse in: a cusp half-way
+            bump = reach * np.sin(np.pi * s)
+            pos += np.outer(bump, (math.cos(q0[m - 1]), math.sin(q0[m - 1])))
+            speed = (reach + dist) / T0 * np.where(s < 0.5, 1.0, -1.0) * ramp
         opti.set_initial(T, T0)
-        opti.set_initial(Z[0, :], q0[0] + (xg - q0[0]) * s)
-        opti.set_initial(Z[1, :], q0[1] + (yg - q0[1]) * s)
+        opti.set_initial(Z[0, :], pos[:, 0])
+        opti.set_initial(Z[1, :], pos[:, 1])
         for i in range(n + 1):
             opti.set_initial(Z[2 + i, :], q0[2 + i] + (th_t - q0[2 + i]) * s)
-        ramp = np.minimum(1.0, 4.0 * np.minimum(s, 1.0 - s))  # start and end standing
-        opti.set_initial(Z[m, :], sign * 0.5 * dist / T0 * ramp)
+        opti.set_initial(Z[m, :], speed)
         opti.set_initial(Z[m + 1, :], 0.0)
         opti.set_initial(V, 0.0)
         try:

@@ -574,6 +574,7 @@ def run_sweep(
     if any(isinstance(v, str) and v.startswith("callable:") for v in base.values()):
         raise InputError("a sweep cannot use Python callables")
     physics = sweep.base.plant == "mujoco"
+    per_run = physics or sweep.base.planner != "none"  # runs that cost seconds in Python
     if physics:
         if scheduler is not None:
             raise InputError("--scheduler runs the kinematic engine only; drop --plant mujoco")
@@ -592,7 +593,7 @@ def run_sweep(
         stored = read_plan(folder)
         if chunk is None:  # resumed: the stored sweep's (unfinished, or complete)
             previous = stored or (_read_summary(folder) if resume else None) or {}
-            default = PHYSICS_CHUNK if physics else DEFAULT_CHUNK
+            default = PHYSICS_CHUNK if per_run else DEFAULT_CHUNK
             chunk = int(previous.get("chunk", default)) if resume else default
         t_plan = time.perf_counter()
         store = Checkpoints(folder, sweep_plan(base, sweep.columns, sweep.rows, chunk))
@@ -608,7 +609,7 @@ def run_sweep(
             before[p.session] = max(before.get(p.session, 0.0), p.at)
         checkpoint_s = time.perf_counter() - t_plan
         todo = [i for i in range(len(spans)) if i not in parts]
-        if todo and scheduler is None and not physics:
+        if todo and scheduler is None and not per_run:
             from .batch import simulate_batch
 
             simulate_batch([sweep.config(0).replace(duration=sweep.base.dt)], threads=1)  # compile
@@ -645,7 +646,7 @@ def run_sweep(
             if todo:
                 store.start()
             with _stop_on_signals(stop):
-                if physics:
+                if per_run and scheduler is None:
                     pieces = {i: sweep.rows[spans[i].start : spans[i].stop].tolist() for i in todo}
                     _run_physics(base, sweep.columns, pieces, done, stop, workers)
                 elif scheduler is None:
@@ -698,11 +699,17 @@ def run_sweep(
 
 
 PHYSICS_CHUNK = 1
-"""Runs per chunk of a physics sweep: a run takes about a second, so each is a task."""
+"""Runs per chunk of a physics or planned sweep: a run takes seconds, so each is a task."""
 
 
 def _physics_chunk(base: dict[str, Any], columns: Sequence[str], rows: list[list[float]]) -> Chunk:
-    """Simulate runs of a sweep on the physics plant, one after the other (a process's task)."""
+    """Simulate runs of a sweep one after the other (a process's task).
+
+    On the physics plant; or, for a planned dock (``planner``), on the engine in one
+    thread, each run planned first.
+    """
+    if base.get("plant", "kinematic") != "mujoco":
+        return _run_chunk(base, columns, rows, 1)
     from .physics import MujocoPlant
     from .simulate import plant_loop
 
@@ -730,10 +737,10 @@ def _run_physics(
     stop: _Stop,
     workers: int | None,
 ) -> None:
-    """Run physics chunks in ``workers`` processes (default: every core).
+    """Run physics (or planned) chunks in ``workers`` processes (default: every core).
 
-    MuJoCo steps one model on one core, so a physics sweep spreads its chunks over
-    processes (spawned: no fork of a threaded parent). ``done`` gets each finished
+    MuJoCo steps one model on one core, and IPOPT plans on one, so such a sweep spreads
+    its chunks over processes (spawned: no fork of a threaded parent). ``done`` gets each finished
     chunk in this process (its checkpoint); a stop signal cancels the chunks not started.
     """
     import multiprocessing

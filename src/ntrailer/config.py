@@ -1411,7 +1411,7 @@ class RunConfig:
         """Why ``planner = 'ocp'`` found no manoeuvre (None if it did, or has no planner)."""
         if self.planner == "none" or self.dock_plan is not None:
             return None
-        return str(getattr(self, "_dock_plan"))
+        return str(vars(self)["_dock_plan"])
 
     def _load_path(self) -> Any:
         from .path import Path as TrailerPath

@@ -71,7 +71,7 @@ def test_the_plan_keeps_its_bounds_and_ends_at_the_goal(fatrop):
     assert np.abs(found.turn_rate).max() <= 0.9 * math.pi / 10 + tol
     # the dense reference obeys the joint bound between the nodes too, and ends docked
     beta = table[:, 2 : m - 1] - table[:, 3:m]
-    assert np.abs(beta).max() <= math.pi / 2 + 0.01
+    assert np.abs(beta).max() <= 0.9 * math.pi / 2 + 0.01
     end = table[-1, :m] - np.array([0.0, -2.0] + [math.pi / 2] * 3)
     assert np.abs(end).max() < 1e-3
     assert h <= 0.01 and (table.shape[0] - 1) * h == pytest.approx(found.duration, rel=1e-12)

@@ -23,8 +23,8 @@ and the dock tracks it (``--planner ocp``):
    It is transcribed by multiple shooting (``substeps`` RK4 steps per interval, the
    joint bounds on each) as in fatrop's truck-trailer example
    (meco-group/fatrop, ``spectool/ex_truck_trailer.cpp``), and solved by IPOPT through
-   CasADi (the ``planner`` extra). The bounds are the run's limits times ``margin`` (< 1),
-   leaving the tracker some authority.
+   CasADi (the ``planner`` extra). The bounds are the run's limits times ``margin`` (< 1,
+   ``beta_max`` too), leaving the tracker some authority.
 2. **The reference** is the plan's input integrated by RK4 at a fine step over each
    interval from its node (so that it obeys the model between the nodes too; from the
    start alone it would drift off, the reverse being unstable).
@@ -164,7 +164,7 @@ def bounds(config: Any, margin: float) -> tuple[float, float, float, float, floa
     if drive.steer_max is None:
         raise InputError(
             "planner 'ocp' plans for a car-like tractor: give wheelbase and steer_max (a "
-            "tractor that turns in place lost its plan on 3 of 3 starts measured, "
+            "tractor that turns in place lost its plan on every start measured, "
             "docs/dock.md; the staging dock serves it)"
         )
     assert drive.wheelbase is not None
@@ -204,7 +204,8 @@ def plan(
         between the nodes: with 50 intervals and 1 step the truck's plan ends 11 mm and
         17 mrad off the goal when its input is integrated finely; with 4, under 1 mm.
     margin : float
-        The plan's bounds are the limits times this, in (0, 1].
+        The plan's bounds (speed, acceleration, steering, its rate, ``beta_max``) are the
+        limits times this, in (0, 1].
     speed0, turn0 : float
         The tractor's speed (m/s) and steering angle (rad) at the start.
 
@@ -228,7 +229,7 @@ def plan(
     n, m = veh.n, veh.n + 3
     q0 = np.array(config.initial if q0 is None else q0, dtype=float)
     u_max, a_max, s_max, s_rate, ell = bounds(config, margin)
-    beta_max = np.broadcast_to(np.asarray(config.beta_max, dtype=float), (n,))
+    beta_max = margin * np.broadcast_to(np.asarray(config.beta_max, dtype=float), (n,))
     xg, yg, thg = config.goal
     th_t = _target_headings(q0, thg, n)
     f = _model(ca, veh.L, veh.Lh, ell)

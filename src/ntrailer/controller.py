@@ -146,6 +146,17 @@ def init_into(P: FloatArray, q0: FloatArray, S: FloatArray) -> None:
 
 
 @jit
+def joint_bend(qm: FloatArray, S: FloatArray, offsets: int, n: int) -> float:
+    """The largest ``|β_i|`` of the measurement, less the start's multiples of 2π (rad)."""
+    bmax = 0.0
+    for i in range(n):
+        bb = abs(qm[2 + i] - qm[3 + i] - S[offsets + i])
+        if bb > bmax:
+            bmax = bb
+    return bmax
+
+
+@jit
 def step_into(
     P: FloatArray,
     G: FloatArray,
@@ -289,20 +300,12 @@ def step_into(
         elif t - S[S_PTIME] >= P[P_PLANK] * P[P_PLANH] and abs(S[S_OUTU]) == 0.0:
             # the plan is over and the tractor stands: docked, or stage and reverse
             phase = -1
-            bmax = 0.0
-            for i in range(n):
-                bb = abs(qm[2 + i] - qm[3 + i] - S[offsets + i])
-                if bb > bmax:
-                    bmax = bb
             tol = PLAN_DOCKED
+            bmax = joint_bend(qm, S, offsets, n)
             if math.hypot(ex, ey) <= tol and abs(eth) <= tol and bmax <= tol:
                 phase = 3
     if (strategy == 1 and phase != 1) or (strategy == 2 and phase != 3 and phase != 5):
-        bmax = 0.0
-        for i in range(n):
-            bb = abs(qm[2 + i] - qm[3 + i] - S[offsets + i])
-            if bb > bmax:
-                bmax = bb
+        bmax = joint_bend(qm, S, offsets, n)
         before = phase
         if strategy == 1:
             phase = phase_after(phase, ex, ey, eth, bmax, P, P_SAFE)

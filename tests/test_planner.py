@@ -214,3 +214,17 @@ def test_when_no_manoeuvre_is_found_the_dock_stages_and_says_so(monkeypatch, cap
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "  plan                  none: no manoeuvre found (forced by the test); the dock " in out
+
+
+def test_the_cli_says_it_plans_and_prints_the_plan(capsys):
+    args = ["simulate", "--preset", "truck", "--goal=-8,0,0", "--duration", "50"]
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    assert "ntrailer: planning the dock (CasADi, IPOPT)..." in captured.err
+    plan = planner.plan(TRUCK.replace(goal=(-8.0, 0.0, 0.0)))
+    line = next(x for x in captured.out.splitlines() if x.startswith("  plan "))
+    assert line.startswith(f"  plan                  {plan.duration:.3f} s, 0 cusps, tractor 8")
+    docked = next(x for x in captured.out.splitlines() if x.startswith("  docked "))
+    assert float(docked.split()[1]) == pytest.approx(plan.duration, abs=0.01)
+    assert main([*args, "-q"]) == 0
+    assert "planning" not in capsys.readouterr().err

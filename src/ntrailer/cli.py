@@ -177,6 +177,15 @@ def _summary_text(result: Any) -> str:
     return "\n".join(lines)
 
 
+def _plan_first(config: RunConfig, args: argparse.Namespace) -> None:
+    """A planned dock plans before its run, saying so (IPOPT takes seconds)."""
+    if config.planner == "none":
+        return
+    if not args.quiet:
+        print("ntrailer: planning the dock (CasADi, IPOPT)...", file=sys.stderr, flush=True)
+    config.dock_plan  # noqa: B018  (computed once, kept by the config)
+
+
 def _plan_text(config: Any) -> str:
     """The summary's line on a planned dock's plan (empty without a planner)."""
     if config.planner == "none":
@@ -231,10 +240,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             from .physics import config_mjcf
 
             out.stage(xml).write_text(config_mjcf(config), encoding="utf-8")
-        if config.planner != "none":
-            if not args.quiet:
-                print("ntrailer: planning the dock (CasADi, IPOPT)...", file=sys.stderr)
-            config.dock_plan  # noqa: B018  (computed once, before the run)
+        _plan_first(config, args)
         result = simulate(config, record_stride=stride)
         if js is not None:
             result.to_json(out.stage(js))
@@ -434,6 +440,7 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     add_animation(budget, samples, dt, fps, stride, dpi, gif)
     budget.check(force=args.force)
     if not args.from_json:
+        _plan_first(config, args)
         result = simulate(config, record_stride=record_stride)
     count = animate(result, out, fps=fps, stride=stride, dpi=dpi, progress=_progress(args))
     if not args.quiet:

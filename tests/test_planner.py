@@ -228,3 +228,13 @@ def test_the_cli_says_it_plans_and_prints_the_plan(capsys):
     assert float(docked.split()[1]) == pytest.approx(plan.duration, abs=0.01)
     assert main([*args, "-q"]) == 0
     assert "planning" not in capsys.readouterr().err
+
+
+def test_the_plan_docks_the_truck_on_the_physics_plant():
+    """A plant it was not designed on: MuJoCo's rigid bodies, wheels with friction 0.2."""
+    pytest.importorskip("mujoco")
+    r = nt.simulate(TRUCK.replace(plant="mujoco", friction=0.2))
+    s = r.summary
+    assert s["docked"] and s["dock_time"] <= 1.5 * T_STAR
+    assert s["final_position_error"] < 0.005
+    assert [p["name"] for p in r.phases] == ["plan", "stop"]

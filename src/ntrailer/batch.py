@@ -133,7 +133,7 @@ def _kernel(parallel: bool, lanes: bool = False) -> Any:
     kernel = module.run if parallel else module.run_serial
     if hasattr(kernel, "signatures") and not kernel.signatures and not _cached(kernel):
         print(
-            "ntrailer: compiling the engine (first use only, 10-20 s; cached afterwards)...",
+            "ntrailer: compiling the engine (first use only, 15-45 s; cached afterwards)...",
             file=sys.stderr,
             flush=True,
         )

@@ -66,9 +66,9 @@ def test_the_plan_keeps_its_bounds_and_ends_at_the_goal(fatrop):
     assert abs(found.speed[0]) < 1e-12 and abs(found.speed[-1]) < 1e-9
     tol = 1e-7  # IPOPT's constraint tolerance
     assert np.abs(found.speed).max() <= 0.9 * 0.2 + tol
-    assert np.abs(found.turn).max() <= 0.9 * math.pi / 6 + tol
+    assert np.abs(found.steering).max() <= 0.9 * math.pi / 6 + tol
     assert np.abs(found.accel).max() <= 0.9 * 1.0 + tol
-    assert np.abs(found.turn_rate).max() <= 0.9 * math.pi / 10 + tol
+    assert np.abs(found.steering_rate).max() <= 0.9 * math.pi / 10 + tol
     # the dense reference obeys the joint bound between the nodes too, and ends docked
     beta = table[:, 2 : m - 1] - table[:, 3:m]
     assert np.abs(beta).max() <= 0.9 * math.pi / 2 + 0.01

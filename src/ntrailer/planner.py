@@ -83,9 +83,9 @@ class Plan:
         ``q = (x_n, y_n, θ_0 … θ_n)`` at the nodes (m, m, rad...).
     speed : ndarray, shape (N + 1,)
         The tractor's ``u_0`` at the nodes (m/s).
-    turn : ndarray, shape (N + 1,)
+    steering : ndarray, shape (N + 1,)
         The steering angle ``φ`` at the nodes (rad).
-    accel, turn_rate : ndarray, shape (N,)
+    accel, steering_rate : ndarray, shape (N,)
         The inputs, constant over each interval: ``du_0/dt`` (m/s²) and ``dφ/dt`` (rad/s).
     wheelbase : float
         The tractor's ``ℓ`` (m).
@@ -98,9 +98,9 @@ class Plan:
     times: FloatArray
     states: FloatArray
     speed: FloatArray
-    turn: FloatArray
+    steering: FloatArray
     accel: FloatArray
-    turn_rate: FloatArray
+    steering_rate: FloatArray
     wheelbase: float
     solve_time: float
     iterations: int
@@ -186,7 +186,7 @@ def plan(
     substeps: int = 4,
     margin: float = 0.9,
     speed0: float = 0.0,
-    turn0: float = 0.0,
+    steering0: float = 0.0,
 ) -> Plan:
     """Plan the time-optimal dock from ``q0`` to the configuration's goal (module docstring).
 
@@ -206,7 +206,7 @@ def plan(
     margin : float
         The plan's bounds (speed, acceleration, steering, its rate, ``beta_max``) are the
         limits times this, in (0, 1].
-    speed0, turn0 : float
+    speed0, steering0 : float
         The tractor's speed (m/s) and steering angle (rad) at the start.
 
     Returns
@@ -247,7 +247,7 @@ def plan(
             for i in range(n if j < substeps - 1 else 0):  # the joints between the nodes too
                 opti.subject_to(opti.bounded(-beta_max[i], z[2 + i] - z[3 + i], beta_max[i]))
         opti.subject_to(Z[:, k + 1] == z)
-    opti.subject_to(Z[:, 0] == np.concatenate([q0, [speed0, turn0]]))
+    opti.subject_to(Z[:, 0] == np.concatenate([q0, [speed0, steering0]]))
     opti.subject_to(Z[0, N] == xg)
     opti.subject_to(Z[1, N] == yg)
     for i in range(n + 1):
@@ -319,9 +319,9 @@ def plan(
         times=np.linspace(0.0, Ts, N + 1),
         states=Zs[:m].T.copy(),
         speed=Zs[m].copy(),
-        turn=Zs[m + 1].copy(),
+        steering=Zs[m + 1].copy(),
         accel=Vs[0].copy(),
-        turn_rate=Vs[1].copy(),
+        steering_rate=Vs[1].copy(),
         wheelbase=ell,
         solve_time=elapsed,
         iterations=iterations,
@@ -368,11 +368,11 @@ def reference_table(
     nxt = rk(zs, vs, h)
     lin = ca.Function("lin", [zs, vs], [nxt, ca.jacobian(nxt, zs), ca.jacobian(nxt, vs)])
     K = N * sub
-    V = np.repeat(np.stack([plan_.accel, plan_.turn_rate], axis=1), sub, axis=0)  # (K, 2)
+    V = np.repeat(np.stack([plan_.accel, plan_.steering_rate], axis=1), sub, axis=0)  # (K, 2)
     Z = np.zeros((K + 1, m + 2))
     A = np.zeros((K, m + 2, m + 2))
     B = np.zeros((K, m + 2, 2))
-    nodes = np.column_stack([plan_.states, plan_.speed, plan_.turn])
+    nodes = np.column_stack([plan_.states, plan_.speed, plan_.steering])
     for k in range(K):
         if k % sub == 0:  # each interval from its node: the reverse is unstable, so one
             Z[k] = nodes[k // sub]  # integration over the whole plan would drift off it

@@ -593,7 +593,7 @@ def run_sweep(
         stored = read_plan(folder)
         if chunk is None:  # resumed: the stored sweep's (unfinished, or complete)
             previous = stored or (_read_summary(folder) if resume else None) or {}
-            default = PHYSICS_CHUNK if per_run else DEFAULT_CHUNK
+            default = PER_RUN_CHUNK if per_run else DEFAULT_CHUNK
             chunk = int(previous.get("chunk", default)) if resume else default
         t_plan = time.perf_counter()
         store = Checkpoints(folder, sweep_plan(base, sweep.columns, sweep.rows, chunk))
@@ -648,7 +648,7 @@ def run_sweep(
             with _stop_on_signals(stop):
                 if per_run and scheduler is None:
                     pieces = {i: sweep.rows[spans[i].start : spans[i].stop].tolist() for i in todo}
-                    _run_physics(base, sweep.columns, pieces, done, stop, workers)
+                    _run_in_processes(base, sweep.columns, pieces, done, stop, workers)
                 elif scheduler is None:
                     for i in todo:
                         if stop.signal is not None:
@@ -698,11 +698,11 @@ def run_sweep(
     return summary
 
 
-PHYSICS_CHUNK = 1
+PER_RUN_CHUNK = 1
 """Runs per chunk of a physics or planned sweep: a run takes seconds, so each is a task."""
 
 
-def _physics_chunk(base: dict[str, Any], columns: Sequence[str], rows: list[list[float]]) -> Chunk:
+def _per_run_chunk(base: dict[str, Any], columns: Sequence[str], rows: list[list[float]]) -> Chunk:
     """Simulate runs of a sweep one after the other (a process's task).
 
     On the physics plant; or, for a planned dock (``planner``), on the engine in one
@@ -729,7 +729,7 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _run_physics(
+def _run_in_processes(
     base: dict[str, Any],
     columns: Sequence[str],
     pieces: Mapping[int, list[list[float]]],
@@ -751,12 +751,12 @@ def _run_physics(
         for i, rows in pieces.items():
             if stop.signal is not None:
                 break
-            done(i, _physics_chunk(base, columns, rows))
+            done(i, _per_run_chunk(base, columns, rows))
         return
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_ignore_interrupts) as pool:
         running = {
-            pool.submit(_physics_chunk, base, columns, rows): i for i, rows in pieces.items()
+            pool.submit(_per_run_chunk, base, columns, rows): i for i, rows in pieces.items()
         }
         while running:
             finished, _ = wait(running, timeout=0.5, return_when=FIRST_COMPLETED)

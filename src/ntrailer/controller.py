@@ -549,13 +549,11 @@ def plan_command(
     m = qm.shape[0]
     h = P[P_PLANH]
     last = int(P[P_PLANK])
+    if tau >= last * h:  # after the plan: stop where it ended (the limits ramp u_0 down)
+        return 0.0, 0.0
     r = tau / h
-    k = int(math.floor(r))
-    if k >= last:
-        k, a = last - 1, 1.0
-    else:
-        k = max(k, 0)
-        a = r - k
+    k = max(int(math.floor(r)), 0)
+    a = r - k
     va = T[k, m + 2]
     vs = T[k, m + 3]
     g = m + 4
@@ -569,9 +567,6 @@ def plan_command(
             e = phi - ref
         va -= T[k, g + i] * e
         vs -= T[k, g + m + 2 + i] * e
-    if tau >= last * h:  # after the plan: stop where it ended
-        va = -au / dt
-        vs = 0.0
     u = au + va * dt
     return u * math.tan(phi + vs * dt) / P[P_ELL], u
 

@@ -3,6 +3,7 @@
 import csv
 import json
 import math
+from functools import partial
 
 import numpy as np
 import pytest
@@ -303,3 +304,32 @@ def test_bad_sweep_cli(tmp_path, capsys):
         assert code == 2, flags
         assert message in err and err.count("\n") == 1, (flags, err)
         assert not out.exists()
+
+
+def test_calls_are_spread_over_at_most_the_threads_asked_for():
+    """``_spread``: every call runs once; one thread is the caller's; an error is raised."""
+    import threading
+    import time
+
+    from ntrailer.batch import _spread
+
+    for threads in (1, 2, 3):
+        seen: list[tuple[int, int]] = []
+
+        def call(i: int) -> None:
+            time.sleep(0.002)
+            seen.append((i, threading.get_ident()))
+
+        _spread([partial(call, i) for i in range(12)], threads)
+        assert sorted(i for i, _ in seen) == list(range(12))
+        idents = {t for _, t in seen}
+        assert len(idents) <= threads
+        assert (idents == {threading.get_ident()}) == (threads == 1)
+
+    ran: list[int] = []
+
+    def fails() -> None:
+        raise ValueError("lane 7")
+
+    with pytest.raises(ValueError, match="lane 7"):
+        _spread([fails] + [partial(ran.append, i) for i in range(50)], 2)

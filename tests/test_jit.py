@@ -30,3 +30,40 @@ def test_cache_folder_depends_on_the_sources(monkeypatch, tmp_path):
 
     monkeypatch.setattr(Path, "read_bytes", edited)
     assert _jit._cache_dir() != first
+
+
+def test_inlined_twins_compute_the_same_bits_and_inline_their_callees():
+    """The lanes' twins: the same code, callees rebound to twins, their own cache names."""
+    import numba
+    import numpy as np
+
+    from ntrailer import _trig, control, limits
+
+    law = _jit.inlined(control.law)
+    assert law is _jit.inlined(control.law)  # one twin per function
+    names = law.py_func.__globals__
+    assert names["sincos"] is _jit.inlined(_trig.sincos)
+    assert names["atan2"] is _jit.inlined(_trig.atan2)
+    assert names["wrap_angle"] is _jit.inlined(control.wrap_angle)
+    assert control.law.py_func.__globals__["sincos"] is _trig.sincos  # the original: untouched
+    assert law.targetoptions.get("inline") == "always"
+    assert control.law.targetoptions.get("inline", "never") == "never"
+    assert law.py_func.__qualname__ != control.law.py_func.__qualname__
+
+    @numba.njit
+    def both(xs):  # the twin inlined into a loop, the original called
+        out = np.empty((xs.shape[0], 4))
+        for i in range(xs.shape[0]):
+            x, y, th = xs[i]
+            out[i, 0], out[i, 1] = law(0, x, y, th, 3.0, 2.0)
+            out[i, 2], out[i, 3] = control.law(0, x, y, th, 3.0, 2.0)
+        return out
+
+    xs = np.random.default_rng(0).uniform(-4.0, 4.0, (500, 3))
+    xs[:5] = [[0, 0, 0], [1e-300, 0, 0], [0, -2, 3.1], [-1, 1e-9, -3.14], [2, 2, np.pi]]
+    out = both(xs)
+    np.testing.assert_array_equal(out[:, :2], out[:, 2:])
+    lim = _jit.inlined(limits.limit)
+    for w, u in [(3.0, -2.0), (0.1, 0.05), (-9.0, 9.0)]:
+        args = (w, u, 0.2, -0.1, 2.0, 1.0, 5.0, 2.0, True, 0.01)
+        assert lim(*args) == limits.limit(*args)

@@ -4,9 +4,10 @@
 noise), step the controller (:func:`ntrailer.controller.step_into`), hold its
 command over the sample and advance the plant (:func:`ntrailer.plant.advance`),
 account for the summary (:mod:`ntrailer.metrics`), and record what is asked for.
-:func:`run` spreads vehicles over threads. :func:`ntrailer.simulate` is a batch of
-one that records everything; :func:`ntrailer.batch.simulate_batch` records only
-the summaries unless asked.
+:func:`run_range` runs a range of a batch's vehicles; :func:`ntrailer.batch.run_engine`
+gives each thread its own (the kernels release the GIL). :func:`ntrailer.simulate` is a
+batch of one, which calls :func:`run_one` itself and records everything;
+:func:`ntrailer.batch.simulate_batch` records only the summaries unless asked.
 
 Recorded columns per sample (:data:`RECORD`), after the state. With a record stride
 ``R`` (``run_one``'s ``R``), only the samples ``k = 0, R, 2R, ...`` before the run's end
@@ -19,11 +20,10 @@ from every sample whatever ``R``.
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
 from . import metrics as mt
-from ._jit import jit, jit_parallel
+from ._jit import jit
 from .controller import (
     P_DELAY,
     P_DT,
@@ -208,8 +208,9 @@ def run_one(
 
 
 @jit
-def run_vehicle(
-    v,
+def run_range(
+    lo,
+    hi,
     P,
     G,
     beta_max,
@@ -235,146 +236,36 @@ def run_vehicle(
     final,
     paths,
 ):
-    z = v - v  # index 0 of v's type: the shared dummy row of an unused input
-    run_one(
-        P[v],
-        G[v],
-        beta_max[v],
-        goal[v],
-        q0[v],
-        noise[v if noisy[v] else z],
-        noisy[v],
-        kind[v],
-        p[v],
-        table[v if kind[v] >= 6 else z],
-        rec_slip[v if kind[v] >= 6 else z],
-        ol_table[v if ol_tabled[v] else z],
-        ol_tabled[v],
-        K,
-        R,
-        stop_on_jackknife[v],
-        record,
-        states[v if record else z],
-        rec[v if record else z],
-        meas[v if record and noisy[v] else z],
-        rows[v],
-        max_beta[v],
-        final[v],
-        paths[v],
-    )
+    """Vehicles ``lo`` to ``hi - 1`` of a batch, in turn, on the calling thread.
 
-
-@jit_parallel
-def run(
-    P,
-    G,
-    beta_max,
-    goal,
-    q0,
-    noise,
-    noisy,
-    kind,
-    p,
-    table,
-    rec_slip,
-    ol_table,
-    ol_tabled,
-    K,
-    R,
-    stop_on_jackknife,
-    record,
-    states,
-    rec,
-    meas,
-    rows,
-    max_beta,
-    final,
-    paths,
-):
-    """Every vehicle of a batch, spread over numba's threads."""
-    for v in nb.prange(q0.shape[0]):
-        run_vehicle(
-            v,
-            P,
-            G,
-            beta_max,
-            goal,
-            q0,
-            noise,
-            noisy,
-            kind,
-            p,
-            table,
-            rec_slip,
-            ol_table,
-            ol_tabled,
+    An input that no vehicle of the batch uses is a single shared row (row 0);
+    :func:`ntrailer.batch.run_engine` gives each thread its own range.
+    """
+    for v in range(lo, hi):
+        z = v - v  # index 0 of v's type: the shared dummy row of an unused input
+        run_one(
+            P[v],
+            G[v],
+            beta_max[v],
+            goal[v],
+            q0[v],
+            noise[v if noisy[v] else z],
+            noisy[v],
+            kind[v],
+            p[v],
+            table[v if kind[v] >= 6 else z],
+            rec_slip[v if kind[v] >= 6 else z],
+            ol_table[v if ol_tabled[v] else z],
+            ol_tabled[v],
             K,
             R,
-            stop_on_jackknife,
+            stop_on_jackknife[v],
             record,
-            states,
-            rec,
-            meas,
-            rows,
-            max_beta,
-            final,
-            paths,
-        )
-
-
-@jit
-def run_serial(
-    P,
-    G,
-    beta_max,
-    goal,
-    q0,
-    noise,
-    noisy,
-    kind,
-    p,
-    table,
-    rec_slip,
-    ol_table,
-    ol_tabled,
-    K,
-    R,
-    stop_on_jackknife,
-    record,
-    states,
-    rec,
-    meas,
-    rows,
-    max_beta,
-    final,
-    paths,
-):
-    """Every vehicle of a batch on the calling thread (no thread pool: fork-safe)."""
-    for v in range(q0.shape[0]):
-        run_vehicle(
-            v,
-            P,
-            G,
-            beta_max,
-            goal,
-            q0,
-            noise,
-            noisy,
-            kind,
-            p,
-            table,
-            rec_slip,
-            ol_table,
-            ol_tabled,
-            K,
-            R,
-            stop_on_jackknife,
-            record,
-            states,
-            rec,
-            meas,
-            rows,
-            max_beta,
-            final,
-            paths,
+            states[v if record else z],
+            rec[v if record else z],
+            meas[v if record and noisy[v] else z],
+            rows[v],
+            max_beta[v],
+            final[v],
+            paths[v],
         )

@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import hashlib
 import os
+import types
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
 import numba
 
-__all__ = ["COMPILED", "CACHE_DIR", "jit", "jit_inline", "jit_parallel"]
+__all__ = ["COMPILED", "CACHE_DIR", "inlined", "jit", "jit_parallel"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -81,9 +82,40 @@ def _compile(options: dict[str, Any]) -> Callable[[F], F]:
 jit = _compile(dict(cache=True, nogil=True, fastmath=False))
 """Compile a scalar function: no Python objects, no exceptions, no allocation in loops."""
 
-jit_inline = _compile(dict(cache=True, nogil=True, fastmath=False, inline="always"))
-"""Compile a small function that numba inlines into its callers (no call boundary: a
-call with several array arguments costs more than a short body)."""
+_jit_inline = _compile(dict(cache=True, nogil=True, fastmath=False, inline="always"))
+
+_INLINED: dict[int, Any] = {}
+
+
+def inlined(dispatcher: F) -> F:
+    """A twin of a compiled function that numba inlines into its callers, callees and all.
+
+    The lane engine's loops (:mod:`ntrailer._lanes`) call the scalar functions of the
+    step (the law, the goal frame, the limits, ``sincos``) on every lane; LLVM
+    vectorises such a loop only when no call is left in it, so the lanes call these
+    twins, which numba inlines (``inline="always"``), and whose own calls of compiled
+    functions go to twins in turn. The twin is the same code object with those names
+    rebound, so it computes the same bits; only its ``__qualname__`` differs (numba
+    names its cache entries by it). Every other caller calls the function itself and
+    compiles it once, which keeps the first compile short: numba's inlining copies and
+    types the callee again at every call site.
+    """
+    key = id(dispatcher)
+    if key not in _INLINED:
+        d: Any = dispatcher
+        f = d.py_func
+        names = dict(f.__globals__)
+        for name in f.__code__.co_names:
+            callee = names.get(name)
+            if callee is not None and getattr(callee, "py_func", None) is not None:
+                names[name] = inlined(callee)
+        twin = types.FunctionType(f.__code__, names, f.__name__, f.__defaults__, f.__closure__)
+        twin.__qualname__ = f.__qualname__ + "__inlined"
+        twin.__module__ = f.__module__
+        twin.__doc__ = f.__doc__
+        _INLINED[key] = _jit_inline(twin)
+    return _INLINED[key]
+
 
 jit_parallel = _compile(dict(cache=True, nogil=True, fastmath=False, parallel=True))
 """Compile a loop over vehicles that runs on every numba thread (``prange``)."""

@@ -28,20 +28,20 @@ Supported (:func:`ntrailer.batch.lanes_support`): every strategy, law, estimator
 filter, limit and named slip profile, without noise or delay, without a slip or
 open-loop callable, and without a record (summaries only);
 :func:`ntrailer.batch.run_engine` falls back to the scalar engine for anything else.
-Blocks of at most :data:`LANES` vehicles go to numba's threads (:func:`lane_width`).
+Blocks of at most :data:`LANES` vehicles (:func:`lane_width`) go to threads:
+:func:`ntrailer.batch.run_engine` calls :func:`run_plain_block` or :func:`run_block`
+for each block on a pool of Python threads (the kernels release the GIL).
 """
 
 # ruff: noqa: D103, E501
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
+from . import _trig, control, limits
 from . import metrics as mt
-from ._jit import _compile, jit, jit_parallel
-from ._trig import sincos
-from .control import law, to_goal_frame
+from ._jit import _compile, inlined, jit
 from .controller import (
     P_AU,
     P_AW,
@@ -68,8 +68,16 @@ from .controller import (
     init_into,
     step_into,
 )
-from .limits import limit
 from .slip import slip_value
+
+# the scalar step's functions, as twins that numba inlines into the lanes' loops
+sincos = inlined(_trig.sincos)
+law = inlined(control.law)
+to_goal_frame = inlined(control.to_goal_frame)
+limit = inlined(limits.limit)
+sample_lanes = inlined(mt.sample_lanes)
+applied_lanes = inlined(mt.applied_lanes)
+bad_lanes = inlined(mt.bad_lanes)
 
 jit_lanes = _compile(dict(cache=True, nogil=True, fastmath=False, error_model="numpy"))
 """Compile a loop over lanes: numpy's error model, without the check of every division
@@ -271,16 +279,10 @@ def run_block(
 ):
     """The loop of :func:`ntrailer._engine.run_one` for vehicles ``lo`` to ``hi - 1`` at once.
 
-    A block of the paper's law alone (:func:`plain`) runs :func:`run_plain_block`.
+    Any controller, by :func:`ntrailer.controller.step_into` on each lane; a block of the
+    paper's law alone (:func:`plain`) runs :func:`run_plain_block` instead
+    (:func:`ntrailer.batch.run_engine` chooses).
     """
-    every = True
-    for v in range(lo, hi):
-        every = every and plain(P[v])
-    if every:
-        run_plain_block(
-            lo, hi, P, GT, beta_max, goal, q0, kind, p, K, stop_on_jackknife, rows, max_beta, final
-        )
-        return
     nl = hi - lo
     m = q0.shape[1]
     n = m - 3
@@ -448,13 +450,13 @@ def law_lanes(X, PL, wl, ul, nl):
 @jit_lanes
 def account_lanes(A, MB, OFF, X, k, t, GL, BM, nl):
     """:func:`ntrailer.metrics.sample_lanes`, compiled on its own (no division checks)."""
-    mt.sample_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
+    sample_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
 
 
 @jit_lanes
 def applied_and_copy(A, aw, au, X, XP, nl):
     """:func:`ntrailer.metrics.applied_lanes`, and ``X`` copied to ``XP`` (before the step)."""
-    mt.applied_lanes(A, aw, au, nl)
+    applied_lanes(A, aw, au, nl)
     x, xp = X.reshape(-1), XP.reshape(-1)
     for j in range(x.shape[0]):
         xp[j] = x[j]
@@ -463,7 +465,7 @@ def applied_and_copy(A, aw, au, X, XP, nl):
 @jit_lanes
 def any_bad(X, BAD, alive, nl):
     """:func:`ntrailer.metrics.bad_lanes`; whether a live lane has failed."""
-    mt.bad_lanes(X, BAD, nl)
+    bad_lanes(X, BAD, nl)
     s = 0.0
     for b in range(nl):
         s += BAD[b] if alive[b] else 0.0
@@ -638,91 +640,3 @@ def run_plain_block(
     for b in range(nl):
         if alive[b]:
             finish_lane(A, MB, b, X[:, b], lo + b, goal, dt, rows, max_beta, final, acc)
-
-
-@jit_parallel
-def run(
-    P,
-    G,
-    GT,
-    beta_max,
-    goal,
-    q0,
-    kind,
-    p,
-    K,
-    stop_on_jackknife,
-    rows,
-    max_beta,
-    final,
-    paths,
-    ssize,
-    lanes,
-):
-    """Every vehicle of a batch, in blocks of ``lanes`` spread over numba's threads."""
-    B = q0.shape[0]
-    blocks = (B + lanes - 1) // lanes
-    for j in nb.prange(blocks):
-        lo = j * lanes
-        run_block(
-            lo,
-            min(lo + lanes, B),
-            P,
-            G,
-            GT,
-            beta_max,
-            goal,
-            q0,
-            kind,
-            p,
-            K,
-            stop_on_jackknife,
-            rows,
-            max_beta,
-            final,
-            paths,
-            ssize,
-        )
-
-
-@jit
-def run_serial(
-    P,
-    G,
-    GT,
-    beta_max,
-    goal,
-    q0,
-    kind,
-    p,
-    K,
-    stop_on_jackknife,
-    rows,
-    max_beta,
-    final,
-    paths,
-    ssize,
-    lanes,
-):
-    """Every vehicle of a batch on the calling thread (no thread pool: fork-safe)."""
-    B = q0.shape[0]
-    for lo in range(0, B, lanes):
-        run_block(
-            lo,
-            min(lo + lanes, B),
-            P,
-            G,
-            GT,
-            beta_max,
-            goal,
-            q0,
-            kind,
-            p,
-            K,
-            stop_on_jackknife,
-            rows,
-            max_beta,
-            final,
-            paths,
-            ssize,
-        )

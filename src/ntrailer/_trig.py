@@ -62,7 +62,7 @@ import math  # noqa: F401
 
 import numpy as np
 
-from ._jit import jit_inline
+from ._jit import jit
 
 __all__ = ["atan2", "sincos"]
 
@@ -78,7 +78,7 @@ C1, C2, C3, C4 = -0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0
 C5, C6, C7, C8 = -1.0 / 3628800.0, 1.0 / 479001600.0, -1.0 / 87178291200.0, 1.0 / 20922789888000.0
 
 
-@jit_inline
+@jit
 def sincos(x: float) -> tuple[float, float]:
     """``(sin x, cos x)`` by reduction by ``π/2`` and Taylor polynomials, without branches.
 
@@ -128,7 +128,7 @@ PI_HALF, PI_HALF_LO = 2.677945044588987, 1.5527705369303147e-16  # π - atan(1/2
 PI, PI_LO = 3.141592653589793, 1.2246467991473532e-16  # π
 
 
-@jit_inline
+@jit
 def atan2(y: float, x: float) -> float:
     """``atan2(y, x)`` (rad, in ``[-π, π]``) without branches, within 2 ulp of numpy's.
 

@@ -4,7 +4,8 @@ Each vehicle runs the sampled-data loop of :mod:`ntrailer._engine`: the controll
 step of :mod:`ntrailer.controller` (law, estimator and filter, strategy, limits),
 the kinematic RK4 plant of :mod:`ntrailer.plant`, and the summary of
 :mod:`ntrailer.metrics`. :func:`ntrailer.simulate` is a batch of one. Vehicles are
-independent, so they are spread over threads (``prange``); every vehicle of a batch
+independent, so they are spread over threads (Python threads, each running the
+compiled loop of its vehicles, which releases the GIL); every vehicle of a batch
 has the same number of trailers, sample time, duration and sub-steps, and may
 differ in everything else (start, goal, geometry, gains, slip, estimator, limits,
 noise, delay, strategy).
@@ -28,8 +29,10 @@ from __future__ import annotations
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -120,24 +123,39 @@ def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int]:
     return shape
 
 
-def _kernel(parallel: bool, lanes: bool = False) -> Any:
-    """The compiled engine (scalar or lanes); says so on stderr while it first compiles.
+def _announce(*kernels: Any) -> None:
+    """Say on stderr that the engine compiles (one of ``kernels`` is not compiled nor cached)."""
+    for kernel in kernels:
+        if hasattr(kernel, "signatures") and not kernel.signatures and not _cached(kernel):
+            print(
+                "ntrailer: compiling the engine (first use only, 15-45 s; cached afterwards)...",
+                file=sys.stderr,
+                flush=True,
+            )
+            return
 
-    A batch of one, or one thread, runs on the calling thread (``run_serial``): no
-    thread pool is started, so a process that forks afterwards (a process pool)
-    stays safe.
+
+def _spread(calls: Sequence[Callable[[], None]], threads: int) -> None:
+    """Run ``calls`` (compiled kernels that release the GIL) on ``threads`` Python threads.
+
+    One call, or one thread, runs on the calling thread: no thread is started, so a
+    process that forks afterwards (a process pool) stays safe. The calls are handed
+    out in order as threads come free; if one raises, the others not yet begun are
+    cancelled and its exception is raised.
     """
-    from . import _engine, _lanes
-
-    module: Any = _lanes if lanes else _engine
-    kernel = module.run if parallel else module.run_serial
-    if hasattr(kernel, "signatures") and not kernel.signatures and not _cached(kernel):
-        print(
-            "ntrailer: compiling the engine (first use only, 15-45 s; cached afterwards)...",
-            file=sys.stderr,
-            flush=True,
-        )
-    return kernel
+    if threads <= 1 or len(calls) <= 1:
+        for call in calls:
+            call()
+        return
+    with ThreadPoolExecutor(max_workers=min(threads, len(calls))) as pool:
+        futures = [pool.submit(call) for call in calls]
+        try:
+            wait(futures, return_when=FIRST_EXCEPTION)
+            for future in futures:
+                future.result()
+        finally:  # an error, or an interrupt of the wait: no call begins after it
+            for future in futures:
+                future.cancel()
 
 
 def _cached(dispatcher: Any) -> bool:
@@ -278,7 +296,6 @@ def run_engine(
     rows_rec = recorded_rows(K, R)
     B = len(configs)
     m = n + 3
-    run = _kernel(parallel=B > 1 and threads != 1, lanes=lanes)
     ps = [controller_params(c) for c in configs]
     P = np.stack([x.P for x in ps])
     G = np.stack([x.G for x in ps]) if n else np.zeros((B, 0, 8))
@@ -324,47 +341,75 @@ def run_engine(
     rows = np.zeros((B, len(METRICS)))
     max_beta = np.zeros((B, n))
     final = np.zeros((B, m))
-    old = nb.get_num_threads()
-    if threads is not None:
-        nb.set_num_threads(max(1, min(threads, nb.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
-    try:
-        if lanes:
-            from ._lanes import lane_width
+    config: Any = nb.config
+    most = int(config.NUMBA_NUM_THREADS)
+    workers = nb.get_num_threads() if threads is None else max(1, min(int(threads), most))
+    if lanes:
+        from . import _lanes
 
-            ssize = state_size(n, 0)
-            GT = np.ascontiguousarray(G.transpose(1, 2, 0))
-            args = (P, G, GT, beta_max, goal, q0, kind, p.ravel(), K, stop, rows, max_beta)
-            width = lane_width(B, nb.get_num_threads() if B > 1 and threads != 1 else 1)
-            run(*args, final, paths, ssize, width)
+        ssize = state_size(n, 0)
+        GT = np.ascontiguousarray(G.transpose(1, 2, 0))
+        width = _lanes.lane_width(B, workers)
+        spans = [(lo, min(lo + width, B)) for lo in range(0, B, width)]
+        every = [bool(_lanes.plain(row)) for row in P]
+        plain = [all(every[lo:hi]) for lo, hi in spans]
+        _announce(
+            *([_lanes.run_plain_block] if any(plain) else []),
+            *([_lanes.run_block] if not all(plain) else []),
+        )
+        pargs = (P, GT, beta_max, goal, q0, kind, p.ravel(), K, stop, rows, max_beta, final)
+        gargs = (P, G, GT, beta_max, goal, q0, kind, p.ravel(), K, stop, rows, max_beta, final)
+        calls = [
+            partial(_lanes.run_plain_block, lo, hi, *pargs)
+            if flat
+            else partial(_lanes.run_block, lo, hi, *gargs, paths, ssize)
+            for (lo, hi), flat in zip(spans, plain, strict=True)
+        ]
+    else:
+        from . import _engine
+
+        args = (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table)
+        args2 = (ol_tabled, K, R, stop, record, states, rec, meas, rows, max_beta, final, paths)
+        if B == 1:  # a single run (simulate): the loop itself, no range around it
+            _announce(_engine.run_one)
+            z = 0
+            calls = [
+                partial(
+                    _engine.run_one,
+                    P[0],
+                    G[0],
+                    beta_max[0],
+                    goal[0],
+                    q0[0],
+                    noise[z],
+                    bool(noisy[0]),
+                    int(kind[0]),
+                    p[0],
+                    table[z],
+                    rec_slip[z],
+                    ol_table[z],
+                    bool(ol_tabled[0]),
+                    K,
+                    R,
+                    bool(stop[0]),
+                    record,
+                    states[z],
+                    rec[z],
+                    meas[z],
+                    rows[0],
+                    max_beta[0],
+                    final[0],
+                    paths[0],
+                )
+            ]
         else:
-            run(
-                P,
-                G,
-                beta_max,
-                goal,
-                q0,
-                noise,
-                noisy,
-                kind,
-                p,
-                table,
-                rec_slip,
-                ol_table,
-                ol_tabled,
-                K,
-                R,
-                stop,
-                record,
-                states,
-                rec,
-                meas,
-                rows,
-                max_beta,
-                final,
-                paths,
-            )
-    finally:
-        nb.set_num_threads(old)
+            _announce(_engine.run_range)
+            size = max(1, -(-B // (4 * workers)))  # a few ranges a thread, for the balance
+            calls = [
+                partial(_engine.run_range, lo, min(lo + size, B), *args, *args2)
+                for lo in range(0, B, size)
+            ]
+    _spread(calls, workers)
     return {
         "rows": rows,
         "max_beta": max_beta,
@@ -408,7 +453,8 @@ def simulate_batch(
         Keep every trajectory (memory ``B (K+1) (n+3)`` floats and ``13 B K`` more)
         as well as the summaries.
     threads : int, optional
-        numba threads (default: all cores).
+        Threads (default: numba's thread count, all cores unless ``NUMBA_NUM_THREADS``
+        says fewer; at most that many).
     record_stride : int
         With ``record``, keep every ``record_stride``-th sample (``0, R, 2R, ...``)
         and the final state; the summaries still see every sample.

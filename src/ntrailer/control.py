@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._jit import jit_inline
+from ._jit import jit
 from ._trig import atan2, sincos
 from .errors import InputError
 
@@ -76,7 +76,7 @@ class Gains:
             object.__setattr__(self, name, float(value))
 
 
-@jit_inline
+@jit
 def wrap_angle(a: float) -> float:
     """Wrap an angle (rad) to ``(-π, π]``.
 
@@ -95,13 +95,13 @@ def wrap_angle(a: float) -> float:
     return a if (-math.pi < a) & (a <= math.pi) else out
 
 
-@jit_inline
+@jit
 def sign(x: float) -> float:
     """The sign used by eqs. (15)-(16): ``+1`` for ``x >= 0``, ``-1`` for ``x < 0``."""
     return 1.0 if x >= 0.0 else -1.0
 
 
-@jit_inline
+@jit
 def to_goal_frame(
     x: float, y: float, theta: float, xd: float, yd: float, thd: float, cg: float, sg: float
 ) -> tuple[float, float, float]:
@@ -126,7 +126,7 @@ def goal_frame(
     return to_goal_frame(x, y, theta, xd, yd, thd, math.cos(thd), math.sin(thd))
 
 
-@jit_inline
+@jit
 def law(
     code: int, x: float, y: float, theta: float, alpha_u: float, alpha_w: float
 ) -> tuple[float, float]:

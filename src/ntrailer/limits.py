@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ._jit import jit, jit_inline
+from ._jit import jit
 
 __all__ = ["Limits", "SATURATIONS", "car_like", "fit", "limit", "limit_input"]
 
@@ -48,7 +48,7 @@ class Limits:
         return any(math.isfinite(v) for v in (self.w_max, self.u_max, self.dw_max, self.du_max))
 
 
-@jit_inline
+@jit
 def fit(a: float, b: float, a_max: float, b_max: float, scale: bool) -> tuple[float, float]:
     """Bring ``(a, b)`` inside ``|a| <= a_max, |b| <= b_max`` (by one factor if ``scale``).
 
@@ -71,7 +71,7 @@ def fit(a: float, b: float, a_max: float, b_max: float, scale: bool) -> tuple[fl
     return ((a if same else sa) if scale else ka), ((b if same else sb) if scale else kb)
 
 
-@jit_inline
+@jit
 def limit(
     w: float,
     u: float,

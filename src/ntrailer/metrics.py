@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._jit import jit, jit_inline
+from ._jit import jit
 from .control import wrap_angle
 
 __all__ = [
@@ -114,7 +114,7 @@ def start(acc: FloatArray, max_beta: FloatArray, offsets: FloatArray, q0: FloatA
         max_beta[i] = abs(b0 - offsets[i])
 
 
-@jit_inline
+@jit
 def sample(
     acc: FloatArray,
     max_beta: FloatArray,
@@ -159,7 +159,7 @@ def sample(
     return not math.isnan(acc[_JK_T])
 
 
-@jit_inline
+@jit
 def sample_lanes(
     A: FloatArray,
     MB: FloatArray,
@@ -200,7 +200,7 @@ def sample_lanes(
             A[_JK_A, b] = bt if hit else A[_JK_A, b]
 
 
-@jit_inline
+@jit
 def applied_lanes(A: FloatArray, W: FloatArray, U: FloatArray, nl: int) -> None:
     """:func:`applied` for ``nl`` lanes at once (``A`` as in :func:`sample_lanes`)."""
     for b in range(nl):
@@ -214,7 +214,7 @@ def applied_lanes(A: FloatArray, W: FloatArray, U: FloatArray, nl: int) -> None:
         A[_MAX_U, b] = abs(u0) if abs(u0) > A[_MAX_U, b] else A[_MAX_U, b]
 
 
-@jit_inline
+@jit
 def bad_lanes(X: FloatArray, BAD: FloatArray, nl: int) -> None:
     """``BAD[b] = 1.0`` where :func:`check_state` would fail lane ``b``'s state, else 0.0."""
     for b in range(nl):
@@ -263,7 +263,7 @@ def track(acc: FloatArray, T: FloatArray, npts: int, q: FloatArray) -> None:
     acc[_TRACK_END] = math.hypot(x - T[npts - 1, 0], y - T[npts - 1, 1])
 
 
-@jit_inline
+@jit
 def applied(acc: FloatArray, w0: float, u0: float) -> None:
     """Account for the tractor input applied over a sample (after :func:`sample` of it)."""
     if not (acc[_POSED] == 1.0 and w0 == 0.0 and u0 == 0.0):
@@ -277,7 +277,7 @@ def applied(acc: FloatArray, w0: float, u0: float) -> None:
         acc[_MAX_U] = abs(u0)
 
 
-@jit_inline
+@jit
 def check_state(acc: FloatArray, q: FloatArray, t: float) -> bool:
     """Mark the run failed at ``t`` if ``q`` is not finite or has diverged; True if so."""
     bad = False

@@ -15,7 +15,11 @@ Run: python bench/bench_cli.py [--only simulate,formats,compile,sweep] [--repeat
 - ``formats``: size, write and read time of the JSON and NPZ forms for the default
   run (20 s) and a 200 s run, in this process; and the JSON writer's options.
 - ``compile``: the engine's first compile with an empty numba cache
-  (``NUMBA_CACHE_DIR`` a fresh temporary folder), then its load from that cache.
+  (``NUMBA_CACHE_DIR`` a fresh temporary folder): a first ``simulate()`` (the loop of
+  one run), then a first batch of the paper's law (the lanes' own loop, as a first
+  sweep compiles it), then one of strategy ``safe`` (the lanes that step any
+  controller); and the batch of the paper's law alone in a fresh cache; then the
+  load from the cache.
 - ``sweep``: ``ntrailer sweep --grid "x=-2:2:101,y=-2:2:101,theta=0"`` as a whole
   command (10 201 runs of 20 s at 1 kHz).
 
@@ -381,6 +385,9 @@ t2 = time.perf_counter()
 c = nt.RunConfig(duration=0.01)
 simulate_batch([c, c])
 out["parallel"] = time.perf_counter() - t2
+t3 = time.perf_counter()
+simulate_batch([c.replace(strategy="safe")] * 2)
+out["strategy"] = time.perf_counter() - t3
 print(json.dumps(out))
 """
 
@@ -422,6 +429,7 @@ def bench_compile(rounds: int, old: Path | None) -> None:
                 f"{low(0, 'parallel'):.1f}",
                 f"{low(0, 'serial') + low(0, 'parallel'):.1f}",
                 f"{low(2, 'parallel'):.1f}",
+                f"{low(0, 'strategy'):.1f}",
                 f"{low(1, 'serial'):.2f}",
                 f"{low(1, 'parallel'):.2f}",
                 "yes" if all(r[3] for r in runs) else "no",
@@ -432,10 +440,11 @@ def bench_compile(rounds: int, old: Path | None) -> None:
         table(
             [
                 "tree",
-                "simulate(): serial kernel, s",
-                "then simulate_batch: parallel kernel, s",
+                "simulate(): the single-run loop, s",
+                "then simulate_batch: the paper law's lanes, s",
                 "both, s",
-                "parallel kernel alone, s",
+                "the lanes alone (a first sweep), s",
+                "then a batch of strategy safe: the other lanes, s",
                 "cached: simulate(), s",
                 "cached: simulate_batch, s",
                 "message on stderr",

@@ -128,7 +128,7 @@ def _announce(*kernels: Any) -> None:
     for kernel in kernels:
         if hasattr(kernel, "signatures") and not kernel.signatures and not _cached(kernel):
             print(
-                "ntrailer: compiling the engine (first use only, 15-45 s; cached afterwards)...",
+                "ntrailer: compiling the engine (first use only, 10-30 s; cached afterwards)...",
                 file=sys.stderr,
                 flush=True,
             )

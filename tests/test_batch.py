@@ -316,7 +316,7 @@ def test_calls_are_spread_over_at_most_the_threads_asked_for():
     for threads in (1, 2, 3):
         seen: list[tuple[int, int]] = []
 
-        def call(i: int) -> None:
+        def call(i: int, seen: list[tuple[int, int]] = seen) -> None:
             time.sleep(0.002)
             seen.append((i, threading.get_ident()))
 

@@ -195,3 +195,40 @@ def test_blocks_are_at_most_lanes_wide_and_shared_evenly(vehicles, threads):
         assert blocks % threads == 0
     if vehicles >= threads:  # and none is left idle
         assert blocks >= threads
+
+
+LANES_PLAIN = """
+import json, sys
+import ntrailer as nt
+from ntrailer.batch import simulate_batch
+cs = [nt.RunConfig(duration=0.2, initial=(1.0, 0.5, 0.1, 0.0, -0.1, 0.05)),
+      nt.RunConfig(duration=0.2, initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0), strategy="safe")]
+b = simulate_batch(cs, engine="lanes", threads=2)
+print(json.dumps(b.metrics.tolist()))
+"""
+
+
+def test_the_lanes_run_as_plain_python_with_the_jit_disabled():
+    """``NUMBA_DISABLE_JIT=1``: the lanes' twins are the plain functions; the same rows."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run(
+        [sys.executable, "-c", LANES_PLAIN],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    plain = np.array(json.loads(out.stdout), dtype=float)
+    cs = [
+        nt.RunConfig(duration=0.2, initial=(1.0, 0.5, 0.1, 0.0, -0.1, 0.05)),
+        nt.RunConfig(duration=0.2, initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0), strategy="safe"),
+    ]
+    compiled = simulate_batch(cs, engine="lanes", threads=2).metrics
+    both = np.isnan(plain) & np.isnan(compiled)
+    assert np.allclose(np.where(both, 0, plain), np.where(both, 0, compiled), rtol=0, atol=1e-12)

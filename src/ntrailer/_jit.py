@@ -100,9 +100,11 @@ def inlined(dispatcher: F) -> F:
     compiles it once, which keeps the first compile short: numba's inlining copies and
     types the callee again at every call site.
     """
+    d: Any = dispatcher
+    if not hasattr(d, "py_func"):  # NUMBA_DISABLE_JIT=1: plain Python, nothing to inline
+        return dispatcher
     key = id(dispatcher)
     if key not in _INLINED:
-        d: Any = dispatcher
         f = d.py_func
         names = dict(f.__globals__)
         for name in f.__code__.co_names:

@@ -120,4 +120,6 @@ def inlined(dispatcher: F) -> F:
 
 
 jit_parallel = _compile(dict(cache=True, nogil=True, fastmath=False, parallel=True))
-"""Compile a loop over vehicles that runs on every numba thread (``prange``)."""
+"""Compile a loop that runs on every numba thread (``prange``): the vector env's step
+(:mod:`ntrailer._gym`), a short call every sample. The batch engines are not: their
+calls are long, and :func:`ntrailer.batch.run_engine` spreads them over Python threads."""

@@ -47,6 +47,7 @@ from .controller import (
     P_AW,
     P_CAR,
     P_CG,
+    P_DOCK,
     P_DT,
     P_DUMAX,
     P_DWMAX,
@@ -55,6 +56,11 @@ from .controller import (
     P_OLU,
     P_OLW,
     P_OPEN,
+    P_PKU,
+    P_PKW,
+    P_PLAN,
+    P_REV,
+    P_SAFE,
     P_SCALE,
     P_SG,
     P_STRAT,
@@ -64,12 +70,26 @@ from .controller import (
     P_WMAX,
     P_XD,
     P_YD,
+    S_DU,
+    S_DW,
+    S_K,
+    S_OUTU,
+    S_OUTW,
+    S_PHASE,
     S_PTIME,
+    S_QPREV,
+    S_RAWU,
+    S_RAWW,
+    S_UN,
+    S_WANTU,
+    S_WANTW,
+    S_WN,
     init_into,
     step_into,
 )
 from .limits import limit
 from .slip import slip_value
+from .strategy import approach, dock_phase_after, phase_after, reverse_command
 
 jit_lanes = _compile(dict(cache=True, nogil=True, fastmath=False, error_model="numpy"))
 """Compile a loop over lanes: numpy's error model, without the check of every division
@@ -271,7 +291,14 @@ def run_block(
 ):
     """The loop of :func:`ntrailer._engine.run_one` for vehicles ``lo`` to ``hi - 1`` at once.
 
-    A block of the paper's law alone (:func:`plain`) runs :func:`run_plain_block`.
+    A block of the paper's law alone (:func:`plain`) runs :func:`run_plain_block`. In
+    any other, the state, the plant and the summary's accounting are in lanes, as there,
+    and each sample every lane's controller step is either the lanes' own
+    (:func:`lane_modes`: the paper's law, or the dock's reverse, through the inverse
+    chain in lanes, or the dock's stop; then the limits in lanes, :func:`command_lanes`)
+    or :func:`ntrailer.controller.step_into` on its lane. The lanes' own step leaves the
+    controller state exactly as ``step_into`` would (:func:`keep_state`), so that a lane
+    can change from one to the other at any sample.
     """
     every = True
     for v in range(lo, hi):
@@ -287,12 +314,18 @@ def run_block(
     dt = P[lo, P_DT]
     sub = int(P[lo, P_SUB])
     h = dt / sub
-    Q = np.empty((nl, m))  # each lane's state, contiguous, for the scalar parts
-    X = np.empty((m, nl))  # the same, in lanes
+    X = np.empty((m, nl))
+    XP = np.empty((m, nl))  # the state before the sample's step (a failing lane ends there)
+    Q = np.empty((nl, m))  # a lane's state, contiguous, for step_into and the follower
     S = np.empty((nl, ssize))
     W = np.empty((nl, 10 * m + 12 + 2 * n))  # controller.work_size(n)
-    acc = np.empty((nl, mt.ACCUMULATOR))
-    offsets = np.empty((nl, n))
+    PL = np.empty((PL_ROWS, nl))
+    E = np.empty((3, nl))  # each lane's last trailer in its goal frame
+    GL = np.empty((5, nl))
+    LIM = np.empty((7, nl))
+    BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
+    A = np.empty((mt.ACCUMULATOR, nl))
+    acc = np.empty(mt.ACCUMULATOR)
     K1, K2, K3, K4, XS = (
         np.empty((m, nl)),
         np.empty((m, nl)),
@@ -300,87 +333,109 @@ def run_block(
         np.empty((m, nl)),
         np.empty((m, nl)),
     )
-    DW, DU = np.empty((3, nl)), np.empty((3, nl))
+    DW, DU = np.zeros((3, nl)), np.zeros((3, nl))
     TRIG = np.empty((2 * n, nl))
+    wl, ul, BAD = np.empty(nl), np.empty(nl), np.empty(nl)
     w, u = np.empty(nl), np.empty(nl)
-    aw, au = np.zeros(nl), np.zeros(nl)
+    cw, cu = np.zeros(nl), np.zeros(nl)  # the commands of step_into and of the approach
+    ZERO = np.zeros(nl)
+    aw, au = np.zeros(nl), np.zeros(nl)  # the tractor input applied over the sample
+    mode, spd = np.zeros(nl), np.zeros(nl)  # this sample's controller step (lane_modes)
     alive = np.ones(nl, dtype=np.bool_)
-    fast = np.zeros(nl, dtype=np.bool_)
-    wl, ul = np.zeros(nl), np.zeros(nl)
     npts = np.zeros(nl, dtype=np.int64)
+    slipped, stops = False, False
     for b in range(nl):
         v = lo + b
         for i in range(m):
-            Q[b, i] = q0[v, i]
             X[i, b] = q0[v, i]
         init_into(P[v], q0[v], S[b])
-        mt.start(acc[b], max_beta[v], offsets[b], q0[v])
+        start_lane(A, MB, OFF, b, q0[v], acc)
+        for i in range(n):
+            BM[i, b] = beta_max[v, i]
+        for j, c in enumerate((P_XD, P_YD, P_THD, P_CG, P_SG, P_LAW, P_AU, P_AW)):
+            PL[j, b] = P[v, c]
+        for j in range(5):
+            GL[j, b] = goal[v, j]
+        # the limits of the lanes' own steps; the safe strategy's park bounds its speeds
+        for j, c in enumerate((P_WMAX, P_UMAX, P_DWMAX, P_DUMAX, P_SCALE, P_WMAX, P_UMAX)):
+            LIM[j, b] = P[v, c]
+        if P[v, P_STRAT] == 1.0:
+            LIM[5, b], LIM[6, b] = P[v, P_PKW], P[v, P_PKU]
         if P[v, P_STRAT] == 3.0:
             npts[b] = mt.path_points(paths[v])
-        fast[b] = plain(P[v])
-    some_fast = fast.any()
+        slipped |= kind[v] != 0
+        stops |= stop_on_jackknife[v]
     left = nl
     for k in range(K + 1):
         t = k * dt
+        account_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
         for b in range(nl):
-            if not alive[b]:
-                continue
-            v = lo + b
-            q = Q[b]
-            jackknifed = mt.sample(acc[b], max_beta[v], offsets[b], q, k, t, goal[v], beta_max[v])
-            if npts[b] >= 2:
-                mt.track(acc[b], paths[v], npts[b], q)
-            if k == K:
-                continue
-            if stop_on_jackknife[v] and jackknifed:
-                mt.stop(acc[b])
-                alive[b] = False
-                left -= 1
-                aw[b], au[b] = 0.0, 0.0
+            if npts[b] >= 2 and alive[b]:  # the follower's distance from its path
+                for j in range(mt.ACCUMULATOR):
+                    acc[j] = A[j, b]
                 for i in range(m):
-                    X[i, b] = 0.0  # a harmless lane until the block ends
-                continue
-            if fast[b]:  # step_into's steps for this case, its tractor input in lanes below
-                ex, ey, eth = to_goal_frame(
-                    q[0],
-                    q[1],
-                    q[m - 1],
+                    Q[b, i] = X[i, b]
+                mt.track(acc, paths[lo + b], npts[b], Q[b])
+                for j in range(mt.ACCUMULATOR):
+                    A[j, b] = acc[j]
+        if k == K:
+            break
+        if stops:
+            for b in range(nl):
+                v = lo + b
+                if alive[b] and stop_on_jackknife[v] and not np.isnan(A[mt._JK_T, b]):
+                    A[mt._STATUS, b] = 1.0  # metrics.stop
+                    finish_lane(
+                        A, MB, b, X[:, b], v, goal, dt, S[b, S_PTIME], rows, max_beta, final, acc
+                    )
+                    alive[b] = False
+                    left -= 1
+            if left == 0:
+                break
+        law_frame_lanes(X, PL, E, wl, ul, nl)
+        approaching = lane_modes(P, S, X, E, au, alive, lo, nl, t, dt, mode, wl, ul, spd)
+        for b in range(nl):
+            v, md = lo + b, mode[b]
+            if (md == 0.0 or md == 3.0) and alive[b]:
+                for i in range(m):
+                    Q[b, i] = X[i, b]
+            if md == 0.0 and alive[b]:
+                cw[b], cu[b], _ = step_into(
+                    P[v],
+                    G[v],
+                    S[b],
+                    W[b],
+                    t,
+                    Q[b],
+                    aw[b],
+                    au[b],
+                    P[v, P_OLW],
+                    P[v, P_OLU],
+                    paths[v],
+                )
+            elif md == 3.0:  # the approach of controller.step_into
+                cw[b], cu[b] = approach(
+                    Q[b],
+                    0,
+                    G[v],
                     P[v, P_XD],
                     P[v, P_YD],
                     P[v, P_THD],
                     P[v, P_CG],
                     P[v, P_SG],
+                    P[v],
+                    P_SAFE,
+                    spd[b],
+                    aw[b],
+                    au[b],
+                    dt,
                 )
-                cw, cu = law(int(P[v, P_LAW]), ex, ey, eth, P[v, P_AU], P[v, P_AW])
-                wl[b] = cw - 0.0  # the estimate of estimator none: exactly zero
-                ul[b] = cu - 0.0
-                continue
-            w0, u0, _ = step_into(
-                P[v], G[v], S[b], W[b], t, q, aw[b], au[b], P[v, P_OLW], P[v, P_OLU], paths[v]
-            )
-            aw[b], au[b] = w0, u0
-            mt.applied(acc[b], w0, u0)
-        if k == K or left == 0:
-            break
-        if some_fast:
-            tractor_lanes(X, wl, ul, GT, lo, w, u, nl, TRIG)
-            for b in range(nl):
-                if fast[b] and alive[b]:
-                    v = lo + b
-                    w0, u0 = limit(
-                        w[b],
-                        u[b],
-                        aw[b],
-                        au[b],
-                        P[v, P_WMAX],
-                        P[v, P_UMAX],
-                        P[v, P_DWMAX],
-                        P[v, P_DUMAX],
-                        P[v, P_SCALE] == 1.0,
-                        dt,
-                    )
-                    aw[b], au[b] = w0, u0
-                    mt.applied(acc[b], w0, u0)
+        tractor_lanes(X, wl, ul, GT, lo, w, u, nl, TRIG)
+        if approaching:
+            last_velocity_lanes(X, mode, cw, cu, GT, lo, ZERO, K1, K2[0], K2[1], nl, TRIG, wl, ul)
+        command_lanes(mode, w, u, cw, cu, aw, au, LIM, dt, nl)
+        keep_state(S, mode, w, u, aw, au, wl, ul, nl)
+        applied_and_copy(A, aw, au, X, XP, nl)
         advance_lanes(
             X,
             t,
@@ -402,29 +457,183 @@ def run_block(
             w,
             u,
             nl,
-            True,
+            slipped,
             TRIG,
-            some_fast,
+            True,
         )
-        for b in range(nl):
-            if not alive[b]:
-                continue
+        if any_bad(X, BAD, alive, nl):
+            for b in range(nl):
+                if alive[b] and BAD[b] != 0.0:
+                    for j in range(mt.ACCUMULATOR):
+                        acc[j] = A[j, b]
+                    mt.check_state(acc, X[:, b].copy(), t + dt)
+                    A[mt._STATUS, b], A[mt._FAIL_T, b] = acc[mt._STATUS], acc[mt._FAIL_T]
+                    finish_lane(
+                        A,
+                        MB,
+                        b,
+                        XP[:, b],
+                        lo + b,
+                        goal,
+                        dt,
+                        S[b, S_PTIME],
+                        rows,
+                        max_beta,
+                        final,
+                        acc,
+                    )
+                    alive[b] = False
+                    left -= 1
+            if left == 0:
+                break
+        if left < nl:
             for i in range(m):
-                W[b, i] = X[i, b]  # the new state, contiguous (W[b] is free between steps)
-            if mt.check_state(acc[b], W[b, :m], t + dt):
-                alive[b] = False  # the run ends at its last finite state
-                left -= 1
-                aw[b], au[b] = 0.0, 0.0
-                for i in range(m):
-                    X[i, b] = 0.0
-                continue
-            for i in range(m):
-                Q[b, i] = X[i, b]
+                for b in range(nl):
+                    X[i, b] = X[i, b] if alive[b] else 0.0  # a harmless lane until the block ends
+    for b in range(nl):
+        if alive[b]:
+            finish_lane(
+                A, MB, b, X[:, b], lo + b, goal, dt, S[b, S_PTIME], rows, max_beta, final, acc
+            )
+
+
+@jit
+def lane_modes(P, S, X, E, au, alive, lo, nl, t, dt, mode, wl, ul, spd):
+    """Each lane's controller step this sample (``mode[b]``), and its phase, as ``step_into``'s.
+
+    For a controller with estimator ``none``, closed loop, a differential-drive tractor
+    and strategy ``paper``, ``safe`` or ``dock`` (unplanned), past the first sample, the
+    phase decision of :func:`ntrailer.controller.step_into` (step 3, into ``S``), and its
+    command (step 4): 1.0, the last trailer's command ``wl[b], ul[b]`` through the inverse
+    chain (the law of :func:`law_frame_lanes` in ``park``; the dock's reverse replaces
+    it); 2.0, the dock's stop, ``(0, 0)``; 3.0, the tractor-led approach at speed
+    ``spd[b]`` (0 in the dock's brake before it reverses). 0.0: every other controller,
+    and the first sample, run ``step_into`` itself. Returns how many lanes approach.
+    """
+    m = X.shape[0]
+    n = m - 3
+    offsets = S_QPREV + m
+    approaching = 0
     for b in range(nl):
         v = lo + b
-        mt.finish(acc[b], Q[b], goal[v], dt, S[b, S_PTIME], rows[v])
-        for i in range(m):
-            final[v, i] = Q[b, i]
+        mode[b] = 0.0
+        Pv = P[v]
+        own = alive[b] and Pv[P_EST] == 0.0 and Pv[P_OPEN] == 0.0 and Pv[P_CAR] == 0.0
+        own = own and Pv[P_STRAT] <= 2.0 and Pv[P_PLAN] == 0.0 and Pv[P_REV] == 0.0
+        phase = int(S[b, S_PHASE])
+        if not own or phase == -1:
+            continue
+        strategy = int(Pv[P_STRAT])
+        ex, ey, eth = E[0, b], E[1, b], E[2, b]
+        if (strategy == 1 and phase != 1) or (strategy == 2 and phase != 3):
+            bmax = 0.0  # controller.joint_bend
+            for i in range(n):
+                bb = abs(X[2 + i, b] - X[3 + i, b] - S[b, offsets + i])
+                if bb > bmax:
+                    bmax = bb
+            before = phase
+            if strategy == 1:
+                phase = phase_after(phase, ex, ey, eth, bmax, Pv, P_SAFE)
+            else:
+                phase = dock_phase_after(phase, ex, ey, eth, bmax, Pv, P_DOCK)
+            if (phase == 1 or phase == 2) and before != phase:
+                S[b, S_PTIME] = t
+            S[b, S_PHASE] = phase
+        if phase == 0:
+            mode[b], spd[b] = 3.0, Pv[P_SAFE]
+            approaching += 1
+        elif phase == 2 and au[b] > 0.0 and S[b, S_UN] >= 0.0:
+            mode[b], spd[b] = 3.0, 0.0
+            approaching += 1
+        elif phase == 3:
+            mode[b] = 2.0
+        else:
+            mode[b] = 1.0
+            if phase == 2:
+                ww, uu = reverse_command(ex, ey, eth, S[b, S_UN] + S[b, S_DU], Pv, P_DOCK, dt)
+                wl[b] = ww - 0.0  # the estimate of estimator none: exactly zero
+                ul[b] = uu - 0.0
+    return approaching
+
+
+@jit_lanes
+def last_velocity_lanes(X, mode, cw, cu, GT, lo, ZERO, OUT, w, u, nl, TRIG, wl, ul):
+    """:func:`ntrailer.vehicle.last_velocity` of the approach's ``cw, cu`` into ``wl, ul``.
+
+    Only in the lanes of mode 3 (:func:`lane_modes`); ``TRIG`` holds the joints'
+    trigonometry (:func:`tractor_lanes`), ``ZERO`` zeros, ``OUT, w, u`` are scratch.
+    """
+    rate_lanes(X, cw, cu, GT, lo, ZERO, ZERO, OUT, w, u, nl, TRIG, True)
+    m = X.shape[0]
+    for b in range(nl):
+        s, c = sincos(X[m - 1, b])
+        own = mode[b] == 3.0
+        wl[b] = OUT[m - 1, b] if own else wl[b]
+        ul[b] = OUT[0, b] * c + OUT[1, b] * s if own else ul[b]
+
+
+@jit_lanes
+def command_lanes(mode, w, u, cw, cu, aw, au, LIM, dt, nl):
+    """The lanes' tractor input, in place on ``aw, au`` (the previous one): see :func:`lane_modes`.
+
+    Through :func:`ntrailer.limits.limit`: the inverse chain's ``w, u`` (mode 1, with
+    the park's bounds ``LIM[5:7]``), ``(0, 0)`` (2) or the approach's ``cw, cu`` (3);
+    ``step_into``'s ``cw, cu`` as they are (0). ``w, u`` become the commands before the
+    limits.
+    """
+    for b in range(nl):
+        md = mode[b]
+        chain = md == 1.0
+        w0 = w[b] if chain else (cw[b] if md == 3.0 else 0.0)
+        u0 = u[b] if chain else (cu[b] if md == 3.0 else 0.0)
+        lw, lu = limit(
+            w0,
+            u0,
+            aw[b],
+            au[b],
+            LIM[5, b] if chain else LIM[0, b],
+            LIM[6, b] if chain else LIM[1, b],
+            LIM[2, b],
+            LIM[3, b],
+            LIM[4, b] == 1.0,
+            dt,
+        )
+        w[b], u[b] = w0, u0
+        aw[b] = lw if md != 0.0 else cw[b]
+        au[b] = lu if md != 0.0 else cu[b]
+
+
+@jit
+def keep_state(S, mode, w, u, aw, au, wl, ul, nl):
+    """Write what :func:`ntrailer.controller.step_into` writes in the lanes' own steps.
+
+    ``w, u`` the commands before the limits, ``aw, au`` after them, ``wl, ul`` the last
+    trailer's (zeros for the stop); the slip estimates of estimator ``none`` are zeros.
+    """
+    for b in range(nl):
+        if mode[b] == 0.0:
+            continue
+        stop = mode[b] == 2.0
+        S[b, S_K] += 1.0
+        S[b, S_DW], S[b, S_DU] = 0.0, 0.0
+        S[b, S_RAWW], S[b, S_RAWU] = 0.0, 0.0
+        S[b, S_WANTW], S[b, S_WANTU] = w[b], u[b]
+        S[b, S_OUTW], S[b, S_OUTU] = aw[b], au[b]
+        S[b, S_WN] = 0.0 if stop else wl[b]
+        S[b, S_UN] = 0.0 if stop else ul[b]
+
+
+@jit
+def start_lane(A, MB, OFF, b, q0, acc):
+    """:func:`ntrailer.metrics.start` of lane ``b``'s accumulators (``acc``: scratch)."""
+    n = MB.shape[0]
+    mb1, off1 = np.empty(n), np.empty(n)
+    mt.start(acc, mb1, off1, q0)
+    for j in range(mt.ACCUMULATOR):
+        A[j, b] = acc[j]
+    for i in range(n):
+        OFF[i, b] = off1[i]
+        MB[i, b] = mb1[i]
 
 
 @jit_lanes
@@ -440,6 +649,20 @@ def law_lanes(X, PL, wl, ul, nl):
         ex, ey, eth = to_goal_frame(
             X[0, b], X[1, b], X[m - 1, b], PL[0, b], PL[1, b], PL[2, b], PL[3, b], PL[4, b]
         )
+        cw, cu = law(PL[5, b], ex, ey, eth, PL[6, b], PL[7, b])
+        wl[b] = cw - 0.0
+        ul[b] = cu - 0.0
+
+
+@jit_lanes
+def law_frame_lanes(X, PL, E, wl, ul, nl):
+    """:func:`law_lanes`, and each lane's goal frame ``(x, y, θ)`` to ``E`` (3, nl)."""
+    m = X.shape[0]
+    for b in range(nl):
+        ex, ey, eth = to_goal_frame(
+            X[0, b], X[1, b], X[m - 1, b], PL[0, b], PL[1, b], PL[2, b], PL[3, b], PL[4, b]
+        )
+        E[0, b], E[1, b], E[2, b] = ex, ey, eth
         cw, cu = law(PL[5, b], ex, ey, eth, PL[6, b], PL[7, b])
         wl[b] = cw - 0.0
         ul[b] = cu - 0.0
@@ -499,11 +722,11 @@ PL_ROWS = 8
 
 
 @jit
-def finish_lane(A, MB, b, q, v, goal, dt, rows, max_beta, final, acc):
+def finish_lane(A, MB, b, q, v, goal, dt, park_time, rows, max_beta, final, acc):
     """Write lane ``b``'s (vehicle ``v``'s) metrics row, largest joint angles and final state ``q``."""
     for j in range(mt.ACCUMULATOR):
         acc[j] = A[j, b]
-    mt.finish(acc, q, goal[v], dt, 0.0, rows[v])  # the paper strategy's park time: 0
+    mt.finish(acc, q, goal[v], dt, park_time, rows[v])
     for i in range(MB.shape[0]):
         max_beta[v, i] = MB[i, b]
     for i in range(q.shape[0]):
@@ -584,7 +807,7 @@ def run_plain_block(
                 v = lo + b
                 if alive[b] and stop_on_jackknife[v] and not np.isnan(A[mt._JK_T, b]):
                     A[mt._STATUS, b] = 1.0  # metrics.stop
-                    finish_lane(A, MB, b, X[:, b], v, goal, dt, rows, max_beta, final, acc)
+                    finish_lane(A, MB, b, X[:, b], v, goal, dt, 0.0, rows, max_beta, final, acc)
                     alive[b] = False
                     left -= 1
             if left == 0:
@@ -626,7 +849,9 @@ def run_plain_block(
                         acc[j] = A[j, b]
                     mt.check_state(acc, X[:, b].copy(), t + dt)
                     A[mt._STATUS, b], A[mt._FAIL_T, b] = acc[mt._STATUS], acc[mt._FAIL_T]
-                    finish_lane(A, MB, b, XP[:, b], lo + b, goal, dt, rows, max_beta, final, acc)
+                    finish_lane(
+                        A, MB, b, XP[:, b], lo + b, goal, dt, 0.0, rows, max_beta, final, acc
+                    )
                     alive[b] = False
                     left -= 1
             if left == 0:
@@ -637,7 +862,7 @@ def run_plain_block(
                     X[i, b] = X[i, b] if alive[b] else 0.0  # a harmless lane until the block ends
     for b in range(nl):
         if alive[b]:
-            finish_lane(A, MB, b, X[:, b], lo + b, goal, dt, rows, max_beta, final, acc)
+            finish_lane(A, MB, b, X[:, b], lo + b, goal, dt, 0.0, rows, max_beta, final, acc)
 
 
 @jit_parallel

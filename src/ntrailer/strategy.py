@@ -308,10 +308,13 @@ def pose_of_tractor(
     """:func:`tractor_pose` of the state ``X[xo:]``, lengths from ``G`` (compiled)."""
     x, y = X[xo], X[xo + 1]
     n = G.shape[0]
-    for i in range(n, 0, -1):
-        th_i, th_prev = X[xo + 2 + i], X[xo + 1 + i]
-        x += G[i - 1, 0] * math.cos(th_i) + G[i - 1, 1] * math.cos(th_prev)
-        y += G[i - 1, 0] * math.sin(th_i) + G[i - 1, 1] * math.sin(th_prev)
+    c, s = math.cos(X[xo + 2 + n]), math.sin(X[xo + 2 + n])
+    for i in range(n, 0, -1):  # each heading's cosine and sine once (the same bits)
+        th_prev = X[xo + 1 + i]
+        cp, sp = math.cos(th_prev), math.sin(th_prev)
+        x += G[i - 1, 0] * c + G[i - 1, 1] * cp
+        y += G[i - 1, 0] * s + G[i - 1, 1] * sp
+        c, s = cp, sp
     return x, y, X[xo + 2]
 
 

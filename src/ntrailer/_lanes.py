@@ -35,6 +35,8 @@ Blocks of at most :data:`LANES` vehicles go to numba's threads (:func:`lane_widt
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -89,7 +91,7 @@ from .controller import (
 )
 from .limits import limit
 from .slip import slip_value
-from .strategy import approach, dock_phase_after, phase_after, reverse_command
+from .strategy import approach_from_pose, dock_phase_after, phase_after, reverse_command
 
 jit_lanes = _compile(dict(cache=True, nogil=True, fastmath=False, error_model="numpy"))
 """Compile a loop over lanes: numpy's error model, without the check of every division
@@ -341,6 +343,8 @@ def run_block(
     ZERO = np.zeros(nl)
     aw, au = np.zeros(nl), np.zeros(nl)  # the tractor input applied over the sample
     mode, spd = np.zeros(nl), np.zeros(nl)  # this sample's controller step (lane_modes)
+    OWN = np.empty(nl)  # the strategy of a lane that lane_modes steps, else -1
+    SD = np.empty((nl, SD_SIZE))  # the strategies' parameters (no views of P in the loop)
     alive = np.ones(nl, dtype=np.bool_)
     npts = np.zeros(nl, dtype=np.int64)
     slipped, stops = False, False
@@ -363,6 +367,9 @@ def run_block(
             LIM[5, b], LIM[6, b] = P[v, P_PKW], P[v, P_PKU]
         if P[v, P_STRAT] == 3.0:
             npts[b] = mt.path_points(paths[v])
+        OWN[b] = P[v, P_STRAT] if own_step(P[v]) else -1.0
+        for j in range(SD_SIZE):
+            SD[b, j] = P[v, P_SAFE + j]
         slipped |= kind[v] != 0
         stops |= stop_on_jackknife[v]
     left = nl
@@ -393,13 +400,12 @@ def run_block(
             if left == 0:
                 break
         law_frame_lanes(X, PL, E, wl, ul, nl)
-        approaching = lane_modes(P, S, X, E, au, alive, lo, nl, t, dt, mode, wl, ul, spd)
+        approaching = lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd)
         for b in range(nl):
             v, md = lo + b, mode[b]
-            if (md == 0.0 or md == 3.0) and alive[b]:
+            if md == 0.0 and alive[b]:
                 for i in range(m):
                     Q[b, i] = X[i, b]
-            if md == 0.0 and alive[b]:
                 cw[b], cu[b], _ = step_into(
                     P[v],
                     G[v],
@@ -413,25 +419,9 @@ def run_block(
                     P[v, P_OLU],
                     paths[v],
                 )
-            elif md == 3.0:  # the approach of controller.step_into
-                cw[b], cu[b] = approach(
-                    Q[b],
-                    0,
-                    G[v],
-                    P[v, P_XD],
-                    P[v, P_YD],
-                    P[v, P_THD],
-                    P[v, P_CG],
-                    P[v, P_SG],
-                    P[v],
-                    P_SAFE,
-                    spd[b],
-                    aw[b],
-                    au[b],
-                    dt,
-                )
         tractor_lanes(X, wl, ul, GT, lo, w, u, nl, TRIG)
         if approaching:
+            approach_lanes(X, GT, lo, PL, SD, mode, spd, aw, au, dt, cw, cu, nl)
             last_velocity_lanes(X, mode, cw, cu, GT, lo, ZERO, K1, K2[0], K2[1], nl, TRIG, wl, ul)
         command_lanes(mode, w, u, cw, cu, aw, au, LIM, dt, nl)
         keep_state(S, mode, w, u, aw, au, wl, ul, nl)
@@ -497,33 +487,44 @@ def run_block(
             )
 
 
+SD_SIZE = P_DOCK + 10 - P_SAFE
+"""The strategies' parameters of a lane: ``P[P_SAFE:P_DOCK + 10]`` (``SafeStrategy``'s 12, then ``DockStrategy``'s)."""
+
+
 @jit
-def lane_modes(P, S, X, E, au, alive, lo, nl, t, dt, mode, wl, ul, spd):
+def own_step(P):
+    """Whether :func:`lane_modes` steps a controller (else :func:`ntrailer.controller.step_into`)."""
+    own = P[P_EST] == 0.0 and P[P_OPEN] == 0.0 and P[P_CAR] == 0.0 and P[P_STRAT] <= 2.0
+    return own and P[P_PLAN] == 0.0 and P[P_REV] == 0.0
+
+
+@jit
+def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
     """Each lane's controller step this sample (``mode[b]``), and its phase, as ``step_into``'s.
 
     For a controller with estimator ``none``, closed loop, a differential-drive tractor
-    and strategy ``paper``, ``safe`` or ``dock`` (unplanned), past the first sample, the
-    phase decision of :func:`ntrailer.controller.step_into` (step 3, into ``S``), and its
-    command (step 4): 1.0, the last trailer's command ``wl[b], ul[b]`` through the inverse
-    chain (the law of :func:`law_frame_lanes` in ``park``; the dock's reverse replaces
-    it); 2.0, the dock's stop, ``(0, 0)``; 3.0, the tractor-led approach at speed
-    ``spd[b]`` (0 in the dock's brake before it reverses). 0.0: every other controller,
-    and the first sample, run ``step_into`` itself. Returns how many lanes approach.
+    and strategy ``paper``, ``safe`` or ``dock`` (unplanned: :func:`own_step`; ``OWN[b]``
+    is its strategy code, else -1), past the first sample, the phase decision of
+    :func:`ntrailer.controller.step_into` (step 3, into ``S``), and its command (step 4):
+    1.0, the last trailer's command ``wl[b], ul[b]`` through the inverse chain (the law
+    of :func:`law_frame_lanes` in ``park``; the dock's reverse replaces it); 2.0, the
+    dock's stop, ``(0, 0)``; 3.0, the tractor-led approach at speed ``spd[b]`` (0 in
+    the dock's brake before it reverses). 0.0: every other controller, and the first
+    sample, run ``step_into`` itself. ``SD`` holds the strategies' parameters
+    (:data:`SD_SIZE` a lane). Returns how many lanes approach.
     """
     m = X.shape[0]
     n = m - 3
     offsets = S_QPREV + m
     approaching = 0
+    sd = SD.reshape(-1)
     for b in range(nl):
-        v = lo + b
         mode[b] = 0.0
-        Pv = P[v]
-        own = alive[b] and Pv[P_EST] == 0.0 and Pv[P_OPEN] == 0.0 and Pv[P_CAR] == 0.0
-        own = own and Pv[P_STRAT] <= 2.0 and Pv[P_PLAN] == 0.0 and Pv[P_REV] == 0.0
         phase = int(S[b, S_PHASE])
-        if not own or phase == -1:
+        if not alive[b] or OWN[b] < 0.0 or phase == -1:
             continue
-        strategy = int(Pv[P_STRAT])
+        strategy = int(OWN[b])
+        so, do = b * SD_SIZE, b * SD_SIZE + P_DOCK - P_SAFE
         ex, ey, eth = E[0, b], E[1, b], E[2, b]
         if (strategy == 1 and phase != 1) or (strategy == 2 and phase != 3):
             bmax = 0.0  # controller.joint_bend
@@ -533,14 +534,14 @@ def lane_modes(P, S, X, E, au, alive, lo, nl, t, dt, mode, wl, ul, spd):
                     bmax = bb
             before = phase
             if strategy == 1:
-                phase = phase_after(phase, ex, ey, eth, bmax, Pv, P_SAFE)
+                phase = phase_after(phase, ex, ey, eth, bmax, sd, so)
             else:
-                phase = dock_phase_after(phase, ex, ey, eth, bmax, Pv, P_DOCK)
+                phase = dock_phase_after(phase, ex, ey, eth, bmax, sd, do)
             if (phase == 1 or phase == 2) and before != phase:
                 S[b, S_PTIME] = t
             S[b, S_PHASE] = phase
         if phase == 0:
-            mode[b], spd[b] = 3.0, Pv[P_SAFE]
+            mode[b], spd[b] = 3.0, sd[so]
             approaching += 1
         elif phase == 2 and au[b] > 0.0 and S[b, S_UN] >= 0.0:
             mode[b], spd[b] = 3.0, 0.0
@@ -550,10 +551,53 @@ def lane_modes(P, S, X, E, au, alive, lo, nl, t, dt, mode, wl, ul, spd):
         else:
             mode[b] = 1.0
             if phase == 2:
-                ww, uu = reverse_command(ex, ey, eth, S[b, S_UN] + S[b, S_DU], Pv, P_DOCK, dt)
+                ww, uu = reverse_command(ex, ey, eth, S[b, S_UN] + S[b, S_DU], sd, do, dt)
                 wl[b] = ww - 0.0  # the estimate of estimator none: exactly zero
                 ul[b] = uu - 0.0
     return approaching
+
+
+@jit
+def approach_lanes(X, GT, lo, PL, SD, mode, spd, aw, au, dt, cw, cu, nl):
+    """:func:`ntrailer.strategy.approach` of the lanes of mode 3 (:func:`lane_modes`) to ``cw, cu``.
+
+    The tractor's pose by the operations of :func:`ntrailer.strategy.pose_of_tractor`
+    (libm's cosines and sines, lane by lane), then
+    :func:`~ntrailer.strategy.approach_from_pose`; ``aw, au`` is the input applied over
+    the previous sample.
+    """
+    m = X.shape[0]
+    n = m - 3
+    for b in range(nl):
+        if mode[b] != 3.0:
+            continue
+        g = lo + b
+        x, y = X[0, b], X[1, b]
+        c, s = math.cos(X[2 + n, b]), math.sin(X[2 + n, b])
+        for i in range(n, 0, -1):
+            th_prev = X[1 + i, b]
+            cp, sp = math.cos(th_prev), math.sin(th_prev)
+            x += GT[i - 1, 0, g] * c + GT[i - 1, 1, g] * cp
+            y += GT[i - 1, 0, g] * s + GT[i - 1, 1, g] * sp
+            c, s = cp, sp
+        cw[b], cu[b] = approach_from_pose(
+            x,
+            y,
+            X[2, b],
+            PL[0, b],
+            PL[1, b],
+            PL[2, b],
+            PL[3, b],
+            PL[4, b],
+            SD[b, 1],
+            SD[b, 2],
+            SD[b, 7],
+            SD[b, 8],
+            spd[b],
+            aw[b],
+            au[b],
+            dt,
+        )
 
 
 @jit_lanes

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .control import to_goal_frame, wrap_angle
 from .errors import InputError
 from .vehicle import Vehicle
@@ -48,6 +48,7 @@ __all__ = [
     "SafeStrategy",
     "STRATEGIES",
     "approach",
+    "approach_from_pose",
     "approach_input",
     "direct",
     "dock_phase_after",
@@ -235,12 +236,12 @@ class SafeStrategy:
         return bool(staged(x, y, theta, beta_abs_max, self.as_array(), 0))
 
 
-@jit
+@jit_inline
 def _wide_circle(x: float, y: float, sp: NDArray[np.float64], so: int) -> bool:
     return 2.0 * abs(y) * sp[so + 6] <= x * x + y * y
 
 
-@jit
+@jit_inline
 def _aligned(
     x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64], so: int
 ) -> bool:
@@ -253,7 +254,7 @@ def _aligned(
     )
 
 
-@jit
+@jit_inline
 def direct(
     x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64], so: int
 ) -> bool:
@@ -271,7 +272,7 @@ def direct(
     )
 
 
-@jit
+@jit_inline
 def staged(
     x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64], so: int
 ) -> bool:
@@ -279,7 +280,7 @@ def staged(
     return x >= sp[so + 3] and _aligned(x, y, theta, beta_abs_max, sp, so)
 
 
-@jit
+@jit_inline
 def phase_after(
     phase: int,
     x: float,
@@ -357,15 +358,44 @@ def approach(
         rad/s, m/s.
     """
     x0, y0, th0 = pose_of_tractor(X, xo, G)
+    radius, look, accel, steer_rate = sp[so + 1], sp[so + 2], sp[so + 7], sp[so + 8]
+    return approach_from_pose(
+        x0, y0, th0, xd, yd, thd, cg, sg, radius, look, accel, steer_rate, speed, w_prev, u_prev, dt
+    )
+
+
+@jit
+def approach_from_pose(
+    x0: float,
+    y0: float,
+    th0: float,
+    xd: float,
+    yd: float,
+    thd: float,
+    cg: float,
+    sg: float,
+    radius: float,
+    look: float,
+    accel: float,
+    steer_rate: float,
+    speed: float,
+    w_prev: float,
+    u_prev: float,
+    dt: float,
+) -> tuple[float, float]:
+    """:func:`approach` from the tractor's pose ``(x_0, y_0, θ_0)`` and its parameters as numbers.
+
+    Scalars only, so that a loop over many vehicles calls it without the reference
+    counting of arrays (:func:`ntrailer._lanes.approach_lanes`).
+    """
     _, gy, gth = to_goal_frame(x0, y0, th0, xd, yd, thd, cg, sg)
-    radius, look = sp[so + 1], sp[so + 2]
-    lu = sp[so + 7] * dt
+    lu = accel * dt
     u = u_prev + max(-lu, min(lu, speed - u_prev))
     ref = -math.atan2(gy, look)
     w_lim = u / radius
     w = 2.0 * max(speed, u) / look * wrap_angle(ref - gth)
     w = max(-w_lim, min(w_lim, w))
-    lw = sp[so + 8] * dt
+    lw = steer_rate * dt
     w = w_prev + max(-lw, min(lw, w - w_prev))
     return max(-w_lim, min(w_lim, w)), u
 
@@ -528,14 +558,14 @@ class DockStrategy:
         return np.array([float(getattr(self, f)) for f in DOCK_FIELDS])
 
 
-@jit
+@jit_inline
 def _dock_aligned(
     x: float, y: float, theta: float, beta_abs_max: float, dp: NDArray[np.float64], do: int
 ) -> bool:
     return abs(y) <= dp[do + 1] and abs(theta) <= dp[do + 2] and beta_abs_max <= dp[do + 3]
 
 
-@jit
+@jit_inline
 def dock_phase_after(
     phase: int,
     x: float,
@@ -565,7 +595,7 @@ def dock_phase_after(
     return phase
 
 
-@jit
+@jit_inline
 def reverse_command(
     x: float, y: float, theta: float, un_prev: float, dp: NDArray[np.float64], do: int, dt: float
 ) -> tuple[float, float]:

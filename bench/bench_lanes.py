@@ -103,7 +103,8 @@ def asm_report():
     _lanes.advance_lanes(
         X, 0.0, v, v, GT, 0, kind, p, 1, 1e-3, D, D.copy(), *ks, w, u, nl, False, T, True
     )
-    _lanes.law_lanes(X, np.random.rand(_lanes.PL_ROWS, nl), v.copy(), v.copy(), nl)
+    E = np.empty((3, nl))
+    _lanes.law_lanes(X, np.random.rand(_lanes.PL_ROWS, nl), E, v.copy(), v.copy(), nl)
     A = np.zeros((mt.ACCUMULATOR, nl))
     B = np.random.rand(n, nl)
     _lanes.account_lanes(A, B.copy(), B.copy(), X, 1, 0.1, np.random.rand(5, nl), B.copy(), nl)
@@ -154,13 +155,14 @@ def parts(nl=128, K=2000, repeats=3):
         DW, DU, T = np.zeros((3, nl)), np.zeros((3, nl)), np.empty((2 * n, nl))
         kind, p = np.zeros(nl, dtype=np.int64), np.zeros(4 * nl)
         wl, ul, bad, aw, au = np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl)
+        E = np.empty((3, nl))
         alive = np.ones(nl, dtype=np.bool_)
         for k in range(K):
             t = k * 1e-3
             if on[0]:
                 _lanes.account_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
             if on[1]:
-                _lanes.law_lanes(X, PL, wl, ul, nl)
+                _lanes.law_lanes(X, PL, E, wl, ul, nl)
             if on[2]:
                 _lanes.tractor_lanes(X, wl, ul, GT, 0, aw, au, nl, T)
             if on[3]:

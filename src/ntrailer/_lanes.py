@@ -399,7 +399,7 @@ def run_block(
                     left -= 1
             if left == 0:
                 break
-        law_frame_lanes(X, PL, E, wl, ul, nl)
+        law_lanes(X, PL, E, wl, ul, nl)
         approaching = lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd)
         for b in range(nl):
             v, md = lo + b, mode[b]
@@ -422,7 +422,10 @@ def run_block(
         tractor_lanes(X, wl, ul, GT, lo, w, u, nl, TRIG)
         if approaching:
             approach_lanes(X, GT, lo, PL, SD, mode, spd, aw, au, dt, cw, cu, nl)
-            last_velocity_lanes(X, mode, cw, cu, GT, lo, ZERO, K1, K2[0], K2[1], nl, TRIG, wl, ul)
+            known = approaching > 0  # a bool, as advance_lanes passes (not a literal: one compile)
+            last_velocity_lanes(
+                X, mode, cw, cu, GT, lo, ZERO, K1, K2[0], K2[1], nl, TRIG, known, wl, ul
+            )
         command_lanes(mode, w, u, cw, cu, aw, au, LIM, dt, nl)
         keep_state(S, mode, w, u, aw, au, wl, ul, nl)
         applied_and_copy(A, aw, au, X, XP, nl)
@@ -507,7 +510,7 @@ def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
     is its strategy code, else -1), past the first sample, the phase decision of
     :func:`ntrailer.controller.step_into` (step 3, into ``S``), and its command (step 4):
     1.0, the last trailer's command ``wl[b], ul[b]`` through the inverse chain (the law
-    of :func:`law_frame_lanes` in ``park``; the dock's reverse replaces it); 2.0, the
+    of :func:`law_lanes` in ``park``; the dock's reverse replaces it); 2.0, the
     dock's stop, ``(0, 0)``; 3.0, the tractor-led approach at speed ``spd[b]`` (0 in
     the dock's brake before it reverses). 0.0: every other controller, and the first
     sample, run ``step_into`` itself. ``SD`` holds the strategies' parameters
@@ -601,13 +604,13 @@ def approach_lanes(X, GT, lo, PL, SD, mode, spd, aw, au, dt, cw, cu, nl):
 
 
 @jit_lanes
-def last_velocity_lanes(X, mode, cw, cu, GT, lo, ZERO, OUT, w, u, nl, TRIG, wl, ul):
+def last_velocity_lanes(X, mode, cw, cu, GT, lo, ZERO, OUT, w, u, nl, TRIG, known, wl, ul):
     """:func:`ntrailer.vehicle.last_velocity` of the approach's ``cw, cu`` into ``wl, ul``.
 
-    Only in the lanes of mode 3 (:func:`lane_modes`); ``TRIG`` holds the joints'
-    trigonometry (:func:`tractor_lanes`), ``ZERO`` zeros, ``OUT, w, u`` are scratch.
+    Only in the lanes of mode 3 (:func:`lane_modes`); with ``known``, ``TRIG`` holds the
+    joints' trigonometry (:func:`tractor_lanes`); ``ZERO`` zeros, ``OUT, w, u`` are scratch.
     """
-    rate_lanes(X, cw, cu, GT, lo, ZERO, ZERO, OUT, w, u, nl, TRIG, True)
+    rate_lanes(X, cw, cu, GT, lo, ZERO, ZERO, OUT, w, u, nl, TRIG, known)
     m = X.shape[0]
     for b in range(nl):
         s, c = sincos(X[m - 1, b])
@@ -681,26 +684,14 @@ def start_lane(A, MB, OFF, b, q0, acc):
 
 
 @jit_lanes
-def law_lanes(X, PL, wl, ul, nl):
+def law_lanes(X, PL, E, wl, ul, nl):
     """The law of every lane (``PL``: :data:`PL_ROWS` rows of lane parameters) to ``wl, ul``.
 
     :func:`ntrailer.control.to_goal_frame` and :func:`ntrailer.control.law` themselves,
     in a loop that LLVM vectorises (both are branch-free and inlined); ``- 0.0`` is
-    :func:`ntrailer.controller.step_into`'s estimate of estimator ``none``.
+    :func:`ntrailer.controller.step_into`'s estimate of estimator ``none``. Each lane's
+    goal frame ``(x, y, θ)`` goes to ``E`` (3, nl), for the strategies' decisions.
     """
-    m = X.shape[0]
-    for b in range(nl):
-        ex, ey, eth = to_goal_frame(
-            X[0, b], X[1, b], X[m - 1, b], PL[0, b], PL[1, b], PL[2, b], PL[3, b], PL[4, b]
-        )
-        cw, cu = law(PL[5, b], ex, ey, eth, PL[6, b], PL[7, b])
-        wl[b] = cw - 0.0
-        ul[b] = cu - 0.0
-
-
-@jit_lanes
-def law_frame_lanes(X, PL, E, wl, ul, nl):
-    """:func:`law_lanes`, and each lane's goal frame ``(x, y, θ)`` to ``E`` (3, nl)."""
     m = X.shape[0]
     for b in range(nl):
         ex, ey, eth = to_goal_frame(
@@ -799,6 +790,7 @@ def run_plain_block(
     X = np.empty((m, nl))
     XP = np.empty((m, nl))  # the state before the sample's step (a failing lane ends there)
     PL = np.empty((PL_ROWS, nl))
+    E = np.empty((3, nl))
     GL = np.empty((5, nl))
     LIM = np.empty((5, nl))
     BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
@@ -856,7 +848,7 @@ def run_plain_block(
                     left -= 1
             if left == 0:
                 break
-        law_lanes(X, PL, wl, ul, nl)
+        law_lanes(X, PL, E, wl, ul, nl)
         tractor_lanes(X, wl, ul, GT, lo, aw, au, nl, TRIG)
         if limited:
             limit_lanes(aw, au, pw, pu, LIM, dt, nl)

@@ -195,3 +195,54 @@ def test_blocks_are_at_most_lanes_wide_and_shared_evenly(vehicles, threads):
         assert blocks % threads == 0
     if vehicles >= threads:  # and none is left idle
         assert blocks >= threads
+
+
+def _strategy_grid():
+    """Starts of safe and dock that reach every phase, and their limits and stops."""
+    starts = [
+        (x, y, th, th, th, th)
+        for x in (-1.5, 0.0, 1.5)
+        for y in (-1.0, 0.3, 1.2)
+        for th in (0.0, 2.5)
+    ]
+    starts += [(1.5, 0.01, 0.0, 0.0, 0.0, 0.0), (1.2, 0.3, 0.1, 0.1, 0.1, 0.1)]
+    configs = []
+    for strategy in ("safe", "dock"):
+        for i, q in enumerate(starts):
+            kw = dict(strategy=strategy, initial=q, duration=12.0)
+            if i % 5 == 1:  # the limits (safe and dock fit their speeds within them)
+                kw.update(u_max=0.5, w_max=2.0, du_max=1.0, dw_max=4.0)
+            if i % 7 == 3:  # a jackknife in the approach ends the run
+                kw.update(stop_on_jackknife=True, beta_max=0.35)
+            configs.append(nt.RunConfig(**kw))
+    # lanes that step_into runs every sample, in the same blocks
+    configs.insert(5, nt.RunConfig(strategy="safe", estimator="paper", slip="paper", duration=12.0))
+    configs.insert(17, nt.RunConfig(strategy="dock", initial=(1.5, 0.5, 0.0, 0.0, 0.0, 0.0), **CAR))
+    return [c.replace(duration=12.0) for c in configs]
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_safe_and_dock_lanes_give_the_scalar_rows_bit_for_bit(threads, monkeypatch):
+    """Every phase of both strategies in the lanes' own step (_lanes.lane_modes), mixed blocks.
+
+    Direct parks and reverses, approaches that stage (the dock brakes, reverses and
+    stops), the park's speed bounds, rate limits, jackknife stops; an estimator and a
+    car-like tractor in the same blocks run step_into, each lane switching between the
+    two at any sample.
+    """
+    monkeypatch.setattr(_lanes, "LANES", 8)
+    configs = _strategy_grid()
+    a = simulate_batch(configs, threads=threads, engine="scalar")
+    b = simulate_batch(configs, threads=threads, engine="lanes")
+    for i in range(len(configs)):
+        assert _same(a.metrics[i], b.metrics[i]), (i, a.metrics[i], b.metrics[i])
+    assert _same(a.max_joint_angles, b.max_joint_angles)
+    assert np.array_equal(a.final_state, b.final_state)
+    col = {k: a.metrics[:, nt.batch.METRICS.index(k)] for k in nt.batch.METRICS}
+    safe = np.array([c.strategy == "safe" for c in configs])
+    for strategy in (safe, ~safe):  # parked (reversed) directly, and after an approach
+        assert (col["park_time"][strategy] == 0.0).any() and (
+            col["park_time"][strategy] > 1.0
+        ).any()
+    assert {0.0, 1.0} <= set(col["docked"][~safe])  # stopped at the goal, and still reversing
+    assert {0.0, 1.0} <= set(col["stopped_on_jackknife"])

@@ -1,6 +1,6 @@
 """The lane engine against the scalar engine and a numpy reference (docs/performance.md).
 
-Run: python bench/bench_lanes.py [--quick] [--asm] [--parts] [--against OLD_SRC]
+Run: python bench/bench_lanes.py [--quick] [--asm] [--parts] [--strategies] [--against OLD_SRC]
 
 Vehicle-step as in bench_batch.py (n = 3 unless said, the paper's law, estimator none,
 no limits, batch of starts in [0.5, 2]^2). Each figure is the best of several repeats,
@@ -12,6 +12,12 @@ set-up included, 1 and 2 threads) and the numpy reference in child processes of 
 tree and of another checkout's ``src`` folder, alternately, two rounds.
 ``--parts`` times where a step of the paper's law goes: the kernels of
 ``_lanes.run_plain_block`` called in its order on one block, each left out in turn.
+``--strategies`` runs what a user certifies with a sweep: strategies ``paper``, ``safe``
+and ``dock`` (n = 3, estimator none, default limits) from the starts of the issue's
+sweep grid thinned to 45 x 45 (x, y in [-2, 2], θ = 0: 2 025 runs of 20 s), on the lanes
+with 1 and 2 threads in turn, the scalar engine on every fifth start (2 threads), and the
+numpy reference of the paper's law, in one run; ``--quick`` repeats each figure twice
+instead of three times.
 """
 
 import argparse
@@ -231,13 +237,61 @@ def against(old_src):
             subprocess.run([sys.executable, "-c", code], env=env, check=True)
 
 
+def strategies(repeats):
+    """The lanes and the scalar engine on the strategies a sweep certifies (``--strategies``)."""
+    import ntrailer as nt
+    from _common import effective_cores, machine
+    from bench_batch import configs
+    from ntrailer.batch import simulate_batch
+
+    xs = np.linspace(-2.0, 2.0, 45)
+    grid = [(x, y, 0.0, 0.0, 0.0, 0.0) for x in xs for y in xs]
+    print(machine())
+    print(f"best of {repeats}, engines in turn; effective cores now {effective_cores():.2f}")
+    print(f"\n{len(grid)} starts of the sweep grid, 20 s at 1 kHz, n = 3, M vehicle-steps/s:")
+    head = ("strategy", "lanes, 1 thread", "lanes, 2", "2 / 1", "scalar, 2", "lanes / scalar (2)")
+    print("| " + " | ".join(head) + " |")
+    print("|---|---|---|---|---|---|")
+    for strategy in ("paper", "safe", "dock"):
+        cfgs = [nt.RunConfig(strategy=strategy, initial=q, duration=20.0) for q in grid]
+        few = cfgs[::5]
+        for th in (1, 2):
+            simulate_batch(cfgs[:8], threads=th, engine="lanes")
+        simulate_batch(few[:8], threads=2, engine="scalar")
+        steps, best = len(cfgs) * cfgs[0].samples, {}
+        for _ in range(repeats):
+            for key, cs, th, engine in (
+                ("1", cfgs, 1, "lanes"),
+                ("2", cfgs, 2, "lanes"),
+                ("s", few, 2, "scalar"),
+            ):
+                t0 = time.perf_counter()
+                simulate_batch(cs, threads=th, engine=engine)
+                rate = len(cs) * cs[0].samples / (time.perf_counter() - t0)
+                best[key] = max(best.get(key, 0.0), rate)
+        assert steps == len(cfgs) * cfgs[0].samples
+        r1, r2, rs = best["1"] / 1e6, best["2"] / 1e6, best["s"] / 1e6
+        print(
+            f"| {strategy} | {r1:.2f} | {r2:.2f} | {r2 / r1:.2f} | {rs:.2f} | {r2 / rs:.2f} |",
+            flush=True,
+        )
+    t_np = max(numpy_reference(configs(3, 2000, 100)) for _ in range(repeats))
+    print(f"\nnumpy reference of the paper's law (batch 2000, 1 thread): {t_np / 1e6:.2f} M/s")
+    print(f"load average now {os.getloadavg()[0]:.2f}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer steps and repeats")
     ap.add_argument("--asm", action="store_true", help="only count SIMD registers")
     ap.add_argument("--parts", action="store_true", help="only time the parts of a step")
     ap.add_argument("--against", metavar="OLD_SRC", help="this tree and OLD_SRC in turn")
+    ap.add_argument("--strategies", action="store_true", help="only paper, safe and dock")
     args = ap.parse_args()
+    if args.strategies:
+        sys.path.insert(0, os.path.dirname(__file__))
+        strategies(2 if args.quick else 3)
+        return
     if args.against:
         against(args.against)
         return

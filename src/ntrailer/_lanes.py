@@ -17,12 +17,17 @@ part of the step is a loop over the lanes: the goal frame and the law
 ``atan2``), the limits (:func:`limit_lanes`: :func:`ntrailer.limits.limit`), the inverse
 chain of eq. 9 (:func:`tractor_lanes`), the plant, and the summary's accounting on
 structure-of-arrays accumulators (:func:`ntrailer.metrics.sample_lanes` and friends).
-In any other block, every other controller runs :func:`ntrailer.controller.step_into`
-on its lane, and the summary is :mod:`ntrailer.metrics` per lane. Either way the lanes
-call the very functions of the scalar engine or do exactly the operations of
-:func:`ntrailer.plant.advance` and :func:`ntrailer.vehicle.tractor_input` in the same
-order (no fused multiply-adds, no reassociation: ``fastmath`` is off), so the metrics
-rows are bit for bit those of the scalar engine (``tests/test_lanes.py``).
+Any other block (:func:`run_block`) keeps the state, the plant and the accounting in
+lanes too, and steps each lane either itself (:func:`lane_modes`: strategies ``paper``,
+``safe`` and ``dock`` with estimator ``none``, past the first sample: the phase
+decision, then the law or the dock's reverse through the inverse chain, the dock's
+stop, or the tractor-led approach, and the limits, leaving the controller state as
+``step_into`` would) or by :func:`ntrailer.controller.step_into` on its lane (every
+other controller). Either way the lanes call the very functions of the scalar engine
+or do exactly the operations of :func:`ntrailer.plant.advance`,
+:func:`ntrailer.vehicle.tractor_input` and :func:`ntrailer.strategy.pose_of_tractor` in
+the same order (no fused multiply-adds, no reassociation: ``fastmath`` is off), so the
+metrics rows are bit for bit those of the scalar engine (``tests/test_lanes.py``).
 
 Supported (:func:`ntrailer.batch.lanes_support`): every strategy, law, estimator,
 filter, limit and named slip profile, without noise or delay, without a slip or

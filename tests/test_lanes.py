@@ -214,6 +214,8 @@ def _strategy_grid():
                 kw.update(u_max=0.5, w_max=2.0, du_max=1.0, dw_max=4.0)
             if i % 7 == 3:  # a jackknife in the approach ends the run
                 kw.update(stop_on_jackknife=True, beta_max=0.35)
+            if i % 6 == 5:  # slip (estimator none), the normalized law, another goal
+                kw.update(slip="sine:0.5,0.2,1", law="normalized", goal=(0.2, -0.1, 0.3))
             configs.append(nt.RunConfig(**kw))
     # lanes that step_into runs every sample, in the same blocks
     configs.insert(5, nt.RunConfig(strategy="safe", estimator="paper", slip="paper", duration=12.0))

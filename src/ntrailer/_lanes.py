@@ -17,12 +17,17 @@ part of the step is a loop over the lanes: the goal frame and the law
 ``atan2``), the limits (:func:`limit_lanes`: :func:`ntrailer.limits.limit`), the inverse
 chain of eq. 9 (:func:`tractor_lanes`), the plant, and the summary's accounting on
 structure-of-arrays accumulators (:func:`ntrailer.metrics.sample_lanes` and friends).
-In any other block, every other controller runs :func:`ntrailer.controller.step_into`
-on its lane, and the summary is :mod:`ntrailer.metrics` per lane. Either way the lanes
-call the very functions of the scalar engine or do exactly the operations of
-:func:`ntrailer.plant.advance` and :func:`ntrailer.vehicle.tractor_input` in the same
-order (no fused multiply-adds, no reassociation: ``fastmath`` is off), so the metrics
-rows are bit for bit those of the scalar engine (``tests/test_lanes.py``).
+Any other block (:func:`run_block`) keeps the state, the plant and the accounting in
+lanes too, and steps each lane either itself (:func:`lane_modes`: strategies ``paper``,
+``safe`` and ``dock`` with estimator ``none``, past the first sample: the phase
+decision, then the law or the dock's reverse through the inverse chain, the dock's
+stop, or the tractor-led approach, and the limits, leaving the controller state as
+``step_into`` would) or by :func:`ntrailer.controller.step_into` on its lane (every
+other controller). Either way the lanes call the very functions of the scalar engine
+or do exactly the operations of :func:`ntrailer.plant.advance`,
+:func:`ntrailer.vehicle.tractor_input` and :func:`ntrailer.strategy.pose_of_tractor` in
+the same order (no fused multiply-adds, no reassociation: ``fastmath`` is off), so the
+metrics rows are bit for bit those of the scalar engine (``tests/test_lanes.py``).
 
 Supported (:func:`ntrailer.batch.lanes_support`): every strategy, law, estimator,
 filter, limit and named slip profile, without noise or delay, without a slip or
@@ -37,9 +42,11 @@ for each block on a pool of Python threads (the kernels release the GIL).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from . import _trig, control, limits
+from . import _trig, control, limits, strategy
 from . import metrics as mt
 from ._jit import _compile, inlined, jit
 from .controller import (
@@ -47,6 +54,7 @@ from .controller import (
     P_AW,
     P_CAR,
     P_CG,
+    P_DOCK,
     P_DT,
     P_DUMAX,
     P_DWMAX,
@@ -55,6 +63,11 @@ from .controller import (
     P_OLU,
     P_OLW,
     P_OPEN,
+    P_PKU,
+    P_PKW,
+    P_PLAN,
+    P_REV,
+    P_SAFE,
     P_SCALE,
     P_SG,
     P_STRAT,
@@ -64,11 +77,25 @@ from .controller import (
     P_WMAX,
     P_XD,
     P_YD,
+    S_DU,
+    S_DW,
+    S_K,
+    S_OUTU,
+    S_OUTW,
+    S_PHASE,
     S_PTIME,
+    S_QPREV,
+    S_RAWU,
+    S_RAWW,
+    S_UN,
+    S_WANTU,
+    S_WANTW,
+    S_WN,
     init_into,
     step_into,
 )
 from .slip import slip_value
+from .strategy import approach_from_pose
 
 # the scalar step's functions, as twins that numba inlines into the lanes' loops
 sincos = inlined(_trig.sincos)
@@ -78,6 +105,9 @@ limit = inlined(limits.limit)
 sample_lanes = inlined(mt.sample_lanes)
 applied_lanes = inlined(mt.applied_lanes)
 bad_lanes = inlined(mt.bad_lanes)
+phase_after = inlined(strategy.phase_after)
+dock_phase_after = inlined(strategy.dock_phase_after)
+reverse_command = inlined(strategy.reverse_command)
 
 jit_lanes = _compile(dict(cache=True, nogil=True, fastmath=False, error_model="numpy"))
 """Compile a loop over lanes: numpy's error model, without the check of every division
@@ -279,9 +309,15 @@ def run_block(
 ):
     """The loop of :func:`ntrailer._engine.run_one` for vehicles ``lo`` to ``hi - 1`` at once.
 
-    Any controller, by :func:`ntrailer.controller.step_into` on each lane; a block of the
-    paper's law alone (:func:`plain`) runs :func:`run_plain_block` instead
-    (:func:`ntrailer.batch.run_engine` chooses).
+    A block of the paper's law alone (:func:`plain`) runs :func:`run_plain_block`
+    instead (:func:`ntrailer.batch.run_engine` chooses). Here the state, the plant and
+    the summary's accounting are in lanes, as there, and each sample every lane's
+    controller step is either the lanes' own (:func:`lane_modes`: the law or the dock's
+    reverse through the inverse chain, the dock's stop, or the approach; then the
+    limits in lanes, :func:`command_lanes`) or :func:`ntrailer.controller.step_into` on
+    its lane. The lanes' own step leaves the controller state exactly as ``step_into``
+    would (:func:`keep_state`), so that a lane can change from one to the other at any
+    sample.
     """
     nl = hi - lo
     m = q0.shape[1]
@@ -289,12 +325,18 @@ def run_block(
     dt = P[lo, P_DT]
     sub = int(P[lo, P_SUB])
     h = dt / sub
-    Q = np.empty((nl, m))  # each lane's state, contiguous, for the scalar parts
-    X = np.empty((m, nl))  # the same, in lanes
+    X = np.empty((m, nl))
+    XP = np.empty((m, nl))  # the state before the sample's step (a failing lane ends there)
+    Q = np.empty((nl, m))  # a lane's state, contiguous, for step_into and the follower
     S = np.empty((nl, ssize))
     W = np.empty((nl, 10 * m + 12 + 2 * n))  # controller.work_size(n)
-    acc = np.empty((nl, mt.ACCUMULATOR))
-    offsets = np.empty((nl, n))
+    PL = np.empty((PL_ROWS, nl))
+    E = np.empty((3, nl))  # each lane's last trailer in its goal frame
+    GL = np.empty((5, nl))
+    LIM = np.empty((7, nl))
+    BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
+    A = np.empty((mt.ACCUMULATOR, nl))
+    acc = np.empty(mt.ACCUMULATOR)
     K1, K2, K3, K4, XS = (
         np.empty((m, nl)),
         np.empty((m, nl)),
@@ -302,87 +344,100 @@ def run_block(
         np.empty((m, nl)),
         np.empty((m, nl)),
     )
-    DW, DU = np.empty((3, nl)), np.empty((3, nl))
+    DW, DU = np.zeros((3, nl)), np.zeros((3, nl))
     TRIG = np.empty((2 * n, nl))
+    wl, ul, BAD = np.empty(nl), np.empty(nl), np.empty(nl)
     w, u = np.empty(nl), np.empty(nl)
-    aw, au = np.zeros(nl), np.zeros(nl)
+    cw, cu = np.zeros(nl), np.zeros(nl)  # the commands of step_into and of the approach
+    ZERO = np.zeros(nl)
+    aw, au = np.zeros(nl), np.zeros(nl)  # the tractor input applied over the sample
+    mode, spd = np.zeros(nl), np.zeros(nl)  # this sample's controller step (lane_modes)
+    OWN = np.empty(nl)  # the strategy of a lane that lane_modes steps, else -1
+    SD = np.empty((nl, SD_SIZE))  # the strategies' parameters (no views of P in the loop)
     alive = np.ones(nl, dtype=np.bool_)
-    fast = np.zeros(nl, dtype=np.bool_)
-    wl, ul = np.zeros(nl), np.zeros(nl)
     npts = np.zeros(nl, dtype=np.int64)
+    slipped, stops = False, False
     for b in range(nl):
         v = lo + b
         for i in range(m):
-            Q[b, i] = q0[v, i]
             X[i, b] = q0[v, i]
         init_into(P[v], q0[v], S[b])
-        mt.start(acc[b], max_beta[v], offsets[b], q0[v])
+        start_lane(A, MB, OFF, b, q0[v], acc)
+        for i in range(n):
+            BM[i, b] = beta_max[v, i]
+        for j, c in enumerate((P_XD, P_YD, P_THD, P_CG, P_SG, P_LAW, P_AU, P_AW)):
+            PL[j, b] = P[v, c]
+        for j in range(5):
+            GL[j, b] = goal[v, j]
+        # the limits of the lanes' own steps; the safe strategy's park bounds its speeds
+        for j, c in enumerate((P_WMAX, P_UMAX, P_DWMAX, P_DUMAX, P_SCALE, P_WMAX, P_UMAX)):
+            LIM[j, b] = P[v, c]
+        if P[v, P_STRAT] == 1.0:
+            LIM[5, b], LIM[6, b] = P[v, P_PKW], P[v, P_PKU]
         if P[v, P_STRAT] == 3.0:
             npts[b] = mt.path_points(paths[v])
-        fast[b] = plain(P[v])
-    some_fast = fast.any()
+        OWN[b] = P[v, P_STRAT] if own_step(P[v]) else -1.0
+        for j in range(SD_SIZE):
+            SD[b, j] = P[v, P_SAFE + j]
+        slipped |= kind[v] != 0
+        stops |= stop_on_jackknife[v]
     left = nl
     for k in range(K + 1):
         t = k * dt
+        account_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
         for b in range(nl):
-            if not alive[b]:
-                continue
-            v = lo + b
-            q = Q[b]
-            jackknifed = mt.sample(acc[b], max_beta[v], offsets[b], q, k, t, goal[v], beta_max[v])
-            if npts[b] >= 2:
-                mt.track(acc[b], paths[v], npts[b], q)
-            if k == K:
-                continue
-            if stop_on_jackknife[v] and jackknifed:
-                mt.stop(acc[b])
-                alive[b] = False
-                left -= 1
-                aw[b], au[b] = 0.0, 0.0
+            if npts[b] >= 2 and alive[b]:  # the follower's distance from its path
+                for j in range(mt.ACCUMULATOR):
+                    acc[j] = A[j, b]
                 for i in range(m):
-                    X[i, b] = 0.0  # a harmless lane until the block ends
-                continue
-            if fast[b]:  # step_into's steps for this case, its tractor input in lanes below
-                ex, ey, eth = to_goal_frame(
-                    q[0],
-                    q[1],
-                    q[m - 1],
-                    P[v, P_XD],
-                    P[v, P_YD],
-                    P[v, P_THD],
-                    P[v, P_CG],
-                    P[v, P_SG],
-                )
-                cw, cu = law(int(P[v, P_LAW]), ex, ey, eth, P[v, P_AU], P[v, P_AW])
-                wl[b] = cw - 0.0  # the estimate of estimator none: exactly zero
-                ul[b] = cu - 0.0
-                continue
-            w0, u0, _ = step_into(
-                P[v], G[v], S[b], W[b], t, q, aw[b], au[b], P[v, P_OLW], P[v, P_OLU], paths[v]
-            )
-            aw[b], au[b] = w0, u0
-            mt.applied(acc[b], w0, u0)
-        if k == K or left == 0:
+                    Q[b, i] = X[i, b]
+                mt.track(acc, paths[lo + b], npts[b], Q[b])
+                for j in range(mt.ACCUMULATOR):
+                    A[j, b] = acc[j]
+        if k == K:
             break
-        if some_fast:
-            tractor_lanes(X, wl, ul, GT, lo, w, u, nl, TRIG)
+        if stops:
             for b in range(nl):
-                if fast[b] and alive[b]:
-                    v = lo + b
-                    w0, u0 = limit(
-                        w[b],
-                        u[b],
-                        aw[b],
-                        au[b],
-                        P[v, P_WMAX],
-                        P[v, P_UMAX],
-                        P[v, P_DWMAX],
-                        P[v, P_DUMAX],
-                        P[v, P_SCALE] == 1.0,
-                        dt,
+                v = lo + b
+                if alive[b] and stop_on_jackknife[v] and not np.isnan(A[mt._JK_T, b]):
+                    A[mt._STATUS, b] = 1.0  # metrics.stop
+                    finish_lane(
+                        A, MB, b, X[:, b], v, goal, dt, S[b, S_PTIME], rows, max_beta, final, acc
                     )
-                    aw[b], au[b] = w0, u0
-                    mt.applied(acc[b], w0, u0)
+                    alive[b] = False
+                    left -= 1
+            if left == 0:
+                break
+        law_lanes(X, PL, E, wl, ul, nl)
+        approaching = lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd)
+        for b in range(nl):
+            v, md = lo + b, mode[b]
+            if md == 0.0 and alive[b]:
+                for i in range(m):
+                    Q[b, i] = X[i, b]
+                cw[b], cu[b], _ = step_into(
+                    P[v],
+                    G[v],
+                    S[b],
+                    W[b],
+                    t,
+                    Q[b],
+                    aw[b],
+                    au[b],
+                    P[v, P_OLW],
+                    P[v, P_OLU],
+                    paths[v],
+                )
+        tractor_lanes(X, wl, ul, GT, lo, w, u, nl, TRIG)
+        if approaching:
+            approach_lanes(X, GT, lo, PL, SD, mode, spd, aw, au, dt, cw, cu, nl)
+            known = approaching > 0  # a bool, as advance_lanes passes (not a literal: one compile)
+            last_velocity_lanes(
+                X, mode, cw, cu, GT, lo, ZERO, K1, K2[0], K2[1], nl, TRIG, known, wl, ul
+            )
+        command_lanes(mode, w, u, cw, cu, aw, au, LIM, dt, nl)
+        keep_state(S, mode, w, u, aw, au, wl, ul, nl)
+        applied_and_copy(A, aw, au, X, XP, nl)
         advance_lanes(
             X,
             t,
@@ -404,44 +459,254 @@ def run_block(
             w,
             u,
             nl,
-            True,
+            slipped,
             TRIG,
-            some_fast,
+            True,
         )
-        for b in range(nl):
-            if not alive[b]:
-                continue
+        if any_bad(X, BAD, alive, nl):
+            for b in range(nl):
+                if alive[b] and BAD[b] != 0.0:
+                    for j in range(mt.ACCUMULATOR):
+                        acc[j] = A[j, b]
+                    mt.check_state(acc, X[:, b].copy(), t + dt)
+                    A[mt._STATUS, b], A[mt._FAIL_T, b] = acc[mt._STATUS], acc[mt._FAIL_T]
+                    finish_lane(
+                        A,
+                        MB,
+                        b,
+                        XP[:, b],
+                        lo + b,
+                        goal,
+                        dt,
+                        S[b, S_PTIME],
+                        rows,
+                        max_beta,
+                        final,
+                        acc,
+                    )
+                    alive[b] = False
+                    left -= 1
+            if left == 0:
+                break
+        if left < nl:
             for i in range(m):
-                W[b, i] = X[i, b]  # the new state, contiguous (W[b] is free between steps)
-            if mt.check_state(acc[b], W[b, :m], t + dt):
-                alive[b] = False  # the run ends at its last finite state
-                left -= 1
-                aw[b], au[b] = 0.0, 0.0
-                for i in range(m):
-                    X[i, b] = 0.0
-                continue
-            for i in range(m):
-                Q[b, i] = X[i, b]
+                for b in range(nl):
+                    X[i, b] = X[i, b] if alive[b] else 0.0  # a harmless lane until the block ends
     for b in range(nl):
-        v = lo + b
-        mt.finish(acc[b], Q[b], goal[v], dt, S[b, S_PTIME], rows[v])
-        for i in range(m):
-            final[v, i] = Q[b, i]
+        if alive[b]:
+            finish_lane(
+                A, MB, b, X[:, b], lo + b, goal, dt, S[b, S_PTIME], rows, max_beta, final, acc
+            )
+
+
+SD_SIZE = P_DOCK + 10 - P_SAFE
+"""The strategies' parameters of a lane: ``P[P_SAFE:P_DOCK + 10]`` (``SafeStrategy``'s 12, then ``DockStrategy``'s)."""
+
+
+@jit
+def own_step(P):
+    """Whether :func:`lane_modes` steps a controller (else :func:`ntrailer.controller.step_into`)."""
+    own = P[P_EST] == 0.0 and P[P_OPEN] == 0.0 and P[P_CAR] == 0.0 and P[P_STRAT] <= 2.0
+    return own and P[P_PLAN] == 0.0 and P[P_REV] == 0.0
+
+
+@jit
+def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
+    """Each lane's controller step this sample (``mode[b]``), and its phase, as ``step_into``'s.
+
+    For a controller with estimator ``none``, closed loop, a differential-drive tractor
+    and strategy ``paper``, ``safe`` or ``dock`` (unplanned: :func:`own_step`; ``OWN[b]``
+    is its strategy code, else -1), past the first sample, the phase decision of
+    :func:`ntrailer.controller.step_into` (step 3, into ``S``), and its command (step 4):
+    1.0, the last trailer's command ``wl[b], ul[b]`` through the inverse chain (the law
+    of :func:`law_lanes` in ``park``; the dock's reverse replaces it); 2.0, the
+    dock's stop, ``(0, 0)``; 3.0, the tractor-led approach at speed ``spd[b]`` (0 in
+    the dock's brake before it reverses). 0.0: every other controller, and the first
+    sample, run ``step_into`` itself. ``SD`` holds the strategies' parameters
+    (:data:`SD_SIZE` a lane). Returns how many lanes approach.
+    """
+    m = X.shape[0]
+    n = m - 3
+    offsets = S_QPREV + m
+    approaching = 0
+    sd = SD.reshape(-1)
+    for b in range(nl):
+        mode[b] = 0.0
+        phase = int(S[b, S_PHASE])
+        if not alive[b] or OWN[b] < 0.0 or phase == -1:
+            continue
+        strategy = int(OWN[b])
+        so, do = b * SD_SIZE, b * SD_SIZE + P_DOCK - P_SAFE
+        ex, ey, eth = E[0, b], E[1, b], E[2, b]
+        if (strategy == 1 and phase != 1) or (strategy == 2 and phase != 3):
+            bmax = 0.0  # controller.joint_bend
+            for i in range(n):
+                bb = abs(X[2 + i, b] - X[3 + i, b] - S[b, offsets + i])
+                if bb > bmax:
+                    bmax = bb
+            before = phase
+            if strategy == 1:
+                phase = phase_after(phase, ex, ey, eth, bmax, sd, so)
+            else:
+                phase = dock_phase_after(phase, ex, ey, eth, bmax, sd, do)
+            if (phase == 1 or phase == 2) and before != phase:
+                S[b, S_PTIME] = t
+            S[b, S_PHASE] = phase
+        if phase == 0:
+            mode[b], spd[b] = 3.0, sd[so]
+            approaching += 1
+        elif phase == 2 and au[b] > 0.0 and S[b, S_UN] >= 0.0:
+            mode[b], spd[b] = 3.0, 0.0
+            approaching += 1
+        elif phase == 3:
+            mode[b] = 2.0
+        else:
+            mode[b] = 1.0
+            if phase == 2:
+                ww, uu = reverse_command(ex, ey, eth, S[b, S_UN] + S[b, S_DU], sd, do, dt)
+                wl[b] = ww - 0.0  # the estimate of estimator none: exactly zero
+                ul[b] = uu - 0.0
+    return approaching
+
+
+@jit
+def approach_lanes(X, GT, lo, PL, SD, mode, spd, aw, au, dt, cw, cu, nl):
+    """:func:`ntrailer.strategy.approach` of the lanes of mode 3 (:func:`lane_modes`) to ``cw, cu``.
+
+    The tractor's pose by the operations of :func:`ntrailer.strategy.pose_of_tractor`
+    (libm's cosines and sines, lane by lane), then
+    :func:`~ntrailer.strategy.approach_from_pose`; ``aw, au`` is the input applied over
+    the previous sample.
+    """
+    m = X.shape[0]
+    n = m - 3
+    for b in range(nl):
+        if mode[b] != 3.0:
+            continue
+        g = lo + b
+        x, y = X[0, b], X[1, b]
+        c, s = math.cos(X[2 + n, b]), math.sin(X[2 + n, b])
+        for i in range(n, 0, -1):
+            th_prev = X[1 + i, b]
+            cp, sp = math.cos(th_prev), math.sin(th_prev)
+            x += GT[i - 1, 0, g] * c + GT[i - 1, 1, g] * cp
+            y += GT[i - 1, 0, g] * s + GT[i - 1, 1, g] * sp
+            c, s = cp, sp
+        cw[b], cu[b] = approach_from_pose(
+            x,
+            y,
+            X[2, b],
+            PL[0, b],
+            PL[1, b],
+            PL[2, b],
+            PL[3, b],
+            PL[4, b],
+            SD[b, 1],
+            SD[b, 2],
+            SD[b, 7],
+            SD[b, 8],
+            spd[b],
+            aw[b],
+            au[b],
+            dt,
+        )
 
 
 @jit_lanes
-def law_lanes(X, PL, wl, ul, nl):
+def last_velocity_lanes(X, mode, cw, cu, GT, lo, ZERO, OUT, w, u, nl, TRIG, known, wl, ul):
+    """:func:`ntrailer.vehicle.last_velocity` of the approach's ``cw, cu`` into ``wl, ul``.
+
+    Only in the lanes of mode 3 (:func:`lane_modes`); with ``known``, ``TRIG`` holds the
+    joints' trigonometry (:func:`tractor_lanes`); ``ZERO`` zeros, ``OUT, w, u`` are scratch.
+    """
+    rate_lanes(X, cw, cu, GT, lo, ZERO, ZERO, OUT, w, u, nl, TRIG, known)
+    m = X.shape[0]
+    for b in range(nl):
+        s, c = sincos(X[m - 1, b])
+        own = mode[b] == 3.0
+        wl[b] = OUT[m - 1, b] if own else wl[b]
+        ul[b] = OUT[0, b] * c + OUT[1, b] * s if own else ul[b]
+
+
+@jit_lanes
+def command_lanes(mode, w, u, cw, cu, aw, au, LIM, dt, nl):
+    """The lanes' tractor input, in place on ``aw, au`` (the previous one): see :func:`lane_modes`.
+
+    Through :func:`ntrailer.limits.limit`: the inverse chain's ``w, u`` (mode 1, with
+    the park's bounds ``LIM[5:7]``), ``(0, 0)`` (2) or the approach's ``cw, cu`` (3);
+    ``step_into``'s ``cw, cu`` as they are (0). ``w, u`` become the commands before the
+    limits.
+    """
+    for b in range(nl):
+        md = mode[b]
+        chain = md == 1.0
+        w0 = w[b] if chain else (cw[b] if md == 3.0 else 0.0)
+        u0 = u[b] if chain else (cu[b] if md == 3.0 else 0.0)
+        lw, lu = limit(
+            w0,
+            u0,
+            aw[b],
+            au[b],
+            LIM[5, b] if chain else LIM[0, b],
+            LIM[6, b] if chain else LIM[1, b],
+            LIM[2, b],
+            LIM[3, b],
+            LIM[4, b] == 1.0,
+            dt,
+        )
+        w[b], u[b] = w0, u0
+        aw[b] = lw if md != 0.0 else cw[b]
+        au[b] = lu if md != 0.0 else cu[b]
+
+
+@jit
+def keep_state(S, mode, w, u, aw, au, wl, ul, nl):
+    """Write what :func:`ntrailer.controller.step_into` writes in the lanes' own steps.
+
+    ``w, u`` the commands before the limits, ``aw, au`` after them, ``wl, ul`` the last
+    trailer's (zeros for the stop); the slip estimates of estimator ``none`` are zeros.
+    """
+    for b in range(nl):
+        if mode[b] == 0.0:
+            continue
+        stop = mode[b] == 2.0
+        S[b, S_K] += 1.0
+        S[b, S_DW], S[b, S_DU] = 0.0, 0.0
+        S[b, S_RAWW], S[b, S_RAWU] = 0.0, 0.0
+        S[b, S_WANTW], S[b, S_WANTU] = w[b], u[b]
+        S[b, S_OUTW], S[b, S_OUTU] = aw[b], au[b]
+        S[b, S_WN] = 0.0 if stop else wl[b]
+        S[b, S_UN] = 0.0 if stop else ul[b]
+
+
+@jit
+def start_lane(A, MB, OFF, b, q0, acc):
+    """:func:`ntrailer.metrics.start` of lane ``b``'s accumulators (``acc``: scratch)."""
+    n = MB.shape[0]
+    mb1, off1 = np.empty(n), np.empty(n)
+    mt.start(acc, mb1, off1, q0)
+    for j in range(mt.ACCUMULATOR):
+        A[j, b] = acc[j]
+    for i in range(n):
+        OFF[i, b] = off1[i]
+        MB[i, b] = mb1[i]
+
+
+@jit_lanes
+def law_lanes(X, PL, E, wl, ul, nl):
     """The law of every lane (``PL``: :data:`PL_ROWS` rows of lane parameters) to ``wl, ul``.
 
     :func:`ntrailer.control.to_goal_frame` and :func:`ntrailer.control.law` themselves,
     in a loop that LLVM vectorises (both are branch-free and inlined); ``- 0.0`` is
-    :func:`ntrailer.controller.step_into`'s estimate of estimator ``none``.
+    :func:`ntrailer.controller.step_into`'s estimate of estimator ``none``. Each lane's
+    goal frame ``(x, y, θ)`` goes to ``E`` (3, nl), for the strategies' decisions.
     """
     m = X.shape[0]
     for b in range(nl):
         ex, ey, eth = to_goal_frame(
             X[0, b], X[1, b], X[m - 1, b], PL[0, b], PL[1, b], PL[2, b], PL[3, b], PL[4, b]
         )
+        E[0, b], E[1, b], E[2, b] = ex, ey, eth
         cw, cu = law(PL[5, b], ex, ey, eth, PL[6, b], PL[7, b])
         wl[b] = cw - 0.0
         ul[b] = cu - 0.0
@@ -501,11 +766,11 @@ PL_ROWS = 8
 
 
 @jit
-def finish_lane(A, MB, b, q, v, goal, dt, rows, max_beta, final, acc):
+def finish_lane(A, MB, b, q, v, goal, dt, park_time, rows, max_beta, final, acc):
     """Write lane ``b``'s (vehicle ``v``'s) metrics row, largest joint angles and final state ``q``."""
     for j in range(mt.ACCUMULATOR):
         acc[j] = A[j, b]
-    mt.finish(acc, q, goal[v], dt, 0.0, rows[v])  # the paper strategy's park time: 0
+    mt.finish(acc, q, goal[v], dt, park_time, rows[v])
     for i in range(MB.shape[0]):
         max_beta[v, i] = MB[i, b]
     for i in range(q.shape[0]):
@@ -534,6 +799,7 @@ def run_plain_block(
     X = np.empty((m, nl))
     XP = np.empty((m, nl))  # the state before the sample's step (a failing lane ends there)
     PL = np.empty((PL_ROWS, nl))
+    E = np.empty((3, nl))
     GL = np.empty((5, nl))
     LIM = np.empty((5, nl))
     BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
@@ -586,12 +852,12 @@ def run_plain_block(
                 v = lo + b
                 if alive[b] and stop_on_jackknife[v] and not np.isnan(A[mt._JK_T, b]):
                     A[mt._STATUS, b] = 1.0  # metrics.stop
-                    finish_lane(A, MB, b, X[:, b], v, goal, dt, rows, max_beta, final, acc)
+                    finish_lane(A, MB, b, X[:, b], v, goal, dt, 0.0, rows, max_beta, final, acc)
                     alive[b] = False
                     left -= 1
             if left == 0:
                 break
-        law_lanes(X, PL, wl, ul, nl)
+        law_lanes(X, PL, E, wl, ul, nl)
         tractor_lanes(X, wl, ul, GT, lo, aw, au, nl, TRIG)
         if limited:
             limit_lanes(aw, au, pw, pu, LIM, dt, nl)
@@ -628,7 +894,9 @@ def run_plain_block(
                         acc[j] = A[j, b]
                     mt.check_state(acc, X[:, b].copy(), t + dt)
                     A[mt._STATUS, b], A[mt._FAIL_T, b] = acc[mt._STATUS], acc[mt._FAIL_T]
-                    finish_lane(A, MB, b, XP[:, b], lo + b, goal, dt, rows, max_beta, final, acc)
+                    finish_lane(
+                        A, MB, b, XP[:, b], lo + b, goal, dt, 0.0, rows, max_beta, final, acc
+                    )
                     alive[b] = False
                     left -= 1
             if left == 0:
@@ -639,4 +907,4 @@ def run_plain_block(
                     X[i, b] = X[i, b] if alive[b] else 0.0  # a harmless lane until the block ends
     for b in range(nl):
         if alive[b]:
-            finish_lane(A, MB, b, X[:, b], lo + b, goal, dt, rows, max_beta, final, acc)
+            finish_lane(A, MB, b, X[:, b], lo + b, goal, dt, 0.0, rows, max_beta, final, acc)

@@ -48,6 +48,7 @@ __all__ = [
     "SafeStrategy",
     "STRATEGIES",
     "approach",
+    "approach_from_pose",
     "approach_input",
     "direct",
     "dock_phase_after",
@@ -308,10 +309,13 @@ def pose_of_tractor(
     """:func:`tractor_pose` of the state ``X[xo:]``, lengths from ``G`` (compiled)."""
     x, y = X[xo], X[xo + 1]
     n = G.shape[0]
-    for i in range(n, 0, -1):
-        th_i, th_prev = X[xo + 2 + i], X[xo + 1 + i]
-        x += G[i - 1, 0] * math.cos(th_i) + G[i - 1, 1] * math.cos(th_prev)
-        y += G[i - 1, 0] * math.sin(th_i) + G[i - 1, 1] * math.sin(th_prev)
+    c, s = math.cos(X[xo + 2 + n]), math.sin(X[xo + 2 + n])
+    for i in range(n, 0, -1):  # each heading's cosine and sine once (the same bits)
+        th_prev = X[xo + 1 + i]
+        cp, sp = math.cos(th_prev), math.sin(th_prev)
+        x += G[i - 1, 0] * c + G[i - 1, 1] * cp
+        y += G[i - 1, 0] * s + G[i - 1, 1] * sp
+        c, s = cp, sp
     return x, y, X[xo + 2]
 
 
@@ -354,15 +358,44 @@ def approach(
         rad/s, m/s.
     """
     x0, y0, th0 = pose_of_tractor(X, xo, G)
+    radius, look, accel, steer_rate = sp[so + 1], sp[so + 2], sp[so + 7], sp[so + 8]
+    return approach_from_pose(
+        x0, y0, th0, xd, yd, thd, cg, sg, radius, look, accel, steer_rate, speed, w_prev, u_prev, dt
+    )
+
+
+@jit
+def approach_from_pose(
+    x0: float,
+    y0: float,
+    th0: float,
+    xd: float,
+    yd: float,
+    thd: float,
+    cg: float,
+    sg: float,
+    radius: float,
+    look: float,
+    accel: float,
+    steer_rate: float,
+    speed: float,
+    w_prev: float,
+    u_prev: float,
+    dt: float,
+) -> tuple[float, float]:
+    """:func:`approach` from the tractor's pose ``(x_0, y_0, θ_0)`` and its parameters as numbers.
+
+    Scalars only, so that a loop over many vehicles calls it without the reference
+    counting of arrays (:func:`ntrailer._lanes.approach_lanes`).
+    """
     _, gy, gth = to_goal_frame(x0, y0, th0, xd, yd, thd, cg, sg)
-    radius, look = sp[so + 1], sp[so + 2]
-    lu = sp[so + 7] * dt
+    lu = accel * dt
     u = u_prev + max(-lu, min(lu, speed - u_prev))
     ref = -math.atan2(gy, look)
     w_lim = u / radius
     w = 2.0 * max(speed, u) / look * wrap_angle(ref - gth)
     w = max(-w_lim, min(w_lim, w))
-    lw = sp[so + 8] * dt
+    lw = steer_rate * dt
     w = w_prev + max(-lw, min(lw, w - w_prev))
     return max(-w_lim, min(w_lim, w)), u
 

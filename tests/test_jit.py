@@ -67,3 +67,12 @@ def test_inlined_twins_compute_the_same_bits_and_inline_their_callees():
     for w, u in [(3.0, -2.0), (0.1, 0.05), (-9.0, 9.0)]:
         args = (w, u, 0.2, -0.1, 2.0, 1.0, 5.0, 2.0, True, 0.01)
         assert lim(*args) == limits.limit(*args)
+
+
+def test_a_variant_refuses_a_constant_its_function_does_not_read():
+    import pytest
+
+    from ntrailer import control
+
+    with pytest.raises(ValueError, match="does not read a global 'NOT_THERE'"):
+        _jit.variant(control.law, "x", NOT_THERE=1)

@@ -285,3 +285,25 @@ def test_the_lanes_run_as_plain_python_with_the_jit_disabled():
     compiled = simulate_batch(cs, engine="lanes", threads=2).metrics
     both = np.isnan(plain) & np.isnan(compiled)
     assert np.allclose(np.where(both, 0, plain), np.where(both, 0, compiled), rtol=0, atol=1e-12)
+
+
+def test_each_block_gets_the_kernel_that_compiles_only_what_it_needs():
+    """Paper's law alone: the plain block; safe and dock: the lanes' own step, without
+    ``step_into`` (so a first sweep of them does not compile it); else the generic block."""
+    from ntrailer.batch import block_kernels
+
+    kinds = [
+        dict(),
+        dict(strategy="safe"),
+        dict(strategy="dock"),
+        dict(estimator="paper", slip="paper"),
+        dict(strategy="dock", **CAR),
+    ]
+    P = np.stack([controller_params(nt.RunConfig(**kw)).P for kw in kinds])
+    spans = [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (0, 3), (1, 4)]
+    got = block_kernels(P, spans)
+    want = [_lanes.run_plain_block] + [_lanes.run_own_block] * 2 + [_lanes.run_block] * 2
+    assert got == want + [_lanes.run_own_block, _lanes.run_block]
+    own = _lanes.run_own_block.py_func
+    assert own.__globals__["FALLBACK"] is False and _lanes.FALLBACK is True
+    assert own.__code__ is _lanes.run_block.py_func.__code__  # the same source, compiled apart

@@ -25,7 +25,7 @@ from typing import Any, TypeVar
 
 import numba
 
-__all__ = ["COMPILED", "CACHE_DIR", "inlined", "jit", "jit_parallel"]
+__all__ = ["COMPILED", "CACHE_DIR", "inlined", "jit", "jit_parallel", "variant"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -87,6 +87,15 @@ _jit_inline = _compile(dict(cache=True, nogil=True, fastmath=False, inline="alwa
 _INLINED: dict[int, Any] = {}
 
 
+def _copy(f: Any, names: dict[str, Any], suffix: str) -> Any:
+    """``f``'s code object as a new function over the globals ``names``, named apart."""
+    twin = types.FunctionType(f.__code__, names, f.__name__, f.__defaults__, f.__closure__)
+    twin.__qualname__ = f"{f.__qualname__}__{suffix}"  # numba names its cache entries by it
+    twin.__module__ = f.__module__
+    twin.__doc__ = f.__doc__
+    return twin
+
+
 def inlined(dispatcher: F) -> F:
     """A twin of a compiled function that numba inlines into its callers, callees and all.
 
@@ -111,12 +120,26 @@ def inlined(dispatcher: F) -> F:
             callee = names.get(name)
             if callee is not None and getattr(callee, "py_func", None) is not None:
                 names[name] = inlined(callee)
-        twin = types.FunctionType(f.__code__, names, f.__name__, f.__defaults__, f.__closure__)
-        twin.__qualname__ = f.__qualname__ + "__inlined"
-        twin.__module__ = f.__module__
-        twin.__doc__ = f.__doc__
-        _INLINED[key] = _jit_inline(twin)
+        _INLINED[key] = _jit_inline(_copy(f, names, "inlined"))
     return _INLINED[key]
+
+
+def variant(dispatcher: F, suffix: str, **constants: Any) -> F:
+    """A copy of a compiled function with some of its module's constants set otherwise.
+
+    numba reads a global as a compile-time constant and drops a branch on a constant
+    that is false before it types the function, so a copy with, say, a flag false
+    never compiles the calls under it. Call it after the module has defined every
+    name the function uses (the copy's globals are a snapshot). With
+    ``NUMBA_DISABLE_JIT=1``, the plain Python copy.
+    """
+    d: Any = dispatcher
+    f = d.py_func if hasattr(d, "py_func") else d
+    for name in constants:
+        if name not in f.__code__.co_names:
+            raise ValueError(f"{f.__qualname__} does not read a global {name!r}")
+    twin = _copy(f, {**f.__globals__, **constants}, suffix)
+    return twin if f is d else jit(twin)
 
 
 jit_parallel = _compile(dict(cache=True, nogil=True, fastmath=False, parallel=True))

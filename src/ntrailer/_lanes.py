@@ -48,7 +48,7 @@ import numpy as np
 
 from . import _trig, control, limits, strategy
 from . import metrics as mt
-from ._jit import _compile, inlined, jit
+from ._jit import _compile, inlined, jit, variant
 from .controller import (
     P_AU,
     P_AW,
@@ -255,6 +255,7 @@ def advance_lanes(
     m = X.shape[0]
     h2 = 0.5 * h
     h6 = h / 6.0
+    later = sub < 0  # False, typed bool: the stages after the first (a literal: two compiles)
     for j in range(sub):
         ts = t + j * h
         for b in range(nl if slipped else 0):  # DW, DU stay zero in a slip-free block
@@ -273,18 +274,23 @@ def advance_lanes(
         for i in range(m):
             for b in range(nl):
                 XS[i, b] = X[i, b] + h2 * K1[i, b]
-        rate_lanes(XS, w0, u0, GT, lo, DW[1], DU[1], K2, w, u, nl, TRIG, False)
+        rate_lanes(XS, w0, u0, GT, lo, DW[1], DU[1], K2, w, u, nl, TRIG, later)
         for i in range(m):
             for b in range(nl):
                 XS[i, b] = X[i, b] + h2 * K2[i, b]
-        rate_lanes(XS, w0, u0, GT, lo, DW[1], DU[1], K3, w, u, nl, TRIG, False)
+        rate_lanes(XS, w0, u0, GT, lo, DW[1], DU[1], K3, w, u, nl, TRIG, later)
         for i in range(m):
             for b in range(nl):
                 XS[i, b] = X[i, b] + h * K3[i, b]
-        rate_lanes(XS, w0, u0, GT, lo, DW[2], DU[2], K4, w, u, nl, TRIG, False)
+        rate_lanes(XS, w0, u0, GT, lo, DW[2], DU[2], K4, w, u, nl, TRIG, later)
         for i in range(m):
             for b in range(nl):
                 X[i, b] = X[i, b] + h6 * (K1[i, b] + 2.0 * (K2[i, b] + K3[i, b]) + K4[i, b])
+
+
+FALLBACK = True
+"""Whether :func:`run_block` steps lanes by :func:`ntrailer.controller.step_into`: a
+compile-time constant; :data:`run_own_block` is its copy without (see there)."""
 
 
 @jit
@@ -356,7 +362,7 @@ def run_block(
     SD = np.empty((nl, SD_SIZE))  # the strategies' parameters (no views of P in the loop)
     alive = np.ones(nl, dtype=np.bool_)
     npts = np.zeros(nl, dtype=np.int64)
-    slipped, stops = False, False
+    slipped = stops = nl < 0  # False, typed bool (a literal would compile callees twice)
     for b in range(nl):
         v = lo + b
         for i in range(m):
@@ -386,7 +392,7 @@ def run_block(
         t = k * dt
         account_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
         for b in range(nl):
-            if npts[b] >= 2 and alive[b]:  # the follower's distance from its path
+            if FALLBACK and npts[b] >= 2 and alive[b]:  # the follower's distance from its path
                 for j in range(mt.ACCUMULATOR):
                     acc[j] = A[j, b]
                 for i in range(m):
@@ -410,24 +416,25 @@ def run_block(
                 break
         law_lanes(X, PL, E, wl, ul, nl)
         approaching = lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd)
-        for b in range(nl):
-            v, md = lo + b, mode[b]
-            if md == 0.0 and alive[b]:
-                for i in range(m):
-                    Q[b, i] = X[i, b]
-                cw[b], cu[b], _ = step_into(
-                    P[v],
-                    G[v],
-                    S[b],
-                    W[b],
-                    t,
-                    Q[b],
-                    aw[b],
-                    au[b],
-                    P[v, P_OLW],
-                    P[v, P_OLU],
-                    paths[v],
-                )
+        if FALLBACK:  # run_own_block: no lane needs step_into (numba drops the branch)
+            for b in range(nl):
+                v, md = lo + b, mode[b]
+                if md == 0.0 and alive[b]:
+                    for i in range(m):
+                        Q[b, i] = X[i, b]
+                    cw[b], cu[b], _ = step_into(
+                        P[v],
+                        G[v],
+                        S[b],
+                        W[b],
+                        t,
+                        Q[b],
+                        aw[b],
+                        au[b],
+                        P[v, P_OLW],
+                        P[v, P_OLU],
+                        paths[v],
+                    )
         tractor_lanes(X, wl, ul, GT, lo, w, u, nl, TRIG)
         if approaching:
             approach_lanes(X, GT, lo, PL, SD, mode, spd, aw, au, dt, cw, cu, nl)
@@ -533,7 +540,7 @@ def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
     for b in range(nl):
         mode[b] = 0.0
         phase = int(S[b, S_PHASE])
-        if not alive[b] or OWN[b] < 0.0 or phase == -1:
+        if not alive[b] or OWN[b] < 0.0:
             continue
         strategy = int(OWN[b])
         so, do = b * SD_SIZE, b * SD_SIZE + P_DOCK - P_SAFE
@@ -819,7 +826,7 @@ def run_plain_block(
     aw, au = np.zeros(nl), np.zeros(nl)  # the tractor input of the sample
     pw, pu = np.zeros(nl), np.zeros(nl)  # the one applied over the previous sample
     alive = np.ones(nl, dtype=np.bool_)
-    limited, slipped, stops = False, False, False
+    limited = slipped = stops = nl < 0  # False, typed bool (a literal would compile callees twice)
     for b in range(nl):
         v = lo + b
         for i in range(m):
@@ -908,3 +915,12 @@ def run_plain_block(
     for b in range(nl):
         if alive[b]:
             finish_lane(A, MB, b, X[:, b], lo + b, goal, dt, 0.0, rows, max_beta, final, acc)
+
+
+run_own_block = variant(run_block, "own", FALLBACK=False)
+""":func:`run_block` for a block whose every lane the lanes' own step runs
+(:func:`own_step`: the paper's law, ``safe`` and ``dock`` with estimator ``none``, closed
+loop, a differential-drive tractor, no planner): the same code with :data:`FALLBACK`
+false, so that numba drops the calls of :func:`ntrailer.controller.step_into` and of
+the follower's accounting, and a first sweep of such a strategy does not compile them
+(the whole controller step, about 9 s)."""

@@ -123,6 +123,29 @@ def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int]:
     return shape
 
 
+def block_kernels(P: FloatArray, spans: Sequence[tuple[int, int]]) -> list[Any]:
+    """The lane engine's kernel for each block ``lo:hi`` of a batch with parameters ``P``.
+
+    :func:`ntrailer._lanes.run_plain_block` if every lane is the paper's law alone,
+    :data:`ntrailer._lanes.run_own_block` if the lanes' own step runs every lane (the
+    strategies ``safe`` and ``dock`` among them), else :func:`ntrailer._lanes.run_block`:
+    each compiles only what its blocks need.
+    """
+    from . import _lanes
+
+    plain = [bool(_lanes.plain(row)) for row in P]
+    own = [bool(_lanes.own_step(row)) for row in P]
+    out: list[Any] = []
+    for lo, hi in spans:
+        if all(plain[lo:hi]):
+            out.append(_lanes.run_plain_block)
+        elif all(own[lo:hi]):
+            out.append(_lanes.run_own_block)
+        else:
+            out.append(_lanes.run_block)
+    return out
+
+
 def _announce(*kernels: Any) -> None:
     """Say on stderr that the engine compiles (one of ``kernels`` is not compiled nor cached)."""
     for kernel in kernels:
@@ -351,19 +374,15 @@ def run_engine(
         GT = np.ascontiguousarray(G.transpose(1, 2, 0))
         width = _lanes.lane_width(B, workers)
         spans = [(lo, min(lo + width, B)) for lo in range(0, B, width)]
-        every = [bool(_lanes.plain(row)) for row in P]
-        plain = [all(every[lo:hi]) for lo, hi in spans]
-        _announce(
-            *([_lanes.run_plain_block] if any(plain) else []),
-            *([_lanes.run_block] if not all(plain) else []),
-        )
+        kernels = block_kernels(P, spans)
+        _announce(*dict.fromkeys(kernels))
         pargs = (P, GT, beta_max, goal, q0, kind, p.ravel(), K, stop, rows, max_beta, final)
         gargs = (P, G, GT, beta_max, goal, q0, kind, p.ravel(), K, stop, rows, max_beta, final)
         calls = [
-            partial(_lanes.run_plain_block, lo, hi, *pargs)
-            if flat
-            else partial(_lanes.run_block, lo, hi, *gargs, paths, ssize)
-            for (lo, hi), flat in zip(spans, plain, strict=True)
+            partial(kernel, lo, hi, *pargs)
+            if kernel is _lanes.run_plain_block
+            else partial(kernel, lo, hi, *gargs, paths, ssize)
+            for (lo, hi), kernel in zip(spans, kernels, strict=True)
         ]
     else:
         from . import _engine

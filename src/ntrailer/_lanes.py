@@ -19,7 +19,7 @@ chain of eq. 9 (:func:`tractor_lanes`), the plant, and the summary's accounting 
 structure-of-arrays accumulators (:func:`ntrailer.metrics.sample_lanes` and friends).
 Any other block (:func:`run_block`) keeps the state, the plant and the accounting in
 lanes too, and steps each lane either itself (:func:`lane_modes`: strategies ``paper``,
-``safe`` and ``dock`` with estimator ``none``, past the first sample: the phase
+``safe`` and ``dock`` with estimator ``none``, from the first sample: the phase
 decision, then the law or the dock's reverse through the inverse chain, the dock's
 stop, or the tractor-led approach, and the limits, leaving the controller state as
 ``step_into`` would) or by :func:`ntrailer.controller.step_into` on its lane (every
@@ -523,13 +523,13 @@ def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
 
     For a controller with estimator ``none``, closed loop, a differential-drive tractor
     and strategy ``paper``, ``safe`` or ``dock`` (unplanned: :func:`own_step`; ``OWN[b]``
-    is its strategy code, else -1), past the first sample, the phase decision of
+    is its strategy code, else -1), from the first sample on, the phase decision of
     :func:`ntrailer.controller.step_into` (step 3, into ``S``), and its command (step 4):
     1.0, the last trailer's command ``wl[b], ul[b]`` through the inverse chain (the law
     of :func:`law_lanes` in ``park``; the dock's reverse replaces it); 2.0, the
     dock's stop, ``(0, 0)``; 3.0, the tractor-led approach at speed ``spd[b]`` (0 in
-    the dock's brake before it reverses). 0.0: every other controller, and the first
-    sample, run ``step_into`` itself. ``SD`` holds the strategies' parameters
+    the dock's brake before it reverses). 0.0: a lane that has ended, or any other
+    controller (which runs ``step_into`` itself). ``SD`` holds the strategies' parameters
     (:data:`SD_SIZE` a lane). Returns how many lanes approach.
     """
     m = X.shape[0]

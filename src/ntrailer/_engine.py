@@ -98,6 +98,7 @@ def run_one(
 ):
     m = q0.shape[0]
     n = m - 3
+    zero = m - m  # offset 0 as a run-time int: a literal 0 compiles the callee apart
     dt = P[P_DT]
     sub = int(P[P_SUB])
     h = dt / sub
@@ -151,21 +152,21 @@ def run_one(
         # 3. the plant over one sample, with the true slip
         advance(
             q,
-            0,
+            zero,
             t,
             w0,
             u0,
             G,
             kind,
             p,
-            0,
+            zero,
             table,
             k * sub,
             sub,
             h,
             work,
             qn,
-            0,
+            zero,
             known and not noisy,
             work,
             trig_offset(m),
@@ -175,7 +176,7 @@ def run_one(
             if tabled:
                 sw, su = rec_slip[k, 0], rec_slip[k, 1]
             else:
-                sw, su = slip_value(kind, p, 0, t + 0.5 * dt)
+                sw, su = slip_value(kind, p, zero, t + 0.5 * dt)
             rec[j, 0] = w0
             rec[j, 1] = u0
             rec[j, 2] = S[S_WANTW]

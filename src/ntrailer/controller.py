@@ -104,7 +104,6 @@ S_QPREV = 14  # then m values of the previous measurement, n joint offsets, the 
 # --- the scratch vector W (offsets in units of m = n + 3) --------------------------------
 # [0, 6m): RK4 work; [6m, 9m): the model estimator's three predictions; [9m, 10m): a
 # buffer; [10m, 10m + 12): slip parameters (zero, unit ω, unit u); then cos β_i, sin β_i.
-_NO_TABLE = np.zeros((1, 3, 2))  # the model estimator's predictions use named profiles
 
 
 def work_size(n: int) -> int:
@@ -198,6 +197,10 @@ def step_into(
     """
     m = qm.shape[0]
     n = m - 3
+    # offsets and codes as run-time ints: numba compiles a callee once per literal value
+    # passed to it (``last_velocity(S, S_QPREV, ...)`` beside ``(qm, 0, ...)``: twice)
+    zero = m - m
+    qprev, safe, track = zero + S_QPREV, zero + P_SAFE, zero + P_TRACK
     dt = P[P_DT]
     k = int(S[S_K])
     D = int(P[P_DELAY])
@@ -214,7 +217,7 @@ def step_into(
         if est == 1:
             # the paper's estimator compares the motion with the last trailer's velocity
             # under the input actually applied (the command, unless a limit cut it)
-            wa, ua = last_velocity(S, S_QPREV, aw, au, G, W, 9 * m)
+            wa, ua = last_velocity(S, qprev, aw, au, G, W, 9 * m)
             S[ring + 4 * slot + 2] = wa
             S[ring + 4 * slot + 3] = ua
     # 2. the slip estimate, from the previous measurement and the input that moved
@@ -237,29 +240,30 @@ def step_into(
                 W[u + i] = 0.0
             W[u + 4] = 1.0
             W[u + 9] = 1.0
+            no_table = np.zeros((1, 3, 2))  # named profiles only (as the engine's, writable)
             for e in range(3):  # slip-free, unit slip in omega, unit slip in u
                 advance(
                     S,
-                    S_QPREV,
+                    qprev,
                     t0,
                     vw,
                     vu,
                     G,
-                    2,
+                    zero + 2,  # slip "constant": its parameters at W[u + 4 e:]
                     W,
                     u + 4 * e,
-                    _NO_TABLE,
-                    0,
+                    no_table,
+                    zero,
                     sub,
                     h,
                     W,
                     W,
                     (6 + e) * m,
-                    False,
+                    zero > 0,
                     W,
                     to,
                 )
-            raw_w, raw_u = estimate_model_into(qm, 0, W, 6 * m, 7 * m, 8 * m, m, dt, True)
+            raw_w, raw_u = estimate_model_into(qm, zero, W, 6 * m, 7 * m, 8 * m, m, dt, True)
     g = P[P_KZG]
     if g == 1.0:
         dh_w, dh_u = raw_w, raw_u
@@ -318,7 +322,7 @@ def step_into(
     if phase == 0:
         w0, u0 = approach(
             qm,
-            0,
+            zero,
             G,
             P[P_XD],
             P[P_YD],
@@ -326,40 +330,40 @@ def step_into(
             P[P_CG],
             P[P_SG],
             P,
-            P_SAFE,
+            safe,
             P[P_SAFE],
             aw,
             au,
             dt,
         )
-        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
+        wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
     elif phase == 2 and au > 0.0 and S[S_UN] >= 0.0:
         # staged while driving forward: brake along the line, tractor-led, before the
         # last trailer reverses (pulled forward, the joints would fold)
         w0, u0 = approach(
-            qm, 0, G, P[P_XD], P[P_YD], P[P_THD], P[P_CG], P[P_SG], P, P_SAFE, 0.0, aw, au, dt
+            qm, zero, G, P[P_XD], P[P_YD], P[P_THD], P[P_CG], P[P_SG], P, safe, 0.0, aw, au, dt
         )
-        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
+        wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
     elif phase == 3:  # stopped at the goal: hold still
         w0, u0, wn, un = 0.0, 0.0, 0.0, 0.0
     elif phase == 4:  # a forward section: tractor-led along the path (pulled, the joints fold)
         seg = int(S[seg_at])
-        x0, y0, th0 = pose_of_tractor(qm, 0, G)
+        x0, y0, th0 = pose_of_tractor(qm, zero, G)
         j = follow_tractor(T, seg, x0, y0)
         xa, ya, psi = T[j, 0], T[j, 1], math.atan2(T[j + 1, 1] - T[j, 1], T[j + 1, 0] - T[j, 0])
         speed = min(P[P_DOCK + 4], math.sqrt(2.0 * P[P_DOCK + 5] * max(d_left, 0.0)))
         w0, u0 = approach(
-            qm, 0, G, xa, ya, psi, math.cos(psi), math.sin(psi), P, P_TRACK, speed, aw, au, dt
+            qm, zero, G, xa, ya, psi, math.cos(psi), math.sin(psi), P, track, speed, aw, au, dt
         )
         if d_left <= 0.0:
             w0, u0 = 0.0, 0.0
-        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
+        wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
     elif phase == 5:  # the planned manoeuvre, by its time-varying LQ regulator
         w0, u0 = plan_command(qm, P, T, t - S[S_PTIME], au, S[S_PHI], dt)
-        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
+        wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
     elif phase == 2 and P[P_REV] == 1.0:  # the dock's reverse by the LQ steering feedback
         w0, u0 = lq_reverse(qm, P, S[S_PHI], ex, ey, eth, au, dt)
-        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
+        wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
     elif P[P_OPEN] == 0.0:
         if phase == 2 and strategy == 3:  # a reverse section of the path
             wl, ul = reverse_command(d_left, y_l, th_l, S[S_UN] + S[S_DU], P, P_DOCK, dt)
@@ -369,11 +373,11 @@ def step_into(
         else:
             wl, ul = law(int(P[P_LAW]), ex, ey, eth, P[P_AU], P[P_AW])
         wn, un = wl - dh_w, ul - dh_u
-        w0, u0 = tractor_input(qm, 0, wn, un, G, W, to)
+        w0, u0 = tractor_input(qm, zero, wn, un, G, W, to)
         known = True
     else:
         w0, u0 = olw, olu
-        wn, un = last_velocity(qm, 0, w0, u0, G, W, 9 * m)
+        wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
     # 5. the limits (the safe strategy bounds its parking speeds too)
     S[S_WANTW] = w0
     S[S_WANTU] = u0

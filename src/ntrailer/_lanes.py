@@ -471,28 +471,9 @@ def run_block(
             True,
         )
         if any_bad(X, BAD, alive, nl):
-            for b in range(nl):
-                if alive[b] and BAD[b] != 0.0:
-                    for j in range(mt.ACCUMULATOR):
-                        acc[j] = A[j, b]
-                    mt.check_state(acc, X[:, b].copy(), t + dt)
-                    A[mt._STATUS, b], A[mt._FAIL_T, b] = acc[mt._STATUS], acc[mt._FAIL_T]
-                    finish_lane(
-                        A,
-                        MB,
-                        b,
-                        XP[:, b],
-                        lo + b,
-                        goal,
-                        dt,
-                        S[b, S_PTIME],
-                        rows,
-                        max_beta,
-                        final,
-                        acc,
-                    )
-                    alive[b] = False
-                    left -= 1
+            left -= end_failed(
+                A, MB, X, XP, BAD, alive, S, lo, goal, t, dt, rows, max_beta, final, acc
+            )
             if left == 0:
                 break
         if left < nl:
@@ -773,6 +754,28 @@ PL_ROWS = 8
 
 
 @jit
+def end_failed(A, MB, X, XP, BAD, alive, S, lo, goal, t, dt, rows, max_beta, final, acc):
+    """End every live lane that :func:`any_bad` marked in ``BAD``; how many it ended.
+
+    Its summary gets the status and failure time of :func:`ntrailer.metrics.check_state`
+    on its state after the sample (``X``); its row is written from the state before
+    (``XP``), with the park time ``S[b, S_PTIME]``, as the scalar engine's.
+    """
+    ended = 0
+    for b in range(alive.shape[0]):
+        if alive[b] and BAD[b] != 0.0:
+            for j in range(mt.ACCUMULATOR):
+                acc[j] = A[j, b]
+            mt.check_state(acc, X[:, b].copy(), t + dt)
+            A[mt._STATUS, b], A[mt._FAIL_T, b] = acc[mt._STATUS], acc[mt._FAIL_T]
+            park = S[b, S_PTIME]
+            finish_lane(A, MB, b, XP[:, b], lo + b, goal, dt, park, rows, max_beta, final, acc)
+            alive[b] = False
+            ended += 1
+    return ended
+
+
+@jit
 def finish_lane(A, MB, b, q, v, goal, dt, park_time, rows, max_beta, final, acc):
     """Write lane ``b``'s (vehicle ``v``'s) metrics row, largest joint angles and final state ``q``."""
     for j in range(mt.ACCUMULATOR):
@@ -826,6 +829,7 @@ def run_plain_block(
     aw, au = np.zeros(nl), np.zeros(nl)  # the tractor input of the sample
     pw, pu = np.zeros(nl), np.zeros(nl)  # the one applied over the previous sample
     alive = np.ones(nl, dtype=np.bool_)
+    NOPARK = np.zeros((nl, S_PTIME + 1))  # the paper strategy's park time: 0 (end_failed)
     limited = slipped = stops = nl < 0  # False, typed bool (a literal would compile callees twice)
     for b in range(nl):
         v = lo + b
@@ -895,17 +899,9 @@ def run_plain_block(
             True,
         )
         if any_bad(X, BAD, alive, nl):
-            for b in range(nl):
-                if alive[b] and BAD[b] != 0.0:
-                    for j in range(mt.ACCUMULATOR):
-                        acc[j] = A[j, b]
-                    mt.check_state(acc, X[:, b].copy(), t + dt)
-                    A[mt._STATUS, b], A[mt._FAIL_T, b] = acc[mt._STATUS], acc[mt._FAIL_T]
-                    finish_lane(
-                        A, MB, b, XP[:, b], lo + b, goal, dt, 0.0, rows, max_beta, final, acc
-                    )
-                    alive[b] = False
-                    left -= 1
+            left -= end_failed(
+                A, MB, X, XP, BAD, alive, NOPARK, lo, goal, t, dt, rows, max_beta, final, acc
+            )
             if left == 0:
                 break
         if left < nl:

@@ -139,3 +139,13 @@ def test_on_axle_vehicle_is_not_invertible():
     assert not veh.invertible
     with pytest.raises(ValueError, match="Lh_2 = 0 .on-axle hitch."):
         veh.require_invertible()
+
+
+def test_equal_vehicles_share_one_read_only_table_but_a_signed_zero_hitch_keeps_its_sign():
+    a = Vehicle((0.05, 0.3), (0.17, -0.1))
+    b = Vehicle((0.05, 0.3), (0.17, -0.1))
+    assert a is not b and a.coefficients is b.coefficients
+    assert not a.coefficients.flags.writeable
+    plus, minus = Vehicle((0.05,), (0.0,)), Vehicle((0.05,), (-0.0,))
+    assert plus == minus  # equal as values, so equal keys of a cache
+    assert plus.coefficients[0, 5] == math.inf and minus.coefficients[0, 5] == -math.inf

@@ -323,9 +323,8 @@ def run_engine(
     P = np.stack([x.P for x in ps])
     G = np.stack([x.G for x in ps]) if n else np.zeros((B, 0, 8))
     q0 = np.array([c.initial for c in configs], dtype=float).reshape(B, m)
-    goal = np.array(
-        [(*c.target, math.cos(c.target[2]), math.sin(c.target[2])) for c in configs], dtype=float
-    )
+    targets = [c.target for c in configs]
+    goal = np.array([(*g, math.cos(g[2]), math.sin(g[2])) for g in targets], dtype=float)
     beta_max = np.array([c.beta_max for c in configs], dtype=float).reshape(B, n)
     noisy = np.array([c.noisy for c in configs])
     with_noise = [c.noise != (0.0, 0.0) for c in configs]

@@ -475,14 +475,15 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
     P[P_SCALE] = 1.0 if lim.mode == "scale" else 0.0
     P[P_DELAY] = config.delay
     P[P_PKW], P[P_PKU] = lim.w_max, lim.u_max
-    drive = config.drive
-    car = config.strategy in ("dock", "follow") and drive.steer_max is not None
+    car = config.strategy in ("dock", "follow") and config.steer_max is not None
+    turn = 0.0  # the tightest turn of a car-like tractor (m)
     if car:
+        drive = config.drive
         assert drive.wheelbase is not None and drive.steer_max is not None
         P[P_CAR], P[P_ELL], P[P_PHIMAX] = 1.0, drive.wheelbase, drive.steer_max
         P[P_PHIRATE] = math.inf if drive.steer_rate_max is None else drive.steer_rate_max
+        turn = drive.wheelbase / math.tan(drive.steer_max)
     if config.strategy in ("safe", "dock", "follow"):
-        turn = drive.wheelbase / math.tan(drive.steer_max) if car else 0.0  # type: ignore[operator, arg-type]
         safe = SafeStrategy.for_vehicle(veh, lim.u_max, lim.w_max, min_radius=turn)
         P[P_SAFE : P_SAFE + 12] = safe.as_array()
     if config.strategy == "safe":

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -67,6 +67,24 @@ def _as_lengths(name: str, values: float | Sequence[float], n: int) -> tuple[flo
         if not math.isfinite(value):
             raise InputError(f"{name}_{i} = {value} is not a finite number")
     return tuple(items)
+
+
+@lru_cache(maxsize=256)
+def _coefficients(L_: tuple[float, ...], Lh_: tuple[float, ...]) -> FloatArray:
+    """:attr:`Vehicle.coefficients` of the lengths ``L_``, ``Lh_``.
+
+    Cached, so that equal vehicles share one read-only table (a batch's runs build
+    their own, equal, vehicles). Not for a zero ``Lh_i``: ``0.0`` and ``-0.0`` are equal
+    keys but give inverse constants of opposite sign (:attr:`Vehicle.coefficients`
+    calls the function itself then).
+    """
+    L = np.array(L_, dtype=float)
+    Lh = np.array(Lh_, dtype=float)
+    with np.errstate(divide="ignore"):
+        table = np.stack([L, Lh, Lh / L, 1.0 / L, Lh, L / Lh, 1.0 / Lh, L], axis=-1)
+    table = table.reshape(len(L_), 8)
+    table.setflags(write=False)
+    return table
 
 
 @dataclass(frozen=True)
@@ -145,13 +163,9 @@ class Vehicle:
         1/Lh_i, L_i``; the inverse's constants are ``inf`` for an on-axle hitch.
         Read-only; the compiled kernels (:func:`rate`, :func:`tractor_input`) take it.
         """
-        L = np.array(self.L, dtype=float)
-        Lh = np.array(self.Lh, dtype=float)
-        with np.errstate(divide="ignore"):
-            table = np.stack([L, Lh, Lh / L, 1.0 / L, Lh, L / Lh, 1.0 / Lh, L], axis=-1)
-        table = table.reshape(self.n, 8)
-        table.setflags(write=False)
-        return table
+        if 0.0 in self.Lh:  # an on-axle hitch: its sign matters (inf or -inf)
+            return _coefficients.__wrapped__(self.L, self.Lh)
+        return _coefficients(self.L, self.Lh)
 
     def require_invertible(self) -> None:
         """Raise ValueError naming the first on-axle hitch, if there is one."""

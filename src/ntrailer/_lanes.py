@@ -403,15 +403,9 @@ def run_block(
         if k == K:
             break
         if stops:
-            for b in range(nl):
-                v = lo + b
-                if alive[b] and stop_on_jackknife[v] and not np.isnan(A[mt._JK_T, b]):
-                    A[mt._STATUS, b] = 1.0  # metrics.stop
-                    finish_lane(
-                        A, MB, b, X[:, b], v, goal, dt, S[b, S_PTIME], rows, max_beta, final, acc
-                    )
-                    alive[b] = False
-                    left -= 1
+            left -= end_stopped(
+                A, MB, X, alive, stop_on_jackknife, S, lo, goal, dt, rows, max_beta, final, acc
+            )
             if left == 0:
                 break
         law_lanes(X, PL, E, wl, ul, nl)
@@ -754,6 +748,25 @@ PL_ROWS = 8
 
 
 @jit
+def end_stopped(A, MB, X, alive, stop_on_jackknife, S, lo, goal, dt, rows, max_beta, final, acc):
+    """End every live lane that stops on a jackknife and has had one; how many it ended.
+
+    Its summary's status becomes "stopped" (:func:`ntrailer.metrics.stop`), and its row is
+    written from its state ``X`` with the park time ``S[b, S_PTIME]``.
+    """
+    ended = 0
+    for b in range(alive.shape[0]):
+        v = lo + b
+        if alive[b] and stop_on_jackknife[v] and not np.isnan(A[mt._JK_T, b]):
+            A[mt._STATUS, b] = 1.0  # metrics.stop
+            park = S[b, S_PTIME]
+            finish_lane(A, MB, b, X[:, b], v, goal, dt, park, rows, max_beta, final, acc)
+            alive[b] = False
+            ended += 1
+    return ended
+
+
+@jit
 def end_failed(A, MB, X, XP, BAD, alive, S, lo, goal, t, dt, rows, max_beta, final, acc):
     """End every live lane that :func:`any_bad` marked in ``BAD``; how many it ended.
 
@@ -815,7 +828,6 @@ def run_plain_block(
     BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
     A = np.empty((mt.ACCUMULATOR, nl))
     acc = np.empty(mt.ACCUMULATOR)
-    off1, mb1 = np.empty(n), np.empty(n)
     K1, K2, K3, K4, XS = (
         np.empty((m, nl)),
         np.empty((m, nl)),
@@ -829,7 +841,7 @@ def run_plain_block(
     aw, au = np.zeros(nl), np.zeros(nl)  # the tractor input of the sample
     pw, pu = np.zeros(nl), np.zeros(nl)  # the one applied over the previous sample
     alive = np.ones(nl, dtype=np.bool_)
-    NOPARK = np.zeros((nl, S_PTIME + 1))  # the paper strategy's park time: 0 (end_failed)
+    NOPARK = np.zeros((nl, S_PTIME + 1))  # the paper strategy's park time: 0 (end_*)
     limited = slipped = stops = nl < 0  # False, typed bool (a literal would compile callees twice)
     for b in range(nl):
         v = lo + b
@@ -841,13 +853,9 @@ def run_plain_block(
             GL[j, b] = goal[v, j]
         for j, c in enumerate((P_WMAX, P_UMAX, P_DWMAX, P_DUMAX, P_SCALE)):
             LIM[j, b] = P[v, c]
-        mt.start(acc, mb1, off1, q0[v])
-        for j in range(mt.ACCUMULATOR):
-            A[j, b] = acc[j]
+        start_lane(A, MB, OFF, b, q0[v], acc)
         for i in range(n):
             BM[i, b] = beta_max[v, i]
-            OFF[i, b] = off1[i]
-            MB[i, b] = mb1[i]
         limited |= P[v, P_WMAX] < np.inf or P[v, P_UMAX] < np.inf
         limited |= P[v, P_DWMAX] < np.inf or P[v, P_DUMAX] < np.inf
         slipped |= kind[v] != 0
@@ -859,13 +867,9 @@ def run_plain_block(
         if k == K:
             break
         if stops:
-            for b in range(nl):
-                v = lo + b
-                if alive[b] and stop_on_jackknife[v] and not np.isnan(A[mt._JK_T, b]):
-                    A[mt._STATUS, b] = 1.0  # metrics.stop
-                    finish_lane(A, MB, b, X[:, b], v, goal, dt, 0.0, rows, max_beta, final, acc)
-                    alive[b] = False
-                    left -= 1
+            left -= end_stopped(
+                A, MB, X, alive, stop_on_jackknife, NOPARK, lo, goal, dt, rows, max_beta, final, acc
+            )
             if left == 0:
                 break
         law_lanes(X, PL, E, wl, ul, nl)

@@ -389,8 +389,8 @@ def run_engine(
         args = (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table)
         args2 = (ol_tabled, K, R, stop, record, states, rec, meas, rows, max_beta, final, paths)
         if B == 1:  # a single run (simulate): the loop itself, no range around it
+            # (row 0 of every input: the run's own, or the shared row of an unused one)
             _announce(_engine.run_one)
-            z = 0
             calls = [
                 partial(
                     _engine.run_one,
@@ -399,21 +399,21 @@ def run_engine(
                     beta_max[0],
                     goal[0],
                     q0[0],
-                    noise[z],
+                    noise[0],
                     bool(noisy[0]),
                     int(kind[0]),
                     p[0],
-                    table[z],
-                    rec_slip[z],
-                    ol_table[z],
+                    table[0],
+                    rec_slip[0],
+                    ol_table[0],
                     bool(ol_tabled[0]),
                     K,
                     R,
                     bool(stop[0]),
                     record,
-                    states[z],
-                    rec[z],
-                    meas[z],
+                    states[0],
+                    rec[0],
+                    meas[0],
                     rows[0],
                     max_beta[0],
                     final[0],

@@ -333,3 +333,19 @@ def test_calls_are_spread_over_at_most_the_threads_asked_for():
 
     with pytest.raises(ValueError, match="lane 7"):
         _spread([fails] + [partial(ran.append, i) for i in range(50)], 2)
+
+
+@pytest.mark.parametrize("threads", [0, -2, 1.5, True, "2", float("nan")])
+def test_a_bad_thread_count_is_refused_by_name(threads):
+    with pytest.raises(nt.InputError, match=r"^threads = .* must be an integer >= 1"):
+        simulate_batch([nt.RunConfig(duration=0.01)], threads=threads)
+
+
+def test_more_threads_than_numba_allows_are_accepted_and_give_the_same_rows():
+    import numba
+
+    c = nt.RunConfig(duration=0.2)
+    most = numba.config.NUMBA_NUM_THREADS
+    a = simulate_batch([c] * 3, threads=most + 5)
+    b = simulate_batch([c] * 3, threads=None)
+    np.testing.assert_array_equal(a.metrics, b.metrics)

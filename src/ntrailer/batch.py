@@ -53,6 +53,7 @@ __all__ = [
     "METRICS",
     "check_engine",
     "check_record_stride",
+    "check_threads",
     "choose_lanes",
     "lanes_support",
     "recorded_rows",
@@ -215,6 +216,28 @@ def check_record_stride(record_stride: Any) -> int:
     return int(record_stride)
 
 
+def check_threads(threads: Any) -> int | None:
+    """Refuse a thread count that is not None or an integer >= 1.
+
+    Parameters
+    ----------
+    threads : int or None
+
+    Returns
+    -------
+    int or None
+
+    Raises
+    ------
+    InputError
+    """
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
+        raise InputError(f"threads = {threads!r} must be an integer >= 1 (or None: every core)")
+    return int(threads)
+
+
 def recorded_rows(samples: int, record_stride: int = 1) -> int:
     """Interval rows a run of ``samples`` samples records every ``record_stride``-th sample.
 
@@ -314,6 +337,7 @@ def run_engine(
     import numba as nb
 
     R = check_record_stride(record_stride)
+    threads = check_threads(threads)
     lanes = choose_lanes(configs, record, check_engine(engine))
     n, dt, K, sub = _check(configs)
     rows_rec = recorded_rows(K, R)
@@ -365,7 +389,7 @@ def run_engine(
     final = np.zeros((B, m))
     config: Any = nb.config
     most = int(config.NUMBA_NUM_THREADS)
-    workers = nb.get_num_threads() if threads is None else max(1, min(int(threads), most))
+    workers = nb.get_num_threads() if threads is None else min(threads, most)
     if lanes:
         from . import _lanes
 
@@ -471,8 +495,9 @@ def simulate_batch(
         Keep every trajectory (memory ``B (K+1) (n+3)`` floats and ``13 B K`` more)
         as well as the summaries.
     threads : int, optional
-        Threads (default: numba's thread count, all cores unless ``NUMBA_NUM_THREADS``
-        says fewer; at most that many).
+        Threads, an integer >= 1 (default: numba's thread count, all cores unless
+        ``NUMBA_NUM_THREADS`` says fewer; at most that many); anything else raises
+        :class:`~ntrailer.errors.InputError`.
     record_stride : int
         With ``record``, keep every ``record_stride``-th sample (``0, R, 2R, ...``)
         and the final state; the summaries still see every sample.

@@ -482,12 +482,12 @@ def test_the_lq_gains_stabilise_the_linearised_reverse():
 
 
 def test_the_chain_is_kept_where_it_does_not_oversteer_the_tractor():
-    from ntrailer.controller import P_REV, params
+    from ntrailer.controller import params
 
     paper = params(strategy="dock", wheelbase=0.4, steer_max=0.5, steer_rate_max=0.6)
-    assert paper.P[P_REV] == 0.0 and not paper.P[-6:].any()  # the chain, results unchanged
+    assert paper.view.rev == 0.0 and not paper.view.gains.any()  # the chain, results unchanged
     truck = params(nt.RunConfig(**TRUCK, goal=(0.0, -2.0, math.pi / 2)))
-    assert truck.P[P_REV] == 1.0 and truck.P[-5:].any()
+    assert truck.view.rev == 1.0 and truck.view.gains.any()
 
 
 def test_the_truck_reverses_straight_into_a_goal_behind_it():

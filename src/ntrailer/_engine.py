@@ -24,13 +24,28 @@ import numpy as np
 
 from . import metrics as mt
 from ._jit import jit
-from .controller import (
+from ._offsets import (
+    ACC_SIZE,
     P_DELAY,
     P_DT,
     P_OLU,
     P_OLW,
     P_STRAT,
     P_SUB,
+    REC_EST_U,
+    REC_EST_W,
+    REC_PHASE,
+    REC_RAW_U,
+    REC_RAW_W,
+    REC_SIZE,
+    REC_SLIP_U,
+    REC_SLIP_W,
+    REC_U0,
+    REC_U0_WANTED,
+    REC_UN,
+    REC_W0,
+    REC_W0_WANTED,
+    REC_WN,
     S_DU,
     S_DW,
     S_PHASE,
@@ -42,31 +57,21 @@ from .controller import (
     S_WANTU,
     S_WANTW,
     S_WN,
+    STRATEGY_FOLLOW,
+)
+from .controller import (
     init_into,
     step_into,
     trig_offset,
 )
+from .layout import RECORD as RECORD_LAYOUT
 from .plant import advance
 from .slip import slip_value
 
-RECORD = (
-    "w0",
-    "u0",
-    "w0_wanted",
-    "u0_wanted",
-    "wn",
-    "un",
-    "slip_w",
-    "slip_u",
-    "raw_w",
-    "raw_u",
-    "est_w",
-    "est_u",
-    "phase",
-)
+RECORD = RECORD_LAYOUT.names
 """Columns of the per-sample record: applied and wanted tractor input, trailer command,
 true slip, raw and filtered estimate, phase code."""
-NREC = len(RECORD)
+NREC = REC_SIZE
 
 
 @jit
@@ -107,14 +112,14 @@ def run_one(
     work = np.empty(10 * m + 12 + 2 * n)  # controller.work_size(n)
     S = np.empty(S_QPREV + m + n + 4 * (D + 1) + 1)  # controller.state_size
     ring = np.empty((D + 1, m))
-    acc = np.empty(mt.ACCUMULATOR)
+    acc = np.empty(ACC_SIZE)
     offsets = np.empty(n)
     q = q0.copy()
     qn = np.empty(m)
     qm = np.empty(m)
     init_into(P, q0, S)
     mt.start(acc, max_beta, offsets, q0)
-    npts = mt.path_points(path) if P[P_STRAT] == 3.0 else 0  # strategy follow's path
+    npts = mt.path_points(path) if P[P_STRAT] == STRATEGY_FOLLOW else 0  # strategy follow's path
     j = 0  # recorded rows so far: samples 0, R, 2R, ...
     failed = False
     aw, au = 0.0, 0.0
@@ -177,19 +182,19 @@ def run_one(
                 sw, su = rec_slip[k, 0], rec_slip[k, 1]
             else:
                 sw, su = slip_value(kind, p, zero, t + 0.5 * dt)
-            rec[j, 0] = w0
-            rec[j, 1] = u0
-            rec[j, 2] = S[S_WANTW]
-            rec[j, 3] = S[S_WANTU]
-            rec[j, 4] = S[S_WN]
-            rec[j, 5] = S[S_UN]
-            rec[j, 6] = sw
-            rec[j, 7] = su
-            rec[j, 8] = S[S_RAWW]
-            rec[j, 9] = S[S_RAWU]
-            rec[j, 10] = S[S_DW]
-            rec[j, 11] = S[S_DU]
-            rec[j, 12] = S[S_PHASE]
+            rec[j, REC_W0] = w0
+            rec[j, REC_U0] = u0
+            rec[j, REC_W0_WANTED] = S[S_WANTW]
+            rec[j, REC_U0_WANTED] = S[S_WANTU]
+            rec[j, REC_WN] = S[S_WN]
+            rec[j, REC_UN] = S[S_UN]
+            rec[j, REC_SLIP_W] = sw
+            rec[j, REC_SLIP_U] = su
+            rec[j, REC_RAW_W] = S[S_RAWW]
+            rec[j, REC_RAW_U] = S[S_RAWU]
+            rec[j, REC_EST_W] = S[S_DW]
+            rec[j, REC_EST_U] = S[S_DU]
+            rec[j, REC_PHASE] = S[S_PHASE]
             if noisy:
                 for i in range(m):
                     meas[j, i] = qm[i]

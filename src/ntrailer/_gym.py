@@ -22,6 +22,26 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._jit import jit, jit_parallel
+from ._offsets import (
+    E_CG,
+    E_DOCKED,
+    E_DT,
+    E_DUMAX,
+    E_DWMAX,
+    E_PERIOD,
+    E_POS_SCALE,
+    E_SCALE,
+    E_SG,
+    E_SIZE,
+    E_SUB,
+    E_THD,
+    E_TOL_HEAD,
+    E_TOL_POS,
+    E_UMAX,
+    E_WMAX,
+    E_XD,
+    E_YD,
+)
 from .control import to_goal_frame, wrap_angle
 from .limits import limit
 from .metrics import DOCK_BETA
@@ -41,10 +61,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-# --- the env parameter vector E ----------------------------------------------------------
-E_WMAX, E_UMAX, E_DWMAX, E_DUMAX, E_SCALE, E_DT, E_SUB, E_PERIOD = 0, 1, 2, 3, 4, 5, 6, 7
-E_XD, E_YD, E_THD, E_CG, E_SG, E_POS_SCALE, E_DOCKED, E_TOL_POS, E_TOL_HEAD = range(8, 17)
-E_SIZE = 17
+# the env parameter vector E: ntrailer.layout.ENV (E_... in ntrailer._offsets)
 
 _NO_TABLE = np.zeros((1, 3, 2))  # the env takes named slip profiles only
 

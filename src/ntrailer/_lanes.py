@@ -49,7 +49,35 @@ import numpy as np
 from . import _trig, control, limits, strategy
 from . import metrics as mt
 from ._jit import _compile, inlined, jit, variant
-from .controller import (
+from ._offsets import (
+    ACC_FAIL_T,
+    ACC_JK_T,
+    ACC_SIZE,
+    ACC_STATUS,
+    DOCKING_SIZE,
+    ESTIMATOR_NONE,
+    GOAL_SIZE,
+    LANE_APPROACH,
+    LANE_CHAIN,
+    LANE_OWN_STEP,
+    LANE_STOP,
+    LL_DUMAX,
+    LL_DWMAX,
+    LL_PARK_UMAX,
+    LL_PARK_WMAX,
+    LL_SCALE,
+    LL_SIZE,
+    LL_UMAX,
+    LL_WMAX,
+    LP_AU,
+    LP_AW,
+    LP_CG,
+    LP_LAW,
+    LP_SG,
+    LP_SIZE,
+    LP_THD,
+    LP_XD,
+    LP_YD,
     P_AU,
     P_AW,
     P_CAR,
@@ -77,6 +105,10 @@ from .controller import (
     P_WMAX,
     P_XD,
     P_YD,
+    PHASE_APPROACH,
+    PHASE_PARK,
+    PHASE_REVERSE,
+    PHASE_STOP,
     S_DU,
     S_DW,
     S_K,
@@ -91,6 +123,18 @@ from .controller import (
     S_WANTU,
     S_WANTW,
     S_WN,
+    SAFE_ACCEL,
+    SAFE_LOOKAHEAD,
+    SAFE_RADIUS,
+    SAFE_SPEED,
+    SAFE_STEER_RATE,
+    STATUS_STOPPED_ON_JACKKNIFE,
+    STRATEGY_DOCK,
+    STRATEGY_FOLLOW,
+    STRATEGY_PAPER,
+    STRATEGY_SAFE,
+)
+from .controller import (
     init_into,
     step_into,
 )
@@ -216,7 +260,12 @@ def plain(P):
 
     Strategy ``paper``, estimator ``none``, closed loop, a differential-drive tractor.
     """
-    return P[P_STRAT] == 0.0 and P[P_EST] == 0.0 and P[P_OPEN] == 0.0 and P[P_CAR] == 0.0
+    return (
+        P[P_STRAT] == STRATEGY_PAPER
+        and P[P_EST] == ESTIMATOR_NONE
+        and P[P_OPEN] == 0.0
+        and P[P_CAR] == 0.0
+    )
 
 
 @jit
@@ -338,11 +387,11 @@ def run_block(
     W = np.empty((nl, 10 * m + 12 + 2 * n))  # controller.work_size(n)
     PL = np.empty((PL_ROWS, nl))
     E = np.empty((3, nl))  # each lane's last trailer in its goal frame
-    GL = np.empty((5, nl))
-    LIM = np.empty((7, nl))
+    GL = np.empty((GOAL_SIZE, nl))
+    LIM = np.empty((LL_SIZE, nl))
     BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
-    A = np.empty((mt.ACCUMULATOR, nl))
-    acc = np.empty(mt.ACCUMULATOR)
+    A = np.empty((ACC_SIZE, nl))
+    acc = np.empty(ACC_SIZE)
     K1, K2, K3, K4, XS = (
         np.empty((m, nl)),
         np.empty((m, nl)),
@@ -372,15 +421,15 @@ def run_block(
         for i in range(n):
             BM[i, b] = beta_max[v, i]
         for j, c in enumerate((P_XD, P_YD, P_THD, P_CG, P_SG, P_LAW, P_AU, P_AW)):
-            PL[j, b] = P[v, c]
-        for j in range(5):
+            PL[j, b] = P[v, c]  # the order of LANE_PARAMETERS (LP_XD ... LP_AW)
+        for j in range(GOAL_SIZE):
             GL[j, b] = goal[v, j]
         # the limits of the lanes' own steps; the safe strategy's park bounds its speeds
         for j, c in enumerate((P_WMAX, P_UMAX, P_DWMAX, P_DUMAX, P_SCALE, P_WMAX, P_UMAX)):
-            LIM[j, b] = P[v, c]
-        if P[v, P_STRAT] == 1.0:
-            LIM[5, b], LIM[6, b] = P[v, P_PKW], P[v, P_PKU]
-        if P[v, P_STRAT] == 3.0:
+            LIM[j, b] = P[v, c]  # the order of LANE_LIMITS (LL_WMAX ... LL_PARK_UMAX)
+        if P[v, P_STRAT] == STRATEGY_SAFE:
+            LIM[LL_PARK_WMAX, b], LIM[LL_PARK_UMAX, b] = P[v, P_PKW], P[v, P_PKU]
+        if P[v, P_STRAT] == STRATEGY_FOLLOW:
             npts[b] = mt.path_points(paths[v])
         OWN[b] = P[v, P_STRAT] if own_step(P[v]) else -1.0
         for j in range(SD_SIZE):
@@ -393,12 +442,12 @@ def run_block(
         account_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
         for b in range(nl):
             if FALLBACK and npts[b] >= 2 and alive[b]:  # the follower's distance from its path
-                for j in range(mt.ACCUMULATOR):
+                for j in range(ACC_SIZE):
                     acc[j] = A[j, b]
                 for i in range(m):
                     Q[b, i] = X[i, b]
                 mt.track(acc, paths[lo + b], npts[b], Q[b])
-                for j in range(mt.ACCUMULATOR):
+                for j in range(ACC_SIZE):
                     A[j, b] = acc[j]
         if k == K:
             break
@@ -481,14 +530,15 @@ def run_block(
             )
 
 
-SD_SIZE = P_DOCK + 10 - P_SAFE
+SD_SIZE = P_DOCK + DOCKING_SIZE - P_SAFE
 """The strategies' parameters of a lane: ``P[P_SAFE:P_DOCK + 10]`` (``SafeStrategy``'s 12, then ``DockStrategy``'s)."""
 
 
 @jit
 def own_step(P):
     """Whether :func:`lane_modes` steps a controller (else :func:`ntrailer.controller.step_into`)."""
-    own = P[P_EST] == 0.0 and P[P_OPEN] == 0.0 and P[P_CAR] == 0.0 and P[P_STRAT] <= 2.0
+    own = P[P_EST] == ESTIMATOR_NONE and P[P_OPEN] == 0.0 and P[P_CAR] == 0.0
+    own = own and P[P_STRAT] <= STRATEGY_DOCK
     return own and P[P_PLAN] == 0.0 and P[P_REV] == 0.0
 
 
@@ -513,38 +563,39 @@ def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
     approaching = 0
     sd = SD.reshape(-1)
     for b in range(nl):
-        mode[b] = 0.0
+        mode[b] = LANE_OWN_STEP
         phase = int(S[b, S_PHASE])
         if not alive[b] or OWN[b] < 0.0:
             continue
         strategy = int(OWN[b])
         so, do = b * SD_SIZE, b * SD_SIZE + P_DOCK - P_SAFE
         ex, ey, eth = E[0, b], E[1, b], E[2, b]
-        if (strategy == 1 and phase != 1) or (strategy == 2 and phase != 3):
+        deciding = strategy == STRATEGY_DOCK and phase != PHASE_STOP
+        if (strategy == STRATEGY_SAFE and phase != PHASE_PARK) or deciding:
             bmax = 0.0  # controller.joint_bend
             for i in range(n):
                 bb = abs(X[2 + i, b] - X[3 + i, b] - S[b, offsets + i])
                 if bb > bmax:
                     bmax = bb
             before = phase
-            if strategy == 1:
+            if strategy == STRATEGY_SAFE:
                 phase = phase_after(phase, ex, ey, eth, bmax, sd, so)
             else:
                 phase = dock_phase_after(phase, ex, ey, eth, bmax, sd, do)
-            if (phase == 1 or phase == 2) and before != phase:
+            if (phase == PHASE_PARK or phase == PHASE_REVERSE) and before != phase:
                 S[b, S_PTIME] = t
             S[b, S_PHASE] = phase
-        if phase == 0:
-            mode[b], spd[b] = 3.0, sd[so]
+        if phase == PHASE_APPROACH:
+            mode[b], spd[b] = LANE_APPROACH, sd[so + SAFE_SPEED]
             approaching += 1
-        elif phase == 2 and au[b] > 0.0 and S[b, S_UN] >= 0.0:
-            mode[b], spd[b] = 3.0, 0.0
+        elif phase == PHASE_REVERSE and au[b] > 0.0 and S[b, S_UN] >= 0.0:
+            mode[b], spd[b] = LANE_APPROACH, 0.0
             approaching += 1
-        elif phase == 3:
-            mode[b] = 2.0
+        elif phase == PHASE_STOP:
+            mode[b] = LANE_STOP
         else:
-            mode[b] = 1.0
-            if phase == 2:
+            mode[b] = LANE_CHAIN
+            if phase == PHASE_REVERSE:
                 ww, uu = reverse_command(ex, ey, eth, S[b, S_UN] + S[b, S_DU], sd, do, dt)
                 wl[b] = ww - 0.0  # the estimate of estimator none: exactly zero
                 ul[b] = uu - 0.0
@@ -578,15 +629,15 @@ def approach_lanes(X, GT, lo, PL, SD, mode, spd, aw, au, dt, cw, cu, nl):
             x,
             y,
             X[2, b],
-            PL[0, b],
-            PL[1, b],
-            PL[2, b],
-            PL[3, b],
-            PL[4, b],
-            SD[b, 1],
-            SD[b, 2],
-            SD[b, 7],
-            SD[b, 8],
+            PL[LP_XD, b],
+            PL[LP_YD, b],
+            PL[LP_THD, b],
+            PL[LP_CG, b],
+            PL[LP_SG, b],
+            SD[b, SAFE_RADIUS],
+            SD[b, SAFE_LOOKAHEAD],
+            SD[b, SAFE_ACCEL],
+            SD[b, SAFE_STEER_RATE],
             spd[b],
             aw[b],
             au[b],
@@ -605,7 +656,7 @@ def last_velocity_lanes(X, mode, cw, cu, GT, lo, ZERO, OUT, w, u, nl, TRIG, know
     m = X.shape[0]
     for b in range(nl):
         s, c = sincos(X[m - 1, b])
-        own = mode[b] == 3.0
+        own = mode[b] == LANE_APPROACH
         wl[b] = OUT[m - 1, b] if own else wl[b]
         ul[b] = OUT[0, b] * c + OUT[1, b] * s if own else ul[b]
 
@@ -615,25 +666,25 @@ def command_lanes(mode, w, u, cw, cu, aw, au, LIM, dt, nl):
     """The lanes' tractor input, in place on ``aw, au`` (the previous one): see :func:`lane_modes`.
 
     Through :func:`ntrailer.limits.limit`: the inverse chain's ``w, u`` (mode 1, with
-    the park's bounds ``LIM[5:7]``), ``(0, 0)`` (2) or the approach's ``cw, cu`` (3);
+    the park's bounds ``LIM[LL_PARK_WMAX], LIM[LL_PARK_UMAX]``), ``(0, 0)`` (2) or the approach's ``cw, cu`` (3);
     ``step_into``'s ``cw, cu`` as they are (0). ``w, u`` become the commands before the
     limits.
     """
     for b in range(nl):
         md = mode[b]
-        chain = md == 1.0
-        w0 = w[b] if chain else (cw[b] if md == 3.0 else 0.0)
-        u0 = u[b] if chain else (cu[b] if md == 3.0 else 0.0)
+        chain = md == LANE_CHAIN
+        w0 = w[b] if chain else (cw[b] if md == LANE_APPROACH else 0.0)
+        u0 = u[b] if chain else (cu[b] if md == LANE_APPROACH else 0.0)
         lw, lu = limit(
             w0,
             u0,
             aw[b],
             au[b],
-            LIM[5, b] if chain else LIM[0, b],
-            LIM[6, b] if chain else LIM[1, b],
-            LIM[2, b],
-            LIM[3, b],
-            LIM[4, b] == 1.0,
+            LIM[LL_PARK_WMAX, b] if chain else LIM[LL_WMAX, b],
+            LIM[LL_PARK_UMAX, b] if chain else LIM[LL_UMAX, b],
+            LIM[LL_DWMAX, b],
+            LIM[LL_DUMAX, b],
+            LIM[LL_SCALE, b] == 1.0,
             dt,
         )
         w[b], u[b] = w0, u0
@@ -649,9 +700,9 @@ def keep_state(S, mode, w, u, aw, au, wl, ul, nl):
     trailer's (zeros for the stop); the slip estimates of estimator ``none`` are zeros.
     """
     for b in range(nl):
-        if mode[b] == 0.0:
+        if mode[b] == LANE_OWN_STEP:
             continue
-        stop = mode[b] == 2.0
+        stop = mode[b] == LANE_STOP
         S[b, S_K] += 1.0
         S[b, S_DW], S[b, S_DU] = 0.0, 0.0
         S[b, S_RAWW], S[b, S_RAWU] = 0.0, 0.0
@@ -667,7 +718,7 @@ def start_lane(A, MB, OFF, b, q0, acc):
     n = MB.shape[0]
     mb1, off1 = np.empty(n), np.empty(n)
     mt.start(acc, mb1, off1, q0)
-    for j in range(mt.ACCUMULATOR):
+    for j in range(ACC_SIZE):
         A[j, b] = acc[j]
     for i in range(n):
         OFF[i, b] = off1[i]
@@ -686,10 +737,17 @@ def law_lanes(X, PL, E, wl, ul, nl):
     m = X.shape[0]
     for b in range(nl):
         ex, ey, eth = to_goal_frame(
-            X[0, b], X[1, b], X[m - 1, b], PL[0, b], PL[1, b], PL[2, b], PL[3, b], PL[4, b]
+            X[0, b],
+            X[1, b],
+            X[m - 1, b],
+            PL[LP_XD, b],
+            PL[LP_YD, b],
+            PL[LP_THD, b],
+            PL[LP_CG, b],
+            PL[LP_SG, b],
         )
         E[0, b], E[1, b], E[2, b] = ex, ey, eth
-        cw, cu = law(PL[5, b], ex, ey, eth, PL[6, b], PL[7, b])
+        cw, cu = law(PL[LP_LAW, b], ex, ey, eth, PL[LP_AU, b], PL[LP_AW, b])
         wl[b] = cw - 0.0
         ul[b] = cu - 0.0
 
@@ -732,19 +790,19 @@ def limit_lanes(aw, au, pw, pu, LIM, dt, nl):
             au[b],
             pw[b],
             pu[b],
-            LIM[0, b],
-            LIM[1, b],
-            LIM[2, b],
-            LIM[3, b],
-            LIM[4, b] == 1.0,
+            LIM[LL_WMAX, b],
+            LIM[LL_UMAX, b],
+            LIM[LL_DWMAX, b],
+            LIM[LL_DUMAX, b],
+            LIM[LL_SCALE, b] == 1.0,
             dt,
         )
         aw[b], au[b] = w0, u0
         pw[b], pu[b] = w0, u0
 
 
-PL_ROWS = 8
-"""Rows of a block's lane parameters: x_d, y_d, θ_d, cos θ_d, sin θ_d, law, α_u, α_ω."""
+PL_ROWS = LP_SIZE
+"""Rows of a block's lane parameters (:data:`ntrailer.layout.LANE_PARAMETERS`)."""
 
 
 @jit
@@ -757,8 +815,8 @@ def end_stopped(A, MB, X, alive, stop_on_jackknife, S, lo, goal, dt, rows, max_b
     ended = 0
     for b in range(alive.shape[0]):
         v = lo + b
-        if alive[b] and stop_on_jackknife[v] and not np.isnan(A[mt._JK_T, b]):
-            A[mt._STATUS, b] = 1.0  # metrics.stop
+        if alive[b] and stop_on_jackknife[v] and not np.isnan(A[ACC_JK_T, b]):
+            A[ACC_STATUS, b] = STATUS_STOPPED_ON_JACKKNIFE  # metrics.stop
             park = S[b, S_PTIME]
             finish_lane(A, MB, b, X[:, b], v, goal, dt, park, rows, max_beta, final, acc)
             alive[b] = False
@@ -777,10 +835,10 @@ def end_failed(A, MB, X, XP, BAD, alive, S, lo, goal, t, dt, rows, max_beta, fin
     ended = 0
     for b in range(alive.shape[0]):
         if alive[b] and BAD[b] != 0.0:
-            for j in range(mt.ACCUMULATOR):
+            for j in range(ACC_SIZE):
                 acc[j] = A[j, b]
             mt.check_state(acc, X[:, b].copy(), t + dt)
-            A[mt._STATUS, b], A[mt._FAIL_T, b] = acc[mt._STATUS], acc[mt._FAIL_T]
+            A[ACC_STATUS, b], A[ACC_FAIL_T, b] = acc[ACC_STATUS], acc[ACC_FAIL_T]
             park = S[b, S_PTIME]
             finish_lane(A, MB, b, XP[:, b], lo + b, goal, dt, park, rows, max_beta, final, acc)
             alive[b] = False
@@ -791,7 +849,7 @@ def end_failed(A, MB, X, XP, BAD, alive, S, lo, goal, t, dt, rows, max_beta, fin
 @jit
 def finish_lane(A, MB, b, q, v, goal, dt, park_time, rows, max_beta, final, acc):
     """Write lane ``b``'s (vehicle ``v``'s) metrics row, largest joint angles and final state ``q``."""
-    for j in range(mt.ACCUMULATOR):
+    for j in range(ACC_SIZE):
         acc[j] = A[j, b]
     mt.finish(acc, q, goal[v], dt, park_time, rows[v])
     for i in range(MB.shape[0]):
@@ -823,11 +881,11 @@ def run_plain_block(
     XP = np.empty((m, nl))  # the state before the sample's step (a failing lane ends there)
     PL = np.empty((PL_ROWS, nl))
     E = np.empty((3, nl))
-    GL = np.empty((5, nl))
-    LIM = np.empty((5, nl))
+    GL = np.empty((GOAL_SIZE, nl))
+    LIM = np.empty((LL_PARK_WMAX, nl))  # the limits without the park bounds (plain runs)
     BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
-    A = np.empty((mt.ACCUMULATOR, nl))
-    acc = np.empty(mt.ACCUMULATOR)
+    A = np.empty((ACC_SIZE, nl))
+    acc = np.empty(ACC_SIZE)
     K1, K2, K3, K4, XS = (
         np.empty((m, nl)),
         np.empty((m, nl)),
@@ -848,8 +906,8 @@ def run_plain_block(
         for i in range(m):
             X[i, b] = q0[v, i]
         for j, c in enumerate((P_XD, P_YD, P_THD, P_CG, P_SG, P_LAW, P_AU, P_AW)):
-            PL[j, b] = P[v, c]
-        for j in range(5):
+            PL[j, b] = P[v, c]  # the order of LANE_PARAMETERS (LP_XD ... LP_AW)
+        for j in range(GOAL_SIZE):
             GL[j, b] = goal[v, j]
         for j, c in enumerate((P_WMAX, P_UMAX, P_DWMAX, P_DUMAX, P_SCALE)):
             LIM[j, b] = P[v, c]

@@ -39,6 +39,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import metrics as mt
+from ._offsets import (
+    REC_SIZE,
+    REC_U0,
+    REC_W0,
+)
 from .config import RunConfig
 from .controller import params as controller_params
 from .controller import state_size
@@ -382,7 +387,7 @@ def run_engine(
     for i, x in enumerate(ps):
         paths[i, : x.T.shape[0], : x.T.shape[1]] = x.T
     states = np.zeros((B, rows_rec + 1, m) if record else (1, 1, m))
-    rec = np.zeros((B, rows_rec, 13) if record else (1, 1, 13))
+    rec = np.zeros((B, rows_rec, REC_SIZE) if record else (1, 1, REC_SIZE))
     meas = np.zeros((B, rows_rec, m) if record and noisy.any() else (1, 1, m))
     rows = np.zeros((B, len(METRICS)))
     max_beta = np.zeros((B, n))
@@ -517,7 +522,7 @@ def simulate_batch(
         max_joint_angles=out["max_beta"],
         final_state=out["final"],
         states=out["states"],
-        inputs=None if rec is None else np.ascontiguousarray(rec[:, :, :2]),
+        inputs=None if rec is None else np.ascontiguousarray(rec[:, :, REC_W0 : REC_U0 + 1]),
         record=rec,
         measured=out["measured"],
     )

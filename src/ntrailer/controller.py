@@ -49,9 +49,82 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._jit import jit
+from ._offsets import (
+    DOCKING_ACCEL,
+    DOCKING_DECEL,
+    DOCKING_SIZE,
+    DOCKING_SPEED,
+    ESTIMATOR_NONE,
+    ESTIMATOR_PAPER,
+    P_AU,
+    P_AW,
+    P_CAR,
+    P_CG,
+    P_DELAY,
+    P_DOCK,
+    P_DT,
+    P_DUMAX,
+    P_DWMAX,
+    P_ELL,
+    P_EST,
+    P_KZG,
+    P_LAW,
+    P_N,
+    P_OLU,
+    P_OLW,
+    P_OPEN,
+    P_PHIMAX,
+    P_PHIRATE,
+    P_PKU,
+    P_PKW,
+    P_PLAN,
+    P_PLANH,
+    P_PLANK,
+    P_REV,
+    P_SAFE,
+    P_SCALE,
+    P_SG,
+    P_SIZE,
+    P_STRAT,
+    P_SUB,
+    P_THD,
+    P_TRACK,
+    P_UMAX,
+    P_WMAX,
+    P_XD,
+    P_YD,
+    PHASE_APPROACH,
+    PHASE_FORWARD,
+    PHASE_PARK,
+    PHASE_PLAN,
+    PHASE_REVERSE,
+    PHASE_STOP,
+    PHASE_UNDECIDED,
+    S_DU,
+    S_DW,
+    S_K,
+    S_OUTU,
+    S_OUTW,
+    S_PHASE,
+    S_PHI,
+    S_PTIME,
+    S_QPREV,
+    S_RAWU,
+    S_RAWW,
+    S_UN,
+    S_WANTU,
+    S_WANTW,
+    S_WN,
+    SAFE_SIZE,
+    STRATEGY_DOCK,
+    STRATEGY_FOLLOW,
+    STRATEGY_PAPER,
+    STRATEGY_SAFE,
+)
 from .config import RunConfig
 from .control import LAW_CODES, law, to_goal_frame, wrap_angle
 from .errors import InputError
+from .layout import PARAMETERS, STATE, NamedView
 from .limits import car_like, limit
 from .metrics import STATE_LIMIT
 from .plant import advance
@@ -78,28 +151,11 @@ __all__ = ["Controller", "ControllerParams", "init", "params", "step"]
 
 FloatArray = NDArray[np.float64]
 
-# --- the parameter vector P ------------------------------------------------------------
-P_N, P_DT, P_SUB, P_XD, P_YD, P_THD, P_CG, P_SG = 0, 1, 2, 3, 4, 5, 6, 7
-P_AU, P_AW, P_LAW, P_EST, P_KZG, P_STRAT, P_OPEN = 8, 9, 10, 11, 12, 13, 14
-P_WMAX, P_UMAX, P_DWMAX, P_DUMAX, P_SCALE, P_DELAY = 15, 16, 17, 18, 19, 20
-P_PKW, P_PKU, P_OLW, P_OLU = 21, 22, 23, 24
-P_SAFE = 25  # 12 values: SafeStrategy.as_array() (the approach of safe and dock)
-P_DOCK = 37  # 10 values: DockStrategy.as_array()
-P_CAR, P_ELL, P_PHIMAX, P_PHIRATE = 47, 48, 49, 50  # a car-like tractor's constraints
-P_TRACK = 51  # 12 values: the approach's parameters for the follower's forward sections
-P_REV = 63  # 1: the dock reverses by the LQ steering feedback (a car-like tractor)
-P_PLAN = 64  # 1: the dock tracks a planned manoeuvre (ntrailer.planner; car-like)
-P_PLANH = 65  # the plan's reference step (s); the reference and gains are in T
-P_PLANK = 66  # the reference's last row (a batch pads the tables to one length)
-P_SIZE = 67  # then the feedback's n + 3 gains (strategy.reverse_gains), zero if unused
+# --- the parameter vector P and the state vector S: declared in ntrailer.layout -------
+# (the offsets P_..., S_... and the codes come from the generated ntrailer._offsets)
 PLAN_DOCKED = 0.01  # m, and PLAN_DOCKED rad: the plan ended docked; else the dock stages
 PLAN_LOST = 0.1  # m, and 3 PLAN_LOST rad: off the plan by this, the dock stages instead
 STAGE_DECAYS = 5.0  # the LQ reverse stages this many of its slowest decay lengths out
-
-# --- the state vector S ------------------------------------------------------------------
-S_K, S_PHASE, S_DW, S_DU, S_RAWW, S_RAWU, S_OUTW, S_OUTU = 0, 1, 2, 3, 4, 5, 6, 7
-S_WN, S_UN, S_WANTW, S_WANTU, S_PTIME, S_PHI = 8, 9, 10, 11, 12, 13
-S_QPREV = 14  # then m values of the previous measurement, n joint offsets, the ring
 
 # --- the scratch vector W (offsets in units of m = n + 3) --------------------------------
 # [0, 6m): RK4 work; [6m, 9m): the model estimator's three predictions; [9m, 10m): a
@@ -120,9 +176,10 @@ def trig_offset(m: int) -> int:
 def state_size(n: int, delay: int) -> int:
     """Length of the controller state for ``n`` trailers and a ``delay`` (samples).
 
-    The last entry is the follower's path segment (strategy ``follow``).
+    The last entry is the follower's path segment (strategy ``follow``;
+    :data:`ntrailer.layout.STATE`).
     """
-    return S_QPREV + (n + 3) + n + 4 * (delay + 1) + 1
+    return STATE.size(n=n, delay=delay)
 
 
 @jit
@@ -132,8 +189,8 @@ def init_into(P: FloatArray, q0: FloatArray, S: FloatArray) -> None:
     n = m - 3
     for i in range(S.shape[0]):
         S[i] = 0.0
-    staged = P[P_STRAT] != 0.0  # safe and dock decide their phase at the first sample
-    S[S_PHASE] = -1.0 if staged else 1.0
+    staged = P[P_STRAT] != STRATEGY_PAPER  # safe and dock decide their phase at the first sample
+    S[S_PHASE] = PHASE_UNDECIDED if staged else PHASE_PARK
     S[S_PTIME] = np.nan if staged else 0.0
     for i in range(m):
         S[S_QPREV + i] = q0[i]
@@ -210,11 +267,11 @@ def step_into(
     to = trig_offset(m)
     est = int(P[P_EST])
     # 1. the input applied over the previous sample (the estimators' memory)
-    if k > 0 and est != 0:
+    if k > 0 and est != ESTIMATOR_NONE:
         slot = 0 if D == 0 else (k - 1) % R
         S[ring + 4 * slot] = aw
         S[ring + 4 * slot + 1] = au
-        if est == 1:
+        if est == ESTIMATOR_PAPER:
             # the paper's estimator compares the motion with the last trailer's velocity
             # under the input actually applied (the command, unless a limit cut it)
             wa, ua = last_velocity(S, qprev, aw, au, G, W, 9 * m)
@@ -224,9 +281,9 @@ def step_into(
     #    the plant into this one (applied `delay` samples before the previous one)
     raw_w, raw_u = 0.0, 0.0
     j = k - 1 - D
-    if k > 0 and est != 0 and j >= 0:
+    if k > 0 and est != ESTIMATOR_NONE and j >= 0:
         slot = 0 if D == 0 else j % R
-        if est == 1:
+        if est == ESTIMATOR_PAPER:
             raw_w, raw_u = paper_estimate(
                 qm, 0, S, S_QPREV, m, S[ring + 4 * slot + 2], S[ring + 4 * slot + 3], dt
             )
@@ -278,48 +335,51 @@ def step_into(
     strategy = int(P[P_STRAT])
     seg_at = S.shape[0] - 1
     d_left, y_l, th_l, kappa = 0.0, 0.0, 0.0, 0.0
-    if strategy == 3 and phase != 3:
+    if strategy == STRATEGY_FOLLOW and phase != PHASE_STOP:
         # the follower: the last trailer's segment, its section, the next section at a cusp
-        if phase == -1:
+        if phase == PHASE_UNDECIDED:
             S[seg_at] = 0.0
-            phase = 2 if T[0, 3] < 0.0 else 4
+            phase = PHASE_REVERSE if T[0, 3] < 0.0 else PHASE_FORWARD
             S[S_PTIME] = t
         seg = follow_segment(T, int(S[seg_at]), qm[0], qm[1])
         d_left, y_l, th_l, kappa = follow_frame(T, seg, qm[0], qm[1], qm[m - 1])
-        if d_left <= 0.0 and abs(S[S_UN]) <= P[P_DOCK + 6] * dt:  # arrived, standing
+        if d_left <= 0.0 and abs(S[S_UN]) <= P[P_DOCK + DOCKING_ACCEL] * dt:  # arrived, standing
             last = int(T[seg, 4])
             if last >= T.shape[0] - 1:
-                phase = 3
+                phase = PHASE_STOP
             else:  # a cusp: on along the next section
                 seg = last
-                phase = 2 if T[seg, 3] < 0.0 else 4
+                phase = PHASE_REVERSE if T[seg, 3] < 0.0 else PHASE_FORWARD
                 d_left, y_l, th_l, kappa = follow_frame(T, seg, qm[0], qm[1], qm[m - 1])
         S[seg_at] = seg
-    if strategy == 2 and P[P_PLAN] != 0.0 and (phase == -1 or phase == 5):
-        if phase == -1:
-            phase = 5
+    planned = strategy == STRATEGY_DOCK and P[P_PLAN] != 0.0
+    if planned and (phase == PHASE_UNDECIDED or phase == PHASE_PLAN):
+        if phase == PHASE_UNDECIDED:
+            phase = PHASE_PLAN
             S[S_PTIME] = t
         elif plan_lost(qm, P, T, t - S[S_PTIME]):
-            phase = -1  # too far off the plan for its linear feedback: stage and reverse
+            # too far off the plan for its linear feedback: stage and reverse
+            phase = PHASE_UNDECIDED
         elif t - S[S_PTIME] >= P[P_PLANK] * P[P_PLANH] and abs(S[S_OUTU]) == 0.0:
             # the plan is over and the tractor stands: docked, or stage and reverse
-            phase = -1
+            phase = PHASE_UNDECIDED
             tol = PLAN_DOCKED
             bmax = joint_bend(qm, S, offsets, n)
             if math.hypot(ex, ey) <= tol and abs(eth) <= tol and bmax <= tol:
-                phase = 3
-    if (strategy == 1 and phase != 1) or (strategy == 2 and phase != 3 and phase != 5):
+                phase = PHASE_STOP
+    staging = strategy == STRATEGY_DOCK and phase != PHASE_STOP and phase != PHASE_PLAN
+    if (strategy == STRATEGY_SAFE and phase != PHASE_PARK) or staging:
         bmax = joint_bend(qm, S, offsets, n)
         before = phase
-        if strategy == 1:
+        if strategy == STRATEGY_SAFE:
             phase = phase_after(phase, ex, ey, eth, bmax, P, P_SAFE)
         else:
             phase = dock_phase_after(phase, ex, ey, eth, bmax, P, P_DOCK)
-        if (phase == 1 or phase == 2) and before != phase:
+        if (phase == PHASE_PARK or phase == PHASE_REVERSE) and before != phase:
             S[S_PTIME] = t  # the final manoeuvre (park, reverse) begins
     # 4. the command: the approach, the law through the inverse chain, or open loop
     known = False
-    if phase == 0:
+    if phase == PHASE_APPROACH:
         w0, u0 = approach(
             qm,
             zero,
@@ -337,38 +397,41 @@ def step_into(
             dt,
         )
         wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
-    elif phase == 2 and au > 0.0 and S[S_UN] >= 0.0:
+    elif phase == PHASE_REVERSE and au > 0.0 and S[S_UN] >= 0.0:
         # staged while driving forward: brake along the line, tractor-led, before the
         # last trailer reverses (pulled forward, the joints would fold)
         w0, u0 = approach(
             qm, zero, G, P[P_XD], P[P_YD], P[P_THD], P[P_CG], P[P_SG], P, safe, 0.0, aw, au, dt
         )
         wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
-    elif phase == 3:  # stopped at the goal: hold still
+    elif phase == PHASE_STOP:  # stopped at the goal: hold still
         w0, u0, wn, un = 0.0, 0.0, 0.0, 0.0
-    elif phase == 4:  # a forward section: tractor-led along the path (pulled, the joints fold)
+    elif phase == PHASE_FORWARD:
+        # a forward section: tractor-led along the path (pulled, the joints fold)
         seg = int(S[seg_at])
         x0, y0, th0 = pose_of_tractor(qm, zero, G)
         j = follow_tractor(T, seg, x0, y0)
         xa, ya, psi = T[j, 0], T[j, 1], math.atan2(T[j + 1, 1] - T[j, 1], T[j + 1, 0] - T[j, 0])
-        speed = min(P[P_DOCK + 4], math.sqrt(2.0 * P[P_DOCK + 5] * max(d_left, 0.0)))
+        braking = math.sqrt(2.0 * P[P_DOCK + DOCKING_DECEL] * max(d_left, 0.0))
+        speed = min(P[P_DOCK + DOCKING_SPEED], braking)
         w0, u0 = approach(
             qm, zero, G, xa, ya, psi, math.cos(psi), math.sin(psi), P, track, speed, aw, au, dt
         )
         if d_left <= 0.0:
             w0, u0 = 0.0, 0.0
         wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
-    elif phase == 5:  # the planned manoeuvre, by its time-varying LQ regulator
+    elif phase == PHASE_PLAN:  # the planned manoeuvre, by its time-varying LQ regulator
         w0, u0 = plan_command(qm, P, T, t - S[S_PTIME], au, S[S_PHI], dt)
         wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
-    elif phase == 2 and P[P_REV] == 1.0:  # the dock's reverse by the LQ steering feedback
+    elif phase == PHASE_REVERSE and P[P_REV] == 1.0:
+        # the dock's reverse by the LQ steering feedback
         w0, u0 = lq_reverse(qm, P, S[S_PHI], ex, ey, eth, au, dt)
         wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
     elif P[P_OPEN] == 0.0:
-        if phase == 2 and strategy == 3:  # a reverse section of the path
+        if phase == PHASE_REVERSE and strategy == STRATEGY_FOLLOW:  # a reverse section of the path
             wl, ul = reverse_command(d_left, y_l, th_l, S[S_UN] + S[S_DU], P, P_DOCK, dt)
             wl += kappa * abs(ul)  # the path turns under the trailer
-        elif phase == 2:
+        elif phase == PHASE_REVERSE:
             wl, ul = reverse_command(ex, ey, eth, S[S_UN] + S[S_DU], P, P_DOCK, dt)
         else:
             wl, ul = law(int(P[P_LAW]), ex, ey, eth, P[P_AU], P[P_AW])
@@ -382,13 +445,13 @@ def step_into(
     S[S_WANTW] = w0
     S[S_WANTU] = u0
     w_max, u_max = P[P_WMAX], P[P_UMAX]
-    if phase == 1 and P[P_STRAT] == 1.0:
+    if phase == PHASE_PARK and P[P_STRAT] == STRATEGY_SAFE:
         w_max, u_max = P[P_PKW], P[P_PKU]
     w0, u0 = limit(w0, u0, aw, au, w_max, u_max, P[P_DWMAX], P[P_DUMAX], P[P_SCALE] == 1.0, dt)
     if P[P_CAR] == 1.0:  # a car-like tractor cannot turn in place, nor steer at once
         w0, u0, S[S_PHI] = car_like(w0, u0, S[S_PHI], P[P_ELL], P[P_PHIMAX], P[P_PHIRATE], dt)
     # the new state (the measurement and the command are kept for the estimators)
-    if est != 0:
+    if est != ESTIMATOR_NONE:
         slot = 0 if D == 0 else k % R
         S[ring + 4 * slot + 2] = wn
         S[ring + 4 * slot + 3] = un
@@ -439,6 +502,11 @@ class ControllerParams:
         return np.array(self.config.initial, dtype=float)
 
     @property
+    def view(self) -> NamedView:
+        """The parameters by name (:data:`ntrailer.layout.PARAMETERS`), over :attr:`P`."""
+        return PARAMETERS.view(self.P, n=self.n)
+
+    @property
     def state_size(self) -> int:
         """Length of the controller's state vector."""
         return state_size(self.n, self.config.delay)
@@ -485,7 +553,7 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
         turn = drive.wheelbase / math.tan(drive.steer_max)
     if config.strategy in ("safe", "dock", "follow"):
         safe = SafeStrategy.for_vehicle(veh, lim.u_max, lim.w_max, min_radius=turn)
-        P[P_SAFE : P_SAFE + 12] = safe.as_array()
+        P[P_SAFE : P_SAFE + SAFE_SIZE] = safe.as_array()
     if config.strategy == "safe":
         P[P_PKW], P[P_PKU] = min(lim.w_max, safe.park_w_max), min(lim.u_max, safe.park_u_max)
     if config.strategy in ("dock", "follow"):
@@ -495,12 +563,12 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
             P[P_REV] = 1.0
             P[P_SIZE:] = K
             dock = replace(dock, x_stage=max(dock.x_stage, STAGE_DECAYS / decay))
-        P[P_DOCK : P_DOCK + 10] = dock.as_array()
+        P[P_DOCK : P_DOCK + DOCKING_SIZE] = dock.as_array()
     if config.strategy == "follow":
         # forward along a path the tractor leads; it looks ahead less than the approach,
         # which only has to reach a line (the path's curvature is bounded by the file check)
         track = replace(safe, lookahead=max(0.3, 2.0 * turn), radius=max(0.3, turn))
-        P[P_TRACK : P_TRACK + 12] = track.as_array()
+        P[P_TRACK : P_TRACK + SAFE_SIZE] = track.as_array()
     if config.open_loop is not None:
         P[P_OPEN] = 1.0
         if not callable(config.open_loop):

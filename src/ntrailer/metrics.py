@@ -31,7 +31,50 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._jit import jit
+from ._offsets import (
+    ACC_FAIL_T,
+    ACC_JK_A,
+    ACC_JK_J,
+    ACC_JK_T,
+    ACC_LAST_OUT,
+    ACC_LAST_U,
+    ACC_LAST_UNDOCKED,
+    ACC_LAST_W,
+    ACC_MAX_U,
+    ACC_MAX_W,
+    ACC_POSED,
+    ACC_SIZE,
+    ACC_STATUS,
+    ACC_STEPS,
+    ACC_TRACK_END,
+    ACC_TRACK_MAX,
+    ACC_TRACK_N,
+    ACC_TRACK_SUM,
+    M_DOCK_TIME,
+    M_DOCKED,
+    M_END_ERROR,
+    M_FAILURE_TIME,
+    M_FINAL_HEADING_ERROR,
+    M_FINAL_POSITION_ERROR,
+    M_JACKKNIFE_ANGLE,
+    M_JACKKNIFE_JOINT,
+    M_JACKKNIFE_TIME,
+    M_MAX_ABS_U0,
+    M_MAX_ABS_W0,
+    M_PARK_TIME,
+    M_SAMPLES,
+    M_SETTLING_TIME,
+    M_STATUS,
+    M_STOPPED_ON_JACKKNIFE,
+    M_TRACKING_ERROR_MAX,
+    M_TRACKING_ERROR_RMS,
+    STATUS_DIVERGED,
+    STATUS_NON_FINITE,
+    STATUS_OK,
+    STATUS_STOPPED_ON_JACKKNIFE,
+)
 from .control import wrap_angle
+from .layout import METRIC_ROW, names_of
 
 __all__ = [
     "METRICS",
@@ -53,61 +96,39 @@ SETTLE_HEADING = math.radians(1.0)  # rad
 DOCK_BETA = math.radians(1.0)  # rad: every joint within this of straight when docked
 STATE_LIMIT = 1e9  # |q_i| beyond this (m or rad) is a diverged run
 
-STATUS = ("ok", "stopped_on_jackknife", "non_finite", "diverged")
+STATUS = names_of("STATUS_")
 """Run status by code: finished; ended at the first jackknife (``stop_on_jackknife``);
 failed because the state stopped being finite, or left ``|q_i| <= 1e9``."""
 
-METRICS = (
-    "final_position_error",
-    "final_heading_error",
-    "settling_time",
-    "max_abs_w0",
-    "max_abs_u0",
-    "jackknife_time",
-    "jackknife_joint",
-    "jackknife_angle",
-    "stopped_on_jackknife",
-    "samples",
-    "park_time",
-    "status",
-    "failure_time",
-    "docked",
-    "dock_time",
-    "tracking_error_rms",
-    "tracking_error_max",
-    "end_error",
-)
+METRICS = METRIC_ROW.names
 """Columns of a metrics row (:func:`finish`); NaN where a value does not exist (the
 tracking errors exist only for strategy ``follow``: :func:`track`)."""
 
-# the accumulator's slots
-_LAST_OUT, _JK_T, _JK_J, _JK_A, _MAX_W, _MAX_U, _STATUS, _FAIL_T, _STEPS = range(9)
-_POSED, _LAST_UNDOCKED, _LAST_W, _LAST_U = range(9, 13)
-_TRACK_SUM, _TRACK_MAX, _TRACK_N, _TRACK_END = range(13, 17)
-ACCUMULATOR = 17
+# the accumulator's slots: ntrailer.layout.ACCUMULATOR (ACC_... in ntrailer._offsets)
+ACCUMULATOR = ACC_SIZE
 
 
 @jit
 def start(acc: FloatArray, max_beta: FloatArray, offsets: FloatArray, q0: FloatArray) -> None:
     """Reset the accumulator for a run from ``q0`` (the true initial state)."""
     n = offsets.shape[0]
-    acc[_LAST_OUT] = -1.0
-    acc[_JK_T] = np.nan
-    acc[_JK_J] = np.nan
-    acc[_JK_A] = np.nan
-    acc[_MAX_W] = 0.0
-    acc[_MAX_U] = 0.0
-    acc[_STATUS] = 0.0
-    acc[_FAIL_T] = np.nan
-    acc[_STEPS] = 0.0
-    acc[_POSED] = 0.0
-    acc[_LAST_UNDOCKED] = -1.0
-    acc[_LAST_W] = 0.0
-    acc[_LAST_U] = 0.0
-    acc[_TRACK_SUM] = 0.0
-    acc[_TRACK_MAX] = 0.0
-    acc[_TRACK_N] = 0.0
-    acc[_TRACK_END] = np.nan
+    acc[ACC_LAST_OUT] = -1.0
+    acc[ACC_JK_T] = np.nan
+    acc[ACC_JK_J] = np.nan
+    acc[ACC_JK_A] = np.nan
+    acc[ACC_MAX_W] = 0.0
+    acc[ACC_MAX_U] = 0.0
+    acc[ACC_STATUS] = STATUS_OK
+    acc[ACC_FAIL_T] = np.nan
+    acc[ACC_STEPS] = 0.0
+    acc[ACC_POSED] = 0.0
+    acc[ACC_LAST_UNDOCKED] = -1.0
+    acc[ACC_LAST_W] = 0.0
+    acc[ACC_LAST_U] = 0.0
+    acc[ACC_TRACK_SUM] = 0.0
+    acc[ACC_TRACK_MAX] = 0.0
+    acc[ACC_TRACK_N] = 0.0
+    acc[ACC_TRACK_END] = np.nan
     for i in range(n):
         b0 = q0[2 + i] - q0[3 + i]
         offsets[i] = b0 - wrap_angle(b0)
@@ -141,9 +162,9 @@ def sample(
         eth = wrap_angle(q[m - 1] - goal[2])
         settled = math.sqrt(r2) <= SETTLE_POSITION and abs(eth) <= SETTLE_HEADING
     if not settled:
-        acc[_LAST_OUT] = k
+        acc[ACC_LAST_OUT] = k
     straight = settled
-    watch = math.isnan(acc[_JK_T])
+    watch = math.isnan(acc[ACC_JK_T])
     for i in range(n):
         bt = q[2 + i] - q[3 + i] - offsets[i]
         b = abs(bt)
@@ -151,12 +172,12 @@ def sample(
         if k > 0 and b > max_beta[i]:
             max_beta[i] = b
         if watch and b > beta_max[i]:
-            acc[_JK_T] = t
-            acc[_JK_J] = i + 1.0
-            acc[_JK_A] = bt
+            acc[ACC_JK_T] = t
+            acc[ACC_JK_J] = i + 1.0
+            acc[ACC_JK_A] = bt
             watch = False
-    acc[_POSED] = 1.0 if straight else 0.0
-    return not math.isnan(acc[_JK_T])
+    acc[ACC_POSED] = 1.0 if straight else 0.0
+    return not math.isnan(acc[ACC_JK_T])
 
 
 @jit
@@ -177,7 +198,7 @@ def sample_lanes(
     accumulators, ``MB``, ``OFF``, ``BM`` (n, nl) the largest joint angles, the joint
     offsets and the jackknife limits, ``X`` (n + 3, nl) the states, ``GL`` (5, nl) the
     goals. The same operations as :func:`sample`, the decisions as selects (a lane has
-    jackknifed when ``A[_JK_T]`` is no longer NaN).
+    jackknifed when ``A[ACC_JK_T]`` is no longer NaN).
     """
     m = X.shape[0]
     n = m - 3
@@ -186,18 +207,18 @@ def sample_lanes(
         ex, ey = GL[3, b] * dx + GL[4, b] * dy, -GL[4, b] * dx + GL[3, b] * dy
         eth = wrap_angle(X[m - 1, b] - GL[2, b])
         settled = (math.sqrt(ex * ex + ey * ey) <= SETTLE_POSITION) & (abs(eth) <= SETTLE_HEADING)
-        A[_LAST_OUT, b] = A[_LAST_OUT, b] if settled else k
-        A[_POSED, b] = 1.0 if settled else 0.0
+        A[ACC_LAST_OUT, b] = A[ACC_LAST_OUT, b] if settled else k
+        A[ACC_POSED, b] = 1.0 if settled else 0.0
     for i in range(n):
         for b in range(nl):
             bt = X[2 + i, b] - X[3 + i, b] - OFF[i, b]
             bb = abs(bt)
-            A[_POSED, b] = A[_POSED, b] if bb <= DOCK_BETA else 0.0
+            A[ACC_POSED, b] = A[ACC_POSED, b] if bb <= DOCK_BETA else 0.0
             MB[i, b] = bb if (k > 0) & (bb > MB[i, b]) else MB[i, b]
-            hit = np.isnan(A[_JK_T, b]) & (bb > BM[i, b])
-            A[_JK_T, b] = t if hit else A[_JK_T, b]
-            A[_JK_J, b] = i + 1.0 if hit else A[_JK_J, b]
-            A[_JK_A, b] = bt if hit else A[_JK_A, b]
+            hit = np.isnan(A[ACC_JK_T, b]) & (bb > BM[i, b])
+            A[ACC_JK_T, b] = t if hit else A[ACC_JK_T, b]
+            A[ACC_JK_J, b] = i + 1.0 if hit else A[ACC_JK_J, b]
+            A[ACC_JK_A, b] = bt if hit else A[ACC_JK_A, b]
 
 
 @jit
@@ -205,13 +226,13 @@ def applied_lanes(A: FloatArray, W: FloatArray, U: FloatArray, nl: int) -> None:
     """:func:`applied` for ``nl`` lanes at once (``A`` as in :func:`sample_lanes`)."""
     for b in range(nl):
         w0, u0 = W[b], U[b]
-        held = (A[_POSED, b] == 1.0) & (w0 == 0.0) & (u0 == 0.0)
-        A[_LAST_UNDOCKED, b] = A[_LAST_UNDOCKED, b] if held else A[_STEPS, b]
-        A[_LAST_W, b] = w0
-        A[_LAST_U, b] = u0
-        A[_STEPS, b] += 1.0
-        A[_MAX_W, b] = abs(w0) if abs(w0) > A[_MAX_W, b] else A[_MAX_W, b]
-        A[_MAX_U, b] = abs(u0) if abs(u0) > A[_MAX_U, b] else A[_MAX_U, b]
+        held = (A[ACC_POSED, b] == 1.0) & (w0 == 0.0) & (u0 == 0.0)
+        A[ACC_LAST_UNDOCKED, b] = A[ACC_LAST_UNDOCKED, b] if held else A[ACC_STEPS, b]
+        A[ACC_LAST_W, b] = w0
+        A[ACC_LAST_U, b] = u0
+        A[ACC_STEPS, b] += 1.0
+        A[ACC_MAX_W, b] = abs(w0) if abs(w0) > A[ACC_MAX_W, b] else A[ACC_MAX_W, b]
+        A[ACC_MAX_U, b] = abs(u0) if abs(u0) > A[ACC_MAX_U, b] else A[ACC_MAX_U, b]
 
 
 @jit
@@ -257,24 +278,24 @@ def track(acc: FloatArray, T: FloatArray, npts: int, q: FloatArray) -> None:
         ex, ey = qx - f * dx, qy - f * dy
         best = min(best, ex * ex + ey * ey)
     d = math.sqrt(best) if math.isfinite(x) and math.isfinite(y) else np.nan
-    acc[_TRACK_SUM] += d * d
-    acc[_TRACK_MAX] = max(acc[_TRACK_MAX], d)
-    acc[_TRACK_N] += 1.0
-    acc[_TRACK_END] = math.hypot(x - T[npts - 1, 0], y - T[npts - 1, 1])
+    acc[ACC_TRACK_SUM] += d * d
+    acc[ACC_TRACK_MAX] = max(acc[ACC_TRACK_MAX], d)
+    acc[ACC_TRACK_N] += 1.0
+    acc[ACC_TRACK_END] = math.hypot(x - T[npts - 1, 0], y - T[npts - 1, 1])
 
 
 @jit
 def applied(acc: FloatArray, w0: float, u0: float) -> None:
     """Account for the tractor input applied over a sample (after :func:`sample` of it)."""
-    if not (acc[_POSED] == 1.0 and w0 == 0.0 and u0 == 0.0):
-        acc[_LAST_UNDOCKED] = acc[_STEPS]
-    acc[_LAST_W] = w0
-    acc[_LAST_U] = u0
-    acc[_STEPS] += 1.0
-    if abs(w0) > acc[_MAX_W]:
-        acc[_MAX_W] = abs(w0)
-    if abs(u0) > acc[_MAX_U]:
-        acc[_MAX_U] = abs(u0)
+    if not (acc[ACC_POSED] == 1.0 and w0 == 0.0 and u0 == 0.0):
+        acc[ACC_LAST_UNDOCKED] = acc[ACC_STEPS]
+    acc[ACC_LAST_W] = w0
+    acc[ACC_LAST_U] = u0
+    acc[ACC_STEPS] += 1.0
+    if abs(w0) > acc[ACC_MAX_W]:
+        acc[ACC_MAX_W] = abs(w0)
+    if abs(u0) > acc[ACC_MAX_U]:
+        acc[ACC_MAX_U] = abs(u0)
 
 
 @jit
@@ -285,18 +306,18 @@ def check_state(acc: FloatArray, q: FloatArray, t: float) -> bool:
         bad |= not abs(q[i]) <= STATE_LIMIT  # true for NaN too
     if not bad:
         return False
-    acc[_STATUS] = 3.0
+    acc[ACC_STATUS] = STATUS_DIVERGED
     for i in range(q.shape[0]):
         if not math.isfinite(q[i]):
-            acc[_STATUS] = 2.0
-    acc[_FAIL_T] = t
+            acc[ACC_STATUS] = STATUS_NON_FINITE
+    acc[ACC_FAIL_T] = t
     return True
 
 
 @jit
 def stop(acc: FloatArray) -> None:
     """Mark the run as ended at its first jackknife."""
-    acc[_STATUS] = 1.0
+    acc[ACC_STATUS] = STATUS_STOPPED_ON_JACKKNIFE
 
 
 @jit
@@ -307,31 +328,34 @@ def finish(
     m = q.shape[0]
     dx, dy = q[0] - goal[0], q[1] - goal[1]
     ex, ey = goal[3] * dx + goal[4] * dy, -goal[4] * dx + goal[3] * dy
-    row[0] = math.hypot(ex, ey)
-    row[1] = wrap_angle(q[m - 1] - goal[2])
-    if row[0] <= SETTLE_POSITION and abs(row[1]) <= SETTLE_HEADING and acc[_STATUS] < 2.0:
-        row[2] = 0.0 if acc[_LAST_OUT] < 0.0 else (acc[_LAST_OUT] + 1.0) * dt
+    row[M_FINAL_POSITION_ERROR] = math.hypot(ex, ey)
+    row[M_FINAL_HEADING_ERROR] = wrap_angle(q[m - 1] - goal[2])
+    settled = row[M_FINAL_POSITION_ERROR] <= SETTLE_POSITION
+    settled = settled and abs(row[M_FINAL_HEADING_ERROR]) <= SETTLE_HEADING
+    if settled and acc[ACC_STATUS] < STATUS_NON_FINITE:
+        row[M_SETTLING_TIME] = 0.0 if acc[ACC_LAST_OUT] < 0.0 else (acc[ACC_LAST_OUT] + 1.0) * dt
     else:
-        row[2] = np.nan
-    row[3] = acc[_MAX_W]
-    row[4] = acc[_MAX_U]
-    row[5] = acc[_JK_T]
-    row[6] = acc[_JK_J]
-    row[7] = acc[_JK_A]
-    row[8] = 1.0 if acc[_STATUS] == 1.0 else 0.0
-    row[9] = acc[_STEPS]
-    row[10] = park_time
-    row[11] = acc[_STATUS]
-    row[12] = acc[_FAIL_T]
+        row[M_SETTLING_TIME] = np.nan
+    row[M_MAX_ABS_W0] = acc[ACC_MAX_W]
+    row[M_MAX_ABS_U0] = acc[ACC_MAX_U]
+    row[M_JACKKNIFE_TIME] = acc[ACC_JK_T]
+    row[M_JACKKNIFE_JOINT] = acc[ACC_JK_J]
+    row[M_JACKKNIFE_ANGLE] = acc[ACC_JK_A]
+    row[M_STOPPED_ON_JACKKNIFE] = 1.0 if acc[ACC_STATUS] == STATUS_STOPPED_ON_JACKKNIFE else 0.0
+    row[M_SAMPLES] = acc[ACC_STEPS]
+    row[M_PARK_TIME] = park_time
+    row[M_STATUS] = acc[ACC_STATUS]
+    row[M_FAILURE_TIME] = acc[ACC_FAIL_T]
     # the last sample: docked if posed with the last input (0, 0) still held
-    held = acc[_LAST_W] == 0.0 and acc[_LAST_U] == 0.0
-    docked = acc[_POSED] == 1.0 and held and acc[_STATUS] < 2.0
-    row[13] = 1.0 if docked else 0.0
-    row[14] = (acc[_LAST_UNDOCKED] + 1.0) * dt if docked else np.nan
-    tracked = acc[_TRACK_N] > 0.0
-    row[15] = math.sqrt(acc[_TRACK_SUM] / acc[_TRACK_N]) if tracked else np.nan
-    row[16] = acc[_TRACK_MAX] if tracked else np.nan
-    row[17] = acc[_TRACK_END]
+    held = acc[ACC_LAST_W] == 0.0 and acc[ACC_LAST_U] == 0.0
+    docked = acc[ACC_POSED] == 1.0 and held and acc[ACC_STATUS] < STATUS_NON_FINITE
+    row[M_DOCKED] = 1.0 if docked else 0.0
+    row[M_DOCK_TIME] = (acc[ACC_LAST_UNDOCKED] + 1.0) * dt if docked else np.nan
+    tracked = acc[ACC_TRACK_N] > 0.0
+    rms = math.sqrt(acc[ACC_TRACK_SUM] / acc[ACC_TRACK_N]) if tracked else np.nan
+    row[M_TRACKING_ERROR_RMS] = rms
+    row[M_TRACKING_ERROR_MAX] = acc[ACC_TRACK_MAX] if tracked else np.nan
+    row[M_END_ERROR] = acc[ACC_TRACK_END]
 
 
 def final_joint_angles(q0: FloatArray, q: FloatArray) -> list[float]:

@@ -23,6 +23,36 @@ from typing import Any
 import numpy as np
 
 from . import metrics as mt
+from ._offsets import (
+    ACC_SIZE,
+    M_SAMPLES,
+    M_SIZE,
+    P_OLU,
+    P_OLW,
+    REC_EST_U,
+    REC_EST_W,
+    REC_PHASE,
+    REC_RAW_U,
+    REC_RAW_W,
+    REC_SLIP_U,
+    REC_SLIP_W,
+    REC_U0,
+    REC_U0_WANTED,
+    REC_UN,
+    REC_W0,
+    REC_W0_WANTED,
+    REC_WN,
+    S_DU,
+    S_DW,
+    S_PHASE,
+    S_PTIME,
+    S_RAWU,
+    S_RAWW,
+    S_UN,
+    S_WANTU,
+    S_WANTW,
+    S_WN,
+)
 from .config import RunConfig
 from .errors import InputError
 from .result import Result
@@ -181,11 +211,11 @@ def simulate(
     row, beta = out["rows"][0], out["max_beta"][0]
     final = mt.final_joint_angles(np.asarray(config.initial), out["final"][0])
     summary = mt.summary(row, beta, final)
-    steps = int(row[mt.METRICS.index("samples")])
+    steps = int(row[M_SAMPLES])
     rows = recorded_rows(steps, R)
     rec = out["record"][0, :rows]
     if summary["status"] in ("non_finite", "diverged"):
-        raise SimulationError(_failure(summary, rec[:, :2]))
+        raise SimulationError(_failure(summary, rec[:, REC_W0 : REC_U0 + 1]))
     return _result(
         config,
         recorded_samples(steps, R),
@@ -212,14 +242,14 @@ def _result(
         config=config.to_dict(),
         t=t,
         state=states,
-        tractor_input=rec[:, 0:2],
-        tractor_command=rec[:, 2:4],
-        trailer_command=rec[:, 4:6],
-        slip=rec[:, 6:8],
-        slip_estimate_raw=rec[:, 8:10],
-        slip_estimate=rec[:, 10:12],
+        tractor_input=rec[:, REC_W0 : REC_U0 + 1],
+        tractor_command=rec[:, REC_W0_WANTED : REC_U0_WANTED + 1],
+        trailer_command=rec[:, REC_WN : REC_UN + 1],
+        slip=rec[:, REC_SLIP_W : REC_SLIP_U + 1],
+        slip_estimate_raw=rec[:, REC_RAW_W : REC_RAW_U + 1],
+        slip_estimate=rec[:, REC_EST_W : REC_EST_U + 1],
         measured_state=measured if config.noisy else None,
-        phases=_phases(rec[:, 12], t),
+        phases=_phases(rec[:, REC_PHASE], t),
         summary=summary,
         record_stride=record_stride,
         reference_path=_reference_path(config),
@@ -268,21 +298,11 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     and ``steps``. :func:`simulate` and the physics sweep build on it.
     """
     from .controller import (
-        S_DU,
-        S_DW,
-        S_PHASE,
-        S_PTIME,
-        S_RAWU,
-        S_RAWW,
-        S_UN,
-        S_WANTU,
-        S_WANTW,
-        S_WN,
-        init_into,
-        params,
-        step_into,
-        work_size,
-    )
+    init_into,
+    params,
+    step_into,
+    work_size,
+)
 
     for name in ("reset", "advance", "state"):
         if not callable(getattr(plant, name, None)):
@@ -299,7 +319,7 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     S = np.empty(cp.state_size)
     W = np.empty(work_size(n))
     init_into(P, q0, S)
-    acc = np.empty(mt.ACCUMULATOR)
+    acc = np.empty(ACC_SIZE)
     offsets = np.empty(n)
     max_beta = np.empty(n)
     mt.start(acc, max_beta, offsets, q0)
@@ -335,7 +355,7 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         qm = states[k - D] if k >= D else states[0]
         if noise is not None:
             qm = qm + noise[k]
-        olw, olu = P[23], P[24]
+        olw, olu = P[P_OLW], P[P_OLU]
         if open_loop is not None:
             olw, olu = (float(v) for v in open_loop(t))
         w0, u0, _ = step_into(P, G, S, W, t, np.array(qm, dtype=float), aw, au, olw, olu, cp.T)
@@ -366,7 +386,7 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         if failed:
             break
         q = qn
-    row = np.empty(len(mt.METRICS))
+    row = np.empty(M_SIZE)
     mt.finish(acc, q, goal, dt, S[S_PTIME], row)
     summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, q))
     return {

@@ -31,8 +31,35 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._jit import jit
+from ._offsets import (
+    DOCKING_ACCEL,
+    DOCKING_BETA,
+    DOCKING_DECEL,
+    DOCKING_HEADING,
+    DOCKING_K_HEADING,
+    DOCKING_K_LATERAL,
+    DOCKING_LATERAL,
+    DOCKING_SPEED,
+    DOCKING_X_DIRECT,
+    DOCKING_X_STAGE,
+    PHASE_APPROACH,
+    PHASE_PARK,
+    PHASE_REVERSE,
+    PHASE_STOP,
+    PHASE_UNDECIDED,
+    SAFE_ACCEL,
+    SAFE_LOOKAHEAD,
+    SAFE_LOOSE_DIRECT,
+    SAFE_RADIUS,
+    SAFE_STAGE_HEADING,
+    SAFE_STAGE_LATERAL,
+    SAFE_STEER_RATE,
+    SAFE_TRAIN_RADIUS,
+    SAFE_X_STAGE,
+)
 from .control import to_goal_frame, wrap_angle
 from .errors import InputError
+from .layout import DOCK, SAFE, names_of
 from .vehicle import Vehicle
 
 __all__ = [
@@ -59,12 +86,12 @@ __all__ = [
     "tractor_pose",
 ]
 
-STRATEGIES = ("paper", "safe", "dock", "follow")
+STRATEGIES = names_of("STRATEGY_")
 """The strategies by name (``--strategy``): the law alone; approach then park with the
 law; approach, reverse along the goal's axis and stop (the whole train straight); follow
 a path with the last trailer (reversing), stopping at each cusp and at its end."""
 
-PHASES = ("approach", "park", "reverse", "stop", "forward", "plan")
+PHASES = names_of("PHASE_")
 """Phase names by code (0..5); -1 is "not decided yet" (before the first sample)."""
 
 DIRECT_X = 0.0  # m: parked directly only on the goal's +x side (goal frame),
@@ -73,20 +100,7 @@ DIRECT_BETA = 0.5  # rad: no joint bent more than this,
 DIRECT_REVERSE = 0.1  # and the law reverses it: u_n < -DIRECT_REVERSE alpha_u r^2.
 STAGE_BETA = 0.15  # rad: staged only with every joint within this of straight.
 
-FIELDS = (
-    "speed",
-    "radius",
-    "lookahead",
-    "x_stage",
-    "park_u_max",
-    "park_w_max",
-    "train_radius",
-    "accel",
-    "steer_rate",
-    "stage_heading",
-    "stage_lateral",
-    "loose_direct",
-)
+FIELDS = SAFE.names
 """The order of :meth:`SafeStrategy.as_array`, which the compiled functions index."""
 
 
@@ -238,7 +252,7 @@ class SafeStrategy:
 
 @jit
 def _wide_circle(x: float, y: float, sp: NDArray[np.float64], so: int) -> bool:
-    return 2.0 * abs(y) * sp[so + 6] <= x * x + y * y
+    return 2.0 * abs(y) * sp[so + SAFE_TRAIN_RADIUS] <= x * x + y * y
 
 
 @jit
@@ -247,8 +261,8 @@ def _aligned(
 ) -> bool:
     """Straight, on the law's circle and near enough to the goal's axis to reverse in."""
     return (
-        abs(y) <= sp[so + 10] * x
-        and abs(wrap_angle(theta - 2.0 * math.atan2(y, x))) <= sp[so + 9]
+        abs(y) <= sp[so + SAFE_STAGE_LATERAL] * x
+        and abs(wrap_angle(theta - 2.0 * math.atan2(y, x))) <= sp[so + SAFE_STAGE_HEADING]
         and beta_abs_max <= STAGE_BETA
         and _wide_circle(x, y, sp, so)
     )
@@ -259,7 +273,7 @@ def direct(
     x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64], so: int
 ) -> bool:
     """:meth:`SafeStrategy.direct` with the parameters ``sp`` of :meth:`SafeStrategy.as_array`."""
-    if sp[so + 11] <= 0.5:
+    if sp[so + SAFE_LOOSE_DIRECT] <= 0.5:
         return x > DIRECT_X and _aligned(x, y, theta, beta_abs_max, sp, so)
     bracket = (y * y - x * x) * math.cos(theta) - 2.0 * x * y * math.sin(theta)
     reverses = bracket < -DIRECT_REVERSE * (x * x + y * y)
@@ -277,7 +291,7 @@ def staged(
     x: float, y: float, theta: float, beta_abs_max: float, sp: NDArray[np.float64], so: int
 ) -> bool:
     """:meth:`SafeStrategy.staged` with the parameters ``sp`` of :meth:`SafeStrategy.as_array`."""
-    return x >= sp[so + 3] and _aligned(x, y, theta, beta_abs_max, sp, so)
+    return x >= sp[so + SAFE_X_STAGE] and _aligned(x, y, theta, beta_abs_max, sp, so)
 
 
 @jit
@@ -295,10 +309,10 @@ def phase_after(
     ``-1`` (undecided, the first sample): park directly if :func:`direct`, else
     approach. ``0`` (approach): park once :func:`staged`. ``1`` (park) stays.
     """
-    if phase == -1:
-        return 1 if direct(x, y, theta, beta_abs_max, sp, so) else 0
-    if phase == 0 and staged(x, y, theta, beta_abs_max, sp, so):
-        return 1
+    if phase == PHASE_UNDECIDED:
+        return PHASE_PARK if direct(x, y, theta, beta_abs_max, sp, so) else PHASE_APPROACH
+    if phase == PHASE_APPROACH and staged(x, y, theta, beta_abs_max, sp, so):
+        return PHASE_PARK
     return phase
 
 
@@ -358,7 +372,8 @@ def approach(
         rad/s, m/s.
     """
     x0, y0, th0 = pose_of_tractor(X, xo, G)
-    radius, look, accel, steer_rate = sp[so + 1], sp[so + 2], sp[so + 7], sp[so + 8]
+    radius, look = sp[so + SAFE_RADIUS], sp[so + SAFE_LOOKAHEAD]
+    accel, steer_rate = sp[so + SAFE_ACCEL], sp[so + SAFE_STEER_RATE]
     return approach_from_pose(
         x0, y0, th0, xd, yd, thd, cg, sg, radius, look, accel, steer_rate, speed, w_prev, u_prev, dt
     )
@@ -452,18 +467,7 @@ def approach_input(
 
 # --- The dock strategy: approach, reverse along the goal's axis, stop ------------------
 
-DOCK_FIELDS = (
-    "x_stage",
-    "lateral",
-    "heading",
-    "beta",
-    "speed",
-    "decel",
-    "accel",
-    "k_heading",
-    "k_lateral",
-    "x_direct",
-)
+DOCK_FIELDS = DOCK.names
 """The order of :meth:`DockStrategy.as_array`, which the compiled functions index."""
 
 
@@ -562,7 +566,9 @@ class DockStrategy:
 def _dock_aligned(
     x: float, y: float, theta: float, beta_abs_max: float, dp: NDArray[np.float64], do: int
 ) -> bool:
-    return abs(y) <= dp[do + 1] and abs(theta) <= dp[do + 2] and beta_abs_max <= dp[do + 3]
+    lateral = abs(y) <= dp[do + DOCKING_LATERAL]
+    heading = abs(theta) <= dp[do + DOCKING_HEADING]
+    return lateral and heading and beta_abs_max <= dp[do + DOCKING_BETA]
 
 
 @jit
@@ -582,16 +588,16 @@ def dock_phase_after(
     (reverse): stop once the last trailer has reached the goal's line (``x <= 0``).
     ``3`` (stop) stays.
     """
-    if phase == -1:
-        if x >= dp[do + 9] and _dock_aligned(x, y, theta, beta_abs_max, dp, do):
-            return 2
-        return 0
-    if phase == 0:
-        if x >= dp[do] and _dock_aligned(x, y, theta, beta_abs_max, dp, do):
-            return 2
-        return 0
-    if phase == 2 and x <= 0.0:
-        return 3
+    if phase == PHASE_UNDECIDED:
+        if x >= dp[do + DOCKING_X_DIRECT] and _dock_aligned(x, y, theta, beta_abs_max, dp, do):
+            return PHASE_REVERSE
+        return PHASE_APPROACH
+    if phase == PHASE_APPROACH:
+        if x >= dp[do + DOCKING_X_STAGE] and _dock_aligned(x, y, theta, beta_abs_max, dp, do):
+            return PHASE_REVERSE
+        return PHASE_APPROACH
+    if phase == PHASE_REVERSE and x <= 0.0:
+        return PHASE_STOP
     return phase
 
 
@@ -604,14 +610,14 @@ def reverse_command(
     ``x, y, θ``: the last trailer in the goal frame; ``un_prev``: its previous
     commanded ``u_n`` (m/s), from which ``u_n`` moves by at most ``accel dt``.
     """
-    target = -min(dp[do + 4], math.sqrt(2.0 * dp[do + 5] * max(x, 0.0)))
-    step = dp[do + 6] * dt
+    target = -min(dp[do + DOCKING_SPEED], math.sqrt(2.0 * dp[do + DOCKING_DECEL] * max(x, 0.0)))
+    step = dp[do + DOCKING_ACCEL] * dt
     u = un_prev + max(-step, min(step, target - un_prev))
     if x <= 0.0:
         u = 0.0
     s = 1.0 if u < 0.0 else -1.0  # theta_d = -sign(u) atan(k_y y)
-    theta_d = s * math.atan(dp[do + 8] * y)
-    w = dp[do + 7] * abs(u) * wrap_angle(theta_d - theta)
+    theta_d = s * math.atan(dp[do + DOCKING_K_LATERAL] * y)
+    w = dp[do + DOCKING_K_HEADING] * abs(u) * wrap_angle(theta_d - theta)
     return w, u
 
 

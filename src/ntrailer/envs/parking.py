@@ -42,7 +42,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from .. import _gym
+from .. import _gym, _offsets
 from ..config import KEYS, RunConfig
 from ..errors import InputError
 from ..metrics import SETTLE_HEADING, SETTLE_POSITION, STATE_LIMIT
@@ -291,17 +291,17 @@ class Core:
         self.max_steps = max(1, math.ceil(config.duration / self.step_time - 1e-9))
         lim = config.limits
         xd, yd, thd = config.goal
-        E = np.zeros(_gym.E_SIZE)
-        E[_gym.E_WMAX], E[_gym.E_UMAX] = lim.w_max, lim.u_max
-        E[_gym.E_DWMAX], E[_gym.E_DUMAX] = lim.dw_max, lim.du_max
-        E[_gym.E_SCALE] = 1.0 if lim.mode == "scale" else 0.0
-        E[_gym.E_DT], E[_gym.E_SUB] = config.dt, config.substeps
-        E[_gym.E_PERIOD] = options.control_period
-        E[_gym.E_XD], E[_gym.E_YD], E[_gym.E_THD] = xd, yd, thd
-        E[_gym.E_CG], E[_gym.E_SG] = math.cos(thd), math.sin(thd)
-        E[_gym.E_POS_SCALE] = options.position_scale
-        E[_gym.E_DOCKED] = 1.0 if options.success == "docked" else 0.0
-        E[_gym.E_TOL_POS], E[_gym.E_TOL_HEAD] = SETTLE_POSITION, SETTLE_HEADING
+        E = np.zeros(_offsets.E_SIZE)
+        E[_offsets.E_WMAX], E[_offsets.E_UMAX] = lim.w_max, lim.u_max
+        E[_offsets.E_DWMAX], E[_offsets.E_DUMAX] = lim.dw_max, lim.du_max
+        E[_offsets.E_SCALE] = 1.0 if lim.mode == "scale" else 0.0
+        E[_offsets.E_DT], E[_offsets.E_SUB] = config.dt, config.substeps
+        E[_offsets.E_PERIOD] = options.control_period
+        E[_offsets.E_XD], E[_offsets.E_YD], E[_offsets.E_THD] = xd, yd, thd
+        E[_offsets.E_CG], E[_offsets.E_SG] = math.cos(thd), math.sin(thd)
+        E[_offsets.E_POS_SCALE] = options.position_scale
+        E[_offsets.E_DOCKED] = 1.0 if options.success == "docked" else 0.0
+        E[_offsets.E_TOL_POS], E[_offsets.E_TOL_HEAD] = SETTLE_POSITION, SETTLE_HEADING
         E.setflags(write=False)
         self.E = E
         self.G = veh.coefficients

@@ -56,6 +56,10 @@ from ._offsets import (
     ACC_STATUS,
     DOCKING_SIZE,
     ESTIMATOR_NONE,
+    GF_SIZE,
+    GF_THETA,
+    GF_X,
+    GF_Y,
     GOAL_SIZE,
     LANE_APPROACH,
     LANE_CHAIN,
@@ -386,7 +390,7 @@ def run_block(
     S = np.empty((nl, ssize))
     W = np.empty((nl, 10 * m + 12 + 2 * n))  # controller.work_size(n)
     PL = np.empty((PL_ROWS, nl))
-    E = np.empty((3, nl))  # each lane's last trailer in its goal frame
+    E = np.empty((GF_SIZE, nl))  # each lane's last trailer in its goal frame
     GL = np.empty((GOAL_SIZE, nl))
     LIM = np.empty((LL_SIZE, nl))
     BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
@@ -531,7 +535,8 @@ def run_block(
 
 
 SD_SIZE = P_DOCK + DOCKING_SIZE - P_SAFE
-"""The strategies' parameters of a lane: ``P[P_SAFE:P_DOCK + 10]`` (``SafeStrategy``'s 12, then ``DockStrategy``'s)."""
+"""The strategies' parameters of a lane: ``P[P_SAFE : P_DOCK + DOCKING_SIZE]``
+(``SafeStrategy``'s, then ``DockStrategy``'s)."""
 
 
 @jit
@@ -569,7 +574,7 @@ def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
             continue
         strategy = int(OWN[b])
         so, do = b * SD_SIZE, b * SD_SIZE + P_DOCK - P_SAFE
-        ex, ey, eth = E[0, b], E[1, b], E[2, b]
+        ex, ey, eth = E[GF_X, b], E[GF_Y, b], E[GF_THETA, b]
         deciding = strategy == STRATEGY_DOCK and phase != PHASE_STOP
         if (strategy == STRATEGY_SAFE and phase != PHASE_PARK) or deciding:
             bmax = 0.0  # controller.joint_bend
@@ -746,7 +751,7 @@ def law_lanes(X, PL, E, wl, ul, nl):
             PL[LP_CG, b],
             PL[LP_SG, b],
         )
-        E[0, b], E[1, b], E[2, b] = ex, ey, eth
+        E[GF_X, b], E[GF_Y, b], E[GF_THETA, b] = ex, ey, eth
         cw, cu = law(PL[LP_LAW, b], ex, ey, eth, PL[LP_AU, b], PL[LP_AW, b])
         wl[b] = cw - 0.0
         ul[b] = cu - 0.0
@@ -880,7 +885,7 @@ def run_plain_block(
     X = np.empty((m, nl))
     XP = np.empty((m, nl))  # the state before the sample's step (a failing lane ends there)
     PL = np.empty((PL_ROWS, nl))
-    E = np.empty((3, nl))
+    E = np.empty((GF_SIZE, nl))
     GL = np.empty((GOAL_SIZE, nl))
     LIM = np.empty((LL_PARK_WMAX, nl))  # the limits without the park bounds (plain runs)
     BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))

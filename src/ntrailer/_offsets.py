@@ -178,6 +178,12 @@ GOAL_COS = 3
 GOAL_SIN = 4
 GOAL_SIZE = 5
 
+# the last trailer in the goal frame (E)
+GF_X = 0
+GF_Y = 1
+GF_THETA = 2
+GF_SIZE = 3
+
 # env parameters (E)
 E_WMAX = 0
 E_UMAX = 1

@@ -418,7 +418,8 @@ def run_engine(
         args = (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table)
         args2 = (ol_tabled, K, R, stop, record, states, rec, meas, rows, max_beta, final, paths)
         if B == 1:  # a single run (simulate): the loop itself, no range around it
-            # (row 0 of every input: the run's own, or the shared row of an unused one)
+            # (row 0 of every input: the run's own, or the shared row of an unused one;
+            # axis 0 of these arrays is the batch's vehicles, not a packed vector's slots)
             _announce(_engine.run_one)
             calls = [
                 partial(

@@ -518,6 +518,18 @@ GOAL = Layout(
 )
 """The goal as the metrics read it (:func:`ntrailer.metrics.sample`)."""
 
+GOAL_FRAME = Layout(
+    "the last trailer in the goal frame",
+    "GF_",
+    _fields(
+        ("x", 1, "m", "x along the goal's heading"),
+        ("y", 1, "m", "y across it"),
+        ("theta", 1, "rad", "heading less the goal's, wrapped"),
+    ),
+    symbol="E",
+)
+"""The rows of the lanes' ``E`` (:func:`ntrailer._lanes.law_lanes`)."""
+
 ENV = Layout(
     "env parameters",
     "E_",
@@ -545,7 +557,7 @@ ENV = Layout(
 """The Gymnasium env's compiled parameters (:mod:`ntrailer._gym`)."""
 
 LAYOUTS = (PARAMETERS, STATE, SAFE, DOCK, ACCUMULATOR, METRIC_ROW, RECORD, LANE_PARAMETERS,
-           LANE_LIMITS, GOAL, ENV)
+           LANE_LIMITS, GOAL, GOAL_FRAME, ENV)
 
 # --- codes ---------------------------------------------------------------------------------
 CODES: dict[str, dict[str, int]] = {

@@ -50,6 +50,11 @@ from ._offsets import (
     ACC_TRACK_MAX,
     ACC_TRACK_N,
     ACC_TRACK_SUM,
+    GOAL_COS,
+    GOAL_SIN,
+    GOAL_THETA,
+    GOAL_X,
+    GOAL_Y,
     M_DOCK_TIME,
     M_DOCKED,
     M_END_ERROR,
@@ -152,14 +157,14 @@ def sample(
     """
     m = q.shape[0]
     n = m - 3
-    dx, dy = q[0] - goal[0], q[1] - goal[1]
-    ex, ey = goal[3] * dx + goal[4] * dy, -goal[4] * dx + goal[3] * dy
+    dx, dy = q[0] - goal[GOAL_X], q[1] - goal[GOAL_Y]
+    ex, ey = goal[GOAL_COS] * dx + goal[GOAL_SIN] * dy, -goal[GOAL_SIN] * dx + goal[GOAL_COS] * dy
     # the distance and the heading only near the goal (the square's test is only a
     # shortcut); sqrt, not hypot, which the lanes' loop of this test could not vectorise
     settled = False
     r2 = ex * ex + ey * ey
     if r2 <= 4.0 * SETTLE_POSITION * SETTLE_POSITION:
-        eth = wrap_angle(q[m - 1] - goal[2])
+        eth = wrap_angle(q[m - 1] - goal[GOAL_THETA])
         settled = math.sqrt(r2) <= SETTLE_POSITION and abs(eth) <= SETTLE_HEADING
     if not settled:
         acc[ACC_LAST_OUT] = k
@@ -203,9 +208,10 @@ def sample_lanes(
     m = X.shape[0]
     n = m - 3
     for b in range(nl):
-        dx, dy = X[0, b] - GL[0, b], X[1, b] - GL[1, b]
-        ex, ey = GL[3, b] * dx + GL[4, b] * dy, -GL[4, b] * dx + GL[3, b] * dy
-        eth = wrap_angle(X[m - 1, b] - GL[2, b])
+        dx, dy = X[0, b] - GL[GOAL_X, b], X[1, b] - GL[GOAL_Y, b]
+        cg, sg = GL[GOAL_COS, b], GL[GOAL_SIN, b]
+        ex, ey = cg * dx + sg * dy, -sg * dx + cg * dy
+        eth = wrap_angle(X[m - 1, b] - GL[GOAL_THETA, b])
         settled = (math.sqrt(ex * ex + ey * ey) <= SETTLE_POSITION) & (abs(eth) <= SETTLE_HEADING)
         A[ACC_LAST_OUT, b] = A[ACC_LAST_OUT, b] if settled else k
         A[ACC_POSED, b] = 1.0 if settled else 0.0
@@ -326,10 +332,10 @@ def finish(
 ) -> None:
     """Write the metrics row (:data:`METRICS`) of a run that ended at state ``q``."""
     m = q.shape[0]
-    dx, dy = q[0] - goal[0], q[1] - goal[1]
-    ex, ey = goal[3] * dx + goal[4] * dy, -goal[4] * dx + goal[3] * dy
+    dx, dy = q[0] - goal[GOAL_X], q[1] - goal[GOAL_Y]
+    ex, ey = goal[GOAL_COS] * dx + goal[GOAL_SIN] * dy, -goal[GOAL_SIN] * dx + goal[GOAL_COS] * dy
     row[M_FINAL_POSITION_ERROR] = math.hypot(ex, ey)
-    row[M_FINAL_HEADING_ERROR] = wrap_angle(q[m - 1] - goal[2])
+    row[M_FINAL_HEADING_ERROR] = wrap_angle(q[m - 1] - goal[GOAL_THETA])
     settled = row[M_FINAL_POSITION_ERROR] <= SETTLE_POSITION
     settled = settled and abs(row[M_FINAL_HEADING_ERROR]) <= SETTLE_HEADING
     if settled and acc[ACC_STATUS] < STATUS_NON_FINITE:

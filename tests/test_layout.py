@@ -21,7 +21,7 @@ def test_the_generated_offsets_are_current():
 def test_offsets_follow_the_declared_sizes():
     from ntrailer import _offsets as o
 
-    for lay in layout.LAYOUTS:
+    for lay in layout.layouts():
         at = 0
         for f in lay.fields:
             assert getattr(o, lay.prefix + f.name.upper()) == at, (lay.name, f.name)
@@ -35,7 +35,7 @@ def test_the_vectors_have_the_declared_sizes(n, delay):
         vehicle=nt.Vehicle.uniform(n, 0.4, 0.2), initial=(0.5,) * (n + 3), delay=delay
     )
     p = params(config)
-    assert p.P.shape == (layout.PARAMETERS.size(n=n),)
+    assert p.P.shape == (layout.parameters().size(n=n),)
     S = init(p, p.q0)
     assert S.shape == (layout.STATE.size(n=n, delay=delay),)
     view = layout.STATE.view(S, n=n, delay=delay)
@@ -69,7 +69,8 @@ def test_params_read_by_name():
 
 def test_the_docs_tables_are_generated():
     text = (ROOT / "docs" / "controller.md").read_text()
-    for name in ("STATE", "PARAMETERS", "SAFE", "DOCK"):
+    assert layout.parameters().markdown() in text
+    for name in ("STATE", "SAFE", "DOCK"):
         assert getattr(layout, name).markdown() in text, name
 
 
@@ -101,3 +102,26 @@ def test_the_codes_are_the_user_facing_names():
     assert PHASES == ("approach", "park", "reverse", "stop", "forward", "plan")
     assert STRATEGIES == ("paper", "safe", "dock", "follow")
     assert STATUS == ("ok", "stopped_on_jackknife", "non_finite", "diverged")
+
+
+def test_a_controller_key_gets_its_slot_and_its_value(monkeypatch):
+    """A key marked ``controller`` is packed into P by name, with no other declaration."""
+    import dataclasses
+
+    from ntrailer import config
+
+    key = dataclasses.replace(config.KEY["u_max"], name="probe_limit", controller=True)
+    monkeypatch.setattr(config, "CONTROLLER_KEYS", (key,))
+    layout.parameters.cache_clear()
+    try:
+        full = layout.parameters()
+        assert full.offset("probe_limit") == layout.PARAMETERS_FIXED.fixed_size
+        assert key.packed(None) == np.inf and key.packed(0.25) == 0.25
+        switch = config.KEY["stop_on_jackknife"]
+        assert dataclasses.replace(switch, controller=True).packed(True) == 1.0
+        choice = dataclasses.replace(config.KEY["law"], controller=True)
+        assert choice.packed("normalized") == 1.0
+    finally:
+        layout.parameters.cache_clear()
+    with pytest.raises(TypeError, match="packs"):
+        dataclasses.replace(config.KEY["L"], controller=True)

@@ -9,13 +9,13 @@ import pytest
 import ntrailer as nt
 from ntrailer.cli import main
 from ntrailer.config import RunConfig, list_presets, load_preset
-from ntrailer.control import Limits, limit_input
 from ntrailer.drive import (
     car_like,
     car_like_inverse,
     differential_drive,
     differential_drive_inverse,
 )
+from ntrailer.limits import Limits, limit_input
 from ntrailer.reproduce import Job, load_scenarios, run_jobs
 from ntrailer.vehicle import forward_chain
 

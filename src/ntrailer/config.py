@@ -38,12 +38,12 @@ import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .control import Gains
 from .errors import InputError
 from .limits import Limits
-from .slip import ESTIMATORS, SlipFunction, SlipProfile, parse_slip
+from .slip import ESTIMATORS, SlipProfile, parse_slip
 from .strategy import STRATEGIES, DockStrategy, SafeStrategy
 from .vehicle import Vehicle, state_labels
 
@@ -83,7 +83,6 @@ LAWS = ("paper", "normalized")
 PLANNERS = ("none", "ocp")
 SATURATIONS = ("scale", "clip")
 LIMIT_KEYS = ("u_max", "w_max", "du_max", "dw_max")
-DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max", "steer_rate_max")
 VEHICLE_KEYS = ("trailers", "L", "Lh")
 IGNORED_KEYS = ("description",)
 """Keys a configuration file may hold that do not change the run."""
@@ -686,6 +685,12 @@ class Key:
         A value for the template when the default is unset.
     py_type : str
         Its Python type in the docs (default: the kind's).
+    controller : bool
+        Whether it reaches the compiled controller as it is: then the parameter vector
+        ``P`` has a slot for it, ``P_<NAME>`` (:func:`ntrailer.layout.parameters`), which
+        :func:`ntrailer.controller.params` fills with :meth:`packed` of its value. A
+        new controller parameter is then this entry, the code that reads ``P_<NAME>``,
+        and a test.
     """
 
     name: str
@@ -700,6 +705,23 @@ class Key:
     hint: str = ""
     example: Any = None
     py_type: str = ""
+    controller: bool = False
+
+    def __post_init__(self) -> None:
+        if self.controller and not isinstance(self.kind, (Real, Integer, Choice, Switch)):
+            raise TypeError(f"key {self.name}: only a single number, choice or switch packs")
+
+    def packed(self, value: Any) -> float:
+        """Its value as the controller's parameter vector holds it (a float).
+
+        A number as it is (unset: ``inf``, "no bound"), a choice by its index, a switch
+        as 1 or 0.
+        """
+        if isinstance(self.kind, Choice):
+            return float(self.kind.options.index(value))
+        if isinstance(self.kind, Switch):
+            return 1.0 if value else 0.0
+        return math.inf if value is None else float(value)
 
     @property
     def flag(self) -> str:
@@ -1107,6 +1129,36 @@ DEFAULTS: dict[str, Any] = {k.name: k.default for k in TABLE}
 """Every key's default value (``None``: unset)."""
 FIELD_KEYS: tuple[Key, ...] = tuple(k for k in TABLE if k.name not in VEHICLE_KEYS)
 """The keys that are fields of :class:`RunConfig` (the others make its vehicle)."""
+DRIVE_KEYS: tuple[str, ...] = tuple(k.name for k in TABLE if k.group == "drive")
+"""The keys of the tractor's drive (:class:`Drive`): the table's group ``drive``."""
+CONTROLLER_KEYS: tuple[Key, ...] = tuple(k for k in TABLE if k.controller)
+"""The keys packed into the controller's parameters as they are (:attr:`Key.controller`)."""
+
+_FACTORIES: dict[str, Callable[[], Any]] = {
+    "gains": lambda: Gains(*DEFAULTS["gains"]),
+    "slip": lambda: parse_slip(DEFAULTS["slip"]),
+}
+"""Keys whose field holds an object made from the default, not the default itself."""
+
+
+def _keys_as_fields(keys: Sequence[Key]) -> Callable[[type], type]:
+    """A class decorator: the run keys ``keys`` as fields, in the table's order.
+
+    Applied under ``@dataclass``, it declares each key once, from :data:`TABLE`: its name,
+    and its default (or :data:`_FACTORIES`' object made from it). The class's own fields
+    come first. A key added to the table is a field of :class:`RunConfig` at once.
+    """
+
+    def declare(cls: type) -> type:
+        annotations = dict(cls.__dict__.get("__annotations__", {}))
+        for key in keys:
+            annotations[key.name] = "Any"
+            factory = _FACTORIES.get(key.name)
+            setattr(cls, key.name, field(default_factory=factory) if factory else key.default)
+        cls.__annotations__ = annotations
+        return cls
+
+    return declare
 
 
 @dataclass(frozen=True)
@@ -1207,19 +1259,21 @@ class Estimation:
 
 
 @dataclass(frozen=True)
+@_keys_as_fields([KEY[name] for name in DRIVE_KEYS])
 class Drive:
     """What the tractor's actuators take: wheel speeds, a steering angle, or neither.
+
+    Its fields are the keys of the table's group ``drive`` (:data:`DRIVE_KEYS`).
 
     Parameters
     ----------
     {parameters}
     """
 
-    track: float | None = DEFAULTS["track"]
-    wheel_radius: float | None = DEFAULTS["wheel_radius"]
-    wheelbase: float | None = DEFAULTS["wheelbase"]
-    steer_max: float | None = DEFAULTS["steer_max"]
-    steer_rate_max: float | None = DEFAULTS["steer_rate_max"]
+    if TYPE_CHECKING:  # the fields come from the table (_keys_as_fields)
+
+        def __init__(self, *values: Any, **keys: Any) -> None: ...
+        def __getattr__(self, name: str) -> Any: ...
 
     def __post_init__(self) -> None:
         _check_fields(self, DRIVE_KEYS)
@@ -1246,6 +1300,7 @@ def _default_vehicle() -> Vehicle:
 
 
 @dataclass(frozen=True)
+@_keys_as_fields(FIELD_KEYS)
 class RunConfig:
     """Everything that defines one simulation; validated on construction.
 
@@ -1262,39 +1317,12 @@ class RunConfig:
     """
 
     vehicle: Vehicle = field(default_factory=_default_vehicle)
-    initial: tuple[float, ...] | None = DEFAULTS["initial"]
-    goal: tuple[float, float, float] = DEFAULTS["goal"]
-    duration: float = DEFAULTS["duration"]
-    dt: float = DEFAULTS["dt"]
-    substeps: int = DEFAULTS["substeps"]
-    gains: Gains = field(default_factory=lambda: Gains(*DEFAULTS["gains"]))
-    slip: SlipProfile | SlipFunction = field(default_factory=lambda: parse_slip(DEFAULTS["slip"]))
-    estimator: str = DEFAULTS["estimator"]
-    open_loop: tuple[float, float] | InputFunction | None = DEFAULTS["open_loop"]
-    law: str = DEFAULTS["law"]
-    strategy: str = DEFAULTS["strategy"]
-    path: Any = DEFAULTS["path"]
-    direction: int = DEFAULTS["direction"]
-    planner: str = DEFAULTS["planner"]
-    u_max: float | None = DEFAULTS["u_max"]
-    w_max: float | None = DEFAULTS["w_max"]
-    du_max: float | None = DEFAULTS["du_max"]
-    dw_max: float | None = DEFAULTS["dw_max"]
-    saturation: str = DEFAULTS["saturation"]
-    beta_max: float | tuple[float, ...] = DEFAULTS["beta_max"]
-    stop_on_jackknife: bool = DEFAULTS["stop_on_jackknife"]
-    noise: tuple[float, float] = DEFAULTS["noise"]
-    seed: int = DEFAULTS["seed"]
-    delay: int = DEFAULTS["delay"]
-    kz: float | None = DEFAULTS["kz"]
-    track: float | None = DEFAULTS["track"]
-    wheel_radius: float | None = DEFAULTS["wheel_radius"]
-    wheelbase: float | None = DEFAULTS["wheelbase"]
-    steer_max: float | None = DEFAULTS["steer_max"]
-    steer_rate_max: float | None = DEFAULTS["steer_rate_max"]
-    plant: str = DEFAULTS["plant"]
-    friction: float = DEFAULTS["friction"]
-    patch: tuple[tuple[float, float, float, float, float], ...] = DEFAULTS["patch"]
+    # then every other key of TABLE, in its order (_keys_as_fields)
+
+    if TYPE_CHECKING:  # the fields come from the table (_keys_as_fields)
+
+        def __init__(self, vehicle: Vehicle = ..., **keys: Any) -> None: ...
+        def __getattr__(self, name: str) -> Any: ...
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, Vehicle):
@@ -1347,7 +1375,7 @@ class RunConfig:
         if self.strategy in ("safe", "dock", "follow"):
             SafeStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
             need = 2.0 * SafeStrategy.STAGE_BETA
-            for i, b in enumerate(self.beta_max, start=1):  # type: ignore[arg-type]
+            for i, b in enumerate(self.beta_max, start=1):
                 if b <= need:
                     raise InputError(
                         f"beta_max_{i} = {b:g} rad is too small for strategy "
@@ -1356,7 +1384,7 @@ class RunConfig:
                         f"give beta_max > {need:g} rad"
                     )
             q0 = tuple(self.initial or ())  # set by now (the default start)
-            for i, b in enumerate(self.beta_max, start=1):  # type: ignore[arg-type]
+            for i, b in enumerate(self.beta_max, start=1):
                 beta = q0[1 + i] - q0[2 + i]
                 beta = (beta + math.pi) % (2.0 * math.pi) - math.pi
                 if abs(beta) > b:
@@ -1484,9 +1512,7 @@ class RunConfig:
     @property
     def drive(self) -> Drive:
         """The tractor's drive geometry as a :class:`Drive`."""
-        return Drive(
-            self.track, self.wheel_radius, self.wheelbase, self.steer_max, self.steer_rate_max
-        )
+        return Drive(**{name: getattr(self, name) for name in DRIVE_KEYS})
 
     @property
     def noisy(self) -> bool:

@@ -242,8 +242,3 @@ def lyapunov(x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
     out[nz] = np.exp(-np.abs(x[nz]) / r2[nz])
     return out
 
-
-# The limits and the safe strategy lived here before they had modules of their own.
-from .limits import Limits as Limits  # noqa: E402
-from .limits import limit_input as limit_input  # noqa: E402
-from .strategy import SafeStrategy as SafeStrategy  # noqa: E402

@@ -121,10 +121,10 @@ from ._offsets import (
     STRATEGY_PAPER,
     STRATEGY_SAFE,
 )
-from .config import RunConfig
+from .config import CONTROLLER_KEYS, RunConfig
 from .control import LAW_CODES, law, to_goal_frame, wrap_angle
 from .errors import InputError
-from .layout import PARAMETERS, STATE, NamedView
+from .layout import STATE, NamedView, parameters
 from .limits import car_like, limit
 from .metrics import STATE_LIMIT
 from .plant import advance
@@ -503,8 +503,8 @@ class ControllerParams:
 
     @property
     def view(self) -> NamedView:
-        """The parameters by name (:data:`ntrailer.layout.PARAMETERS`), over :attr:`P`."""
-        return PARAMETERS.view(self.P, n=self.n)
+        """The parameters by name (:func:`ntrailer.layout.parameters`), over :attr:`P`."""
+        return parameters().view(self.P, n=self.n)
 
     @property
     def state_size(self) -> int:
@@ -578,6 +578,8 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
         P[P_PLAN] = 1.0
         P[P_PLANH] = planned[2]
         P[P_PLANK] = planned[1].shape[0] - 1
+    for key in CONTROLLER_KEYS:  # the keys that reach the step as they are (Key.controller)
+        P[parameters().offset(key.name)] = key.packed(getattr(config, key.name))
     P.setflags(write=False)
     path = config.follow_path
     if planned is not None:

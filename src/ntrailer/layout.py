@@ -30,6 +30,7 @@ the tail's offsets are computed at run time by the kernels from those sizes.
 
 from __future__ import annotations
 
+import functools
 import sys
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
@@ -46,11 +47,13 @@ __all__ = [
     "Field",
     "Layout",
     "METRIC_ROW",
-    "PARAMETERS",
+    "PARAMETERS_FIXED",
     "RECORD",
     "SAFE",
     "STATE",
     "generate",
+    "layouts",
+    "parameters",
 ]
 
 Size = int | Callable[[Mapping[str, int]], int]
@@ -300,7 +303,7 @@ DOCK = Layout(
 """:meth:`ntrailer.strategy.DockStrategy.as_array`."""
 
 # --- the controller's parameters P -------------------------------------------------------
-PARAMETERS = Layout(
+PARAMETERS_FIXED = Layout(
     "parameters",
     "P_",
     (
@@ -356,7 +359,23 @@ PARAMETERS = Layout(
     ),
     symbol="P",
 )
-"""The controller's parameters (:func:`ntrailer.controller.params`), read-only in a run."""
+"""The controller's parameters declared here; :func:`parameters` adds the run keys'."""
+
+
+@functools.cache
+def parameters() -> Layout:
+    """The controller's parameters (:func:`ntrailer.controller.params`), read-only in a run.
+
+    The fields of :data:`PARAMETERS_FIXED`, then one slot for each run key that reaches
+    the controller as it is (:attr:`ntrailer.config.Key.controller`, named after the
+    key), then the tail. The table is read when first asked (``ntrailer.config``
+    imports modules that import this one).
+    """
+    from .config import CONTROLLER_KEYS
+
+    keyed = tuple(Field(k.name, 1, k.unit, k.meaning) for k in CONTROLLER_KEYS)
+    fixed = PARAMETERS_FIXED
+    return Layout(fixed.name, fixed.prefix, fixed.fields + keyed, fixed.tail, fixed.symbol)
 
 # --- the controller's state S ------------------------------------------------------------
 STATE = Layout(
@@ -556,8 +575,15 @@ ENV = Layout(
 )
 """The Gymnasium env's compiled parameters (:mod:`ntrailer._gym`)."""
 
-LAYOUTS = (PARAMETERS, STATE, SAFE, DOCK, ACCUMULATOR, METRIC_ROW, RECORD, LANE_PARAMETERS,
+FIXED_LAYOUTS = (STATE, SAFE, DOCK, ACCUMULATOR, METRIC_ROW, RECORD, LANE_PARAMETERS,
            LANE_LIMITS, GOAL, GOAL_FRAME, ENV)
+
+
+
+def layouts() -> tuple[Layout, ...]:
+    """Every packed vector's layout, the controller's parameters first."""
+    return (parameters(), *FIXED_LAYOUTS)
+
 
 # --- codes ---------------------------------------------------------------------------------
 CODES: dict[str, dict[str, int]] = {
@@ -591,7 +617,7 @@ def generate() -> str:
         "",
         "# ruff: noqa: E501",
     ]
-    for layout in LAYOUTS:
+    for layout in layouts():
         lines += ["", f"# {layout.name} ({layout.symbol})"]
         for name, value in layout.constants().items():
             lines.append(f"{name} = {value}")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import gc
 import json
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,11 +25,9 @@ from .files import atomic_write
 from .vehicle import Vehicle, joint_angles, positions, state_labels
 
 # atomic_write moved to ntrailer.files; re-exported here for one release (0.1.x), then dropped
-__all__ = ["SCHEMA", "PhaseRecord", "Result", "atomic_write", "goal_errors", "summarize"]
+__all__ = ["SCHEMA", "PhaseRecord", "Result", "atomic_write", "goal_errors"]
 
 SCHEMA = "ntrailer.result/1"
-SETTLE_POSITION = 0.01  # m
-SETTLE_HEADING = math.radians(1.0)  # rad
 
 FloatArray = NDArray[np.floating[Any]]
 
@@ -71,47 +69,6 @@ def tracked_joint_angles(state: FloatArray) -> FloatArray:
     b0 = beta[0]
     offset = b0 - wrap_angles(b0)
     return beta - offset
-
-
-def summarize(
-    t: FloatArray,
-    state: FloatArray,
-    tractor_input: FloatArray,
-    goal: tuple[float, float, float],
-    beta_max: float | Sequence[float],
-) -> dict[str, Any]:
-    """The ``"summary"`` of a result (see ``docs/result-schema.md``)."""
-    err = goal_errors(state, goal)
-    dist = np.hypot(err[:, 0], err[:, 1])
-    inside = (dist <= SETTLE_POSITION) & (np.abs(err[:, 2]) <= SETTLE_HEADING)
-    settling: float | None = None
-    if inside[-1]:
-        outside = np.flatnonzero(~inside)
-        settling = float(t[0] if outside.size == 0 else t[outside[-1] + 1])
-    signed = tracked_joint_angles(state)
-    beta = np.abs(signed)
-    per_joint = beta.max(axis=0) if beta.shape[1] else np.zeros(0)
-    jackknife = None
-    limit = np.broadcast_to(np.asarray(beta_max, dtype=float), beta.shape[1:])
-    over = beta > limit
-    if over.any():
-        k = int(np.flatnonzero(over.any(axis=1))[0])
-        j = int(np.flatnonzero(over[k])[0])  # the first joint past its limit
-        jackknife = {
-            "time": float(t[k]),
-            "joint": j + 1,
-            "angle": float(signed[k, j]),
-        }
-    return {
-        "final_position_error": float(dist[-1]),
-        "final_heading_error": float(err[-1, 2]),
-        "max_joint_angle": float(per_joint.max()) if per_joint.size else 0.0,
-        "max_joint_angles": [float(b) for b in per_joint],
-        "settling_time": settling,
-        "jackknife": jackknife,
-        "max_abs_w0": float(np.abs(tractor_input[:, 0]).max()),
-        "max_abs_u0": float(np.abs(tractor_input[:, 1]).max()),
-    }
 
 
 class PhaseRecord(dict[str, Any]):
@@ -210,7 +167,8 @@ class Result:
     slip_estimate : ndarray, shape (K, 2)
         ``(δ̂_ω, δ̂_u)`` used at sample ``k``.
     summary : dict
-        See :func:`summarize`.
+        The run's summary, accumulated from every sample by :mod:`ntrailer.metrics`
+        (``docs/result-schema.md``).
     slip_estimate_raw : ndarray, shape (K, 2)
         The estimator's output before its filter (``kz``); equal to
         ``slip_estimate`` when there is no filter.

@@ -37,6 +37,7 @@ COMPILED = (
     "_trig",
     "control",
     "controller",
+    "geometry",
     "limits",
     "metrics",
     "plant",

@@ -112,6 +112,12 @@ ADDED_SINCE = {
     "--patch",
     "--write-mjcf",
     "--planner",
+    "--footprint-width",
+    "--footprint-front",
+    "--footprint-rear",
+    "--obstacles",
+    "--bounds",
+    "--clearance",
 }
 
 
@@ -429,6 +435,30 @@ BAD = {
         ([[0, 1, 0, 1, 0]], "patch mu = 0 must be > 0"),
         ([[0, 1, 0, 1]], "patch [0, 1, 0, 1] has 4 values"),
         ("0,1,0,1,0.1", "must be a list of (x0, x1, y0, y1, mu)"),
+    ],
+    "footprint_width": [
+        (0, "footprint_width_0 = 0 m must be > 0"),
+        ([1, 2], "footprint_width has 2 values; give 1 (for every unit) or n + 1 = 4"),
+    ],
+    "footprint_front": [
+        (-0.2, "footprint_front_0 + footprint_rear_0 = -0.09 m must be > 0"),
+        (math.nan, "footprint_front = nan is not a finite number"),
+    ],
+    "footprint_rear": [([0.1, 0.1], "footprint_rear has 2 values; give 1")],
+    "obstacles": [
+        ([{"polygon": [[0, 0], [1, 1], [1, 0], [0, 1.5]]}], "obstacles[0]: polygon is self-"),
+        ([{"circle": [0, 0]}], "obstacles[0]: circle must be [x, y, r]"),
+        ([{"circle": [5, 5, 1]}, {"square": 1}], "obstacles[1]: must be"),
+        ({"circle": [0, 0, 1]}, "obstacles = {'circle': [0, 0, 1]} must be a list"),
+        ([{"circle": [1e7, 0, 1]}], "obstacles[0]: 1e+07 m is past the cap"),
+    ],
+    "bounds": [
+        ([0, 1, 0], "bounds has 3 values; it needs 4"),
+        ([1, 0, 0, 1], "bounds = [1.0, 0.0, 0.0, 1.0] must have x0 < x1 and y0 < y1 (m)"),
+    ],
+    "clearance": [
+        (-0.1, "clearance = -0.1 m must be >= 0"),
+        (math.inf, "clearance = inf is not a finite number"),
     ],
     "steer_max": [
         (1.6, "steer_max = 1.6 rad must be < pi/2"),

@@ -228,9 +228,9 @@ def test_bad_polygons_are_refused(polygon, words):
 
 
 def test_bad_entries_and_bounds_are_refused():
-    with pytest.raises(InputError, match="obstacle 1: circle radius"):
+    with pytest.raises(InputError, match=r"obstacles\[1\]: circle radius"):
         g.Yard.from_obstacles([{"circle": [0, 0, 1]}, {"circle": [0, 0, 0]}])
-    with pytest.raises(InputError, match="obstacle 0: must be"):
+    with pytest.raises(InputError, match=r"obstacles\[0\]: must be"):
         g.Yard.from_obstacles([{"square": [0, 0, 1]}])
     with pytest.raises(InputError, match="x0 < x1"):
         g.Yard(bounds=(1, 0, 0, 1))

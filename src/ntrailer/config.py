@@ -84,6 +84,14 @@ PLANNERS = ("none", "ocp")
 SATURATIONS = ("scale", "clip")
 LIMIT_KEYS = ("u_max", "w_max", "du_max", "dw_max")
 DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max", "steer_rate_max")
+YARD_KEYS = (
+    "footprint_width",
+    "footprint_front",
+    "footprint_rear",
+    "obstacles",
+    "bounds",
+    "clearance",
+)
 VEHICLE_KEYS = ("trailers", "L", "Lh")
 IGNORED_KEYS = ("description",)
 """Keys a configuration file may hold that do not change the run."""
@@ -359,10 +367,10 @@ class Reals(Kind):
 
     Parameters
     ----------
-    count : int or {"state", "joints"}
+    count : int or {"state", "joints", "units"}
         How many numbers: exactly ``count``; ``n + 3`` (a state; ``None`` gives
-        :func:`default_initial`); or 1 or ``n`` (one per joint, a single value is
-        used for every joint).
+        :func:`default_initial`); 1 or ``n`` (one per joint, a single value is
+        used for every joint); or 1 or ``n + 1`` (one per unit, likewise).
     ranges : tuple of Range
         The allowed values of each element (one range is used for all).
     names : tuple of str
@@ -425,6 +433,14 @@ class Reals(Kind):
                 raise InputError(
                     f"{key.name} has {len(items)} values; give 1 (for every joint) or n = {n}"
                 )
+        elif self.count == "units":
+            if len(items) == 1:
+                items = items * (n + 1)
+            elif len(items) != n + 1:
+                raise InputError(
+                    f"{key.name} has {len(items)} values; give 1 (for every unit) or "
+                    f"n + 1 = {n + 1}"
+                )
         elif len(items) != self.count:
             raise InputError(f"{key.name} has {len(items)} values; it needs {self.count}")
         last = len(self.ranges) - 1
@@ -439,7 +455,8 @@ class Reals(Kind):
         names, units = self.names, self.units
         if self.count == "state":
             names, units = state_labels(n), ("m", "m") + ("rad",) * (n + 1)
-        label = f"{key.name}: {_ascii(names[i])}" if names else f"{key.name}_{i + 1}"
+        first = 0 if self.count == "units" else 1  # units count from 0 (the tractor)
+        label = f"{key.name}: {_ascii(names[i])}" if names else f"{key.name}_{i + first}"
         r.check(label, x, units[i] if units else key.unit, key.hint)
 
     def decode(self, key: Key, value: Any) -> Any:  # noqa: D102
@@ -626,6 +643,81 @@ class Patches(Kind):
 
 
 @dataclass(frozen=True)
+class Obstacles(Kind):
+    """A yard's obstacles: a list of ``{polygon = [[x, y], ...]}`` or ``{circle = [x, y, r]}``.
+
+    Each is checked by :class:`ntrailer.geometry.Yard` (a polygon simple, at least 3
+    vertices, not degenerate; a circle's radius > 0), named by its index in the list.
+    Stored as a tuple of ``("polygon", ((x, y), ...))`` and ``("circle", (x, y, r))``.
+    On the command line the flag is repeated, once per obstacle:
+    ``circle:X,Y,R`` or ``polygon:X1,Y1,X2,Y2,X3,Y3,...``.
+    """
+
+    py_type = "sequence of {'polygon': [[x, y], ...]} or {'circle': [x, y, r]}"
+    repeat = True
+
+    def check(self, key: Key, value: Any, n: int) -> tuple[tuple[Any, ...], ...]:  # noqa: D102
+        from .geometry import Yard
+
+        if isinstance(value, (str, Mapping)) or not isinstance(value, (list, tuple)):
+            raise InputError(
+                f"{key.name} = {value!r} must be a list of {{ polygon = [[x, y], ...] }} or "
+                "{ circle = [x, y, r] }"
+            )
+        entries = [
+            {v[0]: v[1]} if isinstance(v, tuple) and len(v) == 2 and isinstance(v[0], str) else v
+            for v in value
+        ]
+        yard = Yard.from_obstacles(entries)
+        out: list[tuple[Any, ...]] = []
+        for i, entry in enumerate(yard.obstacles()):
+            data = entry.get("polygon", [entry.get("circle")])
+            for x in (v for row in data for v in row):  # every number within the cap
+                if abs(x) > CAP:
+                    raise InputError(f"obstacles[{i}]: {x:g} m is past the cap of {CAP:g} m")
+            if "polygon" in entry:
+                out.append(("polygon", tuple((float(x), float(y)) for x, y in entry["polygon"])))
+            else:
+                out.append(("circle", tuple(float(v) for v in entry["circle"])))
+        return tuple(out)
+
+    def encode(self, value: Any) -> Any:  # noqa: D102
+        return [
+            {kind: [list(v) for v in data] if kind == "polygon" else list(data)}
+            for kind, data in value
+        ]
+
+    def parse(self, key: Key, text: Any) -> Any:  # noqa: D102
+        texts = [text] if isinstance(text, str) else list(text)
+        out = []
+        for t in texts:
+            kind, _, numbers_ = t.partition(":")
+            values = _split_floats(key.flag, numbers_)
+            if kind == "circle":
+                out.append({"circle": values})
+            elif kind == "polygon":
+                if len(values) % 2:
+                    raise InputError(
+                        f"{key.flag} {t!r}: a polygon needs pairs of numbers X1,Y1,X2,Y2,..."
+                    )
+                out.append({"polygon": [values[i : i + 2] for i in range(0, len(values), 2)]})
+            else:
+                raise InputError(
+                    f"{key.flag} {t!r} must be circle:X,Y,R or polygon:X1,Y1,X2,Y2,X3,Y3,..."
+                )
+        return out
+
+    def metavar(self) -> str:  # noqa: D102
+        return "circle:X,Y,R|polygon:X1,Y1,..."
+
+    def allowed(self) -> str:  # noqa: D102
+        return (
+            "polygons simple, >= 3 vertices, any orientation; circles r > 0; "
+            "the flag may be repeated"
+        )
+
+
+@dataclass(frozen=True)
 class Switch(Kind):
     """True or false: a flag on the command line."""
 
@@ -650,6 +742,7 @@ GROUPS = {
     "limits": "actuator and joint limits",
     "sensing": "sensing and estimation",
     "drive": "drive outputs (extra columns in the JSON result)",
+    "yard": "yard: footprints, obstacles, walls and clearance (docs/yards.md)",
     "physics": "physics plant (needs pip install 'ntrailer[physics]')",
 }
 """The command line's argument groups of run keys: id -> title."""
@@ -1096,6 +1189,80 @@ TABLE: tuple[Key, ...] = (
         example=[[1.0, 2.0, -5.0, 5.0, 0.1]],
         py_type="sequence of (x0, x1, y0, y1, mu)",
     ),
+    Key(
+        name="footprint_width",
+        kind=Reals("units", (POSITIVE,), optional=True),
+        meaning="width of each unit's rectangle, across its heading around its axle midpoint "
+        "P_i; one value for every unit or n + 1 values (tractor first)",
+        default=None,
+        unit="m",
+        metavar="W[,W...]",
+        group="yard",
+        default_text="0.8 times the mean axle spacing L_i + Lh_i (docs/yards.md)",
+        example=0.15,
+        py_type="tuple of float or None",
+    ),
+    Key(
+        name="footprint_front",
+        kind=Reals("units", (ANY,), optional=True),
+        meaning="how far each unit's rectangle reaches ahead of its axle midpoint; one value "
+        "for every unit or n + 1 values",
+        default=None,
+        unit="m",
+        metavar="F[,F...]",
+        group="yard",
+        default_text="half the axle spacing to the unit ahead (docs/yards.md)",
+        allowed_text="each in [-1e6, 1e6], front + rear > 0",
+        example=0.11,
+        py_type="tuple of float or None",
+    ),
+    Key(
+        name="footprint_rear",
+        kind=Reals("units", (ANY,), optional=True),
+        meaning="how far each unit's rectangle reaches behind its axle midpoint; one value "
+        "for every unit or n + 1 values",
+        default=None,
+        unit="m",
+        metavar="R[,R...]",
+        group="yard",
+        default_text="half the axle spacing to the unit behind (docs/yards.md)",
+        allowed_text="each in [-1e6, 1e6], front + rear > 0",
+        example=0.11,
+        py_type="tuple of float or None",
+    ),
+    Key(
+        name="obstacles",
+        kind=Obstacles(),
+        meaning="the yard's obstacles, each `{ polygon = [[x, y], ...] }` or "
+        "`{ circle = [x, y, r] }`, numbered from 0 in their order",
+        default=(),
+        unit="m",
+        group="yard",
+        default_text="none",
+        example=[{"circle": [3.0, 2.0, 0.3]}],
+    ),
+    Key(
+        name="bounds",
+        kind=Reals(4, (ANY,), ("x0", "x1", "y0", "y1"), ("m",) * 4, optional=True),
+        meaning="the yard's outer wall [x0, x1] × [y0, y1]: every unit stays inside",
+        default=None,
+        unit="m",
+        metavar="X0,X1,Y0,Y1",
+        group="yard",
+        allowed_text="x0 < x1, y0 < y1, each in [-1e6, 1e6]",
+        example=(-5.0, 5.0, -5.0, 5.0),
+        py_type="(float, float, float, float) or None",
+    ),
+    Key(
+        name="clearance",
+        kind=Real(Range(0.0, CAP)),
+        meaning="the least distance every unit's footprint keeps from every obstacle and the "
+        "wall; a start or goal closer than it is refused",
+        default=0.0,
+        unit="m",
+        metavar="M",
+        group="yard",
+    ),
 )
 """Every run key, in the order of the docs and of :meth:`RunConfig.to_dict`."""
 
@@ -1295,6 +1462,12 @@ class RunConfig:
     plant: str = DEFAULTS["plant"]
     friction: float = DEFAULTS["friction"]
     patch: tuple[tuple[float, float, float, float, float], ...] = DEFAULTS["patch"]
+    footprint_width: tuple[float, ...] | None = DEFAULTS["footprint_width"]
+    footprint_front: tuple[float, ...] | None = DEFAULTS["footprint_front"]
+    footprint_rear: tuple[float, ...] | None = DEFAULTS["footprint_rear"]
+    obstacles: tuple[tuple[Any, ...], ...] = DEFAULTS["obstacles"]
+    bounds: tuple[float, float, float, float] | None = DEFAULTS["bounds"]
+    clearance: float = DEFAULTS["clearance"]
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, Vehicle):
@@ -1344,6 +1517,8 @@ class RunConfig:
             raise InputError("strategy 'follow' needs a path (--path FILE)")
         if self.strategy == "follow":
             object.__setattr__(self, "_follow_path", self._load_path())
+        if self.yard is not None:
+            self._check_yard()
         if self.strategy in ("safe", "dock", "follow"):
             SafeStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
             need = 2.0 * SafeStrategy.STAGE_BETA
@@ -1365,6 +1540,73 @@ class RunConfig:
                         f"strategy {self.strategy!r} starts from a train that is not folded "
                         "(unfold it, or raise beta_max)"
                     )
+
+    @property
+    def footprint(self) -> Any:
+        """Every unit's rectangle, a :class:`ntrailer.geometry.Footprint`.
+
+        The keys ``footprint_width``, ``footprint_front``, ``footprint_rear``; an unset
+        one takes its default from the joint lengths (:meth:`Footprint.default`).
+        """
+        from .geometry import Footprint
+
+        v = self.vehicle
+        return Footprint.build(
+            v.L, v.Lh, self.footprint_width, self.footprint_front, self.footprint_rear
+        )
+
+    @property
+    def yard(self) -> Any:
+        """The run's :class:`ntrailer.geometry.Yard`, or None for a run on an empty plane.
+
+        A yard exists when ``obstacles`` or ``bounds`` is set, or any ``footprint_*``
+        key (then only the train's own units are checked against each other). Runs
+        with a yard account for their clearance at every sample.
+        """
+        footprint = (self.footprint_width, self.footprint_front, self.footprint_rear)
+        if not self.obstacles and self.bounds is None and footprint == (None, None, None):
+            return None
+        cached = vars(self).get("_yard")
+        if cached is None:
+            from .geometry import Yard
+
+            entries = [{kind: data} for kind, data in self.obstacles]
+            cached = Yard.from_obstacles(entries, self.bounds, self.clearance)
+            object.__setattr__(self, "_yard", cached)
+        return cached
+
+    def _check_yard(self) -> None:
+        """Refuse a start or a goal whose footprint breaks the yard (naming unit and obstacle)."""
+        from .geometry import NOTHING, WALL, clearance, describe_obstacle
+
+        yard = self.yard
+        footprint = self.footprint
+        x, y, th = self.target
+        n = self.vehicle.n
+        poses = (("initial", tuple(self.initial or ())), ("goal", (x, y) + (th,) * (n + 2)))
+        for name, q in poses:
+            d, unit, code = clearance(yard, q, self.vehicle.L, self.vehicle.Lh, footprint)
+            if code == NOTHING or (d >= yard.clearance and d > 0.0):
+                continue
+            what = "the start" if name == "initial" else "the goal (the train straight)"
+            if code < WALL:
+                raise InputError(
+                    f"{name}: unit {unit} overlaps {describe_obstacle(code)} at {what}: "
+                    "the train is folded onto itself"
+                )
+            if code == WALL and d <= 0.0:
+                raise InputError(
+                    f"{name}: unit {unit}'s footprint reaches outside bounds = "
+                    f"{list(yard.bounds)} m at {what}"
+                )
+            if d <= 0.0:
+                raise InputError(
+                    f"{name}: unit {unit}'s footprint overlaps {describe_obstacle(code)} at {what}"
+                )
+            raise InputError(
+                f"{name}: unit {unit}'s footprint is {d:.3g} m from {describe_obstacle(code)} "
+                f"at {what}, closer than clearance = {yard.clearance:g} m"
+            )
 
     def _check_planner(self) -> None:
         """A planned dock: strategy ``dock``, bounded limits, the ``planner`` extra."""
@@ -1664,6 +1906,8 @@ def _toml_value(value: Any) -> str:
         return json.dumps(value, ensure_ascii=False)
     if isinstance(value, (tuple, list)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
     if isinstance(value, float):
         return "inf" if value == math.inf else repr(value)
     return str(value)

@@ -150,8 +150,8 @@ class Footprint:
                 raise InputError(f"footprint_width_{i} = {self.width[i]:g} m must be > 0")
             if self.front[i] + self.rear[i] <= 0.0:
                 raise InputError(
-                    f"footprint of unit {i}: front {self.front[i]:g} m + rear {self.rear[i]:g} m "
-                    "must be > 0 (a rectangle of positive length)"
+                    f"footprint_front_{i} + footprint_rear_{i} = {self.front[i] + self.rear[i]:g} m "
+                    f"must be > 0 (unit {i}'s rectangle needs a length)"
                 )
 
     @classmethod
@@ -261,26 +261,30 @@ def check_polygon(points: ArrayLike, index: int) -> FloatArray:
     try:
         p = np.asarray(points, dtype=float)
     except (TypeError, ValueError):
-        raise InputError(f"obstacle {index}: polygon must be a list of [x, y] pairs (m)") from None
+        raise InputError(
+            f"obstacles[{index}]: polygon must be a list of [x, y] pairs (m)"
+        ) from None
     if p.ndim != 2 or p.shape[1] != 2:
-        raise InputError(f"obstacle {index}: polygon must be a list of [x, y] pairs (m)")
+        raise InputError(f"obstacles[{index}]: polygon must be a list of [x, y] pairs (m)")
     if len(p) >= 2 and np.array_equal(p[0], p[-1]):
         p = p[:-1]
     k = len(p)
     if k < 3:
-        raise InputError(f"obstacle {index}: a polygon needs at least 3 distinct vertices, got {k}")
+        raise InputError(
+            f"obstacles[{index}]: a polygon needs at least 3 distinct vertices, got {k}"
+        )
     if not np.all(np.isfinite(p)):
-        raise InputError(f"obstacle {index}: polygon has a non-finite coordinate")
+        raise InputError(f"obstacles[{index}]: polygon has a non-finite coordinate")
     pts = [tuple(v) for v in p]
     if len(set(pts)) != k:
-        raise InputError(f"obstacle {index}: polygon repeats a vertex")
+        raise InputError(f"obstacles[{index}]: polygon repeats a vertex")
     for i in range(k):
         a, b, c = pts[i - 1], pts[i], pts[(i + 1) % k]
         cross = _orient(a[0], a[1], b[0], b[1], c[0], c[1])
         dot = (b[0] - a[0]) * (c[0] - b[0]) + (b[1] - a[1]) * (c[1] - b[1])
         if cross == 0.0 and dot < 0.0:
             raise InputError(
-                f"obstacle {index}: polygon folds back on itself at vertex {i} ({b[0]:g}, {b[1]:g})"
+                f"obstacles[{index}]: polygon folds back on itself at vertex {i} ({b[0]:g}, {b[1]:g})"
             )
     for i in range(k):
         for j in range(i + 2, k):
@@ -288,12 +292,12 @@ def check_polygon(points: ArrayLike, index: int) -> FloatArray:
                 continue  # neighbours through the closing vertex
             if _segments_cross(pts[i], pts[(i + 1) % k], pts[j], pts[(j + 1) % k]):
                 raise InputError(
-                    f"obstacle {index}: polygon is self-intersecting (edges {i} and {j} cross)"
+                    f"obstacles[{index}]: polygon is self-intersecting (edges {i} and {j} cross)"
                 )
     area = 0.5 * float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
     scale = float(np.max(np.abs(p - p.mean(axis=0)))) or 1.0
     if abs(area) <= 1e-12 * scale * scale:
-        raise InputError(f"obstacle {index}: polygon is degenerate (zero area)")
+        raise InputError(f"obstacles[{index}]: polygon is degenerate (zero area)")
     return p
 
 
@@ -339,10 +343,12 @@ class Yard:
         for i, c in enumerate(self.circles):
             vals = tuple(float(v) for v in c)
             if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-                raise InputError(f"obstacle {len(polys) + i}: circle must be [x, y, r] (m), finite")
+                raise InputError(
+                    f"obstacles[{len(polys) + i}]: circle must be [x, y, r] (m), finite"
+                )
             if vals[2] <= 0.0:
                 raise InputError(
-                    f"obstacle {len(polys) + i}: circle radius {vals[2]:g} m must be > 0"
+                    f"obstacles[{len(polys) + i}]: circle radius {vals[2]:g} m must be > 0"
                 )
             circles.append(vals)
         object.__setattr__(self, "circles", tuple(circles))
@@ -385,7 +391,7 @@ class Yard:
                 or next(iter(entry)) not in ("polygon", "circle")
             ):
                 raise InputError(
-                    f"obstacle {i}: must be {{ polygon = [[x, y], ...] }} or "
+                    f"obstacles[{i}]: must be {{ polygon = [[x, y], ...] }} or "
                     f"{{ circle = [x, y, r] }}, got {entry!r}"
                 )
             if "polygon" in entry:
@@ -396,11 +402,11 @@ class Yard:
                 try:
                     vals = [float(v) for v in c]
                 except (TypeError, ValueError):
-                    raise InputError(f"obstacle {i}: circle must be [x, y, r] (m)") from None
+                    raise InputError(f"obstacles[{i}]: circle must be [x, y, r] (m)") from None
                 if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-                    raise InputError(f"obstacle {i}: circle must be [x, y, r] (m), finite")
+                    raise InputError(f"obstacles[{i}]: circle must be [x, y, r] (m), finite")
                 if vals[2] <= 0.0:
-                    raise InputError(f"obstacle {i}: circle radius {vals[2]:g} m must be > 0")
+                    raise InputError(f"obstacles[{i}]: circle radius {vals[2]:g} m must be > 0")
                 circles.append(vals)
                 cids.append(i)
         return cls(

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import geometry as geo
 from . import metrics as mt
 from ._jit import jit
 from .controller import (
@@ -95,6 +96,8 @@ def run_one(
     max_beta,
     final,
     path,
+    yard,
+    clr,
 ):
     m = q0.shape[0]
     n = m - 3
@@ -115,6 +118,11 @@ def run_one(
     init_into(P, q0, S)
     mt.start(acc, max_beta, offsets, q0)
     npts = mt.path_points(path) if P[P_STRAT] == 3.0 else 0  # strategy follow's path
+    # the yard (geometry.yard_array; zeros: none): clearance accounted at every sample
+    in_yard = yard.shape[0] > 0 and yard[0] != 0.0
+    views = geo.yard_views(yard)
+    GL, GLh = G[:, 0].copy(), G[:, 1].copy()
+    geo.clearance_start(clr)
     j = 0  # recorded rows so far: samples 0, R, 2R, ...
     failed = False
     aw, au = 0.0, 0.0
@@ -123,6 +131,8 @@ def run_one(
         jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
         if npts >= 2:
             mt.track(acc, path, npts, q)
+        if in_yard:
+            geo.clearance_sample(clr, q, t, GL, GLh, views)
         if k == K:
             break
         if stop_on_jackknife and jackknifed:
@@ -236,6 +246,8 @@ def run_range(
     max_beta,
     final,
     paths,
+    yards,
+    clrs,
 ):
     """Vehicles ``lo`` to ``hi - 1`` of a batch, in turn, on the calling thread.
 
@@ -269,4 +281,6 @@ def run_range(
             max_beta[v],
             final[v],
             paths[v],
+            yards[v],
+            clrs[v],
         )

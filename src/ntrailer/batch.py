@@ -43,6 +43,7 @@ from .config import RunConfig
 from .controller import params as controller_params
 from .controller import state_size
 from .errors import InputError
+from .geometry import CLEARANCE, clearance_summary, yard_array
 from .metrics import METRICS
 from .plant import slip_table
 from .slip import SlipProfile
@@ -86,6 +87,9 @@ class BatchResult:
         Every recorded column (:data:`ntrailer._engine.RECORD`).
     measured : ndarray, shape (B, K, n+3), or None
         What the controllers saw, for noisy or delayed runs.
+    clearance : ndarray, shape (B, len(CLEARANCE)), or None
+        Each run's least clearance, its unit, obstacle, time and collision
+        (:data:`ntrailer.geometry.CLEARANCE`); NaN for a run without a yard.
     """
 
     configs: tuple[RunConfig, ...]
@@ -96,11 +100,15 @@ class BatchResult:
     inputs: FloatArray | None = None
     record: FloatArray | None = None
     measured: FloatArray | None = None
+    clearance: FloatArray | None = None
 
     def summary(self, i: int) -> dict[str, Any]:
         """Run ``i``'s summary, in the form of :attr:`Result.summary <ntrailer.Result>`."""
         beta = mt.final_joint_angles(np.asarray(self.configs[i].initial), self.final_state[i])
-        return mt.summary(self.metrics[i], self.max_joint_angles[i], beta)
+        out = mt.summary(self.metrics[i], self.max_joint_angles[i], beta)
+        if self.clearance is not None and self.configs[i].yard is not None:
+            out.update(clearance_summary(self.clearance[i]))
+        return out
 
     @property
     def failed(self) -> NDArray[np.bool_]:
@@ -276,6 +284,8 @@ def lanes_support(config: RunConfig) -> str | None:
         return "a slip callable"
     if callable(config.open_loop):
         return "an open-loop callable"
+    if config.yard is not None:
+        return "a yard (its clearance is accounted by the scalar engine)"
     return None
 
 
@@ -385,6 +395,8 @@ def run_engine(
     rec = np.zeros((B, rows_rec, 13) if record else (1, 1, 13))
     meas = np.zeros((B, rows_rec, m) if record and noisy.any() else (1, 1, m))
     rows = np.zeros((B, len(METRICS)))
+    yards = _yard_rows(configs)
+    clrs = np.full((B, len(CLEARANCE)), np.nan)
     max_beta = np.zeros((B, n))
     final = np.zeros((B, m))
     config: Any = nb.config
@@ -412,6 +424,7 @@ def run_engine(
 
         args = (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table)
         args2 = (ol_tabled, K, R, stop, record, states, rec, meas, rows, max_beta, final, paths)
+        args2 += (yards, clrs)
         if B == 1:  # a single run (simulate): the loop itself, no range around it
             # (row 0 of every input: the run's own, or the shared row of an unused one)
             _announce(_engine.run_one)
@@ -442,6 +455,8 @@ def run_engine(
                     max_beta[0],
                     final[0],
                     paths[0],
+                    yards[0],
+                    clrs[0],
                 )
             ]
         else:
@@ -460,7 +475,19 @@ def run_engine(
         "record": rec if record else None,
         "measured": meas if record and noisy.any() else None,
         "noisy": noisy,
+        "clearance": None if lanes else clrs,
     }
+
+
+def _yard_rows(configs: Sequence[RunConfig]) -> FloatArray:
+    """Each run's yard and footprint as a row (:func:`~ntrailer.geometry.yard_array`); 0: none."""
+    rows = [None if c.yard is None else yard_array(c.yard, c.footprint) for c in configs]
+    width = max([1] + [len(r) for r in rows if r is not None])
+    out = np.zeros((len(configs), width))
+    for i, r in enumerate(rows):
+        if r is not None:
+            out[i, : len(r)] = r
+    return out
 
 
 def _tabulate_input(f: Any, K: int, dt: float) -> FloatArray:
@@ -520,4 +547,5 @@ def simulate_batch(
         inputs=None if rec is None else np.ascontiguousarray(rec[:, :, :2]),
         record=rec,
         measured=out["measured"],
+        clearance=out["clearance"],
     )

@@ -48,14 +48,20 @@ __all__ = [
     "Footprint",
     "PackedYard",
     "Yard",
+    "CLEARANCE",
     "axle_points",
     "clearance",
+    "clearance_sample",
+    "clearance_start",
+    "clearance_summary",
     "describe_obstacle",
     "rect_polygon_distance",
     "self_code",
     "train_clearance",
     "train_free",
     "unit_corners",
+    "yard_array",
+    "yard_views",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -150,8 +156,9 @@ class Footprint:
                 raise InputError(f"footprint_width_{i} = {self.width[i]:g} m must be > 0")
             if self.front[i] + self.rear[i] <= 0.0:
                 raise InputError(
-                    f"footprint_front_{i} + footprint_rear_{i} = {self.front[i] + self.rear[i]:g} m "
-                    f"must be > 0 (unit {i}'s rectangle needs a length)"
+                    f"footprint_front_{i} + footprint_rear_{i} = "
+                    f"{self.front[i] + self.rear[i]:g} m must be > 0 (unit {i}'s rectangle "
+                    "needs a length)"
                 )
 
     @classmethod
@@ -284,7 +291,8 @@ def check_polygon(points: ArrayLike, index: int) -> FloatArray:
         dot = (b[0] - a[0]) * (c[0] - b[0]) + (b[1] - a[1]) * (c[1] - b[1])
         if cross == 0.0 and dot < 0.0:
             raise InputError(
-                f"obstacles[{index}]: polygon folds back on itself at vertex {i} ({b[0]:g}, {b[1]:g})"
+                f"obstacles[{index}]: polygon folds back on itself at vertex {i} "
+                f"({b[0]:g}, {b[1]:g})"
             )
     for i in range(k):
         for j in range(i + 2, k):
@@ -755,3 +763,133 @@ def clearance(
         *packed,
     )
     return float(d), int(u), int(o)
+
+
+# --- Clearance accounting of a run (the engine's per-sample call) -------------------
+
+CLEARANCE = (
+    "min_clearance",
+    "min_clearance_unit",
+    "min_clearance_obstacle",
+    "min_clearance_time",
+    "collision",
+)
+"""Columns of a run's clearance row: the least distance (m), its unit, its obstacle code,
+the first sample time it was reached (s), and 1.0 if any sample overlapped (distance 0)."""
+
+
+def yard_array(yard: Yard, footprint: Footprint) -> FloatArray:
+    """A yard and a footprint as one flat float array, a row the engine takes per run.
+
+    Layout: ``1`` (a yard is there), ``k, c, V, n + 1``, ``bounds`` (4), ``width``,
+    ``front``, ``rear`` (n + 1 each), ``verts`` (2V), ``starts`` (k + 1), ``pbound``
+    (3k), ``circles`` (3c), ``ids`` (k + c). A row of zeros means no yard.
+    """
+    p = yard.pack()
+    k, c, V, m = len(p.starts) - 1, len(p.circles), len(p.verts), footprint.n + 1
+    parts = [
+        np.array([1.0, k, c, V, m], dtype=float),
+        p.bounds,
+        *footprint.arrays(),
+        p.verts.ravel(),
+        p.starts.astype(float),
+        p.pbound.ravel(),
+        p.circles.ravel(),
+        p.ids.astype(float),
+    ]
+    return np.concatenate(parts)
+
+
+@jit
+def yard_views(Y):
+    """The packed arrays of a :func:`yard_array` row, the int arrays copied.
+
+    ``(width, front, rear, verts, starts, pbound, circles, ids, bounds)``; empty ones
+    when ``Y[0] == 0`` (no yard).
+    """
+    if Y.shape[0] == 0 or Y[0] == 0.0:
+        e = np.empty(0)
+        z = np.empty(0, dtype=np.int64)
+        return e, e, e, np.empty((0, 2)), z, np.empty((0, 3)), np.empty((0, 3)), z, e
+    k, c, V, m = int(Y[1]), int(Y[2]), int(Y[3]), int(Y[4])
+    o = 5
+    bounds = Y[o : o + 4].copy()
+    o += 4
+    width = Y[o : o + m].copy()
+    front = Y[o + m : o + 2 * m].copy()
+    rear = Y[o + 2 * m : o + 3 * m].copy()
+    o += 3 * m
+    verts = Y[o : o + 2 * V].copy().reshape((V, 2))
+    o += 2 * V
+    starts = np.empty(k + 1, dtype=np.int64)
+    for i in range(k + 1):
+        starts[i] = int(Y[o + i])
+    o += k + 1
+    pbound = Y[o : o + 3 * k].copy().reshape((k, 3))
+    o += 3 * k
+    circles = Y[o : o + 3 * c].copy().reshape((c, 3))
+    o += 3 * c
+    ids = np.empty(k + c, dtype=np.int64)
+    for i in range(k + c):
+        ids[i] = int(Y[o + i])
+    return width, front, rear, verts, starts, pbound, circles, ids, bounds
+
+
+@jit
+def clearance_start(clr):
+    """Reset a clearance row (:data:`CLEARANCE`): nothing measured yet."""
+    clr[0] = math.inf
+    clr[1] = -1.0
+    clr[2] = float(NOTHING)
+    clr[3] = np.nan
+    clr[4] = 0.0
+
+
+@jit
+def clearance_sample(clr, q, t, L, Lh, views):
+    """Account for the clearance of the state ``q`` at time ``t`` (s) in the row ``clr``.
+
+    ``views`` is :func:`yard_views` of the run's yard row; ``L``, ``Lh`` the joint
+    lengths (m). The least distance is kept with its unit, obstacle and first time;
+    a distance of 0 (an overlap) marks the run as a collision.
+    """
+    width, front, rear, verts, starts, pbound, circles, ids, bounds = views
+    d, u, o = train_clearance(
+        q, L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds
+    )
+    if d < clr[0]:
+        clr[0] = d
+        clr[1] = u
+        clr[2] = o
+        clr[3] = t
+    if d <= 0.0:
+        clr[4] = 1.0
+
+
+def clearance_summary(clr: ArrayLike) -> dict[str, Any]:
+    """The summary's clearance keys from a clearance row (``docs/result-schema.md``).
+
+    ``min_clearance`` (m, None when nothing was measured, e.g. an empty yard and a
+    train never folded), ``min_clearance_unit``, ``min_clearance_obstacle`` (the
+    obstacle's index, ``"wall"``, or ``"unit j"`` for the train itself),
+    ``min_clearance_time`` (s) and ``collision``.
+    """
+    row = np.asarray(clr, dtype=float)
+    d = float(row[0])
+    code = int(row[2])
+    if not math.isfinite(d):
+        return {
+            "min_clearance": None,
+            "min_clearance_unit": None,
+            "min_clearance_obstacle": None,
+            "min_clearance_time": None,
+            "collision": bool(row[4]),
+        }
+    obstacle: int | str = code if code >= 0 else ("wall" if code == WALL else f"unit {-2 - code}")
+    return {
+        "min_clearance": d,
+        "min_clearance_unit": int(row[1]),
+        "min_clearance_obstacle": obstacle,
+        "min_clearance_time": float(row[3]),
+        "collision": bool(row[4]),
+    }

@@ -279,6 +279,59 @@ class Result:
         return Vehicle(tuple(self.config["L"]), tuple(self.config["Lh"]))
 
     @property
+    def yard(self) -> Any:
+        """The run's :class:`ntrailer.geometry.Yard`, rebuilt from the config; None without one.
+
+        A run has a yard when its config sets ``obstacles``, ``bounds`` or a
+        ``footprint_*`` key (:attr:`RunConfig.yard <ntrailer.RunConfig.yard>`).
+        """
+        from .geometry import Yard
+
+        c = self.config
+        keys = ("footprint_width", "footprint_front", "footprint_rear")
+        if (
+            not c.get("obstacles")
+            and c.get("bounds") is None
+            and all(c.get(k) is None for k in keys)
+        ):
+            return None
+        return Yard.from_obstacles(
+            c.get("obstacles") or [], c.get("bounds"), c.get("clearance", 0.0)
+        )
+
+    @property
+    def footprint(self) -> Any:
+        """Every unit's rectangle, a :class:`ntrailer.geometry.Footprint`, from the config."""
+        from .geometry import Footprint
+
+        c, v = self.config, self.vehicle
+        return Footprint.build(
+            v.L, v.Lh, c.get("footprint_width"), c.get("footprint_front"), c.get("footprint_rear")
+        )
+
+    @property
+    def clearances(self) -> FloatArray | None:
+        """The clearance at every recorded sample, shape (K+1, 3); None without a yard.
+
+        Columns: the least distance (m) from any unit's footprint to any obstacle or
+        the wall (0: an overlap), its unit, and its obstacle code
+        (:func:`ntrailer.geometry.train_clearance`). The summary's ``min_clearance``
+        is the least over every sample, recorded or not.
+        """
+        yard = self.yard
+        if yard is None:
+            return None
+        from .geometry import train_clearance
+
+        w, f, r = self.footprint.arrays()
+        L, Lh = np.array(self.vehicle.L), np.array(self.vehicle.Lh)
+        packed = yard.pack()
+        out = np.empty((len(self.state), 3))
+        for k, q in enumerate(np.asarray(self.state, dtype=float)):
+            out[k] = train_clearance(np.ascontiguousarray(q), L, Lh, w, f, r, *packed)
+        return out
+
+    @property
     def goal(self) -> tuple[float, float, float]:
         """Goal pose ``(x_d, y_d, θ_d)`` (m, m, rad): what :attr:`errors` are measured from.
 

@@ -25,6 +25,7 @@ import numpy as np
 from . import metrics as mt
 from .config import RunConfig
 from .errors import InputError
+from .geometry import clearance_sample, clearance_start, clearance_summary, yard_array, yard_views
 from .result import Result
 
 __all__ = ["SimulationError", "plant_loop", "recorded_samples", "rk4_step", "simulate"]
@@ -181,6 +182,8 @@ def simulate(
     row, beta = out["rows"][0], out["max_beta"][0]
     final = mt.final_joint_angles(np.asarray(config.initial), out["final"][0])
     summary = mt.summary(row, beta, final)
+    if config.yard is not None:
+        summary.update(clearance_summary(out["clearance"][0]))
     steps = int(row[mt.METRICS.index("samples")])
     rows = recorded_rows(steps, R)
     rec = out["record"][0, :rows]
@@ -322,11 +325,18 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     aw = au = 0.0
     steps = 0
     npts = mt.path_points(cp.T) if config.follow_path is not None else 0
+    clr = np.empty(5)
+    clearance_start(clr)
+    if config.yard is not None:  # the clearance at every sample, as the engine accounts it
+        views = yard_views(yard_array(config.yard, config.footprint))
+        lengths = (np.array(config.vehicle.L), np.array(config.vehicle.Lh))
     for k in range(K + 1):
         t = k * dt
         jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
         if npts >= 2:
             mt.track(acc, cp.T, npts, q)
+        if config.yard is not None:
+            clearance_sample(clr, q, t, *lengths, views)
         if k == K:
             break
         if stop and jackknifed:
@@ -369,6 +379,8 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     row = np.empty(len(mt.METRICS))
     mt.finish(acc, q, goal, dt, S[S_PTIME], row)
     summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, q))
+    if config.yard is not None:
+        summary.update(clearance_summary(clr))
     return {
         "row": row,
         "max_beta": max_beta,

@@ -1,0 +1,181 @@
+"""Yards as run keys: refusals of bad yards, and the clearance a run keeps, measured.
+
+The clearance of a run is recomputed here from its recorded states with shapely (an
+independent implementation of the distances), never read back from the engine.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import ntrailer as nt
+from ntrailer.batch import simulate_batch
+from ntrailer.cli import main
+from ntrailer.config import RunConfig
+from ntrailer.errors import InputError
+from ntrailer.vehicle import positions
+
+shapely = pytest.importorskip("shapely")
+from shapely.geometry import Point, Polygon, box  # noqa: E402
+
+# a short run of the paper's train: from (1, 0.5) to the origin, obstacles close by
+NEAR = dict(duration=4.0, dt=0.005)
+OBSTACLES = [
+    {"polygon": [[0.2, -0.25], [0.6, -0.25], [0.6, -0.15], [0.2, -0.15]]},
+    {"circle": [1.2, 0.75, 0.1]},
+]
+
+
+def rects(q, vehicle, fp):
+    axles, _ = positions(q, vehicle)
+    out = []
+    for i in range(vehicle.n + 1):
+        th = q[2 + i]
+        e = np.array([math.cos(th), math.sin(th)])
+        nrm = np.array([-e[1], e[0]])
+        hw = fp.width[i] / 2
+        corners = [(-fp.rear[i], -hw), (fp.front[i], -hw), (fp.front[i], hw), (-fp.rear[i], hw)]
+        out.append(Polygon([axles[i] + a * e + b * nrm for a, b in corners]))
+    return out
+
+
+def shapely_clearance(result):
+    """The least distance over every recorded sample, unit and obstacle (and its time)."""
+    cfg = result.config
+    shapes = []
+
+    def polygon(p):
+        return lambda r: r.distance(p)
+
+    def circle(c, rad):
+        return lambda r: max(0.0, r.distance(c) - rad)
+
+    for o in cfg["obstacles"]:
+        if "polygon" in o:
+            shapes.append(polygon(Polygon(o["polygon"])))
+        else:
+            x, y, rad = o["circle"]
+            shapes.append(circle(Point(x, y), rad))
+    if cfg["bounds"] is not None:
+        x0, x1, y0, y1 = cfg["bounds"]
+        wall = box(x0, y0, x1, y1)
+        shapes.append(lambda r: r.distance(wall.exterior) if wall.contains(r) else 0.0)
+    best, when, overlap = math.inf, None, False
+    for k, q in enumerate(result.state):
+        for r in rects(q, result.vehicle, result.footprint):
+            for f in shapes:
+                d = f(r)
+                overlap |= d <= 0.0
+                if d < best:
+                    best, when = d, result.t[k]
+    return best, when, overlap
+
+
+def test_min_clearance_is_the_least_distance_over_the_run():
+    r = nt.simulate(obstacles=OBSTACLES, bounds=(-1.0, 2.0, -1.0, 1.2), **NEAR)
+    s = r.summary
+    best, when, overlap = shapely_clearance(r)
+    assert 0.0 < best < 0.2  # the run passes near an obstacle, without touching
+    assert s["min_clearance"] == pytest.approx(best, abs=1e-9)
+    assert s["min_clearance_time"] == pytest.approx(when, abs=1e-12)
+    assert s["collision"] is False and not overlap
+    # the recorded clearance (for the plots) is the same distance, per sample
+    c = r.clearances
+    assert c[:, 0].min() == pytest.approx(best, abs=1e-9)
+    assert int(c[np.argmin(c[:, 0]), 2]) == s["min_clearance_obstacle"]
+
+
+def test_collision_is_measured_not_prevented():
+    # a wall across the way: the train drives through it, the run says so
+    wall = {"polygon": [[0.5, 0.38], [0.55, 0.38], [0.55, 0.42], [0.5, 0.42]]}
+    r = nt.simulate(obstacles=[wall], duration=4.0, dt=0.005)
+    best, _, overlap = shapely_clearance(r)
+    assert overlap and best == 0.0
+    assert r.summary["collision"] is True and r.summary["min_clearance"] == 0.0
+    assert r.summary["min_clearance_obstacle"] == 0
+
+
+def test_batch_accounts_as_the_single_run_does():
+    base = RunConfig(obstacles=OBSTACLES, **NEAR)
+    configs = [base.replace(initial=(1.0, y, 0.0, 0.0, 0.0, 0.0)) for y in (0.5, -0.4, 0.3)]
+    batch = simulate_batch(configs, threads=1)
+    for i, c in enumerate(configs):
+        single = nt.simulate(c).summary
+        got = batch.summary(i)
+        for key in ("min_clearance", "min_clearance_unit", "min_clearance_obstacle", "collision"):
+            assert got[key] == single[key], key
+    with pytest.raises(InputError, match="engine = 'lanes' does not support a yard"):
+        simulate_batch(configs, engine="lanes")
+
+
+def test_json_keeps_the_yard(tmp_path):
+    r = nt.simulate(obstacles=OBSTACLES, clearance=0.01, footprint_width=0.2, **NEAR)
+    path = tmp_path / "r.json"
+    r.to_json(path)
+    data = json.loads(path.read_text())
+    assert data["config"]["obstacles"] == [
+        {"polygon": [[0.2, -0.25], [0.6, -0.25], [0.6, -0.15], [0.2, -0.15]]},
+        {"circle": [1.2, 0.75, 0.1]},
+    ]
+    back = nt.Result.from_json(path)
+    assert back.yard == r.yard and back.footprint == r.footprint
+    assert RunConfig.from_mapping(data["config"]).yard == r.yard
+    assert back.summary["min_clearance"] == r.summary["min_clearance"]
+
+
+def test_a_run_without_a_yard_has_no_clearance_keys():
+    s = nt.simulate(duration=0.2).summary
+    assert "min_clearance" not in s and "collision" not in s
+
+
+# --- refusals: one line, exit 2, no file ---------------------------------------------
+
+BAD = [
+    (["--obstacles", "polygon:0,0,1,1,1,0,0,1"], "obstacles[0]: polygon is self-intersecting"),
+    (["--obstacles", "polygon:0,0,1,0,2,0"], "obstacles[0]: polygon folds back"),
+    (["--obstacles", "polygon:0,0,1,0"], "obstacles[0]: a polygon needs at least 3"),
+    (["--obstacles", "circle:5,5,0"], "obstacles[0]: circle radius 0 m must be > 0"),
+    (["--obstacles", "square:1,2"], "--obstacles 'square:1,2' must be circle:X,Y,R or polygon"),
+    # the start (1, 0.5) straight: units 3..0 along y = 0.5 from x = 0.89 to 1.77
+    (
+        ["--obstacles", "circle:9,9,1", "--obstacles", "circle:1.45,0.5,0.05"],
+        "initial: unit 1's footprint overlaps obstacle 1 at the start",
+    ),
+    (
+        ["--obstacles", "circle:1.5,0.7,0.05", "--clearance", "0.1"],
+        "initial: unit 1's footprint is 0.062 m from obstacle 0 at the start, closer than "
+        "clearance = 0.1 m",
+    ),
+    (
+        ["--obstacles", "polygon:-0.05,-0.05,0.05,-0.05,0,0.05"],
+        "goal: unit 3's footprint overlaps obstacle 0 at the goal",
+    ),
+    (["--bounds", "-0.1,3,-1,1"], "goal: unit 3's footprint reaches outside bounds"),
+    (["--bounds", "-1,1.5,-1,1"], "initial: unit 0's footprint reaches outside bounds"),
+    (["--bounds", "1,0,0,1"], "bounds = [1.0, 0.0, 0.0, 1.0] must have x0 < x1"),
+    (["--initial", "0,0,3.1,0,0,0", "--footprint-width", "0.2"], "initial: unit 0 overlaps unit 2"),
+    (["--footprint-front", "0.1,0.2"], "footprint_front has 2 values; give 1"),
+]
+
+
+@pytest.mark.parametrize("flags, message", BAD, ids=[m[:40] for _, m in BAD])
+def test_bad_yard_is_refused_in_one_line(flags, message, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code = main(["simulate", "--json", "out.json", "--plot", "out.png", *flags])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert message in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_yard_in_a_toml_file(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "yard.toml").write_text(
+        "obstacles = [ { circle = [3, 0, 1] }, { polygon = [[0, 0], [1, 1], [1, 0], [0, 1]] } ]\n"
+    )
+    assert main(["simulate", "--config", "yard.toml"]) == 2
+    err = capsys.readouterr().err
+    assert "obstacles[1]: polygon is self-intersecting" in err and err.count("\n") == 1

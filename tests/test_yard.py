@@ -179,3 +179,18 @@ def test_bad_yard_in_a_toml_file(tmp_path, monkeypatch, capsys):
     assert main(["simulate", "--config", "yard.toml"]) == 2
     err = capsys.readouterr().err
     assert "obstacles[1]: polygon is self-intersecting" in err and err.count("\n") == 1
+
+
+def test_the_run_figure_draws_the_yard_and_a_clearance_panel():
+    from ntrailer.plot import run_figure
+
+    r = nt.simulate(obstacles=OBSTACLES, bounds=(-1.0, 2.0, -1.0, 1.2), **NEAR)
+    fig = run_figure(r)
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert labels[-1] == "clearance (m)" and len(labels) == 5
+    path_ax = fig.axes[0]
+    legend = [t.get_text() for t in path_ax.get_legend().get_texts()]
+    assert {"obstacle", "wall (bounds)", "footprint", "swept path"} <= set(legend)
+    # the clearance drawn is the one measured at every recorded sample
+    line = fig.axes[-1].get_lines()[0]
+    np.testing.assert_allclose(line.get_ydata(), r.clearances[:, 0], rtol=0, atol=0)

@@ -240,6 +240,12 @@ def animate(
     pad = 1.2 * scale + 0.1
     lo = np.minimum(axles.reshape(-1, 2).min(axis=0), result.goal[:2]) - pad
     hi = np.maximum(axles.reshape(-1, 2).max(axis=0), result.goal[:2]) + pad
+    yard = result.yard
+    if yard is not None and yard.bounds is not None:  # the whole yard in view
+        x0, x1, y0, y1 = yard.bounds
+        margin = 0.03 * max(x1 - x0, y1 - y0)
+        lo = np.minimum(lo, (x0 - margin, y0 - margin))
+        hi = np.maximum(hi, (x1 + margin, y1 + margin))
 
     fig = new_figure(8.0, 6.5, layout=None)
     ax = fig.add_axes((0.1, 0.09, 0.87, 0.84))
@@ -258,6 +264,12 @@ def animate(
     )
     draw_patches(ax, result)
     draw_goal(ax, result.goal, 0.6 * scale + 0.05)
+    clearances = None
+    if yard is not None:  # obstacles and walls in the background, footprints per frame
+        from .yardplot import draw_footprints, draw_yard
+
+        draw_yard(ax, yard, zorder=1.5)
+        clearances = result.clearances
     from matplotlib import colormaps
 
     cmap = colormaps["viridis"]
@@ -314,10 +326,15 @@ def animate(
                 phase = phase_at(result, k)
                 color = phase_color(phase) if phased else "tab:orange"
                 artists = draw_vehicle(ax, result.state[k], veh, color=color, alpha=0.85)
+                if clearances is not None:
+                    artists.append(draw_footprints(ax, result.state[k], veh, result.footprint))
                 for i, line in enumerate(traces):
                     line.set_data(axles[: k + 1, i, 0], axles[: k + 1, i, 1])
                 dist = float(np.hypot(errors[k, 0], errors[k, 1]))
                 text = f"t = {result.t[k]:6.2f} s   |error| = {dist:.3f} m"
+                if clearances is not None and np.isfinite(clearances[k, 0]):
+                    c = clearances[k, 0]
+                    text += f"   clearance {c:.3f} m" + (" COLLISION" if c <= 0.0 else "")
                 if phased:
                     text += f"\nphase: {PHASE_LABELS.get(phase, phase)}"
                 if dock_time is not None and result.t[k] >= dock_time - 1e-12:

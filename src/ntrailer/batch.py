@@ -424,7 +424,7 @@ def run_engine(
 
         args = (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table)
         args2 = (ol_tabled, K, R, stop, record, states, rec, meas, rows, max_beta, final, paths)
-        args2 += (yards, clrs)
+        args3 = (yards, clrs)
         if B == 1:  # a single run (simulate): the loop itself, no range around it
             # (row 0 of every input: the run's own, or the shared row of an unused one)
             _announce(_engine.run_one)
@@ -463,7 +463,7 @@ def run_engine(
             _announce(_engine.run_range)
             size = max(1, -(-B // (4 * workers)))  # a few ranges a thread, for the balance
             calls = [
-                partial(_engine.run_range, lo, min(lo + size, B), *args, *args2)
+                partial(_engine.run_range, lo, min(lo + size, B), *args, *args2, *args3)
                 for lo in range(0, B, size)
             ]
     _spread(calls, workers)

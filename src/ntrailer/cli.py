@@ -169,12 +169,27 @@ def _summary_text(result: Any) -> str:
             f"  tracking error (m)    rms {s['tracking_error_rms']:.4g}, "
             f"max {s['tracking_error_max']:.4g}, end {s['end_error']:.4g}"
         )
+    if "collision" in s:  # a run in a yard
+        lines.append(_clearance_text(s))
     if s["jackknife"]:
         j = s["jackknife"]
         lines.append(
             f"  JACKKNIFE: joint {j['joint']} reached {j['angle']:.3f} rad at t = {j['time']:.3f} s"
         )
     return "\n".join(lines)
+
+
+def _clearance_text(s: dict[str, Any]) -> str:
+    """The summary's line on a yard's clearance: the least, where and when, a collision."""
+    if s["min_clearance"] is None:
+        return "  min clearance         none measured (an empty yard, the train never folded)"
+    o = s["min_clearance_obstacle"]
+    where = f"obstacle {o}" if isinstance(o, int) else o
+    text = (
+        f"  min clearance         {s['min_clearance']:.4g} m, unit {s['min_clearance_unit']} to "
+        f"{where} at t = {s['min_clearance_time']:.3f} s"
+    )
+    return text + ("; COLLISION" if s["collision"] else "")
 
 
 def _plan_first(config: RunConfig, args: argparse.Namespace) -> None:

@@ -689,7 +689,7 @@ class Obstacles(Kind):
 
     def parse(self, key: Key, text: Any) -> Any:  # noqa: D102
         texts = [text] if isinstance(text, str) else list(text)
-        out = []
+        out: list[dict[str, Any]] = []
         for t in texts:
             kind, _, numbers_ = t.partition(":")
             values = _split_floats(key.flag, numbers_)

@@ -469,6 +469,15 @@ def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
     else:
         draw_goal(ax, result.goal, 0.6 * length_scale(veh) + 0.05)
     draw_phases(ax, result, on_path=True)
+    yard = result.yard
+    if yard is not None:  # obstacles, walls, the swept path and the footprints at the snapshots
+        from .yardplot import draw_footprints, draw_swept, draw_yard
+
+        draw_yard(ax, yard)
+        draw_swept(ax, result.state, veh, result.footprint)
+        for j, k in enumerate(idx):
+            draw_footprints(ax, result.state[k], veh, result.footprint,
+                            label="footprint" if j == 0 else None)  # fmt: skip
     ax.autoscale_view()
     limits = ax.get_xlim(), ax.get_ylim()
     if draw_patches(ax, result):
@@ -507,7 +516,8 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
     ['y (m)', 'error', 'V (eq. 15, 1)', 'joint angle (rad)']
     """
     fig = new_figure(13.0, 7.5)
-    grid = fig.add_gridspec(3, 2, width_ratios=[1.6, 1.0])
+    in_yard = result.yard is not None  # a fourth panel: the clearance over time
+    grid = fig.add_gridspec(4 if in_yard else 3, 2, width_ratios=[1.6, 1.0])
     ax = fig.add_subplot(grid[:, 0])
     draw_paths(ax, result, snapshots)
     cfg = result.config
@@ -555,7 +565,16 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
     a3.set_xlabel("t (s)")
     if beta.shape[1]:
         a3.legend(fontsize=8, ncol=2)
-    for a in (a1, a2, a3):
+    panels = [a1, a2, a3]
+    if in_yard:
+        from .yardplot import clearance_panel
+
+        a4 = fig.add_subplot(grid[3, 1], sharex=a1)
+        clearance_panel(a4, result)
+        a3.set_xlabel("")
+        a4.set_xlabel("t (s)")
+        panels.append(a4)
+    for a in panels:
         a.grid(True, alpha=0.3)
         draw_phases(a, result, on_path=False, names=a is a1)
     return fig

@@ -194,3 +194,56 @@ def test_the_run_figure_draws_the_yard_and_a_clearance_panel():
     # the clearance drawn is the one measured at every recorded sample
     line = fig.axes[-1].get_lines()[0]
     np.testing.assert_allclose(line.get_ydata(), r.clearances[:, 0], rtol=0, atol=0)
+
+
+# --- the shipped yards -----------------------------------------------------------------
+
+SHIPPED = ("loading_dock", "open_lot", "parking_lot", "warehouse_aisle")
+
+
+def test_the_shipped_yards_are_listed_with_their_files(capsys):
+    from ntrailer.yards import list_yards, yard_path
+
+    assert tuple(list_yards()) == SHIPPED
+    assert main(["yards"]) == 0
+    out = capsys.readouterr().out
+    for name in SHIPPED:
+        assert name in out and f"--config {yard_path(name)}" in out
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_a_shipped_yard_keeps_its_clearance_at_start_and_goal(name):
+    from ntrailer.geometry import clearance
+    from ntrailer.yards import load_yard
+
+    c = load_yard(name)
+    assert c.yard.clearance > 0 and c.yard.bounds is not None
+    n = c.vehicle.n
+    x, y, th = c.goal
+    for q in (c.initial, (x, y) + (th,) * (n + 2)):
+        d, _, _ = clearance(c.yard, q, c.vehicle.L, c.vehicle.Lh, c.footprint)
+        assert d >= c.yard.clearance
+        # shapely agrees: every unit's rectangle is that far from every obstacle
+        fp = c.footprint
+        for rect in rects(np.asarray(q, float), c.vehicle, fp):
+            for o in c.yard.obstacles():
+                shape = Polygon(o["polygon"]) if "polygon" in o else Point(*o["circle"][:2])
+                far = rect.distance(shape) - (o["circle"][2] if "circle" in o else 0.0)
+                assert far >= c.yard.clearance - 1e-9
+
+
+def test_yards_plot_draws_every_yard(tmp_path, capsys):
+    assert main(["yards", "--plot", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"{n}.png" for n in SHIPPED]
+    assert main(["yards", "--plot", str(tmp_path / "nowhere")]) == 2
+    assert "no such folder" in capsys.readouterr().err
+
+
+def test_a_shipped_yard_runs_with_its_clearance_accounted(tmp_path):
+    from ntrailer.yards import yard_path
+
+    path = tmp_path / "r.json"
+    assert main(["simulate", "--config", str(yard_path("parking_lot")), "--duration", "3",
+                 "--json", str(path), "-q"]) == 0  # fmt: skip
+    s = json.loads(path.read_text())["summary"]
+    assert s["min_clearance"] > 0.2 and s["collision"] is False  # 3 s: still clear of the cars

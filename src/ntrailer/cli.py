@@ -400,6 +400,26 @@ def _cmd_presets(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_yards(args: argparse.Namespace) -> int:
+    from .yards import list_yards, load_yard, yard_figure, yard_path
+
+    names = list_yards()
+    if args.plot:
+        from .plot import save_figure
+
+        folder = Path(args.plot)
+        if not folder.is_dir():
+            raise InputError(f"--plot {args.plot!r}: no such folder")
+        for name in names:
+            load_yard(name)  # its start and goal keep the yard's clearance
+        for name in names:
+            save_figure(yard_figure(name), folder / f"{name}.png")
+    for name, text in names.items():
+        print(f"{name:16s} {text}")
+        print(f"{'':16s} --config {yard_path(name)}")
+    return 0
+
+
 def _run_flags_given(args: argparse.Namespace) -> list[str]:
     given = [f for f, v in (("--config", args.config), ("--preset", args.preset)) if v]
     return given + [k.flag for k in TABLE if getattr(args, k.name) is not None]
@@ -591,6 +611,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     pre = sub.add_parser("presets", help="list the shipped presets", description="List presets.")
     pre.set_defaults(handler=_cmd_presets)
+
+    yrd = sub.add_parser(
+        "yards",
+        help="list the shipped yards (obstacles, walls, a start and a goal: --config FILE)",
+        description="List the shipped yards (docs/yards.md) and their files.",
+    )
+    yrd.add_argument("--plot", metavar="DIR", help="draw each yard into DIR/<name>.png")
+    yrd.set_defaults(handler=_cmd_yards)
     return parser
 
 
@@ -646,7 +674,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if own_process:  # a quicker start and end (ntrailer._startup)
         freeze_objects()
-        if args.command != "presets":
+        if args.command not in ("presets", "yards"):
             skip_blas_probe()
     debug = bool(os.environ.get("NTRAILER_DEBUG"))
     mpl_log = logging.getLogger("matplotlib")

@@ -64,7 +64,7 @@ def yard_figure(name: str) -> Any:
     fig = new_figure(9.0, 6.5)
     ax = fig.add_subplot()
     draw_yard(ax, yard, zorder=1.5)
-    q0 = config.initial
+    q0 = tuple(config.initial or ())  # set by now (the default start if none)
     x, y, th = config.target
     goal = (x, y) + (th,) * (veh.n + 2)
     draw_vehicle(ax, q0, veh, color="tab:orange", alpha=0.9)

@@ -247,3 +247,32 @@ def test_a_shipped_yard_runs_with_its_clearance_accounted(tmp_path):
                  "--json", str(path), "-q"]) == 0  # fmt: skip
     s = json.loads(path.read_text())["summary"]
     assert s["min_clearance"] > 0.2 and s["collision"] is False  # 3 s: still clear of the cars
+
+
+def test_a_sweep_writes_each_runs_clearance(tmp_path):
+    import csv
+
+    from ntrailer.yards import yard_path
+
+    out = tmp_path / "sw"
+    argv = ["sweep", "--config", str(yard_path("parking_lot")), "--grid", "x=-10:-6:2,y=3",
+            "--duration", "3", "--out", str(out), "-q"]  # fmt: skip
+    assert main(argv) == 0
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    assert len(rows) == 2
+    for row in rows:  # each run's own, as a single run of the same start measures it
+        start = (float(row["x"]), float(row["y"]), 0.0, 0.0)
+        s = nt.simulate(yard_config("parking_lot", initial=start, duration=3.0)).summary
+        assert float(row["min_clearance"]) == pytest.approx(s["min_clearance"], abs=1e-12)
+        assert row["collision"] == ("true" if s["collision"] else "false")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["collisions"] == sum(r["collision"] == "true" for r in rows)
+    assert summary["min_clearance"]["min"] == pytest.approx(
+        min(float(r["min_clearance"]) for r in rows), abs=1e-12
+    )
+
+
+def yard_config(name, **changes):
+    from ntrailer.yards import load_yard
+
+    return load_yard(name).replace(**changes)

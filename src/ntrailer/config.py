@@ -1604,7 +1604,7 @@ class RunConfig:
                     f"{name}: unit {unit}'s footprint overlaps {describe_obstacle(code)} at {what}"
                 )
             raise InputError(
-                f"{name}: unit {unit}'s footprint is {d:.3g} m from {describe_obstacle(code)} "
+                f"{name}: unit {unit}'s footprint is {d:.6g} m from {describe_obstacle(code)} "
                 f"at {what}, closer than clearance = {yard.clearance:g} m"
             )
 

@@ -390,6 +390,7 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         "record": rec,
         "measured": measured,
         "steps": steps,
+        "clearance": clr,
     }
 
 

@@ -338,7 +338,10 @@ def _run_chunk(
     initial = np.array([c.initial for c in configs], dtype=float).reshape(out.final_state.shape)
     if os.environ.get(FAULT_ENV):
         _chunk_fault(index)
-    return out.metrics, out.max_joint_angles, out.final_state, initial
+    metrics = out.metrics
+    if sweep.base.yard is not None and out.clearance is not None:  # its clearance columns
+        metrics = np.hstack([metrics, out.clearance])
+    return metrics, out.max_joint_angles, out.final_state, initial
 
 
 def check_scheduler(address: str) -> None:
@@ -716,8 +719,9 @@ def _per_run_chunk(base: dict[str, Any], columns: Sequence[str], rows: list[list
     sweep = Sweep(RunConfig.from_mapping(base), tuple(columns), np.array(rows, dtype=float))
     configs = [sweep.config(i) for i in range(len(rows))]
     out = [plant_loop(c, MujocoPlant.from_config(c)) for c in configs]
+    yard = sweep.base.yard is not None  # its clearance columns after the metrics
     return (
-        np.array([o["row"] for o in out]),
+        np.array([np.concatenate([o["row"], o["clearance"]]) if yard else o["row"] for o in out]),
         np.array([o["max_beta"] for o in out]).reshape(len(rows), -1),
         np.array([o["final"] for o in out]),
         np.array([c.initial for c in configs], dtype=float),
@@ -904,6 +908,16 @@ def _run_on_dask(
 FAILED_STATE = "the state stopped being finite"
 FAILED_DIVERGED = "the state diverged (|q_i| > 1e9)"
 TRACKING = ("tracking_error_rms", "tracking_error_max", "end_error")
+YARD_COLUMNS = (
+    "min_clearance",
+    "min_clearance_unit",
+    "min_clearance_obstacle",
+    "min_clearance_time",
+    "collision",
+)
+"""What a sweep in a yard adds to ``runs.csv`` (:data:`ntrailer.geometry.CLEARANCE`):
+the least clearance (m), its unit, its obstacle code (>= 0 the obstacle's index, -1
+the wall, -2 - j unit j of the train), its time (s), and whether a run collided."""
 """What a sweep of strategy ``follow`` adds to ``runs.csv`` (m; :func:`ntrailer.metrics.track`)."""
 _NEEDS_DASK = "--scheduler needs Dask distributed: pip install 'ntrailer[dask]'"
 
@@ -998,6 +1012,21 @@ def _table(
     table.update({"docked": docked, "dock_time": dock_time, "final_max_joint_angle": final_beta})
     if sweep.base.follow_path is not None:  # strategy follow: how well each run tracked
         table.update({name: m[name] for name in TRACKING})
+    if M.shape[1] == len(METRICS) + len(YARD_COLUMNS):  # a yard: each run's clearance
+        clr = {name: M[:, len(METRICS) + j].copy() for j, name in enumerate(YARD_COLUMNS)}
+        least = np.where(np.isfinite(clr["min_clearance"]), clr["min_clearance"], np.nan)
+        for name in ("min_clearance_unit", "min_clearance_obstacle", "min_clearance_time"):
+            clr[name][np.isnan(least)] = np.nan
+        least[failed] = np.nan
+        table.update(
+            {
+                "min_clearance": least,
+                "min_clearance_unit": clr["min_clearance_unit"],
+                "min_clearance_obstacle": clr["min_clearance_obstacle"],
+                "min_clearance_time": clr["min_clearance_time"],
+                "collision": clr["collision"] == 1.0,
+            }
+        )
     return table
 
 
@@ -1090,6 +1119,11 @@ def _summary(
         "max_abs_u0": _dist(t["max_abs_u0"]),
         "max_abs_w0": _dist(t["max_abs_w0"]),
         **{name: _dist(t[name]) for name in TRACKING if name in t},
+        **(
+            {"min_clearance": _dist(t["min_clearance"]), "collisions": int(t["collision"].sum())}
+            if "collision" in t
+            else {}
+        ),
         "elapsed_s": elapsed,
         "vehicle_steps_per_s": runs * K / elapsed if elapsed > 0 else None,
         "scheduler": scheduler,

@@ -125,3 +125,15 @@ def test_a_controller_key_gets_its_slot_and_its_value(monkeypatch):
         layout.parameters.cache_clear()
     with pytest.raises(TypeError, match="packs"):
         dataclasses.replace(config.KEY["L"], controller=True)
+
+
+def test_every_generated_text_is_current_and_found():
+    from ntrailer import _generated
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert _generated.README_TABLE.search(readme), "README.md lost its flag table's markers"
+    doc = (ROOT / "docs" / "controller.md").read_text(encoding="utf-8")
+    assert len(_generated.LAYOUT_TABLE.findall(doc)) == 4
+    # a stale table is found and rewritten
+    assert _generated._readme(readme.replace("| `--trailers N` |", "| `--trailerz N` |")) == readme
+    assert _generated.main(["--check"]) == 0, "python -m ntrailer._generated"

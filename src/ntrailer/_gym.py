@@ -21,7 +21,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from ._jit import jit, jit_parallel
+from ._jit import jit, parallel
 from ._offsets import (
     E_CG,
     E_DOCKED,
@@ -324,57 +324,8 @@ def step_serial(
     BETA,
     SLIP,
     active,
-):  # noqa: D103
-    for i in range(Q.shape[0]):
-        if active[i]:
-            step_env(
-                i,
-                E,
-                G,
-                beta_max,
-                kind,
-                p,
-                Q,
-                OFF,
-                APP,
-                STEPS,
-                A,
-                NOISE,
-                noisy,
-                WORK,
-                QM,
-                OBS,
-                ACH,
-                FLAGS,
-                BETA,
-                SLIP,
-            )
-
-
-@jit_parallel
-def step_parallel(
-    E,
-    G,
-    beta_max,
-    kind,
-    p,
-    Q,
-    OFF,
-    APP,
-    STEPS,
-    A,
-    NOISE,
-    noisy,
-    WORK,
-    QM,
-    OBS,
-    ACH,
-    FLAGS,
-    BETA,
-    SLIP,
-    active,
 ):
-    """:func:`step_serial` over numba's threads."""
+    """Step every active env ``i`` (:func:`step_env`); ``prange``: see :data:`step_parallel`."""
     for i in nb.prange(Q.shape[0]):
         if active[i]:
             step_env(
@@ -399,3 +350,7 @@ def step_parallel(
                 BETA,
                 SLIP,
             )
+
+
+step_parallel = parallel(step_serial)
+""":func:`step_serial` over numba's threads (its ``prange`` in parallel)."""

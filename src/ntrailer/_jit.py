@@ -25,7 +25,7 @@ from typing import Any, TypeVar
 
 import numba
 
-__all__ = ["COMPILED", "CACHE_DIR", "inlined", "jit", "jit_parallel", "variant"]
+__all__ = ["COMPILED", "CACHE_DIR", "inlined", "jit", "jit_parallel", "parallel", "variant"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -144,6 +144,22 @@ def variant(dispatcher: F, suffix: str, **constants: Any) -> F:
 
 
 jit_parallel = _compile(dict(cache=True, nogil=True, fastmath=False, parallel=True))
+
+
+def parallel(dispatcher: F) -> F:
+    """The same compiled loop over numba's threads: a twin compiled with ``parallel=True``.
+
+    Write the loop once with ``numba.prange`` (which a serial compile reads as
+    ``range``) and compile it with :data:`jit`; this gives the twin whose ``prange``
+    runs on every thread, named apart for numba's cache (Gymnasium's vector env as a
+    transform of the single step, not a second copy of it). With
+    ``NUMBA_DISABLE_JIT=1``, the function itself.
+    """
+    d: Any = dispatcher
+    if not hasattr(d, "py_func"):
+        return dispatcher
+    f = d.py_func
+    return jit_parallel(_copy(f, f.__globals__, "parallel"))
 """Compile a loop that runs on every numba thread (``prange``): the vector env's step
 (:mod:`ntrailer._gym`), a short call every sample. The batch engines are not: their
 calls are long, and :func:`ntrailer.batch.run_engine` spreads them over Python threads."""

@@ -116,6 +116,23 @@ def resolve_run(args: argparse.Namespace) -> RunConfig:
     return RunConfig.from_mapping(mapping, source=args.config or "config")
 
 
+ROS_OUTPUTS = (
+    Option(
+        ("--rosbag",),
+        "DIR",
+        "write the run as a ROS 2 bag in MCAP storage: /tf, /joint_states, /cmd_vel, "
+        "/slip, /slip_estimate, /markers, and /path, /plan when there is one (docs/ros.md; "
+        "extra ros)",
+    ),
+    Option(
+        ("--mcap",),
+        "FILE.mcap",
+        "write the run for Foxglove in its own schemas: the frames, a cube per unit, the "
+        "goal, the paths (docs/ros.md; extra ros)",
+    ),
+)
+"""The ROS 2 and Foxglove outputs of ``simulate`` and ``animate`` (docs/ros.md)."""
+
 OUTPUTS = (
     Option(("--json",), "PATH", "write the result (schema ntrailer.result/1)"),
     Option(("--plot",), "PATH.png", "draw the paths and the vehicle"),
@@ -132,9 +149,52 @@ OUTPUTS = (
         "write the physics plant's MuJoCo model of this run's vehicle and ground (opens in "
         "MuJoCo's viewer; needs no MuJoCo to write)",
     ),
+    *ROS_OUTPUTS,
     Option(("-q", "--quiet"), "", "print no summary"),
 )
 """The output flags of ``ntrailer simulate``."""
+
+
+def _declare_ros(out: Any, args: argparse.Namespace) -> tuple[Path | None, Path | None]:
+    """``--rosbag`` and ``--mcap`` checked and declared before any work (None: not asked)."""
+    bag = mcap = None
+    if getattr(args, "rosbag", None) is not None:
+        from .rosbag import check_bag_folder
+
+        bag = out.folder("--rosbag", check_bag_folder("--rosbag", args.rosbag))
+    if getattr(args, "mcap", None) is not None:
+        from .rosbag import check_mcap_library
+
+        mcap = out.file("--mcap", args.mcap, (".mcap",))
+        check_mcap_library("--mcap")
+    return bag, mcap
+
+
+def _budget_ros(budget: Any, n: int, rows: int, bag: Path | None, mcap: Path | None) -> None:
+    """Add a bag's and an MCAP file's disk and memory to a command's budget."""
+    from .rosbag import output_bytes
+
+    ways = ["--record-stride K (K times fewer messages)", "a shorter --duration"]
+    for path, kind, what in ((bag, "bag", "the ROS 2 bag"), (mcap, "mcap", "the MCAP file")):
+        if path is not None:
+            size = output_bytes(n, rows, kind)
+            budget.add_disk(path.absolute().parent, what, size, ways)
+            budget.add_memory(what, 3.0 * size, ways)
+
+
+def _write_ros(out: Any, bag: Path | None, mcap: Path | None, result: Any, config: Any) -> None:
+    """Stage the bag and the MCAP file of a result (a planned dock's plan included)."""
+    from .scene import planned_poses
+
+    plan = planned_poses(config) if config is not None else None
+    if bag is not None:
+        from .rosbag import stage_bag
+
+        stage_bag(out.stage_folder(bag), bag.name, result, plan)
+    if mcap is not None:
+        from .foxglove import write_mcap
+
+        write_mcap(result, out.stage(mcap), plan)
 
 
 def flag_table() -> str:
@@ -224,6 +284,7 @@ def _check_seed(config: RunConfig) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .batch import recorded_rows
     from .budget import for_run
     from .outputs import Outputs
 
@@ -235,7 +296,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         png = out.file("--plot", args.plot, (".png",))
         npz = out.file("--npz", args.npz, (".npz",))
         xml = out.file("--write-mjcf", args.write_mjcf, (".xml",))
-        for_run(config, json=js, plot=png, npz=npz, record_stride=stride).check(force=args.force)
+        bag, mcap = _declare_ros(out, args)
+        budget = for_run(config, json=js, plot=png, npz=npz, record_stride=stride)
+        _budget_ros(budget, config.vehicle.n, recorded_rows(config.samples, stride), bag, mcap)
+        budget.check(force=args.force)
         if xml is not None:
             from .physics import config_mjcf
 
@@ -252,6 +316,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             from .npz import write_npz
 
             write_npz(result, out.stage(npz))
+        _write_ros(out, bag, mcap, result, config)
         out.commit()
     if not args.quiet:
         print(_summary_text(result) + _plan_text(config))
@@ -405,7 +470,7 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     from .animate import _writer, animate, check_dpi, check_fps
     from .batch import recorded_rows
     from .budget import Budget, add_animation, for_run
-    from .outputs import check_file
+    from .outputs import Outputs, check_file
 
     try:
         fps = check_fps(_float("--fps", args.fps))
@@ -438,11 +503,17 @@ def _cmd_animate(args: argparse.Namespace) -> int:
         what = "recorded samples" if record_stride > 1 else "samples"
         raise _UsageError(f"--stride {stride} is more than the run's {samples} {what}")
     add_animation(budget, samples, dt, fps, stride, dpi, gif)
-    budget.check(force=args.force)
-    if not args.from_json:
-        _plan_first(config, args)
-        result = simulate(config, record_stride=record_stride)
-    count = animate(result, out, fps=fps, stride=stride, dpi=dpi, progress=_progress(args))
+    with Outputs() as outputs:  # the animation, the bag and the MCAP file: all or none
+        bag, mcap = _declare_ros(outputs, args)
+        n = result.vehicle.n if args.from_json else config.vehicle.n
+        _budget_ros(budget, n, samples + 1, bag, mcap)
+        budget.check(force=args.force)
+        if not args.from_json:
+            _plan_first(config, args)
+            result = simulate(config, record_stride=record_stride)
+        _write_ros(outputs, bag, mcap, result, None if args.from_json else config)
+        count = animate(result, out, fps=fps, stride=stride, dpi=dpi, progress=_progress(args))
+        outputs.commit()
     if not args.quiet:
         print(f"ntrailer animate: wrote {count} frames to {out}")
     return 0
@@ -527,6 +598,8 @@ def build_parser() -> argparse.ArgumentParser:
         "recorded samples",
     )
     a.add_argument("--dpi", metavar="DPI", help="resolution of the 8 x 6.5 in frames (80)")
+    for opt in ROS_OUTPUTS:
+        _add_option(a, opt)
     a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_progress(ani)
     _add_force(ani)

@@ -112,6 +112,8 @@ ADDED_SINCE = {
     "--patch",
     "--write-mjcf",
     "--planner",
+    "--rosbag",
+    "--mcap",
 }
 
 
@@ -198,10 +200,12 @@ def test_readme_has_a_row_for_every_key_and_the_other_flags():
         "--npz",
         "--record-stride",
         "--write-mjcf",
+        "--rosbag",
+        "--mcap",
     )
     for flag in (*flags, "-q"):
         assert any(f"`{flag}" in f for f in firsts), flag
-    assert len(rows) == len(TABLE) + 8  # with --write-mjcf
+    assert len(rows) == len(TABLE) + 10  # with --write-mjcf, --rosbag and --mcap
     assert markdown_table().count("\n") == len(TABLE) + 2 + 2
 
 

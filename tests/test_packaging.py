@@ -81,7 +81,7 @@ def test_every_module_imports_without_the_optional_extras():
     # without it
     code = (
         "import importlib, pkgutil, sys\n"
-        "for name in ('dask', 'distributed', 'mujoco'):\n"
+        "for name in ('dask', 'distributed', 'mujoco', 'rosbags', 'mcap', 'mkdocs'):\n"
         "    sys.modules[name] = None  # importing it raises ImportError\n"
         "import ntrailer\n"
         "names = [m.name for m in pkgutil.walk_packages(ntrailer.__path__, 'ntrailer.')]\n"

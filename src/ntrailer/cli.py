@@ -519,6 +519,68 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from .outputs import Outputs
+    from .replay import LogTopics, read_log, replay
+    from .result import atomic_write
+
+    config = resolve_run(args)
+    if args.applied not in ("logged", "commanded"):
+        raise _UsageError(f"--applied {args.applied!r} must be logged or commanded")
+    topics = LogTopics(
+        pose=args.pose_topic,
+        pose_frame=args.pose_frame,
+        joints=args.joint_topic,
+        cmd=args.cmd_topic,
+        slip=args.slip_topic,
+    )
+    duration = config.duration if args.duration is not None else None
+    with Outputs() as out:
+        js = out.file("--json", args.json, (".json",))
+        png = out.file("--plot", args.plot, (".png",))
+        log = read_log(args.bag, config, topics, duration=duration)
+        run = replay(config, log, applied=args.applied, topics=topics)
+        if js is not None:
+            import json
+
+            data = run.to_dict()
+            atomic_write(out.stage(js), lambda f: json.dump(data, f, allow_nan=False))
+        if png is not None:
+            from .plot import run_figure, save_figure
+
+            save_figure(run_figure(run.result), out.stage(png))
+        out.commit()
+    if not args.quiet:
+        print(_replay_text(run))
+    return 0
+
+
+def _replay_text(run: Any) -> str:
+    """The summary ``ntrailer replay`` prints: samples, issues, commands, slip estimate."""
+    rep, res = run.report, run.result
+    lines = [
+        f"ntrailer replay: {rep['samples']} samples of {res.config['dt']:g} s, "
+        f"{rep['skipped']} without a measurement; applied input: {rep['applied']}",
+    ]
+    for kind, count in rep["issue_counts"].items():
+        times = [d["t"] for d in rep["issues"] if d["kind"] == kind and d["t"] is not None]
+        first = ", ".join(f"{t:.6g}" for t in times[:5]) + (", ..." if len(times) > 5 else "")
+        lines.append(f"  {kind:14s} {count} (t = {first} s)" if times else f"  {kind} {count}")
+    diff = rep.get("command_difference")
+    if diff is not None:
+        lines.append(
+            f"  commands vs log       max |d omega_0| {diff['max_abs_w0']:.3g} rad/s, "
+            f"max |d u_0| {diff['max_abs_u0']:.3g} m/s over {diff['compared']} samples"
+        )
+    est = res.slip_estimate[-1]
+    lines.append(f"  last slip estimate    ({est[0]:.4g} rad/s, {est[1]:.4g} m/s)")
+    lines.append(f"  final position error  {res.summary['final_position_error']:.4g} m")
+    lines.append(
+        "  phases                " + ", ".join(f"{p['name']} at {p['t']:g} s" for p in res.phases)
+    )
+    return "\n".join(lines)
+
+
 def _add_progress(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--progress",
@@ -646,6 +708,61 @@ def build_parser() -> argparse.ArgumentParser:
     _add_progress(swp)
     _add_force(swp)
     swp.set_defaults(handler=_cmd_sweep)
+
+    rpl = sub.add_parser(
+        "replay",
+        help="run the controller on a recorded bag's measurements",
+        description="Read the measured pose and hitch angles of a ROS 2 bag and run the "
+        "controller and the slip estimator on them sample by sample, as if deployed: what "
+        "it would have commanded, its slip estimate and phase, and the difference from the "
+        "logged commands (docs/ros.md; extra ros). The run flags give the controller's "
+        "configuration; the log gives the start and, without --duration, the length.",
+    )
+    add_run_arguments(rpl)
+    g = rpl.add_argument_group("log")
+    g.add_argument("--bag", required=True, metavar="DIR", help="the bag (a ROS 2 bag folder)")
+    g.add_argument(
+        "--pose-topic",
+        default="/tf",
+        metavar="TOPIC",
+        help="measured pose: TFMessage, PoseStamped, PoseWithCovarianceStamped or Odometry (/tf)",
+    )
+    g.add_argument(
+        "--pose-frame",
+        metavar="FRAME",
+        help="the unit whose pose it is, unit_0 ... unit_N (unit_N: the last trailer)",
+    )
+    g.add_argument(
+        "--joint-topic",
+        default="/joint_states",
+        metavar="TOPIC",
+        help="hitch angles, sensor_msgs/JointState hitch_1 ... hitch_N (/joint_states)",
+    )
+    g.add_argument(
+        "--cmd-topic",
+        default="/cmd_vel",
+        metavar="TOPIC",
+        help="the applied tractor command, TwistStamped or Twist; '' for none (/cmd_vel)",
+    )
+    g.add_argument(
+        "--slip-topic", default="/slip", metavar="TOPIC", help="the true slip, if logged (/slip)"
+    )
+    g.add_argument(
+        "--applied",
+        default="logged",
+        metavar="{logged,commanded}",
+        help="what the tractor held over the previous sample, for the rate limits and the "
+        "model estimator: the logged command (default) or the controller's own",
+    )
+    o = rpl.add_argument_group("output")
+    o.add_argument(
+        "--json",
+        metavar="PATH",
+        help="the replay's result (schema ntrailer.result/1 and a replay entry)",
+    )
+    o.add_argument("--plot", metavar="PATH.png", help="draw the replayed run")
+    o.add_argument("-q", "--quiet", action="store_true", help="print no summary")
+    rpl.set_defaults(handler=_cmd_replay)
 
     pre = sub.add_parser("presets", help="list the shipped presets", description="List presets.")
     pre.set_defaults(handler=_cmd_presets)

@@ -190,7 +190,8 @@ def paths(result: Any, plan: FloatArray | None = None) -> dict[str, FloatArray]:
         from .path import Path
 
         ref = np.asarray(ref, dtype=float)
-        heading = Path.from_arrays(ref[:, :2], ref[:-1, 2]).trailer_heading
+        heading = np.asarray(Path.from_arrays(ref[:, :2], ref[:-1, 2]).trailer_heading)
+        heading = np.r_[heading, heading[-1:].repeat(len(ref) - len(heading))]  # per point
         out["path"] = np.column_stack([ref[:, :2], heading])
     if plan is None:
         plan = getattr(result, "plan", None)

@@ -736,45 +736,46 @@ def replay(
     target = config.target
     goal = np.array([*target, math.cos(target[2]), math.sin(target[2])])
     beta_max = np.array(config.beta_max, dtype=float).reshape(n)
-    rec = np.zeros((K, 13))
     logged = log.command
     slip = log.slip if log.slip is not None else np.zeros((K, 2))
+    # the applied input of each step: the logged command of the sample before, or None
+    # (the controller's own last command)
+    held = np.zeros((K, 2))
+    if use_log:
+        assert logged is not None
+        held[1:] = logged[:-1]
+    held_rows = held.tolist()
+    snap = np.zeros((K, len(S)))  # the controller's state after each step
+    outs = np.zeros((K, 2))
+    present = log.present.tolist()
+    states = log.state
+    measured = states.copy()  # each row checked and unwrapped in place, as Controller.step does
     w0 = u0 = 0.0
     stepped = 0
-    states = log.state
+    last = -1
     for k in range(K + 1):
         t = k * dt
         mt.sample(acc, max_beta, offsets, states[k], k, t, goal, beta_max)
         if k == K:
             break
-        if log.present[k]:
-            if use_log:
-                aw, au = (logged[k - 1, 0], logged[k - 1, 1]) if k else (0.0, 0.0)
-            else:
-                aw, au = w0, u0
-            q = states[k].copy()
-            check_and_unwrap(q, S, True, no_estimator)  # what Controller.step does
+        if present[k]:
+            aw, au = held_rows[k] if use_log else (w0, u0)
+            q = measured[k]
+            check_and_unwrap(q, S, True, no_estimator)
             w0, u0, _ = step_into(P, G, S, W, t, q, aw, au, olw, olu, T)
+            snap[k] = S
             stepped += 1
-            rec[k] = (
-                w0,
-                u0,
-                S[S_WANTW],
-                S[S_WANTU],
-                S[S_WN],
-                S[S_UN],
-                slip[k, 0],
-                slip[k, 1],
-                S[S_RAWW],
-                S[S_RAWU],
-                S[S_DW],
-                S[S_DU],
-                S[S_PHASE],
-            )
-        else:  # no measurement: the last command is held
-            rec[k] = rec[k - 1] if k else 0.0
-            rec[k, 6:8] = slip[k]
+            last = k
+        elif last >= 0:  # no measurement: the last command is held
+            snap[k] = snap[last]
+        outs[k] = (w0, u0)
         mt.applied(acc, w0, u0)
+    rec = np.zeros((K, 13))
+    rec[:, 0:2] = outs
+    cols = (S_WANTW, S_WANTU, S_WN, S_UN)
+    rec[:, 2:6] = snap[:, cols]
+    rec[:, 6:8] = slip
+    rec[:, 8:13] = snap[:, (S_RAWW, S_RAWU, S_DW, S_DU, S_PHASE)]
     row = np.empty(len(mt.METRICS))
     mt.finish(acc, states[K], goal, dt, S[S_PTIME], row)
     summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, states[K]))

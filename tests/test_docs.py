@@ -132,3 +132,191 @@ def test_the_controller_page_runs_and_prints_what_it_says(tmp_path, monkeypatch,
     text = " ".join((ROOT / "docs" / "controller.md").read_text(encoding="utf-8").split())
     for quoted in ("[-0.070779, -7.5] park 28", "5.6 mm", "t = 0.042 s", "5.06", "3.203"):
         assert quoted in text  # the page's prose and comments quote what its code prints
+
+
+# --- the documentation site (mkdocs.yml, sitegen/, docs/site.md) --------------------------
+
+SITE_PAGES = ["README.md", *sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))]
+
+# every Python block of the site's pages (page, block index) and the test that runs it
+RUN_ELSEWHERE = {
+    ("README.md", 0): "tests/test_docs.py::test_the_readme_python_section_runs",
+    ("README.md", 1): "tests/test_docs.py::test_the_readme_python_section_runs",
+    **{
+        ("docs/controller.md", i): "tests/test_docs.py::test_the_controller_page_runs_and_"
+        "prints_what_it_says"
+        for i in range(5)
+    },
+    ("docs/dock.md", 0): "tests/test_dock.py::test_the_dock_page_commands_run_and_its_python_"
+    "reads_their_outputs",
+    ("docs/gym.md", 0): "tests/test_envs.py::test_the_gym_page_runs_and_prints_what_it_says",
+}
+RUN_HERE = {  # run by test_a_site_python_block_runs below
+    ("README.md", 2): "gymnasium",
+    ("docs/gym.md", 1): "stable_baselines3",
+    ("docs/result-schema.md", 0): None,
+    ("docs/result-schema.md", 1): None,
+    ("docs/ros.md", 0): "rosbags",
+}
+
+
+def _site_blocks():
+    return {
+        (page, i): block
+        for page in SITE_PAGES
+        for i, block in enumerate(_python_blocks(ROOT / page))
+    }
+
+
+def test_every_python_block_of_the_site_is_run_by_a_test():
+    blocks = set(_site_blocks())
+    assert blocks == set(RUN_ELSEWHERE) | set(RUN_HERE), (
+        "a Python block of the site is run by no test (or a listed one is gone): "
+        f"{sorted(blocks ^ (set(RUN_ELSEWHERE) | set(RUN_HERE)))}"
+    )
+    for where in set(RUN_ELSEWHERE.values()):
+        path, name = where.split("::")
+        assert f"def {name}(" in (ROOT / path).read_text(encoding="utf-8"), where
+
+
+@pytest.mark.parametrize("where", sorted(RUN_HERE), ids=lambda w: f"{w[0]}-{w[1]}")
+def test_a_site_python_block_runs(where, tmp_path, monkeypatch, capsys):
+    page, index = where
+    needs = RUN_HERE[where]
+    if needs is not None:
+        pytest.importorskip(needs)
+    block = _site_blocks()[where]
+    monkeypatch.chdir(tmp_path)
+    if page == "docs/result-schema.md":  # the files it reads, as the page's commands write
+        from ntrailer.npz import write_npz
+
+        r = nt.simulate(duration=0.5)
+        write_npz(r, tmp_path / "run.npz")
+        r.to_json(tmp_path / "x.json")
+    if page == "docs/gym.md":  # a few steps of the training it shows, not 200 000
+        block = block.replace("total_timesteps=200_000", "total_timesteps=200")
+    exec(compile(block, page, "exec"), {})
+    out = capsys.readouterr().out
+    if page == "docs/ros.md":
+        assert out.splitlines() == ["2001 2000 3", "2000000000 unit_3", "True True"]
+        assert all(f"# {line}" in block for line in out.splitlines())
+
+
+def _gallery():
+    import sys
+
+    sys.path.insert(0, str(ROOT / "sitegen"))
+    import gallery
+
+    return gallery
+
+
+GALLERY_SLOW = ("sweep", "reproduce")
+
+
+def _gallery_sections():
+    g = _gallery()
+    return g.sections((ROOT / "docs" / "gallery.md").read_text(encoding="utf-8"))
+
+
+@pytest.mark.parametrize(
+    "title",
+    [
+        pytest.param(t, marks=pytest.mark.slow) if any(w in t for w in GALLERY_SLOW) else t
+        for t, _, _ in _gallery_sections()
+    ],
+)
+def test_the_gallery_commands_draw_their_figures(title, tmp_path, capsys):
+    if "replay" in title:
+        pytest.importorskip("rosbags")
+    (section,) = [s for s in _gallery_sections() if s[0] == title]
+    _, commands, figures = section
+    assert commands and figures
+    _gallery().run_section(commands, tmp_path)
+    for fig in figures:
+        data = (tmp_path / fig).read_bytes()
+        assert data[:4] in (b"\x89PNG", b"GIF8"), fig  # a PNG or a GIF, written whole
+        assert (ROOT / "docs" / "gallery" / fig).is_file(), f"run sitegen/gallery.py: {fig}"
+
+
+def _hooks():
+    import sys
+
+    pytest.importorskip("mkdocs")
+    sys.path.insert(0, str(ROOT / "sitegen"))
+    import hooks
+
+    return hooks
+
+
+def test_the_site_lists_every_page_and_the_cli_reference_every_flag():
+    import argparse
+
+    from ntrailer.cli import build_parser
+
+    hooks = _hooks()
+    nav = (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
+    pages = re.findall(r":\s+([\w.-]+\.md)\s*$", nav, re.M)
+    assert sorted(pages) == sorted([*hooks.GENERATED, *(p[5:] for p in SITE_PAGES[1:])])
+    cli = hooks.cli_page()
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for name, parser in sub.choices.items():
+        assert f"## `ntrailer {name}`" in cli
+        for action in parser._actions:
+            for flag in action.option_strings:
+                assert flag in cli, (name, flag)
+    api = hooks.api_page()
+    for name in nt.__dict__:
+        if not name.startswith("_") and name not in ("physics",) and callable(nt.__dict__[name]):
+            assert f"::: ntrailer.{name}\n" in api, name
+
+
+def test_site_links_to_repository_files_become_code_and_docs_links_site_links():
+    hooks = _hooks()
+    text = hooks.index_page()
+    assert "[docs/limits.md](docs/limits.md)" in text
+
+    class Page:
+        class file:
+            src_uri = "index.md"
+
+    out = hooks.on_page_markdown(text, Page, {}, None)
+    assert "[docs/limits.md](limits.md)" in out and "](docs/" not in out
+    assert "`examples/run.toml`" in out and "](examples/" not in out
+
+    class Follow:
+        class file:
+            src_uri = "follow.md"
+
+    md = "[a](../examples/paths/README.md), [b](../README.md#python), [c](dock.md#reproduce)"
+    assert hooks.on_page_markdown(md, Follow, {}, None) == (
+        "`a`, [b](index.md#python), [c](dock.md#reproduce)"
+    )
+    fenced = "```sh\n[x](../examples/a.csv)\n```"
+    assert hooks.on_page_markdown(fenced, Follow, {}, None) == fenced
+
+
+@pytest.mark.slow
+def test_the_site_builds_strictly_and_its_search_finds_every_flag(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    pytest.importorskip("mkdocs")
+    pytest.importorskip("mkdocstrings")
+    site = tmp_path / "site"
+    done = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(site)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "WARNING" not in done.stderr
+    index = json.loads((site / "search" / "search_index.json").read_text(encoding="utf-8"))
+    text = " ".join(d["text"] + " " + d["title"] for d in index["docs"])
+    from ntrailer.cli import build_parser
+
+    for action in build_parser()._subparsers._group_actions[0].choices["simulate"]._actions:
+        for flag in action.option_strings:
+            assert flag in text, flag

@@ -32,10 +32,17 @@ RUNTIME_DOCSTRINGS = {"RunConfig"}  # docstrings filled in at import (str.format
 LINK = re.compile(r"(!?)\[([^\]]*)\]\(([^)\s]+)\)")  # the text may span lines
 
 
-def public_names() -> list[str]:
-    """The public names of ``ntrailer/__init__.py`` (``from .x import y as y``), in order."""
+def public_names() -> list[tuple[str, str]]:
+    """``(name, where it is defined)`` of each public name of ``ntrailer/__init__.py``.
+
+    From its ``from .module import name as name`` lines, in order: ``("simulate",
+    "ntrailer.simulate.simulate")``; a module (``from . import physics``) is itself.
+    """
     text = (ROOT / "src" / "ntrailer" / "__init__.py").read_text(encoding="utf-8")
-    return re.findall(r"^\s+from \.\w* import (\w+) as \1$", text, re.M)
+    out = []
+    for module, name in re.findall(r"^\s+from \.(\w*) import (\w+) as \2$", text, re.M):
+        out.append((name, f"ntrailer.{module}.{name}" if module else f"ntrailer.{name}"))
+    return out
 
 
 def commands_help() -> list[tuple[str, str]]:
@@ -85,16 +92,12 @@ def api_page() -> str:
         "(numpydoc; the equation numbers are the paper's).",
         "",
     ]
-    for name in public_names():
-        parts += [
-            f"## `nt.{name}`",
-            "",
-            f"::: ntrailer.{name}",
-            "    options:",
-            "      show_root_heading: false",
-            "      heading_level: 3",
-            "",
-        ]
+    for name, target in public_names():
+        parts += [f"## `nt.{name}`", "", f"::: {target}", "    options:"]
+        parts += ["      show_root_heading: false", "      heading_level: 3"]
+        if name in RUNTIME_DOCSTRINGS:  # its docstring is completed when the module runs
+            parts.append("      force_inspection: true")
+        parts.append("")
     return "\n".join(parts)
 
 

@@ -266,9 +266,12 @@ def test_the_site_lists_every_page_and_the_cli_reference_every_flag():
             for flag in action.option_strings:
                 assert flag in cli, (name, flag)
     api = hooks.api_page()
-    for name in nt.__dict__:
-        if not name.startswith("_") and name not in ("physics",) and callable(nt.__dict__[name]):
-            assert f"::: ntrailer.{name}\n" in api, name
+    public = [n for n, v in vars(nt).items() if not n.startswith("_") and n != "annotations"]
+    for name in public:
+        if callable(vars(nt)[name]) or name == "physics":
+            obj = vars(nt)[name]
+            where = obj.__name__ if name == "physics" else f"{obj.__module__}.{obj.__qualname__}"
+            assert f"## `nt.{name}`\n\n::: {where}\n" in api, name
 
 
 def test_site_links_to_repository_files_become_code_and_docs_links_site_links():

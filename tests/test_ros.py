@@ -241,7 +241,8 @@ def _damaged_bag(src, dst):
         by_topic = {t: [(s, raw) for tt, _, s, raw in rows if tt == t] for t in topics}
         for t, items in by_topic.items():
             if t != "/cmd_vel":
-                items[300], items[301] = (items[300][0], items[301][1]), (items[301][0], items[300][1])
+                (s300, m300), (s301, m301) = items[300], items[301]
+                items[300], items[301] = (s300, m301), (s301, m300)  # log times kept
             if t == "/joint_states":
                 msg = TS.deserialize_cdr(items[400][1], "sensor_msgs/msg/JointState")
                 msg.position = np.array([msg.position[0], np.nan, msg.position[2]])
@@ -323,3 +324,24 @@ def test_an_existing_bag_is_replaced_whole(tmp_path):
     _, msgs = _read_bag(bag)
     assert len(msgs["/tf"]) == 101
     shutil.rmtree(bag)
+
+
+def test_a_sweep_writes_its_chosen_runs_as_bags(tmp_path, capsys):
+    import csv
+
+    out = tmp_path / "swp"
+    grid = ["--grid", "x=-1:1:3,y=0|1", "--duration", "2", "-q"]
+    assert main(["sweep", "--out", str(out), *grid, "--rosbag-runs", "5,1"]) == 0
+    assert sorted(p.name for p in (out / "bags").iterdir()) == ["run_1", "run_5"]
+    with open(out / "runs.csv", encoding="utf-8") as f:
+        rows = {int(r["run"]): r for r in csv.DictReader(f)}
+    for i in (1, 5):
+        _, msgs = _read_bag(out / "bags" / f"run_{i}")
+        first = msgs["/tf"][0][1].transforms[-1].transform.translation
+        last = msgs["/tf"][-1][1].transforms[-1].transform.translation
+        assert (first.x, first.y) == (float(rows[i]["x"]), float(rows[i]["y"]))
+        err = math.hypot(last.x, last.y)  # the goal is the origin
+        assert abs(err - float(rows[i]["final_position_error"])) <= 1e-9
+    assert main(["sweep", "--out", str(tmp_path / "no"), *grid, "--rosbag-runs", "6"]) == 2
+    assert "is not a run of this sweep (0 ... 5)" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()

@@ -34,6 +34,7 @@ COMPILED = (
     "_engine",
     "_gym",
     "_lanes",
+    "_replay",
     "_trig",
     "control",
     "controller",

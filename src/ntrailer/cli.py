@@ -389,6 +389,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         check_scheduler(args.scheduler)
     out = check_folder("--out", args.out)
     runs = count_runs(grid, samples, box, params)
+    bag_runs = _bag_runs(args.rosbag_runs, runs)
     varied = len(grid or box or {}) + len(params)
     for_sweep(base, runs, varied, chunk or DEFAULT_CHUNK, out).check(force=args.force)
     sweep = plan_sweep(base, grid=grid, samples=samples, box=box, seed=seed, params=params)
@@ -425,6 +426,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         if (out / CHUNKS).is_dir():  # e.g. a full disk at the end: the chunks are kept
             raise OSError(f"{exc}; the finished chunks are kept, resume with: {command}") from None
         raise
+    if bag_runs:
+        _write_sweep_bags(sweep, bag_runs, out, quiet=args.quiet)
     if summary.get("already_complete"):
         if not args.quiet:
             print(f"ntrailer sweep: {out} already holds this sweep, complete; nothing to resume")
@@ -442,6 +445,39 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             + f"; wrote {out}/runs.csv, summary.json, roa.png"
         )
     return 0
+
+
+def _bag_runs(text: str | None, runs: int) -> list[int]:
+    """``--rosbag-runs I,J,...``: run numbers of the sweep (0 ... runs - 1), checked."""
+    if text is None:
+        return []
+    from .rosbag import typestore
+
+    typestore("--rosbag-runs")
+    chosen = []
+    for part in text.split(","):
+        i = _int("--rosbag-runs", part.strip())
+        if not 0 <= i < runs:
+            raise _UsageError(f"--rosbag-runs {i} is not a run of this sweep (0 ... {runs - 1})")
+        chosen.append(i)
+    return sorted(set(chosen))
+
+
+def _write_sweep_bags(sweep: Any, chosen: list[int], out: Path, quiet: bool) -> None:
+    """Simulate the chosen runs of a sweep again, alone, and write each as a bag."""
+    from .outputs import Outputs
+    from .rosbag import stage_bag
+    from .scene import planned_poses
+
+    with Outputs() as outputs:
+        for i in chosen:
+            config = sweep.config(i)
+            target = outputs.folder("--rosbag-runs", out / "bags" / f"run_{i}")
+            result = simulate(config)
+            stage_bag(outputs.stage_folder(target), target.name, result, planned_poses(config))
+        outputs.commit()
+    if not quiet:
+        print(f"ntrailer sweep: wrote {len(chosen)} bags in {out / 'bags'}")
 
 
 def _cmd_presets(args: argparse.Namespace) -> int:
@@ -703,6 +739,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="{settling,docked}",
         help="roa.png: colour clean starts by settling time, or docked ones by dock time "
         "(default: docked for --strategy dock, else settling)",
+    )
+    sw.add_argument(
+        "--rosbag-runs",
+        metavar="I[,J...]",
+        help="after the sweep, simulate these runs (the run column of runs.csv) again and "
+        "write each as a ROS 2 bag, DIR/bags/run_I (docs/ros.md; extra ros)",
     )
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     _add_progress(swp)

@@ -215,7 +215,7 @@ def decode_columns(
             out[idx, j] = cells.view("<" + kind).reshape(-1)
         fast[idx] = True
         found[idx] = True
-    for k in np.flatnonzero(~fast):
+    for k in np.flatnonzero(~fast).tolist():
         msg = ts.deserialize_cdr(raws[k], msgtype)
         got = paths(msg)
         if got is not None and len(got) == width:
@@ -691,6 +691,7 @@ def replay(
     Replay
     """
     from . import metrics as mt
+    from ._replay import replay_loop
     from .controller import (
         P_EST,
         P_OLU,
@@ -706,8 +707,6 @@ def replay(
         S_WANTW,
         S_WN,
         Controller,
-        check_and_unwrap,
-        step_into,
     )
     from .simulate import _result
 
@@ -721,8 +720,8 @@ def replay(
     config = config.replace(initial=tuple(float(v) for v in q0), duration=K * dt)
     ctrl = Controller(config)
     ctrl.reset(q0)
-    # the compiled step of Controller.step, called as it calls it (the measurements are
-    # checked here once, as arrays, instead of sample by sample)
+    # Controller.step's compiled step, in one compiled loop over the samples
+    # (ntrailer._replay); the measurements were checked as arrays when read
     S, W, cp = ctrl._S, ctrl._W, ctrl.params
     P, G, T = cp.P, cp.G, cp.T
     if callable(config.open_loop):
@@ -738,38 +737,39 @@ def replay(
     beta_max = np.array(config.beta_max, dtype=float).reshape(n)
     logged = log.command
     slip = log.slip if log.slip is not None else np.zeros((K, 2))
-    # the applied input of each step: the logged command of the sample before, or None
-    # (the controller's own last command)
+    # the applied input of each step: the logged command of the sample before (or, with
+    # applied = "commanded", the controller's own last command, inside the loop)
     held = np.zeros((K, 2))
     if use_log:
         assert logged is not None
         held[1:] = logged[:-1]
-    held_rows = held.tolist()
     snap = np.zeros((K, len(S)))  # the controller's state after each step
     outs = np.zeros((K, 2))
-    present = log.present.tolist()
     states = log.state
-    measured = states.copy()  # each row checked and unwrapped in place, as Controller.step does
-    w0 = u0 = 0.0
-    stepped = 0
-    last = -1
-    for k in range(K + 1):
-        t = k * dt
-        mt.sample(acc, max_beta, offsets, states[k], k, t, goal, beta_max)
-        if k == K:
-            break
-        if present[k]:
-            aw, au = held_rows[k] if use_log else (w0, u0)
-            q = measured[k]
-            check_and_unwrap(q, S, True, no_estimator)
-            w0, u0, _ = step_into(P, G, S, W, t, q, aw, au, olw, olu, T)
-            snap[k] = S
-            stepped += 1
-            last = k
-        elif last >= 0:  # no measurement: the last command is held
-            snap[k] = snap[last]
-        outs[k] = (w0, u0)
-        mt.applied(acc, w0, u0)
+    stepped = int(
+        replay_loop(
+            P,
+            G,
+            S,
+            W,
+            T,
+            states,
+            log.present,
+            held,
+            use_log,
+            olw,
+            olu,
+            dt,
+            no_estimator,
+            acc,
+            max_beta,
+            offsets,
+            goal,
+            beta_max,
+            snap,
+            outs,
+        )
+    )
     rec = np.zeros((K, 13))
     rec[:, 0:2] = outs
     cols = (S_WANTW, S_WANTU, S_WN, S_UN)

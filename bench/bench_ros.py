@@ -63,6 +63,11 @@ def main() -> None:
         t_read = best_of(lambda: read_log(bag, config), args.repeats)
         log = read_log(bag, config)
         t_replay = best_of(lambda: replay(config, log), args.repeats)
+        cpu = []  # the processor time of reading and replaying: what the load does not add
+        for _ in range(args.repeats):
+            c0 = time.process_time()
+            replay(config, read_log(bag, config))
+            cpu.append(time.process_time() - c0)
         env = {**os.environ, "PYTHONPATH": str(SRC)}
         cmd = [sys.executable, "-m", "ntrailer.cli", "replay", "--bag", str(bag), *flags, "-q"]
 
@@ -84,6 +89,7 @@ def main() -> None:
         f"  replay        {t_replay:6.2f} s   read + replay {t_read + t_replay:.2f} s "
         "(target < 1 s)"
     )
+    print(f"  read + replay, processor time {min(cpu):.2f} s")
     print(
         f"  ntrailer replay --bag (whole command) {t_cmd:.2f} s; of it, python + import "
         f"{t_start:.2f} s"

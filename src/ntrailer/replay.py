@@ -281,14 +281,17 @@ def _decompress(kind: str, data: bytes, size: int) -> bytes:
     raise InputError(f"an MCAP chunk is compressed with {kind!r}, which this reader does not know")
 
 
-def scan_mcap(path: Path, topics: Sequence[str]) -> dict[str, tuple[list[bytes], list[int]]]:
+def scan_mcap(
+    path: Path, topics: Sequence[str], data: bytes | None = None
+) -> dict[str, tuple[list[bytes], list[int]]]:
     """The messages of ``topics`` in an MCAP file: ``{topic: ([data], [log time ns])}``.
 
     A small reader of the MCAP records (channels, messages, chunks) that reads only
     what a replay needs, about 20 times faster than a general reader; messages of
     each topic in log-time order (stable).
     """
-    data = path.read_bytes()
+    if data is None:
+        data = path.read_bytes()
     if not data.startswith(MCAP_MAGIC):
         raise InputError(f"{str(path)!r} is not an MCAP file")
     wanted = set(topics)
@@ -327,12 +330,132 @@ def scan_mcap(path: Path, topics: Sequence[str]) -> dict[str, tuple[list[bytes],
             elif op in (0x02, 0x0F):  # footer, data end: the summary follows
                 return
 
-    walk(data, len(MCAP_MAGIC), len(data))
+    indexed = _scan_indexed(data, wanted)
+    if indexed is not None:
+        found = indexed
+    else:
+        walk(data, len(MCAP_MAGIC), len(data))
     out = {}
     for topic, (raws, stamps) in found.items():
         order = np.argsort(np.asarray(stamps, dtype=np.int64), kind="stable")
         out[topic] = ([raws[i] for i in order], [stamps[i] for i in order])
     return out
+
+
+def mcap_summary(data: bytes) -> dict[int, tuple[str, str]] | None:
+    """``{channel id: (topic, schema name)}`` from an MCAP file's summary (None without)."""
+    u16, u32, u64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
+    footer = len(data) - len(MCAP_MAGIC) - 9 - 20
+    if footer < len(MCAP_MAGIC) or data[footer] != 0x02:
+        return None
+    (start,) = u64.unpack_from(data, footer + 9)
+    if start == 0:
+        return None
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, int]] = {}
+    pos = start
+    while pos + 9 <= footer:
+        op = data[pos]
+        (length,) = u64.unpack_from(data, pos + 1)
+        body = pos + 9
+        if op == 0x03:  # schema: id, name, ...
+            (sid,) = u16.unpack_from(data, body)
+            (n,) = u32.unpack_from(data, body + 2)
+            schemas[sid] = data[body + 6 : body + 6 + n].decode()
+        elif op == 0x04:  # channel: id, schema id, topic, ...
+            cid, sid = u16.unpack_from(data, body)[0], u16.unpack_from(data, body + 2)[0]
+            (n,) = u32.unpack_from(data, body + 4)
+            channels[cid] = (data[body + 8 : body + 8 + n].decode(), sid)
+        pos = body + length
+    return {cid: (topic, schemas.get(sid, "")) for cid, (topic, sid) in channels.items()}
+
+
+def _channels(data: bytes, wanted: set[str]) -> dict[int, str] | None:
+    """Channel ids of the wanted topics, from the summary section (None without one)."""
+    summary = mcap_summary(data)
+    if summary is None:
+        return None
+    return {cid: topic for cid, (topic, _) in summary.items() if topic in wanted}
+
+
+def _scan_indexed(data: bytes, wanted: set[str]) -> dict[str, tuple[list[bytes], list[int]]] | None:
+    """The wanted messages read through each chunk's message indexes, vectorized.
+
+    The channels come from the summary section, and each chunk's message index records
+    give the offsets of its messages in the chunk: their records are gathered with numpy,
+    not walked one by one. None when the file has no summary or a chunk has no index
+    (:func:`scan_mcap` then walks the records).
+    """
+    channels = _channels(data, wanted)
+    if channels is None:
+        return None
+    u32, u64 = struct.Struct("<I"), struct.Struct("<Q")
+    found: dict[str, tuple[list[bytes], list[int]]] = {t: ([], []) for t in channels.values()}
+    pos, end = len(MCAP_MAGIC), len(data)
+    chunk: NDArray[np.uint8] | None = None
+    indexes = 0
+    while pos + 9 <= end:
+        op = data[pos]
+        (length,) = u64.unpack_from(data, pos + 1)
+        body = pos + 9
+        pos = body + length
+        if op == 0x06:  # chunk: its records, uncompressed
+            if chunk is not None and indexes == 0:
+                return None
+            (size,) = u64.unpack_from(data, body + 16)
+            (n,) = u32.unpack_from(data, body + 28)
+            kind = data[body + 32 : body + 32 + n].decode()
+            at = body + 32 + n
+            (records,) = u64.unpack_from(data, at)
+            inner = _decompress(kind, data[at + 8 : at + 8 + records], size)
+            chunk = np.frombuffer(inner, dtype=np.uint8)
+            indexes = 0
+        elif op == 0x07 and chunk is not None:  # message index of the chunk before
+            indexes += 1
+            cid = int.from_bytes(data[body : body + 2], "little")
+            topic = channels.get(cid)
+            if topic is None:
+                continue
+            (count,) = u32.unpack_from(data, body + 2)
+            pairs = np.frombuffer(data, dtype="<u8", count=count // 8, offset=body + 6)
+            times, offs = pairs[0::2].astype(np.int64), pairs[1::2].astype(np.int64)
+            if not len(offs):
+                continue
+            lens = chunk[offs[:, None] + np.arange(1, 9)].copy().view("<u8").reshape(-1)
+            sizes = lens.astype(np.int64) - 22  # channel, sequence, log and publish times
+            raws, stamps = found[topic]
+            for size in np.unique(sizes).tolist():
+                pick = np.flatnonzero(sizes == size)
+                blob = chunk[(offs[pick] + 31)[:, None] + np.arange(size)].tobytes()
+                raws.extend([blob[j : j + size] for j in range(0, len(blob), size)])
+                stamps.extend(times[pick].tolist())
+        elif op in (0x02, 0x0F):
+            break
+    if chunk is not None and indexes == 0:
+        return None
+    return found
+
+
+def _read_mcap_bag(bag: Path, topics: Sequence[str], ts: Any) -> dict[str, Any] | None:
+    """The topics of a bag of one MCAP file whose types the type store has, read directly.
+
+    None for any other bag (another storage, several files, a type of the bag's own, no
+    summary): ``rosbags`` then reads its connections and definitions.
+    """
+    files = sorted(bag.glob("*.mcap")) if bag.is_dir() else []
+    if len(files) != 1 or not (bag / "metadata.yaml").is_file():
+        return None
+    data = files[0].read_bytes()
+    summary = mcap_summary(data) if data.startswith(MCAP_MAGIC) else None
+    if summary is None:
+        return None
+    types = {topic: name for topic, name in summary.values() if topic in topics}
+    if len(set(types)) != len([1 for t, _ in summary.values() if t in topics]):
+        return None  # a topic on two channels
+    if any(name not in ts.types for name in types.values()):
+        return None
+    found = scan_mcap(files[0], list(types), data)
+    return {t: (types[t], *found.get(t, ([], []))) for t in types}
 
 
 def _read_topics(bag: Path, topics: Sequence[str]) -> tuple[Any, dict[str, Any]]:
@@ -346,6 +469,9 @@ def _read_topics(bag: Path, topics: Sequence[str]) -> tuple[Any, dict[str, Any]]
 
     if not bag.exists():
         raise InputError(f"--bag {str(bag)!r} does not exist")
+    quick = _read_mcap_bag(bag, topics, ts)
+    if quick is not None:
+        return ts, quick
     try:
         reader = AnyReader([bag], default_typestore=ts)
         reader.open()

@@ -72,12 +72,21 @@ FloatArray = NDArray[np.floating[Any]]
 
 
 def typestore(what: str = "a ROS 2 bag") -> Any:
-    """The ``rosbags`` type store of ROS 2 Humble's messages; one line if rosbags is missing."""
+    """The ``rosbags`` type store of ROS 2 Humble's messages; one line if rosbags is missing.
+
+    One store per process: it keeps the (de)serializers it generates for each type.
+    """
     try:
         from rosbags.typesys import Stores, get_typestore
     except ImportError:
         raise InputError(f"{what} needs the rosbags library: {ROS_EXTRA}") from None
-    return get_typestore(Stores(STORE))
+    global _STORE
+    if _STORE is None:
+        _STORE = get_typestore(Stores(STORE))
+    return _STORE
+
+
+_STORE: Any = None
 
 
 # ----------------------------------------------------------------------------- templates

@@ -345,3 +345,57 @@ def test_a_sweep_writes_its_chosen_runs_as_bags(tmp_path, capsys):
     assert main(["sweep", "--out", str(tmp_path / "no"), *grid, "--rosbag-runs", "6"]) == 2
     assert "is not a run of this sweep (0 ... 5)" in capsys.readouterr().err
     assert not (tmp_path / "no").exists()
+
+
+def test_a_sqlite_bag_replays_as_the_mcap_one(slip_run, tmp_path):
+    """Another storage goes through rosbags' reader: the same replay."""
+    d, r = slip_run
+    sq = tmp_path / "sqlite_bag"
+    with AnyReader([d / "bag"], default_typestore=TS) as reader:
+        rows = [(c.topic, c.msgtype, s, bytes(raw)) for c, s, raw in reader.messages()]
+    with Writer(sq, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        types = {t: m for t, m, _, _ in rows}
+        conn = {t: writer.add_connection(t, m, typestore=TS) for t, m in types.items()}
+        for t, _, s, raw in rows:
+            writer.write(conn[t], s, raw)
+    assert not list(sq.glob("*.mcap"))
+    status, data = _replay(tmp_path, sq, *SLIP_RUN)
+    assert status == 0
+    back = nt.Result.from_dict(data)
+    np.testing.assert_allclose(back.tractor_input, r.tractor_input, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(back.slip_estimate, r.slip_estimate, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("indexed", [True, False])
+def test_the_mcap_scanner_reads_what_the_mcap_library_reads(tmp_path, indexed):
+    from mcap.writer import CompressionType, IndexType
+    from mcap.writer import Writer as McapWriter
+
+    from ntrailer.replay import scan_mcap
+
+    path = tmp_path / "x.mcap"
+    rng = np.random.default_rng(3)
+    with open(path, "wb") as f:
+        w = McapWriter(
+            f,
+            chunk_size=2000,
+            compression=CompressionType.ZSTD if indexed else CompressionType.LZ4,
+            index_types=IndexType.ALL if indexed else IndexType.NONE,
+            use_summary_offsets=indexed,
+            use_statistics=indexed,
+            repeat_channels=indexed,
+            repeat_schemas=indexed,
+        )
+        w.start()
+        sid = w.register_schema("s", "ros2msg", b"")
+        a, b = w.register_channel("/a", "cdr", sid), w.register_channel("/b", "cdr", sid)
+        sent = {"/a": [], "/b": []}
+        for k in range(500):
+            ch, topic = (a, "/a") if rng.random() < 0.6 else (b, "/b")
+            data = rng.bytes(int(rng.integers(1, 40)))
+            w.add_message(ch, k * 1000, data, k * 1000)
+            sent[topic].append((data, k * 1000))
+        w.finish()
+    got = scan_mcap(path, ["/a"])
+    assert list(got) == ["/a"]
+    assert list(zip(*got["/a"])) == sent["/a"]

@@ -399,3 +399,27 @@ def test_the_mcap_scanner_reads_what_the_mcap_library_reads(tmp_path, indexed):
     got = scan_mcap(path, ["/a"])
     assert list(got) == ["/a"]
     assert list(zip(*got["/a"])) == sent["/a"]
+
+
+def test_the_ros_page_commands_run(tmp_path, monkeypatch, capsys):
+    """Every command of docs/ros.md, in order, in one folder (the replays read the bag)."""
+    import re
+    import shlex
+
+    text = (ROOT / "docs" / "ros.md").read_text(encoding="utf-8")
+    lines = [
+        line
+        for block in re.findall(r"```sh\n(.*?)```", text, re.S)
+        for line in block.splitlines()
+        if line.startswith("ntrailer ")
+    ]
+    assert len(lines) == 6
+    monkeypatch.chdir(tmp_path)
+    for line in lines:
+        assert main([*shlex.split(line)[1:], "-q"]) == 0, (line, capsys.readouterr().err)
+    for name in ("paper_bag/metadata.yaml", "paper.mcap", "agv.gif", "agv_bag/agv_bag.mcap"):
+        assert (tmp_path / name).is_file(), name
+    assert sorted(p.name for p in (tmp_path / "roa" / "bags").iterdir()) == ["run_0", "run_12"]
+    data = json.loads((tmp_path / "replayed.json").read_text())
+    assert data["replay"]["command_difference"]["max_abs_u0"] <= 1e-9
+    assert (tmp_path / "replayed.png").read_bytes()[:4] == b"\x89PNG"

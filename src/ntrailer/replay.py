@@ -871,7 +871,7 @@ def replay(
         held[1:] = logged[:-1]
     snap = np.zeros((K, len(S)))  # the controller's state after each step
     outs = np.zeros((K, 2))
-    states = log.state
+    states = np.ascontiguousarray(log.state, dtype=np.float64)
     stepped = int(
         replay_loop(
             P,

@@ -423,3 +423,40 @@ def test_the_ros_page_commands_run(tmp_path, monkeypatch, capsys):
     data = json.loads((tmp_path / "replayed.json").read_text())
     assert data["replay"]["command_difference"]["max_abs_u0"] <= 1e-9
     assert (tmp_path / "replayed.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_yards_obstacles_wall_and_footprint_are_drawn(tmp_path):
+    """With ntrailer.geometry's yards: the polygon, the circle and the wall as outlines."""
+    pytest.importorskip("ntrailer.geometry")
+    from ntrailer.foxglove import write_mcap
+    from ntrailer.rosbag import write_rosbag
+
+    config = nt.RunConfig.from_mapping(
+        {
+            "duration": 0.2,
+            "obstacles": [{"polygon": [[2, 2], [3, 2], [3, 3]]}, {"circle": [-3, 0, 0.5]}],
+            "bounds": [-5, 5, -5, 5],
+        }
+    )
+    r = nt.simulate(config)
+    write_rosbag(r, tmp_path / "bag")
+    markers = _read_bag(tmp_path / "bag")[1]["/markers"][0][1].markers
+    outlines = [m for m in markers if m.ns == "obstacles"]
+    assert len(outlines) == 3
+    tri = [(p.x, p.y) for p in outlines[0].points]
+    assert tri == [(2.0, 2.0), (3.0, 2.0), (3.0, 3.0), (2.0, 2.0)]  # closed
+    ring = np.array([(p.x, p.y) for p in outlines[1].points])
+    np.testing.assert_allclose(np.hypot(ring[:, 0] + 3, ring[:, 1]), 0.5, atol=1e-12)
+    wall = {(p.x, p.y) for p in outlines[2].points}
+    assert wall == {(-5.0, -5.0), (5.0, -5.0), (5.0, 5.0), (-5.0, 5.0)}
+    boxes = [m for m in markers if m.ns == "units"]
+    fp = r.footprint
+    for i, b in enumerate(boxes):
+        assert b.scale.x == pytest.approx(fp.front[i] + fp.rear[i], abs=1e-12)
+        assert b.scale.y == pytest.approx(fp.width[i], abs=1e-12)
+    write_mcap(r, tmp_path / "y.mcap")
+    with open(tmp_path / "y.mcap", "rb") as f:
+        scene = next(
+            json.loads(m.data) for _, ch, m in make_reader(f).iter_messages(topics=["/scene"])
+        )
+    assert sum(1 for e in scene["entities"] if e.get("lines")) == 3

@@ -8,15 +8,15 @@ names where they fit: the fixed frame is ``world``, each unit's frame ``unit_i``
 its axle midpoint ``P_i`` with x along its heading ``θ_i`` (unit 0 the tractor, unit n
 the last trailer).
 
-Footprints come from the geometry (the boxes that ``--plot`` draws,
-:func:`ntrailer.plot.vehicle_shape`) unless the result carries a yard with footprints of
-its own; obstacles come from the result's yard when it has one.
+Footprints are the result's own (``result.footprint``, the rectangles a yard's clearance
+is measured from) when it has them, else the boxes that ``--plot`` draws
+(:func:`ntrailer.plot.vehicle_shape`); obstacles and the wall come from the result's
+yard (``result.yard``) when it has one.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -125,56 +125,47 @@ class Footprint:
 def footprints(result: Any) -> list[Footprint]:
     """One :class:`Footprint` per unit, tractor first.
 
-    The yard's, when the result has a yard with ``footprints`` (one ``(front, rear,
-    width)`` per unit, or an object with those attributes); otherwise the boxes that
-    ``--plot`` draws from the geometry.
+    The result's own footprint when it has one (``result.footprint``: the rectangles
+    a yard's clearance is measured from, ``width``, ``front`` and ``rear`` per unit);
+    otherwise the boxes that ``--plot`` draws from the geometry.
     """
     from .plot import _extents
 
     front, rear, width = _extents(result.vehicle)
     count = len(front)
-    yard = getattr(result, "yard", None)
-    given = getattr(yard, "footprints", None) if yard is not None else None
-    if given is not None and len(given) == count:
-        out = []
-        for fp in given:
-            if all(hasattr(fp, a) for a in ("front", "rear", "width")):
-                f, r, w = float(fp.front), float(fp.rear), float(fp.width)
-            else:
-                f, r, w = (float(v) for v in fp)
-            out.append(Footprint(f, r, w, 0.5 * w))
-        return out
+    own = getattr(result, "footprint", None)
+    sizes = [getattr(own, a, None) for a in ("front", "rear", "width")]
+    if all(v is not None and len(v) == count for v in sizes):
+        f, r, w = (np.asarray(v, dtype=float) for v in sizes)
+        return [
+            Footprint(float(f[i]), float(r[i]), float(w[i]), 0.5 * float(w[i]))
+            for i in range(count)
+        ]
     return [Footprint(float(front[i]), float(rear[i]), width, 0.5 * width) for i in range(count)]
 
 
-def _polygon(obj: Any) -> FloatArray | None:
-    """An obstacle as an (N, 2) array of vertices, from an array or a shapely-like shape."""
-    exterior = getattr(obj, "exterior", None)
-    if exterior is not None:
-        obj = exterior.coords
-    for name in ("vertices", "points", "corners"):
-        if hasattr(obj, name):
-            obj = getattr(obj, name)
-            break
-    try:
-        arr = np.asarray(obj, dtype=float)
-    except (TypeError, ValueError):
-        return None
-    if arr.ndim != 2 or arr.shape[1] < 2 or len(arr) < 2 or not np.isfinite(arr).all():
-        return None
-    return arr[:, :2]
+CIRCLE_SIDES = 48  # a circular obstacle drawn as a polygon of this many sides
 
 
 def obstacles(result: Any) -> list[FloatArray]:
-    """The yard's obstacles as polygons ``(N, 2)`` (m, world frame); none without a yard."""
+    """The yard's obstacles and wall as closed outlines ``(N, 2)`` (m, world frame).
+
+    From ``result.yard`` when the run has one: each polygon, each circle (as a
+    :data:`CIRCLE_SIDES`-gon) and the outer wall (``bounds``) as a rectangle; none
+    without a yard.
+    """
     yard = getattr(result, "yard", None)
-    found: Iterable[Any] = getattr(yard, "obstacles", None) or () if yard is not None else ()
-    out = []
-    for obj in found:
-        poly = _polygon(obj)
-        if poly is not None:
-            out.append(poly)
-    return out
+    if yard is None:
+        return []
+    out = [np.asarray(p, dtype=float).reshape(-1, 2) for p in getattr(yard, "polygons", ())]
+    a = np.linspace(0.0, 2.0 * math.pi, CIRCLE_SIDES, endpoint=False)
+    for cx, cy, r in getattr(yard, "circles", ()):
+        out.append(np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)]))
+    b = getattr(yard, "bounds", None)
+    if b is not None:
+        x0, x1, y0, y1 = (float(v) for v in b)
+        out.append(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
+    return [p for p in out if len(p) >= 2 and np.isfinite(p).all()]
 
 
 def paths(result: Any, plan: FloatArray | None = None) -> dict[str, FloatArray]:

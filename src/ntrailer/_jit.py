@@ -25,7 +25,7 @@ from typing import Any, TypeVar
 
 import numba
 
-__all__ = ["COMPILED", "CACHE_DIR", "inlined", "jit", "jit_parallel", "variant"]
+__all__ = ["COMPILED", "CACHE_DIR", "inlined", "jit", "jit_parallel", "use_python", "variant"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -64,6 +64,13 @@ CACHE_DIR = _cache_dir()
 """Where the compiled step is cached (see the module docstring)."""
 
 
+_DISPATCHERS: dict[int, Any] = {}
+"""Every function compiled by this module's decorators, by id (for :func:`use_python`)."""
+
+_TWIN_GLOBALS: list[dict[str, Any]] = []
+"""The globals of the twins made by :func:`inlined` and :func:`variant` (their own dicts)."""
+
+
 def _compile(options: dict[str, Any]) -> Callable[[F], F]:
     decorate = numba.njit(**options)
 
@@ -72,9 +79,12 @@ def _compile(options: dict[str, Any]) -> Callable[[F], F]:
         previous = config.CACHE_DIR
         config.CACHE_DIR = CACHE_DIR  # read once, when the dispatcher is made
         try:
-            return decorate(f)
+            d = decorate(f)
         finally:
             config.CACHE_DIR = previous
+        if hasattr(d, "py_func"):
+            _DISPATCHERS[id(d)] = d
+        return d
 
     return wrap
 
@@ -90,6 +100,7 @@ _INLINED: dict[int, Any] = {}
 def _copy(f: Any, names: dict[str, Any], suffix: str) -> Any:
     """``f``'s code object as a new function over the globals ``names``, named apart."""
     twin = types.FunctionType(f.__code__, names, f.__name__, f.__defaults__, f.__closure__)
+    _TWIN_GLOBALS.append(names)
     twin.__qualname__ = f"{f.__qualname__}__{suffix}"  # numba names its cache entries by it
     twin.__module__ = f.__module__
     twin.__doc__ = f.__doc__
@@ -146,3 +157,40 @@ jit_parallel = _compile(dict(cache=True, nogil=True, fastmath=False, parallel=Tr
 """Compile a loop that runs on every numba thread (``prange``): the vector env's step
 (:mod:`ntrailer._gym`), a short call every sample. The batch engines are not: their
 calls are long, and :func:`ntrailer.batch.run_engine` spreads them over Python threads."""
+
+
+def use_python() -> int:
+    """Run every compiled function of this process as the plain Python it is written in.
+
+    The first run of the command line on a machine with no compiled cache
+    (:func:`ntrailer._startup.first_run`): the same source, as under
+    ``NUMBA_DISABLE_JIT=1``, but decided after the import. Every module of ntrailer
+    and every twin (:func:`inlined`, :func:`variant`) that names a compiled function
+    is made to name its Python function instead, so that nothing is compiled; the
+    numbers are those of ``NUMBA_DISABLE_JIT=1`` (the golden runs to the bit, CPython's
+    ``math.hypot`` included, see ``tests/test_golden.py``). For the rest of the process:
+    there is no way back.
+
+    Returns
+    -------
+    int
+        How many names were rebound.
+    """
+    import importlib
+    import sys
+
+    for name in COMPILED:  # every compiled function made before any is rebound
+        importlib.import_module(f"{__package__}.{name}")
+    spaces = [vars(m) for name, m in list(sys.modules.items()) if _ours(name) and m is not None]
+    rebound = 0
+    for names in spaces + _TWIN_GLOBALS:
+        for key, value in list(names.items()):
+            d = _DISPATCHERS.get(id(value))
+            if d is not None and d is value:
+                names[key] = d.py_func
+                rebound += 1
+    return rebound
+
+
+def _ours(module: str) -> bool:
+    return module == "ntrailer" or module.startswith("ntrailer.")

@@ -9,9 +9,23 @@ imports ntrailer, or calls ``main(argv)``, is left as it is. The measurements ar
 from __future__ import annotations
 
 import gc
+import os
+import subprocess
 import sys
+from pathlib import Path
+from typing import Any
 
-__all__ = ["freeze_objects", "skip_blas_probe"]
+__all__ = ["compile_in_background", "first_run", "freeze_objects", "skip_blas_probe"]
+
+PLAIN_UNIT_STEPS = 400_000
+"""The most unit-steps (samples × substeps × (n + 1)) a first run takes as plain Python.
+
+Plain Python steps a unit in about 30 µs here (the default run: 80 000 unit-steps, 2.5 s
+of the command's CPU time); beyond this a run would take longer uncompiled than the
+compile itself (15-25 s of CPU time), so it compiles in the foreground instead."""
+
+LOCK = "compiling.pid"
+"""The file, in the cache folder, that names the process compiling in the background."""
 
 _BLAS_PROBE = "scipy.linalg.cython_blas"
 
@@ -64,3 +78,134 @@ def freeze_objects() -> None:
     freed by their reference counts; only cycles among them are never collected.
     """
     gc.freeze()
+
+
+def _compiling(folder: Path) -> bool:
+    """Whether a background compile (:func:`compile_in_background`) is under way."""
+    try:
+        pid = int((folder / LOCK).read_text().strip() or "0")
+    except (OSError, ValueError):
+        return False
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)  # signal 0: only whether the process exists
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's: it exists
+        return True
+    return True
+
+
+def first_run(config: Any) -> str | None:
+    """Run this command's simulation uncompiled if the engine was never compiled here.
+
+    Called by ``ntrailer simulate`` in its own process, before the run. The engine
+    compiles in 15-30 s of CPU time on first use (then it loads from numba's cache in
+    0.3 s); the same source runs as plain Python (:func:`ntrailer._jit.use_python`)
+    at about 30 µs a unit-step, so a first run of up to :data:`PLAIN_UNIT_STEPS`
+    (the default 20 s run: 80 000) is quicker uncompiled. Then this process runs
+    uncompiled and a detached process (:func:`compile_in_background`) fills the
+    cache for the runs after it. Nothing is done when the engine is cached (the
+    usual case), compiled code is disabled (``NUMBA_DISABLE_JIT=1``), the run is
+    longer, its plant is not the kinematic one, or ``NTRAILER_COMPILE=foreground``.
+
+    Returns
+    -------
+    str or None
+        The one-line notice printed on stderr, or None if the run is compiled.
+    """
+    import numba
+
+    from . import _engine, _jit
+    from .batch import _cached
+
+    numba_config: Any = numba.config
+    if getattr(numba_config, "DISABLE_JIT", False) or os.environ.get("NTRAILER_COMPILE") == (
+        "foreground"
+    ):
+        return None
+    if getattr(config, "plant", "kinematic") != "kinematic" or _cached(_engine.run_one):
+        return None
+    unit_steps = config.samples * config.substeps * (config.vehicle.n + 1)
+    if unit_steps > PLAIN_UNIT_STEPS:
+        return None
+    _jit.use_python()
+    folder = Path(_jit.CACHE_DIR)
+    if _compiling(folder):
+        how = "the engine is compiling in the background for the runs after it"
+    else:
+        pid = compile_in_background()
+        how = (
+            f"the engine compiles in the background (pid {pid}, 15-30 s of CPU, once) "
+            "for the runs after it"
+            if pid
+            else "the engine compiles on the next run"
+        )
+    notice = f"ntrailer: first use: this run runs uncompiled (a few seconds); {how}"
+    print(notice, file=sys.stderr, flush=True)
+    return notice
+
+
+def compile_in_background() -> int | None:
+    """Start a detached process that compiles the engine into numba's cache.
+
+    It compiles what a newcomer's first commands need, in this order: a single run
+    (``simulate``), :class:`~ntrailer.controller.Controller`'s step, and a batch of
+    the paper's law (a first ``sweep``), then ends. Its output goes nowhere; it
+    writes its pid to the cache folder's :data:`LOCK` while it runs, so that a second
+    first run does not start another one.
+
+    Returns
+    -------
+    int or None
+        Its pid, or None if it could not be started.
+    """
+    from . import _jit
+
+    folder = Path(_jit.CACHE_DIR)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "ntrailer._startup"],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,  # not the terminal's: an interrupt of the command spares it
+            env={**os.environ, "PYTHONPATH": _package_path()},
+        )
+        (folder / LOCK).write_text(f"{proc.pid}\n")
+    except OSError:
+        return None
+    return proc.pid
+
+
+def _package_path() -> str:
+    """PYTHONPATH for the child: this ntrailer's folder first (the same source)."""
+    here = str(Path(__file__).resolve().parent.parent)
+    rest = os.environ.get("PYTHONPATH", "")
+    return here + (os.pathsep + rest if rest else "")
+
+
+def _compile_everything() -> None:
+    """The background process's work (see :func:`compile_in_background`)."""
+    from . import _jit
+
+    folder = Path(_jit.CACHE_DIR)
+    try:
+        import ntrailer as nt
+        from ntrailer.batch import simulate_batch
+
+        nt.simulate(duration=0.01)
+        nt.Controller().step(0.0, list(nt.default_initial(3)))
+        simulate_batch([nt.RunConfig(initial=(x, 0.5, 0, 0, 0, 0)) for x in (1.0, 2.0)])
+    finally:
+        try:
+            if (folder / LOCK).read_text().strip() == str(os.getpid()):
+                (folder / LOCK).unlink()
+        except OSError:
+            pass
+
+
+if __name__ == "__main__":
+    _compile_everything()

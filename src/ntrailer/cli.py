@@ -210,6 +210,24 @@ def _record_stride(args: argparse.Namespace) -> int:
     return _positive_int("--record-stride", args.record_stride) or 1
 
 
+JSON_ROWS = 2000
+"""The most sample rows ``simulate --json`` writes without ``--record-stride``."""
+
+
+def json_stride(samples: int) -> int:
+    """The record stride of ``simulate --json`` without ``--record-stride``.
+
+    Every sample up to :data:`JSON_ROWS` samples, else every R-th with
+    ``R = ceil(samples / JSON_ROWS)``: the default 20 s run at 1 kHz is written every
+    10th sample (2 001 rows, about 1 MB instead of 10 MB). The summary, the figure
+    and ``--npz`` still have every sample.
+
+    >>> json_stride(20_000), json_stride(2_000), json_stride(30_001)
+    (10, 1, 16)
+    """
+    return max(1, -(-int(samples) // JSON_ROWS))
+
+
 def _progress(args: argparse.Namespace) -> bool:
     """Progress bars only on a terminal, or when asked for with ``--progress``."""
     if args.quiet:
@@ -241,9 +259,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
             out.stage(xml).write_text(config_mjcf(config), encoding="utf-8")
         _plan_first(config, args)
+        if getattr(args, "own_process", False):  # never compiled here: run uncompiled
+            from ._startup import first_run
+
+            first_run(config)
         result = simulate(config, record_stride=stride)
+        thin = 1 if args.record_stride is not None else json_stride(config.samples)
+        json_rows = 0
         if js is not None:
-            result.to_json(out.stage(js))
+            written = result.thinned(thin)
+            json_rows = len(written.t)
+            written.to_json(out.stage(js))
         if png is not None:
             from .plot import run_figure, save_figure
 
@@ -255,6 +281,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         out.commit()
     if not args.quiet:
         print(_summary_text(result) + _plan_text(config))
+        if js is not None and thin > 1:
+            print(
+                f"  {args.json}: every {thin}th sample ({json_rows} rows); "
+                "--record-stride 1 writes every sample, --npz every sample in binary"
+            )
     return 0
 
 
@@ -626,6 +657,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(_join_negative_values(argv, _value_options(parser)))
     args.argv = argv  # the command as given (a sweep's resume command)
+    args.own_process = own_process
     if getattr(args, "handler", None) is None:
         parser.print_help()
         return 2

@@ -273,6 +273,65 @@ class Result:
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, _frozen(getattr(self, name)))
 
+    def thinned(self, stride: int) -> Result:
+        """The run as recorded every ``stride``-th sample (what ``record_stride`` records).
+
+        The rows of the samples ``k = 0, R, 2R, ... < K`` and the last one, the phase
+        switches seen at those samples, and the same summary (from every sample): the
+        result :func:`~ntrailer.simulate` returns with ``record_stride = R``, bit for
+        bit (``tests/test_result.py``). ``ntrailer simulate --json`` writes a long run
+        thinned so (``docs/result-schema.md``, "JSON rows").
+
+        Parameters
+        ----------
+        stride : int
+            ``R >= 1``; this result must have recorded every sample.
+
+        Returns
+        -------
+        Result
+        """
+        if isinstance(stride, bool) or not isinstance(stride, int | np.integer) or stride < 1:
+            raise InputError(f"stride = {stride!r} must be an integer >= 1")
+        if stride == 1:
+            return self
+        if self.record_stride != 1:
+            raise InputError(
+                f"a result recorded every {self.record_stride} samples cannot be thinned again"
+            )
+        steps = len(self.t) - 1
+        ks = np.r_[np.arange(0, steps, stride), steps]
+        rows = ks[:-1]
+        phases = self.phases[:1]
+        if len(rows):  # the phase of each kept row, and where it changes
+            starts = np.array([p["t"] for p in self.phases])
+            at = np.searchsorted(starts, self.t[rows], side="right") - 1
+            keep = np.r_[0, np.flatnonzero(np.diff(at)) + 1]
+            phases = tuple(
+                PhaseRecord(t=float(self.t[rows[j]]), name=self.phases[at[j]]["name"]) for j in keep
+            )
+
+        def pick(a: FloatArray | None, r: np.ndarray) -> FloatArray | None:
+            return None if a is None else np.array(a[r])
+
+        return Result(
+            config=dict(self.config),
+            t=np.array(self.t[ks]),
+            state=np.array(self.state[ks]),
+            tractor_input=np.array(self.tractor_input[rows]),
+            trailer_command=np.array(self.trailer_command[rows]),
+            slip=np.array(self.slip[rows]),
+            slip_estimate=np.array(self.slip_estimate[rows]),
+            summary=self.summary,
+            slip_estimate_raw=pick(self.slip_estimate_raw, rows),
+            tractor_command=pick(self.tractor_command, rows),
+            measured_state=pick(self.measured_state, rows),
+            phases=phases,
+            record_stride=int(stride),
+            reference_path=self.reference_path,
+            plant=self.plant,
+        )
+
     @property
     def vehicle(self) -> Vehicle:
         """The vehicle of the run, rebuilt from the config."""

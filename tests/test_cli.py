@@ -256,3 +256,18 @@ def test_input_error_is_a_value_error():
     assert issubclass(nt.InputError, ValueError)
     with pytest.raises(nt.InputError, match="dt = -1 s must be > 0"):
         RunConfig(dt=-1)
+
+
+def test_simulate_json_keeps_2000_rows_by_default_and_every_sample_when_asked(tmp_path, capsys):
+    """The first command's JSON: ~1 MB for 20 s at 1 kHz; the summary from every sample."""
+    default, full = tmp_path / "default.json", tmp_path / "full.json"
+    assert main(["simulate", "--json", str(default)]) == 0
+    said = capsys.readouterr().out
+    assert f"{default}: every 10th sample (2001 rows)" in said
+    assert main(["simulate", "-q", "--json", str(full), "--record-stride", "1"]) == 0
+    a, b = json.loads(default.read_text()), json.loads(full.read_text())
+    assert (a["record_stride"], len(a["t"])) == (10, 2001)
+    assert (b["record_stride"], len(b["t"])) == (1, 20001)
+    assert a["summary"] == b["summary"]
+    assert a["state"] == b["state"][::10]  # the same rows, every 10th (20 000 is a multiple)
+    assert default.stat().st_size < 1.2e6 < 9e6 < full.stat().st_size

@@ -182,3 +182,29 @@ def test_to_json_writes_the_bytes_of_json_dump_of_to_dict(tmp_path, changes):
     back = Result.from_json(path)
     assert np.array_equal(back.state, r.state)
     assert gc.isenabled() == was_enabled
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        dict(duration=3.0),
+        dict(strategy="safe", initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0), duration=12.0),
+        dict(noise=(0.001, 0.01), slip="paper", estimator="model", duration=1.0),
+        dict(wheelbase=0.5, steer_max=1.0, duration=1.0005),
+    ],
+)
+@pytest.mark.parametrize("stride", [3, 10, 5000])
+def test_a_thinned_result_is_the_strided_run_bit_for_bit(changes, stride):
+    """What ``simulate --json`` writes by default: the rows record_stride records."""
+    thinned = nt.simulate(**changes).thinned(stride)
+    strided = nt.simulate(record_stride=stride, **changes)
+    assert json.dumps(thinned.to_dict()) == json.dumps(strided.to_dict())
+
+
+def test_thinning_needs_every_sample_and_a_stride():
+    r = nt.simulate(duration=0.1, record_stride=2)
+    with pytest.raises(nt.InputError, match="cannot be thinned again"):
+        r.thinned(3)
+    with pytest.raises(nt.InputError, match="stride = 0"):
+        r.thinned(0)
+    assert r.thinned(1) is r

@@ -125,11 +125,12 @@ def test_roa_figure_counts_outcomes_per_panel():
     fig = roa.roa_figure(_plan(["x", "y"]), _table(["x", "y"], [x, y], clean, converged, settle))
     assert isinstance(fig, Figure)
     ax = fig.axes[0]
-    assert ax.get_title() == "clean 50.0%, folded 25.0%, failed 25.0%"
+    assert ax.get_title() == "clean 50.0%, folded 25.0%, not settled 25.0%, failed 0.0%"
     assert (ax.get_xlabel(), ax.get_ylabel()) == ("x (m)", "y (m)")
     assert "8 runs of 4 s" in fig.get_suptitle()
-    clean_dots, folded, failed = ax.collections[:3]
-    assert len(clean_dots.get_offsets()) == 4 and len(failed.get_offsets()) == 2
+    clean_dots, folded, unsettled, failed = ax.collections[:4]
+    assert len(clean_dots.get_offsets()) == 4 and len(unsettled.get_offsets()) == 2
+    assert len(failed.get_offsets()) == 0
     np.testing.assert_array_equal(folded.get_offsets(), [[-1.0, 1.0], [0.0, 1.0]])
 
 
@@ -141,7 +142,7 @@ def test_roa_figure_one_panel_per_parameter_value_and_a_cap():
     table = _table(["x", "y", "alpha_u"], [x, y, alpha], ones, ones, np.full(6, 1.5))
     fig = roa.roa_figure(_plan(["x", "y", "alpha_u"]), table)
     titles = [ax.get_title() for ax in fig.axes if ax.get_visible() and ax.get_title()]
-    shares = "clean 100.0%, folded 0.0%, failed 0.0%"
+    shares = "clean 100.0%, folded 0.0%, not settled 0.0%, failed 0.0%"
     assert titles == [f"alpha_u = {a:g}: {shares}" for a in (5, 10, 20)]
     capped = roa.roa_figure(_plan(["x", "y", "alpha_u"]), table, max_panels=2)
     assert "(first 2 of 3 panels)" in capped.get_suptitle()
@@ -190,3 +191,41 @@ def test_roa_figure_by_docked_colours_dock_times_and_three_other_outcomes():
     assert len(labels) == 4 and labels[0].startswith("docked")
     with pytest.raises(ValueError, match="color_by 'time'"):
         roa.roa_figure(_plan(["x", "y"]), table, color_by="time")
+
+
+def test_roa_figure_words_and_shares_are_summary_jsons(tmp_path):
+    """A paper-law sweep: runs that did not settle are "not settled", not "failed"."""
+    import csv
+    import json
+    import re
+
+    from ntrailer.cli import main
+
+    out = tmp_path / "roa"
+    grid = "x=-2:2:5,y=-2:2:5,theta=0"
+    assert main(["sweep", "-q", "--out", str(out), "--grid", grid, "--duration", "4"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    with open(out / "runs.csv") as f:
+        rows = list(csv.DictReader(f))
+    table = {k: np.array([r[k] for r in rows]) for k in rows[0]}
+    for k in ("x", "y", "theta", "settling_time"):
+        table[k] = np.array([float(v) if v else np.nan for v in table[k]])
+    for k in ("converged", "clean", "jackknife", "docked"):
+        table[k] = table[k] == "true"
+    table["run"] = table["run"].astype(int)
+    fig = roa.roa_figure(_plan(["x", "y", "theta"]), table)
+    title = fig.axes[0].get_title()
+    shares = {w: float(v) / 100 for w, v in re.findall(r"([a-z ]+) ([0-9.]+)%", title)}
+    c, runs = summary["counts"], summary["runs"]
+    want = {
+        "clean": c["clean"],
+        "folded": c["converged_but_folded"],
+        "not settled": c["not_converged"] - c["failed"],
+        "failed": c["failed"],
+    }
+    assert {w.strip(", "): v for w, v in shares.items()} == pytest.approx(
+        {w: n / runs for w, n in want.items()}, abs=5e-4
+    )
+    assert want["not settled"] > 0 and want["failed"] == 0  # the case of issue 26
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "failed: the state stopped being finite" in legend

@@ -76,7 +76,8 @@ def _axis_label(name: str) -> str:
 _SETTLING_LEGEND = (
     ("clean: settled, no jackknife", "s", None),
     ("settled, but a joint passed beta_max", "s", "tab:orange"),
-    ("not settled (1 cm, 1°)", "x", "tab:red"),
+    ("not settled within the run (1 cm, 1°)", "x", "tab:gray"),
+    ("failed: the state stopped being finite", "x", "tab:red"),
 )
 _DOCKED_LEGEND = (
     ("docked: 1 cm, 1°, every |β_i| ≤ 1°, stopped; no jackknife", "s", None),
@@ -90,14 +91,19 @@ def _outcomes(
     table: Mapping[str, np.ndarray], sel: NDArray[np.bool_], color_by: str
 ) -> tuple[NDArray[np.bool_], FloatArray, list[NDArray[np.bool_]], list[str]]:
     """The coloured runs, their times and the other outcomes (masks and title words)."""
-    if color_by == "settling":
-        clean = table["clean"][sel]
-        folded = table["converged"][sel] & ~clean
-        failed = ~table["converged"][sel]
-        return clean, table["settling_time"][sel], [folded, failed], ["folded", "failed"]
     runs = int(sel.sum())
-    jack = table["jackknife"][sel] if "jackknife" in table else np.zeros(runs, bool)
     failed = (table["status"][sel] == "failed") if "status" in table else np.zeros(runs, bool)
+    if color_by == "settling":  # the words of summary.json's counts
+        clean = table["clean"][sel] & ~failed
+        folded = table["converged"][sel] & ~clean & ~failed
+        unsettled = ~table["converged"][sel] & ~failed
+        return (
+            clean,
+            table["settling_time"][sel],
+            [folded, unsettled, failed],
+            ["folded", "not settled", "failed"],
+        )
+    jack = table["jackknife"][sel] if "jackknife" in table else np.zeros(runs, bool)
     folded = jack & ~failed
     docked = table["docked"][sel] & ~folded & ~failed
     not_docked = ~docked & ~folded & ~failed
@@ -118,8 +124,9 @@ def roa_figure(
     """Start positions coloured by outcome: settling (or dock) time, else by failure.
 
     With ``color_by="settling"``, clean runs are coloured by their settling time;
-    converged-but-folded runs (some ``|β_i|`` past its limit) and failed ones (not
-    settled within the duration) each have their own colour. With
+    converged-but-folded runs (some ``|β_i|`` past its limit), runs not settled within
+    the duration and failed ones (the state stopped being finite: ``status`` failed)
+    each have their own colour, with the words and counts of ``summary.json``. With
     ``color_by="docked"``, docked runs without a jackknife are coloured by their dock
     time, and runs not docked within the duration, folded ones (a jackknife, docked or
     not) and failed ones (the state stopped being finite) each have their own colour.

@@ -85,3 +85,26 @@ def test_frames_of_every_stride_end_on_the_last_sample():
         idx = frame_indices(r, fps=25, stride=stride)
         assert idx[0] == 0 and idx[-1] == 100
         assert np.all(np.diff(idx)[:-1] == stride) and 0 < idx[-1] - idx[-2] <= stride
+
+
+def test_an_animation_of_a_jackknife_says_so_from_the_frame_it_happens():
+    from ntrailer.animate import frame_text, jackknife_at
+    from ntrailer.vehicle import positions
+
+    r = nt.simulate(initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0), duration=2.0)
+    j = r.summary["jackknife"]
+    # the joint angle measured from the states passes beta_max at the reported time
+    beta = np.abs(r.joint_angles[:, j["joint"] - 1])
+    first = int(np.argmax(beta > r.config["beta_max"][j["joint"] - 1]))
+    assert r.t[first] == pytest.approx(j["time"], abs=1.5 * r.config["dt"])
+    for k in frame_indices(r, fps=10):
+        text = frame_text(r, k)
+        ring = jackknife_at(r, k)
+        if r.t[k] < j["time"]:
+            assert "JACKKNIFE" not in text and ring is None
+        else:
+            assert f"JACKKNIFE: joint {j['joint']} passed beta_max at {j['time']:.2f} s" in text
+            hitch = positions(r.state[k], r.vehicle)[1][j["joint"] - 1]
+            assert ring == pytest.approx(tuple(hitch), abs=1e-12)
+    calm = nt.simulate(duration=2.0)
+    assert not any("JACKKNIFE" in frame_text(calm, k) for k in frame_indices(calm, fps=10))

@@ -1,6 +1,7 @@
 """ntrailer.plot: drawing primitives and the run figure; figures are returned, never saved."""
 
 import ast
+import math
 import os
 import subprocess
 import sys
@@ -126,10 +127,109 @@ def test_vehicle_shape_joins_the_bodies_at_the_hitches(n):
     np.testing.assert_allclose(np.sum((centres - axles) * normal, axis=-1), 0.0, atol=1e-12)
 
 
-def test_snapshots_are_evenly_spaced_along_the_path():
-    r = nt.simulate(duration=3.0)
+def _rectangles_overlap(a, b):
+    """Separating-axis test of two convex quadrilaterals (corners in order)."""
+    for poly in (a, b):
+        for i in range(4):
+            edge = poly[(i + 1) % 4] - poly[i]
+            axis = np.array([-edge[1], edge[0]])
+            pa, pb = a @ axis, b @ axis
+            if pa.max() <= pb.min() or pb.max() <= pa.min():
+                return False
+    return True
+
+
+def _snapshots_overlap(r, a, b):
+    A = plot.vehicle_shape(r.state[a], r.vehicle).bodies
+    B = plot.vehicle_shape(r.state[b], r.vehicle).bodies
+    return any(_rectangles_overlap(x, y) for x in A for y in B)
+
+
+SNAPSHOT_RUNS = {
+    "default": dict(),
+    "short": dict(duration=3.0),
+    "jackknife": dict(initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0)),
+    "safe": dict(initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0), strategy="safe", duration=30.0),
+}
+
+
+@pytest.mark.parametrize("name", list(SNAPSHOT_RUNS))
+def test_snapshots_keep_the_start_and_end_and_never_overlap(name):
+    r = nt.simulate(**SNAPSHOT_RUNS[name])
     idx = plot.snapshot_indices(r, 5)
-    assert idx[0] == 0 and idx[-1] == len(r.t) - 1 and idx == sorted(set(idx))
-    p = r.state[:, :2]
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
-    np.testing.assert_allclose(np.diff(s[idx]), s[-1] / 4, rtol=0.02)
+    last = len(r.t) - 1
+    assert idx[0] == 0 and idx[-1] == last and idx == sorted(set(idx)) and len(idx) <= 5
+    for i, a in enumerate(idx):
+        for b in idx[i + 1 :]:
+            if (a, b) != (0, last):  # a short run may end where it began
+                assert not _snapshots_overlap(r, a, b), (name, a, b)
+    if name == "safe":  # a long path has room for more than its ends
+        assert len(idx) >= 4
+
+
+@pytest.mark.parametrize("name", ["default", "jackknife", "safe"])
+def test_the_time_labels_of_the_run_figure_never_overlap(name):
+    r = nt.simulate(**SNAPSHOT_RUNS[name])
+    fig = plot.run_figure(r)
+    fig.canvas.draw()  # the labels are placed at draw time, after the layout
+    renderer = fig.canvas.get_renderer()
+    labels = [t for t in fig.axes[0].texts if t.get_text().startswith("t = ")]
+    assert len(labels) == len(plot.snapshot_indices(r, 5))
+    shown = [t for t in labels if t.get_visible()]
+    texts = [t.get_text() for t in shown]
+    assert f"t = {r.t[0]:.2f} s" in texts and f"t = {r.t[-1]:.2f} s" in texts
+    boxes = [t.get_window_extent(renderer) for t in shown]
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            assert not a.overlaps(b), texts
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [dict(), dict(law="normalized", duration=30.0), dict(initial=(0.0, 1.0, 0, 0, 0, 0))],
+)
+def test_the_v_panel_plots_the_exponent_of_v_on_a_readable_axis(changes):
+    """-ln V = |x|/(x²+y²) (eq. 15), from the states, within 1e-3..1e6 and <= 9 decades."""
+    r = nt.simulate(**changes)
+    ax = plot.run_figure(r).axes[2]
+    label = ax.get_ylabel()
+    assert "Lyapunov V (eq. 15)" in label and "−ln V = |x| / (x² + y²)" in label
+    lo, hi = ax.get_ylim()
+    assert 1e-3 <= lo < hi <= 1e6 and math.log10(hi / lo) <= 9
+    assert ax.get_yscale() == "log"
+    xg, yg, thg = r.config["goal"]
+    dx, dy = r.state[:, 0] - xg, r.state[:, 1] - yg
+    x = math.cos(thg) * dx + math.sin(thg) * dy
+    y = -math.sin(thg) * dx + math.cos(thg) * dy
+    with np.errstate(divide="ignore"):
+        want = np.abs(x) / (x**2 + y**2)
+    got = ax.lines[0].get_ydata()
+    np.testing.assert_allclose(got, np.clip(want, lo, hi), rtol=1e-9)
+    inside = (want > lo) & (want < hi)
+    assert inside.mean() > 0.9  # the curve is on the axis, not clipped away
+    # V itself: exp(-exponent), non-increasing along a paper-law run
+    assert np.all(np.diff(want) >= -1e-9 * np.maximum(want[1:], 1.0))
+
+
+def test_a_jackknife_is_in_the_run_figures_title():
+    r = nt.simulate(**SNAPSHOT_RUNS["jackknife"])
+    j = r.summary["jackknife"]
+    title = plot.run_figure(r).axes[0].get_title()
+    assert f"JACKKNIFE: joint {j['joint']} at {j['time']:.2f} s" in title
+    assert "JACKKNIFE" not in plot.run_figure(nt.simulate(duration=2.0)).axes[0].get_title()
+
+
+def test_a_physics_run_over_ice_is_titled_with_its_measured_slip():
+    pytest.importorskip("mujoco")
+    from ntrailer.config import RunConfig, load_preset
+
+    cfg = RunConfig.from_mapping(load_preset("agv")).replace(
+        duration=2.0, plant="mujoco", patch=((-5.0, 5.0, -5.0, 5.0, 0.1),)
+    )
+    r = nt.simulate(cfg)
+    title = plot.run_figure(r).axes[0].get_title()
+    assert "slip none" not in title
+    most = np.abs(r.slip).max(axis=0)
+    assert most[1] > 1e-3  # the wheels do slip on ice
+    assert "wheel slip from the physics (μ = 0.9, 1 patch of μ = 0.1" in title
+    assert f"|δ_u| = {most[1]:.3g} m/s" in title

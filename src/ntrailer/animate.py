@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .errors import InputError
 from .files import atomic_path
@@ -27,8 +28,11 @@ from .plot import (
     new_figure,
     phase_at,
     phase_color,
+    run_title,
 )
 from .result import Result
+
+FloatArray = NDArray[np.float64]
 
 __all__ = ["MAX_FPS", "MIN_FPS", "animate", "check_dpi", "check_fps", "frame_indices"]
 
@@ -194,6 +198,39 @@ def _writer(path: Path, fps: float) -> Any:
     raise InputError(f"--out {str(path)!r}: use a .gif or .mp4 file name")
 
 
+def frame_text(result: Result, k: int, errors: FloatArray | None = None) -> str:
+    """The text box of frame ``k``: time, distance, phase, docked, and a jackknife.
+
+    From the first frame at or after the jackknife time (``summary["jackknife"]``) on,
+    the box says ``JACKKNIFE: joint i passed beta_max at t s`` (and the animation rings
+    that joint's hitch in red).
+    """
+    e = result.errors if errors is None else errors
+    dist = float(np.hypot(e[k, 0], e[k, 1]))
+    text = f"t = {result.t[k]:6.2f} s   |error| = {dist:.3f} m"
+    if len(result.phases) > 1:
+        phase = phase_at(result, k)
+        text += f"\nphase: {PHASE_LABELS.get(phase, phase)}"
+    dock_time = result.summary.get("dock_time") if result.config.get("strategy") == "dock" else None
+    if dock_time is not None and result.t[k] >= dock_time - 1e-12:
+        text += f"   DOCKED at {dock_time:.2f} s"
+    j = result.summary.get("jackknife") if result.summary else None
+    if j and result.t[k] >= float(j["time"]) - 1e-12:
+        text += f"\nJACKKNIFE: joint {j['joint']} passed beta_max at {float(j['time']):.2f} s"
+    return text
+
+
+def jackknife_at(
+    result: Result, k: int, hitches: FloatArray | None = None
+) -> tuple[float, float] | None:
+    """The hitch of the joint that jackknifed, at frame ``k`` if it is at or after it."""
+    j = result.summary.get("jackknife") if result.summary else None
+    if not j or result.t[k] < float(j["time"]) - 1e-12:
+        return None
+    hitch = (result.hitches if hitches is None else hitches)[k, int(j["joint"]) - 1]
+    return float(hitch[0]), float(hitch[1])
+
+
 def animate(
     result: Result,
     out: str | Path,
@@ -249,13 +286,7 @@ def animate(
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(True, alpha=0.3)
-    cfg = result.config
-    strategy = cfg.get("strategy", "paper")
-    where = "" if result.plant == "kinematic" else f", plant {result.plant}"
-    ax.set_title(
-        f"n = {veh.n}, strategy {strategy}, slip {cfg['slip']}, estimator {cfg['estimator']}"
-        + where
-    )
+    ax.set_title(run_title(result), fontsize=9 if result.plant != "kinematic" else 11)
     draw_patches(ax, result)
     draw_goal(ax, result.goal, 0.6 * scale + 0.05)
     from matplotlib import colormaps
@@ -298,6 +329,7 @@ def animate(
         fontsize=10,
         bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"},
     )
+    (ring,) = ax.plot([], [], "o", ms=14, mfc="none", mec="crimson", mew=2.0, zorder=9)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     canvas = FigureCanvasAgg(fig)
@@ -305,7 +337,7 @@ def animate(
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
     errors = result.errors
-    dock_time = result.summary.get("dock_time") if strategy == "dock" else None
+    hitches = result.hitches
     bar = tqdm(total=len(frames), desc="rendering", unit="frame", disable=not progress)
     try:
         with atomic_path(out) as tmp, writer(tmp, canvas.get_width_height(), fps) as sink:
@@ -316,15 +348,13 @@ def animate(
                 artists = draw_vehicle(ax, result.state[k], veh, color=color, alpha=0.85)
                 for i, line in enumerate(traces):
                     line.set_data(axles[: k + 1, i, 0], axles[: k + 1, i, 1])
-                dist = float(np.hypot(errors[k, 0], errors[k, 1]))
-                text = f"t = {result.t[k]:6.2f} s   |error| = {dist:.3f} m"
-                if phased:
-                    text += f"\nphase: {PHASE_LABELS.get(phase, phase)}"
-                if dock_time is not None and result.t[k] >= dock_time - 1e-12:
-                    text += f"   DOCKED at {dock_time:.2f} s"
+                text = frame_text(result, k, errors)
+                jack = jackknife_at(result, k, hitches)
                 clock.set_text(text)
-                clock.set_color(color if phased else "black")
-                for artist in (*traces, *artists, clock):
+                clock.set_color("crimson" if jack else (color if phased else "black"))
+                if jack is not None:  # the joint that folded, ringed from its frame on
+                    ring.set_data([jack[0]], [jack[1]])
+                for artist in (*traces, *artists, clock, ring):
                     ax.draw_artist(artist)
                 sink.add(np.asarray(canvas.buffer_rgba()))
                 for artist in artists:

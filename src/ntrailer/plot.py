@@ -235,14 +235,100 @@ def draw_goal(ax: Axes, goal: Sequence[float], size: float, label: str = "goal")
     )
 
 
+def body_circles(states: FloatArray, vehicle: Vehicle) -> tuple[FloatArray, FloatArray]:
+    """Every drawn body's centre (m, shape (K, n+1, 2)) and the radius of a circle around it.
+
+    The bodies of :func:`vehicle_shape` at each row of ``states``: two snapshots whose
+    circles do not meet cannot overlap.
+    """
+    states = np.atleast_2d(np.asarray(states, dtype=float))
+    axles = positions(states, vehicle)[0]
+    front, rear, width = _extents(vehicle)
+    th = states[:, 2:]
+    e = np.stack([np.cos(th), np.sin(th)], axis=-1)
+    centres = axles + (0.5 * (front - rear))[None, :, None] * e
+    radii = 0.5 * np.hypot(front + rear, width)
+    return centres, radii
+
+
+def snapshots_overlap(a: int, b: int, centres: FloatArray, radii: FloatArray) -> bool:
+    """Whether the vehicle drawn at rows ``a`` and ``b`` may overlap (their circles meet)."""
+    d = np.linalg.norm(centres[a][:, None, :] - centres[b][None, :, :], axis=-1)
+    return bool((d < radii[:, None] + radii[None, :]).any())
+
+
 def snapshot_indices(result: Result, count: int = 5) -> list[int]:
-    """Samples at equal steps of the last trailer's path length (start and end included)."""
+    """Up to ``count`` samples to draw the vehicle at, none overlapping another.
+
+    The start and the end always; between them, the samples nearest to equal steps of
+    the last trailer's path length whose drawn vehicle overlaps none already chosen
+    (:func:`snapshots_overlap`), so that a train that moves little for its length is
+    drawn fewer times rather than on top of itself.
+    """
     p = result.state[:, :2]
+    last = len(p) - 1
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
-    if s[-1] <= 0.0:
-        return [0, len(p) - 1]
-    idx = np.searchsorted(s, np.linspace(0.0, s[-1], count))
-    return sorted({int(min(i, len(p) - 1)) for i in idx})
+    if s[-1] <= 0.0 or count <= 2:
+        return sorted({0, last})
+    centres, radii = body_circles(result.state, result.vehicle)
+    chosen = [0, last]
+    for target in np.linspace(0.0, s[-1], count)[1:-1]:
+        near = int(min(np.searchsorted(s, target), last))
+        # candidates by their distance along the path from the target, nearest first
+        for k in sorted(range(1, last), key=lambda k: abs(s[k] - s[near]))[:400]:
+            if not any(snapshots_overlap(k, c, centres, radii) for c in chosen):
+                chosen.append(k)
+                break
+    return sorted(chosen)
+
+
+class TimeLabels:
+    """Time labels of the snapshots, placed at draw time so that no two overlap.
+
+    Each label is tried at a few offsets around its point, in order; the first whose
+    box (measured by the renderer, after the layout) meets no label already placed
+    is kept, and a label that fits nowhere is hidden. Labels given first are placed
+    first (the start and the end).
+    """
+
+    OFFSETS = ((6, 6), (6, -14), (-62, 6), (-62, -14), (6, 18), (6, -26))
+
+    def __init__(self, ax: Axes) -> None:
+        from matplotlib.artist import Artist
+
+        self.ax = ax
+        self.texts: list[Any] = []
+        labels = self
+
+        class _Placer(Artist):  # drawn first (zorder), before the labels it moves
+            def draw(self, renderer: Any) -> None:
+                labels.place(renderer)
+
+        placer = _Placer()
+        placer.set_zorder(-10)
+        ax.add_artist(placer)
+
+    def add(self, text: str, xy: tuple[float, float]) -> None:
+        """A label ``text`` at the data point ``xy``."""
+        self.texts.append(
+            self.ax.annotate(
+                text, xy, xytext=self.OFFSETS[0], textcoords="offset points", fontsize=8, zorder=8
+            )
+        )
+
+    def place(self, renderer: Any) -> None:
+        """Choose every label's offset (or hide it): no two boxes overlap."""
+        placed: list[Any] = []
+        for t in self.texts:
+            t.set_visible(True)
+            for offset in self.OFFSETS:
+                t.xyann = offset
+                box = t.get_window_extent(renderer)
+                if not any(box.overlaps(b) for b in placed):
+                    placed.append(box)
+                    break
+            else:
+                t.set_visible(False)
 
 
 def new_figure(width: float, height: float, layout: Any = "constrained") -> Figure:
@@ -395,6 +481,47 @@ def draw_phases(ax: Axes, result: Result, on_path: bool, names: bool = False) ->
             )
 
 
+def slip_text(result: Result) -> str:
+    """What slipped: the injected profile, or on the physics plant the measured slip.
+
+    The physics plant ignores ``config.slip``: its wheels slip where the ground's
+    friction cannot carry the demand (``docs/physics.md``), and the result's ``slip``
+    rows are measured. A title then names the ground and the largest measured slip.
+    """
+    cfg = result.config
+    if result.plant != "mujoco":
+        return f"slip {cfg['slip']}"
+    ground = f"μ = {float(cfg.get('friction', 0.9)):g}"
+    patches = cfg.get("patch") or []
+    if patches:
+        mus = ", ".join(f"{float(p[4]):g}" for p in patches)
+        ground += f", {len(patches)} patch{'es' * (len(patches) > 1)} of μ = {mus}"
+    slip = np.abs(np.asarray(result.slip, dtype=float))
+    most = slip.max(axis=0) if len(slip) else np.zeros(2)
+    return (
+        f"wheel slip from the physics ({ground}; measured up to "
+        f"|δ_u| = {most[1]:.3g} m/s, |δ_ω| = {most[0]:.3g} rad/s)"
+    )
+
+
+def run_title(result: Result) -> str:
+    """The title of a run's figure and animation: n, strategy, slip, estimator, plant."""
+    cfg = result.config
+    return (
+        f"n = {result.vehicle.n}, strategy {cfg.get('strategy', 'paper')}, "
+        f"{slip_text(result)}, estimator {cfg['estimator']}"
+        + ("" if result.plant == "kinematic" else f", plant {result.plant}")
+    )
+
+
+def jackknife_text(result: Result) -> str:
+    """``", JACKKNIFE: joint i at t s"`` when a joint passed its limit, else nothing."""
+    j = result.summary.get("jackknife") if result.summary else None
+    if not j:
+        return ""
+    return f", JACKKNIFE: joint {j['joint']} at {j['time']:.2f} s"
+
+
 def _dock_text(result: Result) -> str:
     """``", docked at T s"`` or ``", not docked"`` for a dock run, else nothing."""
     if result.config.get("strategy") != "dock":
@@ -455,13 +582,12 @@ def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
             zorder=4,
         )
     idx = snapshot_indices(result, snapshots)
+    labels = TimeLabels(ax)
     for j, k in enumerate(idx):
         a = 0.25 + 0.45 * j / max(len(idx) - 1, 1)
         draw_vehicle(ax, result.state[k], veh, color="tab:orange", alpha=a)
-        P = axles[k, 0]
-        ax.annotate(
-            f"t = {result.t[k]:.2f} s", P, xytext=(6, 6), textcoords="offset points", fontsize=8
-        )
+    for k in [idx[0], idx[-1], *idx[1:-1]]:  # the start and the end placed first
+        labels.add(f"t = {result.t[k]:.2f} s", tuple(axles[k, 0]))
     ref = result.reference_path
     if ref is not None:  # strategy follow: the path and its end, not a goal pose
         ax.plot(ref[:, 0], ref[:, 1], color="k", lw=0.8, ls=":", label="reference path", zorder=3)
@@ -481,8 +607,32 @@ def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
     ax.legend(loc="best", fontsize=8)
 
 
+def lyapunov_exponent(result: Result) -> tuple[FloatArray, tuple[float, float]]:
+    """``−ln V = |x| / (x² + y²)`` along the run, and the limits of its log axis.
+
+    ``V = exp(−|x| / (x² + y²))`` of eq. 15 (``(x, y)``: the last trailer in the goal
+    frame) falls from about 1 to below 1e-300 as the trailer nears the goal, which on
+    a log axis reads as a flat line and a cliff; its exponent rises over a few decades
+    instead (V non-increasing: the exponent non-decreasing). Computed from the errors,
+    not from V, so that it does not underflow. The limits span the run's values from
+    1e-3 to 1e6 at most, with a decade's margin, rounded to whole decades.
+    """
+    e = result.errors
+    r2 = e[:, 0] ** 2 + e[:, 1] ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        exponent = np.where(r2 > 0.0, np.abs(e[:, 0]) / np.where(r2 > 0.0, r2, 1.0), np.inf)
+    finite = exponent[np.isfinite(exponent) & (exponent > 0.0)]
+    lo, hi = 1e-3, 1e6
+    if finite.size:
+        lo = max(lo, 10.0 ** math.floor(math.log10(float(finite.min()))))
+        hi = min(hi, 10.0 ** math.ceil(math.log10(float(finite.max()))))
+    if hi <= lo:
+        hi = lo * 10.0
+    return exponent, (lo, hi)
+
+
 def run_figure(result: Result, snapshots: int = 5) -> Figure:
-    """One run at a glance: paths with the vehicle, errors, ``V`` and joint angles.
+    r"""One run at a glance: paths with the vehicle, errors, ``V`` and joint angles.
 
     What ``ntrailer simulate --plot`` draws (13 x 7.5 in, 1300 x 750 pixels at 100 dpi).
 
@@ -504,20 +654,14 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
     >>> [round(v) for v in fig.get_size_inches() * fig.dpi]
     [1300, 750]
     >>> [ax.get_ylabel() for ax in fig.axes]
-    ['y (m)', 'error', 'V (eq. 15, 1)', 'joint angle (rad)']
+    ['y (m)', 'error', 'Lyapunov V (eq. 15):\n−ln V = |x| / (x² + y²)', 'joint angle (rad)']
     """
     fig = new_figure(13.0, 7.5)
     grid = fig.add_gridspec(3, 2, width_ratios=[1.6, 1.0])
     ax = fig.add_subplot(grid[:, 0])
     draw_paths(ax, result, snapshots)
     cfg = result.config
-    strategy = cfg.get("strategy", "paper")
-    ax.set_title(
-        f"n = {result.vehicle.n}, strategy {strategy}, slip {cfg['slip']}, "
-        f"estimator {cfg['estimator']}"
-        + ("" if result.plant == "kinematic" else f", plant {result.plant}")
-        + _dock_text(result)
-    )
+    ax.set_title(run_title(result) + _dock_text(result) + jackknife_text(result), fontsize=10)
     t = result.t
     e = result.errors
     a1 = fig.add_subplot(grid[0, 1])
@@ -540,9 +684,10 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
     a1.set_ylabel("error")
     a1.legend(fontsize=8)
     a2 = fig.add_subplot(grid[1, 1], sharex=a1)
-    V = result.lyapunov
-    a2.semilogy(t, np.maximum(V, 1e-300), color="tab:purple")
-    a2.set_ylabel("V (eq. 15, 1)")
+    exponent, (low, high) = lyapunov_exponent(result)
+    a2.semilogy(t, np.clip(exponent, low, high), color="tab:purple")
+    a2.set_ylim(low, high)
+    a2.set_ylabel("Lyapunov V (eq. 15):\n−ln V = |x| / (x² + y²)", fontsize=9)
     a3 = fig.add_subplot(grid[2, 1], sharex=a1)
     beta = result.joint_angles
     for i in range(beta.shape[1]):

@@ -18,7 +18,7 @@ after 40 s, where `--estimator none` ends 7 cm off. With `--ignore-applied` the
 estimator takes the lag for slip too; the tug's limits keep that harmless here, but
 not on the paper's unlimited 1 kHz system (docs/controller.md).
 
-Run:  python examples/controller_loop.py loop.png [--duration 40] [--lag 0.1]
+Run:  python examples/controller_loop.py [loop.png] [--duration 40] [--lag 0.1]
 """
 
 from __future__ import annotations
@@ -92,7 +92,9 @@ def figure(t, states, commands, applied, estimates):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("figure", help="where to write the figure (.png)")
+    parser.add_argument(
+        "figure", nargs="?", help="the figure to write (.png); default none: the numbers only"
+    )
     parser.add_argument("--duration", type=float, default=40.0, help="seconds (default 40)")
     parser.add_argument("--lag", type=float, default=0.1, help="drive lag, seconds (0.1)")
     parser.add_argument("--scale", type=float, default=1.1, help="true / model lengths (1.1)")
@@ -123,8 +125,9 @@ def main(argv=None):
         f"largest joint angle {beta:.3f} rad"
     )
     print(f"final slip estimate ({estimates[-1, 0]:.4f} rad/s, {estimates[-1, 1]:.4f} m/s)")
-    figure(t, states, commands, applied, estimates).savefig(args.figure, dpi=100)
-    print(f"figure: {args.figure}")
+    if args.figure:
+        figure(t, states, commands, applied, estimates).savefig(args.figure, dpi=100)
+        print(f"figure: {args.figure}")
 
 
 if __name__ == "__main__":

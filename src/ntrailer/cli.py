@@ -42,8 +42,39 @@ __all__ = ["add_run_arguments", "build_parser", "flag_table", "main", "resolve_r
 class _Parser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line on stderr and exit status 2."""
 
+    argv: Sequence[str] = ()
+    """The command line being parsed (set by :func:`main`), for "did you mean"."""
+
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"{self.prog}: error: {message}{self._did_you_mean(message)}\n")
+
+    def _did_you_mean(self, message: str) -> str:
+        """`` (did you mean --duration?)`` for a mistyped flag of the command given."""
+        import difflib
+
+        if not message.startswith("unrecognized arguments:"):
+            return ""
+        flags = self._flags()
+        for token in message.split(":", 1)[1].split():
+            name = token.split("=", 1)[0]
+            if name.startswith("--") and name not in flags:
+                close = difflib.get_close_matches(name, flags, n=1, cutoff=0.75)
+                if close:
+                    return f" (did you mean {close[0]}?)"
+        return ""
+
+    def _flags(self) -> list[str]:
+        """The long flags of the command in :attr:`argv` (of every command if none)."""
+        commands = [a for a in self._actions if isinstance(a, argparse._SubParsersAction)]
+        parsers = [p for a in commands for p in a.choices.values()]
+        for a in commands:
+            chosen = next((t for t in self.argv if t in a.choices), None)
+            if chosen is not None:
+                parsers = [a.choices[chosen]]
+        out = [o for a in self._actions for o in a.option_strings if o.startswith("--")]
+        for p in parsers:
+            out += [o for a in p._actions for o in a.option_strings if o.startswith("--")]
+        return sorted(set(out))
 
 
 class _UsageError(Exception):
@@ -655,6 +686,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     own_process = argv is None  # this process's command line: the process ends after
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
+    parser.argv = argv
     args = parser.parse_args(_join_negative_values(argv, _value_options(parser)))
     args.argv = argv  # the command as given (a sweep's resume command)
     args.own_process = own_process

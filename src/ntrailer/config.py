@@ -1555,7 +1555,13 @@ class RunConfig:
 def _check_names(mapping: Mapping[str, Any], source: str) -> None:
     unknown = [k for k in mapping if k not in KEY and k not in IGNORED_KEYS]
     if unknown:
-        raise InputError(f"{source}: unknown key {unknown[0]!r}; known keys: {', '.join(KEYS)}")
+        import difflib
+
+        close = difflib.get_close_matches(str(unknown[0]), KEYS, n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise InputError(
+            f"{source}: unknown key {unknown[0]!r}{hint}; known keys: {', '.join(KEYS)}"
+        )
     text = mapping.get("description", "")
     if not isinstance(text, str):
         raise InputError(f"{source}: description = {text!r} must be a string")

@@ -28,7 +28,9 @@ NEEDS_GYM = "ntrailer.envs needs gymnasium: pip install 'ntrailer[gym]'"
 try:
     import gymnasium as _gymnasium
 except ImportError:  # pragma: no cover - the dev extra installs it
-    raise ImportError(NEEDS_GYM) from None
+    from ..errors import MissingExtra
+
+    MissingExtra.raise_(NEEDS_GYM)  # one line if nothing catches it
 
 from .expert import ExpertPolicy as ExpertPolicy  # noqa: E402
 from .parking import ENV_ID as ENV_ID  # noqa: E402

@@ -1,5 +1,34 @@
+"""Shared set-up of the tests: the golden runs importable, the engine compiled once."""
+
 import sys
 from pathlib import Path
 
+import pytest
+
 # the golden runs' definitions (tests/golden/make_golden.py) are importable by the tests
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def pytest_configure(config):
+    """With ``-n N`` (pytest-xdist), compile the engine once before the workers start.
+
+    Each worker would otherwise compile the same functions at the same time on a cold
+    cache (two compiles of 15-30 s of CPU on two cores, for one cache); the workers
+    then load it (``docs/performance.md``, "The test suite"). A serial run compiles
+    on first use as before, and a warm cache only costs its load here.
+    """
+    if hasattr(config, "workerinput"):  # a worker: the controller compiled already
+        return
+    if not getattr(config.option, "numprocesses", None):
+        return
+    from ntrailer._startup import compile_common
+
+    compile_common()
+
+
+@pytest.fixture(scope="session")
+def warm_engine():
+    """The engine compiled (or loaded): a test whose stderr must hold only its own lines."""
+    from ntrailer._startup import compile_common
+
+    compile_common()

@@ -277,13 +277,8 @@ TOML = {
 
 
 @pytest.fixture(scope="module", autouse=True)
-def warm_engine():
+def _engine_first(warm_engine):
     """Compile the engine first: its one-time notice on stderr is not an answer's line."""
-    from ntrailer.batch import simulate_batch
-
-    cfg = nt.RunConfig(duration=0.01)
-    nt.simulate(cfg)
-    simulate_batch([cfg, cfg])
 
 
 @pytest.fixture(scope="module")

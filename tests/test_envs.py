@@ -256,13 +256,14 @@ def _study():
     return module
 
 
+@pytest.mark.parametrize("resets", [pytest.param(24, marks=pytest.mark.slow), 6])
 @pytest.mark.parametrize("strategy", ["dock", "safe"])
-def test_the_expert_parks_where_random_actions_fold_the_train(strategy):
+def test_the_expert_parks_where_random_actions_fold_the_train(strategy, resets):
     study = _study()
-    expert = study.study("expert", 24, seed=100, strategy=strategy, trailers=3)
+    expert = study.study("expert", resets, seed=100, strategy=strategy, trailers=3)
     assert expert["success_rate"] == 1.0 and expert["jackknife_rate"] == 0.0
     assert 3.0 < expert["time_to_success_median"] < 30.0
-    rand = study.study("random", 24, seed=100, trailers=3)
+    rand = study.study("random", resets, seed=100, trailers=3)
     assert rand["success_rate"] < 0.1
 
 

@@ -88,8 +88,8 @@ import ntrailer as nt
 from golden.make_golden import ARRAYS, CASES, thin
 gold = np.load(sys.argv[1])
 worst = {}
-for name, kwargs in CASES.items():
-    r = nt.simulate(**kwargs)
+for name in sys.argv[2].split(","):
+    r = nt.simulate(**CASES[name])
     worst[name] = max(
         float(np.abs(thin(getattr(r, key)) - gold[name + "/" + key]).max()) for key in ARRAYS
     )
@@ -97,13 +97,20 @@ print(json.dumps(worst))
 """
 
 
-def test_plain_python_reproduces_every_golden_run_exactly():
+SOME = ("pulse_model", "goal_normalized_clip", "stop_jackknife", "drive")
+"""The small version's cases: the estimator, CPython's hypot, a jackknife, drive outputs."""
+
+
+@pytest.mark.parametrize(
+    "names", [pytest.param(tuple(CASES), marks=pytest.mark.slow, id="all"), SOME]
+)
+def test_plain_python_reproduces_every_golden_run_exactly(names):
     """``NUMBA_DISABLE_JIT=1`` runs the same source as plain Python: the old bits, all cases."""
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
     tests = str(Path(__file__).resolve().parent)
     env["PYTHONPATH"] = tests + os.pathsep + env.get("PYTHONPATH", "")
     out = subprocess.run(
-        [sys.executable, "-c", PLAIN, str(HERE / "golden.npz")],
+        [sys.executable, "-c", PLAIN, str(HERE / "golden.npz"), ",".join(names)],
         env=env,
         capture_output=True,
         text=True,
@@ -111,5 +118,5 @@ def test_plain_python_reproduces_every_golden_run_exactly():
         check=True,
     )
     worst = json.loads(out.stdout)
-    assert set(worst) == set(CASES)
+    assert set(worst) == set(names)
     assert max(worst.values()) <= 1e-12, worst

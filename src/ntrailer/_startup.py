@@ -15,7 +15,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["compile_in_background", "first_run", "freeze_objects", "skip_blas_probe"]
+__all__ = [
+    "compile_common",
+    "compile_in_background",
+    "first_run",
+    "freeze_objects",
+    "skip_blas_probe",
+]
 
 PLAIN_UNIT_STEPS = 400_000
 """The most unit-steps (samples × substeps × (n + 1)) a first run takes as plain Python.
@@ -187,18 +193,28 @@ def _package_path() -> str:
     return here + (os.pathsep + rest if rest else "")
 
 
+def compile_common() -> None:
+    """Compile (or load from the cache) what a newcomer's first commands need.
+
+    A single run (``simulate``), :class:`~ntrailer.controller.Controller`'s step, and a
+    batch of the paper's law on the lanes (a first ``sweep``): the background
+    compile's work, and the test suite's before its workers start (``tests/conftest.py``).
+    """
+    import ntrailer as nt
+    from ntrailer.batch import simulate_batch
+
+    nt.simulate(duration=0.01)
+    nt.Controller().step(0.0, list(nt.default_initial(3)))
+    simulate_batch([nt.RunConfig(initial=(x, 0.5, 0, 0, 0, 0)) for x in (1.0, 2.0)])
+
+
 def _compile_everything() -> None:
     """The background process's work (see :func:`compile_in_background`)."""
     from . import _jit
 
     folder = Path(_jit.CACHE_DIR)
     try:
-        import ntrailer as nt
-        from ntrailer.batch import simulate_batch
-
-        nt.simulate(duration=0.01)
-        nt.Controller().step(0.0, list(nt.default_initial(3)))
-        simulate_batch([nt.RunConfig(initial=(x, 0.5, 0, 0, 0, 0)) for x in (1.0, 2.0)])
+        compile_common()
     finally:
         try:
             if (folder / LOCK).read_text().strip() == str(os.getpid()):

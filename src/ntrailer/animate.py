@@ -198,7 +198,7 @@ def _writer(path: Path, fps: float) -> Any:
     raise InputError(f"--out {str(path)!r}: use a .gif or .mp4 file name")
 
 
-def frame_text(result: Result, k: int, errors: FloatArray | None = None) -> str:
+def frame_text(result: Result, k: int, errors: Any = None) -> str:
     """The text box of frame ``k``: time, distance, phase, docked, and a jackknife.
 
     From the first frame at or after the jackknife time (``summary["jackknife"]``) on,
@@ -220,9 +220,7 @@ def frame_text(result: Result, k: int, errors: FloatArray | None = None) -> str:
     return text
 
 
-def jackknife_at(
-    result: Result, k: int, hitches: FloatArray | None = None
-) -> tuple[float, float] | None:
+def jackknife_at(result: Result, k: int, hitches: Any = None) -> tuple[float, float] | None:
     """The hitch of the joint that jackknifed, at frame ``k`` if it is at or after it."""
     j = result.summary.get("jackknife") if result.summary else None
     if not j or result.t[k] < float(j["time"]) - 1e-12:

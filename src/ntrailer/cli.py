@@ -686,7 +686,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     own_process = argv is None  # this process's command line: the process ends after
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser.argv = argv
+    setattr(parser, "argv", argv)  # noqa: B010  (a _Parser: "did you mean")
     args = parser.parse_args(_join_negative_values(argv, _value_options(parser)))
     args.argv = argv  # the command as given (a sweep's resume command)
     args.own_process = own_process

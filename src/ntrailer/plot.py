@@ -235,7 +235,7 @@ def draw_goal(ax: Axes, goal: Sequence[float], size: float, label: str = "goal")
     )
 
 
-def body_circles(states: FloatArray, vehicle: Vehicle) -> tuple[FloatArray, FloatArray]:
+def body_circles(states: Any, vehicle: Vehicle) -> tuple[FloatArray, FloatArray]:
     """Every drawn body's centre (m, shape (K, n+1, 2)) and the radius of a circle around it.
 
     The bodies of :func:`vehicle_shape` at each row of ``states``: two snapshots whose

@@ -143,7 +143,7 @@ def first_run(config: Any) -> str | None:
     else:
         pid = compile_in_background()
         how = (
-            f"the engine compiles in the background (pid {pid}, 15-30 s of CPU, once) "
+            f"the engine compiles in the background (pid {pid}, about a minute of CPU, once) "
             "for the runs after it"
             if pid
             else "the engine compiles on the next run"

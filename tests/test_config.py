@@ -482,7 +482,8 @@ def test_issue_14_inputs_are_refused_at_once(tmp_path, capsys, flags):
 def test_beta_max_inf_means_no_joint_limit(tmp_path, capsys):
     path = tmp_path / "o.json"
     argv = ["simulate", "--initial", "-1,1,0,0,0,0", "--duration", "3", "--beta-max", "inf"]
-    assert main([*argv, "--stop-on-jackknife", "--json", str(path), "-q"]) == 0
+    every = ["--record-stride", "1"]  # every sample in the JSON
+    assert main([*argv, "--stop-on-jackknife", *every, "--json", str(path), "-q"]) == 0
     data = json.loads(path.read_text())
     assert data["config"]["beta_max"] == ["inf"] * 3
     assert data["summary"]["jackknife"] is None and data["summary"]["max_joint_angle"] > math.pi / 2

@@ -292,7 +292,8 @@ def test_the_animation_colours_the_vehicle_by_phase(tmp_path, capsys):
 
     js = tmp_path / "r.json"
     args = ["--initial", "-1,1,0,0,0,0", "--strategy", "dock", "--u-max", "1", "--w-max", "4"]
-    assert main(["simulate", *args, "--duration", "16", "--json", str(js), "-q"]) == 0
+    every = ["--record-stride", "1"]  # every sample in the JSON: --stride counts samples
+    assert main(["simulate", *args, "--duration", "16", *every, "--json", str(js), "-q"]) == 0
     gif = tmp_path / "r.gif"
     assert main(["animate", "--from", str(js), "--out", str(gif), "--stride", "2000", "-q"]) == 0
     from matplotlib.colors import to_rgb

@@ -106,10 +106,31 @@ def index_page() -> str:
     return (ROOT / "README.md").read_text(encoding="utf-8")
 
 
+def nav_pages(nav) -> list[str]:
+    """Every page a MkDocs ``nav`` lists, in order."""
+    out: list[str] = []
+    for item in nav or ():
+        value = next(iter(item.values())) if isinstance(item, dict) else item
+        if isinstance(value, list):
+            out += nav_pages(value)
+        elif isinstance(value, str):
+            out.append(value)
+    return out
+
+
+def unlisted_pages(nav) -> list[str]:
+    """The pages of ``docs/`` that ``nav`` leaves out (they are added under "More")."""
+    listed = set(nav_pages(nav)) | set(GENERATED)
+    return sorted(p.name for p in (ROOT / "docs").glob("*.md") if p.name not in listed)
+
+
 def on_files(files, config):
-    """Add the generated pages."""
+    """Add the generated pages, and put any page the nav leaves out under "More"."""
     for name, make in (("index.md", index_page), ("cli.md", cli_page), ("api.md", api_page)):
         files.append(File.generated(config, name, content=make()))
+    more = unlisted_pages(config["nav"])
+    if more:  # a page added to docs/ and not yet to mkdocs.yml is still on the site
+        config["nav"].append({"More": more})
     return files
 
 

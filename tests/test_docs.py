@@ -257,7 +257,18 @@ def test_the_site_lists_every_page_and_the_cli_reference_every_flag():
     hooks = _hooks()
     nav = (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
     pages = re.findall(r":\s+([\w.-]+\.md)\s*$", nav, re.M)
-    assert sorted(pages) == sorted([*hooks.GENERATED, *(p[5:] for p in SITE_PAGES[1:])])
+    listed = [{"x": [p]} for p in pages]
+    # every page is on the site: in the nav, or added under "More" by the hook
+    assert set(pages) | set(hooks.unlisted_pages(listed)) == {
+        *hooks.GENERATED,
+        *(p[5:] for p in SITE_PAGES[1:]),
+    }
+    assert all(p in hooks.GENERATED or (ROOT / "docs" / p).is_file() for p in pages)
+    assert hooks.nav_pages([{"A": "a.md"}, {"B": [{"C": "c.md"}, "d.md"]}]) == [
+        "a.md",
+        "c.md",
+        "d.md",
+    ]
     cli = hooks.cli_page()
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     for name, parser in sub.choices.items():

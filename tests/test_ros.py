@@ -460,3 +460,19 @@ def test_a_yards_obstacles_wall_and_footprint_are_drawn(tmp_path):
             json.loads(m.data) for _, ch, m in make_reader(f).iter_messages(topics=["/scene"])
         )
     assert sum(1 for e in scene["entities"] if e.get("lines")) == 3
+
+
+def test_a_plan_goes_to_plan_as_a_path_of_poses(tmp_path):
+    from ntrailer.rosbag import write_rosbag
+
+    r = nt.simulate(duration=0.3)
+    poses = np.column_stack([np.linspace(2, 0, 7), np.linspace(1, 0, 7), np.full(7, 0.4)])
+    counts = write_rosbag(r, tmp_path / "bag", plan=poses)
+    assert counts["/plan"] == 1 and "/path" not in counts
+    types, msgs = _read_bag(tmp_path / "bag")
+    assert types["/plan"] == "nav_msgs/msg/Path"
+    got = msgs["/plan"][0][1]
+    assert got.header.frame_id == "world" and len(got.poses) == 7
+    for p, want in zip(got.poses, poses):
+        assert (p.pose.position.x, p.pose.position.y) == (want[0], want[1])
+        assert abs(2 * math.atan2(p.pose.orientation.z, p.pose.orientation.w) - 0.4) <= 1e-15

@@ -324,9 +324,10 @@ def test_the_site_builds_strictly_and_its_search_finds_every_flag(tmp_path):
         cwd=ROOT,
         capture_output=True,
         text=True,
+        env={**__import__("os").environ, "NO_MKDOCS_2_WARNING": "1"},  # Material's banner
     )
     assert done.returncode == 0, done.stderr[-3000:]
-    assert "WARNING" not in done.stderr
+    assert "WARNING -" not in done.stderr, done.stderr[-3000:]
     index = json.loads((site / "search" / "search_index.json").read_text(encoding="utf-8"))
     text = " ".join(d["text"] + " " + d["title"] for d in index["docs"])
     from ntrailer.cli import build_parser

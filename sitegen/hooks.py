@@ -186,3 +186,21 @@ def on_startup(command, dirty):
     """Install the filter of :class:`_RuntimeDocstrings` on griffe's logger."""
     for name in ("griffe", "mkdocs.plugins.griffe", "mkdocs.plugins.mkdocstrings"):
         logging.getLogger(name).addFilter(_RuntimeDocstrings())
+
+
+ROLE = re.compile(r":(?:func|class|meth|attr|data|mod|exc|obj):<code>(.*?)</code>", re.S)
+
+
+def _role_text(m: re.Match) -> str:
+    """A Sphinx role's target as the code it names (``~a.b.C`` → ``C``, ``t <a.b>`` → ``t``)."""
+    inner = m.group(1)
+    if " &lt;" in inner:
+        inner = inner.split(" &lt;", 1)[0]
+    elif inner.startswith("~"):
+        inner = inner[1:].rsplit(".", 1)[-1]
+    return f"<code>{inner}</code>"
+
+
+def on_page_content(html, page, config, files):
+    """Show the docstrings' Sphinx roles (``:func:`x```) as the code they name."""
+    return ROLE.sub(_role_text, html)

@@ -335,3 +335,16 @@ def test_the_site_builds_strictly_and_its_search_finds_every_flag(tmp_path):
     for action in build_parser()._subparsers._group_actions[0].choices["simulate"]._actions:
         for flag in action.option_strings:
             assert flag in text, flag
+
+
+def test_sphinx_roles_of_docstrings_show_as_the_code_they_name():
+    hooks = _hooks()
+    html = (
+        "from a :class:<code>~ntrailer.vehicle.Vehicle</code>, "
+        ":func:<code>default_initial &lt;ntrailer.config.default_initial&gt;</code> and "
+        ":meth:<code>MujocoPlant.true_slip</code>"
+    )
+    assert hooks.on_page_content(html, None, {}, None) == (
+        "from a <code>Vehicle</code>, <code>default_initial</code> and "
+        "<code>MujocoPlant.true_slip</code>"
+    )

@@ -476,3 +476,15 @@ def test_a_plan_goes_to_plan_as_a_path_of_poses(tmp_path):
     for p, want in zip(got.poses, poses):
         assert (p.pose.position.x, p.pose.position.y) == (want[0], want[1])
         assert abs(2 * math.atan2(p.pose.orientation.z, p.pose.orientation.w) - 0.4) <= 1e-15
+
+
+def test_a_log_sampled_at_another_rate_says_so_and_replays_at_its_own_dt(tmp_path):
+    bag = tmp_path / "strided"
+    args = ["simulate", "--duration", "1", "--record-stride", "10", "-q", "--rosbag", str(bag)]
+    assert main(args) == 0
+    status, data = _replay(tmp_path, bag)
+    assert status == 0
+    (rate,) = [i for i in data["replay"]["issues"] if i["kind"] == "rate"]
+    assert "every 0.01 s" in rate["detail"] and "dt = 0.001 s" in rate["detail"]
+    status, data = _replay(tmp_path, bag, "--dt", "0.01")
+    assert status == 0 and data["replay"]["issues"] == [] and len(data["t"]) == 101

@@ -115,7 +115,7 @@ class MeasuredLog:
     issues : list of dict
         ``{"t": s, "kind": ..., "topic": ..., "detail": ...}`` in time order; kinds
         ``gap``, ``duplicate``, ``out_of_order``, ``nan``, ``irregular``,
-        ``no_joints``, ``no_pose``.
+        ``no_joints``, ``rate`` (the log's median step is not ``dt``).
     """
 
     dt: float
@@ -669,6 +669,17 @@ def read_log(
     if duration is not None:
         rows = min(rows, int(math.ceil(duration / dt - 1e-9)) + 1)
 
+    steps = np.diff(np.unique(pns[pns >= start])) * 1e-9
+    if len(steps) and abs(float(np.median(steps)) - dt) > 0.01 * dt:
+        issues.append(
+            {
+                "t": 0.0,
+                "kind": "rate",
+                "topic": topics.pose,
+                "detail": f"the log is sampled every {float(np.median(steps)):.6g} s (median), "
+                f"the controller every dt = {dt:g} s; give --dt to match",
+            }
+        )
     po = _order(pns, start, topics.pose, issues)
     jo = _order(jns, start, topics.joints, issues)
     pk = _grid(pns[po], start, dt, topics.pose, issues)

@@ -669,14 +669,15 @@ def read_log(
     if duration is not None:
         rows = min(rows, int(math.ceil(duration / dt - 1e-9)) + 1)
 
-    steps = np.diff(np.unique(pns[pns >= start])) * 1e-9
-    if len(steps) and abs(float(np.median(steps)) - dt) > 0.01 * dt:
+    steps = np.diff(np.unique(pns[pns >= start])).astype(float) * 1e-9
+    step = float(np.median(steps)) if len(steps) else dt
+    if abs(step - dt) > 0.01 * dt:
         issues.append(
             {
                 "t": 0.0,
                 "kind": "rate",
                 "topic": topics.pose,
-                "detail": f"the log is sampled every {float(np.median(steps)):.6g} s (median), "
+                "detail": f"the log is sampled every {step:.6g} s (median), "
                 f"the controller every dt = {dt:g} s; give --dt to match",
             }
         )

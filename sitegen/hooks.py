@@ -106,10 +106,31 @@ def index_page() -> str:
     return (ROOT / "README.md").read_text(encoding="utf-8")
 
 
+def nav_pages(nav) -> list[str]:
+    """Every page a MkDocs ``nav`` lists, in order."""
+    out: list[str] = []
+    for item in nav or ():
+        value = next(iter(item.values())) if isinstance(item, dict) else item
+        if isinstance(value, list):
+            out += nav_pages(value)
+        elif isinstance(value, str):
+            out.append(value)
+    return out
+
+
+def unlisted_pages(nav) -> list[str]:
+    """The pages of ``docs/`` that ``nav`` leaves out (they are added under "More")."""
+    listed = set(nav_pages(nav)) | set(GENERATED)
+    return sorted(p.name for p in (ROOT / "docs").glob("*.md") if p.name not in listed)
+
+
 def on_files(files, config):
-    """Add the generated pages."""
+    """Add the generated pages, and put any page the nav leaves out under "More"."""
     for name, make in (("index.md", index_page), ("cli.md", cli_page), ("api.md", api_page)):
         files.append(File.generated(config, name, content=make()))
+    more = unlisted_pages(config["nav"])
+    if more:  # a page added to docs/ and not yet to mkdocs.yml is still on the site
+        config["nav"].append({"More": more})
     return files
 
 
@@ -165,3 +186,21 @@ def on_startup(command, dirty):
     """Install the filter of :class:`_RuntimeDocstrings` on griffe's logger."""
     for name in ("griffe", "mkdocs.plugins.griffe", "mkdocs.plugins.mkdocstrings"):
         logging.getLogger(name).addFilter(_RuntimeDocstrings())
+
+
+ROLE = re.compile(r":(?:func|class|meth|attr|data|mod|exc|obj):<code>(.*?)</code>", re.S)
+
+
+def _role_text(m: re.Match) -> str:
+    """A Sphinx role's target as the code it names (``~a.b.C`` → ``C``, ``t <a.b>`` → ``t``)."""
+    inner = m.group(1)
+    if " &lt;" in inner:
+        inner = inner.split(" &lt;", 1)[0]
+    elif inner.startswith("~"):
+        inner = inner[1:].rsplit(".", 1)[-1]
+    return f"<code>{inner}</code>"
+
+
+def on_page_content(html, page, config, files):
+    """Show the docstrings' Sphinx roles (``:func:`x```) as the code they name."""
+    return ROLE.sub(_role_text, html)

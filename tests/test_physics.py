@@ -258,3 +258,111 @@ def test_torque_limits_slow_the_tractor_down():
     # 2 wheels x 0.2 N m / 0.08 m = 5 N on 43 kg: 0.116 m/s^2, 0.0145 m in 0.5 s (less
     # the wheels' own inertia and the trailers' rolling)
     assert 0.8 * 0.0145 < limited < 0.0145
+
+
+# --- issue 27: a physics run that blows up fails, and MuJoCo's messages stay out of sight --
+
+
+@pytest.mark.parametrize(
+    "flags",
+    [["--gains", "1e4,1e4"], ["--open-loop", "1e5,0"], ["--open-loop", "0,-1e4"]],
+    ids=["gains", "open-loop-spin", "open-loop-reverse"],
+)
+def test_a_physics_run_that_blows_up_fails_with_time_and_reason(flags, tmp_path, monkeypatch,
+                                                                capfd):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    argv = ["simulate", "--plant", "mujoco", *flags, "--duration", "1", "--json", "o.json"]
+    code = main(argv)
+    out, err = capfd.readouterr()  # file-descriptor level: MuJoCo prints from C
+    assert code == 1, err
+    assert err.count("\n") == 1 and "run failed: the physics became unstable" in err, err
+    t = float(err.split(" at t = ")[1].split(" s")[0])
+    assert 0.0 < t <= 1.0
+    assert "WARNING" not in out + err and "internal error" not in err
+    assert list(tmp_path.iterdir()) == []  # no o.json, no MUJOCO_LOG.TXT
+
+
+def _spin(plant, samples=50, v0=(1e5, 0.0)):
+    for k in range(samples):
+        plant.advance(0.01 * k, v0, 0.01)
+        if plant.failure() is not None:
+            return k
+    return None
+
+
+def test_mujoco_warnings_end_the_run_and_are_caught(tmp_path, monkeypatch, capfd):
+    """With the acceleration bound lifted, MuJoCo's own check ends the run: read from its
+    counters, never printed or logged, and a user's own warning handler is put back."""
+    monkeypatch.chdir(tmp_path)
+    mine = []
+    mujoco.set_mju_user_warning(mine.append)
+    try:
+        plant = MujocoPlant(AGV, PhysicsParams(acceleration_max=1e10), beta_max=1.75,
+                            track=0.45, wheel_radius=0.08)  # fmt: skip
+        plant.reset(np.zeros(5))
+        k = _spin(plant)
+        assert mujoco.get_mju_user_warning() == mine.append
+    finally:
+        mujoco.set_mju_user_warning(None)
+    assert k is not None, "the blow-up was not noticed"
+    t, reason = plant.failure()
+    assert 0.0 < t <= 0.01 * (k + 1) + 1e-12
+    assert reason.startswith("the physics became unstable (MuJoCo: Nan, Inf or huge value")
+    assert int(plant.data.warning.number.sum()) >= 1  # MuJoCo's counters say so too
+    assert mine == []  # caught by the plant, not passed on
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+    assert list(tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT
+    # no automatic reset to the default pose: the state the run reached is kept
+    q = plant.state()
+    assert not np.isfinite(q).all() or np.abs(q).max() > 1.0 or k == 0
+    # a failed plant stays failed (no more steps) until reset, then runs normally
+    assert np.array_equal(plant.advance(1.0, (0.0, 0.1), 0.01), q, equal_nan=True)
+    plant.reset(np.zeros(5))
+    assert plant.failure() is None and _spin(plant, 20, (0.0, 0.3)) is None
+    assert 0.03 < plant.state()[0] < 0.07  # 0.2 s at up to 0.3 m/s
+
+
+def test_physics_bounds_tilt_hitch_and_acceleration():
+    plant = MujocoPlant(AGV, beta_max=1.0, track=0.45, wheel_radius=0.08)
+    # tipped over: the tractor rolled 70 degrees
+    plant.reset(np.zeros(5))
+    a = math.radians(70.0)
+    plant.data.qpos[3:7] = (math.cos(a / 2), math.sin(a / 2), 0.0, 0.0)
+    mujoco.mj_forward(plant.model, plant.data)
+    plant.advance(0.0, (0.0, 0.0), 0.01)
+    t, reason = plant.failure()
+    assert t == pytest.approx(0.01) and reason.startswith("unit 0 tipped over (")
+    assert 60 <= float(reason.split("(")[1].split(" deg")[0]) <= 80
+    # a hitch past its stop (1.0 + 0.1 rad) by more than the margin: the stop broke
+    plant.reset(np.zeros(5))
+    plant.data.qpos[plant._hitch_qpos[1]] = 1.5
+    mujoco.mj_forward(plant.model, plant.data)
+    plant.advance(0.0, (0.0, 0.0), 0.01)
+    assert plant.failure() is not None and "hitch 2" in plant.failure()[1]
+    # an acceleration past the bound: the default run, with the bound set below it
+    low = MujocoPlant(AGV, PhysicsParams(acceleration_max=1.0), track=0.45, wheel_radius=0.08)
+    low.reset(np.zeros(5))
+    k = _spin(low, 20, (0.0, 0.5))
+    assert k is not None and "past acceleration_max = 1)" in low.failure()[1]
+    with pytest.raises(InputError, match="acceleration_max = 0"):
+        PhysicsParams(acceleration_max=0)
+
+
+def test_a_physics_sweep_marks_blown_up_runs_failed(tmp_path, monkeypatch, capfd):
+    import csv
+
+    monkeypatch.chdir(tmp_path)
+    argv = ["sweep", "--plant", "mujoco", "--gains", "1e4,1e4", "--grid", "x=1|1.1"]
+    code = main([*argv, "--duration", "0.2", "--workers", "1", "--out", "o"])
+    out, err = capfd.readouterr()
+    assert code == 0 and err == "", err
+    assert "WARNING" not in out and not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    rows = list(csv.DictReader(open(tmp_path / "o" / "runs.csv")))
+    assert [r["status"] for r in rows] == ["failed", "failed"]
+    for r in rows:
+        assert r["failure"].startswith("the physics became unstable at t = ")
+        assert r["final_position_error"] == "" and r["converged"] == "false"
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["counts"]["failed"] == 2
+    assert summary["failures"] == {"the physics became unstable": 2}

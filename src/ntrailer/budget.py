@@ -115,6 +115,12 @@ def _count(n: float) -> str:
 
 
 def _work_text(config: Any) -> str:
+    if _physics(config):
+        steps = physics_steps(config)
+        return (
+            f"{_count(config.samples)} samples x {_count(steps)} physics "
+            f"step{'s' if steps != 1 else ''} x {_count(config.vehicle.n + 1)} units on MuJoCo"
+        )
     sub = config.substeps
     return (
         f"{_count(config.samples)} samples x {_count(sub)} substep{'s' if sub != 1 else ''}"
@@ -256,7 +262,10 @@ def run_ways(config: Any) -> list[str]:
     -------
     list of str
     """
-    ways = ["a shorter --duration", "a larger --dt"]
+    # on the physics plant a larger dt takes as many MuJoCo steps (physics_steps)
+    ways = ["a shorter --duration"]
+    if not _physics(config):
+        ways.append("a larger --dt")
     if config.vehicle.n > 30:
         ways.append("fewer --trailers")
     return ways
@@ -503,8 +512,30 @@ def plot_points(config: Any) -> int:
     return 3 * config.vehicle.n + 5
 
 
+PHYSICS_UNIT_STEP = 100
+"""Unit-steps of the engine that one unit's share of a MuJoCo step costs (``plant =
+"mujoco"``): measured at 94-131 per unit for n = 3..10, interleaved with the engine on the
+same loaded machine (``docs/limits.md``)."""
+PHYSICS_FIXED_UNITS = 3
+"""A MuJoCo step's fixed cost (the Python loop, the slip measurement), in units."""
+PHYSICS_TIMESTEP = 0.001
+"""The physics step (s) of a run's plant (:attr:`ntrailer.physics.PhysicsParams.timestep`)."""
+
+
+def _physics(config: Any) -> bool:
+    return getattr(config, "plant", "kinematic") == "mujoco"
+
+
+def physics_steps(config: Any) -> int:
+    """MuJoCo steps per sample of a physics run: ``dt / timestep`` (at least 1)."""
+    return max(1, round(float(config.dt) / PHYSICS_TIMESTEP))
+
+
 def work(config: Any) -> int:
     """Unit-steps of one run: ``samples x substeps x (n + 1)``.
+
+    On the physics plant, ``samples x (dt / timestep) x (n + 1 + PHYSICS_FIXED_UNITS) x
+    PHYSICS_UNIT_STEP``: MuJoCo's steps, in the engine's unit-steps of the same wall time.
 
     Parameters
     ----------
@@ -514,6 +545,9 @@ def work(config: Any) -> int:
     -------
     int
     """
+    if _physics(config):
+        units = config.vehicle.n + 1 + PHYSICS_FIXED_UNITS
+        return int(config.samples) * physics_steps(config) * units * PHYSICS_UNIT_STEP
     return int(config.samples) * int(config.substeps) * (config.vehicle.n + 1)
 
 

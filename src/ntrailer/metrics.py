@@ -39,6 +39,7 @@ __all__ = [
     "SETTLE_POSITION",
     "STATUS",
     "applied",
+    "fail_unstable",
     "final_joint_angles",
     "finish",
     "sample",
@@ -53,9 +54,10 @@ SETTLE_HEADING = math.radians(1.0)  # rad
 DOCK_BETA = math.radians(1.0)  # rad: every joint within this of straight when docked
 STATE_LIMIT = 1e9  # |q_i| beyond this (m or rad) is a diverged run
 
-STATUS = ("ok", "stopped_on_jackknife", "non_finite", "diverged")
+STATUS = ("ok", "stopped_on_jackknife", "non_finite", "diverged", "unstable")
 """Run status by code: finished; ended at the first jackknife (``stop_on_jackknife``);
-failed because the state stopped being finite, or left ``|q_i| <= 1e9``."""
+failed because the state stopped being finite, or left ``|q_i| <= 1e9``, or the
+physics plant became unstable (:meth:`ntrailer.physics.MujocoPlant.failure`)."""
 
 METRICS = (
     "final_position_error",
@@ -291,6 +293,12 @@ def check_state(acc: FloatArray, q: FloatArray, t: float) -> bool:
             acc[_STATUS] = 2.0
     acc[_FAIL_T] = t
     return True
+
+
+def fail_unstable(acc: FloatArray, t: float) -> None:
+    """Mark the run failed at ``t``: its plant became unstable (status ``unstable``)."""
+    acc[_STATUS] = 4.0
+    acc[_FAIL_T] = t
 
 
 @jit

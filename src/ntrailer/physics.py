@@ -37,6 +37,17 @@ The model (:func:`mjcf`), generated from a :class:`~ntrailer.vehicle.Vehicle`:
 Measurement (what a vehicle's sensors give): ``q = (x_n, y_n, θ_0..θ_n)`` from the
 bodies' poses, the headings unwrapped continuously. Time: the physics steps at
 :attr:`PhysicsParams.timestep`, a whole fraction of the controller's ``dt``.
+
+**Failure.** The plant checks every physics step and every sample, and ends the run
+(:meth:`MujocoPlant.failure`: the time and the reason; the run's status
+``unstable``) at the first of: a warning of MuJoCo's (a non-finite or huge position,
+velocity, acceleration or control, a full contact buffer), a chassis acceleration past
+:attr:`PhysicsParams.acceleration_max`, a unit tilted past :data:`TILT_MAX` (tipped
+over), a unit that turned more than :data:`TURN_PER_SAMPLE_MAX` in one sample (faster
+than the measurement can follow), or a hitch past its stop by more than
+``joint_margin`` (past a full turn when it has no stop). MuJoCo's automatic reset on a
+bad state is off (the run ends instead), and its own messages are caught: nothing
+reaches the terminal, and no ``MUJOCO_LOG.TXT`` is written.
 """
 
 from __future__ import annotations
@@ -55,6 +66,8 @@ from .vehicle import Vehicle, positions
 __all__ = [
     "INSTALL",
     "PATCH_HEIGHT",
+    "TILT_MAX",
+    "TURN_PER_SAMPLE_MAX",
     "MujocoPlant",
     "Patch",
     "PhysicsParams",
@@ -72,6 +85,11 @@ INSTALL = "the physics plant needs MuJoCo: pip install 'ntrailer[physics]'"
 PATCH_HEIGHT = 0.0005
 """Height (m) of a patch's top above the ground plane: a 0.5 mm step."""
 CAP = 1e6
+TILT_MAX = math.radians(60.0)
+"""A unit tilted further than this (rad) from upright has tipped over: the run fails."""
+TURN_PER_SAMPLE_MAX = 0.5 * math.pi
+"""A unit that turns more than this (rad) in one sample fails the run: the headings are
+unwrapped from sample to sample, which needs less than half a turn."""
 
 
 def require_mujoco() -> Any:
@@ -214,6 +232,11 @@ class PhysicsParams:
     noslip_iterations : int
         MuJoCo's no-slip post-solver iterations, 0 (measured: not needed, see
         ``docs/physics.md``).
+    acceleration_max : float
+        A chassis acceleration (m/s² along, rad/s² about any axis; the tractor's free
+        joint and the hitches) past this ends the run as unstable, 1e5: about 130 times
+        the largest measured in the shipped runs (750 m/s² on the default system's
+        first samples, where the kinematic tractor's input steps).
     """
 
     friction: float = 0.9
@@ -234,6 +257,7 @@ class PhysicsParams:
     solref: tuple[float, float] = (0.005, 1.0)  # s, -
     impratio: float = 10.0
     noslip_iterations: int = 0
+    acceleration_max: float = 1e5  # m/s^2, rad/s^2
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -280,6 +304,10 @@ class PhysicsParams:
         it = self.noslip_iterations
         if isinstance(it, bool) or not isinstance(it, int) or not 0 <= it <= 1000:
             raise InputError(f"noslip_iterations = {it!r} must be an integer in [0, 1000]")
+        am = self.acceleration_max
+        if isinstance(am, bool) or not isinstance(am, (int, float)) or not 0.0 < am <= 1e10:
+            raise InputError(f"acceleration_max = {am!r} (m/s^2, rad/s^2) must be > 0 and <= 1e10")
+        set_(self, "acceleration_max", float(am))
         if 2.0 * self.timestep > self.solref[0]:
             raise InputError(
                 f"timestep = {self.timestep:g} s must be at most half the contact time "
@@ -515,6 +543,33 @@ def config_mjcf(config: Any, params: PhysicsParams | None = None) -> str:
     )
 
 
+class _Quiet:
+    """While in use, MuJoCo's warnings are kept here instead of printed and logged.
+
+    MuJoCo's default prints each warning on the standard output and appends it to
+    ``MUJOCO_LOG.TXT`` in the working folder; the plant reads its warning counters
+    instead (:meth:`MujocoPlant.failure`). The previous handler is put back on exit.
+    """
+
+    def __init__(self, mujoco: Any) -> None:
+        self._mj = mujoco
+        self.messages: list[str] = []
+        self._previous: Any = None
+
+    def __enter__(self) -> _Quiet:
+        self._previous = self._mj.get_mju_user_warning()
+        self._mj.set_mju_user_warning(self._keep)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._mj.set_mju_user_warning(self._previous)
+
+    def _keep(self, message: str) -> None:
+        # MuJoCo warns once per kind until its counters are reset (MujocoPlant.reset)
+        if len(self.messages) < 100:
+            self.messages.append(message)
+
+
 def _yaw(mat: FloatArray) -> float:
     """Heading of a body from its rotation matrix (row-major 3x3, flattened)."""
     return math.atan2(mat[3], mat[0])
@@ -568,20 +623,31 @@ class MujocoPlant:
         self.xml = mjcf(
             vehicle, self.params, beta_max=beta_max, track=track, wheel_radius=wheel_radius
         )
-        self.model = mujoco.MjModel.from_xml_string(self.xml)
-        self.data = mujoco.MjData(self.model)
+        self._quiet = _Quiet(mujoco)
+        with self._quiet:
+            self.model = mujoco.MjModel.from_xml_string(self.xml)
+            self.data = mujoco.MjData(self.model)
+        # A bad state ends the run (failure()); MuJoCo would put the model back at its
+        # default pose and go on, and the run would report that pose.
+        self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
         n = vehicle.n
         body = mujoco.mjtObj.mjOBJ_BODY
         self._bodies = [mujoco.mj_name2id(self.model, body, f"unit{i}") for i in range(n + 1)]
         jnt = mujoco.mjtObj.mjOBJ_JOINT
-        self._hitch_qpos = [
-            int(self.model.jnt_qposadr[mujoco.mj_name2id(self.model, jnt, f"hitch{i}")])
-            for i in range(1, n + 1)
+        hitches = [mujoco.mj_name2id(self.model, jnt, f"hitch{i}") for i in range(1, n + 1)]
+        self._hitch_qpos = [int(self.model.jnt_qposadr[j]) for j in hitches]
+        self._chassis_dofs = np.array(
+            [*range(6), *(int(self.model.jnt_dofadr[j]) for j in hitches)], dtype=np.intp
+        )
+        self._hitch_bound = [
+            lim + 2.0 * self.params.joint_margin if math.isfinite(lim) else 2.0 * math.pi
+            for lim in _limits(beta_max, n)
         ]
         self._theta = np.zeros(n + 1)
         self._vel = np.zeros(6)
         self._slip = (0.0, 0.0)
         self._q = np.zeros(n + 3)
+        self._failure: tuple[float, str] | None = None
 
     @classmethod
     def from_config(cls, config: Any, params: PhysicsParams | None = None) -> MujocoPlant:
@@ -609,18 +675,29 @@ class MujocoPlant:
             raise InputError(
                 f"q0 must be {n + 3} finite numbers (x_n, y_n, theta_0..theta_n), got {q.tolist()}"
             )
-        mj.mj_resetData(self.model, self.data)
-        axles, _ = positions(q, self.vehicle)
-        th0 = q[2]
-        qpos = self.data.qpos
-        qpos[0:3] = (axles[0, 0], axles[0, 1], self.wheel_radius)  # wheels touch the ground
-        qpos[3:7] = (math.cos(th0 / 2), 0.0, 0.0, math.sin(th0 / 2))
-        for i, adr in enumerate(self._hitch_qpos, start=1):
-            qpos[adr] = q[2 + i] - q[1 + i]  # theta_i - theta_{i-1} = -beta_i
-        mj.mj_forward(self.model, self.data)
+        with self._quiet:
+            mj.mj_resetData(self.model, self.data)
+            axles, _ = positions(q, self.vehicle)
+            th0 = q[2]
+            qpos = self.data.qpos
+            qpos[0:3] = (axles[0, 0], axles[0, 1], self.wheel_radius)  # wheels on the ground
+            qpos[3:7] = (math.cos(th0 / 2), 0.0, 0.0, math.sin(th0 / 2))
+            for i, adr in enumerate(self._hitch_qpos, start=1):
+                qpos[adr] = q[2 + i] - q[1 + i]  # theta_i - theta_{i-1} = -beta_i
+            mj.mj_forward(self.model, self.data)
         self._theta = q[2:].copy()
         self._slip = (0.0, 0.0)
+        self._failure = None
+        self._quiet.messages.clear()
         self._q = self._measure()
+
+    def failure(self) -> tuple[float, str] | None:
+        """``(t, reason)`` once the physics has failed (module docstring), else ``None``.
+
+        A failed plant no longer steps: :meth:`advance` returns its last state, until
+        :meth:`reset`.
+        """
+        return self._failure
 
     def state(self) -> FloatArray:
         """The measured state (a copy)."""
@@ -644,19 +721,76 @@ class MujocoPlant:
                 f"dt = {dt:g} s must be a whole multiple of the physics timestep "
                 f"{self.params.timestep:g} s"
             )
+        if self._failure is not None:
+            return self._q.copy()
         w0, u0 = float(v0[0]), float(v0[1])
         half = 0.5 * self.track * w0
-        self.data.ctrl[0] = (u0 - half) / self.wheel_radius
-        self.data.ctrl[1] = (u0 + half) / self.wheel_radius
+        d = self.data
+        d.ctrl[0] = (u0 - half) / self.wheel_radius
+        d.ctrl[1] = (u0 + half) / self.wheel_radius
+        h = self.params.timestep
+        messages = self._quiet.messages
         sw = su = 0.0
-        for _ in range(k):
-            mj.mj_step(self.model, self.data)
-            dw, du = self._instant_slip(w0, u0)
-            sw += dw
-            su += du
-        self._slip = (sw / k, su / k)
+        j = 0
+        with self._quiet:
+            while j < k:
+                mj.mj_step(self.model, d)
+                j += 1
+                if messages:  # MuJoCo warned: a bad state, a full buffer
+                    text = messages[0].split(". ")[0].rstrip(".")
+                    self._failure = (t + j * h, f"the physics became unstable (MuJoCo: {text})")
+                    break
+                dw, du = self._instant_slip(w0, u0)
+                sw += dw
+                su += du
+        self._slip = (sw / j, su / j)
         self._q = self._measure()
+        if self._failure is None:
+            self._check_sample(t + dt, dt)
         return self._q.copy()
+
+    # -- failure --------------------------------------------------------------------
+
+    def _check_sample(self, t: float, dt: float) -> None:
+        """Fail on a huge acceleration, a unit tipped over or spinning, a hitch past its stop.
+
+        At the end of a sample; MuJoCo's own checks are at every step (:meth:`advance`).
+        """
+        d = self.data
+        a = float(np.abs(d.qacc[self._chassis_dofs]).max())
+        if not a <= self.params.acceleration_max:
+            what = "not finite" if math.isnan(a) else f"{a:.3g}"
+            self._failure = (
+                t,
+                f"the physics became unstable (a chassis acceleration of {what} m/s^2 or "
+                f"rad/s^2, past acceleration_max = {self.params.acceleration_max:g})",
+            )
+            return
+        cos_tilt = math.cos(TILT_MAX)
+        for i, b in enumerate(self._bodies):
+            up = float(d.xmat[b, 8])
+            if not up >= cos_tilt:
+                tilt = math.degrees(math.acos(max(-1.0, min(1.0, up))))
+                self._failure = (t, f"unit {i} tipped over ({tilt:.0f} deg from upright)")
+                return
+            turn = abs(float(d.cvel[b, 2])) * dt
+            if not turn <= TURN_PER_SAMPLE_MAX:
+                self._failure = (
+                    t,
+                    f"the physics became unstable (unit {i} turns {turn:.3g} rad in one "
+                    f"sample of {dt:g} s, more than {TURN_PER_SAMPLE_MAX:.3g})",
+                )
+                return
+        for i, (adr, bound) in enumerate(zip(self._hitch_qpos, self._hitch_bound), start=1):
+            angle = abs(float(d.qpos[adr]))
+            if not angle <= bound:
+                self._failure = (
+                    t,
+                    f"the physics became unstable (hitch {i} at {angle:.3g} rad, past "
+                    f"{bound:.3g} rad: "
+                    + ("its stop broke)" if bound != 2.0 * math.pi else "more than a full turn)"),
+                )
+                return
 
     # -- measurements ---------------------------------------------------------------
 

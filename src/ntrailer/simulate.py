@@ -75,14 +75,15 @@ def rk4_step(f: RateFunction, t: float, q: Sequence[float], h: float) -> list[fl
     return [a + h6 * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(q, k1, k2, k3, k4)]
 
 
-def _failure(summary: dict[str, Any], inputs: np.ndarray) -> str:
+def _failure(summary: dict[str, Any], inputs: np.ndarray, reason: str = "") -> str:
     t = summary["failure_time"]
     w0, u0 = inputs[-1] if len(inputs) else (0.0, 0.0)
-    why = (
-        "the state stopped being finite"
-        if summary["status"] == "non_finite"
-        else f"the state left |q_i| <= {mt.STATE_LIMIT:g} (m, rad): the run diverged"
-    )
+    if summary["status"] == "unstable":
+        why = reason or "the plant became unstable"
+    elif summary["status"] == "non_finite":
+        why = "the state stopped being finite"
+    else:
+        why = f"the state left |q_i| <= {mt.STATE_LIMIT:g} (m, rad): the run diverged"
     return (
         f"{why} at t = {t:g} s (tractor input omega_0 = {w0:g} rad/s, u_0 = {u0:g} m/s); "
         "smaller gains, limits (--u-max, --w-max) or a smaller dt keep it bounded"
@@ -243,8 +244,8 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
     """
     run = plant_loop(config, plant)
     summary, rec, steps = run["summary"], run["record"], run["steps"]
-    if summary["status"] in ("non_finite", "diverged"):
-        raise SimulationError(_failure(summary, rec[:steps, :2]))
+    if summary["status"] in ("non_finite", "diverged", "unstable"):
+        raise SimulationError(_failure(summary, rec[:steps, :2], run["failure"]))
     every = run["states"]
     ks = recorded_samples(steps, record_stride)
     return _result(
@@ -264,8 +265,10 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
 
     Returns a dict: ``row`` (the metrics row, :data:`ntrailer.metrics.METRICS`),
     ``max_beta`` (largest ``|β_i|``), ``final`` (the last state), ``summary``,
-    ``states`` (``steps + 1`` rows), ``record`` (the interval rows), ``measured``
-    and ``steps``. :func:`simulate` and the physics sweep build on it.
+    ``states`` (``steps + 1`` rows), ``record`` (the interval rows), ``measured``,
+    ``steps`` and ``failure`` (the reason a plant gave through its optional
+    ``failure() -> (t, reason) | None``, status ``unstable``; else empty).
+    :func:`simulate` and the physics sweep build on it.
     """
     from .controller import (
         S_DU,
@@ -313,6 +316,9 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         noise = np.random.default_rng(config.seed).standard_normal((K, m)) * sigma
     open_loop = config.open_loop if callable(config.open_loop) else None
     slip = config.slip
+    plant_failure = getattr(plant, "failure", None)
+    plant_failure = plant_failure if callable(plant_failure) else None
+    failure = ""
     plant.reset(q0.copy())
     q = np.asarray(plant.state(), dtype=float)
     states = [q]
@@ -361,7 +367,11 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         )
         measured[k] = qm
         steps = k + 1
-        failed = mt.check_state(acc, qn, t + dt)
+        broke = plant_failure() if plant_failure is not None else None
+        if broke is not None:
+            mt.fail_unstable(acc, broke[0])
+            failure = broke[1]
+        failed = broke is not None or mt.check_state(acc, qn, t + dt)
         states.append(qn)
         if failed:
             break
@@ -378,6 +388,7 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         "record": rec,
         "measured": measured,
         "steps": steps,
+        "failure": failure,
     }
 
 

@@ -27,9 +27,9 @@ A run is
 * **docked** when, at its last sample, the last trailer is within 1 cm and 1 degree of
   the goal, every joint within 1 degree of straight and the tractor's input ``(0, 0)``
   has been held since its ``dock_time`` (``docs/result-schema.md``, ``docked``);
-* **failed** (``status``) when its state stopped being finite: its row then has the
-  reason in ``failure``, empty numbers, and counts as neither converged, clean nor
-  docked.
+* **failed** (``status``) when its state stopped being finite (or diverged, or its
+  physics became unstable): its row then has the reason in ``failure``, empty numbers,
+  and counts as neither converged, clean nor docked.
 """
 
 from __future__ import annotations
@@ -903,6 +903,7 @@ def _run_on_dask(
 
 FAILED_STATE = "the state stopped being finite"
 FAILED_DIVERGED = "the state diverged (|q_i| > 1e9)"
+FAILED_UNSTABLE = "the physics became unstable"
 TRACKING = ("tracking_error_rms", "tracking_error_max", "end_error")
 """What a sweep of strategy ``follow`` adds to ``runs.csv`` (m; :func:`ntrailer.metrics.track`)."""
 _NEEDS_DASK = "--scheduler needs Dask distributed: pip install 'ntrailer[dask]'"
@@ -951,7 +952,7 @@ def _table(
     failure = np.full(len(M), "", dtype=object)
     at = m.get("failure_time", np.full(len(M), np.nan))
     for k in np.flatnonzero(failed):
-        why = FAILED_DIVERGED if code[k] == 3 else FAILED_STATE
+        why = {3: FAILED_DIVERGED, 4: FAILED_UNSTABLE}.get(int(code[k]), FAILED_STATE)
         failure[k] = why if np.isnan(at[k]) else f"{why} at t = {at[k]:g} s"
     for name in m:  # a failed run's numbers mean nothing: empty, never calm-looking
         if name not in ("samples", "status", "failure_time"):
@@ -1056,7 +1057,7 @@ def _counts(t: Mapping[str, np.ndarray]) -> dict[str, Any]:
         },
         "failures": {
             str(reason): int(sum(str(f).startswith(reason) for f in t["failure"][failed]))
-            for reason in (FAILED_STATE, FAILED_DIVERGED)
+            for reason in (FAILED_STATE, FAILED_DIVERGED, FAILED_UNSTABLE)
             if any(str(f).startswith(reason) for f in t["failure"][failed])
         },
     }

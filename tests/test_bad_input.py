@@ -78,6 +78,25 @@ CASES = [
         ["sweep", "--out", "o", "--grid", "x=0:1:1000", "--duration", "30000", "--dt", "0.01"],
         match="past the cap",
     ),
+    # --- issue 27: a physics run's budget counts its MuJoCo steps ------------------------
+    row(
+        "physics-work-cap",
+        ["simulate", "--plant", "mujoco", "--trailers", "100", "--duration", "10000"]
+        + ["--record-stride", "1000"],
+        match="x 1 physics step x 101 units on MuJoCo",
+    ),
+    row(
+        "physics-work-cap-larger-dt",
+        ["simulate", "--plant", "mujoco", "--trailers", "100", "--duration", "10000"]
+        + ["--dt", "0.01", "--record-stride", "100"],
+        match="use a shorter --duration, fewer --trailers or --force to run it anyway",
+    ),
+    row(
+        "physics-sweep-work-cap",
+        ["sweep", "--out", "o", "--plant", "mujoco", "--grid", "x=0:1:200"]
+        + ["--duration", "1000", "--dt", "0.01"],
+        match="x 10 physics steps x 4 units on MuJoCo",
+    ),
     row(
         "animate-600s-gif",
         ["animate", "--duration", "600", "--stride", "1", "--out", "a.gif"],

@@ -137,7 +137,7 @@ def test_plan_changes_name_versions_and_seeds():
 def test_a_damaged_chunk_runs_again(reference, tmp_path, capsys, monkeypatch):
     out = tmp_path / "sw"
     monkeypatch.setenv(FAULT_ENV, "signal:TERM:5")
-    assert sweep(out) == 130
+    assert sweep(out) == 143  # 128 + SIGTERM
     assert "interrupted (SIGTERM)" in capsys.readouterr().err
     monkeypatch.delenv(FAULT_ENV)
     files = chunk_files(out)
@@ -284,3 +284,98 @@ def test_an_interrupted_dask_sweep_resumes_locally(cluster, tmp_path, monkeypatc
     run_sweep(plan, out, progress=False, resume=True)  # on this machine, --chunk from the plan
     run_sweep(plan, tmp_path / "local", chunk=2, progress=False)
     assert (out / "runs.csv").read_bytes() == (tmp_path / "local" / "runs.csv").read_bytes()
+
+
+# --- issue 27: a scheduler that accepts and never answers -----------------------------------
+
+
+@pytest.fixture
+def silent_scheduler():
+    """A loopback server that accepts connections and never sends a byte."""
+    import socket
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(16)
+    accepted = []
+
+    def serve():
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:  # closed
+                return
+            accepted.append(conn)
+
+    threading.Thread(target=serve, daemon=True).start()
+    yield f"tcp://127.0.0.1:{server.getsockname()[1]}", accepted
+    server.close()
+    for conn in accepted:
+        conn.close()
+
+
+def test_a_silent_scheduler_is_refused_within_its_deadline(silent_scheduler, tmp_path, capsys,
+                                                           monkeypatch):  # fmt: skip
+    pytest.importorskip("distributed")
+    address, accepted = silent_scheduler
+    monkeypatch.setattr(ntrailer.sweep, "SCHEDULER_TIMEOUT", 1.0)
+    monkeypatch.chdir(tmp_path)
+    t0 = time.monotonic()
+    code = main(["sweep", "--out", "o", "--grid", "x=0", "--duration", "0.1", "--scheduler", address])
+    elapsed = time.monotonic() - t0
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err
+    assert f"--scheduler '{address}': no answer within 1 s" in err
+    assert elapsed < 4.0 and len(accepted) >= 1
+    assert list(tmp_path.iterdir()) == []
+    # the sweep's own connection (past the address check) keeps its deadline too
+    plan = plan_sweep(nt.RunConfig(duration=0.1), grid={"x": [0.0]})
+    t0 = time.monotonic()
+    with pytest.raises(nt.InputError, match="no answer within 1 s"):
+        run_sweep(plan, tmp_path / "o", scheduler=address, progress=False)
+    assert time.monotonic() - t0 < 4.0
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_signal_while_connecting_stops_at_once(silent_scheduler):
+    import threading
+
+    distributed = pytest.importorskip("distributed")
+    from ntrailer.errors import Interrupted
+    from ntrailer.sweep import _connect, _Stop
+
+    address, _ = silent_scheduler
+    stop = _Stop()
+    threading.Timer(0.3, lambda: setattr(stop, "signal", signal.SIGTERM)).start()
+    t0 = time.monotonic()
+    with pytest.raises(Interrupted, match="interrupted \\(SIGTERM\\) while connecting") as info:
+        _connect(distributed, address, stop)
+    assert info.value.signum == signal.SIGTERM and time.monotonic() - t0 < 1.5
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_real_process_waiting_on_a_silent_scheduler_obeys_one_signal(silent_scheduler, sig,
+                                                                       code, tmp_path):  # fmt: skip
+    pytest.importorskip("distributed")
+    address, accepted = silent_scheduler
+    env = {**os.environ, "PYTHONPATH": str(Path(nt.__file__).parents[1])}
+    env.pop(FAULT_ENV, None)
+    args = ["sweep", "--out", "o", "--grid", "x=0", "--duration", "0.1", "--scheduler", address]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ntrailer.cli", *args], cwd=tmp_path, env=env,
+        stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 60
+    while len(accepted) < 2 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)  # the address check's connection, then Dask's (which never hears)
+    assert len(accepted) >= 2 and proc.poll() is None
+    time.sleep(0.2)
+    t0 = time.monotonic()
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=30)
+    assert time.monotonic() - t0 < 3.0  # at once, not after the 10 s deadline
+    assert proc.returncode == code, err
+    assert err.count("\n") == 1 and "ntrailer sweep: interrupted" in err, err
+    assert "Traceback" not in err and out == ""
+    assert list(tmp_path.iterdir()) == []

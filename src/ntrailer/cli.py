@@ -13,6 +13,7 @@ import argparse
 import logging
 import os
 import shlex
+import signal
 import sys
 import warnings
 from collections.abc import Sequence
@@ -33,7 +34,7 @@ from .config import (
     load_toml,
     markdown_table,
 )
-from .errors import InputError
+from .errors import InputError, Interrupted
 from .simulate import SimulationError, simulate
 
 __all__ = ["add_run_arguments", "build_parser", "flag_table", "main", "resolve_run"]
@@ -344,15 +345,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         )
     except SweepInterrupted as exc:
         print(f"ntrailer sweep: {exc}", file=sys.stderr)
-        return 130
-    except KeyboardInterrupt:  # a second Ctrl-C, or one while the outputs are assembled
+        return 143 if exc.summary.get("stopped_by") == "SIGTERM" else 130
+    except KeyboardInterrupt as exc:  # a second Ctrl-C, or one while the outputs are assembled
         if not (out / CHUNKS).is_dir():
             raise
         print(
             f"ntrailer sweep: interrupted; the finished chunks are kept, resume with: {command}",
             file=sys.stderr,
         )
-        return 130
+        return 128 + getattr(exc, "signum", 2)
     except SweepFailed as exc:
         print(f"ntrailer sweep: failed: {exc}", file=sys.stderr)
         return 1
@@ -636,6 +637,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = bool(os.environ.get("NTRAILER_DEBUG"))
     mpl_log = logging.getLogger("matplotlib")
     mpl_level = mpl_log.level
+    terminate = _on_sigterm()
     try:
         with warnings.catch_warnings():
             if not debug:  # Python's and matplotlib's warnings are for developers
@@ -663,7 +665,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (ntrailer.errors.Interrupted)
+        if isinstance(exc, Interrupted):
+            print(f"ntrailer {args.command}: {_one_line(exc)}", file=sys.stderr)
+            return 128 + exc.signum
         print(f"ntrailer {args.command}: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug: say so in one line, with a way to see more
@@ -676,9 +681,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 1
     finally:
+        if terminate is not None:
+            signal.signal(signal.SIGTERM, terminate)
         mpl_log.setLevel(mpl_level)
         if own_process:
             freeze_objects()
+
+
+def _terminated(signum: int, frame: Any) -> None:
+    raise Interrupted("interrupted (SIGTERM)", signum)
+
+
+def _on_sigterm() -> Any:
+    """SIGTERM stops a command as Ctrl-C does (its outputs all or none), exit 143.
+
+    Returns the handler it replaced (put back after the command), or None where a
+    handler cannot be set (not the main thread).
+    """
+    try:
+        previous = signal.signal(signal.SIGTERM, _terminated)
+    except ValueError:  # not the main thread
+        return None
+    return signal.SIG_DFL if previous is None else previous
 
 
 def _one_line(exc: BaseException) -> str:

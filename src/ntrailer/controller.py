@@ -41,6 +41,7 @@ velocities ``(ω, u)``, angular first.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -639,6 +640,9 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
             raise InputError(f"the measured state must be {m} numbers, got {q!r}") from None
         if raw.dtype.kind not in "iuf" and not (raw.dtype.kind == "O" and _all_real(raw)):
             raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
+        if raw.dtype.kind in "iu" and not isinstance(q, np.ndarray):  # numpy takes True as 1
+            if raw.ndim and not _all_real(np.array(q, dtype=object)):
+                raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
         arr = np.array(raw, dtype=float)
         if arr.shape != (m,):
             raise InputError(
@@ -811,11 +815,13 @@ class Controller:
 
     Parameters
     ----------
-    config : RunConfig or mapping, optional
+    config : RunConfig, mapping, or str or path, optional
         The run configuration (only the controller's keys matter); a mapping is read
-        with :meth:`RunConfig.from_mapping` (TOML keys).
+        with :meth:`RunConfig.from_mapping` (TOML keys), a string or path names a TOML
+        file of run keys (as ``--config``, :func:`ntrailer.config.load_toml`).
     **changes
-        Fields of :class:`RunConfig` to set or override.
+        Fields of :class:`RunConfig` (or run keys, as in TOML) to set or override. A
+        name that is neither is refused by name (:class:`~ntrailer.errors.InputError`).
 
     Examples
     --------
@@ -827,11 +833,28 @@ class Controller:
     ('park', -7.5)
     """
 
-    def __init__(self, config: RunConfig | Mapping[str, Any] | None = None, /, **changes: Any):
-        if isinstance(config, Mapping):
+    def __init__(
+        self, config: RunConfig | Mapping[str, Any] | str | os.PathLike[str] | None = None, /,
+        **changes: Any,
+    ):  # fmt: skip
+        _check_changes("Controller", changes)
+        if isinstance(config, (str, os.PathLike)):
+            from .config import load_toml
+
+            config = load_toml(config)
+        if config is not None and not isinstance(config, (RunConfig, Mapping)):
+            raise InputError(
+                f"Controller: config = {config!r} must be a RunConfig, a mapping of run keys "
+                "or a TOML file's path"
+            )
+        vehicle_keys = "trailers" in changes or "L" in changes or "Lh" in changes
+        if isinstance(config, RunConfig) and vehicle_keys:  # run keys, not fields
+            config = RunConfig.from_mapping({**config.to_dict(), **_flat(changes)})
+            changes = {}
+        elif isinstance(config, Mapping):
             config = RunConfig.from_mapping({**config, **_flat(changes)})
             changes = {}
-        elif config is None and ("trailers" in changes or "L" in changes or "Lh" in changes):
+        elif config is None and vehicle_keys:
             config = RunConfig.from_mapping(_flat(changes))
             changes = {}
         self.params = params(config, **changes)
@@ -970,6 +993,23 @@ class Controller:
             a, b = car_like(v0, c.wheelbase).tolist()
             out["car_like"] = (a, b)
         return out
+
+
+def _check_changes(what: str, changes: Mapping[str, Any]) -> None:
+    """Refuse a keyword that is neither a field of :class:`RunConfig` nor a run key."""
+    from dataclasses import fields
+
+    from .config import KEYS
+    from .errors import did_you_mean
+
+    names = [f.name for f in fields(RunConfig)]
+    for name in changes:
+        if name not in names and name not in KEYS:
+            known = dict.fromkeys([*names, *KEYS])
+            raise InputError(
+                f"{what}: unknown key {name!r}{did_you_mean(name, known)} (fields of "
+                "RunConfig or run keys, ntrailer.config.KEYS)"
+            )
 
 
 def _flat(changes: Mapping[str, Any]) -> dict[str, Any]:

@@ -352,8 +352,9 @@ def check_scheduler(address: str) -> None:
     Raises
     ------
     InputError
-        Dask distributed is not installed, or the address is malformed or has an
-        unknown scheme.
+        Dask distributed is not installed, the address is malformed or has an
+        unknown scheme, or no Dask scheduler answers there within
+        :data:`SCHEDULER_TIMEOUT` (a server that accepts and never answers included).
     """
     try:
         from distributed.comm.addressing import parse_address
@@ -382,6 +383,87 @@ def check_scheduler(address: str) -> None:
         except OSError as exc:
             reason = exc.strerror or str(exc) or type(exc).__name__
             raise InputError(f"--scheduler {address!r}: cannot connect ({reason})") from None
+    _identify(address)
+
+
+SCHEDULER_TIMEOUT = 10.0
+"""Seconds that any exchange with a Dask scheduler may take (connecting with its
+handshake, a query, a result): past it, the sweep says so instead of waiting."""
+STOP_GRACE = 10.0
+"""Seconds that a Dask sweep stopped by a signal waits for its chunks in flight."""
+
+
+def _in_thread(
+    work: Callable[[], Any], seconds: float, stop: _Stop | None = None, what: str = ""
+) -> tuple[bool, Any, BaseException | None]:
+    """Run ``work()`` in a daemon thread for at most ``seconds``: ``(done, value, error)``.
+
+    The deadline is kept whatever ``work`` does (Dask's own connection timeout is not kept
+    against a server that accepts and never answers). The calling thread waits in short
+    steps, so a signal acts at once: SIGINT raises ``KeyboardInterrupt`` where no handler
+    is set, and a set ``stop`` raises :class:`~ntrailer.errors.Interrupted` ("interrupted
+    (SIGTERM) while ``what``").
+    """
+    from .errors import Interrupted
+
+    box: dict[str, Any] = {}
+
+    def run() -> None:
+        try:
+            box["value"] = work()
+        except BaseException as exc:  # handed to the caller
+            box["error"] = exc
+
+    thread = threading.Thread(target=run, daemon=True, name="ntrailer-scheduler")
+    thread.start()
+    deadline = time.monotonic() + seconds
+    while thread.is_alive():
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            break
+        thread.join(min(0.05, left))
+        if stop is not None and stop.signal is not None:
+            name = signal.Signals(stop.signal).name
+            raise Interrupted(f"interrupted ({name}) while {what}; nothing was run", stop.signal)
+    return not thread.is_alive(), box.get("value"), box.get("error")
+
+
+def _no_answer(address: str) -> InputError:
+    return InputError(
+        f"--scheduler {address!r}: no answer within {SCHEDULER_TIMEOUT:g} s (it accepts "
+        "connections but does not answer as a Dask scheduler)"
+    )
+
+
+def _identify(address: str) -> None:
+    """Refuse ``address`` unless a Dask scheduler answers there within the deadline.
+
+    It is asked who it is (Dask's ``identity``), within :data:`SCHEDULER_TIMEOUT`.
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    seconds = SCHEDULER_TIMEOUT
+
+    async def ask() -> Any:
+        comm = await connect(address, timeout=seconds)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    done, answer, error = _in_thread(
+        lambda: asyncio.run(asyncio.wait_for(ask(), seconds)), seconds + 1.0
+    )
+    if not done or isinstance(error, (TimeoutError, asyncio.TimeoutError)):
+        raise _no_answer(address)
+    if error is not None:
+        reason = " ".join(str(error).split()) or type(error).__name__
+        raise InputError(f"--scheduler {address!r}: cannot connect ({reason})"[:400])
+    if not isinstance(answer, dict) or answer.get("type") != "Scheduler":
+        raise InputError(f"--scheduler {address!r}: it answers, but not as a Dask scheduler")
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -853,52 +935,98 @@ def _run_on_dask(
         The chunks that failed on every try, with the last error.
     """
     try:
-        from distributed import Client, as_completed
+        import distributed
     except ImportError:
         raise InputError(_NEEDS_DASK) from None
-    try:
-        client = Client(scheduler, timeout="10s")
-    except (OSError, TimeoutError, ValueError, TypeError) as exc:
-        raise InputError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+    client = _connect(distributed, scheduler, stop)
+    T = SCHEDULER_TIMEOUT
     failed: dict[int, str] = {}
+    queue = list(pieces)[::-1]  # popped from the end: chunk order
+    tries = dict.fromkeys(pieces, 0)
+    running: dict[Any, int] = {}
+    stopping_at: float | None = None
+
+    def submit() -> None:
+        if stop.signal is not None or not queue:
+            return
+        window = 2 * max(1, sum(client.nthreads(callback_timeout=T).values()))
+        while queue and len(running) < window:
+            i = queue.pop()
+            running[
+                client.submit(_run_chunk, base, columns, pieces[i], 1, i, engine, pure=False)
+            ] = i
+
     try:
-        queue = list(pieces)[::-1]  # popped from the end: chunk order
-        tries = dict.fromkeys(pieces, 0)
-        running: dict[Any, int] = {}
-        pending = as_completed()
-
-        def submit() -> None:
-            window = 2 * max(1, sum(client.nthreads().values()))
-            while queue and len(running) < window and stop.signal is None:
-                i = queue.pop()
-                fut = client.submit(_run_chunk, base, columns, pieces[i], 1, i, engine, pure=False)
-                running[fut] = i
-                pending.add(fut)
-
         submit()
-        for fut in pending:
-            i = running.pop(fut)
-            if fut.cancelled():
-                continue
+        while running:
             try:
-                part = fut.result()
-            except Exception as exc:  # the worker died too often, or the chunk raised
-                tries[i] += 1
-                if tries[i] <= retries:
-                    queue.append(i)
+                finished = distributed.wait(
+                    list(running), timeout=0.25, return_when="FIRST_COMPLETED"
+                ).done
+            except TimeoutError:
+                finished = set()
+            for fut in finished:
+                i = running.pop(fut)
+                if fut.cancelled():
+                    continue
+                try:
+                    part = fut.result(timeout=T)
+                except TimeoutError:
+                    raise
+                except Exception as exc:  # the worker died too often, or the chunk raised
+                    tries[i] += 1
+                    if tries[i] <= retries:
+                        queue.append(i)
+                    else:
+                        failed[i] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:300]
                 else:
-                    failed[i] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:300]
-            else:
-                done(i, part)
+                    done(i, part)
             if stop.signal is not None:
-                busy = {k for keys in client.processing().values() for k in keys}
-                for other in list(running):
-                    if other.key not in busy:
+                now = time.monotonic()
+                if stopping_at is None:  # the chunks not started are cancelled at once
+                    stopping_at = now + STOP_GRACE
+                    processing = client.sync(
+                        client.scheduler.processing, workers=None, callback_timeout=T
+                    )
+                    busy = {k for keys in processing.values() for k in keys}
+                    for other in list(running):
+                        if other.key not in busy:
+                            other.cancel()
+                            running.pop(other)
+                elif now > stopping_at:  # the others had their time
+                    for other in running:
                         other.cancel()
+                    break
             submit()
+    except TimeoutError:  # the scheduler stopped answering: the chunks done are kept
+        why = f"the scheduler stopped answering (no answer within {T:g} s)"
+        for i in [*running.values(), *queue]:
+            failed[i] = why
     finally:
-        client.close()
+        try:
+            client.close(timeout=T)
+        except Exception:  # a silent scheduler: nothing more to say to it
+            pass
     return failed
+
+
+def _connect(distributed: Any, scheduler: str, stop: _Stop) -> Any:
+    """A Dask client of ``scheduler`` within :data:`SCHEDULER_TIMEOUT`; a signal stops at once."""
+    seconds = SCHEDULER_TIMEOUT
+    done, client, error = _in_thread(
+        lambda: distributed.Client(scheduler, timeout=f"{seconds}s", set_as_default=False),
+        seconds + 1.0,
+        stop,
+        f"connecting to the scheduler {scheduler!r}",
+    )
+    if not done:
+        raise _no_answer(scheduler)
+    if isinstance(error, (OSError, TimeoutError, ValueError, TypeError)):
+        reason = " ".join(str(error).split()) or type(error).__name__
+        raise InputError(f"--scheduler {scheduler!r}: cannot connect ({reason})"[:400])
+    if error is not None:
+        raise error
+    return client
 
 
 FAILED_STATE = "the state stopped being finite"

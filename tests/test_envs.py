@@ -4,6 +4,7 @@ import importlib.util
 import math
 import subprocess
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -309,6 +310,11 @@ BAD = [
     ({"trailers": -1}, "trailers"),
     ({"u_max": -1.0}, "u_max"),
     ({"render_mode": "human"}, "render_mode = 'human' must be None or 'rgb_array'"),
+    ({"plant": "mujoco"}, "plant = 'mujoco': the env steps the kinematic plant only"),
+    ({"friction": 0.5}, "friction = 0.5 is read by the physics plant only"),
+    ({"patch": [[0, 1, -1, 1, 0.1]]}, "patch = .* is read by the physics plant only"),
+    ({"max_episode_steps": 6001}, r"max_episode_steps = 6001 must be in \[1, 6000\]"),
+    ({"max_episode_steps": 2.5}, "max_episode_steps = 2.5 must be an integer"),
 ]
 
 
@@ -328,7 +334,7 @@ def test_bad_calls_are_refused():
     env.reset(seed=0)
     with pytest.raises(nt.InputError, match="the action must be finite"):
         env.step([math.nan, 0.0])
-    with pytest.raises(nt.InputError, match=r"the action must have shape \(1, 2\)"):
+    with pytest.raises(nt.InputError, match=r"the action must have shape \(2,\), got \(3,\)"):
         env.step([0.0, 0.0, 0.0])
     with pytest.raises(nt.InputError, match="options\\['initial'\\] must be 4 finite numbers"):
         env.reset(options={"initial": [0.0, 0.0]})
@@ -359,3 +365,115 @@ def test_the_gym_page_runs_and_prints_what_it_says(capsys):
     exec(compile(block, "docs/gym.md", "exec"), {})
     printed = capsys.readouterr().out.strip()
     assert f'print(info["is_success"], info["time"])  # {printed}' in block
+
+
+# --- issue 27: the env's keys, calls and shapes -----------------------------------------
+
+
+def test_max_episode_steps_is_honoured_or_refused_by_name():
+    for n, env in (
+        (5, gym.make(ENV_ID, max_episode_steps=5, **ONE)),  # gymnasium's TimeLimit
+        (7, ParkingEnv(max_episode_steps=7, **ONE)),  # the env's own
+    ):
+        env.reset(seed=0)
+        flags = [env.step([0.0, 0.0])[2:4] for _ in range(n)]
+        assert flags[-1] == (False, True) and all(f == (False, False) for f in flags[:-1])
+    vec = ParkingVectorEnv(num_envs=2, max_episode_steps=3, **ONE)
+    vec.reset(seed=0)
+    truncated = [vec.step(np.zeros((2, 2)))[3].tolist() for _ in range(3)]
+    assert truncated == [[False, False], [False, False], [True, True]]
+    # past the env's own 6000 steps (60 s of 10 ms): refused by name, not cut short
+    env = gym.make(ENV_ID, max_episode_steps=20000, **ONE)
+    with pytest.raises(nt.InputError, match="max_episode_steps = 20000 must be in .1, 6000.") as e:
+        env.reset(seed=0)
+    assert "give duration = 200 (s)" in str(e.value)
+    assert gym.make(ENV_ID, max_episode_steps=20000, duration=200.0, **ONE).reset(seed=0)
+    with pytest.raises(nt.InputError, match="max_episode_steps = 20000"):
+        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
+                     max_episode_steps=20000)  # fmt: skip
+
+
+def test_step_before_reset_and_bad_actions_and_goals_are_clear_errors():
+    from ntrailer.envs.parking import ResetNeeded
+
+    env = ParkingEnv(**ONE)
+    with pytest.raises(ResetNeeded, match="call reset\(\) before step\(\)"):
+        env.step([0.0, 0.0])
+    assert issubclass(ResetNeeded, gym.error.ResetNeeded)
+    env.reset(seed=0)
+    for bad, message in (
+        ([0.0, 0.0, 0.0], r"shape \(2,\), got \(3,\)"),
+        ([[0.0, 0.0, 0.0]], r"shape \(2,\), got \(1, 3\)"),
+        ([1 + 2j, 0.0], "must be real numbers"),
+        (np.array([0.5j, 0.0]), "must be real numbers"),
+        ([True, 0.0], "must be real numbers"),
+        (["1", "0"], "must be real numbers"),
+        ([None, 0.0], "must be real numbers"),
+    ):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no NumPy ComplexWarning on the way
+            with pytest.raises(nt.InputError, match=message):
+                env.step(bad)
+    assert env.elapsed_steps == 0  # nothing was stepped
+    assert env.step(np.array([[0.2, 0.1]]))[0]["observation"].shape == (8,)  # (1, 2) is fine
+    vec = ParkingVectorEnv(num_envs=3, **ONE)
+    vec.reset(seed=0)
+    with pytest.raises(nt.InputError, match=r"shape \(3, 2\), got \(2, 2\)"):
+        vec.step(np.zeros((2, 2)))
+    with pytest.raises(nt.InputError, match="must be real numbers"):
+        vec.step(np.zeros((3, 2), dtype=complex))
+    g = np.zeros(4)
+    for a, d, message in (
+        (np.zeros(3), g, r"achieved_goal has shape \(3,\); a goal is 4 numbers"),
+        (g, np.zeros((5, 3)), r"desired_goal has shape \(5, 3\)"),
+        (np.zeros((2, 4)), np.zeros((3, 4)), "do not broadcast"),
+        (np.float64(1.0), g, r"achieved_goal has shape \(\)"),
+        (["a", "b", "c", "d"], g, "must be real numbers"),
+    ):
+        with pytest.raises(nt.InputError, match=message):
+            env.compute_reward(a, d, None)
+    # a batch against one goal broadcasts, as HER relabelling uses it
+    r = env.compute_reward(np.zeros((5, 4)), g, None)
+    assert r.shape == (5,) and np.all(r == 0.0)
+
+
+def test_a_vector_env_past_the_memory_budget_is_refused(monkeypatch):
+    from ntrailer.budget import BudgetError
+    from ntrailer.envs.vector import ENV_BYTES, ENV_UNIT_BYTES
+
+    monkeypatch.setenv("NTRAILER_MEMORY", "8G")
+    t0 = time.monotonic()
+    with pytest.raises(BudgetError, match=r"ParkingVectorEnv\(10000000\) needs about") as e:
+        ParkingVectorEnv(num_envs=10**7)
+    assert time.monotonic() - t0 < 2.0 and "use fewer num_envs" in str(e.value)
+    want = 10**7 * (ENV_BYTES + ENV_UNIT_BYTES * 4)  # n = 3
+    assert f"{want / 1e9:.3g} GB" in str(e.value)
+    assert ParkingVectorEnv(num_envs=1000).num_envs == 1000
+
+
+def test_the_estimate_bounds_what_a_vector_env_uses():
+    import tracemalloc
+
+    from ntrailer.envs.vector import ENV_BYTES, ENV_UNIT_BYTES
+
+    for n, N in ((0, 5000), (3, 5000)):
+        ParkingVectorEnv(num_envs=2, trailers=n).reset(seed=0)  # compiled, cached
+        tracemalloc.start()
+        env = ParkingVectorEnv(num_envs=N, trailers=n, threads=1)
+        env.reset(seed=0)
+        out = env.step(np.zeros((N, 2)))
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        del env, out
+        assert peak < N * (ENV_BYTES + ENV_UNIT_BYTES * (n + 1)), (n, peak / N)
+
+
+def test_expert_keys_are_checked_by_name():
+    env = ParkingEnv(**ONE)
+    with pytest.raises(nt.InputError, match="ExpertPolicy: unknown key 'bogus'"):
+        ExpertPolicy(env, bogus=1)
+    with pytest.raises(nt.InputError, match="unknown key 'stratgy'; did you mean 'strategy'"):
+        ExpertPolicy(env, stratgy="safe")
+    with pytest.raises(nt.InputError, match="trailers is the env's"):
+        ExpertPolicy(env, trailers=2)
+    assert ExpertPolicy(env, strategy="safe").config.strategy == "safe"

@@ -322,7 +322,9 @@ def test_a_silent_scheduler_is_refused_within_its_deadline(silent_scheduler, tmp
     monkeypatch.setattr(ntrailer.sweep, "SCHEDULER_TIMEOUT", 1.0)
     monkeypatch.chdir(tmp_path)
     t0 = time.monotonic()
-    code = main(["sweep", "--out", "o", "--grid", "x=0", "--duration", "0.1", "--scheduler", address])
+    code = main(
+        ["sweep", "--out", "o", "--grid", "x=0", "--duration", "0.1", "--scheduler", address]
+    )
     elapsed = time.monotonic() - t0
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1, err
@@ -379,3 +381,58 @@ def test_a_real_process_waiting_on_a_silent_scheduler_obeys_one_signal(silent_sc
     assert err.count("\n") == 1 and "ntrailer sweep: interrupted" in err, err
     assert "Traceback" not in err and out == ""
     assert list(tmp_path.iterdir()) == []
+
+
+# --- issue 27: what --resume reads is checked, before the work -----------------------------
+
+
+def _interrupted_once(out, monkeypatch, capsys):
+    monkeypatch.setenv(FAULT_ENV, "signal:INT:2")
+    assert sweep(out) == 130
+    monkeypatch.delenv(FAULT_ENV)
+    capsys.readouterr()
+
+
+def test_resume_recomputes_the_plan_hash(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "sw"
+    _interrupted_once(out, monkeypatch, capsys)
+    plan_file = out / CHUNKS / "plan.json"
+    plan = json.loads(plan_file.read_text())
+    plan["base"]["duration"] = 3.0  # edited, its stored hash left as it was
+    plan_file.write_text(json.dumps(plan))
+    before = sorted(p.name for p in (out / CHUNKS).iterdir())
+    for flags in ([], ["--duration", "3"]):  # the old flags, or the edited plan's
+        t0 = time.monotonic()
+        code = sweep(out, "--resume", *flags)
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1, err
+        assert "its hash does not match its content" in err and time.monotonic() - t0 < 2.0
+    assert sorted(p.name for p in (out / CHUNKS).iterdir()) == before  # nothing touched
+
+
+def test_a_chunks_file_or_a_folder_at_a_chunk_is_found_before_the_work(tmp_path, capsys,
+                                                                     monkeypatch):  # fmt: skip
+    def no_work(*args, **kwargs):
+        raise AssertionError("the sweep ran before refusing")
+
+    out = tmp_path / "sw"
+    out.mkdir()
+    (out / CHUNKS).write_text("not a folder\n")
+    monkeypatch.setattr(ntrailer.sweep, "_run_chunk", no_work)
+    for extra in ([], ["--resume"]):
+        assert sweep(out, *extra) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "'.chunks' is a file" in err.replace(str(out) + "/", ""), (
+            err
+        )
+    assert sorted(p.name for p in out.iterdir()) == [CHUNKS]
+    monkeypatch.undo()
+    out2 = tmp_path / "sw2"
+    _interrupted_once(out2, monkeypatch, capsys)
+    blocker = out2 / CHUNKS / "chunk-000005.npz"
+    blocker.mkdir()  # a folder where chunk 5's file goes
+    monkeypatch.setattr(ntrailer.sweep, "_run_chunk", no_work)
+    assert sweep(out2, "--resume") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "chunk-000005.npz' is not a file" in err, err
+    assert blocker.is_dir() and len(chunk_files(out2)) == 3  # the two kept, and the folder

@@ -171,7 +171,7 @@ def plan_changes(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[str]:
     list of str
         e.g. ``["duration 4 -> 5", "x: 5 values in [-1.5, 1.5] -> 3 values in [-1, 1]"]``.
     """
-    if old.get("hash") == new.get("hash"):
+    if _hash(old) == _hash(new):  # recomputed: a stored hash is not trusted
         return []
     out: list[str] = []
     if old.get("schema") != new.get("schema"):
@@ -232,9 +232,15 @@ def read_plan(folder: Path) -> dict[str, Any] | None:
     Raises
     ------
     InputError
-        ``.chunks`` exists but holds no readable plan.
+        ``.chunks`` exists but holds no readable plan (or one whose hash, recomputed,
+        differs from the stored one), or is not a folder.
     """
     path = Path(folder) / CHUNKS
+    if path.exists() and not path.is_dir():
+        raise InputError(
+            f"--out {str(folder)!r}: {str(path)!r} is a file, where the sweep keeps its "
+            "checkpoints; remove it or give another folder"
+        )
     if not path.is_dir():
         return None
     try:
@@ -242,6 +248,8 @@ def read_plan(folder: Path) -> dict[str, Any] | None:
             plan = json.load(f)
         if not isinstance(plan, dict) or plan.get("schema") != PLAN_SCHEMA:
             raise ValueError("not a sweep plan")
+        if plan.get("hash") != _hash(plan):
+            raise ValueError("its hash does not match its content: it was changed")
     except (OSError, ValueError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise InputError(
@@ -303,6 +311,13 @@ class Checkpoints:
         InputError
             Chunks there without ``--resume``, or a stored plan other than this one.
         """
+        if self.path.is_dir():
+            for p in sorted(self.path.iterdir()):
+                if p.name.startswith("chunk-") and not p.is_file():
+                    raise InputError(
+                        f"--out {str(self.folder)!r}: {str(p)!r} is not a file, where a "
+                        "chunk's checkpoint goes; remove it or give another folder"
+                    )
         if stored is None:
             return
         if not resume:

@@ -1344,6 +1344,9 @@ class RunConfig:
             raise InputError("strategy 'follow' needs a path (--path FILE)")
         if self.strategy == "follow":
             object.__setattr__(self, "_follow_path", self._load_path())
+            from .path import check_reach
+
+            check_reach(self.follow_path, self.initial, self.u_max, self.duration)
         if self.strategy in ("safe", "dock", "follow"):
             SafeStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
             need = 2.0 * SafeStrategy.STAGE_BETA
@@ -1575,7 +1578,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is read, not refused
     except FileNotFoundError:
         raise InputError(f"config file {str(path)!r} does not exist") from None
     except (OSError, UnicodeDecodeError) as exc:

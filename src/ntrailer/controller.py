@@ -841,7 +841,7 @@ class Controller:
         if isinstance(config, (str, os.PathLike)):
             from .config import load_toml
 
-            config = load_toml(config)
+            config = load_toml(os.fspath(config))
         if config is not None and not isinstance(config, (RunConfig, Mapping)):
             raise InputError(
                 f"Controller: config = {config!r} must be a RunConfig, a mapping of run keys "

@@ -451,6 +451,57 @@ def _check_min_radius(min_radius: float | None) -> None:
         raise InputError(f"min_radius = {min_radius} m must be a finite number >= 0")
 
 
+FOLLOW_BEHIND_MAX = 1.0
+"""How far (m) the path's first point may lie behind the last trailer's start, against
+its direction of travel on the first section: the follower drives towards the path and
+cannot turn round (measured, paper geometry, ``s_curve.csv`` reversing: 1 m behind is
+followed to 0.06 mm of its end, 2 m jackknifes, 5 m ends 1.7 m short, 20 m and 140 m
+never move; ahead or to the side, 50 m is reached)."""
+
+
+def check_reach(path: Path, start: Any, u_max: float | None, duration: float) -> None:
+    """Refuse a follow run whose last trailer cannot reach the path's first point.
+
+    Parameters
+    ----------
+    path : Path
+    start : sequence of float
+        The run's initial state ``(x_n, y_n, θ_0..θ_n)``.
+    u_max : float or None
+        The speed limit (m/s); ``None``: no limit, no check of the distance.
+    duration : float
+        The run's length (s).
+
+    Raises
+    ------
+    InputError
+        The first point is farther than ``u_max · duration`` (the run could not get
+        there), or more than :data:`FOLLOW_BEHIND_MAX` behind the last trailer against
+        its first section's direction of travel.
+    """
+    q = np.asarray(start, dtype=float)
+    first = path.points[0]
+    dx, dy = first[0] - q[0], first[1] - q[1]
+    far = math.hypot(dx, dy)
+    if u_max is not None and far > u_max * duration:
+        raise InputError(
+            f"the path's first point ({first[0]:g}, {first[1]:g}) is {far:.3g} m from the last "
+            f"trailer's start, farther than the run can drive (u_max {u_max:g} m/s x "
+            f"duration {duration:g} s = {u_max * duration:.3g} m); start nearer the path "
+            "or give a longer --duration"
+        )
+    heading = q[-1] + (0.0 if path.directions[0] > 0 else math.pi)  # the way it moves
+    along = dx * math.cos(heading) + dy * math.sin(heading)
+    if along < -FOLLOW_BEHIND_MAX:
+        way = "forward" if path.directions[0] > 0 else "reversing"
+        raise InputError(
+            f"the path's first point ({first[0]:g}, {first[1]:g}) is {-along:.3g} m behind the "
+            f"last trailer's start, against its direction of travel ({way}); the follower "
+            f"only drives towards the path (at most {FOLLOW_BEHIND_MAX:g} m behind): start "
+            "the train facing it"
+        )
+
+
 def load_path(
     file: str | os.PathLike[str], direction: int = -1, min_radius: float | None = None
 ) -> Path:

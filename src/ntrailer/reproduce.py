@@ -105,7 +105,7 @@ def load_scenarios(path: str | Path | None = None) -> Scenarios:
     import tomllib
 
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        data = tomllib.loads(p.read_text(encoding="utf-8-sig"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise _fail(p, f"does not parse: {exc}") from None
     except OSError as exc:

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from .control import lyapunov
 from .errors import InputError
 from .files import atomic_write
+from .metrics import STATE_LIMIT
 from .vehicle import Vehicle, joint_angles, positions, state_labels
 
 # atomic_write moved to ntrailer.files; re-exported here for one release (0.1.x), then dropped
@@ -537,6 +538,12 @@ def _check_array(
     if not np.isfinite(arr).all():
         k = int(np.flatnonzero(~np.isfinite(arr.reshape(-1)))[0])
         raise InputError(f"{key} holds a value that is not finite ({arr.reshape(-1)[k]})")
+    if arr.size and not np.abs(arr).max() <= STATE_LIMIT:  # no run reaches it (metrics)
+        k = int(np.argmax(np.abs(arr).reshape(-1)))
+        raise InputError(
+            f"{key} holds {arr.reshape(-1)[k]:g}, past |value| <= {STATE_LIMIT:g}: no run "
+            "writes that (a run past it fails)"
+        )
     return arr
 
 
@@ -551,6 +558,24 @@ def _check_numbers(config: Mapping[str, Any], key: str, count: int | None) -> li
     if count is not None and len(out) != count:
         raise InputError(f"config.{key} has {len(out)} values; it needs {count}")
     return out
+
+
+def _check_config_keys(config: Mapping[str, Any], n: int) -> None:
+    """Check each stored run key as a fresh one is checked (its type, range, names).
+
+    Key by key (:data:`ntrailer.config.KEY`): the checks across keys (a planner, a
+    follow path's file) belong to rerunning it, ``RunConfig.from_mapping``.
+    """
+    from .config import KEY
+
+    for key, value in config.items():
+        spec = KEY.get(key)
+        if spec is None or key in ("trailers", "L", "Lh", "path") or value is None:
+            continue
+        try:
+            spec.check(spec.kind.decode(spec, value), n)
+        except InputError as exc:
+            raise InputError(f"config: {exc}") from None
 
 
 def _checked_fields(data: Any) -> dict[str, Any]:
@@ -618,6 +643,7 @@ def _checked_fields(data: Any) -> dict[str, Any]:
     for key in ("slip", "estimator"):
         if not isinstance(config.get(key), str):
             raise InputError(f"config.{key} = {config.get(key)!r} must be a string")
+    _check_config_keys(config, n)
     fields: dict[str, Any] = {"config": dict(config), "t": t, "state": state}
     for key in ("tractor_input", "trailer_command", "slip", "slip_estimate"):
         fields[key] = _check_array(data, key, (K, 2))

@@ -22,6 +22,27 @@ from ..errors import InputError
 __all__ = ["ExpertPolicy"]
 
 
+def _check_keys(changes: dict[str, Any]) -> None:
+    """Refuse a keyword that is not a controller's field of RunConfig, by name."""
+    from dataclasses import fields
+
+    from ..config import RunConfig
+    from ..errors import did_you_mean
+
+    vehicle = ("vehicle", "trailers", "L", "Lh")
+    names = [f.name for f in fields(RunConfig) if f.name not in vehicle]
+    for name in changes:
+        if name in vehicle:
+            raise InputError(
+                f"ExpertPolicy: {name} is the env's (the vehicle it drives); give it to the env"
+            )
+        if name not in names:
+            raise InputError(
+                f"ExpertPolicy: unknown key {name!r}{did_you_mean(name, names)} "
+                "(run keys of the controller: gains, strategy, estimator, ...)"
+            )
+
+
 class ExpertPolicy:
     """The controller as a policy: ``action = expert(obs)`` (module docstring).
 
@@ -54,6 +75,7 @@ class ExpertPolicy:
             raise InputError(
                 f"ExpertPolicy needs a ParkingEnv or ParkingVectorEnv, got {type(env).__name__}"
             )
+        _check_keys(changes)
         self.env = base
         self._core = core
         period = core.options.control_period

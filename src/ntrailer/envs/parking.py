@@ -33,6 +33,7 @@ Spaces, in the form of highway-env's ``parking-v0``:
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
@@ -43,12 +44,19 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from .. import _gym
-from ..config import KEYS, RunConfig
+from ..config import DEFAULTS, KEYS, RunConfig
 from ..errors import InputError
 from ..metrics import SETTLE_HEADING, SETTLE_POSITION, STATE_LIMIT
 from ..slip import SlipProfile
 
-__all__ = ["ENV_ID", "ENV_RUN_DEFAULTS", "EnvOptions", "ParkingEnv", "compute_reward"]
+__all__ = [
+    "ENV_ID",
+    "ENV_RUN_DEFAULTS",
+    "EnvOptions",
+    "ParkingEnv",
+    "ResetNeeded",
+    "compute_reward",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -215,6 +223,17 @@ def build_config(
         raise InputError(
             "steer_max is set: the env does not model a car-like tractor's steering; leave it unset"
         )
+    if cfg.plant != "kinematic":
+        raise InputError(
+            f"plant = {cfg.plant!r}: the env steps the kinematic plant only (its compiled "
+            "step); run the physics plant with ntrailer.simulate(config, plant='mujoco')"
+        )
+    for name in ("friction", "patch"):
+        if getattr(cfg, name) != DEFAULTS[name]:
+            raise InputError(
+                f"{name} = {getattr(cfg, name)!r} is read by the physics plant only, which "
+                "the env does not run; leave it unset"
+            )
     return cfg
 
 
@@ -252,9 +271,15 @@ def compute_reward(
     >>> compute_reward(np.zeros((5, 4)), np.zeros((5, 4))).shape
     (5,)
     """
-    a = np.asarray(achieved_goal, dtype=float)
-    d = np.asarray(desired_goal, dtype=float)
-    e = np.abs(a - d)
+    a = _goals("achieved_goal", achieved_goal)
+    d = _goals("desired_goal", desired_goal)
+    try:
+        e = np.abs(a - d)
+    except ValueError:
+        raise InputError(
+            f"achieved_goal of shape {a.shape} and desired_goal of shape {d.shape} do not "
+            "broadcast; give goals of the same shape (..., 4)"
+        ) from None
     w = weights
     # summed term by term: the same bits for one goal and for a batch (no BLAS)
     r = -np.power(w[0] * e[..., 0] + w[1] * e[..., 1] + w[2] * e[..., 2] + w[3] * e[..., 3], p)
@@ -262,6 +287,28 @@ def compute_reward(
 
 
 ArrayLikeF = Any
+
+
+def _has_bool(raw: NDArray[Any], value: Any) -> bool:
+    """Whether a sequence numpy read as numbers held booleans (``True`` read as 1)."""
+    try:
+        items = np.array(value, dtype=object).ravel()
+    except (TypeError, ValueError):
+        return False
+    return any(isinstance(v, (bool, np.bool_)) for v in items)
+
+
+def _goals(name: str, value: Any) -> FloatArray:
+    """Goals as a float array whose last axis has 4 entries, or InputError."""
+    raw = np.asarray(value)
+    if raw.dtype.kind not in "iuf":
+        raise InputError(f"{name} must be real numbers (x/s, y/s, cos, sin), got {value!r}"[:300])
+    if raw.ndim == 0 or raw.shape[-1] != 4:
+        raise InputError(
+            f"{name} has shape {raw.shape}; a goal is 4 numbers (x/s, y/s, cos theta, "
+            "sin theta), a batch has shape (..., 4)"
+        )
+    return raw.astype(float)
 
 
 class Core:
@@ -448,18 +495,33 @@ class Core:
             return np.where(jack, r * np.maximum(left, 1), r)
         return r + np.where(jack, o.jackknife_reward, 0.0)
 
-    def check_actions(self, actions: Any, shape: tuple[int, ...]) -> FloatArray:
-        """Actions as a float array of ``shape``, finite, or InputError."""
+    def check_actions(
+        self, actions: Any, shape: tuple[int, ...], shown: tuple[int, ...] | None = None
+    ) -> FloatArray:
+        """Actions as a float array of ``shape``, finite, or InputError.
+
+        Real numbers only: complex numbers, booleans and text are refused (numpy would
+        drop an imaginary part with a warning, take ``True`` as 1 and read ``"1"``).
+        ``shown``: the shape the messages name (a single env's ``(2,)``).
+        """
+        want = shape if shown is None else shown
         try:
-            a = np.asarray(actions, dtype=float)
+            raw = np.asarray(actions)
         except (TypeError, ValueError):
             raise InputError(
-                f"the action must be numbers of shape {shape}, got {actions!r}"
+                f"the action must be real numbers of shape {want}, got {actions!r}"[:300]
             ) from None
+        if raw.dtype.kind not in "iuf" or (
+            not isinstance(actions, np.ndarray) and raw.ndim and _has_bool(raw, actions)
+        ):
+            raise InputError(
+                f"the action must be real numbers of shape {want}, got {actions!r}"[:300]
+            )
+        a = raw.astype(float)
         if a.shape != shape:
             a = a.reshape(shape) if a.size == math.prod(shape) else a
         if a.shape != shape:
-            raise InputError(f"the action must have shape {shape}, got {np.shape(actions)}")
+            raise InputError(f"the action must have shape {want}, got {np.shape(actions)}")
         if not np.isfinite(a).all():
             raise InputError(f"the action must be finite, got {a.tolist()}")
         return np.ascontiguousarray(a)
@@ -509,6 +571,25 @@ def _check_state(q: Any, m: int) -> FloatArray:
     return arr
 
 
+class ResetNeeded(InputError, gym.error.ResetNeeded):
+    """``step`` before ``reset``: Gymnasium's error, and an :class:`InputError`."""
+
+
+def _check_max_steps(value: Any, core: Core) -> int:
+    """A ``max_episode_steps`` within the env's own (its duration), or InputError."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise InputError(f"max_episode_steps = {value!r} must be an integer")
+    own = core.max_steps
+    if not 1 <= value <= own:
+        need = value * core.step_time
+        raise InputError(
+            f"max_episode_steps = {value} must be in [1, {own}]: the env's episodes last "
+            f"duration = {core.config.duration:g} s, {own} steps of {core.step_time:g} s; "
+            f"for more, give duration = {need:g} (s)"
+        )
+    return int(value)
+
+
 class ParkingEnv(gym.Env[dict[str, Any], Any]):
     """Park the last trailer at the goal: a goal-conditioned Gymnasium env (module docstring).
 
@@ -520,6 +601,11 @@ class ParkingEnv(gym.Env[dict[str, Any], Any]):
         the controller's keys configure :class:`~ntrailer.envs.ExpertPolicy`); a
         mapping holds run keys as in TOML, over :data:`ENV_RUN_DEFAULTS`.
     render_mode : {None, "rgb_array"}
+    max_episode_steps : int, optional
+        Truncate episodes after this many steps, at most the env's own
+        ``ceil(duration / (control_period dt))`` (more is refused: give a longer
+        ``duration``). ``gym.make(..., max_episode_steps=N)`` is checked the same way
+        at the first reset.
     **options
         :class:`EnvOptions` fields and run keys (flat, as in TOML: ``trailers=1``).
 
@@ -527,7 +613,9 @@ class ParkingEnv(gym.Env[dict[str, Any], Any]):
     ------
     InputError
         For a bad or unsupported option (open_loop, delay, a callable slip, strategy
-        follow, steer_max, unset limits), named in a one-line message.
+        follow, steer_max, unset limits, the physics plant and its friction and
+        patches), named in a one-line message. :meth:`step` before :meth:`reset`
+        raises :class:`ResetNeeded`.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -536,6 +624,7 @@ class ParkingEnv(gym.Env[dict[str, Any], Any]):
         self,
         config: RunConfig | Mapping[str, Any] | None = None,
         render_mode: str | None = None,
+        max_episode_steps: int | None = None,
         **options: Any,
     ) -> None:
         mine = {k: options.pop(k) for k in list(options) if k in OPTION_NAMES}
@@ -546,9 +635,12 @@ class ParkingEnv(gym.Env[dict[str, Any], Any]):
         self.render_mode = render_mode
         self._core = Core(self.config, self.options, 1)
         self.metadata = {**self.metadata, "render_fps": min(60.0, 1.0 / self._core.step_time)}
+        if max_episode_steps is not None:
+            self._core.max_steps = _check_max_steps(max_episode_steps, self._core)
         self.observation_space = self._core.observation_space()
         self.action_space = self._core.action_space()
         self._active = np.ones(1, dtype=np.bool_)
+        self._started = False
 
     @property
     def max_episode_steps(self) -> int:
@@ -610,13 +702,36 @@ class ParkingEnv(gym.Env[dict[str, Any], Any]):
                     f"reset option {unknown[0]!r} is unknown; the one option is 'initial'"
                 )
             initial = options.get("initial")
+        self._check_time_limit()
         self._core.reset_env(0, self.np_random, initial)
+        self._started = True
         return self._obs(), self._info()
+
+    def _check_time_limit(self) -> None:
+        """Refuse a ``TimeLimit`` (``gym.make(..., max_episode_steps=N)``) past the env's own.
+
+        The env truncates its episodes at :attr:`max_episode_steps` (its ``duration``);
+        a longer limit would be silently cut short. Gymnasium does not tell an env the
+        limit it is wrapped with, so the wrapper is found among the callers of reset.
+        """
+        from gymnasium.wrappers import TimeLimit
+
+        frame: Any = sys._getframe(2)
+        for _ in range(12):
+            if frame is None:
+                return
+            wrapper = frame.f_locals.get("self")
+            if isinstance(wrapper, TimeLimit) and wrapper.unwrapped is self:
+                _check_max_steps(wrapper._max_episode_steps, self._core)
+                return
+            frame = frame.f_back
 
     def step(self, action: Any) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
         """Hold the action for one env step (``control_period`` engine samples)."""
         c = self._core
-        a = c.check_actions(action, (1, 2))
+        if not self._started:
+            raise ResetNeeded("ParkingEnv: call reset() before step()")
+        a = c.check_actions(action, (1, 2), shown=(2,))
         if c.noisy:
             c.draw_noise(0, self.np_random)
         c.run(a, self._active, parallel=False)

@@ -23,14 +23,27 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from ..budget import Budget
 from ..config import RunConfig
 from ..errors import InputError
-from .parking import OPTION_NAMES, Core, EnvOptions, build_config, compute_reward
+from .parking import (
+    OPTION_NAMES,
+    Core,
+    EnvOptions,
+    _check_max_steps,
+    build_config,
+    compute_reward,
+)
 
 __all__ = ["ParkingVectorEnv"]
 
 FloatArray = NDArray[np.float64]
 MAX_ENVS = 10_000_000
+ENV_BYTES = 2000
+ENV_UNIT_BYTES = 250
+"""Memory of one env (bytes), ``ENV_BYTES + ENV_UNIT_BYTES (n + 1)``: its arrays, its
+generator, a step's observations and infos; measured with tracemalloc (peak after a
+step at 20 000 envs): 1 824 at n = 0, 2 412 at n = 3, 3 784 at n = 10."""
 
 
 class ParkingVectorEnv(VectorEnv):
@@ -49,6 +62,8 @@ class ParkingVectorEnv(VectorEnv):
     threads : int, optional
         numba threads for the step (default: numba's, all cores); 1 steps the envs on
         the calling thread, which is faster on a machine whose cores are busy.
+    max_episode_steps : int, optional
+        As for the single env: at most the env's own, else refused.
     **options
         :class:`~ntrailer.envs.EnvOptions` fields and run keys, as for the single env.
     """
@@ -60,6 +75,7 @@ class ParkingVectorEnv(VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
         threads: int | None = None,
+        max_episode_steps: int | None = None,
         **options: Any,
     ) -> None:
         if threads is not None:
@@ -91,11 +107,17 @@ class ParkingVectorEnv(VectorEnv):
         mine = {k: options.pop(k) for k in list(options) if k in OPTION_NAMES}
         self.config = build_config(config, options)
         self.options = EnvOptions(**mine)
+        per_env = ENV_BYTES + ENV_UNIT_BYTES * (self.config.vehicle.n + 1)
+        budget = Budget(f"ParkingVectorEnv({num_envs})")
+        budget.add_memory(f"{num_envs:,} envs", num_envs * per_env, ["fewer num_envs"])
+        budget.check()
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
         self.autoreset_mode = mode
         self.metadata = {"autoreset_mode": mode, "render_modes": ["rgb_array"]}
         self._core = Core(self.config, self.options, self.num_envs)
+        if max_episode_steps is not None:  # gym.make_vec passes the registered or given one
+            self._core.max_steps = _check_max_steps(max_episode_steps, self._core)
         self.single_observation_space = self._core.observation_space()
         self.single_action_space = self._core.action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)

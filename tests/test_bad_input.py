@@ -17,12 +17,14 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import ntrailer as nt
 from ntrailer.cli import main
 
 REFUSAL_SECONDS = 2.0
+ROOT = Path(__file__).resolve().parents[1]
 MEMORY = "8G"  # the budget sees at most this much memory: the same refusals on every machine
 
 
@@ -280,6 +282,32 @@ CASES = [
         for i, (_, m) in enumerate(SCENARIOS)
     ],
     row("scenarios-missing", ["reproduce", "--out", "figs", "--scenarios", "{in}/none.toml"]),
+    # --- issue 27: the newer features' smaller items -------------------------------------
+    *[
+        row(
+            f"follow-{name}",
+            ["simulate", "--strategy", "follow", "--path", f"{{in}}/{name}.csv", "--initial"]
+            + ["0,0,0,0,0,0", "--u-max", "0.5", "--w-max", "4", "--duration", "60", *extra],
+            code,
+            m,
+        )
+        for name, extra, code, m in [
+            ("far140", [], 2, "is 140 m from the last trailer's start, farther than the run"),
+            ("side140", [], 2, "farther than the run can drive (u_max 0.5 m/s x duration 60"),
+            ("behind20", [], 2, "is 20 m behind the last trailer's start, against its"),
+            ("behind5", [], 2, "is 5 m behind"),
+            ("behind20", ["--direction", "1"], 2, "is 20 m behind"),  # the file says reverse
+            ("ahead20", ["-q", "--duration", "50", "--dt", "0.01"], 0, ""),
+        ]
+    ],
+    row("from-1e200", ["animate", "--from", "{in}/huge.json", "--out", "a.gif"], match="1e+200"),
+    row("from-1e10-input", ["animate", "--from", "{in}/huge_u.json", "--out", "a.gif"]),
+    row("from-banana", ["animate", "--from", "{in}/banana.json", "--out", "a.gif"], match="banana"),
+    row("from-kalman", ["animate", "--from", "{in}/kalman.json", "--out", "a.gif"], match="kalman"),
+    row("from-gains", ["animate", "--from", "{in}/gains.json", "--out", "a.gif"], match="gains"),
+    row("toml-bom", ["simulate", "--config", "{in}/bom.toml", "--duration", "0.1", "-q"], 0),
+    row("toml-bom-bad", ["simulate", "--config", "{in}/bom_bad.toml"], match="unknown key 'speed'"),
+    row("scenarios-bom", ["reproduce", "--out", "figs", "--scenarios", "{in}/bom_sc.toml"]),
     row("reproduce-workers-0", ["reproduce", "--out", "figs", "--workers", "0"], match=">= 1"),
     row("no-command", [], match=""),
 ]
@@ -323,14 +351,28 @@ def inputs(tmp_path_factory):
     variant("n7.json", lambda r: r["config"].__setitem__("trailers", 7))
     variant("no_t.json", lambda r: r.pop("t"))
     variant("bad_dt.json", lambda r: r["config"].__setitem__("dt", 0.5))
+    variant("huge.json", lambda r: r["state"][3].__setitem__(2, 1e200))
+    variant("huge_u.json", lambda r: r["tractor_input"][3].__setitem__(1, -1e10))
+    variant("banana.json", lambda r: r["config"].__setitem__("slip", "banana"))
+    variant("kalman.json", lambda r: r["config"].__setitem__("estimator", "kalman"))
+    variant("gains.json", lambda r: r["config"].__setitem__("gains", [1e300, 3.0]))
+    (d / "bom.toml").write_text("\ufefftrailers = 2\n", encoding="utf-8")
+    (d / "bom_bad.toml").write_text("\ufefftrailers = 2\nspeed = 1\n", encoding="utf-8")
+    (d / "bom_sc.toml").write_text("\ufeff[common]\nspeed = 3\n", encoding="utf-8")
+    import numpy as np
+
+    curve = np.loadtxt(ROOT / "examples" / "paths" / "s_curve.csv", delimiter=",", skiprows=1)
+    for name, (dx, dy) in {
+        "far140": (140.0, 0.0), "side140": (0.0, 140.0), "behind20": (20.0, 0.0),
+        "behind5": (5.0, 0.0), "ahead20": (-20.0, 0.0),
+    }.items():  # fmt: skip
+        np.savetxt(d / f"{name}.csv", curve + (dx, dy), delimiter=",", header="x,y", comments="")
     (d / "list.json").write_text("[1, 2]")
     (d / "taken.json").mkdir()  # a folder where an output file would go
     (d / "text.json").write_text("this is not JSON\n")
     (d / "binary.json").write_bytes(b"\xff\xfe\x00")
     (d / "deep.json").write_text("[" * 100_000)
     (d / "garbage.npz").write_text("garbage\n")
-    import numpy as np
-
     np.savez(d / "other.npz", a=np.zeros(3))
     with open(d / "big.json", "wb") as f:  # sparse: 3 GB on paper, nothing on disk
         f.truncate(3 * 2**30)
@@ -687,3 +729,77 @@ def test_template_scenarios_file_runs_as_the_readme_says():
     assert {j.set for j in sc.jobs} == {"positions", "orientations", "slip"}
     readme = (path.parents[1] / "README.md").read_text(encoding="utf-8")
     assert "examples/scenarios.toml" in readme
+
+
+# --- issue 27: constructors take their keys or refuse them by name ------------------------
+
+
+def test_controller_keys_are_used_or_refused_by_name(tmp_path):
+    from ntrailer.errors import InputError
+
+    for kwargs, message in (
+        ({"bogus": 1}, "Controller: unknown key 'bogus'"),
+        ({"gians": (10, 3)}, "unknown key 'gians'; did you mean 'gains'?"),
+        ({"trailers": 1, "L": 0.5, "Lh": 0.2, "bogus": 1}, "Controller: unknown key 'bogus'"),
+        ({"estimater": "model"}, "did you mean 'estimator'?"),
+    ):
+        with pytest.raises(InputError, match=message) as info:
+            nt.Controller(**kwargs)
+        assert "\n" not in str(info.value)
+    for config in (5, [1, 2], object()):
+        with pytest.raises(InputError, match="must be a RunConfig, a mapping of run keys or a"):
+            nt.Controller(config)
+    with pytest.raises(InputError, match="config file '.*missing.toml' does not exist"):
+        nt.Controller(str(tmp_path / "missing.toml"))
+    (tmp_path / "run.toml").write_text(
+        "\ufefftrailers = 1\nL = 0.5\nLh = 0.2\ninitial = [1.0, 0.5, 0.0, 0.0]\n", encoding="utf-8"
+    )  # a TOML path is read as --config reads it, a byte-order mark included
+    from_file = nt.Controller(str(tmp_path / "run.toml"), gains=(10.0, 3.0))
+    same = nt.Controller(trailers=1, L=0.5, Lh=0.2, initial=(1.0, 0.5, 0.0, 0.0), gains=(10, 3))
+    assert from_file.config == same.config and from_file.config.vehicle.n == 1
+    q = [1.0, 0.5, 0.0, 0.0]
+    from_file.reset()
+    same.reset()
+    assert from_file.step(0.0, q) == same.step(0.0, q)
+    # a RunConfig with the vehicle's run keys on top: the keys win
+    moved = nt.Controller(nt.RunConfig(), trailers=1, L=0.5, Lh=0.2, initial=q, beta_max=1.5)
+    assert moved.config.vehicle.n == 1
+
+
+def test_controller_step_refuses_booleans_as_the_docs_say():
+    from ntrailer.errors import InputError
+
+    ctrl = nt.Controller()
+    ctrl.reset()
+    good = [1.0, 0.5, 0.0, 0.0, 0.0, 0.0]
+    for bad in (
+        [True, 0.5, 0.0, 0.0, 0.0, 0.0],
+        (1, 0, 0, 0, 0, False),
+        [1.0, 0.5, 0.0, 0.0, 0.0, np.bool_(False)],
+        np.array([1, 0, 0, 0, 0, 0], dtype=bool),
+    ):
+        with pytest.raises(InputError, match="must be 6 real numbers"):
+            ctrl.step(0.0, bad)
+    for t in (True, np.bool_(True)):
+        with pytest.raises(InputError, match="must be a real number"):
+            ctrl.step(t, good)
+    with pytest.raises(InputError, match="must be a real number"):
+        ctrl.step(0.0, good, applied=(True, 0.0))
+    ints = nt.Controller()
+    ints.reset()
+    assert ctrl.step(0.0, good) == ints.step(0.0, [1, 0.5, 0, 0, 0, 0])  # ints are numbers
+
+
+def test_no_internal_error_from_the_newer_features(env, capsys):
+    """The issue's hostile inputs, by command line: one line each, never an internal error."""
+    for argv in (
+        ["simulate", "--plant", "mujoco", "--gains", "1e4,1e4", "--duration", "0.05"],
+        ["simulate", "--plant", "mujoco", "--open-loop", "1e5,0", "--duration", "0.05"],
+        ["simulate", "--plant", "mujoco", "--trailers", "100", "--duration", "10000"],
+        ["simulate", "--plant", "mujoco", "--friction", "1e-9", "--duration", "0.05"],
+        ["simulate", "--plant", "mujoco", "--patch", "0,1,0,1,1e-9", "--duration", "0.05"],
+    ):
+        code, out, err, _ = run_main(argv, capsys)
+        assert code in (0, 1, 2) and "internal error" not in err and "Traceback" not in err, err
+        assert code == 0 or err.count("\n") == 1, err
+        assert not (env / "MUJOCO_LOG.TXT").exists()

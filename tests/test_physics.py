@@ -366,3 +366,24 @@ def test_a_physics_sweep_marks_blown_up_runs_failed(tmp_path, monkeypatch, capfd
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["counts"]["failed"] == 2
     assert summary["failures"] == {"the physics became unstable": 2}
+
+
+def test_overlapping_patches_the_last_listed_applies():
+    """Where patches overlap the last listed lies on top: its mu alone decides the grip."""
+    big = (-50.0, 50.0, -50.0, 50.0)
+
+    def skid(patches):  # a circle of 1.5 m at 1.5 m/s: 1.5 m/s^2 of lateral demand
+        cfg = RunConfig(
+            vehicle=AGV, initial=(0.0,) * 5, open_loop=(1.0, 1.5), dt=0.01, duration=10.0,
+            track=0.45, wheel_radius=0.08, plant="mujoco", patch=patches,
+        )  # fmt: skip
+        return float(np.abs(nt.simulate(cfg).slip[-300:, 0]).mean())
+
+    icy_last, dry_last = skid((big + (0.9,), big + (0.1,))), skid((big + (0.1,), big + (0.9,)))
+    dry = skid(())  # the ground's 0.9, no patch
+    assert dry < 5e-3 and icy_last > 0.03  # mu g = 0.98 m/s^2 < 1.5 on ice
+    assert dry_last == pytest.approx(dry, abs=1e-6)  # the ice below changes nothing
+    plant = MujocoPlant(AGV, PhysicsParams(patches=(big + (0.1,), big + (0.9,))))
+    tops = [plant.model.geom(f"patch{j}").pos[2] + plant.model.geom(f"patch{j}").size[2]
+            for j in range(2)]  # fmt: skip
+    assert tops == pytest.approx([0.0005, 0.001])

@@ -26,8 +26,9 @@ The model (:func:`mjcf`), generated from a :class:`~ntrailer.vehicle.Vehicle`:
   trailers' spin freely (a small viscous damping). The tractor also carries a
   frictionless caster ahead of its axle, so that it stands alone (``n = 0``).
 * **Ground.** A plane of friction ``μ`` and axis-aligned patches (:class:`Patch`):
-  thin boxes whose top is :data:`PATCH_HEIGHT` above the plane, each with its own
-  ``μ``. Each wheel-ground contact is an explicit pair whose friction is the smaller
+  thin boxes, each with its own ``μ``, the ``j``-th (from 0) with its top
+  ``(j + 1)`` :data:`PATCH_HEIGHT` above the plane, so that where patches overlap the
+  last listed is on top and its ``μ`` applies (a wheel there touches it alone). Each wheel-ground contact is an explicit pair whose friction is the smaller
   of the surface's ``μ`` and the unit's own (:attr:`PhysicsParams.wheel_friction`),
   sliding friction only (``condim = 3``), elliptic cones.
 * **Mass.** :class:`PhysicsParams` documents the defaults; a unit's chassis is a
@@ -83,7 +84,8 @@ FloatArray = NDArray[np.float64]
 INSTALL = "the physics plant needs MuJoCo: pip install 'ntrailer[physics]'"
 """The one-line message when ``mujoco`` is missing."""
 PATCH_HEIGHT = 0.0005
-"""Height (m) of a patch's top above the ground plane: a 0.5 mm step."""
+"""Height (m) of the first patch's top above the ground plane, a 0.5 mm step; each
+further patch is one more step higher (the last listed is on top where they overlap)."""
 CAP = 1e6
 TILT_MAX = math.radians(60.0)
 """A unit tilted further than this (rad) from upright has tipped over: the run fails."""
@@ -198,7 +200,8 @@ class PhysicsParams:
         ``μ`` of the ground (dimensionless), ``> 0``. 0.9: dry asphalt or a rubber
         wheel on concrete.
     patches : tuple of Patch
-        Patches of other friction (a wheel on two takes the last listed).
+        Patches of other friction; where they overlap, the last listed applies (it
+        lies on top, :data:`PATCH_HEIGHT` higher than the one before).
     wheel_friction : tuple of float
         Empty, or one ``μ`` per unit ``0..n``: that unit's tyres (a contact takes the
         smaller of the tyre's and the surface's ``μ``). Empty: the surface decides.
@@ -434,7 +437,7 @@ def mjcf(
     for j, patch in enumerate(p.patches):
         cx, cy = 0.5 * (patch.x0 + patch.x1), 0.5 * (patch.y0 + patch.y1)
         hx, hy = 0.5 * (patch.x1 - patch.x0), 0.5 * (patch.y1 - patch.y0)
-        hz = 0.5 * PATCH_HEIGHT
+        hz = 0.5 * (j + 1) * PATCH_HEIGHT  # stacked: on an overlap the last listed is on top
         w(
             f'    <geom name="patch{j}" type="box" pos="{_v(cx, cy, hz)}" '
             f'size="{_v(hx, hy, hz)}" rgba=".6 .8 1 1" friction="{_v(patch.mu, 0, 0)}" '

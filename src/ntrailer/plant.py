@@ -17,7 +17,10 @@ differences. (A :class:`~ntrailer.controller.Controller` in a user's own loop
 unwraps what it is given; the loop around a plant does not.)
 
 A plant may also offer ``true_slip() -> (δ_ω, δ_u)``: the slip that acted over the
-last sample, recorded in the result's ``slip``.
+last sample, recorded in the result's ``slip``; and ``failure() -> (t, reason) | None``:
+once it returns a time and a reason, the run ends there as failed (status
+``unstable``, :class:`~ntrailer.simulate.SimulationError` with the reason), as
+:class:`~ntrailer.physics.MujocoPlant` does when its physics blows up.
 
 The built-in :class:`KinematicPlant` integrates eqs. (1)-(4) with ``substeps``
 fixed RK4 steps per sample, through the compiled :func:`advance` that the engine

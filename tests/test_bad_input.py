@@ -296,7 +296,8 @@ CASES = [
             ("side140", [], 2, "farther than the run can drive (u_max 0.5 m/s x duration 60"),
             ("behind20", [], 2, "is 20 m behind the last trailer's start, against its"),
             ("behind5", [], 2, "is 5 m behind"),
-            ("behind20", ["--direction", "1"], 2, "is 20 m behind"),  # the file says reverse
+            # driven forward, the same path lies ahead: followed
+            ("behind20", ["--direction", "1", "-q", "--duration", "50", "--dt", "0.01"], 0, ""),
             ("ahead20", ["-q", "--duration", "50", "--dt", "0.01"], 0, ""),
         ]
     ],

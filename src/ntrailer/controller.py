@@ -640,7 +640,7 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
             raise InputError(f"the measured state must be {m} numbers, got {q!r}") from None
         if raw.dtype.kind not in "iuf" and not (raw.dtype.kind == "O" and _all_real(raw)):
             raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
-        if raw.dtype.kind in "iu" and not isinstance(q, np.ndarray):  # numpy takes True as 1
+        if not isinstance(q, np.ndarray):  # numpy reads True as 1 in a list of numbers
             if raw.ndim and not _all_real(np.array(q, dtype=object)):
                 raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
         arr = np.array(raw, dtype=float)

@@ -475,15 +475,15 @@ def check_reach(path: Path, start: Any, u_max: float | None, duration: float) ->
     Raises
     ------
     InputError
-        The first point is farther than ``u_max · duration`` (the run could not get
-        there), or more than :data:`FOLLOW_BEHIND_MAX` behind the last trailer against
+        The first point is farther than ``u_max · duration`` by more than 1 m (the run
+        could not get there), or more than :data:`FOLLOW_BEHIND_MAX` behind the last trailer against
         its first section's direction of travel.
     """
     q = np.asarray(start, dtype=float)
     first = path.points[0]
     dx, dy = first[0] - q[0], first[1] - q[1]
     far = math.hypot(dx, dy)
-    if u_max is not None and far > u_max * duration:
+    if u_max is not None and far > u_max * duration + FOLLOW_BEHIND_MAX:  # 1 m to spare
         raise InputError(
             f"the path's first point ({first[0]:g}, {first[1]:g}) is {far:.3g} m from the last "
             f"trailer's start, farther than the run can drive (u_max {u_max:g} m/s x "

@@ -397,7 +397,7 @@ def test_step_before_reset_and_bad_actions_and_goals_are_clear_errors():
     from ntrailer.envs.parking import ResetNeeded
 
     env = ParkingEnv(**ONE)
-    with pytest.raises(ResetNeeded, match="call reset\(\) before step\(\)"):
+    with pytest.raises(ResetNeeded, match=r"call reset\(\) before step\(\)"):
         env.step([0.0, 0.0])
     assert issubclass(ResetNeeded, gym.error.ResetNeeded)
     env.reset(seed=0)

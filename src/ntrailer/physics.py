@@ -28,9 +28,10 @@ The model (:func:`mjcf`), generated from a :class:`~ntrailer.vehicle.Vehicle`:
 * **Ground.** A plane of friction ``μ`` and axis-aligned patches (:class:`Patch`):
   thin boxes, each with its own ``μ``, the ``j``-th (from 0) with its top
   ``(j + 1)`` :data:`PATCH_HEIGHT` above the plane, so that where patches overlap the
-  last listed is on top and its ``μ`` applies (a wheel there touches it alone). Each wheel-ground contact is an explicit pair whose friction is the smaller
-  of the surface's ``μ`` and the unit's own (:attr:`PhysicsParams.wheel_friction`),
-  sliding friction only (``condim = 3``), elliptic cones.
+  last listed is on top and its ``μ`` applies (a wheel there touches it alone). Each
+  wheel-ground contact is an explicit pair whose friction is the smaller of the
+  surface's ``μ`` and the unit's own (:attr:`PhysicsParams.wheel_friction`), sliding
+  friction only (``condim = 3``), elliptic cones.
 * **Mass.** :class:`PhysicsParams` documents the defaults; a unit's chassis is a
   uniform box from its axle to its hitch (the tractor: centred ``b/4`` ahead of its
   axle), which sets its inertia.

@@ -77,6 +77,7 @@ from ._offsets import (
     STATUS_NON_FINITE,
     STATUS_OK,
     STATUS_STOPPED_ON_JACKKNIFE,
+    STATUS_UNSTABLE,
 )
 from .control import wrap_angle
 from .layout import METRIC_ROW, names_of
@@ -87,6 +88,7 @@ __all__ = [
     "SETTLE_POSITION",
     "STATUS",
     "applied",
+    "fail_unstable",
     "final_joint_angles",
     "finish",
     "sample",
@@ -103,7 +105,8 @@ STATE_LIMIT = 1e9  # |q_i| beyond this (m or rad) is a diverged run
 
 STATUS = names_of("STATUS_")
 """Run status by code: finished; ended at the first jackknife (``stop_on_jackknife``);
-failed because the state stopped being finite, or left ``|q_i| <= 1e9``."""
+failed because the state stopped being finite, or left ``|q_i| <= 1e9``, or the
+physics plant became unstable (:meth:`ntrailer.physics.MujocoPlant.failure`)."""
 
 METRICS = METRIC_ROW.names
 """Columns of a metrics row (:func:`finish`); NaN where a value does not exist (the
@@ -318,6 +321,12 @@ def check_state(acc: FloatArray, q: FloatArray, t: float) -> bool:
             acc[ACC_STATUS] = STATUS_NON_FINITE
     acc[ACC_FAIL_T] = t
     return True
+
+
+def fail_unstable(acc: FloatArray, t: float) -> None:
+    """Mark the run failed at ``t``: its plant became unstable (status ``unstable``)."""
+    acc[ACC_STATUS] = STATUS_UNSTABLE
+    acc[ACC_FAIL_T] = t
 
 
 @jit

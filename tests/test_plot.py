@@ -45,7 +45,9 @@ def test_run_figure_returns_a_figure_and_writes_nothing(tmp_path, monkeypatch):
     # one line per axle, n + 1 = 4, on the paths panel; three joint angles
     assert sum(line.get_label().startswith(("tractor", "trailer")) for line in paths.lines) == 4
     assert [line.get_label() for line in joints.lines[:3]] == ["beta_1", "beta_2", "beta_3"]
-    np.testing.assert_array_equal(lyap.lines[0].get_ydata(), np.maximum(r.lyapunov, 1e-300))
+    # the V panel: -ln V (V of eq. 15 from the result) on its clipped log axis
+    want = np.clip(-np.log(r.lyapunov), *lyap.get_ylim())
+    np.testing.assert_allclose(lyap.lines[0].get_ydata(), want, rtol=1e-9)
     plot.save_figure(fig, tmp_path / "r.png")
     with Image.open(tmp_path / "r.png") as im:
         assert im.size == (1300, 750)

@@ -205,6 +205,30 @@ def test_a_first_run_runs_uncompiled_says_so_in_one_line_and_gives_the_same_numb
         _stop(pid)
 
 
+LONG = """
+import json, sys
+import ntrailer as nt
+from ntrailer import _engine
+from ntrailer._startup import PLAIN_UNIT_STEPS, first_run
+samples = PLAIN_UNIT_STEPS // 4 + 1000  # n = 3: 4 units a sample
+notice = first_run(nt.RunConfig(duration=samples / 1000))
+print(json.dumps([notice, hasattr(_engine.run_one, "py_func")]))
+"""
+
+
+def test_a_long_first_run_is_left_to_compile(tmp_path):
+    """Beyond PLAIN_UNIT_STEPS plain Python would be slower than the compile: no switch."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    env.pop("NTRAILER_COMPILE", None)
+    out = subprocess.run(
+        [sys.executable, "-c", LONG], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout) == [None, True]  # no notice, the engine still compiled
+    assert out.stderr == "" and not list((tmp_path / "cache").rglob("compiling.pid"))
+
+
+@pytest.mark.slow
 def test_a_long_first_run_compiles_in_the_foreground(tmp_path):
     """600 000 unit-steps would take longer uncompiled than the compile: no notice."""
     from ntrailer._startup import PLAIN_UNIT_STEPS

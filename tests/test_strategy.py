@@ -155,6 +155,8 @@ def test_plot_and_animation_show_phases(tmp_path, capsys):
                 "safe",
                 "--duration",
                 "6",
+                "--record-stride",  # every sample in the JSON: phase_at(r, k) by sample
+                "1",
                 "--json",
                 str(js),
                 "--plot",

@@ -105,7 +105,7 @@ def run_one(
     D = int(P[P_DELAY])
     tabled = kind >= 6
     work = np.empty(10 * m + 12 + 2 * n)  # controller.work_size(n)
-    S = np.empty(S_QPREV + m + n + 4 * (D + 1) + 1)  # controller.state_size
+    S = np.empty(S_QPREV + m + n + 4 * (D + 1) + 2 * m + 1)  # controller.state_size
     ring = np.empty((D + 1, m))
     acc = np.empty(mt.ACCUMULATOR)
     offsets = np.empty(n)

@@ -268,6 +268,8 @@ def lanes_support(config: RunConfig) -> str | None:
     It runs every strategy, law, estimator, limit and named slip profile, summaries
     only; not noise or delay, nor a slip or open-loop input given as a callable.
     """
+    if config.faults:
+        return "injected faults"
     if config.noise != (0.0, 0.0):
         return "noise"
     if config.delay > 0:
@@ -451,8 +453,12 @@ def run_engine(
                 partial(_engine.run_range, lo, min(lo + size, B), *args, *args2)
                 for lo in range(0, B, size)
             ]
+    fault_out = None
+    if not lanes and any(c.faults for c in configs):  # issue 24: runs with injected faults
+        calls, fault_out = _fault_calls(configs, calls, args, args2, rows_rec, record)
     _spread(calls, workers)
     return {
+        "faults": fault_out,
         "rows": rows,
         "max_beta": max_beta,
         "final": final,
@@ -461,6 +467,107 @@ def run_engine(
         "measured": meas if record and noisy.any() else None,
         "noisy": noisy,
     }
+
+
+def _fault_calls(
+    configs: Sequence[RunConfig],
+    calls: list[Any],
+    args: tuple[Any, ...],
+    args2: tuple[Any, ...],
+    rows_rec: int,
+    record: bool,
+) -> tuple[list[Any], list[dict[str, Any] | None]]:
+    """The engine's calls for a batch with faults: each run on its own (issue 24).
+
+    A run with faults goes to :func:`ntrailer._faulted.run_faulted`, one without to
+    :func:`ntrailer._engine.run_one` (bit for bit as ever); both with the run's rows of
+    the inputs (``args``, ``args2``: :func:`run_engine`'s). Returns the calls and, per
+    run, the fault schedule and the loop's fault outputs (None without faults).
+    """
+    from . import _engine, _faulted
+    from . import faults as fl
+
+    (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table) = args
+    (ol_tabled, K, R, stop, record_, states, rec, meas, rows, max_beta, final, paths) = args2
+    out: list[dict[str, Any] | None] = []
+    calls = []
+    for v, c in enumerate(configs):
+        z = 0
+        nv = v if noisy[v] else z
+        tv = v if kind[v] >= 6 else z
+        sv = v if record else z
+        mv = v if record and noisy[v] else z
+        if not c.faults:
+            out.append(None)
+            calls.append(
+                partial(
+                    _engine.run_one,
+                    P[v],
+                    G[v],
+                    beta_max[v],
+                    goal[v],
+                    q0[v],
+                    noise[nv],
+                    bool(noisy[v]),
+                    int(kind[v]),
+                    p[v],
+                    table[tv],
+                    rec_slip[tv],
+                    ol_table[v if ol_tabled[v] else z],
+                    bool(ol_tabled[v]),
+                    K,
+                    R,
+                    bool(stop[v]),
+                    record,
+                    states[sv],
+                    rec[sv],
+                    meas[mv],
+                    rows[v],
+                    max_beta[v],
+                    final[v],
+                    paths[v],
+                )
+            )
+            continue
+        sched = fl.schedule(c)
+        fo = {
+            "schedule": sched,
+            "fout": np.zeros(fl.FOUT),
+            "stops": np.zeros((fl.MAX_STOPS, fl.STOP_COLUMNS)),
+            "frec": np.zeros((rows_rec if record else 1, fl.FREC)),
+        }
+        out.append(fo)
+        calls.append(
+            partial(
+                _faulted.run_faulted,
+                P[v],
+                G[v],
+                beta_max[v],
+                goal[v],
+                q0[v],
+                noise[nv],
+                bool(noisy[v]),
+                int(kind[v]),
+                p[v],
+                K,
+                R,
+                bool(stop[v]),
+                record,
+                states[sv],
+                rec[sv],
+                meas[mv],
+                rows[v],
+                max_beta[v],
+                final[v],
+                paths[v],
+                sched["tau"],
+                sched["add"],
+                fo["frec"],
+                fo["fout"],
+                fo["stops"],
+            )
+        )
+    return calls, out
 
 
 def _tabulate_input(f: Any, K: int, dt: float) -> FloatArray:

@@ -169,6 +169,20 @@ def _summary_text(result: Any) -> str:
             f"  tracking error (m)    rms {s['tracking_error_rms']:.4g}, "
             f"max {s['tracking_error_max']:.4g}, end {s['end_error']:.4g}"
         )
+    if "faults" in s:  # issue 24: what the injected sensor faults did
+        f = s["faults"]
+        stops = ", ".join(f"{x['t']:.2f} s ({x['distance']:.3g} m)" for x in f["stops"])
+        lines.append(
+            f"  sensor faults         {f['dropouts']} dropouts, {f['predicted_time']:.3g} s "
+            f"predicted, {f['rejected_samples']} rejected, {f['refused_samples']} refused; "
+            f"{f['controlled_stops']} controlled stops" + (f": {stops}" if stops else "")
+        )
+        w = f["worst_command_step"]
+        lines.append(
+            f"  worst command step    {w['u0']:.3g} m/s, {w['w0']:.3g} rad/s "
+            f"({w['rate_ratio']:.3g} of the rate limits); "
+            f"{f['commands_outside_limits']} commands outside the limits"
+        )
     if s["jackknife"]:
         j = s["jackknife"]
         lines.append(

@@ -76,6 +76,8 @@ MAX_SAMPLES = 50_000_000
 MAX_SEED = 2**63 - 1
 """The largest seed (it fits a signed 64-bit integer)."""
 MAX_SIGMA_POS = 1000.0
+GATE_POSITION = 0.2  # m: the measurement gate's default (docs/faults.md: how it was chosen)
+GATE_ANGLE = 0.2  # rad
 """The largest standard deviation of the position noise (m)."""
 KZ_NOISY = 10.0
 """The paper's ``k_z`` (rad/s): the filter bandwidth used when the measurements are noisy."""
@@ -643,6 +645,42 @@ class Switch(Kind):
         return "a flag (true or false in TOML)"
 
 
+@dataclass(frozen=True)
+class FaultSpecs(Kind):
+    """Injected sensor faults: a list of specs (:func:`ntrailer.faults.parse_fault`).
+
+    Each is checked and normalized when the configuration is made; the flag is
+    repeated, once per fault. Stored as a tuple of spec texts.
+    """
+
+    py_type = "sequence of str"
+    repeat = True
+
+    def check(self, key: Key, value: Any, n: int) -> tuple[str, ...]:  # noqa: D102
+        from .faults import parse_fault
+
+        if isinstance(value, str):
+            value = [value]
+        if not isinstance(value, (list, tuple)):
+            raise InputError(f"{key.name} = {value!r} must be a list of fault specs")
+        return tuple(parse_fault(v, n).spec for v in value)
+
+    def encode(self, value: Any) -> Any:  # noqa: D102
+        return list(value)
+
+    def parse(self, key: Key, text: Any) -> Any:  # noqa: D102
+        return [text] if isinstance(text, str) else list(text)
+
+    def metavar(self) -> str:  # noqa: D102
+        return "SPEC"
+
+    def allowed(self) -> str:  # noqa: D102
+        return (
+            "dropout:T0,T1 (s), outlier:T,INDEX,DQ (s, entry of q, m or rad), "
+            "jitter:SIGMA_S (s), late:P,S (share, s); the flag may be repeated"
+        )
+
+
 # -- the table -----------------------------------------------------------------------
 
 GROUPS = {
@@ -986,7 +1024,7 @@ TABLE: tuple[Key, ...] = (
     Key(
         name="seed",
         kind=Integer(Range(0, MAX_SEED, integer=True, hi_name="2⁶³ − 1")),
-        meaning="seed of the measurement noise",
+        meaning="seed of the measurement noise and of the injected faults' sample times",
         default=0,
         metavar="S",
         group="sensing",
@@ -1013,6 +1051,48 @@ TABLE: tuple[Key, ...] = (
         allowed_text="(0, 1e6] or inf (no filter)",
         hint=" (inf: no filter)",
         example=30.0,
+    ),
+    Key(
+        name="dropout_max",
+        kind=Real(POSITIVE),
+        meaning="the longest the controller drives on its prediction when measurements are "
+        "missing or rejected; past it, a controlled stop (`docs/faults.md`)",
+        default=0.3,
+        unit="s",
+        metavar="S",
+        group="sensing",
+    ),
+    Key(
+        name="gate_position",
+        kind=Real(Range(0.0, CAP, lo_open=True, inf=True)),
+        meaning="the measurement gate: a position fix further than this from the model's "
+        "prediction is rejected (`docs/faults.md`)",
+        default=GATE_POSITION,
+        unit="m",
+        metavar="M",
+        group="sensing",
+        hint=" (inf: no gate)",
+    ),
+    Key(
+        name="gate_angle",
+        kind=Real(Range(0.0, CAP, lo_open=True, inf=True)),
+        meaning="the measurement gate: a heading further than this from the model's "
+        "prediction is rejected",
+        default=GATE_ANGLE,
+        unit="rad",
+        metavar="RAD",
+        group="sensing",
+        hint=" (inf: no gate)",
+    ),
+    Key(
+        name="faults",
+        kind=FaultSpecs(),
+        meaning="sensor faults injected into the run, seeded by `seed` (`docs/faults.md`)",
+        default=(),
+        group="sensing",
+        default_text="none",
+        example=["dropout:2.0,2.5", "outlier:3.0,2,1.0"],
+        py_type="sequence of str",
     ),
     Key(
         name="track",
@@ -1287,6 +1367,10 @@ class RunConfig:
     seed: int = DEFAULTS["seed"]
     delay: int = DEFAULTS["delay"]
     kz: float | None = DEFAULTS["kz"]
+    dropout_max: float = DEFAULTS["dropout_max"]
+    gate_position: float = DEFAULTS["gate_position"]
+    gate_angle: float = DEFAULTS["gate_angle"]
+    faults: tuple[str, ...] = DEFAULTS["faults"]
     track: float | None = DEFAULTS["track"]
     wheel_radius: float | None = DEFAULTS["wheel_radius"]
     wheelbase: float | None = DEFAULTS["wheelbase"]
@@ -1340,6 +1424,8 @@ class RunConfig:
             DockStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
         if self.planner != "none":
             self._check_planner()
+        if self.faults:
+            self._check_faults()
         if self.strategy == "follow" and self.path is None:
             raise InputError("strategy 'follow' needs a path (--path FILE)")
         if self.strategy == "follow":
@@ -1365,6 +1451,23 @@ class RunConfig:
                         f"strategy {self.strategy!r} starts from a train that is not folded "
                         "(unfold it, or raise beta_max)"
                     )
+
+    def _check_faults(self) -> None:
+        """Injected faults: on the kinematic engine, without delay or callables (issue 24)."""
+        from .faults import check_run
+
+        check_run(self.faults, self.dt, self.duration, self.vehicle.n)
+        why = ""
+        if self.delay > 0:
+            why = "a measurement delay"
+        elif not isinstance(self.slip, SlipProfile):
+            why = "a slip callable"
+        elif callable(self.open_loop):
+            why = "an open-loop callable"
+        elif self.plant != "kinematic":
+            why = f"plant {self.plant!r}"
+        if why:
+            raise InputError(f"faults are injected on the kinematic engine, not with {why}")
 
     def _check_planner(self) -> None:
         """A planned dock: strategy ``dock``, bounded limits, the ``planner`` extra."""

@@ -91,7 +91,12 @@ P_REV = 63  # 1: the dock reverses by the LQ steering feedback (a car-like tract
 P_PLAN = 64  # 1: the dock tracks a planned manoeuvre (ntrailer.planner; car-like)
 P_PLANH = 65  # the plan's reference step (s); the reference and gains are in T
 P_PLANK = 66  # the reference's last row (a batch pads the tables to one length)
-P_SIZE = 67  # then the feedback's n + 3 gains (strategy.reverse_gains), zero if unused
+# issue 24, the measurement gate (``gate_into``): appended here, before the gains
+P_DROPMAX = 67  # dropout_max: the longest prediction before a controlled stop (s)
+P_GATEM, P_GATEA = 68, 69  # the gate on (x_n, y_n) (m) and on each heading (rad)
+P_KZ = 70  # k_z (rad/s, inf: no filter), for the filter gain of an irregular sample
+P_STOPDU, P_STOPDW = 71, 72  # the controlled stop's decelerations (m/s^2, rad/s^2)
+P_SIZE = 73  # then the feedback's n + 3 gains (strategy.reverse_gains), zero if unused
 PLAN_DOCKED = 0.01  # m, and PLAN_DOCKED rad: the plan ended docked; else the dock stages
 PLAN_LOST = 0.1  # m, and 3 PLAN_LOST rad: off the plan by this, the dock stages instead
 STAGE_DECAYS = 5.0  # the LQ reverse stages this many of its slowest decay lengths out
@@ -99,7 +104,17 @@ STAGE_DECAYS = 5.0  # the LQ reverse stages this many of its slowest decay lengt
 # --- the state vector S ------------------------------------------------------------------
 S_K, S_PHASE, S_DW, S_DU, S_RAWW, S_RAWU, S_OUTW, S_OUTU = 0, 1, 2, 3, 4, 5, 6, 7
 S_WN, S_UN, S_WANTW, S_WANTU, S_PTIME, S_PHI = 8, 9, 10, 11, 12, 13
-S_QPREV = 14  # then m values of the previous measurement, n joint offsets, the ring
+# issue 24, the measurement gate (``gate_into``): appended here, before S_QPREV
+S_KGATE = 14  # the sample count k at which the gate last ran (-1: never)
+S_TLAST, S_TMEAS = 15, 16  # time of the last step, of the last fully measured sample (s)
+S_MEAS, S_AGE = 17, 18  # measurement status of the last step (MEASUREMENT), its age (s)
+S_NCONF = 19  # consecutive rejected samples consistent with each other (JUMP_CONFIRM)
+S_NPRED, S_TPRED = 20, 21  # samples and time (s) controlled on a (partial) prediction
+S_NREJ, S_NDROP, S_NSTOP = 22, 23, 24  # rejected samples, dropouts, controlled stops
+S_REJ, S_STEP = 25, 26  # entries rejected in the last step; its real elapsed time (s)
+S_INNOVP, S_INNOVA = 27, 28  # the last step's innovation: position (m), worst heading (rad)
+S_QPREV = 29  # then m values of the previous measurement, n joint offsets, the ring,
+# then (gate_offset) the gate's estimate q̂ (m values) and the last raw measurement (m)
 
 # --- the scratch vector W (offsets in units of m = n + 3) --------------------------------
 # [0, 6m): RK4 work; [6m, 9m): the model estimator's three predictions; [9m, 10m): a
@@ -120,9 +135,16 @@ def trig_offset(m: int) -> int:
 def state_size(n: int, delay: int) -> int:
     """Length of the controller state for ``n`` trailers and a ``delay`` (samples).
 
-    The last entry is the follower's path segment (strategy ``follow``).
+    The last entry is the follower's path segment (strategy ``follow``); before it, the
+    gate's two vectors (:func:`gate_offset`).
     """
-    return S_QPREV + (n + 3) + n + 4 * (delay + 1) + 1
+    return S_QPREV + (n + 3) + n + 4 * (delay + 1) + 2 * (n + 3) + 1
+
+
+@jit
+def gate_offset(S: FloatArray, m: int) -> int:
+    """Where the gate's estimate ``q̂`` is in the state (then the last raw measurement)."""
+    return S.shape[0] - 1 - 2 * m
 
 
 @jit
@@ -137,11 +159,194 @@ def init_into(P: FloatArray, q0: FloatArray, S: FloatArray) -> None:
     S[S_PTIME] = np.nan if staged else 0.0
     for i in range(m):
         S[S_QPREV + i] = q0[i]
+    S[S_KGATE] = -1.0
+    qe = gate_offset(S, m)
+    for i in range(m):  # the gate's estimate and last measurement: the start
+        S[qe + i] = q0[i]
+        S[qe + m + i] = q0[i]
     off = S_QPREV + m
     for i in range(n):
         b0 = q0[2 + i] - q0[3 + i]
         # the same multiple of 2 pi that the metrics remove (ntrailer.metrics.start)
         S[off + i] = b0 - wrap_angle(b0)
+
+
+# --- the measurement gate (issue 24; docs/faults.md) -----------------------------------
+MEASUREMENT = ("measured", "predicted", "stopped: sensor dropout")
+"""The measurement status of a step by code (``S[S_MEAS]``): every entry measured and
+accepted; some or all entries predicted (missing or rejected); predicted for longer
+than ``dropout_max``, so the train is brought to a controlled stop."""
+JUMP_CONFIRM = 5
+"""Consecutive rejected samples, each within the gate of the one before, after which
+the gate accepts them: the vehicle really moved (relocalised, or the prediction drifted
+over a long dropout)."""
+TIME_SNAP = 1e-9  # s: an elapsed time within this of dt is dt (rounding of k dt)
+RATE_SPAN = 2.0  # the rate limits allow at most this many dt of change after a gap
+STOP_DECEL = 1.0  # m/s^2: the controlled stop's deceleration without du_max
+STOP_TURN = 2.0  # rad/s^2: how fast a turn in place stops without dw_max
+
+
+@jit
+def gate_into(
+    P: FloatArray,
+    G: FloatArray,
+    S: FloatArray,
+    W: FloatArray,
+    t: float,
+    qm: FloatArray,
+    aw: float,
+    au: float,
+) -> tuple[float, bool]:
+    """Gate the measurement ``qm`` against the model's prediction, in place (compiled).
+
+    The prediction is the gate's last estimate ``q̂`` (in ``S``) advanced by the
+    model (:func:`ntrailer.plant.advance`, the plant's own RK4 step) over the real
+    elapsed time under the input applied ``(aw, au)`` and the slip estimate. A missing
+    entry (NaN), a position further than ``P[P_GATEM]`` from the prediction or a heading
+    further than ``P[P_GATEA]`` is replaced by the prediction, unless it is the
+    :data:`JUMP_CONFIRM`-th consistent rejected sample in a row (then accepted). The
+    status (:data:`MEASUREMENT`), the age and the counters go to ``S``. At the first
+    step, or after steps the gate did not see (the lane engine's own), every measured
+    entry is accepted. Returns the elapsed time (s; exactly ``dt`` within
+    :data:`TIME_SNAP`) and whether the estimators may use this sample (measured, after
+    a measured sample, no gap beyond ``dropout_max``). A measurement that is accepted
+    whole leaves ``qm`` bit for bit.
+    """
+    m = qm.shape[0]
+    zero = m - m
+    dt = P[P_DT]
+    k = int(S[S_K])
+    qe = gate_offset(S, m)
+    qc = qe + m
+    continuous = k > 0 and S[S_KGATE] == k - 1
+    prev = S[S_MEAS] if continuous else 0.0
+    step = dt
+    if continuous:
+        step = t - S[S_TLAST]
+        if abs(step - dt) <= TIME_SNAP:
+            step = dt
+    S[S_KGATE] = k
+    S[S_TLAST] = t
+    nrep, nrej = 0, 0  # entries replaced by the prediction, entries rejected
+    if not continuous:  # nothing to predict from: the start (or the last state) stands in
+        S[S_NCONF] = 0.0
+        for i in range(m):
+            if qm[i] != qm[i]:
+                qm[i] = S[qe + i]
+                nrep += 1
+            S[qc + i] = qm[i]
+    else:
+        # the prediction q̂(t) into W[6m:7m] (the estimator's area, free until step 2),
+        # under the input that moved the plant into this measurement: with a delay D,
+        # the one applied at sample k - 1 - D (in the ring; at rest before it)
+        D = int(P[P_DELAY])
+        if D > 0:
+            aw, au = 0.0, 0.0
+            if k - 1 - D >= 0:
+                at = S_QPREV + 2 * m - 3 + 4 * (k % (D + 1))  # the ring's slot k - 1 - D
+                aw, au = S[at], S[at + 1]
+        u = 10 * m
+        W[u], W[u + 1], W[u + 2], W[u + 3] = S[S_DW], S[S_DU], 0.0, 0.0
+        sub = int(P[P_SUB])
+        nsub = sub * min(max(1, int(math.ceil(step / dt - 1e-9))), 100)
+        no_table = np.zeros((1, 3, 2))
+        advance(
+            S,
+            qe,
+            t - step,
+            aw,
+            au,
+            G,
+            zero + 2,
+            W,
+            u,
+            no_table,
+            zero,
+            nsub,
+            step / nsub,
+            W,
+            W,
+            6 * m,
+            zero > 0,
+            W,
+            trig_offset(m),
+        )
+        pr = 6 * m
+        gm, ga = P[P_GATEM], P[P_GATEA]
+        # the verdict per entry into W[9m:10m]: 0 accepted, 1 missing, 2 rejected
+        v = 9 * m
+        for i in range(m):
+            W[v + i] = 1.0 if qm[i] != qm[i] else 0.0
+        dpos = 0.0
+        if W[v] + W[v + 1] > 0.0:  # a position fix is both coordinates or neither
+            W[v], W[v + 1] = 1.0, 1.0
+        else:
+            dpos = math.hypot(qm[0] - W[pr], qm[1] - W[pr + 1])
+            if dpos > gm:
+                W[v], W[v + 1] = 2.0, 2.0
+        S[S_INNOVP], S[S_INNOVA] = dpos, 0.0  # what the gate saw (0 for a missing entry)
+        for i in range(2, m):
+            if W[v + i] == 0.0:
+                d = abs(wrap_angle(qm[i] - W[pr + i]))
+                S[S_INNOVA] = max(S[S_INNOVA], d)
+                if d > ga:
+                    W[v + i] = 2.0
+        consistent = True  # every rejected entry within the gate of the last measurement
+        for i in range(m):
+            if W[v + i] == 2.0:
+                nrej += 1
+                if i >= 2 and abs(wrap_angle(qm[i] - S[qc + i])) > ga:
+                    consistent = False
+        if W[v] == 2.0 and math.hypot(qm[0] - S[qc], qm[1] - S[qc + 1]) > gm:
+            consistent = False
+        if nrej == 0:
+            S[S_NCONF] = 0.0
+        else:
+            S[S_NCONF] = S[S_NCONF] + 1.0 if consistent else 1.0
+            if S[S_NCONF] >= JUMP_CONFIRM:  # a true jump: take it
+                S[S_NCONF] = 0.0
+                for i in range(m):
+                    if W[v + i] == 2.0:
+                        W[v + i] = 0.0
+        for i in range(m):
+            S[qc + i] = W[pr + i] if W[v + i] == 1.0 else qm[i]  # the raw one, or q̂
+            if W[v + i] != 0.0:
+                nrep += 1
+                qm[i] = W[pr + i]
+        if nrej > 0:
+            S[S_NREJ] += 1.0
+    full = nrep == 0
+    if full or not continuous:  # (the first step's age counts from it)
+        S[S_TMEAS] = t
+    age = t - S[S_TMEAS]
+    mode = 0.0 if full else (2.0 if age > P[P_DROPMAX] else 1.0)
+    gap = continuous and step > P[P_DROPMAX]  # no sample for too long: a dropout too
+    if mode != 0.0 or gap:
+        S[S_NPRED] += 1.0
+        S[S_TPRED] += step
+    if (mode != 0.0 and prev == 0.0) or gap:
+        S[S_NDROP] += 1.0
+    if mode == 2.0 and prev != 2.0:
+        S[S_NSTOP] += 1.0
+    S[S_MEAS], S[S_AGE], S[S_REJ], S[S_STEP] = mode, age, nrej, step
+    for i in range(m):
+        S[qe + i] = qm[i]
+    return step, mode == 0.0 and prev == 0.0 and not gap
+
+
+@jit
+def stop_command(aw: float, au: float, P: FloatArray, dt: float) -> tuple[float, float]:
+    """The controlled stop's next command from the applied ``(aw, au)`` (compiled).
+
+    ``u_0`` falls by ``P[P_STOPDU] dt`` (``du_max``, or :data:`STOP_DECEL`) towards 0 and
+    ``ω_0`` keeps the curvature ``ω_0 / u_0``: the steering angle does not move. A
+    tractor turning in place stops its turn at ``P[P_STOPDW]`` (``dw_max``, or
+    :data:`STOP_TURN`).
+    """
+    if au != 0.0:
+        u = au - math.copysign(min(abs(au), P[P_STOPDU] * dt), au)
+        return aw * (u / au), u
+    return aw - math.copysign(min(abs(aw), P[P_STOPDW] * dt), aw), 0.0
 
 
 @jit
@@ -201,7 +406,10 @@ def step_into(
     # passed to it (``last_velocity(S, S_QPREV, ...)`` beside ``(qm, 0, ...)``: twice)
     zero = m - m
     qprev, safe, track = zero + S_QPREV, zero + P_SAFE, zero + P_TRACK
-    dt = P[P_DT]
+    # 0. the measurement gate: missing or rejected entries become the prediction, and
+    #    dt is the real elapsed time (exactly P[P_DT] on schedule; issue 24)
+    dt, fresh = gate_into(P, G, S, W, t, qm, aw, au)
+    stopping = S[S_MEAS] == 2.0
     k = int(S[S_K])
     D = int(P[P_DELAY])
     R = D + 1
@@ -209,8 +417,9 @@ def step_into(
     offsets = S_QPREV + m
     to = trig_offset(m)
     est = int(P[P_EST])
-    # 1. the input applied over the previous sample (the estimators' memory)
-    if k > 0 and est != 0:
+    # 1. the input applied over the previous sample (the estimators' memory, and the
+    #    gate's with a delay)
+    if k > 0 and (est != 0 or D > 0):
         slot = 0 if D == 0 else (k - 1) % R
         S[ring + 4 * slot] = aw
         S[ring + 4 * slot + 1] = au
@@ -224,7 +433,7 @@ def step_into(
     #    the plant into this one (applied `delay` samples before the previous one)
     raw_w, raw_u = 0.0, 0.0
     j = k - 1 - D
-    if k > 0 and est != 0 and j >= 0:
+    if k > 0 and est != 0 and j >= 0 and fresh:
         slot = 0 if D == 0 else j % R
         if est == 1:
             raw_w, raw_u = paper_estimate(
@@ -265,11 +474,17 @@ def step_into(
                 )
             raw_w, raw_u = estimate_model_into(qm, zero, W, 6 * m, 7 * m, 8 * m, m, dt, True)
     g = P[P_KZG]
-    if g == 1.0:
+    if g != 1.0 and dt != P[P_DT]:  # an irregular sample: the filter over its real length
+        g = 1.0 - math.exp(-P[P_KZ] * dt)
+    if not fresh:  # a predicted sample (or the one after it): the estimate is held
+        raw_w, raw_u = S[S_RAWW], S[S_RAWU]
+        dh_w, dh_u = S[S_DW], S[S_DU]
+    elif g == 1.0:
         dh_w, dh_u = raw_w, raw_u
     else:
         dh_w = S[S_DW] + g * (raw_w - S[S_DW])
         dh_u = S[S_DU] + g * (raw_u - S[S_DU])
+    dt = min(dt, RATE_SPAN * P[P_DT])  # the command may change by at most 2 dt's worth
     # 3. the strategy's phase (once parked, it stays)
     ex, ey, eth = to_goal_frame(
         qm[0], qm[1], qm[m - 1], P[P_XD], P[P_YD], P[P_THD], P[P_CG], P[P_SG]
@@ -319,7 +534,10 @@ def step_into(
             S[S_PTIME] = t  # the final manoeuvre (park, reverse) begins
     # 4. the command: the approach, the law through the inverse chain, or open loop
     known = False
-    if phase == 0:
+    if stopping:  # predicted for longer than dropout_max: the controlled stop
+        w0, u0 = stop_command(aw, au, P, dt)
+        wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
+    elif phase == 0:
         w0, u0 = approach(
             qm,
             zero,
@@ -475,6 +693,12 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
     P[P_SCALE] = 1.0 if lim.mode == "scale" else 0.0
     P[P_DELAY] = config.delay
     P[P_PKW], P[P_PKU] = lim.w_max, lim.u_max
+    # the measurement gate and the controlled stop (issue 24)
+    P[P_DROPMAX] = config.dropout_max
+    P[P_GATEM], P[P_GATEA] = config.gate_position, config.gate_angle
+    P[P_KZ] = kz
+    P[P_STOPDU] = lim.du_max if lim.du_max < math.inf else STOP_DECEL
+    P[P_STOPDW] = lim.dw_max if lim.dw_max < math.inf else STOP_TURN
     car = config.strategy in ("dock", "follow") and config.steer_max is not None
     turn = 0.0  # the tightest turn of a car-like tractor (m)
     if car:
@@ -632,6 +856,8 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
     m = params.n + 3
     if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (m,):
         arr = q.copy()  # the common case, fast
+    elif q is None and S is not None:  # a dropout: nothing measured (issue 24)
+        arr = np.full(m, np.nan)
     else:
         try:
             raw = np.asarray(q)
@@ -652,9 +878,18 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
     if bad >= 0:
         raise InputError(
             f"the measured state's entry {bad} is {arr[bad]}, not a finite number within "
-            f"|q_i| <= {STATE_LIMIT:g} (m, rad)"
+            f"|q_i| <= {STATE_LIMIT:g} (m, rad)" + (" or NaN (missing)" if S is not None else "")
         )
     return arr
+
+
+def _check_time(S: FloatArray, t: float) -> None:
+    """Refuse a step time that repeats or precedes the last step's (the state unchanged)."""
+    if S[S_K] > 0 and S[S_KGATE] == S[S_K] - 1 and not t > S[S_TLAST]:
+        raise InputError(
+            f"t = {t!r} s is not after the last step's t = {S[S_TLAST]!r} s: a repeated or "
+            "backwards time is refused (the controller's state is unchanged)"
+        )
 
 
 _NO_STATE = np.zeros(0)
@@ -697,16 +932,20 @@ def check_and_unwrap(q: FloatArray, S: FloatArray, unwrap: bool, keep: bool) -> 
     m = q.shape[0]
     for i in range(m):
         if not abs(q[i]) <= STATE_LIMIT:  # not finite, or past the model's range
+            if unwrap and q[i] != q[i]:
+                continue  # NaN in a step: a missing entry, for the gate (issue 24)
             return i
     if unwrap:
         two_pi = 2.0 * math.pi
+        qe = gate_offset(S, m)  # against the gate's estimate: the last (merged) measurement
         for i in range(2, m):
-            d = q[i] - S[S_QPREV + i]
+            d = q[i] - S[qe + i]
             if abs(d) > math.pi:
                 q[i] -= two_pi * round(d / two_pi)
         if keep:
             for i in range(m):
-                S[S_QPREV + i] = q[i]
+                if q[i] == q[i]:
+                    S[S_QPREV + i] = q[i]
     return -1
 
 
@@ -733,6 +972,26 @@ def _info(S: FloatArray) -> dict[str, Any]:
         "trailer_command": (float(S[S_WN]), float(S[S_UN])),
         "tractor_command": (float(S[S_WANTW]), float(S[S_WANTU])),
         "sample": int(S[S_K]),
+        "measurement": MEASUREMENT[int(S[S_MEAS])],
+        "measurement_age": float(S[S_AGE]),
+        "innovation": (float(S[S_INNOVP]), float(S[S_INNOVA])),
+    }
+
+
+def fault_counts(S: FloatArray) -> dict[str, Any]:
+    """What the gate has seen since the start (issue 24; ``docs/faults.md``).
+
+    ``predicted_samples`` and ``predicted_time`` (s): steps controlled on a full or
+    partial prediction; ``rejected_samples``: steps with an entry rejected by the gate;
+    ``dropouts``: runs of predicted steps (and gaps longer than ``dropout_max``);
+    ``controlled_stops``: how often a dropout outlasted ``dropout_max``.
+    """
+    return {
+        "predicted_samples": int(S[S_NPRED]),
+        "predicted_time": float(S[S_TPRED]),
+        "rejected_samples": int(S[S_NREJ]),
+        "dropouts": int(S[S_NDROP]),
+        "controlled_stops": int(S[S_NSTOP]),
     }
 
 
@@ -753,8 +1012,9 @@ def step(
         From :func:`init` or a previous step; not modified.
     t : float
         Time of the measurement (s); steps are ``dt`` apart.
-    q_measured : array_like, shape (n + 3,)
-        ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...); headings may be wrapped.
+    q_measured : array_like, shape (n + 3,), or None
+        ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...); headings may be wrapped; None or NaN
+        entries are missing (:meth:`Controller.step`).
     applied : (ω_0, u_0), optional
         The input the tractor actually applied over the previous sample (rad/s, m/s),
         where it differs from the last command (default: the last command); see
@@ -785,6 +1045,7 @@ def step(
     olw, olu = (params.P[P_OLW], params.P[P_OLU])
     if open_loop is not None:
         olw, olu = _pair("open_loop", open_loop)
+    _check_time(S, tk)
     q = _measurement(params, q_measured, S)
     W = np.empty(work_size(params.n))
     w0, u0, _ = step_into(params.P, params.G, S, W, tk, q, aw, au, olw, olu, params.T)
@@ -885,12 +1146,17 @@ class Controller:
         Parameters
         ----------
         t : float
-            Time of the measurement (s); call once per sample, every ``dt`` (the
-            estimator assumes that spacing; ``t`` itself only stamps the park time
-            and feeds an open-loop callable).
-        q_measured : array_like, shape (n + 3,)
+            Time of the measurement (s), nominally every ``dt``; the estimator, the
+            rate limits and the prediction use the real elapsed time since the last
+            step (a time within 1 ns of the schedule counts as ``dt`` exactly). A
+            time that repeats or precedes the last step's is refused.
+        q_measured : array_like, shape (n + 3,), or None
             ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...), ``delay`` samples old if the
             configuration says so. Headings may be wrapped (any multiple of 2π).
+            ``None`` (nothing measured) or NaN entries (those missing) are a dropout:
+            the controller predicts them from the model and its last input, and
+            stops the train past ``dropout_max`` (:attr:`measurement`,
+            ``docs/faults.md``).
         applied : (ω_0, u_0), optional
             What the tractor actually held over the previous sample (rad/s, m/s),
             where it differs from the last command (default: the last command). It
@@ -920,6 +1186,7 @@ class Controller:
         olw, olu = P[P_OLW], P[P_OLU]
         if self._open_loop is not None:
             olw, olu = _pair("open_loop", self._open_loop(tk))
+        _check_time(S, tk)
         q = _measurement(self.params, q_measured, S)  # the last check: it may store q
         w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self.params.T)
         return w0, u0
@@ -929,6 +1196,25 @@ class Controller:
         """The strategy's phase: ``approach`` or ``park`` (``undecided`` before a step)."""
         p = int(self._S[S_PHASE])
         return PHASES[p] if p >= 0 else "undecided"
+
+    @property
+    def measurement(self) -> str:
+        """How the last step saw the state (:data:`MEASUREMENT`).
+
+        ``measured``, ``predicted`` (an entry missing or rejected) or ``stopped: sensor
+        dropout`` (predicted for longer than ``dropout_max``: the controlled stop).
+        """
+        return MEASUREMENT[int(self._S[S_MEAS])]
+
+    @property
+    def measurement_age(self) -> float:
+        """Time (s) since the last step whose every entry was measured and accepted."""
+        return float(self._S[S_AGE])
+
+    @property
+    def faults(self) -> dict[str, Any]:
+        """The gate's counters since :meth:`reset` (:func:`fault_counts`)."""
+        return fault_counts(self._S)
 
     @property
     def slip_estimate(self) -> tuple[float, float]:

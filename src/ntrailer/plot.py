@@ -558,7 +558,46 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
     for a in (a1, a2, a3):
         a.grid(True, alpha=0.3)
         draw_phases(a, result, on_path=False, names=a is a1)
+        draw_faults(a, result, legend=a is a1)
     return fig
+
+
+def draw_faults(ax: Axes, result: Result, legend: bool = False) -> None:
+    """Injected sensor faults on a time axis (issue 24).
+
+    The dropouts shaded grey, the controlled stops hatched red, each rejected sample a
+    red tick at the top.
+    """
+    f = result.summary.get("faults")
+    if not f:
+        return
+    for i, (t0, t1) in enumerate(f["dropouts_injected"]):
+        ax.axvspan(
+            t0, t1, color="0.6", alpha=0.3, lw=0, label="dropout" if legend and i == 0 else None
+        )
+    for i, s in enumerate(f["stops"]):
+        end = s["resumed"] if s["resumed"] is not None else float(result.t[-1])
+        ax.axvspan(
+            s["t"],
+            end,
+            facecolor="none",
+            edgecolor="crimson",
+            hatch="//",
+            lw=0,
+            label="controlled stop" if legend and i == 0 else None,
+        )
+    if f["rejected_times"]:
+        ax.plot(
+            f["rejected_times"],
+            [0.97] * len(f["rejected_times"]),
+            "v",
+            color="crimson",
+            ms=5,
+            transform=ax.get_xaxis_transform(),
+            label="rejected sample" if legend else None,
+        )
+    if legend:
+        ax.legend(fontsize=8)
 
 
 def plot_run(result: Result, path: str | Path, snapshots: int = 5) -> None:

@@ -176,6 +176,11 @@ def simulate(
 
         plant = MujocoPlant.from_config(config)
     if plant is not None:
+        if config.faults:
+            raise InputError(
+                "faults are injected on the kinematic engine; with a plant of your own, "
+                "feed the controller None or NaN entries yourself (docs/faults.md)"
+            )
         return _simulate_plant(config, plant, R)
     out = run_engine([config], record=True, record_stride=R)
     row, beta = out["rows"][0], out["max_beta"][0]
@@ -186,6 +191,12 @@ def simulate(
     rec = out["record"][0, :rows]
     if summary["status"] in ("non_finite", "diverged"):
         raise SimulationError(_failure(summary, rec[:, :2]))
+    fo = out["faults"][0] if out["faults"] is not None else None
+    if fo is not None:  # issue 24: what the injected faults did
+        from .faults import report
+
+        t = recorded_samples(steps, R)[:-1] * config.dt
+        summary["faults"] = report(fo["schedule"], fo["fout"], fo["stops"], fo["frec"], t)
     return _result(
         config,
         recorded_samples(steps, R),

@@ -1,0 +1,246 @@
+"""Sensor faults (issue 24): the measurement gate, dropouts, outliers, irregular time, --faults."""
+
+import math
+
+import numpy as np
+import pytest
+
+import ntrailer as nt
+from ntrailer.cli import main
+from ntrailer.config import load_preset
+from ntrailer.controller import JUMP_CONFIRM, STOP_DECEL
+from ntrailer.errors import InputError
+from ntrailer.plant import KinematicPlant
+
+# the issue's paper geometry with limits, docking
+DOCK = dict(strategy="dock", u_max=1.0, w_max=4.0, du_max=2.0, dw_max=20.0, duration=30.0)
+
+
+@pytest.fixture(scope="module")
+def clean_dock():
+    return nt.simulate(**DOCK)
+
+
+def test_a_null_fault_runs_the_faulted_loop_bit_for_bit_as_the_engine(clean_dock):
+    # samples exactly on schedule: the faulted loop must be today's loop, bit for bit
+    r = nt.simulate(**DOCK, faults=["jitter:0"])
+    assert np.array_equal(r.state, clean_dock.state)
+    assert np.array_equal(r.tractor_input, clean_dock.tractor_input)
+    assert r.summary["dock_time"] == clean_dock.summary["dock_time"]
+    f = r.summary["faults"]
+    assert (f["dropouts"], f["rejected_samples"], f["refused_samples"]) == (0, 0, 0)
+
+
+def test_a_dropout_past_dropout_max_ends_in_a_controlled_stop_and_the_run_docks(clean_dock):
+    t0, t1 = 6.0, 7.0  # the dock reverses at u_max = 1 m/s from 5.8 s to 8.5 s
+    r = nt.simulate(**DOCK, faults=[f"dropout:{t0},{t1}"])
+    dt, du_max = r.config["dt"], DOCK["du_max"]
+    t = r.t[:-1]
+    w, u = r.tractor_input[:, 0], r.tractor_input[:, 1]
+    assert abs(u[int(round(t0 / dt))]) == pytest.approx(1.0)
+    # the stop: from dropout_max after the last measurement to the measurements' return
+    stop = (t >= t0 + r.config["dropout_max"]) & (t < t1)
+    k = np.flatnonzero(stop)
+    decel = np.abs(np.diff(u[k[0] - 1 : k[-1] + 1])) / dt  # from the recorded inputs
+    assert decel.max() <= du_max * (1 + 1e-9) + 1e-9
+    assert decel.max() >= 0.99 * du_max  # it does brake, at the limit
+    assert np.all(np.diff(np.abs(u[k])) <= 1e-12)  # |u_0| never grows while stopping
+    assert np.all(u[k][-10:] == 0.0)  # standstill before the measurements return
+    moving = k[np.abs(u[k]) > 1e-3]
+    curvature = w[moving] / u[moving]  # no steering step: the turn per metre is held
+    assert np.ptp(curvature) <= 1e-9 * max(1.0, np.abs(curvature).max())
+    # the stop distance reported is the last trailer's path length from the states
+    f = r.summary["faults"]
+    assert f["controlled_stops"] == 1 and len(f["stops"]) == 1
+    s = f["stops"][0]
+    a, b = int(round(s["t"] / dt)), int(round(s["resumed"] / dt))
+    path = np.hypot(*np.diff(r.state[a : b + 1, :2], axis=0).T).sum()
+    assert s["distance"] == pytest.approx(path, rel=1e-6, abs=1e-9)
+    assert s["distance"] <= 1.0**2 / (2 * du_max) * 1.2  # v^2 / 2a, the hitch amplifies a bit
+    assert s["resumed"] == pytest.approx(t1, abs=dt)
+    # and it docks after the measurements return
+    assert r.summary["docked"] and r.summary["dock_time"] > t1
+    assert f["commands_outside_limits"] == 0 and f["worst_command_step"]["rate_ratio"] <= 1 + 1e-6
+
+
+def _agv(**changes):
+    m = load_preset("agv")
+    m.update(changes)
+    return nt.RunConfig.from_mapping(m)
+
+
+def test_a_one_radian_outlier_on_a_hitch_angle_does_not_move_the_command():
+    T, dt = 5.0, 0.01
+    k = int(round(T / dt))
+    clean = nt.simulate(_agv(duration=10.0))
+    hit = nt.simulate(_agv(duration=10.0, faults=[f"outlier:{T},3,1.0"]))  # theta_1: beta_1, 2
+    open_gate = nt.simulate(
+        _agv(duration=10.0, faults=[f"outlier:{T},3,1.0"], gate_angle="inf", gate_position="inf")
+    )
+    # the bound: the largest change of the command from one sample to the next that the
+    # clean run makes around T (no rate limits here: only the gate keeps the command)
+    window = slice(k - 50, k + 50)
+    steps = np.abs(np.diff(clean.tractor_input[window], axis=0)).max(axis=0)
+    bound = 2.0 * steps + 1e-9
+    jump = np.abs(hit.tractor_input[k] - hit.tractor_input[k - 1])
+    assert np.all(jump <= bound), (jump, bound)
+    assert np.abs(hit.tractor_input - clean.tractor_input).max() <= bound.max()
+    # without the gate the same outlier does move it (the test can fail)
+    wild = np.abs(open_gate.tractor_input[k] - open_gate.tractor_input[k - 1])
+    assert wild.max() > 10 * bound.max()
+    f = hit.summary["faults"]
+    assert f["rejected_samples"] == 1 and f["rejected_times"] == [pytest.approx(T)]
+
+
+def test_repeated_or_backwards_time_is_refused_without_a_state_change():
+    ctrl = nt.Controller(**{k: v for k, v in DOCK.items() if k != "duration"})
+    ctrl.reset()
+    q = np.array(ctrl.config.initial)
+    ctrl.step(0.0, q)
+    ctrl.step(0.001, q)
+    before = ctrl.state
+    for t in (0.001, 0.0005, -1.0):
+        with pytest.raises(InputError, match="not after the last step"):
+            ctrl.step(t, q)
+        assert np.array_equal(ctrl.state, before, equal_nan=True)
+    ctrl.step(0.002, q)  # and it goes on
+    assert ctrl.state[0] == 3
+
+
+def test_step_with_none_predicts_then_stops_then_resumes():
+    config = nt.RunConfig(**DOCK)
+    ctrl, plant = nt.Controller(config), KinematicPlant(config.vehicle)
+    ctrl.reset(config.initial)
+    plant.reset(config.initial)
+    dt = config.dt
+    t, held = 0.0, (0.0, 0.0)
+    seen = []
+    for k in range(6000):  # 2 s measured, 1 s nothing, 3 s measured
+        t = k * dt
+        q = None if 2.0 <= t < 3.0 else plant.state()
+        held = ctrl.step(t, q)
+        seen.append((t, ctrl.measurement, ctrl.measurement_age, held[1]))
+        plant.advance(t, held, dt, config.slip)
+    status = {s for _, s, _, _ in seen}
+    assert status == {"measured", "predicted", "stopped: sensor dropout"}
+    first_stop = next(x for x in seen if x[1].startswith("stopped"))
+    assert first_stop[0] == pytest.approx(2.0 + config.dropout_max, abs=1.5 * dt)
+    assert first_stop[2] > config.dropout_max
+    u = np.array([x[3] for x in seen])
+    ks = [i for i, x in enumerate(seen) if x[1].startswith("stopped")]
+    assert np.abs(np.diff(u[ks[0] - 1 : ks[-1] + 1])).max() <= DOCK["du_max"] * dt * (1 + 1e-9)
+    assert seen[3000][1] == "measured"  # measurements back: control resumes
+    assert ctrl.faults["controlled_stops"] == 1 and ctrl.faults["dropouts"] == 1
+    assert ctrl.faults["predicted_time"] == pytest.approx(1.0, abs=2 * dt)
+
+
+def test_a_missing_pose_with_the_hitch_encoders_reading_is_predicted_entry_by_entry():
+    config = nt.RunConfig(**DOCK)
+    ctrl = nt.Controller(config)
+    ctrl.reset()
+    q = np.array(config.initial)
+    ctrl.step(0.0, q)
+    partial = q.copy()
+    partial[:2] = np.nan
+    w, u = ctrl.step(config.dt, partial)
+    assert math.isfinite(w) and math.isfinite(u)
+    assert ctrl.measurement == "predicted"
+    _, _, info = nt.controller.step(ctrl.params, ctrl.state, 2 * config.dt, q)
+    assert info["measurement"] == "measured"
+    with pytest.raises(InputError, match="entry 1"):
+        ctrl.step(3 * config.dt, [1.0, math.inf, 0.0, 0.0, 0.0, 0.0])  # inf is not missing
+
+
+def test_a_true_jump_is_accepted_after_the_documented_consistent_samples():
+    config = nt.RunConfig(**DOCK)
+    ctrl = nt.Controller(config)
+    ctrl.reset()
+    q = np.array(config.initial)
+    ctrl.step(0.0, q)
+    moved = q + np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # relocalised 1 m away
+    status = []
+    for k in range(1, JUMP_CONFIRM + 2):
+        ctrl.step(k * config.dt, moved)
+        status.append(ctrl.measurement)
+    assert status[: JUMP_CONFIRM - 1] == ["predicted"] * (JUMP_CONFIRM - 1)
+    assert status[JUMP_CONFIRM - 1 :] == ["measured", "measured"]
+    assert ctrl.faults["rejected_samples"] == JUMP_CONFIRM - 1
+
+
+def test_irregular_time_keeps_every_command_within_the_rate_limits_over_its_real_interval():
+    config = nt.RunConfig(**DOCK)
+    ctrl, plant = nt.Controller(config), KinematicPlant(config.vehicle)
+    ctrl.reset(config.initial)
+    plant.reset(config.initial)
+    rng = np.random.default_rng(3)
+    dt, t, prev, held = config.dt, 0.0, None, (0.0, 0.0)
+    for _ in range(3000):
+        span = dt * (1 + 0.3 * rng.standard_normal()) if rng.random() > 0.01 else 3 * dt
+        span = max(span, 0.05 * dt)
+        plant.advance(t, held, span, config.slip)
+        t += span
+        w, u = ctrl.step(t, plant.state())
+        if prev is not None:
+            assert abs(u - prev[1]) <= DOCK["du_max"] * min(span, 2 * dt) * (1 + 1e-9) + 1e-12
+            assert abs(w - prev[0]) <= DOCK["dw_max"] * min(span, 2 * dt) * (1 + 1e-9) + 1e-12
+        assert abs(u) <= DOCK["u_max"] and abs(w) <= DOCK["w_max"]
+        prev = held = (w, u)
+    assert ctrl.faults["rejected_samples"] == 0
+
+
+def test_the_default_gate_rejects_nothing_in_noise_free_and_noisy_runs():
+    for extra in ({}, {"noise": (0.0005, 0.005), "slip": "paper", "estimator": "model"}):
+        r = nt.simulate(duration=10.0, faults=["jitter:0"], **extra)
+        f = r.summary["faults"]
+        assert f["rejected_samples"] == 0 and f["dropouts"] == 0, extra
+
+
+def test_the_stop_without_du_max_uses_the_documented_deceleration():
+    r = nt.simulate(_agv(duration=12.0, strategy="dock", faults=["dropout:1.0,3.0"]))
+    u = r.tractor_input[:, 1]
+    t = r.t[:-1]
+    dt = r.config["dt"]
+    k = np.flatnonzero((t >= 1.0 + r.config["dropout_max"]) & (t < 3.0))
+    decel = np.abs(np.diff(u[k[0] - 1 : k[-1] + 1])) / dt
+    assert decel.max() <= STOP_DECEL * (1 + 1e-9)
+    assert np.all(u[k][-5:] == 0.0)
+
+
+@pytest.mark.parametrize(
+    "spec, says",
+    [
+        ("dropout:2", "takes 2 value"),
+        ("dropout:3,2", "0 <= T0 < T1"),
+        ("outlier:1,9,1.0", "INDEX = 9"),
+        ("outlier:1,1.5,1.0", "INDEX = 1.5"),
+        ("jitter:-1", "SIGMA_S"),
+        ("jitter:0.002", "below dt"),
+        ("late:2,0.01", "P = 2"),
+        ("late:0.1,nan", "finite"),
+        ("bogus:1", "not a fault spec"),
+        ("jitter:abc", "not a number"),
+        ("dropout:50,60", "after the run's end"),
+    ],
+)
+def test_bad_fault_specs_are_refused_in_one_line(capsys, spec, says):
+    code = main(["simulate", "--duration", "1", "--faults", "jitter:0", "--faults", spec])
+    out, err = capsys.readouterr()
+    assert code == 2
+    assert says in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_faults_from_the_command_line_are_reported(capsys, tmp_path):
+    path = tmp_path / "r.json"
+    argv = ["simulate", "--duration", "3", "--strategy", "dock", "--u-max", "1"]
+    argv += ["--faults", "dropout:1.0,1.5", "--faults", "outlier:2,0,0.8", "--json", str(path)]
+    argv += ["--plot", str(tmp_path / "r.png")]
+    assert main(argv) == 0
+    out, _ = capsys.readouterr()
+    assert "sensor faults" in out and "controlled stops" in out
+    import json
+
+    data = json.loads(path.read_text())
+    f = data["summary"]["faults"]
+    assert f["controlled_stops"] == 1 and f["rejected_samples"] == 1
+    assert data["config"]["faults"] == ["dropout:1.0,1.5", "outlier:2.0,0,0.8"]
+    assert (tmp_path / "r.png").stat().st_size > 0

@@ -39,9 +39,7 @@ from ntrailer.metrics import METRICS
 
 CASES = {
     "paper n = 3": {
-        "base": dict(
-            strategy="dock", u_max=1.0, w_max=4.0, du_max=2.0, dw_max=20.0, duration=60.0
-        ),
+        "base": dict(strategy="dock", u_max=1.0, w_max=4.0, du_max=2.0, dw_max=20.0, duration=60.0),
         "box": 2.0,
         "active": 20.0,  # s: faults fall in the first 20 s (the dock takes 13 s median)
     },

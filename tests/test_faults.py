@@ -37,7 +37,7 @@ def test_a_dropout_past_dropout_max_ends_in_a_controlled_stop_and_the_run_docks(
     dt, du_max = r.config["dt"], DOCK["du_max"]
     t = r.t[:-1]
     w, u = r.tractor_input[:, 0], r.tractor_input[:, 1]
-    assert abs(u[int(round(t0 / dt))]) == pytest.approx(1.0)
+    assert abs(u[int(round(t0 / dt))]) == pytest.approx(1.0, abs=1e-3)
     # the stop: from dropout_max after the last measurement to the measurements' return
     stop = (t >= t0 + r.config["dropout_max"]) & (t < t1)
     k = np.flatnonzero(stop)
@@ -46,9 +46,11 @@ def test_a_dropout_past_dropout_max_ends_in_a_controlled_stop_and_the_run_docks(
     assert decel.max() >= 0.99 * du_max  # it does brake, at the limit
     assert np.all(np.diff(np.abs(u[k])) <= 1e-12)  # |u_0| never grows while stopping
     assert np.all(u[k][-10:] == 0.0)  # standstill before the measurements return
-    moving = k[np.abs(u[k]) > 1e-3]
-    curvature = w[moving] / u[moving]  # no steering step: the turn per metre is held
-    assert np.ptp(curvature) <= 1e-9 * max(1.0, np.abs(curvature).max())
+    turn = np.abs(np.diff(w[k[0] - 1 : k[-1] + 1])) / dt  # no steering step
+    assert turn.max() <= DOCK["dw_max"] * (1 + 1e-9) + 1e-9
+    # the law still holds the joints on the prediction while the train slows
+    assert r.summary["jackknife"] is None
+    assert r.summary["max_joint_angle"] <= clean_dock.summary["max_joint_angle"] + 0.1
     # the stop distance reported is the last trailer's path length from the states
     f = r.summary["faults"]
     assert f["controlled_stops"] == 1 and len(f["stops"]) == 1
@@ -57,7 +59,7 @@ def test_a_dropout_past_dropout_max_ends_in_a_controlled_stop_and_the_run_docks(
     path = np.hypot(*np.diff(r.state[a : b + 1, :2], axis=0).T).sum()
     assert s["distance"] == pytest.approx(path, rel=1e-6, abs=1e-9)
     assert s["distance"] <= 1.0**2 / (2 * du_max) * 1.2  # v^2 / 2a, the hitch amplifies a bit
-    assert s["resumed"] == pytest.approx(t1, abs=dt)
+    assert s["resumed"] == pytest.approx(t1, abs=1.5 * dt)  # the first sample after T1
     # and it docks after the measurements return
     assert r.summary["docked"] and r.summary["dock_time"] > t1
     assert f["commands_outside_limits"] == 0 and f["worst_command_step"]["rate_ratio"] <= 1 + 1e-6

@@ -305,6 +305,7 @@ def gate_into(
             S[S_NCONF] = S[S_NCONF] + 1.0 if consistent else 1.0
             if S[S_NCONF] >= JUMP_CONFIRM:  # a true jump: take it
                 S[S_NCONF] = 0.0
+                nrej = 0
                 for i in range(m):
                     if W[v + i] == 2.0:
                         W[v + i] = 0.0
@@ -335,18 +336,19 @@ def gate_into(
 
 
 @jit
-def stop_command(aw: float, au: float, P: FloatArray, dt: float) -> tuple[float, float]:
-    """The controlled stop's next command from the applied ``(aw, au)`` (compiled).
+def stop_factor(w0: float, u0: float, aw: float, au: float, P: FloatArray, dt: float) -> float:
+    """The factor that brings the command ``(w0, u0)`` within the controlled stop (compiled).
 
-    ``u_0`` falls by ``P[P_STOPDU] dt`` (``du_max``, or :data:`STOP_DECEL`) towards 0 and
-    ``ω_0`` keeps the curvature ``ω_0 / u_0``: the steering angle does not move. A
-    tractor turning in place stops its turn at ``P[P_STOPDW]`` (``dw_max``, or
-    :data:`STOP_TURN`).
+    The stop lets ``|u_0|`` fall from the applied ``|au|`` by ``P[P_STOPDU] dt``
+    (``du_max``, or :data:`STOP_DECEL`) a sample, and scales the law's whole command
+    (on the prediction) down to it: the command keeps the curvature ``ω_0 / u_0`` the
+    law asks for, so the law still holds the joints while the train slows, and the
+    steering moves only as the law and the rate limits let it.
     """
-    if au != 0.0:
-        u = au - math.copysign(min(abs(au), P[P_STOPDU] * dt), au)
-        return aw * (u / au), u
-    return aw - math.copysign(min(abs(aw), P[P_STOPDW] * dt), aw), 0.0
+    if u0 == 0.0:
+        return 1.0
+    cap = max(abs(au) - P[P_STOPDU] * dt, 0.0)
+    return min(1.0, cap / abs(u0))
 
 
 @jit
@@ -534,10 +536,7 @@ def step_into(
             S[S_PTIME] = t  # the final manoeuvre (park, reverse) begins
     # 4. the command: the approach, the law through the inverse chain, or open loop
     known = False
-    if stopping:  # predicted for longer than dropout_max: the controlled stop
-        w0, u0 = stop_command(aw, au, P, dt)
-        wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
-    elif phase == 0:
+    if phase == 0:
         w0, u0 = approach(
             qm,
             zero,
@@ -596,6 +595,11 @@ def step_into(
     else:
         w0, u0 = olw, olu
         wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
+    if stopping:  # predicted for longer than dropout_max: the controlled stop (issue 24)
+        c = stop_factor(w0, u0, aw, au, P, dt)
+        w0, u0, wn, un = c * w0, c * u0, c * wn, c * un
+        if u0 == 0.0 and c == 1.0:  # a turn in place stops too
+            w0 = math.copysign(min(abs(w0), max(abs(aw) - P[P_STOPDW] * dt, 0.0)), w0)
     # 5. the limits (the safe strategy bounds its parking speeds too)
     S[S_WANTW] = w0
     S[S_WANTU] = u0

@@ -240,13 +240,12 @@ def test_simulate_with_the_kinematic_plant_is_the_engine(name):
 BAD_MEASUREMENTS = {
     "too short": (PAPER_Q0[:5], r"n \+ 3 = 6 entries .* shape \(5,\)"),
     "too long": ((*PAPER_Q0, 0.0), r"n \+ 3 = 6 entries .* shape \(7,\)"),
-    "NaN": ((1.0, math.nan, 0, 0, 0, 0), r"entry 1 is nan, not a finite number"),
     "inf": ((1.0, 0.5, 0, 0, math.inf, 0), r"entry 4 is inf, not a finite number"),
     "-inf": ((1.0, 0.5, 0, 0, 0, -math.inf), r"entry 5 is -inf, not a finite number"),
     "a string": ("1, 0.5, 0, 0, 0, 0", r"must be 6 real numbers"),
     "numeric strings": (["1", "0.5", "0", "0", "0", "0"], r"must be 6 real numbers"),
     "bytes": (b"\x00" * 6, r"must be 6 real numbers"),
-    "None": (None, r"must be 6 real numbers"),
+    # NaN entries and None are dropouts, no longer refused (tests/test_faults.py)
     "entries None": ([None] * 6, r"must be 6 real numbers"),
     "booleans": ([True] * 6, r"must be 6 real numbers"),
     "complex": ([1j] * 6, r"must be 6"),
@@ -367,7 +366,7 @@ def test_the_pure_step_never_changes_the_state_it_is_given():
 
 @pytest.mark.parametrize("estimator", ["none", "paper", "model"])
 def test_the_state_holds_the_last_measurement_unwrapped(estimator):
-    """docs/controller.md: entries 14 .. 14 + n + 2 are q(k - 1), whatever the estimator."""
+    """docs/controller.md: entries S_QPREV .. S_QPREV + n + 2 are q(k - 1), any estimator."""
     ctrl = nt.Controller(estimator=estimator, open_loop=(2.0, 0.5), duration=5.0)
     ctrl.reset()
     plant = KinematicPlant(ctrl.config.vehicle)
@@ -376,7 +375,8 @@ def test_the_state_holds_the_last_measurement_unwrapped(estimator):
     for k in range(ctrl.config.samples):  # the tractor turns by 10 rad
         q = plant.state()
         command = ctrl.step(k * ctrl.config.dt, _wrap_headings(q))
-        np.testing.assert_allclose(ctrl.state[14 : 14 + m], q, rtol=0, atol=1e-12)
+        at = controller.S_QPREV
+        np.testing.assert_allclose(ctrl.state[at : at + m], q, rtol=0, atol=1e-12)
         plant.advance(k * ctrl.config.dt, command, ctrl.config.dt, None)
     assert abs(q[2] - ctrl.config.initial[2]) > 9.0
 
@@ -523,10 +523,10 @@ def test_the_model_estimator_reads_what_was_applied(vehicle, q0, told):
         assert np.abs(estimates).max() > 0.05  # the difference is really there
 
 
-def _lagged_drive(told, duration, lag=0.02):
+def _lagged_drive(told, duration, lag=0.02, **changes):
     """The paper's system (1 kHz, no limits, slip pulse, model estimator) behind a drive
     that follows its commands with a first-order lag the controller does not model."""
-    config = nt.RunConfig(slip="paper", estimator="model", duration=duration)
+    config = nt.RunConfig(slip="paper", estimator="model", duration=duration, **changes)
     ctrl = nt.Controller(config)
     ctrl.reset()
     plant = KinematicPlant(config.vehicle)
@@ -546,9 +546,15 @@ def _lagged_drive(told, duration, lag=0.02):
 def test_a_drive_lag_is_harmless_when_the_controller_is_told_what_was_applied():
     diverged, q = _lagged_drive(told=True, duration=20.0)
     assert diverged is None and math.hypot(*q[:2]) < 0.01  # 5.6 mm, from 1.12 m
-    # told nothing, the estimator reads the lag as slip, compensates it, and the loop runs away
-    diverged, q = _lagged_drive(told=False, duration=0.2)
+    # told nothing, the estimator reads the lag as slip, compensates it, and the loop runs
+    # away with the measurement gate open; the gate rejects the runaway and stops the train
+    # (docs/faults.md)
+    diverged, q = _lagged_drive(
+        told=False, duration=0.2, gate_position=math.inf, gate_angle=math.inf
+    )
     assert diverged is not None and diverged < 0.05
+    diverged, q = _lagged_drive(told=False, duration=20.0)
+    assert diverged is None and math.hypot(*q[:2]) < 5.0
 
 
 # --- delay -------------------------------------------------------------------------------

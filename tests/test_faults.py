@@ -161,12 +161,15 @@ def test_a_true_jump_is_accepted_after_the_documented_consistent_samples():
     ctrl.step(0.0, q)
     moved = q + np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # relocalised 1 m away
     status = []
-    for k in range(1, JUMP_CONFIRM + 2):
+    for k in range(1, JUMP_CONFIRM + 2):  # 1 .. JUMP_CONFIRM + 1
         ctrl.step(k * config.dt, moved)
         status.append(ctrl.measurement)
-    assert status[: JUMP_CONFIRM - 1] == ["predicted"] * (JUMP_CONFIRM - 1)
-    assert status[JUMP_CONFIRM - 1 :] == ["measured", "measured"]
+    # rejected JUMP_CONFIRM - 1 times, taken at the JUMP_CONFIRM-th (still "predicted":
+    # the age runs on), measured again from the next sample that agrees with it
+    assert status[:JUMP_CONFIRM] == ["predicted"] * JUMP_CONFIRM
+    assert status[JUMP_CONFIRM] == "measured"
     assert ctrl.faults["rejected_samples"] == JUMP_CONFIRM - 1
+    assert ctrl.state[nt.controller.gate_offset(ctrl.state, 6)] == moved[0]  # in the estimate
 
 
 def test_irregular_time_keeps_every_command_within_the_rate_limits_over_its_real_interval():

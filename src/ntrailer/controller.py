@@ -228,6 +228,7 @@ def gate_into(
     S[S_KGATE] = k
     S[S_TLAST] = t
     nrep, nrej = 0, 0  # entries replaced by the prediction, entries rejected
+    jumped = False  # rejected entries taken as a true jump this step
     if not continuous:  # nothing to predict from: the start (or the last state) stands in
         S[S_NCONF] = 0.0
         for i in range(m):
@@ -303,9 +304,10 @@ def gate_into(
             S[S_NCONF] = 0.0
         else:
             S[S_NCONF] = S[S_NCONF] + 1.0 if consistent else 1.0
-            if S[S_NCONF] >= JUMP_CONFIRM:  # a true jump: take it
+            if S[S_NCONF] >= JUMP_CONFIRM:  # a true jump: take it (the age runs on)
                 S[S_NCONF] = 0.0
                 nrej = 0
+                jumped = True
                 for i in range(m):
                     if W[v + i] == 2.0:
                         W[v + i] = 0.0
@@ -316,7 +318,9 @@ def gate_into(
                 qm[i] = W[pr + i]
         if nrej > 0:
             S[S_NREJ] += 1.0
-    full = nrep == 0
+    # measured whole, and consistent with the model: a jump is trusted from the next
+    # sample that agrees with it (a sensor that keeps disagreeing ends in the stop)
+    full = nrep == 0 and not jumped
     if full or not continuous:  # (the first step's age counts from it)
         S[S_TMEAS] = t
     age = t - S[S_TMEAS]

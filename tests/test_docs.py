@@ -119,16 +119,18 @@ def test_the_controller_page_runs_and_prints_what_it_says(tmp_path, monkeypatch,
     for block in _python_blocks(ROOT / "docs" / "controller.md"):
         exec(compile(block, "docs/controller.md", "exec"), ns)
     out = capsys.readouterr().out.splitlines()
-    assert out[:5] == [
+    assert out[:6] == [
         "park (0.0, 0.0)",
-        "[-0.070779, -7.5] park 28",
+        "[-0.070779, -7.5] park 55",
         "5.6 mm from the goal",
-        "left the 100 m box at t = 0.042 s",
+        "left the 100 m box at t = 0.042 s",  # the measurement gate open
+        "2004.1 mm from the goal",  # the gate stopped the runaway (docs/faults.md)
         "5.06 mm from the goal after 20 s",
     ]
+    out = out[:4] + out[5:]
     assert out[5].startswith("{'time': 0.137, 'joint': 2, 'angle': -1.58") and out[5].endswith(
         " 3.203"
     )
     text = " ".join((ROOT / "docs" / "controller.md").read_text(encoding="utf-8").split())
-    for quoted in ("[-0.070779, -7.5] park 28", "5.6 mm", "t = 0.042 s", "5.06", "3.203"):
+    for quoted in ("[-0.070779, -7.5] park 55", "2004.1 mm", "5.6 mm", "t = 0.042 s", "5.06", "3.203"):
         assert quoted in text  # the page's prose and comments quote what its code prints

@@ -16,6 +16,7 @@ lane engine, today's rows) and with them (the scalar engine).
 
     python examples/fault_study.py            # 11 x 11 x 2 starts per case (minutes)
     python examples/fault_study.py --grid 41  # the issue's 41 x 41 x 2 (about an hour)
+    python examples/fault_study.py --case "paper n = 3, noise, slip"  # a case beyond it
 
 It prints the table of docs/faults.md and writes it, with every number, to
 ``--json`` if given.
@@ -44,7 +45,24 @@ CASES = {
         "active": 20.0,  # s: faults fall in the first 20 s (the dock takes 13 s median)
     },
     "agv": {"base": "agv", "box": 4.0, "active": 50.0},
+    # beyond the issue: a prediction that is not exact (noise, the slip pulse, the estimator)
+    "paper n = 3, noise, slip": {
+        "base": dict(
+            strategy="dock",
+            u_max=1.0,
+            w_max=4.0,
+            du_max=2.0,
+            dw_max=20.0,
+            duration=60.0,
+            noise=(0.0005, 0.005),
+            slip="paper",
+            estimator="model",
+        ),
+        "box": 2.0,
+        "active": 20.0,
+    },
 }
+ISSUE_CASES = ("paper n = 3", "agv")  # the issue's sweep (the default)
 MAX_DROPOUTS, DROP_LEN = 3, (0.05, 0.25)  # count, length (s)
 MAX_OUTLIERS, OUT_POS, OUT_ANG = 5, 1.0, 1.0  # count, largest |dq| (m, rad)
 JITTER, LATE_SHARE, LATE_MAX = 0.1, 0.01, 2.0  # σ (dt), share, lateness (dt)
@@ -194,7 +212,7 @@ def main() -> None:
     ap.add_argument("--case", choices=list(CASES), action="append")
     ap.add_argument("--json", help="write every number here")
     args = ap.parse_args()
-    results = [run_case(c, args.grid, args.threads) for c in (args.case or list(CASES))]
+    results = [run_case(c, args.grid, args.threads) for c in (args.case or ISSUE_CASES)]
     print(table(results))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:

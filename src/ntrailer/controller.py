@@ -895,7 +895,7 @@ def _check_time(S: FloatArray, t: float) -> None:
     """Refuse a step time that repeats or precedes the last step's (the state unchanged)."""
     if S[S_K] > 0 and S[S_KGATE] == S[S_K] - 1 and not t > S[S_TLAST]:
         raise InputError(
-            f"t = {t!r} s is not after the last step's t = {S[S_TLAST]!r} s: a repeated or "
+            f"t = {t!r} s is not after the last step's t = {float(S[S_TLAST])!r} s: a repeated or "
             "backwards time is refused (the controller's state is unchanged)"
         )
 

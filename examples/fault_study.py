@@ -62,6 +62,7 @@ CASES = {
         "active": 20.0,
     },
 }
+CASES["agv, noise, slip"] = {"base": "agv-noisy", "box": 4.0, "active": 50.0}
 ISSUE_CASES = ("paper n = 3", "agv")  # the issue's sweep (the default)
 MAX_DROPOUTS, DROP_LEN = 3, (0.05, 0.25)  # count, length (s)
 MAX_OUTLIERS, OUT_POS, OUT_ANG = 5, 1.0, 1.0  # count, largest |dq| (m, rad)
@@ -71,9 +72,11 @@ JITTER, LATE_SHARE, LATE_MAX = 0.1, 0.01, 2.0  # σ (dt), share, lateness (dt)
 def base_config(case: str) -> nt.RunConfig:
     """The case's configuration, before the start and the faults."""
     base = CASES[case]["base"]
-    if base == "agv":
+    if base in ("agv", "agv-noisy"):
         m = load_preset("agv")
         m.update(strategy="dock", duration=90.0)
+        if base == "agv-noisy":  # the noise and slip of the noisy paper case
+            m.update(noise=[0.0005, 0.005], slip="paper", estimator="model")
         return nt.RunConfig.from_mapping(m)
     return nt.RunConfig(**base)
 
@@ -197,7 +200,7 @@ def table(results: list[dict[str, Any]]) -> str:
         lines.append(
             f"| {r['case']}, faults | {r['runs']} | {f['jackknifes']} | "
             f"{f['runs_with_commands_outside_limits']} | {f['docked_share']:.4f} | "
-            f"{f['dock_time_median']:.2f} | {f['dock_time_change']:+.1%} | "
+            f"{f['dock_time_median']:.2f} | {f['dock_time_change']:+.2%} | "
             f"{f['rejected_samples']} / {f['refused_samples']} | "
             f"{f['runs_with_a_controlled_stop']} ({f['of_which_docked_after']}) |"
         )

@@ -224,7 +224,6 @@ def test_the_stop_without_du_max_uses_the_documented_deceleration():
         ("late:0.1,nan", "finite"),
         ("bogus:1", "not a fault spec"),
         ("jitter:abc", "not a number"),
-        ("dropout:50,60", "after the run's end"),
     ],
 )
 def test_bad_fault_specs_are_refused_in_one_line(capsys, spec, says):
@@ -249,3 +248,34 @@ def test_faults_from_the_command_line_are_reported(capsys, tmp_path):
     assert f["controlled_stops"] == 1 and f["rejected_samples"] == 1
     assert data["config"]["faults"] == ["dropout:1.0,1.5", "outlier:2.0,0,0.8"]
     assert (tmp_path / "r.png").stat().st_size > 0
+
+
+def _study():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "fault_study.py"
+    spec = importlib.util.spec_from_file_location("fault_study", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _meets_the_targets(r):
+    f, c = r["faults"], r["clean"]
+    assert f["jackknifes"] == 0 and c["jackknifes"] == 0, r
+    assert f["runs_with_commands_outside_limits"] == 0, r
+    assert f["worst_rate_ratio"] <= 1 + 1e-6, r
+    assert f["docked_share"] >= 0.98 and c["docked_share"] >= 0.98, r
+    assert abs(f["dock_time_change"]) <= 0.10, r
+    assert f["of_which_docked_after"] == f["runs_with_a_controlled_stop"], r
+
+
+def test_the_fault_study_meets_its_targets_on_a_few_agv_starts():
+    _meets_the_targets(_study().run_case("agv", 2, threads=1))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["paper n = 3", "agv"])
+def test_the_fault_study_of_docs_faults_md_meets_its_targets(case):
+    _meets_the_targets(_study().run_case(case, 11))

@@ -117,17 +117,16 @@ def _check(kind: str, v: list[float], n: int) -> str:
 
 
 def check_run(faults: tuple[str, ...], dt: float, duration: float, n: int) -> None:
-    """The rules that join the faults with the run (each spec alone is checked)."""
+    """The rules that join the faults with the run (each spec alone is checked).
+
+    A fault after the run's end is allowed (it never happens): a sweep checks its
+    configuration on a short run.
+    """
     for text in faults:
         f = parse_fault(text, n)
         if f.kind == "jitter" and f.values[0] >= dt:
             raise InputError(
                 f"faults: {text!r}: SIGMA_S = {f.values[0]:g} s must be below dt = {dt:g} s"
-            )
-        if f.kind in ("dropout", "outlier") and f.values[0] > duration:
-            raise InputError(
-                f"faults: {text!r} starts at {f.values[0]:g} s, after the run's end "
-                f"(duration = {duration:g} s)"
             )
 
 
@@ -160,7 +159,9 @@ def schedule(config: Any) -> dict[str, Any]:
             add[(tau >= t0) & (tau <= t1)] = np.nan
             dropouts.append((t0, t1))
         elif f.kind == "outlier":
-            k = min(int(round(f.values[0] / dt)), K - 1)
+            k = int(round(f.values[0] / dt))
+            if k >= K:  # after the run's end: it never happens
+                continue
             add[k, int(f.values[1])] += f.values[2]
             outliers.append((float(tau[k]), int(f.values[1]), f.values[2]))
     return {"tau": tau, "add": add, "dropouts": dropouts, "outliers": outliers}

@@ -279,3 +279,25 @@ def test_the_fault_study_meets_its_targets_on_a_few_agv_starts():
 @pytest.mark.parametrize("case", ["paper n = 3", "agv"])
 def test_the_fault_study_of_docs_faults_md_meets_its_targets(case):
     _meets_the_targets(_study().run_case(case, 11))
+
+
+def test_a_gap_longer_than_dropout_max_counts_as_a_dropout_and_the_command_does_not_jump():
+    config = nt.RunConfig(**DOCK)
+    ctrl, plant = nt.Controller(config), KinematicPlant(config.vehicle)
+    ctrl.reset(config.initial)
+    plant.reset(config.initial)
+    dt, held, t = config.dt, (0.0, 0.0), 0.0
+    for k in range(2000):  # 2 s on schedule
+        t = k * dt
+        held = ctrl.step(t, plant.state())
+        plant.advance(t, held, dt, config.slip)
+    gap = 0.5  # then nothing for 0.5 s (the plant in steps of dt: one RK4 step each)
+    for j in range(1, int(round(gap / dt))):
+        plant.advance(t + j * dt, held, dt, config.slip)
+    w, u = ctrl.step(t + gap, plant.state())
+    assert ctrl.measurement == "measured"  # the prediction over the gap agrees
+    assert ctrl.faults["dropouts"] == 1
+    assert ctrl.faults["predicted_time"] == pytest.approx(gap)
+    # the rate limits allow 2 dt of change after a gap, not 0.5 s of it
+    assert abs(u - held[1]) <= DOCK["du_max"] * 2 * dt * (1 + 1e-9)
+    assert abs(w - held[0]) <= DOCK["dw_max"] * 2 * dt * (1 + 1e-9)

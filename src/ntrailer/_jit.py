@@ -32,6 +32,7 @@ F = TypeVar("F", bound=Callable[..., Any])
 COMPILED = (
     "_jit",
     "_engine",
+    "_faulted",
     "_gym",
     "_lanes",
     "_trig",

@@ -43,8 +43,14 @@ P_REV = 63
 P_PLAN = 64
 P_PLANH = 65
 P_PLANK = 66
-P_GAINS = 67
-P_SIZE = 67
+P_KZ = 67
+P_STOPDU = 68
+P_STOPDW = 69
+P_DROPOUT_MAX = 70
+P_GATE_POSITION = 71
+P_GATE_ANGLE = 72
+P_GAINS = 73
+P_SIZE = 73
 
 # controller state (S)
 S_K = 0
@@ -61,8 +67,23 @@ S_WANTW = 10
 S_WANTU = 11
 S_PTIME = 12
 S_PHI = 13
-S_QPREV = 14
-S_SIZE = 14
+S_KGATE = 14
+S_TLAST = 15
+S_TMEAS = 16
+S_MEAS = 17
+S_AGE = 18
+S_NCONF = 19
+S_NPRED = 20
+S_TPRED = 21
+S_NREJ = 22
+S_NDROP = 23
+S_NSTOP = 24
+S_REJ = 25
+S_STEP = 26
+S_INNOVP = 27
+S_INNOVA = 28
+S_QPREV = 29
+S_SIZE = 29
 
 # the approach's parameters (SafeStrategy) (sp)
 SAFE_SPEED = 0

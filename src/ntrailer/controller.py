@@ -63,11 +63,15 @@ from ._offsets import (
     P_CG,
     P_DELAY,
     P_DOCK,
+    P_DROPOUT_MAX,
     P_DT,
     P_DUMAX,
     P_DWMAX,
     P_ELL,
     P_EST,
+    P_GATE_ANGLE,
+    P_GATE_POSITION,
+    P_KZ,
     P_KZG,
     P_LAW,
     P_N,
@@ -86,6 +90,8 @@ from ._offsets import (
     P_SCALE,
     P_SG,
     P_SIZE,
+    P_STOPDU,
+    P_STOPDW,
     P_STRAT,
     P_SUB,
     P_THD,
@@ -101,9 +107,19 @@ from ._offsets import (
     PHASE_REVERSE,
     PHASE_STOP,
     PHASE_UNDECIDED,
+    S_AGE,
     S_DU,
     S_DW,
+    S_INNOVA,
+    S_INNOVP,
     S_K,
+    S_KGATE,
+    S_MEAS,
+    S_NCONF,
+    S_NDROP,
+    S_NPRED,
+    S_NREJ,
+    S_NSTOP,
     S_OUTU,
     S_OUTW,
     S_PHASE,
@@ -112,6 +128,11 @@ from ._offsets import (
     S_QPREV,
     S_RAWU,
     S_RAWW,
+    S_REJ,
+    S_STEP,
+    S_TLAST,
+    S_TMEAS,
+    S_TPRED,
     S_UN,
     S_WANTU,
     S_WANTW,
@@ -177,10 +198,16 @@ def trig_offset(m: int) -> int:
 def state_size(n: int, delay: int) -> int:
     """Length of the controller state for ``n`` trailers and a ``delay`` (samples).
 
-    The last entry is the follower's path segment (strategy ``follow``;
-    :data:`ntrailer.layout.STATE`).
+    The last entry is the follower's path segment (strategy ``follow``); before it, the
+    gate's two vectors (:func:`gate_offset`; :data:`ntrailer.layout.STATE`).
     """
     return STATE.size(n=n, delay=delay)
+
+
+@jit
+def gate_offset(S: FloatArray, m: int) -> int:
+    """Where the gate's estimate ``q̂`` is in the state (then the last raw measurement)."""
+    return S.shape[0] - 1 - 2 * m
 
 
 @jit
@@ -195,11 +222,200 @@ def init_into(P: FloatArray, q0: FloatArray, S: FloatArray) -> None:
     S[S_PTIME] = np.nan if staged else 0.0
     for i in range(m):
         S[S_QPREV + i] = q0[i]
+    S[S_KGATE] = -1.0
+    qe = gate_offset(S, m)
+    for i in range(m):  # the gate's estimate and last measurement: the start
+        S[qe + i] = q0[i]
+        S[qe + m + i] = q0[i]
     off = S_QPREV + m
     for i in range(n):
         b0 = q0[2 + i] - q0[3 + i]
         # the same multiple of 2 pi that the metrics remove (ntrailer.metrics.start)
         S[off + i] = b0 - wrap_angle(b0)
+
+
+# --- the measurement gate (issue 24; docs/faults.md) -----------------------------------
+MEASUREMENT = ("measured", "predicted", "stopped: sensor dropout")
+"""The measurement status of a step by code (``S[S_MEAS]``): every entry measured and
+accepted; some or all entries predicted (missing or rejected); predicted for longer
+than ``dropout_max``, so the train is brought to a controlled stop."""
+JUMP_CONFIRM = 5
+"""Consecutive rejected samples, each within the gate of the one before, after which
+the gate accepts them: the vehicle really moved (relocalised, or the prediction drifted
+over a long dropout)."""
+TIME_SNAP = 1e-9  # s: an elapsed time within this of dt is dt (rounding of k dt)
+RATE_SPAN = 2.0  # the rate limits allow at most this many dt of change after a gap
+STOP_DECEL = 1.0  # m/s^2: the controlled stop's deceleration without du_max
+STOP_TURN = 2.0  # rad/s^2: how fast a turn in place stops without dw_max
+
+
+@jit
+def gate_into(
+    P: FloatArray,
+    G: FloatArray,
+    S: FloatArray,
+    W: FloatArray,
+    t: float,
+    qm: FloatArray,
+    aw: float,
+    au: float,
+) -> tuple[float, bool]:
+    """Gate the measurement ``qm`` against the model's prediction, in place (compiled).
+
+    The prediction is the gate's last estimate ``q̂`` (in ``S``) advanced by the
+    model (:func:`ntrailer.plant.advance`, the plant's own RK4 step) over the real
+    elapsed time under the input applied ``(aw, au)`` and the slip estimate. A missing
+    entry (NaN), a position further than ``P[P_GATE_POSITION]`` from the prediction or a heading
+    further than ``P[P_GATE_ANGLE]`` is replaced by the prediction, unless it is the
+    :data:`JUMP_CONFIRM`-th consistent rejected sample in a row (then accepted). The
+    status (:data:`MEASUREMENT`), the age and the counters go to ``S``. At the first
+    step, or after steps the gate did not see (the lane engine's own), every measured
+    entry is accepted. Returns the elapsed time (s; exactly ``dt`` within
+    :data:`TIME_SNAP`) and whether the estimators may use this sample (measured, after
+    a measured sample, no gap beyond ``dropout_max``). A measurement that is accepted
+    whole leaves ``qm`` bit for bit.
+    """
+    m = qm.shape[0]
+    zero = m - m
+    dt = P[P_DT]
+    k = int(S[S_K])
+    qe = gate_offset(S, m)
+    qc = qe + m
+    continuous = k > 0 and S[S_KGATE] == k - 1
+    prev = S[S_MEAS] if continuous else 0.0
+    step = dt
+    if continuous:
+        step = t - S[S_TLAST]
+        if abs(step - dt) <= TIME_SNAP:
+            step = dt
+    S[S_KGATE] = k
+    S[S_TLAST] = t
+    nrep, nrej = 0, 0  # entries replaced by the prediction, entries rejected
+    jumped = False  # rejected entries taken as a true jump this step
+    if not continuous:  # nothing to predict from: the start (or the last state) stands in
+        S[S_NCONF] = 0.0
+        for i in range(m):
+            if qm[i] != qm[i]:
+                qm[i] = S[qe + i]
+                nrep += 1
+            S[qc + i] = qm[i]
+    else:
+        # the prediction q̂(t) into W[6m:7m] (the estimator's area, free until step 2),
+        # under the input that moved the plant into this measurement: with a delay D,
+        # the one applied at sample k - 1 - D (in the ring; at rest before it)
+        D = int(P[P_DELAY])
+        if D > 0:
+            aw, au = 0.0, 0.0
+            if k - 1 - D >= 0:
+                at = S_QPREV + 2 * m - 3 + 4 * (k % (D + 1))  # the ring's slot k - 1 - D
+                aw, au = S[at], S[at + 1]
+        u = 10 * m
+        W[u], W[u + 1], W[u + 2], W[u + 3] = S[S_DW], S[S_DU], 0.0, 0.0
+        sub = int(P[P_SUB])
+        nsub = sub * min(max(1, int(math.ceil(step / dt - 1e-9))), 100)
+        no_table = np.zeros((1, 3, 2))
+        advance(
+            S,
+            qe,
+            t - step,
+            aw,
+            au,
+            G,
+            zero + 2,
+            W,
+            u,
+            no_table,
+            zero,
+            nsub,
+            step / nsub,
+            W,
+            W,
+            6 * m,
+            zero > 0,
+            W,
+            trig_offset(m),
+        )
+        pr = 6 * m
+        gm, ga = P[P_GATE_POSITION], P[P_GATE_ANGLE]
+        # the verdict per entry into W[9m:10m]: 0 accepted, 1 missing, 2 rejected
+        v = 9 * m
+        for i in range(m):
+            W[v + i] = 1.0 if qm[i] != qm[i] else 0.0
+        dpos = 0.0
+        if W[v] + W[v + 1] > 0.0:  # a position fix is both coordinates or neither
+            W[v], W[v + 1] = 1.0, 1.0
+        else:
+            dpos = math.hypot(qm[0] - W[pr], qm[1] - W[pr + 1])
+            if dpos > gm:
+                W[v], W[v + 1] = 2.0, 2.0
+        S[S_INNOVP], S[S_INNOVA] = dpos, 0.0  # what the gate saw (0 for a missing entry)
+        for i in range(2, m):
+            if W[v + i] == 0.0:
+                d = abs(wrap_angle(qm[i] - W[pr + i]))
+                S[S_INNOVA] = max(S[S_INNOVA], d)
+                if d > ga:
+                    W[v + i] = 2.0
+        consistent = True  # every rejected entry within the gate of the last measurement
+        for i in range(m):
+            if W[v + i] == 2.0:
+                nrej += 1
+                if i >= 2 and abs(wrap_angle(qm[i] - S[qc + i])) > ga:
+                    consistent = False
+        if W[v] == 2.0 and math.hypot(qm[0] - S[qc], qm[1] - S[qc + 1]) > gm:
+            consistent = False
+        if nrej == 0:
+            S[S_NCONF] = 0.0
+        else:
+            S[S_NCONF] = S[S_NCONF] + 1.0 if consistent else 1.0
+            if S[S_NCONF] >= JUMP_CONFIRM:  # a true jump: take it (the age runs on)
+                S[S_NCONF] = 0.0
+                nrej = 0
+                jumped = True
+                for i in range(m):
+                    if W[v + i] == 2.0:
+                        W[v + i] = 0.0
+        for i in range(m):
+            S[qc + i] = W[pr + i] if W[v + i] == 1.0 else qm[i]  # the raw one, or q̂
+            if W[v + i] != 0.0:
+                nrep += 1
+                qm[i] = W[pr + i]
+        if nrej > 0:
+            S[S_NREJ] += 1.0
+    # measured whole, and consistent with the model: a jump is trusted from the next
+    # sample that agrees with it (a sensor that keeps disagreeing ends in the stop)
+    full = nrep == 0 and not jumped
+    if full or not continuous:  # (the first step's age counts from it)
+        S[S_TMEAS] = t
+    age = t - S[S_TMEAS]
+    mode = 0.0 if full else (2.0 if age > P[P_DROPOUT_MAX] else 1.0)
+    gap = continuous and step > P[P_DROPOUT_MAX]  # no sample for too long: a dropout too
+    if mode != 0.0 or gap:
+        S[S_NPRED] += 1.0
+        S[S_TPRED] += step
+    if (mode != 0.0 and prev == 0.0) or gap:
+        S[S_NDROP] += 1.0
+    if mode == 2.0 and prev != 2.0:
+        S[S_NSTOP] += 1.0
+    S[S_MEAS], S[S_AGE], S[S_REJ], S[S_STEP] = mode, age, nrej, step
+    for i in range(m):
+        S[qe + i] = qm[i]
+    return step, mode == 0.0 and prev == 0.0 and not gap
+
+
+@jit
+def stop_factor(w0: float, u0: float, aw: float, au: float, P: FloatArray, dt: float) -> float:
+    """The factor that brings the command ``(w0, u0)`` within the controlled stop (compiled).
+
+    The stop lets ``|u_0|`` fall from the applied ``|au|`` by ``P[P_STOPDU] dt``
+    (``du_max``, or :data:`STOP_DECEL`) a sample, and scales the law's whole command
+    (on the prediction) down to it: the command keeps the curvature ``ω_0 / u_0`` the
+    law asks for, so the law still holds the joints while the train slows, and the
+    steering moves only as the law and the rate limits let it.
+    """
+    if u0 == 0.0:
+        return 1.0
+    cap = max(abs(au) - P[P_STOPDU] * dt, 0.0)
+    return min(1.0, cap / abs(u0))
 
 
 @jit
@@ -259,7 +475,10 @@ def step_into(
     # passed to it (``last_velocity(S, S_QPREV, ...)`` beside ``(qm, 0, ...)``: twice)
     zero = m - m
     qprev, safe, track = zero + S_QPREV, zero + P_SAFE, zero + P_TRACK
-    dt = P[P_DT]
+    # 0. the measurement gate: missing or rejected entries become the prediction, and
+    #    dt is the real elapsed time (exactly P[P_DT] on schedule; issue 24)
+    dt, fresh = gate_into(P, G, S, W, t, qm, aw, au)
+    stopping = S[S_MEAS] == 2.0
     k = int(S[S_K])
     D = int(P[P_DELAY])
     R = D + 1
@@ -267,8 +486,9 @@ def step_into(
     offsets = S_QPREV + m
     to = trig_offset(m)
     est = int(P[P_EST])
-    # 1. the input applied over the previous sample (the estimators' memory)
-    if k > 0 and est != ESTIMATOR_NONE:
+    # 1. the input applied over the previous sample (the estimators' memory, and the
+    #    gate's with a delay)
+    if k > 0 and (est != ESTIMATOR_NONE or D > 0):
         slot = 0 if D == 0 else (k - 1) % R
         S[ring + 4 * slot] = aw
         S[ring + 4 * slot + 1] = au
@@ -282,7 +502,7 @@ def step_into(
     #    the plant into this one (applied `delay` samples before the previous one)
     raw_w, raw_u = 0.0, 0.0
     j = k - 1 - D
-    if k > 0 and est != ESTIMATOR_NONE and j >= 0:
+    if k > 0 and est != ESTIMATOR_NONE and j >= 0 and fresh:
         slot = 0 if D == 0 else j % R
         if est == ESTIMATOR_PAPER:
             raw_w, raw_u = paper_estimate(
@@ -323,11 +543,17 @@ def step_into(
                 )
             raw_w, raw_u = estimate_model_into(qm, zero, W, 6 * m, 7 * m, 8 * m, m, dt, True)
     g = P[P_KZG]
-    if g == 1.0:
+    if g != 1.0 and dt != P[P_DT]:  # an irregular sample: the filter over its real length
+        g = 1.0 - math.exp(-P[P_KZ] * dt)
+    if not fresh:  # a predicted sample (or the one after it): the estimate is held
+        raw_w, raw_u = S[S_RAWW], S[S_RAWU]
+        dh_w, dh_u = S[S_DW], S[S_DU]
+    elif g == 1.0:
         dh_w, dh_u = raw_w, raw_u
     else:
         dh_w = S[S_DW] + g * (raw_w - S[S_DW])
         dh_u = S[S_DU] + g * (raw_u - S[S_DU])
+    dt = min(dt, RATE_SPAN * P[P_DT])  # the command may change by at most 2 dt's worth
     # 3. the strategy's phase (once parked, it stays)
     ex, ey, eth = to_goal_frame(
         qm[0], qm[1], qm[m - 1], P[P_XD], P[P_YD], P[P_THD], P[P_CG], P[P_SG]
@@ -442,6 +668,11 @@ def step_into(
     else:
         w0, u0 = olw, olu
         wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
+    if stopping:  # predicted for longer than dropout_max: the controlled stop (issue 24)
+        c = stop_factor(w0, u0, aw, au, P, dt)
+        w0, u0, wn, un = c * w0, c * u0, c * wn, c * un
+        if u0 == 0.0 and c == 1.0:  # a turn in place stops too
+            w0 = math.copysign(min(abs(w0), max(abs(aw) - P[P_STOPDW] * dt, 0.0)), w0)
     # 5. the limits (the safe strategy bounds its parking speeds too)
     S[S_WANTW] = w0
     S[S_WANTU] = u0
@@ -544,6 +775,10 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
     P[P_SCALE] = 1.0 if lim.mode == "scale" else 0.0
     P[P_DELAY] = config.delay
     P[P_PKW], P[P_PKU] = lim.w_max, lim.u_max
+    # the measurement gate and the controlled stop (issue 24)
+    P[P_KZ] = kz
+    P[P_STOPDU] = lim.du_max if lim.du_max < math.inf else STOP_DECEL
+    P[P_STOPDW] = lim.dw_max if lim.dw_max < math.inf else STOP_TURN
     car = config.strategy in ("dock", "follow") and config.steer_max is not None
     turn = 0.0  # the tightest turn of a car-like tractor (m)
     if car:
@@ -703,6 +938,8 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
     m = params.n + 3
     if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (m,):
         arr = q.copy()  # the common case, fast
+    elif q is None and S is not None:  # a dropout: nothing measured (issue 24)
+        arr = np.full(m, np.nan)
     else:
         try:
             raw = np.asarray(q)
@@ -726,9 +963,18 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
     if bad >= 0:
         raise InputError(
             f"the measured state's entry {bad} is {arr[bad]}, not a finite number within "
-            f"|q_i| <= {STATE_LIMIT:g} (m, rad)"
+            f"|q_i| <= {STATE_LIMIT:g} (m, rad)" + (" or NaN (missing)" if S is not None else "")
         )
     return arr
+
+
+def _check_time(S: FloatArray, t: float) -> None:
+    """Refuse a step time that repeats or precedes the last step's (the state unchanged)."""
+    if S[S_K] > 0 and S[S_KGATE] == S[S_K] - 1 and not t > S[S_TLAST]:
+        raise InputError(
+            f"t = {t!r} s is not after the last step's t = {float(S[S_TLAST])!r} s: a repeated or "
+            "backwards time is refused (the controller's state is unchanged)"
+        )
 
 
 _NO_STATE = np.zeros(0)
@@ -771,16 +1017,20 @@ def check_and_unwrap(q: FloatArray, S: FloatArray, unwrap: bool, keep: bool) -> 
     m = q.shape[0]
     for i in range(m):
         if not abs(q[i]) <= STATE_LIMIT:  # not finite, or past the model's range
+            if unwrap and q[i] != q[i]:
+                continue  # NaN in a step: a missing entry, for the gate (issue 24)
             return i
     if unwrap:
         two_pi = 2.0 * math.pi
+        qe = gate_offset(S, m)  # against the gate's estimate: the last (merged) measurement
         for i in range(2, m):
-            d = q[i] - S[S_QPREV + i]
+            d = q[i] - S[qe + i]
             if abs(d) > math.pi:
                 q[i] -= two_pi * round(d / two_pi)
         if keep:
             for i in range(m):
-                S[S_QPREV + i] = q[i]
+                if q[i] == q[i]:
+                    S[S_QPREV + i] = q[i]
     return -1
 
 
@@ -807,6 +1057,26 @@ def _info(S: FloatArray) -> dict[str, Any]:
         "trailer_command": (float(S[S_WN]), float(S[S_UN])),
         "tractor_command": (float(S[S_WANTW]), float(S[S_WANTU])),
         "sample": int(S[S_K]),
+        "measurement": MEASUREMENT[int(S[S_MEAS])],
+        "measurement_age": float(S[S_AGE]),
+        "innovation": (float(S[S_INNOVP]), float(S[S_INNOVA])),
+    }
+
+
+def fault_counts(S: FloatArray) -> dict[str, Any]:
+    """What the gate has seen since the start (issue 24; ``docs/faults.md``).
+
+    ``predicted_samples`` and ``predicted_time`` (s): steps controlled on a full or
+    partial prediction; ``rejected_samples``: steps with an entry rejected by the gate;
+    ``dropouts``: runs of predicted steps (and gaps longer than ``dropout_max``);
+    ``controlled_stops``: how often a dropout outlasted ``dropout_max``.
+    """
+    return {
+        "predicted_samples": int(S[S_NPRED]),
+        "predicted_time": float(S[S_TPRED]),
+        "rejected_samples": int(S[S_NREJ]),
+        "dropouts": int(S[S_NDROP]),
+        "controlled_stops": int(S[S_NSTOP]),
     }
 
 
@@ -827,8 +1097,9 @@ def step(
         From :func:`init` or a previous step; not modified.
     t : float
         Time of the measurement (s); steps are ``dt`` apart.
-    q_measured : array_like, shape (n + 3,)
-        ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...); headings may be wrapped.
+    q_measured : array_like, shape (n + 3,), or None
+        ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...); headings may be wrapped; None or NaN
+        entries are missing (:meth:`Controller.step`).
     applied : (ω_0, u_0), optional
         The input the tractor actually applied over the previous sample (rad/s, m/s),
         where it differs from the last command (default: the last command); see
@@ -859,6 +1130,7 @@ def step(
     olw, olu = (params.P[P_OLW], params.P[P_OLU])
     if open_loop is not None:
         olw, olu = _pair("open_loop", open_loop)
+    _check_time(S, tk)
     q = _measurement(params, q_measured, S)
     W = np.empty(work_size(params.n))
     w0, u0, _ = step_into(params.P, params.G, S, W, tk, q, aw, au, olw, olu, params.T)
@@ -978,12 +1250,17 @@ class Controller:
         Parameters
         ----------
         t : float
-            Time of the measurement (s); call once per sample, every ``dt`` (the
-            estimator assumes that spacing; ``t`` itself only stamps the park time
-            and feeds an open-loop callable).
-        q_measured : array_like, shape (n + 3,)
+            Time of the measurement (s), nominally every ``dt``; the estimator, the
+            rate limits and the prediction use the real elapsed time since the last
+            step (a time within 1 ns of the schedule counts as ``dt`` exactly). A
+            time that repeats or precedes the last step's is refused.
+        q_measured : array_like, shape (n + 3,), or None
             ``(x_n, y_n, θ_0..θ_n)`` (m, m, rad...), ``delay`` samples old if the
             configuration says so. Headings may be wrapped (any multiple of 2π).
+            ``None`` (nothing measured) or NaN entries (those missing) are a dropout:
+            the controller predicts them from the model and its last input, and
+            stops the train past ``dropout_max`` (:attr:`measurement`,
+            ``docs/faults.md``).
         applied : (ω_0, u_0), optional
             What the tractor actually held over the previous sample (rad/s, m/s),
             where it differs from the last command (default: the last command). It
@@ -1013,6 +1290,7 @@ class Controller:
         olw, olu = P[P_OLW], P[P_OLU]
         if self._open_loop is not None:
             olw, olu = _pair("open_loop", self._open_loop(tk))
+        _check_time(S, tk)
         q = _measurement(self.params, q_measured, S)  # the last check: it may store q
         w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self.params.T)
         return w0, u0
@@ -1022,6 +1300,25 @@ class Controller:
         """The strategy's phase: ``approach`` or ``park`` (``undecided`` before a step)."""
         p = int(self._S[S_PHASE])
         return PHASES[p] if p >= 0 else "undecided"
+
+    @property
+    def measurement(self) -> str:
+        """How the last step saw the state (:data:`MEASUREMENT`).
+
+        ``measured``, ``predicted`` (an entry missing or rejected) or ``stopped: sensor
+        dropout`` (predicted for longer than ``dropout_max``: the controlled stop).
+        """
+        return MEASUREMENT[int(self._S[S_MEAS])]
+
+    @property
+    def measurement_age(self) -> float:
+        """Time (s) since the last step whose every entry was measured and accepted."""
+        return float(self._S[S_AGE])
+
+    @property
+    def faults(self) -> dict[str, Any]:
+        """The gate's counters since :meth:`reset` (:func:`fault_counts`)."""
+        return fault_counts(self._S)
 
     @property
     def slip_estimate(self) -> tuple[float, float]:

@@ -47,6 +47,38 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._offsets import (
+    ACC_SIZE,
+    ESTIMATOR_NONE,
+    M_SIZE,
+    P_EST,
+    P_OLU,
+    P_OLW,
+    REC_EST_U,
+    REC_EST_W,
+    REC_PHASE,
+    REC_RAW_U,
+    REC_RAW_W,
+    REC_SIZE,
+    REC_SLIP_U,
+    REC_SLIP_W,
+    REC_U0,
+    REC_U0_WANTED,
+    REC_UN,
+    REC_W0,
+    REC_W0_WANTED,
+    REC_WN,
+    S_DU,
+    S_DW,
+    S_PHASE,
+    S_PTIME,
+    S_RAWU,
+    S_RAWW,
+    S_UN,
+    S_WANTU,
+    S_WANTW,
+    S_WN,
+)
 from .errors import InputError
 from .rosbag import _sentinel, _sentinel_int, _Template, typestore
 
@@ -831,21 +863,8 @@ def replay(
     from . import metrics as mt
     from ._replay import replay_loop
     from .controller import (
-        P_EST,
-        P_OLU,
-        P_OLW,
-        S_DU,
-        S_DW,
-        S_PHASE,
-        S_PTIME,
-        S_RAWU,
-        S_RAWW,
-        S_UN,
-        S_WANTU,
-        S_WANTW,
-        S_WN,
-        Controller,
-    )
+    Controller,
+)
     from .simulate import _result
 
     if applied not in ("logged", "commanded"):
@@ -865,9 +884,9 @@ def replay(
     if callable(config.open_loop):
         raise InputError("a replay cannot run a callable open loop; give --open-loop W0,U0")
     olw, olu = float(P[P_OLW]), float(P[P_OLU])
-    no_estimator = bool(P[P_EST] == 0.0)
+    no_estimator = bool(P[P_EST] == ESTIMATOR_NONE)
     n = config.vehicle.n
-    acc = np.empty(mt.ACCUMULATOR)
+    acc = np.empty(ACC_SIZE)
     offsets, max_beta = np.empty(n), np.empty(n)
     mt.start(acc, max_beta, offsets, q0)
     target = config.target
@@ -908,13 +927,14 @@ def replay(
             outs,
         )
     )
-    rec = np.zeros((K, 13))
-    rec[:, 0:2] = outs
+    rec = np.zeros((K, REC_SIZE))
+    rec[:, [REC_W0, REC_U0]] = outs
     cols = (S_WANTW, S_WANTU, S_WN, S_UN)
-    rec[:, 2:6] = snap[:, cols]
-    rec[:, 6:8] = slip
-    rec[:, 8:13] = snap[:, (S_RAWW, S_RAWU, S_DW, S_DU, S_PHASE)]
-    row = np.empty(len(mt.METRICS))
+    rec[:, [REC_W0_WANTED, REC_U0_WANTED, REC_WN, REC_UN]] = snap[:, cols]
+    rec[:, [REC_SLIP_W, REC_SLIP_U]] = slip
+    estimates = [REC_RAW_W, REC_RAW_U, REC_EST_W, REC_EST_U, REC_PHASE]
+    rec[:, estimates] = snap[:, (S_RAWW, S_RAWU, S_DW, S_DU, S_PHASE)]
+    row = np.empty(M_SIZE)
     mt.finish(acc, states[K], goal, dt, S[S_PTIME], row)
     summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, states[K]))
     result = _result(config, np.arange(K + 1), states, rec, None, summary, 1, "replay")

@@ -249,3 +249,21 @@ def test_yard_keeps_the_users_order():
     ]
     fp = g.Footprint(width=(0.2,), front=(0.1,), rear=(0.1,))
     assert g.clearance(yard, [3.5, -0.5, 0], (), (), fp)[2] == 1  # the polygon, index 1
+
+
+def test_rectangle_to_polygon_distance_against_shapely():
+    rng = np.random.default_rng(11)
+    fp = g.Footprint(width=(1.0,), front=(1.5,), rear=(0.5,))
+    zero = hit = 0
+    for _ in range(3000):
+        poly = random_polygon(
+            rng, rng.uniform(-3, 3, 2), rng.uniform(0.3, 3), int(rng.integers(3, 10))
+        )
+        q = np.array([*rng.uniform(-3, 3, 2), rng.uniform(-math.pi, math.pi)])
+        C = g.unit_corners(q, np.empty(0), np.empty(0), *fp.arrays())
+        got = g.rect_polygon_distance(C, 0, poly, 0, len(poly), math.inf)
+        want = Polygon(C[0]).distance(Polygon(poly))
+        assert got == pytest.approx(want, abs=1e-9)
+        zero += want == 0.0
+        hit += want > 0.0
+    assert zero > 100 and hit > 100  # both overlaps and gaps were tried

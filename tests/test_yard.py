@@ -123,6 +123,12 @@ def test_json_keeps_the_yard(tmp_path):
     assert back.yard == r.yard and back.footprint == r.footprint
     assert RunConfig.from_mapping(data["config"]).yard == r.yard
     assert back.summary["min_clearance"] == r.summary["min_clearance"]
+    from ntrailer.npz import read_npz, write_npz
+
+    write_npz(r, tmp_path / "r.npz")
+    binary = read_npz(tmp_path / "r.npz")
+    assert binary.yard == r.yard and binary.footprint == r.footprint
+    np.testing.assert_array_equal(binary.clearances, r.clearances)
 
 
 def test_a_run_without_a_yard_has_no_clearance_keys():

@@ -496,20 +496,31 @@ def axle_points(q, L, Lh, out):
 
 @jit
 def _corners_into(q, L, Lh, width, front, rear, C):
-    """Every unit's rectangle corners into ``C`` (shape (n + 1, 4, 2)), counter-clockwise."""
+    """Every unit's rectangle corners into ``C`` (shape (n + 1, 4, 2)), counter-clockwise.
+
+    Walks the joint recurrence of :func:`axle_points` from the last trailer forward,
+    each heading's cosine and sine once, without a scratch array.
+    """
     m = width.shape[0]
-    P = np.empty((m, 2))
-    axle_points(q, L, Lh, P)
-    for i in range(m):
-        c, s = math.cos(q[2 + i]), math.sin(q[2 + i])
+    x, y = q[0], q[1]
+    c, s = math.cos(q[1 + m]), math.sin(q[1 + m])
+    for i in range(m - 1, -1, -1):
         hw = 0.5 * width[i]
         f, r = front[i], -rear[i]
         # (along, across): rear-right, front-right, front-left, rear-left
-        for k in range(4):
-            a = r if (k == 0 or k == 3) else f
-            b = -hw if k < 2 else hw
-            C[i, k, 0] = P[i, 0] + a * c - b * s
-            C[i, k, 1] = P[i, 1] + a * s + b * c
+        C[i, 0, 0] = x + r * c + hw * s
+        C[i, 0, 1] = y + r * s - hw * c
+        C[i, 1, 0] = x + f * c + hw * s
+        C[i, 1, 1] = y + f * s - hw * c
+        C[i, 2, 0] = x + f * c - hw * s
+        C[i, 2, 1] = y + f * s + hw * c
+        C[i, 3, 0] = x + r * c - hw * s
+        C[i, 3, 1] = y + r * s + hw * c
+        if i > 0:  # P_{i-1} = P_i + L_i e(θ_i) + Lh_i e(θ_{i-1})
+            cp, sp = math.cos(q[1 + i]), math.sin(q[1 + i])
+            x += L[i - 1] * c + Lh[i - 1] * cp
+            y += L[i - 1] * s + Lh[i - 1] * sp
+            c, s = cp, sp
 
 
 @jit
@@ -570,41 +581,70 @@ def _inside_polygon(px, py, verts, a, b):
 
 
 @jit
-def _inside_rect(px, py, C, i):
-    """Is ``(px, py)`` inside (or on) the convex counter-clockwise quad ``C[i]``."""
-    for k in range(4):
-        k2 = (k + 1) % 4
-        o = (C[i, k2, 0] - C[i, k, 0]) * (py - C[i, k, 1]) - (C[i, k2, 1] - C[i, k, 1]) * (
-            px - C[i, k, 0]
-        )
-        if o < 0.0:
-            return False
-    return True
+def _point_rect(px, py, C, i):
+    """Distance from ``(px, py)`` to the rectangle ``C[i]`` (0 inside or on it)."""
+    ox, oy = C[i, 0, 0], C[i, 0, 1]
+    ux, uy = C[i, 1, 0] - ox, C[i, 1, 1] - oy  # along, full length
+    vx, vy = C[i, 3, 0] - ox, C[i, 3, 1] - oy  # across, full width
+    lu = math.sqrt(ux * ux + uy * uy)
+    lv = math.sqrt(vx * vx + vy * vy)
+    dx, dy = px - ox, py - oy
+    a = (dx * ux + dy * uy) / lu
+    b = (dx * vx + dy * vy) / lv
+    da = max(0.0, max(-a, a - lu))
+    db = max(0.0, max(-b, b - lv))
+    return math.sqrt(da * da + db * db)
+
+
+@jit
+def _cross(ax, ay, bx, by, cx, cy, dx, dy):
+    """Do segments ``ab`` and ``cd`` cross at a point inside both (a proper crossing)."""
+    d1 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    d2 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    d3 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    d4 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    return ((d1 > 0.0 and d2 < 0.0) or (d1 < 0.0 and d2 > 0.0)) and (
+        (d3 > 0.0 and d4 < 0.0) or (d3 < 0.0 and d4 > 0.0)
+    )
 
 
 @jit
 def rect_polygon_distance(C, i, verts, a, b, best):
     """Exact distance from rectangle ``C[i]`` to polygon ``verts[a:b]``, or ``best`` if not less.
 
-    Segment-to-segment over every pair of edges (0 when any cross), then containment
-    of one shape in the other (0). Stops early at 0.
+    Two closed polygons that neither cross nor hold one another are nearest at a
+    vertex of one and an edge of the other, so the distance is the least of each
+    polygon vertex's distance to the rectangle (0: inside it) and each corner's
+    distance to the polygon's edges; 0 when edges cross (a proper crossing; touching
+    is a distance 0 already) or the polygon holds the rectangle. Edges farther from
+    the rectangle's circumscribed circle than the distance found so far are skipped.
     """
     d = best
-    for k in range(4):
-        k2 = (k + 1) % 4
-        ax, ay, bx, by = C[i, k, 0], C[i, k, 1], C[i, k2, 0], C[i, k2, 1]
-        j = b - 1
-        for v in range(a, b):
-            e = _segment_segment(ax, ay, bx, by, verts[j, 0], verts[j, 1], verts[v, 0], verts[v, 1])
+    for v in range(a, b):
+        e = _point_rect(verts[v, 0], verts[v, 1], C, i)
+        if e < d:
+            d = e
+            if d <= 0.0:
+                return 0.0
+    cx, cy = _centre(C, i)
+    R = 0.5 * math.sqrt((C[i, 2, 0] - C[i, 0, 0]) ** 2 + (C[i, 2, 1] - C[i, 0, 1]) ** 2)
+    j = b - 1
+    for v in range(a, b):
+        px, py, qx, qy = verts[j, 0], verts[j, 1], verts[v, 0], verts[v, 1]
+        j = v
+        if _point_segment(cx, cy, px, py, qx, qy) - R >= d:
+            continue  # neither nearer nor crossing
+        for k in range(4):
+            k2 = (k + 1) % 4
+            e = _point_segment(C[i, k, 0], C[i, k, 1], px, py, qx, qy)
             if e < d:
                 d = e
                 if d <= 0.0:
                     return 0.0
-            j = v
-    # no edges cross: either one holds the other, or they are apart
+            if _cross(C[i, k, 0], C[i, k, 1], C[i, k2, 0], C[i, k2, 1], px, py, qx, qy):
+                return 0.0
+    # no vertex inside the rectangle, no crossing: the polygon holds it, or they are apart
     if _inside_polygon(C[i, 0, 0], C[i, 0, 1], verts, a, b):
-        return 0.0
-    if _inside_rect(verts[a, 0], verts[a, 1], C, i):
         return 0.0
     return d
 
@@ -612,17 +652,7 @@ def rect_polygon_distance(C, i, verts, a, b, best):
 @jit
 def _rect_circle(C, i, cx, cy, r):
     """Distance from rectangle ``C[i]`` to a circle (0 when they overlap)."""
-    ox, oy = C[i, 0, 0], C[i, 0, 1]
-    ux, uy = C[i, 1, 0] - ox, C[i, 1, 1] - oy  # along, full length
-    vx, vy = C[i, 3, 0] - ox, C[i, 3, 1] - oy  # across, full width
-    lu = math.sqrt(ux * ux + uy * uy)
-    lv = math.sqrt(vx * vx + vy * vy)
-    px, py = cx - ox, cy - oy
-    a = (px * ux + py * uy) / lu
-    b = (px * vx + py * vy) / lv
-    da = max(0.0, max(-a, a - lu))
-    db = max(0.0, max(-b, b - lv))
-    return max(0.0, math.sqrt(da * da + db * db) - r)
+    return max(0.0, _point_rect(cx, cy, C, i) - r)
 
 
 @jit
@@ -685,6 +715,9 @@ def _clearance_of(C, verts, starts, pbound, circles, ids, bounds, limit, self_ch
                 if best < limit or best <= 0.0:
                     return best, bu, bo
         for c in range(circles.shape[0]):
+            lower = math.sqrt((cx - circles[c, 0]) ** 2 + (cy - circles[c, 1]) ** 2) - R
+            if lower - circles[c, 2] >= best:
+                continue
             d = _rect_circle(C, i, circles[c, 0], circles[c, 1], circles[c, 2])
             if d < best:
                 best, bu, bo = d, i, ids[k + c]

@@ -3,8 +3,8 @@
 Prints, for each yard of ``ntrailer yards``, the time of ``train_clearance`` (the exact
 least distance, every unit against every obstacle and the wall) and of ``train_free``
 (the planner's check, stopping at the first distance below ``clearance``), called
-from a compiled loop over random states of the yard's train near its start, and the
-run's overhead: the same short run with and without its yard (the scalar engine, 20 s of simulated time).
+from a compiled loop over random states of the yard's train anywhere in its bounds,
+and the run's overhead: the same run of 20 s with and without its yard (scalar engine).
 
     python bench/bench_clearance.py [--states N] [--repeats R]
 """

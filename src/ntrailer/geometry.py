@@ -217,8 +217,8 @@ class PackedYard(NamedTuple):
         Every polygon's vertices, one polygon after another (m).
     starts : ndarray of int64, shape (k + 1,)
         Polygon ``p``'s vertices are ``verts[starts[p]:starts[p + 1]]``.
-    pbound : ndarray, shape (k, 3)
-        Each polygon's bounding circle ``(x, y, r)`` (m), to skip far polygons.
+    pbound : ndarray, shape (k, 4)
+        Each polygon's bounding box ``(x0, x1, y0, y1)`` (m), to skip far polygons.
     circles : ndarray, shape (c, 3)
         Circle obstacles ``(x, y, r)`` (m).
     ids : ndarray of int64, shape (k + c,)
@@ -447,12 +447,10 @@ class Yard:
         for p, poly in enumerate(self.polygons):
             starts[p + 1] = starts[p] + len(poly)
         verts = np.array([v for poly in self.polygons for v in poly], dtype=float).reshape(-1, 2)
-        pbound = np.empty((k, 3))
+        pbound = np.empty((k, 4))
         for p, poly in enumerate(self.polygons):
             a = np.asarray(poly, dtype=float)
-            centre = 0.5 * (a.min(axis=0) + a.max(axis=0))
-            pbound[p, :2] = centre
-            pbound[p, 2] = float(np.max(np.hypot(*(a - centre).T))) * (1.0 + 1e-12)
+            pbound[p] = a[:, 0].min(), a[:, 0].max(), a[:, 1].min(), a[:, 1].max()
         circles = np.array(self.circles, dtype=float).reshape(-1, 3)
         ids = np.array(self.ids, dtype=np.int64)
         b = self.bounds
@@ -701,22 +699,30 @@ def _clearance_of(C, verts, starts, pbound, circles, ids, bounds, limit, self_ch
                 best, bu, bo = w, i, -1
         if best < limit or best <= 0.0:
             return best, bu, bo
-        cx, cy = _centre(C, i)
-        R = 0.5 * math.sqrt((C[i, 2, 0] - C[i, 0, 0]) ** 2 + (C[i, 2, 1] - C[i, 0, 1]) ** 2)
+        # the unit's bounding box: lower bounds that skip far obstacles
+        x0 = min(min(C[i, 0, 0], C[i, 1, 0]), min(C[i, 2, 0], C[i, 3, 0]))
+        x1 = max(max(C[i, 0, 0], C[i, 1, 0]), max(C[i, 2, 0], C[i, 3, 0]))
+        y0 = min(min(C[i, 0, 1], C[i, 1, 1]), min(C[i, 2, 1], C[i, 3, 1]))
+        y1 = max(max(C[i, 0, 1], C[i, 1, 1]), max(C[i, 2, 1], C[i, 3, 1]))
         for p in range(k):
-            lower = (
-                math.sqrt((cx - pbound[p, 0]) ** 2 + (cy - pbound[p, 1]) ** 2) - R - pbound[p, 2]
-            )
-            if lower >= best:
+            cut = min(best, limit) if limit > -math.inf else best  # train_free: to its clearance
+            dx = max(0.0, max(pbound[p, 0] - x1, x0 - pbound[p, 1]))
+            dy = max(0.0, max(pbound[p, 2] - y1, y0 - pbound[p, 3]))
+            lower = math.sqrt(dx * dx + dy * dy)
+            if lower >= cut and lower > 0.0:
                 continue
-            d = rect_polygon_distance(C, i, verts, starts[p], starts[p + 1], best)
+            cap = cut if cut > 0.0 else best  # the distance as far as it matters
+            d = rect_polygon_distance(C, i, verts, starts[p], starts[p + 1], cap)
             if d < best:
                 best, bu, bo = d, i, ids[p]
                 if best < limit or best <= 0.0:
                     return best, bu, bo
         for c in range(circles.shape[0]):
-            lower = math.sqrt((cx - circles[c, 0]) ** 2 + (cy - circles[c, 1]) ** 2) - R
-            if lower - circles[c, 2] >= best:
+            cut = min(best, limit) if limit > -math.inf else best
+            dx = max(0.0, max(x0 - circles[c, 0], circles[c, 0] - x1))
+            dy = max(0.0, max(y0 - circles[c, 1], circles[c, 1] - y1))
+            lower = math.sqrt(dx * dx + dy * dy) - circles[c, 2]
+            if lower >= cut and lower > 0.0:
                 continue
             d = _rect_circle(C, i, circles[c, 0], circles[c, 1], circles[c, 2])
             if d < best:
@@ -816,7 +822,7 @@ def yard_array(yard: Yard, footprint: Footprint) -> FloatArray:
 
     Layout: ``1`` (a yard is there), ``k, c, V, n + 1``, ``bounds`` (4), ``width``,
     ``front``, ``rear`` (n + 1 each), ``verts`` (2V), ``starts`` (k + 1), ``pbound``
-    (3k), ``circles`` (3c), ``ids`` (k + c). A row of zeros means no yard.
+    (4k), ``circles`` (3c), ``ids`` (k + c). A row of zeros means no yard.
     """
     p = yard.pack()
     k, c, V, m = len(p.starts) - 1, len(p.circles), len(p.verts), footprint.n + 1
@@ -843,7 +849,7 @@ def yard_views(Y):
     if Y.shape[0] == 0 or Y[0] == 0.0:
         e = np.empty(0)
         z = np.empty(0, dtype=np.int64)
-        return e, e, e, np.empty((0, 2)), z, np.empty((0, 3)), np.empty((0, 3)), z, e
+        return e, e, e, np.empty((0, 2)), z, np.empty((0, 4)), np.empty((0, 3)), z, e
     k, c, V, m = int(Y[1]), int(Y[2]), int(Y[3]), int(Y[4])
     o = 5
     bounds = Y[o : o + 4].copy()
@@ -858,8 +864,8 @@ def yard_views(Y):
     for i in range(k + 1):
         starts[i] = int(Y[o + i])
     o += k + 1
-    pbound = Y[o : o + 3 * k].copy().reshape((k, 3))
-    o += 3 * k
+    pbound = Y[o : o + 4 * k].copy().reshape((k, 4))
+    o += 4 * k
     circles = Y[o : o + 3 * c].copy().reshape((c, 3))
     o += 3 * c
     ids = np.empty(k + c, dtype=np.int64)

@@ -48,6 +48,7 @@ def test_the_wheel_ships_every_package_file_and_its_presets_work(tmp_path):
     package = [p.removeprefix("src/") for p in files if p.startswith("src/ntrailer/")]
     data = [p for p in package if p.startswith("ntrailer/data/")]
     assert "ntrailer/data/presets/agv.toml" in data  # the files the bug left out
+    assert "ntrailer/data/yards/loading_dock.toml" in data
     assert [p for p in data if p not in shipped] == []
     assert [p for p in package if p not in shipped] == []
 
@@ -73,6 +74,17 @@ def test_the_wheel_ships_every_package_file_and_its_presets_work(tmp_path):
     assert run.returncode == 0, run.stderr
     names = [line.split()[0] for line in run.stdout.splitlines()]
     assert names == sorted(p.stem for p in (ROOT / "src/ntrailer/data/presets").glob("*.toml"))
+    # and so do the shipped yards (issue 23), each a valid run
+    code = code.replace("main(['presets'])", "main(['yards'])")
+    code = code.replace("from ntrailer.cli import main\n", "from ntrailer.cli import main\n"
+                        "from ntrailer.yards import list_yards, load_yard\n"
+                        "[load_yard(y) for y in list_yards()]\n")  # fmt: skip
+    run = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path
+    )
+    assert run.returncode == 0, run.stderr
+    names = [line.split()[0] for line in run.stdout.splitlines() if not line.startswith(" ")]
+    assert names == sorted(p.stem for p in (ROOT / "src/ntrailer/data/yards").glob("*.toml"))
 
 
 def test_every_module_imports_without_the_optional_extras():

@@ -282,3 +282,14 @@ def yard_config(name, **changes):
     from ntrailer.yards import load_yard
 
     return load_yard(name).replace(**changes)
+
+
+def test_the_physics_plant_accounts_its_clearance_too():
+    pytest.importorskip("mujoco")
+    cfg = RunConfig(plant="mujoco", obstacles=OBSTACLES, bounds=(-1.0, 2.0, -1.0, 1.2),
+                    duration=2.0, dt=0.01)  # fmt: skip
+    r = nt.simulate(cfg)
+    best, when, overlap = shapely_clearance(r)
+    assert r.summary["min_clearance"] == pytest.approx(best, abs=1e-9)
+    assert r.summary["min_clearance_time"] == pytest.approx(when, abs=1e-12)
+    assert r.summary["collision"] is overlap

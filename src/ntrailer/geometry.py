@@ -41,6 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._jit import jit
 from .errors import InputError
+from .vehicle import axle_points
 
 __all__ = [
     "NOTHING",
@@ -475,34 +476,18 @@ def describe_obstacle(code: int) -> str:
 
 
 @jit
-def axle_points(q, L, Lh, out):
-    """Axle midpoints ``P_0..P_n`` into ``out`` (shape (n + 1, 2)) from ``q``: the joint recurrence.
-
-    ``H_i = P_i + L_i e(θ_i)``, ``P_{i-1} = H_i + Lh_i e(θ_{i-1})`` (as
-    :func:`ntrailer.vehicle.positions` and :func:`ntrailer.strategy.pose_of_tractor`).
-    """
-    n = L.shape[0]
-    x, y = q[0], q[1]
-    out[n, 0] = x
-    out[n, 1] = y
-    for i in range(n, 0, -1):
-        x += L[i - 1] * math.cos(q[2 + i]) + Lh[i - 1] * math.cos(q[1 + i])
-        y += L[i - 1] * math.sin(q[2 + i]) + Lh[i - 1] * math.sin(q[1 + i])
-        out[i - 1, 0] = x
-        out[i - 1, 1] = y
-
-
-@jit
 def _corners_into(q, L, Lh, width, front, rear, C):
     """Every unit's rectangle corners into ``C`` (shape (n + 1, 4, 2)), counter-clockwise.
 
-    Walks the joint recurrence of :func:`axle_points` from the last trailer forward,
-    each heading's cosine and sine once, without a scratch array.
+    The axle midpoints from :func:`ntrailer.vehicle.axle_points` (eq. 5), then each
+    rectangle around ``P_i`` along ``θ_i``.
     """
     m = width.shape[0]
-    x, y = q[0], q[1]
-    c, s = math.cos(q[1 + m]), math.sin(q[1 + m])
-    for i in range(m - 1, -1, -1):
+    P = np.empty((m, 2))
+    axle_points(q, L, Lh, P)
+    for i in range(m):
+        c, s = math.cos(q[2 + i]), math.sin(q[2 + i])
+        x, y = P[i, 0], P[i, 1]
         hw = 0.5 * width[i]
         f, r = front[i], -rear[i]
         # (along, across): rear-right, front-right, front-left, rear-left
@@ -514,11 +499,6 @@ def _corners_into(q, L, Lh, width, front, rear, C):
         C[i, 2, 1] = y + f * s + hw * c
         C[i, 3, 0] = x + r * c - hw * s
         C[i, 3, 1] = y + r * s + hw * c
-        if i > 0:  # P_{i-1} = P_i + L_i e(θ_i) + Lh_i e(θ_{i-1})
-            cp, sp = math.cos(q[1 + i]), math.sin(q[1 + i])
-            x += L[i - 1] * c + Lh[i - 1] * cp
-            y += L[i - 1] * s + Lh[i - 1] * sp
-            c, s = cp, sp
 
 
 @jit

@@ -34,6 +34,7 @@ from .errors import InputError
 __all__ = [
     "COEFFICIENTS",
     "Vehicle",
+    "axle_points",
     "forward_chain",
     "inverse_chain",
     "joint_angles",
@@ -394,6 +395,29 @@ def positions(q: ArrayLike, vehicle: Vehicle) -> tuple[FloatArray, FloatArray]:
 COEFFICIENTS = ("L", "Lh", "Lh/L", "1/L", "Lh", "L/Lh", "1/Lh", "L")
 """The columns of :attr:`Vehicle.coefficients`: lengths, then the constants of
 ``J_i`` (:func:`rate`) and of ``J_i⁻¹`` (:func:`tractor_input`)."""
+
+
+@jit
+def axle_points(q, L, Lh, out):
+    """:func:`positions`' axle midpoints, compiled: ``P_0..P_n`` into ``out`` (shape (n + 1, 2)).
+
+    The joint recurrence walked forward from the last trailer, ``P_{i-1} = P_i +
+    L_i e(θ_i) + Lh_i e(θ_{i-1})`` (eq. 5), each heading's cosine and sine once;
+    ``q`` of shape (n + 3,), ``L`` and ``Lh`` of shape (n,) (m). The footprints of
+    :mod:`ntrailer.geometry` stand on it.
+    """
+    n = L.shape[0]
+    x, y = q[0], q[1]
+    out[n, 0] = x
+    out[n, 1] = y
+    c, s = math.cos(q[2 + n]), math.sin(q[2 + n])
+    for i in range(n, 0, -1):
+        cp, sp = math.cos(q[1 + i]), math.sin(q[1 + i])
+        x += L[i - 1] * c + Lh[i - 1] * cp
+        y += L[i - 1] * s + Lh[i - 1] * sp
+        out[i - 1, 0] = x
+        out[i - 1, 1] = y
+        c, s = cp, sp
 
 
 # Every vector argument of a compiled kernel is an array and an offset into it, so that

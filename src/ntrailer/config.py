@@ -28,6 +28,7 @@ Every check lives here or in the dataclass it builds (:class:`~ntrailer.vehicle.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import numbers
@@ -657,6 +658,12 @@ class Obstacles(Kind):
     repeat = True
 
     def check(self, key: Key, value: Any, n: int) -> tuple[tuple[Any, ...], ...]:  # noqa: D102
+        try:
+            return _checked_obstacles(value)  # the stored form: checked once
+        except TypeError:  # not hashable (lists from TOML or JSON): check it now
+            return self._check(key, value)
+
+    def _check(self, key: Key, value: Any) -> tuple[tuple[Any, ...], ...]:
         from .geometry import Yard
 
         if isinstance(value, (str, Mapping)) or not isinstance(value, (list, tuple)):
@@ -715,6 +722,13 @@ class Obstacles(Kind):
             "polygons simple, >= 3 vertices, any orientation; circles r > 0; "
             "the flag may be repeated"
         )
+
+
+@functools.lru_cache(maxsize=256)
+def _checked_obstacles(value: Any) -> tuple[tuple[Any, ...], ...]:
+    key = KEY["obstacles"]
+    assert isinstance(key.kind, Obstacles)
+    return key.kind._check(key, value)
 
 
 @dataclass(frozen=True)
@@ -1408,6 +1422,15 @@ class Drive:
         return self.wheelbase is not None
 
 
+@functools.lru_cache(maxsize=64)
+def _yard_of(obstacles: tuple[Any, ...], bounds: Any, clearance: float) -> Any:
+    """The :class:`ntrailer.geometry.Yard` of checked keys, built once (a sweep's runs share it)."""
+    from .geometry import Yard
+
+    entries = [{kind: data} for kind, data in obstacles]
+    return Yard.from_obstacles(entries, bounds, clearance)
+
+
 def _default_vehicle() -> Vehicle:
     return Vehicle.uniform(DEFAULTS["trailers"], DEFAULTS["L"], DEFAULTS["Lh"])
 
@@ -1568,10 +1591,7 @@ class RunConfig:
             return None
         cached = vars(self).get("_yard")
         if cached is None:
-            from .geometry import Yard
-
-            entries = [{kind: data} for kind, data in self.obstacles]
-            cached = Yard.from_obstacles(entries, self.bounds, self.clearance)
+            cached = _yard_of(self.obstacles, self.bounds, self.clearance)
             object.__setattr__(self, "_yard", cached)
         return cached
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -310,6 +311,23 @@ def check_polygon(points: ArrayLike, index: int) -> FloatArray:
     return p
 
 
+@lru_cache(maxsize=4096)
+def _checked_polygon(points: tuple[tuple[float, float], ...], index: int) -> Any:
+    return tuple((float(x), float(y)) for x, y in check_polygon(points, index))
+
+
+def _polygon(points: Any, index: int) -> tuple[tuple[float, float], ...]:
+    """:func:`check_polygon` as tuples, remembered (a sweep's runs share their yard)."""
+    try:
+        key = tuple((float(x), float(y)) for x, y in points)
+    except (TypeError, ValueError):
+        key = None
+    if key is None:  # not pairs of numbers: the check says what is wrong
+        return tuple((float(x), float(y)) for x, y in check_polygon(points, index))
+    result: tuple[tuple[float, float], ...] = _checked_polygon(key, index)
+    return result
+
+
 @dataclass(frozen=True)
 class Yard:
     """Obstacles, the outer wall and the clearance that every footprint keeps from them.
@@ -343,21 +361,25 @@ class Yard:
     ids: tuple[int, ...] = field(default=())
 
     def __post_init__(self) -> None:
-        polys = tuple(
-            tuple((float(x), float(y)) for x, y in check_polygon(p, i))
-            for i, p in enumerate(self.polygons)
-        )
+        k = len(self.polygons)
+        count = k + len(self.circles)
+        ids = tuple(int(i) for i in self.ids) if self.ids else tuple(range(count))
+        if len(ids) != count or len(set(ids)) != count:
+            raise InputError(f"yard ids {ids} must number its {count} obstacles once each")
+        object.__setattr__(self, "ids", ids)
+        polys = tuple(_polygon(p, ids[i]) for i, p in enumerate(self.polygons))
         object.__setattr__(self, "polygons", polys)
         circles = []
         for i, c in enumerate(self.circles):
-            vals = tuple(float(v) for v in c)
+            try:
+                vals = tuple(float(v) for v in c)
+            except (TypeError, ValueError):
+                raise InputError(f"obstacles[{ids[k + i]}]: circle must be [x, y, r] (m)") from None
             if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-                raise InputError(
-                    f"obstacles[{len(polys) + i}]: circle must be [x, y, r] (m), finite"
-                )
+                raise InputError(f"obstacles[{ids[k + i]}]: circle must be [x, y, r] (m), finite")
             if vals[2] <= 0.0:
                 raise InputError(
-                    f"obstacles[{len(polys) + i}]: circle radius {vals[2]:g} m must be > 0"
+                    f"obstacles[{ids[k + i]}]: circle radius {vals[2]:g} m must be > 0"
                 )
             circles.append(vals)
         object.__setattr__(self, "circles", tuple(circles))
@@ -372,11 +394,6 @@ class Yard:
         if not (math.isfinite(keep) and keep >= 0.0):
             raise InputError(f"clearance = {self.clearance} m must be a finite number >= 0")
         object.__setattr__(self, "clearance", keep)
-        count = len(self.polygons) + len(self.circles)
-        ids = tuple(int(i) for i in self.ids) if self.ids else tuple(range(count))
-        if len(ids) != count or len(set(ids)) != count:
-            raise InputError(f"yard ids {ids} must number its {count} obstacles once each")
-        object.__setattr__(self, "ids", ids)
 
     @classmethod
     def from_obstacles(
@@ -403,24 +420,18 @@ class Yard:
                     f"obstacles[{i}]: must be {{ polygon = [[x, y], ...] }} or "
                     f"{{ circle = [x, y, r] }}, got {entry!r}"
                 )
-            if "polygon" in entry:
-                polygons.append(check_polygon(entry["polygon"], i))
+            if "polygon" in entry:  # checked by the constructor, named by i
+                polygons.append(entry["polygon"])
                 pids.append(i)
             else:
                 c = entry["circle"]
-                try:
-                    vals = [float(v) for v in c]
-                except (TypeError, ValueError):
-                    raise InputError(f"obstacles[{i}]: circle must be [x, y, r] (m)") from None
-                if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-                    raise InputError(f"obstacles[{i}]: circle must be [x, y, r] (m), finite")
-                if vals[2] <= 0.0:
-                    raise InputError(f"obstacles[{i}]: circle radius {vals[2]:g} m must be > 0")
-                circles.append(vals)
+                if isinstance(c, (str, bytes)) or not isinstance(c, Sequence | np.ndarray):
+                    raise InputError(f"obstacles[{i}]: circle must be [x, y, r] (m)")
+                circles.append(c)
                 cids.append(i)
         return cls(
-            polygons=tuple(tuple(map(tuple, p)) for p in polygons),
-            circles=tuple(tuple(c) for c in circles),
+            polygons=tuple(polygons),
+            circles=tuple(circles),
             bounds=None if bounds is None else tuple(bounds),  # type: ignore[arg-type]
             clearance=clearance,
             ids=tuple(pids + cids),
@@ -442,7 +453,19 @@ class Yard:
         return [e for _, e in sorted(entries, key=lambda t: t[0])]
 
     def pack(self) -> PackedYard:
-        """The yard as flat arrays for the compiled calls (:class:`PackedYard`)."""
+        """The yard as flat arrays for the compiled calls (:class:`PackedYard`), read-only.
+
+        Computed once per yard.
+        """
+        packed = vars(self).get("_packed")
+        if packed is None:
+            packed = self._pack()
+            for a in packed:
+                a.setflags(write=False)
+            object.__setattr__(self, "_packed", packed)
+        return packed
+
+    def _pack(self) -> PackedYard:
         k = len(self.polygons)
         starts = np.zeros(k + 1, dtype=np.int64)
         for p, poly in enumerate(self.polygons):

@@ -453,15 +453,14 @@ class Yard:
         return [e for _, e in sorted(entries, key=lambda t: t[0])]
 
     def pack(self) -> PackedYard:
-        """The yard as flat arrays for the compiled calls (:class:`PackedYard`), read-only.
+        """The yard as flat arrays for the compiled calls (:class:`PackedYard`).
 
-        Computed once per yard.
+        Computed once per yard and shared: do not write into them. (Not flagged
+        read-only, so that numba compiles one version of the kernels, not two.)
         """
         packed = vars(self).get("_packed")
         if packed is None:
             packed = self._pack()
-            for a in packed:
-                a.setflags(write=False)
             object.__setattr__(self, "_packed", packed)
         return packed
 

@@ -116,6 +116,23 @@ def resolve_run(args: argparse.Namespace) -> RunConfig:
     return RunConfig.from_mapping(mapping, source=args.config or "config")
 
 
+ROS_OUTPUTS = (
+    Option(
+        ("--rosbag",),
+        "DIR",
+        "write the run as a ROS 2 bag in MCAP storage: /tf, /joint_states, /cmd_vel, "
+        "/slip, /slip_estimate, /markers, and /path, /plan when there is one (docs/ros.md; "
+        "extra ros)",
+    ),
+    Option(
+        ("--mcap",),
+        "FILE.mcap",
+        "write the run for Foxglove in its own schemas: the frames, a cube per unit, the "
+        "goal, the paths (docs/ros.md; extra ros)",
+    ),
+)
+"""The ROS 2 and Foxglove outputs of ``simulate`` and ``animate`` (docs/ros.md)."""
+
 OUTPUTS = (
     Option(("--json",), "PATH", "write the result (schema ntrailer.result/1)"),
     Option(("--plot",), "PATH.png", "draw the paths and the vehicle"),
@@ -132,9 +149,52 @@ OUTPUTS = (
         "write the physics plant's MuJoCo model of this run's vehicle and ground (opens in "
         "MuJoCo's viewer; needs no MuJoCo to write)",
     ),
+    *ROS_OUTPUTS,
     Option(("-q", "--quiet"), "", "print no summary"),
 )
 """The output flags of ``ntrailer simulate``."""
+
+
+def _declare_ros(out: Any, args: argparse.Namespace) -> tuple[Path | None, Path | None]:
+    """``--rosbag`` and ``--mcap`` checked and declared before any work (None: not asked)."""
+    bag = mcap = None
+    if getattr(args, "rosbag", None) is not None:
+        from .rosbag import check_bag_folder
+
+        bag = out.folder("--rosbag", check_bag_folder("--rosbag", args.rosbag))
+    if getattr(args, "mcap", None) is not None:
+        from .rosbag import check_mcap_library
+
+        mcap = out.file("--mcap", args.mcap, (".mcap",))
+        check_mcap_library("--mcap")
+    return bag, mcap
+
+
+def _budget_ros(budget: Any, n: int, rows: int, bag: Path | None, mcap: Path | None) -> None:
+    """Add a bag's and an MCAP file's disk and memory to a command's budget."""
+    from .rosbag import output_bytes
+
+    ways = ["--record-stride K (K times fewer messages)", "a shorter --duration"]
+    for path, kind, what in ((bag, "bag", "the ROS 2 bag"), (mcap, "mcap", "the MCAP file")):
+        if path is not None:
+            size = output_bytes(n, rows, kind)
+            budget.add_disk(path.absolute().parent, what, size, ways)
+            budget.add_memory(what, 3.0 * size, ways)
+
+
+def _write_ros(out: Any, bag: Path | None, mcap: Path | None, result: Any, config: Any) -> None:
+    """Stage the bag and the MCAP file of a result (a planned dock's plan included)."""
+    from .scene import planned_poses
+
+    plan = planned_poses(config) if config is not None else None
+    if bag is not None:
+        from .rosbag import stage_bag
+
+        stage_bag(out.stage_folder(bag), bag.name, result, plan)
+    if mcap is not None:
+        from .foxglove import write_mcap
+
+        write_mcap(result, out.stage(mcap), plan)
 
 
 def flag_table() -> str:
@@ -239,6 +299,7 @@ def _check_seed(config: RunConfig) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .batch import recorded_rows
     from .budget import for_run
     from .outputs import Outputs
 
@@ -250,7 +311,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         png = out.file("--plot", args.plot, (".png",))
         npz = out.file("--npz", args.npz, (".npz",))
         xml = out.file("--write-mjcf", args.write_mjcf, (".xml",))
-        for_run(config, json=js, plot=png, npz=npz, record_stride=stride).check(force=args.force)
+        bag, mcap = _declare_ros(out, args)
+        budget = for_run(config, json=js, plot=png, npz=npz, record_stride=stride)
+        _budget_ros(budget, config.vehicle.n, recorded_rows(config.samples, stride), bag, mcap)
+        budget.check(force=args.force)
         if xml is not None:
             from .physics import config_mjcf
 
@@ -267,6 +331,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             from .npz import write_npz
 
             write_npz(result, out.stage(npz))
+        _write_ros(out, bag, mcap, result, config)
         out.commit()
     if not args.quiet:
         print(_summary_text(result) + _plan_text(config))
@@ -339,6 +404,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         check_scheduler(args.scheduler)
     out = check_folder("--out", args.out)
     runs = count_runs(grid, samples, box, params)
+    bag_runs = _bag_runs(args.rosbag_runs, runs)
     varied = len(grid or box or {}) + len(params)
     for_sweep(base, runs, varied, chunk or DEFAULT_CHUNK, out).check(force=args.force)
     sweep = plan_sweep(base, grid=grid, samples=samples, box=box, seed=seed, params=params)
@@ -375,6 +441,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         if (out / CHUNKS).is_dir():  # e.g. a full disk at the end: the chunks are kept
             raise OSError(f"{exc}; the finished chunks are kept, resume with: {command}") from None
         raise
+    if bag_runs:
+        _write_sweep_bags(sweep, bag_runs, out, quiet=args.quiet)
     if summary.get("already_complete"):
         if not args.quiet:
             print(f"ntrailer sweep: {out} already holds this sweep, complete; nothing to resume")
@@ -392,6 +460,39 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             + f"; wrote {out}/runs.csv, summary.json, roa.png"
         )
     return 0
+
+
+def _bag_runs(text: str | None, runs: int) -> list[int]:
+    """``--rosbag-runs I,J,...``: run numbers of the sweep (0 ... runs - 1), checked."""
+    if text is None:
+        return []
+    from .rosbag import typestore
+
+    typestore("--rosbag-runs")
+    chosen = []
+    for part in text.split(","):
+        i = _int("--rosbag-runs", part.strip())
+        if not 0 <= i < runs:
+            raise _UsageError(f"--rosbag-runs {i} is not a run of this sweep (0 ... {runs - 1})")
+        chosen.append(i)
+    return sorted(set(chosen))
+
+
+def _write_sweep_bags(sweep: Any, chosen: list[int], out: Path, quiet: bool) -> None:
+    """Simulate the chosen runs of a sweep again, alone, and write each as a bag."""
+    from .outputs import Outputs
+    from .rosbag import stage_bag
+    from .scene import planned_poses
+
+    with Outputs() as outputs:
+        for i in chosen:
+            config = sweep.config(i)
+            target = outputs.folder("--rosbag-runs", out / "bags" / f"run_{i}")
+            result = simulate(config)
+            stage_bag(outputs.stage_folder(target), target.name, result, planned_poses(config))
+        outputs.commit()
+    if not quiet:
+        print(f"ntrailer sweep: wrote {len(chosen)} bags in {out / 'bags'}")
 
 
 def _cmd_presets(args: argparse.Namespace) -> int:
@@ -440,7 +541,7 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     from .animate import _writer, animate, check_dpi, check_fps
     from .batch import recorded_rows
     from .budget import Budget, add_animation, for_run
-    from .outputs import check_file
+    from .outputs import Outputs, check_file
 
     try:
         fps = check_fps(_float("--fps", args.fps))
@@ -473,14 +574,82 @@ def _cmd_animate(args: argparse.Namespace) -> int:
         what = "recorded samples" if record_stride > 1 else "samples"
         raise _UsageError(f"--stride {stride} is more than the run's {samples} {what}")
     add_animation(budget, samples, dt, fps, stride, dpi, gif)
-    budget.check(force=args.force)
-    if not args.from_json:
-        _plan_first(config, args)
-        result = simulate(config, record_stride=record_stride)
-    count = animate(result, out, fps=fps, stride=stride, dpi=dpi, progress=_progress(args))
+    with Outputs() as outputs:  # the animation, the bag and the MCAP file: all or none
+        bag, mcap = _declare_ros(outputs, args)
+        n = result.vehicle.n if args.from_json else config.vehicle.n
+        _budget_ros(budget, n, samples + 1, bag, mcap)
+        budget.check(force=args.force)
+        if not args.from_json:
+            _plan_first(config, args)
+            result = simulate(config, record_stride=record_stride)
+        _write_ros(outputs, bag, mcap, result, None if args.from_json else config)
+        count = animate(result, out, fps=fps, stride=stride, dpi=dpi, progress=_progress(args))
+        outputs.commit()
     if not args.quiet:
         print(f"ntrailer animate: wrote {count} frames to {out}")
     return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from .outputs import Outputs
+    from .replay import LogTopics, read_log, replay
+    from .result import atomic_write
+
+    config = resolve_run(args)
+    if args.applied not in ("logged", "commanded"):
+        raise _UsageError(f"--applied {args.applied!r} must be logged or commanded")
+    topics = LogTopics(
+        pose=args.pose_topic,
+        pose_frame=args.pose_frame,
+        joints=args.joint_topic,
+        cmd=args.cmd_topic,
+        slip=args.slip_topic,
+    )
+    duration = config.duration if args.duration is not None else None
+    with Outputs() as out:
+        js = out.file("--json", args.json, (".json",))
+        png = out.file("--plot", args.plot, (".png",))
+        log = read_log(args.bag, config, topics, duration=duration)
+        run = replay(config, log, applied=args.applied, topics=topics)
+        if js is not None:
+            import json
+
+            data = run.to_dict()
+            atomic_write(out.stage(js), lambda f: json.dump(data, f, allow_nan=False))
+        if png is not None:
+            from .plot import run_figure, save_figure
+
+            save_figure(run_figure(run.result), out.stage(png))
+        out.commit()
+    if not args.quiet:
+        print(_replay_text(run))
+    return 0
+
+
+def _replay_text(run: Any) -> str:
+    """The summary ``ntrailer replay`` prints: samples, issues, commands, slip estimate."""
+    rep, res = run.report, run.result
+    lines = [
+        f"ntrailer replay: {rep['samples']} samples of {res.config['dt']:g} s, "
+        f"{rep['skipped']} without a measurement; applied input: {rep['applied']}",
+    ]
+    for kind, count in rep["issue_counts"].items():
+        times = [d["t"] for d in rep["issues"] if d["kind"] == kind and d["t"] is not None]
+        first = ", ".join(f"{t:.6g}" for t in times[:5]) + (", ..." if len(times) > 5 else "")
+        lines.append(f"  {kind:14s} {count} (t = {first} s)" if times else f"  {kind} {count}")
+    diff = rep.get("command_difference")
+    if diff is not None:
+        lines.append(
+            f"  commands vs log       max |d omega_0| {diff['max_abs_w0']:.3g} rad/s, "
+            f"max |d u_0| {diff['max_abs_u0']:.3g} m/s over {diff['compared']} samples"
+        )
+    est = res.slip_estimate[-1]
+    lines.append(f"  last slip estimate    ({est[0]:.4g} rad/s, {est[1]:.4g} m/s)")
+    lines.append(f"  final position error  {res.summary['final_position_error']:.4g} m")
+    lines.append(
+        "  phases                " + ", ".join(f"{p['name']} at {p['t']:g} s" for p in res.phases)
+    )
+    return "\n".join(lines)
 
 
 def _add_progress(p: argparse.ArgumentParser) -> None:
@@ -562,6 +731,8 @@ def build_parser() -> argparse.ArgumentParser:
         "recorded samples",
     )
     a.add_argument("--dpi", metavar="DPI", help="resolution of the 8 x 6.5 in frames (80)")
+    for opt in ROS_OUTPUTS:
+        _add_option(a, opt)
     a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_progress(ani)
     _add_force(ani)
@@ -604,10 +775,71 @@ def build_parser() -> argparse.ArgumentParser:
         help="roa.png: colour clean starts by settling time, or docked ones by dock time "
         "(default: docked for --strategy dock, else settling)",
     )
+    sw.add_argument(
+        "--rosbag-runs",
+        metavar="I[,J...]",
+        help="after the sweep, simulate these runs (the run column of runs.csv) again and "
+        "write each as a ROS 2 bag, DIR/bags/run_I (docs/ros.md; extra ros)",
+    )
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     _add_progress(swp)
     _add_force(swp)
     swp.set_defaults(handler=_cmd_sweep)
+
+    rpl = sub.add_parser(
+        "replay",
+        help="run the controller on a recorded bag's measurements",
+        description="Read the measured pose and hitch angles of a ROS 2 bag and run the "
+        "controller and the slip estimator on them sample by sample, as if deployed: what "
+        "it would have commanded, its slip estimate and phase, and the difference from the "
+        "logged commands (docs/ros.md; extra ros). The run flags give the controller's "
+        "configuration; the log gives the start and, without --duration, the length.",
+    )
+    add_run_arguments(rpl)
+    g = rpl.add_argument_group("log")
+    g.add_argument("--bag", required=True, metavar="DIR", help="the bag (a ROS 2 bag folder)")
+    g.add_argument(
+        "--pose-topic",
+        default="/tf",
+        metavar="TOPIC",
+        help="measured pose: TFMessage, PoseStamped, PoseWithCovarianceStamped or Odometry (/tf)",
+    )
+    g.add_argument(
+        "--pose-frame",
+        metavar="FRAME",
+        help="the unit whose pose it is, unit_0 ... unit_N (unit_N: the last trailer)",
+    )
+    g.add_argument(
+        "--joint-topic",
+        default="/joint_states",
+        metavar="TOPIC",
+        help="hitch angles, sensor_msgs/JointState hitch_1 ... hitch_N (/joint_states)",
+    )
+    g.add_argument(
+        "--cmd-topic",
+        default="/cmd_vel",
+        metavar="TOPIC",
+        help="the applied tractor command, TwistStamped or Twist; '' for none (/cmd_vel)",
+    )
+    g.add_argument(
+        "--slip-topic", default="/slip", metavar="TOPIC", help="the true slip, if logged (/slip)"
+    )
+    g.add_argument(
+        "--applied",
+        default="logged",
+        metavar="{logged,commanded}",
+        help="what the tractor held over the previous sample, for the rate limits and the "
+        "model estimator: the logged command (default) or the controller's own",
+    )
+    o = rpl.add_argument_group("output")
+    o.add_argument(
+        "--json",
+        metavar="PATH",
+        help="the replay's result (schema ntrailer.result/1 and a replay entry)",
+    )
+    o.add_argument("--plot", metavar="PATH.png", help="draw the replayed run")
+    o.add_argument("-q", "--quiet", action="store_true", help="print no summary")
+    rpl.set_defaults(handler=_cmd_replay)
 
     pre = sub.add_parser("presets", help="list the shipped presets", description="List presets.")
     pre.set_defaults(handler=_cmd_presets)

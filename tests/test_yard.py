@@ -293,3 +293,23 @@ def test_the_physics_plant_accounts_its_clearance_too():
     assert r.summary["min_clearance"] == pytest.approx(best, abs=1e-9)
     assert r.summary["min_clearance_time"] == pytest.approx(when, abs=1e-12)
     assert r.summary["collision"] is overlap
+
+
+def test_animate_draws_the_yard_and_each_frames_footprints(tmp_path, monkeypatch):
+    from ntrailer import animate as animate_module
+    from ntrailer import yardplot
+
+    r = nt.simulate(obstacles=OBSTACLES, bounds=(-1.0, 2.0, -1.0, 1.2), **NEAR)
+    drawn = []
+    real = yardplot.draw_footprints
+
+    def counting(ax, q, *args, **kwargs):
+        drawn.append(np.array(q))
+        return real(ax, q, *args, **kwargs)
+
+    monkeypatch.setattr(yardplot, "draw_footprints", counting)
+    frames = animate_module.animate(r, tmp_path / "a.gif", fps=2, progress=False)
+    assert (tmp_path / "a.gif").stat().st_size > 0
+    assert len(drawn) == frames  # one footprint per frame, at that frame's state
+    idx = animate_module.frame_indices(r, 2)
+    np.testing.assert_array_equal(np.array(drawn), r.state[idx])

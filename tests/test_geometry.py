@@ -267,3 +267,23 @@ def test_rectangle_to_polygon_distance_against_shapely():
         zero += want == 0.0
         hit += want > 0.0
     assert zero > 100 and hit > 100  # both overlaps and gaps were tried
+
+
+def test_states_free_stops_at_the_first_state_that_is_not_free():
+    rng = np.random.default_rng(5)
+    vehicle = Vehicle.uniform(2, L=2.0, Lh=0.5)
+    fp = g.Footprint.default(vehicle.L, vehicle.Lh)
+    yard = g.Yard.from_obstacles([{"circle": [0.0, 0.0, 1.0]}], bounds=(-12, 12, -12, 12))
+    w, f, r = fp.arrays()
+    args = (np.array(vehicle.L), np.array(vehicle.Lh), w, f, r, *yard.pack())
+    for _ in range(50):
+        # a straight drive past (or through) the circle, heading +x
+        y = rng.uniform(-4, 4)
+        Q = np.zeros((60, 5))
+        Q[:, 0] = np.linspace(-10, 4, 60)
+        Q[:, 1] = y
+        free = [g.train_free(q, *args, 0.3) for q in Q]
+        want = free.index(False) if False in free else -1
+        assert g.states_free(Q, *args, 0.3) == want
+        table = g.states_clearance(Q, *args)
+        np.testing.assert_array_equal(table[:, 0], [g.train_clearance(q, *args)[0] for q in Q])

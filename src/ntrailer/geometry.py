@@ -59,6 +59,8 @@ __all__ = [
     "describe_obstacle",
     "rect_polygon_distance",
     "self_code",
+    "states_clearance",
+    "states_free",
     "train_clearance",
     "train_free",
     "unit_corners",
@@ -778,6 +780,40 @@ def train_free(
     _corners_into(q, L, Lh, width, front, rear, C)
     d, _, _ = _clearance_of(C, verts, starts, pbound, circles, ids, bounds, clearance, True)
     return d >= clearance and d > 0.0
+
+
+@jit
+def states_clearance(Q, L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds):
+    """:func:`train_clearance` of every row of ``Q`` (shape (K, n + 3)): (K, 3) array.
+
+    Columns: distance (m), unit, obstacle code, as :func:`train_clearance` returns them.
+    """
+    out = np.empty((Q.shape[0], 3))
+    for k in range(Q.shape[0]):
+        d, u, o = train_clearance(
+            Q[k], L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds
+        )
+        out[k, 0] = d
+        out[k, 1] = u
+        out[k, 2] = o
+    return out
+
+
+@jit
+def states_free(
+    Q, L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds, clearance
+):
+    """The first row of ``Q`` (shape (K, n + 3)) that is not :func:`train_free`; -1 if none.
+
+    A motion primitive's check: its states in order, stopping at the first that comes
+    closer than ``clearance`` (m) to the yard or folds the train onto itself.
+    """
+    for k in range(Q.shape[0]):
+        if not train_free(
+            Q[k], L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds, clearance
+        ):
+            return k
+    return -1
 
 
 def clearance(

@@ -279,15 +279,12 @@ class Result:
         yard = self.yard
         if yard is None:
             return None
-        from .geometry import train_clearance
+        from .geometry import states_clearance
 
         w, f, r = self.footprint.arrays()
         L, Lh = np.array(self.vehicle.L), np.array(self.vehicle.Lh)
-        packed = yard.pack()
-        out = np.empty((len(self.state), 3))
-        for k, q in enumerate(np.asarray(self.state, dtype=float)):
-            out[k] = train_clearance(np.ascontiguousarray(q), L, Lh, w, f, r, *packed)
-        return out
+        Q = np.array(self.state, dtype=float)  # a writable copy (one compiled version)
+        return np.asarray(states_clearance(Q, L, Lh, w, f, r, *yard.pack()))
 
     @property
     def goal(self) -> tuple[float, float, float]:

@@ -257,7 +257,18 @@ def test_the_site_lists_every_page_and_the_cli_reference_every_flag():
     hooks = _hooks()
     nav = (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
     pages = re.findall(r":\s+([\w.-]+\.md)\s*$", nav, re.M)
-    assert sorted(pages) == sorted([*hooks.GENERATED, *(p[5:] for p in SITE_PAGES[1:])])
+    listed = [{"x": [p]} for p in pages]
+    # every page is on the site: in the nav, or added under "More" by the hook
+    assert set(pages) | set(hooks.unlisted_pages(listed)) == {
+        *hooks.GENERATED,
+        *(p[5:] for p in SITE_PAGES[1:]),
+    }
+    assert all(p in hooks.GENERATED or (ROOT / "docs" / p).is_file() for p in pages)
+    assert hooks.nav_pages([{"A": "a.md"}, {"B": [{"C": "c.md"}, "d.md"]}]) == [
+        "a.md",
+        "c.md",
+        "d.md",
+    ]
     cli = hooks.cli_page()
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     for name, parser in sub.choices.items():
@@ -313,9 +324,10 @@ def test_the_site_builds_strictly_and_its_search_finds_every_flag(tmp_path):
         cwd=ROOT,
         capture_output=True,
         text=True,
+        env={**__import__("os").environ, "NO_MKDOCS_2_WARNING": "1"},  # Material's banner
     )
     assert done.returncode == 0, done.stderr[-3000:]
-    assert "WARNING" not in done.stderr
+    assert "WARNING -" not in done.stderr, done.stderr[-3000:]
     index = json.loads((site / "search" / "search_index.json").read_text(encoding="utf-8"))
     text = " ".join(d["text"] + " " + d["title"] for d in index["docs"])
     from ntrailer.cli import build_parser
@@ -323,3 +335,16 @@ def test_the_site_builds_strictly_and_its_search_finds_every_flag(tmp_path):
     for action in build_parser()._subparsers._group_actions[0].choices["simulate"]._actions:
         for flag in action.option_strings:
             assert flag in text, flag
+
+
+def test_sphinx_roles_of_docstrings_show_as_the_code_they_name():
+    hooks = _hooks()
+    html = (
+        "from a :class:<code>~ntrailer.vehicle.Vehicle</code>, "
+        ":func:<code>default_initial &lt;ntrailer.config.default_initial&gt;</code> and "
+        ":meth:<code>MujocoPlant.true_slip</code>"
+    )
+    assert hooks.on_page_content(html, None, {}, None) == (
+        "from a <code>Vehicle</code>, <code>default_initial</code> and "
+        "<code>MujocoPlant.true_slip</code>"
+    )

@@ -42,8 +42,39 @@ __all__ = ["add_run_arguments", "build_parser", "flag_table", "main", "resolve_r
 class _Parser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line on stderr and exit status 2."""
 
+    argv: Sequence[str] = ()
+    """The command line being parsed (set by :func:`main`), for "did you mean"."""
+
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"{self.prog}: error: {message}{self._did_you_mean(message)}\n")
+
+    def _did_you_mean(self, message: str) -> str:
+        """`` (did you mean --duration?)`` for a mistyped flag of the command given."""
+        import difflib
+
+        if not message.startswith("unrecognized arguments:"):
+            return ""
+        flags = self._flags()
+        for token in message.split(":", 1)[1].split():
+            name = token.split("=", 1)[0]
+            if name.startswith("--") and name not in flags:
+                close = difflib.get_close_matches(name, flags, n=1, cutoff=0.75)
+                if close:
+                    return f" (did you mean {close[0]}?)"
+        return ""
+
+    def _flags(self) -> list[str]:
+        """The long flags of the command in :attr:`argv` (of every command if none)."""
+        commands = [a for a in self._actions if isinstance(a, argparse._SubParsersAction)]
+        parsers = [p for a in commands for p in a.choices.values()]
+        for a in commands:
+            chosen = next((t for t in self.argv if t in a.choices), None)
+            if chosen is not None:
+                parsers = [a.choices[chosen]]
+        out = [o for a in self._actions for o in a.option_strings if o.startswith("--")]
+        for p in parsers:
+            out += [o for a in p._actions for o in a.option_strings if o.startswith("--")]
+        return sorted(set(out))
 
 
 class _UsageError(Exception):
@@ -285,6 +316,24 @@ def _record_stride(args: argparse.Namespace) -> int:
     return _positive_int("--record-stride", args.record_stride) or 1
 
 
+JSON_ROWS = 2000
+"""The most sample rows ``simulate --json`` writes without ``--record-stride``."""
+
+
+def json_stride(samples: int) -> int:
+    """The record stride of ``simulate --json`` without ``--record-stride``.
+
+    Every sample up to :data:`JSON_ROWS` samples, else every R-th with
+    ``R = ceil(samples / JSON_ROWS)``: the default 20 s run at 1 kHz is written every
+    10th sample (2 001 rows, about 1 MB instead of 10 MB). The summary, the figure
+    and ``--npz`` still have every sample.
+
+    >>> json_stride(20_000), json_stride(2_000), json_stride(30_001)
+    (10, 1, 16)
+    """
+    return max(1, -(-int(samples) // JSON_ROWS))
+
+
 def _progress(args: argparse.Namespace) -> bool:
     """Progress bars only on a terminal, or when asked for with ``--progress``."""
     if args.quiet:
@@ -320,9 +369,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
             out.stage(xml).write_text(config_mjcf(config), encoding="utf-8")
         _plan_first(config, args)
+        if getattr(args, "own_process", False):  # never compiled here: run uncompiled
+            from ._startup import first_run
+
+            first_run(config)
         result = simulate(config, record_stride=stride)
+        thin = 1 if args.record_stride is not None else json_stride(config.samples)
+        json_rows = 0
         if js is not None:
-            result.to_json(out.stage(js))
+            written = result.thinned(thin)
+            json_rows = len(written.t)
+            written.to_json(out.stage(js))
         if png is not None:
             from .plot import run_figure, save_figure
 
@@ -335,6 +392,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         out.commit()
     if not args.quiet:
         print(_summary_text(result) + _plan_text(config))
+        if js is not None and thin > 1:
+            print(
+                f"  {args.json}: every {thin}th sample ({json_rows} rows); "
+                "--record-stride 1 writes every sample, --npz every sample in binary"
+            )
     return 0
 
 
@@ -899,8 +961,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     own_process = argv is None  # this process's command line: the process ends after
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
+    setattr(parser, "argv", argv)  # noqa: B010  (a _Parser: "did you mean")
     args = parser.parse_args(_join_negative_values(argv, _value_options(parser)))
     args.argv = argv  # the command as given (a sweep's resume command)
+    args.own_process = own_process
     if getattr(args, "handler", None) is None:
         parser.print_help()
         return 2

@@ -123,6 +123,12 @@ def test_json_keeps_the_yard(tmp_path):
     assert back.yard == r.yard and back.footprint == r.footprint
     assert RunConfig.from_mapping(data["config"]).yard == r.yard
     assert back.summary["min_clearance"] == r.summary["min_clearance"]
+    from ntrailer.npz import read_npz, write_npz
+
+    write_npz(r, tmp_path / "r.npz")
+    binary = read_npz(tmp_path / "r.npz")
+    assert binary.yard == r.yard and binary.footprint == r.footprint
+    np.testing.assert_array_equal(binary.clearances, r.clearances)
 
 
 def test_a_run_without_a_yard_has_no_clearance_keys():
@@ -276,3 +282,34 @@ def yard_config(name, **changes):
     from ntrailer.yards import load_yard
 
     return load_yard(name).replace(**changes)
+
+
+def test_the_physics_plant_accounts_its_clearance_too():
+    pytest.importorskip("mujoco")
+    cfg = RunConfig(plant="mujoco", obstacles=OBSTACLES, bounds=(-1.0, 2.0, -1.0, 1.2),
+                    duration=2.0, dt=0.01)  # fmt: skip
+    r = nt.simulate(cfg)
+    best, when, overlap = shapely_clearance(r)
+    assert r.summary["min_clearance"] == pytest.approx(best, abs=1e-9)
+    assert r.summary["min_clearance_time"] == pytest.approx(when, abs=1e-12)
+    assert r.summary["collision"] is overlap
+
+
+def test_animate_draws_the_yard_and_each_frames_footprints(tmp_path, monkeypatch):
+    from ntrailer import animate as animate_module
+    from ntrailer import yardplot
+
+    r = nt.simulate(obstacles=OBSTACLES, bounds=(-1.0, 2.0, -1.0, 1.2), **NEAR)
+    drawn = []
+    real = yardplot.draw_footprints
+
+    def counting(ax, q, *args, **kwargs):
+        drawn.append(np.array(q))
+        return real(ax, q, *args, **kwargs)
+
+    monkeypatch.setattr(yardplot, "draw_footprints", counting)
+    frames = animate_module.animate(r, tmp_path / "a.gif", fps=2, progress=False)
+    assert (tmp_path / "a.gif").stat().st_size > 0
+    assert len(drawn) == frames  # one footprint per frame, at that frame's state
+    idx = animate_module.frame_indices(r, 2)
+    np.testing.assert_array_equal(np.array(drawn), r.state[idx])

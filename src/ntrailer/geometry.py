@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -41,6 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._jit import jit
 from .errors import InputError
+from .vehicle import axle_points
 
 __all__ = [
     "NOTHING",
@@ -57,6 +59,8 @@ __all__ = [
     "describe_obstacle",
     "rect_polygon_distance",
     "self_code",
+    "states_clearance",
+    "states_free",
     "train_clearance",
     "train_free",
     "unit_corners",
@@ -217,8 +221,8 @@ class PackedYard(NamedTuple):
         Every polygon's vertices, one polygon after another (m).
     starts : ndarray of int64, shape (k + 1,)
         Polygon ``p``'s vertices are ``verts[starts[p]:starts[p + 1]]``.
-    pbound : ndarray, shape (k, 3)
-        Each polygon's bounding circle ``(x, y, r)`` (m), to skip far polygons.
+    pbound : ndarray, shape (k, 4)
+        Each polygon's bounding box ``(x0, x1, y0, y1)`` (m), to skip far polygons.
     circles : ndarray, shape (c, 3)
         Circle obstacles ``(x, y, r)`` (m).
     ids : ndarray of int64, shape (k + c,)
@@ -309,6 +313,23 @@ def check_polygon(points: ArrayLike, index: int) -> FloatArray:
     return p
 
 
+@lru_cache(maxsize=4096)
+def _checked_polygon(points: tuple[tuple[float, float], ...], index: int) -> Any:
+    return tuple((float(x), float(y)) for x, y in check_polygon(points, index))
+
+
+def _polygon(points: Any, index: int) -> tuple[tuple[float, float], ...]:
+    """:func:`check_polygon` as tuples, remembered (a sweep's runs share their yard)."""
+    try:
+        key = tuple((float(x), float(y)) for x, y in points)
+    except (TypeError, ValueError):
+        key = None
+    if key is None:  # not pairs of numbers: the check says what is wrong
+        return tuple((float(x), float(y)) for x, y in check_polygon(points, index))
+    result: tuple[tuple[float, float], ...] = _checked_polygon(key, index)
+    return result
+
+
 @dataclass(frozen=True)
 class Yard:
     """Obstacles, the outer wall and the clearance that every footprint keeps from them.
@@ -342,21 +363,25 @@ class Yard:
     ids: tuple[int, ...] = field(default=())
 
     def __post_init__(self) -> None:
-        polys = tuple(
-            tuple((float(x), float(y)) for x, y in check_polygon(p, i))
-            for i, p in enumerate(self.polygons)
-        )
+        k = len(self.polygons)
+        count = k + len(self.circles)
+        ids = tuple(int(i) for i in self.ids) if self.ids else tuple(range(count))
+        if len(ids) != count or len(set(ids)) != count:
+            raise InputError(f"yard ids {ids} must number its {count} obstacles once each")
+        object.__setattr__(self, "ids", ids)
+        polys = tuple(_polygon(p, ids[i]) for i, p in enumerate(self.polygons))
         object.__setattr__(self, "polygons", polys)
         circles = []
         for i, c in enumerate(self.circles):
-            vals = tuple(float(v) for v in c)
+            try:
+                vals = tuple(float(v) for v in c)
+            except (TypeError, ValueError):
+                raise InputError(f"obstacles[{ids[k + i]}]: circle must be [x, y, r] (m)") from None
             if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-                raise InputError(
-                    f"obstacles[{len(polys) + i}]: circle must be [x, y, r] (m), finite"
-                )
+                raise InputError(f"obstacles[{ids[k + i]}]: circle must be [x, y, r] (m), finite")
             if vals[2] <= 0.0:
                 raise InputError(
-                    f"obstacles[{len(polys) + i}]: circle radius {vals[2]:g} m must be > 0"
+                    f"obstacles[{ids[k + i]}]: circle radius {vals[2]:g} m must be > 0"
                 )
             circles.append(vals)
         object.__setattr__(self, "circles", tuple(circles))
@@ -371,11 +396,6 @@ class Yard:
         if not (math.isfinite(keep) and keep >= 0.0):
             raise InputError(f"clearance = {self.clearance} m must be a finite number >= 0")
         object.__setattr__(self, "clearance", keep)
-        count = len(self.polygons) + len(self.circles)
-        ids = tuple(int(i) for i in self.ids) if self.ids else tuple(range(count))
-        if len(ids) != count or len(set(ids)) != count:
-            raise InputError(f"yard ids {ids} must number its {count} obstacles once each")
-        object.__setattr__(self, "ids", ids)
 
     @classmethod
     def from_obstacles(
@@ -402,24 +422,18 @@ class Yard:
                     f"obstacles[{i}]: must be {{ polygon = [[x, y], ...] }} or "
                     f"{{ circle = [x, y, r] }}, got {entry!r}"
                 )
-            if "polygon" in entry:
-                polygons.append(check_polygon(entry["polygon"], i))
+            if "polygon" in entry:  # checked by the constructor, named by i
+                polygons.append(entry["polygon"])
                 pids.append(i)
             else:
                 c = entry["circle"]
-                try:
-                    vals = [float(v) for v in c]
-                except (TypeError, ValueError):
-                    raise InputError(f"obstacles[{i}]: circle must be [x, y, r] (m)") from None
-                if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-                    raise InputError(f"obstacles[{i}]: circle must be [x, y, r] (m), finite")
-                if vals[2] <= 0.0:
-                    raise InputError(f"obstacles[{i}]: circle radius {vals[2]:g} m must be > 0")
-                circles.append(vals)
+                if isinstance(c, (str, bytes)) or not isinstance(c, Sequence | np.ndarray):
+                    raise InputError(f"obstacles[{i}]: circle must be [x, y, r] (m)")
+                circles.append(c)
                 cids.append(i)
         return cls(
-            polygons=tuple(tuple(map(tuple, p)) for p in polygons),
-            circles=tuple(tuple(c) for c in circles),
+            polygons=tuple(polygons),
+            circles=tuple(circles),
             bounds=None if bounds is None else tuple(bounds),  # type: ignore[arg-type]
             clearance=clearance,
             ids=tuple(pids + cids),
@@ -441,18 +455,27 @@ class Yard:
         return [e for _, e in sorted(entries, key=lambda t: t[0])]
 
     def pack(self) -> PackedYard:
-        """The yard as flat arrays for the compiled calls (:class:`PackedYard`)."""
+        """The yard as flat arrays for the compiled calls (:class:`PackedYard`).
+
+        Computed once per yard and shared: do not write into them. (Not flagged
+        read-only, so that numba compiles one version of the kernels, not two.)
+        """
+        packed = vars(self).get("_packed")
+        if packed is None:
+            packed = self._pack()
+            object.__setattr__(self, "_packed", packed)
+        return packed
+
+    def _pack(self) -> PackedYard:
         k = len(self.polygons)
         starts = np.zeros(k + 1, dtype=np.int64)
         for p, poly in enumerate(self.polygons):
             starts[p + 1] = starts[p] + len(poly)
         verts = np.array([v for poly in self.polygons for v in poly], dtype=float).reshape(-1, 2)
-        pbound = np.empty((k, 3))
+        pbound = np.empty((k, 4))
         for p, poly in enumerate(self.polygons):
             a = np.asarray(poly, dtype=float)
-            centre = 0.5 * (a.min(axis=0) + a.max(axis=0))
-            pbound[p, :2] = centre
-            pbound[p, 2] = float(np.max(np.hypot(*(a - centre).T))) * (1.0 + 1e-12)
+            pbound[p] = a[:, 0].min(), a[:, 0].max(), a[:, 1].min(), a[:, 1].max()
         circles = np.array(self.circles, dtype=float).reshape(-1, 3)
         ids = np.array(self.ids, dtype=np.int64)
         b = self.bounds
@@ -477,39 +500,29 @@ def describe_obstacle(code: int) -> str:
 
 
 @jit
-def axle_points(q, L, Lh, out):
-    """Axle midpoints ``P_0..P_n`` into ``out`` (shape (n + 1, 2)) from ``q``: the joint recurrence.
-
-    ``H_i = P_i + L_i e(θ_i)``, ``P_{i-1} = H_i + Lh_i e(θ_{i-1})`` (as
-    :func:`ntrailer.vehicle.positions` and :func:`ntrailer.strategy.pose_of_tractor`).
-    """
-    n = L.shape[0]
-    x, y = q[0], q[1]
-    out[n, 0] = x
-    out[n, 1] = y
-    for i in range(n, 0, -1):
-        x += L[i - 1] * math.cos(q[2 + i]) + Lh[i - 1] * math.cos(q[1 + i])
-        y += L[i - 1] * math.sin(q[2 + i]) + Lh[i - 1] * math.sin(q[1 + i])
-        out[i - 1, 0] = x
-        out[i - 1, 1] = y
-
-
-@jit
 def _corners_into(q, L, Lh, width, front, rear, C):
-    """Every unit's rectangle corners into ``C`` (shape (n + 1, 4, 2)), counter-clockwise."""
+    """Every unit's rectangle corners into ``C`` (shape (n + 1, 4, 2)), counter-clockwise.
+
+    The axle midpoints from :func:`ntrailer.vehicle.axle_points` (eq. 5), then each
+    rectangle around ``P_i`` along ``θ_i``.
+    """
     m = width.shape[0]
     P = np.empty((m, 2))
     axle_points(q, L, Lh, P)
     for i in range(m):
         c, s = math.cos(q[2 + i]), math.sin(q[2 + i])
+        x, y = P[i, 0], P[i, 1]
         hw = 0.5 * width[i]
         f, r = front[i], -rear[i]
         # (along, across): rear-right, front-right, front-left, rear-left
-        for k in range(4):
-            a = r if (k == 0 or k == 3) else f
-            b = -hw if k < 2 else hw
-            C[i, k, 0] = P[i, 0] + a * c - b * s
-            C[i, k, 1] = P[i, 1] + a * s + b * c
+        C[i, 0, 0] = x + r * c + hw * s
+        C[i, 0, 1] = y + r * s - hw * c
+        C[i, 1, 0] = x + f * c + hw * s
+        C[i, 1, 1] = y + f * s - hw * c
+        C[i, 2, 0] = x + f * c - hw * s
+        C[i, 2, 1] = y + f * s + hw * c
+        C[i, 3, 0] = x + r * c - hw * s
+        C[i, 3, 1] = y + r * s + hw * c
 
 
 @jit
@@ -570,41 +583,70 @@ def _inside_polygon(px, py, verts, a, b):
 
 
 @jit
-def _inside_rect(px, py, C, i):
-    """Is ``(px, py)`` inside (or on) the convex counter-clockwise quad ``C[i]``."""
-    for k in range(4):
-        k2 = (k + 1) % 4
-        o = (C[i, k2, 0] - C[i, k, 0]) * (py - C[i, k, 1]) - (C[i, k2, 1] - C[i, k, 1]) * (
-            px - C[i, k, 0]
-        )
-        if o < 0.0:
-            return False
-    return True
+def _point_rect(px, py, C, i):
+    """Distance from ``(px, py)`` to the rectangle ``C[i]`` (0 inside or on it)."""
+    ox, oy = C[i, 0, 0], C[i, 0, 1]
+    ux, uy = C[i, 1, 0] - ox, C[i, 1, 1] - oy  # along, full length
+    vx, vy = C[i, 3, 0] - ox, C[i, 3, 1] - oy  # across, full width
+    lu = math.sqrt(ux * ux + uy * uy)
+    lv = math.sqrt(vx * vx + vy * vy)
+    dx, dy = px - ox, py - oy
+    a = (dx * ux + dy * uy) / lu
+    b = (dx * vx + dy * vy) / lv
+    da = max(0.0, max(-a, a - lu))
+    db = max(0.0, max(-b, b - lv))
+    return math.sqrt(da * da + db * db)
+
+
+@jit
+def _cross(ax, ay, bx, by, cx, cy, dx, dy):
+    """Do segments ``ab`` and ``cd`` cross at a point inside both (a proper crossing)."""
+    d1 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    d2 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    d3 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    d4 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    return ((d1 > 0.0 and d2 < 0.0) or (d1 < 0.0 and d2 > 0.0)) and (
+        (d3 > 0.0 and d4 < 0.0) or (d3 < 0.0 and d4 > 0.0)
+    )
 
 
 @jit
 def rect_polygon_distance(C, i, verts, a, b, best):
     """Exact distance from rectangle ``C[i]`` to polygon ``verts[a:b]``, or ``best`` if not less.
 
-    Segment-to-segment over every pair of edges (0 when any cross), then containment
-    of one shape in the other (0). Stops early at 0.
+    Two closed polygons that neither cross nor hold one another are nearest at a
+    vertex of one and an edge of the other, so the distance is the least of each
+    polygon vertex's distance to the rectangle (0: inside it) and each corner's
+    distance to the polygon's edges; 0 when edges cross (a proper crossing; touching
+    is a distance 0 already) or the polygon holds the rectangle. Edges farther from
+    the rectangle's circumscribed circle than the distance found so far are skipped.
     """
     d = best
-    for k in range(4):
-        k2 = (k + 1) % 4
-        ax, ay, bx, by = C[i, k, 0], C[i, k, 1], C[i, k2, 0], C[i, k2, 1]
-        j = b - 1
-        for v in range(a, b):
-            e = _segment_segment(ax, ay, bx, by, verts[j, 0], verts[j, 1], verts[v, 0], verts[v, 1])
+    for v in range(a, b):
+        e = _point_rect(verts[v, 0], verts[v, 1], C, i)
+        if e < d:
+            d = e
+            if d <= 0.0:
+                return 0.0
+    cx, cy = _centre(C, i)
+    R = 0.5 * math.sqrt((C[i, 2, 0] - C[i, 0, 0]) ** 2 + (C[i, 2, 1] - C[i, 0, 1]) ** 2)
+    j = b - 1
+    for v in range(a, b):
+        px, py, qx, qy = verts[j, 0], verts[j, 1], verts[v, 0], verts[v, 1]
+        j = v
+        if _point_segment(cx, cy, px, py, qx, qy) - R >= d:
+            continue  # neither nearer nor crossing
+        for k in range(4):
+            k2 = (k + 1) % 4
+            e = _point_segment(C[i, k, 0], C[i, k, 1], px, py, qx, qy)
             if e < d:
                 d = e
                 if d <= 0.0:
                     return 0.0
-            j = v
-    # no edges cross: either one holds the other, or they are apart
+            if _cross(C[i, k, 0], C[i, k, 1], C[i, k2, 0], C[i, k2, 1], px, py, qx, qy):
+                return 0.0
+    # no vertex inside the rectangle, no crossing: the polygon holds it, or they are apart
     if _inside_polygon(C[i, 0, 0], C[i, 0, 1], verts, a, b):
-        return 0.0
-    if _inside_rect(verts[a, 0], verts[a, 1], C, i):
         return 0.0
     return d
 
@@ -612,17 +654,7 @@ def rect_polygon_distance(C, i, verts, a, b, best):
 @jit
 def _rect_circle(C, i, cx, cy, r):
     """Distance from rectangle ``C[i]`` to a circle (0 when they overlap)."""
-    ox, oy = C[i, 0, 0], C[i, 0, 1]
-    ux, uy = C[i, 1, 0] - ox, C[i, 1, 1] - oy  # along, full length
-    vx, vy = C[i, 3, 0] - ox, C[i, 3, 1] - oy  # across, full width
-    lu = math.sqrt(ux * ux + uy * uy)
-    lv = math.sqrt(vx * vx + vy * vy)
-    px, py = cx - ox, cy - oy
-    a = (px * ux + py * uy) / lu
-    b = (px * vx + py * vy) / lv
-    da = max(0.0, max(-a, a - lu))
-    db = max(0.0, max(-b, b - lv))
-    return max(0.0, math.sqrt(da * da + db * db) - r)
+    return max(0.0, _point_rect(cx, cy, C, i) - r)
 
 
 @jit
@@ -671,20 +703,31 @@ def _clearance_of(C, verts, starts, pbound, circles, ids, bounds, limit, self_ch
                 best, bu, bo = w, i, -1
         if best < limit or best <= 0.0:
             return best, bu, bo
-        cx, cy = _centre(C, i)
-        R = 0.5 * math.sqrt((C[i, 2, 0] - C[i, 0, 0]) ** 2 + (C[i, 2, 1] - C[i, 0, 1]) ** 2)
+        # the unit's bounding box: lower bounds that skip far obstacles
+        x0 = min(min(C[i, 0, 0], C[i, 1, 0]), min(C[i, 2, 0], C[i, 3, 0]))
+        x1 = max(max(C[i, 0, 0], C[i, 1, 0]), max(C[i, 2, 0], C[i, 3, 0]))
+        y0 = min(min(C[i, 0, 1], C[i, 1, 1]), min(C[i, 2, 1], C[i, 3, 1]))
+        y1 = max(max(C[i, 0, 1], C[i, 1, 1]), max(C[i, 2, 1], C[i, 3, 1]))
         for p in range(k):
-            lower = (
-                math.sqrt((cx - pbound[p, 0]) ** 2 + (cy - pbound[p, 1]) ** 2) - R - pbound[p, 2]
-            )
-            if lower >= best:
+            cut = min(best, limit) if limit > -math.inf else best  # train_free: to its clearance
+            dx = max(0.0, max(pbound[p, 0] - x1, x0 - pbound[p, 1]))
+            dy = max(0.0, max(pbound[p, 2] - y1, y0 - pbound[p, 3]))
+            lower = math.sqrt(dx * dx + dy * dy)
+            if lower >= cut and lower > 0.0:
                 continue
-            d = rect_polygon_distance(C, i, verts, starts[p], starts[p + 1], best)
+            cap = cut if cut > 0.0 else best  # the distance as far as it matters
+            d = rect_polygon_distance(C, i, verts, starts[p], starts[p + 1], cap)
             if d < best:
                 best, bu, bo = d, i, ids[p]
                 if best < limit or best <= 0.0:
                     return best, bu, bo
         for c in range(circles.shape[0]):
+            cut = min(best, limit) if limit > -math.inf else best
+            dx = max(0.0, max(x0 - circles[c, 0], circles[c, 0] - x1))
+            dy = max(0.0, max(y0 - circles[c, 1], circles[c, 1] - y1))
+            lower = math.sqrt(dx * dx + dy * dy) - circles[c, 2]
+            if lower >= cut and lower > 0.0:
+                continue
             d = _rect_circle(C, i, circles[c, 0], circles[c, 1], circles[c, 2])
             if d < best:
                 best, bu, bo = d, i, ids[k + c]
@@ -739,6 +782,40 @@ def train_free(
     return d >= clearance and d > 0.0
 
 
+@jit
+def states_clearance(Q, L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds):
+    """:func:`train_clearance` of every row of ``Q`` (shape (K, n + 3)): (K, 3) array.
+
+    Columns: distance (m), unit, obstacle code, as :func:`train_clearance` returns them.
+    """
+    out = np.empty((Q.shape[0], 3))
+    for k in range(Q.shape[0]):
+        d, u, o = train_clearance(
+            Q[k], L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds
+        )
+        out[k, 0] = d
+        out[k, 1] = u
+        out[k, 2] = o
+    return out
+
+
+@jit
+def states_free(
+    Q, L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds, clearance
+):
+    """The first row of ``Q`` (shape (K, n + 3)) that is not :func:`train_free`; -1 if none.
+
+    A motion primitive's check: its states in order, stopping at the first that comes
+    closer than ``clearance`` (m) to the yard or folds the train onto itself.
+    """
+    for k in range(Q.shape[0]):
+        if not train_free(
+            Q[k], L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds, clearance
+        ):
+            return k
+    return -1
+
+
 def clearance(
     yard: Yard, q: ArrayLike, L: Sequence[float], Lh: Sequence[float], footprint: Footprint
 ) -> tuple[float, int, int]:
@@ -783,7 +860,7 @@ def yard_array(yard: Yard, footprint: Footprint) -> FloatArray:
 
     Layout: ``1`` (a yard is there), ``k, c, V, n + 1``, ``bounds`` (4), ``width``,
     ``front``, ``rear`` (n + 1 each), ``verts`` (2V), ``starts`` (k + 1), ``pbound``
-    (3k), ``circles`` (3c), ``ids`` (k + c). A row of zeros means no yard.
+    (4k), ``circles`` (3c), ``ids`` (k + c). A row of zeros means no yard.
     """
     p = yard.pack()
     k, c, V, m = len(p.starts) - 1, len(p.circles), len(p.verts), footprint.n + 1
@@ -810,7 +887,7 @@ def yard_views(Y):
     if Y.shape[0] == 0 or Y[0] == 0.0:
         e = np.empty(0)
         z = np.empty(0, dtype=np.int64)
-        return e, e, e, np.empty((0, 2)), z, np.empty((0, 3)), np.empty((0, 3)), z, e
+        return e, e, e, np.empty((0, 2)), z, np.empty((0, 4)), np.empty((0, 3)), z, e
     k, c, V, m = int(Y[1]), int(Y[2]), int(Y[3]), int(Y[4])
     o = 5
     bounds = Y[o : o + 4].copy()
@@ -825,8 +902,8 @@ def yard_views(Y):
     for i in range(k + 1):
         starts[i] = int(Y[o + i])
     o += k + 1
-    pbound = Y[o : o + 3 * k].copy().reshape((k, 3))
-    o += 3 * k
+    pbound = Y[o : o + 4 * k].copy().reshape((k, 4))
+    o += 4 * k
     circles = Y[o : o + 3 * c].copy().reshape((c, 3))
     o += 3 * c
     ids = np.empty(k + c, dtype=np.int64)

@@ -1,0 +1,602 @@
+r"""A compiled hybrid-A* search over motion primitives of the n-trailer model (eqs. 1-9).
+
+The search (``--planner search``; ``docs/yards-planner.md``) looks for a collision-free
+manoeuvre of the whole train from a start to the last trailer at its goal, the train
+straight. Its moves are short **motion primitives**, each integrated by RK4 over the
+exact kinematics (:func:`ntrailer.vehicle.rate`, :func:`ntrailer.vehicle.tractor_input`):
+
+* **forward**, tractor-led: the tractor's curvature ``κ_0 = ω_0 / u_0`` moves to one of
+  a few targets in ``[-κ_0max, κ_0max]`` (a car-like tractor: ``tan φ_max / ℓ``) at a
+  bounded rate per metre, and the trailers follow (stable);
+* **reverse**: towards one of a few **steady turns** (the tractor's curvature ``κ_0*``
+  and the joint angles ``β*`` at which the train turns rigidly), the tractor's curvature
+  ``κ_0 = κ_0* - K (β - β*)`` by an LQ gain on the joints of the reverse, linearised
+  about that turn, saturated at ``κ_0max`` and rate-limited (reversing with the steering
+  held would fold the train).
+
+A state is kept per cell of the last trailer's pose, every joint angle, the direction
+and the curvature (the steady-turn states of a lattice, in continuous form). Every
+primitive checks, at every RK4 step of ``step`` metres, every unit's footprint against
+the yard by its exact clearance, inflated by half the farthest any footprint point moved
+over the step (so the footprint between two checks is covered, ``docs/yards-planner.md``),
+and every joint against ``beta_max``. The heuristic is the larger of the last trailer's
+straight-line distance to the goal and its distance on a 2-D grid around the obstacles
+(:func:`grid_distance`). The goal is reached through the **connector**: from a node in
+front of the goal, the dock's reverse law (``docs/dock.md``) in the goal's frame steers
+the last trailer onto the goal's axis and stops it on the goal's line; the connector
+counts only if it is clear and ends within the tolerances.
+
+Everything here is compiled (``ntrailer._jit.jit``); :mod:`ntrailer.searchplan` sets it
+up and turns the result into a time-parametrised plan. Units: SI, angles in radians.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+from numba import types
+from numba.typed import Dict
+from numpy.typing import NDArray
+
+from ._jit import jit
+from .geometry import axle_points, train_free
+from .vehicle import rate
+
+FloatArray = NDArray[np.float64]
+
+# the layout of the search's settings vector S (searchplan.settings builds it)
+S_STEP = 0  # RK4 step along the primitive's leading unit (m)
+S_LEN = 1  # primitive length (m)
+S_K0 = 2  # tractor curvature limit κ_0max (1/m)
+S_KN = 3  # last trailer's curvature targets span [-κ_nmax, κ_nmax] (1/m)
+S_RATE0 = 4  # the forward command's rate (1/m per m)
+S_RATEN = 5  # the reverse command's rate (1/m per m)
+S_RES = 6  # cell size of the last trailer's position (m)
+S_RESTH = 7  # cell of its heading (rad)
+S_RESB = 8  # cell of each joint angle (rad)
+S_CLEAR = 9  # the clearance every footprint keeps (m)
+S_WREV = 10  # cost factor of reverse travel
+S_CUSP = 11  # cost of a cusp (m)
+S_EPS = 12  # heuristic weight (>= 1)
+S_MAXN = 13  # nodes at most
+S_KY = 14  # connector: lateral gain k_y (1/m)
+S_KTH = 15  # connector: heading gain k_θ (1/m)
+S_XLO = 16  # connector: tried from goal-frame x in [x_lo, x_hi] (m)
+S_XHI = 17
+S_TOL = 18  # connector: the end within this of the goal (m, rad) and every joint
+S_DEADLINE = 19  # wall-clock budget: the search stops after this many expansions
+S_NCMD = 20  # curvature targets per direction (odd)
+S_SIZE = 21
+
+F_NONE = 0
+F_FOUND = 1
+F_EXHAUSTED = 2  # every reachable cell expanded: the goal cannot be reached
+F_BUDGET = 3  # nodes or expansions used up
+
+
+@jit
+def wrap(a: float) -> float:
+    """``a`` wrapped to ``[-π, π)`` (rad)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@jit
+def derivative(
+    q: FloatArray, mode: int, cmd: float, G: FloatArray, OUT: FloatArray, T: FloatArray
+) -> tuple[float, float]:
+    """``dq/ds`` per metre of the tractor into ``OUT``: ``(ω_0, u_0) = (mode κ_0, mode)``.
+
+    ``mode`` +1 forward, -1 reverse; ``cmd`` is the tractor's curvature ``κ_0`` (1/m).
+    Returns ``(κ_0, 1)`` (the tractor's curvature and speed per unit of its own).
+    """
+    rate(q, 0, mode * cmd, float(mode), G, 0.0, 0.0, OUT, 0)
+    return cmd, 1.0
+
+
+@jit
+def steady(q: FloatArray, j: int, KG: FloatArray, k0max: float) -> float:
+    """The reverse primitive ``j``'s tractor curvature: its steady turn, stabilised.
+
+    ``KG[j] = (κ_0*, β_1*..β_n*, K_1..K_n)``: the steady turn's tractor curvature and
+    joint angles, and the LQ gain on the joint angles of the reverse (per metre), so
+    ``κ_0 = κ_0* - K (β - β*)``, saturated at ``±k0max``.
+    """
+    n = q.shape[0] - 3
+    k = KG[j, 0]
+    for i in range(n):
+        k -= KG[j, 1 + n + i] * (q[2 + i] - q[3 + i] - KG[j, 1 + i])
+    return min(k0max, max(-k0max, k))
+
+
+@jit
+def rk4(
+    q: FloatArray,
+    mode: int,
+    c0: float,
+    c1: float,
+    h: float,
+    G: FloatArray,
+    W: FloatArray,
+    T: FloatArray,
+    OUT: FloatArray,
+) -> tuple[float, float]:
+    """One RK4 step of ``h`` m from ``q`` into ``OUT``, the command linear from c0 to c1.
+
+    ``W`` (5, n + 3) is scratch. Returns the larger ``|κ_0|`` of the stages and the least
+    ``u_0`` sign-corrected (negative: the tractor turned round).
+    """
+    m = q.shape[0]
+    cm = 0.5 * (c0 + c1)
+    kmax = 0.0
+    umin = math.inf
+    for stage in range(4):
+        if stage == 0:
+            for j in range(m):
+                W[4, j] = q[j]
+            c = c0
+        elif stage == 3:
+            for j in range(m):
+                W[4, j] = q[j] + h * W[2, j]
+            c = c1
+        else:
+            for j in range(m):
+                W[4, j] = q[j] + 0.5 * h * W[stage - 1, j]
+            c = cm
+        k0, u0 = derivative(W[4], mode, c, G, W[stage], T)
+        kmax = max(kmax, abs(k0))
+        umin = min(umin, u0)
+    for j in range(m):
+        OUT[j] = q[j] + h / 6.0 * (W[0, j] + 2.0 * W[1, j] + 2.0 * W[2, j] + W[3, j])
+    return kmax, umin
+
+
+@jit
+def _free(q, L, Lh, FP, Y0, Y1, Y2, Y3, Y4, Y5, margin):  # type: ignore[no-untyped-def]
+    """The yard's exact check (:func:`ntrailer.geometry.train_free`) at ``margin`` (m)."""
+    return train_free(q, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5, margin)
+
+
+@jit
+def _moved(q0, q1, L, Lh, RHO, A0, A1):  # type: ignore[no-untyped-def]
+    """A bound on how far any footprint point moves from ``q0`` to ``q1`` (m).
+
+    For a rigid unit, a point at distance ``ρ`` from ``P_i`` moves at most ``|ΔP_i| +
+    ρ |Δθ_i|``; the step is short, so that bounds its path too (up to second order,
+    covered by a 5 % allowance where it is used).
+    """
+    axle_points(q0, L, Lh, A0)
+    axle_points(q1, L, Lh, A1)
+    best = 0.0
+    for i in range(RHO.shape[0]):
+        d = math.hypot(A1[i, 0] - A0[i, 0], A1[i, 1] - A0[i, 1]) + RHO[i] * abs(
+            q1[2 + i] - q0[2 + i]
+        )
+        best = max(best, d)
+    return best
+
+
+@jit
+def primitive(  # type: ignore[no-untyped-def]
+    q,
+    mode,
+    cmd0,
+    target,
+    length,
+    S,
+    G,
+    L,
+    Lh,
+    FP,
+    RHO,
+    BMAX,
+    KG,
+    KC,
+    Y0,
+    Y1,
+    Y2,
+    Y3,
+    Y4,
+    Y5,
+    OUT,
+    PATH,
+    keep,
+):
+    """Integrate one primitive from ``q`` into ``OUT``: ``(ok, command at its end, steps)``.
+
+    ``mode`` +1 forward (the tractor's curvature, from ``cmd0`` towards ``target`` at
+    ``S[S_RATE0]`` per metre), -1 reverse (towards :func:`steady` turn ``target``, an
+    index of ``KG``), over ``length`` m of the tractor in RK4 steps of at most
+    ``S[S_STEP]``. Fails on a
+    joint past ``BMAX``, a tractor past ``κ_0max`` or turning round, or a footprint
+    closer than ``S[S_CLEAR]`` plus half its movement over the step. With ``keep``,
+    the states after each step go to ``PATH`` rows ``0..steps-1``, then the tractor's
+    curvature, its speed per metre (1) and the signed step (m).
+    """
+    m = q.shape[0]
+    n = m - 3
+    steps = max(1, int(math.ceil(length / S[S_STEP] - 1e-9)))
+    h = length / steps
+    rate_ = S[S_RATE0]
+    k0max = S[S_K0] * (1.0 + 1e-9)
+    W = np.empty((5, m))
+    T = np.empty(2 * n + 1)
+    A0 = np.empty((n + 1, 2))
+    A1 = np.empty((n + 1, 2))
+    cur = q.copy()
+    nxt = np.empty(m)
+    checked = S[S_CLEAR]  # the start was checked at the clearance itself
+    c = cmd0
+    k0lim = S[S_K0]
+    for k in range(steps):
+        want = target if mode > 0 else steady(cur, int(target), KG, k0lim)
+        if c < want:
+            c1 = min(want, c + rate_ * h)
+        else:
+            c1 = max(want, c - rate_ * h)
+        kmax, umin = rk4(cur, mode, c, c1, h, G, W, T, nxt)
+        if kmax > k0max or umin <= 0.05:
+            return False, c1, k
+        for i in range(n):
+            if abs(nxt[2 + i] - nxt[3 + i]) > BMAX[i]:
+                return False, c1, k
+        half = 0.525 * _moved(cur, nxt, L, Lh, RHO, A0, A1)
+        need = S[S_CLEAR] + half
+        if need > checked and not _free(cur, L, Lh, FP, Y0, Y1, Y2, Y3, Y4, Y5, need):
+            return False, c1, k
+        if not _free(nxt, L, Lh, FP, Y0, Y1, Y2, Y3, Y4, Y5, need):
+            return False, c1, k
+        checked = need
+        if keep:  # the state, the tractor's curvature and speed per metre, the step
+            for j in range(m):
+                PATH[k, j] = nxt[j]
+            k0, u0 = derivative(nxt, mode, c1, G, W[0], T)
+            PATH[k, m] = k0
+            PATH[k, m + 1] = u0
+            PATH[k, m + 2] = h * mode
+        for j in range(m):
+            cur[j] = nxt[j]
+        c = c1
+    for j in range(m):
+        OUT[j] = cur[j]
+    return True, c, steps
+
+
+@jit
+def goal_frame(q, goal):  # type: ignore[no-untyped-def]
+    """The last trailer's pose in the goal's frame: ``(x, y, heading error)``."""
+    m = q.shape[0]
+    dx, dy = q[0] - goal[0], q[1] - goal[1]
+    c, s = math.cos(goal[2]), math.sin(goal[2])
+    return c * dx + s * dy, -s * dx + c * dy, wrap(q[m - 1] - goal[2])
+
+
+@jit
+def connector(  # type: ignore[no-untyped-def]
+    q,
+    cmd0,
+    standing,
+    goal,
+    S,
+    G,
+    L,
+    Lh,
+    FP,
+    RHO,
+    BMAX,
+    KG,
+    KC,
+    Y0,
+    Y1,
+    Y2,
+    Y3,
+    Y4,
+    Y5,
+    PATH,
+    keep,
+):
+    """Reverse from ``q`` onto the goal by the dock's law in the goal's frame (docs/dock.md).
+
+    Per metre of the tractor's reverse, its curvature is the LQ feedback ``κ_0 = -KC ·
+    (y, e_θ, β_1..β_n)`` of the goal-frame offset, heading error and joints (linearised
+    about the straight train, :func:`ntrailer.searchplan.gains`), saturated at ``κ_0max``
+    and moved at most ``S[S_RATE0]`` per metre; the last step is cut to end on the
+    goal's line. Checks as :func:`primitive`. Returns
+    ``(ok, steps)``: ok when clear and within ``S[S_TOL]`` of the goal (m, rad), every
+    joint too; with ``keep`` the states and tractor curvatures go to ``PATH``.
+    """
+    m = q.shape[0]
+    n = m - 3
+    h0 = S[S_STEP]
+    W = np.empty((5, m))
+    T = np.empty(2 * n + 1)
+    A0 = np.empty((n + 1, 2))
+    A1 = np.empty((n + 1, 2))
+    cur = q.copy()
+    nxt = np.empty(m)
+    c = cmd0
+    checked = S[S_CLEAR]
+    cap = PATH.shape[0] if keep else 100000
+    k = 0
+    while k < cap:
+        x, y, e = goal_frame(cur, goal)
+        if x <= 1e-9:
+            break
+        ce = math.cos(e)
+        if ce <= 0.3:
+            return False, k
+        h = h0 if x > h0 * ce else x / ce
+        want = -(KC[0] * y + KC[1] * e)
+        for i in range(n):
+            want -= KC[2 + i] * (cur[2 + i] - cur[3 + i])
+        want = min(S[S_K0], max(-S[S_K0], want))
+        if standing and k == 0:
+            c = want
+        step_ = S[S_RATE0] * h
+        c1 = min(c + step_, max(c - step_, want))
+        kmax, umin = rk4(cur, -1, c1, c1, h, G, W, T, nxt)
+        if kmax > S[S_K0] * (1.0 + 1e-9) or umin <= 0.05:
+            return False, k
+        for i in range(n):
+            if abs(nxt[2 + i] - nxt[3 + i]) > BMAX[i]:
+                return False, k
+        half = 0.525 * _moved(cur, nxt, L, Lh, RHO, A0, A1)
+        need = S[S_CLEAR] + half
+        if need > checked and not _free(cur, L, Lh, FP, Y0, Y1, Y2, Y3, Y4, Y5, need):
+            return False, k
+        if not _free(nxt, L, Lh, FP, Y0, Y1, Y2, Y3, Y4, Y5, need):
+            return False, k
+        checked = need
+        if keep:
+            for j in range(m):
+                PATH[k, j] = nxt[j]
+            k0, u0 = derivative(nxt, -1, c1, G, W[0], T)
+            PATH[k, m] = k0
+            PATH[k, m + 1] = u0
+            PATH[k, m + 2] = -h
+        for j in range(m):
+            cur[j] = nxt[j]
+        c = c1
+        k += 1
+        if h < h0 and x - h * ce < 1e-6:
+            x, y, e = goal_frame(cur, goal)
+            if x <= 1e-6:
+                break
+    x, y, e = goal_frame(cur, goal)
+    tol = S[S_TOL]
+    if abs(x) > tol or abs(y) > tol or abs(e) > tol:
+        return False, k
+    for i in range(n):
+        if abs(cur[2 + i] - cur[3 + i]) > tol:
+            return False, k
+    return True, k
+
+
+@jit
+def _cell(q, dirn, cmd, S, n):  # type: ignore[no-untyped-def]
+    """The node's cell: last trailer's position and heading, joints, direction, command."""
+    key = np.int64(int(math.floor(q[0] / S[S_RES])) + 100003)
+    key = key * np.int64(200011) + np.int64(int(math.floor(q[1] / S[S_RES])) + 100003)
+    key = key * np.int64(1031) + np.int64(int(math.floor(wrap(q[n + 2]) / S[S_RESTH])) + 500)
+    for i in range(n):
+        b = q[2 + i] - q[3 + i]
+        key = key * np.int64(131) + np.int64(int(round(b / S[S_RESB])) + 60)
+    key = key * np.int64(3) + np.int64(dirn + 1)
+    ncmd = int(S[S_NCMD])
+    span = S[S_K0]
+    ic = int(round((cmd / span + 1.0) * 0.5 * (ncmd - 1))) if span > 0.0 else 0
+    key = key * np.int64(97) + np.int64(ic)
+    return key
+
+
+@jit
+def heuristic(q, goal, H, HG):  # type: ignore[no-untyped-def]
+    """The last trailer's distance to the goal: the larger of the grid's and the straight line.
+
+    ``H`` holds the grid distances (m) over cells of ``HG[2]`` m from ``(HG[0], HG[1])``
+    to the connector's start (:mod:`ntrailer.searchplan`), plus the connector's length.
+    """
+    d = math.hypot(q[0] - goal[0], q[1] - goal[1])
+    i = int(math.floor((q[0] - HG[0]) / HG[2]))
+    j = int(math.floor((q[1] - HG[1]) / HG[2]))
+    if 0 <= i < H.shape[0] and 0 <= j < H.shape[1]:
+        turn = HG[3] * abs(wrap(q[q.shape[0] - 1] - goal[2]))
+        return max(d, H[i, j] + turn)
+    return math.inf
+
+
+@jit
+def grid_distance(FREE, SEEDS, cell):  # type: ignore[no-untyped-def]
+    """Distances (m) of every free cell to the nearest seed, over free cells.
+
+    ``SEEDS`` rows ``(i, j, d)``: cell ``(i, j)`` starts at distance ``d``. Dijkstra over
+    the 8 neighbours; cells not reached are ``inf``.
+    """
+    nx, ny = FREE.shape
+    D = np.full((nx, ny), np.inf)
+    heap = [(0.0, 0)]
+    heap.pop()
+    for r in range(SEEDS.shape[0]):
+        gi, gj = int(SEEDS[r, 0]), int(SEEDS[r, 1])
+        if 0 <= gi < nx and 0 <= gj < ny and FREE[gi, gj] and SEEDS[r, 2] < D[gi, gj]:
+            D[gi, gj] = SEEDS[r, 2]
+            heapq.heappush(heap, (SEEDS[r, 2], gi * ny + gj))
+    diag = cell * math.sqrt(2.0)
+    while len(heap) > 0:
+        d, k = heapq.heappop(heap)
+        i, j = k // ny, k % ny
+        if d > D[i, j]:
+            continue
+        for di in range(-1, 2):
+            for dj in range(-1, 2):
+                if di == 0 and dj == 0:
+                    continue
+                a, b = i + di, j + dj
+                if 0 <= a < nx and 0 <= b < ny and FREE[a, b]:
+                    nd = d + (diag if di != 0 and dj != 0 else cell)
+                    if nd < D[a, b]:
+                        D[a, b] = nd
+                        heapq.heappush(heap, (nd, a * ny + b))
+    return D
+
+
+@jit
+def search(  # type: ignore[no-untyped-def]
+    q0,
+    goal,
+    S,
+    G,
+    L,
+    Lh,
+    FP,
+    RHO,
+    BMAX,
+    KG,
+    KC,
+    Y0,
+    Y1,
+    Y2,
+    Y3,
+    Y4,
+    Y5,
+    H,
+    HG,
+    NQ,
+    NCMD,
+    NDIR,
+    NPAR,
+    NTGT,
+):
+    """Hybrid A* from ``q0`` to the goal (module docstring).
+
+    The nodes go to ``NQ`` (state), ``NCMD`` (command at the node), ``NDIR`` (direction
+    that reached it: +1, -1, 0 at the start), ``NPAR`` (parent) and ``NTGT`` (the
+    primitive's target), at most ``NQ.shape[0]`` of them.
+
+    Returns
+    -------
+    (flag, node, nodes, expansions) : tuple of int
+        ``flag``: :data:`F_FOUND` (``node`` is the node the connector leaves from),
+        :data:`F_EXHAUSTED` or :data:`F_BUDGET`.
+    """
+    m = q0.shape[0]
+    n = m - 3
+    cap = NQ.shape[0]
+    ncmd = int(S[S_NCMD])
+    budget = int(S[S_DEADLINE])
+    best = Dict.empty(key_type=types.int64, value_type=types.float64)
+    G_ = np.empty(cap)
+    closed = np.zeros(cap, dtype=np.bool_)
+    for j in range(m):
+        NQ[0, j] = q0[j]
+    NCMD[0] = 0.0
+    NDIR[0] = 0
+    NPAR[0] = -1
+    NTGT[0] = 0.0
+    G_[0] = 0.0
+    count = 1
+    heap = [(S[S_EPS] * heuristic(q0, goal, H, HG), 0)]
+    out = np.empty(m)
+    dummy = np.empty((1, m + 3))
+    expansions = 0
+    while len(heap) > 0:
+        _, node = heapq.heappop(heap)
+        if closed[node]:
+            continue
+        closed[node] = True
+        expansions += 1
+        if expansions > budget:
+            return F_BUDGET, -1, count, expansions
+        q = NQ[node]
+        x, y, e = goal_frame(q, goal)
+        if S[S_XLO] <= x <= S[S_XHI] and abs(y) <= 0.15 * x and abs(e) <= 0.35:
+            straight = True
+            for i in range(n):
+                if abs(q[2 + i] - q[3 + i]) > 0.35:
+                    straight = False
+            if straight:
+                ok, _ = connector(
+                    q,
+                    NCMD[node],
+                    NDIR[node] != -1,
+                    goal,
+                    S,
+                    G,
+                    L,
+                    Lh,
+                    FP,
+                    RHO,
+                    BMAX,
+                    KG,
+                    KC,
+                    Y0,
+                    Y1,
+                    Y2,
+                    Y3,
+                    Y4,
+                    Y5,
+                    dummy,
+                    False,
+                )
+                if ok:
+                    return F_FOUND, node, count, expansions
+        for mode in (1, -1):
+            span = S[S_K0]
+            for j in range(ncmd):
+                target = span * (2.0 * j / (ncmd - 1) - 1.0) if ncmd > 1 else 0.0
+                if mode < 0:
+                    target = float(j)  # the steady turn KG[j]
+                cusp = NDIR[node] != mode
+                c0 = NCMD[node]
+                if cusp:  # standing, the steering turns to what the primitive wants first
+                    c0 = target if mode > 0 else steady(q, j, KG, S[S_K0])
+                ok, c1, _ = primitive(
+                    q,
+                    mode,
+                    c0,
+                    target,
+                    S[S_LEN],
+                    S,
+                    G,
+                    L,
+                    Lh,
+                    FP,
+                    RHO,
+                    BMAX,
+                    KG,
+                    KC,
+                    Y0,
+                    Y1,
+                    Y2,
+                    Y3,
+                    Y4,
+                    Y5,
+                    out,
+                    dummy,
+                    False,
+                )
+                if not ok:
+                    continue
+                g = G_[node] + S[S_LEN] * (1.0 if mode > 0 else S[S_WREV])
+                if cusp and NDIR[node] != 0:
+                    g += S[S_CUSP]
+                hval = heuristic(out, goal, H, HG)
+                if not math.isfinite(hval):
+                    continue
+                key = _cell(out, mode, c1, S, n)
+                if key in best and best[key] <= g + 1e-9:
+                    continue
+                if count >= cap:
+                    return F_BUDGET, -1, count, expansions
+                best[key] = g
+                for k in range(m):
+                    NQ[count, k] = out[k]
+                NCMD[count] = c1
+                NDIR[count] = mode
+                NPAR[count] = node
+                NTGT[count] = target
+                G_[count] = g
+                heapq.heappush(heap, (g + S[S_EPS] * hval, count))
+                count += 1
+    return F_EXHAUSTED, -1, count, expansions

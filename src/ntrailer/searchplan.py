@@ -1,0 +1,550 @@
+r"""``--planner search``: plan a dock through a yard by hybrid A*, then time-parametrise it.
+
+:func:`plan_search` sets up the compiled search (:mod:`ntrailer.search`) for a run:
+primitive lengths and cells scaled to the train, the curvature limits of the tractor
+(car-like: ``tan φ_max / ℓ``) and of the last trailer (its steady turn at that limit),
+the heuristic's grid around the yard's obstacles, the budget of ``plan_time_max``. It
+then rebuilds the chosen primitives finely and gives the path a speed profile within
+the limits (:func:`time_parametrise`): ``|u_0| ≤ u_max``, ``|du_0/dt| ≤ du_max``,
+``|dφ/dt| ≤ steer_rate_max`` (slowing where the curvature changes, steering while
+standing at cusps), starting and ending at rest. The result is a
+:class:`ntrailer.planner.Plan` on a uniform time grid, which the dock tracks as it
+tracks ``--planner ocp``'s (:func:`ntrailer.planner.reference_table`).
+
+Units: SI, angles in radians.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import search as K
+from .errors import InputError
+from .geometry import Footprint, Yard, train_clearance, train_free
+from .planner import Plan, PlanError
+from .vehicle import Vehicle
+
+__all__ = ["NoPlan", "SearchPlan", "plan_search", "time_parametrise"]
+
+FloatArray = NDArray[np.float64]
+
+MARGIN = 0.9
+"""The plan's limits (speed, acceleration, steering, its rate, joints) are the run's
+times this, leaving the tracker some authority (as ``--planner ocp``)."""
+
+VIRTUAL_WHEELBASE = 1.0
+"""m: a tractor that is not car-like is tracked as one of this wheelbase, its steering
+angle standing for its curvature (``κ_0 = tan φ / ℓ``)."""
+
+
+_compiled = False  # whether this process has compiled the search (its first call)
+
+
+class NoPlan(PlanError):
+    """The search found no manoeuvre; the message says why (start boxed in, unreachable)."""
+
+
+@dataclass(frozen=True, eq=False)
+class SearchPlan:
+    """A searched manoeuvre, before and after its time parametrisation.
+
+    Attributes
+    ----------
+    plan : Plan
+        The reference on a uniform time grid (:class:`ntrailer.planner.Plan`).
+    path : ndarray, shape (K, n + 3)
+        The fine path's states (m, m, rad...), every RK4 step of the search.
+    planning_time : float
+        Wall time of the search and the parametrisation (s).
+    length : float
+        Distance the last trailer travels (m).
+    expansions, nodes : int
+        The search's expanded and generated nodes.
+    """
+
+    plan: Plan
+    path: FloatArray
+    planning_time: float
+    length: float
+    expansions: int
+    nodes: int
+
+    @property
+    def cusps(self) -> int:
+        """How many times the tractor changes direction."""
+        return self.plan.cusps
+
+
+def _curvatures(veh: Vehicle, drive: Any, margin: float) -> tuple[float, float, float]:
+    """``(κ_0max, κ_nmax, ℓ)``: the tractor's limit, the last trailer's steady turn at it."""
+    lam = sum(a + abs(b) for a, b in zip(veh.L, veh.Lh, strict=True)) or 1.0
+    if drive.steer_max is not None and drive.wheelbase is not None:
+        ell = float(drive.wheelbase)
+        k0 = math.tan(margin * drive.steer_max) / ell
+    else:  # turns in place: a turn of a fifth of the train's length (the plan's choice)
+        ell = VIRTUAL_WHEELBASE
+        k0 = 1.0 / max(0.2, 0.2 * lam)
+    r2 = 1.0 / k0**2
+    for a, b in zip(veh.L, veh.Lh, strict=True):
+        r2 += b * b - a * a  # steady turn: R_i² = R_{i-1}² + Lh_i² - L_i²
+    rn = max(math.sqrt(max(r2, 0.0)), veh.L[-1] + abs(veh.Lh[-1])) if veh.n else 1.0 / k0
+    return k0, 0.85 / rn, ell
+
+
+def _grid(
+    yard: Yard, fp: Footprint, goal: FloatArray, S: FloatArray, q0: FloatArray, turn: float
+) -> tuple[FloatArray, FloatArray]:
+    """The heuristic's grid: the last trailer's distances to the connector's starts.
+
+    The seeds are the cells along the goal's axis from ``S_XLO`` to ``S_XHI`` in front
+    of it, each at its distance to the goal. A cell is free when a square of half the
+    last trailer's width around its centre keeps the clearance from the yard
+    (:func:`ntrailer.geometry.train_free`). Returns the distances (m) and ``(x0, y0,
+    cell, turn)``: the grid's corner, its cell (m) and the heading term's radius (m).
+    """
+    cell = S[K.S_RES]
+    packed = yard.pack()
+    b = yard.bounds
+    if b is None:  # the box around the start, the goal and the obstacles, padded
+        ax = np.array(
+            [goal[0] + S[K.S_XHI] * math.cos(goal[2]), goal[1] + S[K.S_XHI] * math.sin(goal[2])]
+        )
+        pts = [q0[:2], goal[:2], ax]
+        if packed.verts.size:
+            pts.append(packed.verts)
+        if packed.circles.size:
+            pts.append(packed.circles[:, :2] - packed.circles[:, 2:3])
+            pts.append(packed.circles[:, :2] + packed.circles[:, 2:3])
+        a = np.vstack([np.atleast_2d(p) for p in pts])
+        pad = 20.0 * cell
+        b = (a[:, 0].min() - pad, a[:, 0].max() + pad, a[:, 1].min() - pad, a[:, 1].max() + pad)
+    x0, x1, y0, y1 = b
+    cellsize = max(cell, (x1 - x0) / 600.0, (y1 - y0) / 600.0)
+    nx = max(2, int(math.ceil((x1 - x0) / cellsize)))
+    ny = max(2, int(math.ceil((y1 - y0) / cellsize)))
+    half = 0.25 * fp.width[-1]
+    w = np.array([2.0 * half])
+    f = np.array([half])
+    none = np.zeros(0)
+    free = np.zeros((nx, ny), dtype=np.bool_)
+    q = np.zeros(3)
+    for i in range(nx):
+        for j in range(ny):
+            q[0] = x0 + (i + 0.5) * cellsize
+            q[1] = y0 + (j + 0.5) * cellsize
+            free[i, j] = train_free(q, none, none, w, f, f, *packed, yard.clearance)
+    xs = np.arange(S[K.S_XLO], S[K.S_XHI] + 1e-9, 0.5 * cellsize)
+    seeds = np.column_stack(
+        [
+            np.floor((goal[0] + xs * math.cos(goal[2]) - x0) / cellsize),
+            np.floor((goal[1] + xs * math.sin(goal[2]) - y0) / cellsize),
+            xs,
+        ]
+    )
+    D = K.grid_distance(free, seeds, cellsize)
+    return D, np.array([x0, y0, cellsize, turn])
+
+
+def time_parametrise(
+    path: FloatArray,
+    *,
+    u_max: float,
+    a_max: float,
+    steer_max: float,
+    steer_rate: float,
+    wheelbase: float,
+    step: float = 0.05,
+) -> Plan:
+    """A speed profile along a searched path, sampled every ``step`` s (module docstring).
+
+    Parameters
+    ----------
+    path : ndarray, shape (K, n + 6)
+        Row ``k``: the state after step ``k``, the tractor's curvature ``κ_0`` (1/m), its
+        speed per unit speed of the leading unit, and the step's signed length (m; the
+        sign is the direction). Row 0 is the start (step length 0).
+    u_max, a_max : float
+        Bounds on ``|u_0|`` (m/s) and ``|du_0/dt|`` (m/s²).
+    steer_max, steer_rate : float
+        ``|φ|`` (rad) and ``|dφ/dt|`` (rad/s) bounds (``inf``: none).
+    wheelbase : float
+        ``ℓ`` (m) of ``φ = atan(ℓ κ_0)``.
+    step : float
+        The time grid (s).
+    """
+    m = path.shape[1] - 3
+    q = path[:, :m]
+    phi = np.clip(np.arctan(wheelbase * path[:, m]), -steer_max, steer_max)
+    ratio = np.maximum(np.abs(path[:, m + 1]), 1e-3)
+    ds = np.abs(path[:, m + 2])
+    sign = np.sign(path[:, m + 2])
+    sign[0] = sign[1] if len(sign) > 1 else 1.0
+    # where the direction changes (a cusp) the speed is 0; segments between
+    stops = np.zeros(len(ds), dtype=bool)
+    stops[0] = stops[-1] = True
+    stops[1:] |= np.r_[sign[1:] != sign[:-1]]
+    stops[:-1] |= np.r_[sign[1:] != sign[:-1]]
+    vmax = u_max / ratio  # the leading unit's speed limit
+    if math.isfinite(steer_rate):
+        dphi = np.abs(np.diff(phi, prepend=phi[0]))
+        with np.errstate(divide="ignore"):
+            per_m = np.where(ds > 0, dphi / np.maximum(ds, 1e-12), 0.0)
+        lim = np.where(per_m > 1e-9, steer_rate / np.maximum(per_m, 1e-12), np.inf)
+        vmax = np.minimum(vmax, lim)
+        vmax[:-1] = np.minimum(vmax[:-1], lim[1:])
+    acc = a_max / ratio
+    v = np.where(stops, 0.0, vmax)
+    for k in range(1, len(v)):  # forward pass, then backward
+        v[k] = min(v[k], math.sqrt(v[k - 1] ** 2 + 2.0 * min(acc[k], acc[k - 1]) * ds[k]))
+        if stops[k - 1] and k > 1 and sign[k] != sign[k - 1]:
+            v[k] = min(v[k], vmax[k])
+    for k in range(len(v) - 2, -1, -1):
+        v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2.0 * min(acc[k], acc[k + 1]) * ds[k + 1]))
+    # times of the samples; at a stop, the steering turns while standing
+    t = np.zeros(len(v))
+    for k in range(1, len(v)):
+        vv = v[k] + v[k - 1]
+        dt = 2.0 * ds[k] / vv if vv > 0 else 0.0
+        if sign[k] != sign[k - 1] and k > 1 or (k == 1):
+            turn = abs(phi[k] - phi[k - 1]) / steer_rate if math.isfinite(steer_rate) else 0.0
+            dt += turn
+        t[k] = t[k - 1] + dt
+    # the samples on the uniform grid: states by linear interpolation over time
+    total = float(t[-1])
+    N = max(4, int(math.ceil(total / step)))
+    grid = np.linspace(0.0, total, N + 1)
+    states = np.column_stack([np.interp(grid, t, q[:, j]) for j in range(m)])
+    speed = np.interp(grid, t, sign * ratio * v)
+    steering = np.interp(grid, t, phi)
+    speed[0] = speed[-1] = 0.0
+    h = total / N
+    return Plan(
+        times=grid,
+        states=states,
+        speed=speed,
+        steering=steering,
+        accel=np.diff(speed) / h,
+        steering_rate=np.diff(steering) / h,
+        wheelbase=wheelbase,
+        solve_time=0.0,
+        iterations=0,
+    )
+
+
+def _settings(
+    veh: Vehicle, k0: float, kn: float, yard: Yard, steer_rate: float, u: float, ell: float
+) -> FloatArray:
+    n = veh.n
+    lam = sum(a + abs(b) for a, b in zip(veh.L, veh.Lh, strict=True)) or 1.0
+    r0 = 1.0 / k0
+    length = max(0.1, min(0.5 * r0, 0.35 * lam))
+    S = np.zeros(K.S_SIZE)
+    S[K.S_LEN] = length
+    S[K.S_STEP] = length / max(4, math.ceil(length / 0.05))
+    S[K.S_K0] = k0
+    S[K.S_KN] = kn
+    # commands move at the steering rate at the plan's speed, or over a primitive
+    per_m0 = k0 / length
+    if math.isfinite(steer_rate):
+        per_m0 = min(per_m0 * 2.0, steer_rate / (ell * max(u, 1e-3)))
+    S[K.S_RATE0] = per_m0
+    S[K.S_RATEN] = per_m0 * kn / k0
+    S[K.S_RES] = length
+    S[K.S_RESTH] = 0.15
+    S[K.S_RESB] = 0.3
+    S[K.S_CLEAR] = yard.clearance
+    S[K.S_WREV] = 1.2
+    S[K.S_CUSP] = 2.0 * length + 0.5 * lam
+    S[K.S_EPS] = 2.0
+    S[K.S_KY] = 3.0 / lam
+    S[K.S_KTH] = 8.0 / lam
+    S[K.S_XLO] = 2.0 * lam
+    S[K.S_XHI] = 4.0 * lam
+    S[K.S_TOL] = 0.006
+    S[K.S_NCMD] = 5
+    S[K.S_MAXN] = 400000
+    del n
+    return S
+
+
+def _step_fn(G: FloatArray, h: float):  # type: ignore[no-untyped-def]
+    W = np.empty((5, G.shape[0] + 3))
+    T = np.empty(2 * G.shape[0] + 1)
+    out = np.empty(G.shape[0] + 3)
+
+    def f(q: FloatArray, k0: float) -> FloatArray:
+        K.rk4(q, -1, k0, k0, h, G, W, T, out)
+        return out.copy()
+
+    return f
+
+
+def _state(y: float, e: float, beta: FloatArray) -> FloatArray:
+    """The state of goal-frame ``(y, e, β)`` (the goal at the origin, heading 0)."""
+    n = beta.shape[0]
+    th = np.empty(n + 1)
+    th[n] = e
+    for i in range(n, 0, -1):
+        th[i - 1] = th[i] + beta[i - 1]
+    return np.concatenate([[0.0, y], th])
+
+
+def _lq(A: FloatArray, B: FloatArray, Q: FloatArray, R: float) -> FloatArray:
+    """The infinite-horizon discrete LQ gain (Riccati iterated to convergence)."""
+    P = Q.copy()
+    for _ in range(5000):
+        BtP = B.T @ P
+        Kg = np.linalg.solve(R + BtP @ B, BtP @ A)
+        Pn = Q + A.T @ P @ (A - B @ Kg)
+        if np.max(np.abs(Pn - P)) <= 1e-10 * max(1.0, float(np.max(np.abs(P)))):
+            P = Pn
+            break
+        P = Pn
+    BtP = B.T @ P
+    return np.asarray(np.linalg.solve(R + BtP @ B, BtP @ A)).ravel()
+
+
+def gains(G: FloatArray, S: FloatArray, BMAX: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The reverse primitives' steady turns and gains ``KG``, the connector's gain ``KC``.
+
+    Linearised by central differences of one RK4 step of the reverse (per metre of the
+    tractor), about each steady turn (found by Newton) and about the straight train;
+    LQ weights: joints 0.2 rad, lateral offset a fifth of the train, heading 0.2 rad,
+    the tractor's curvature its limit.
+    """
+    n = G.shape[0]
+    h = S[K.S_STEP]
+    f = _step_fn(G, h)
+    k0max = S[K.S_K0]
+    ncmd = int(S[K.S_NCMD])
+    eps = 1e-6
+
+    def beta_of(q: FloatArray) -> FloatArray:
+        return q[2:-1] - q[3:]
+
+    def jac_beta(b: FloatArray, k0: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        base = beta_of(f(_state(0.0, 0.0, b), k0))
+        A = np.empty((n, n))
+        for i in range(n):
+            d = np.zeros(n)
+            d[i] = eps
+            A[:, i] = (
+                beta_of(f(_state(0.0, 0.0, b + d), k0)) - beta_of(f(_state(0.0, 0.0, b - d), k0))
+            ) / (2 * eps)
+        Bv = (
+            beta_of(f(_state(0.0, 0.0, b), k0 + eps)) - beta_of(f(_state(0.0, 0.0, b), k0 - eps))
+        ) / (2 * eps)
+        return base, A, Bv.reshape(n, 1)
+
+    # the reverse targets: tractor curvatures whose steady turn keeps every joint
+    # within 0.6 of its bound
+    span = k0max
+    for _ in range(40):
+        b = np.zeros(n)
+        ok = True
+        for _it in range(60):
+            nxt, A, _ = jac_beta(b, span)
+            r = nxt - b
+            if np.max(np.abs(r)) < 1e-12:
+                break
+            try:
+                b = b - np.linalg.solve(A - np.eye(n), r)
+            except np.linalg.LinAlgError:
+                ok = False
+                break
+            if not np.all(np.isfinite(b)) or np.any(np.abs(b) > 0.6 * BMAX):
+                ok = False
+                break
+        if ok and np.max(np.abs(jac_beta(b, span)[0] - b)) < 1e-9:
+            break
+        span *= 0.85
+    KG = np.zeros((ncmd, 1 + 2 * n))
+    Qb = np.eye(n) / 0.3**2 * h
+    Rk = 1.0 / k0max**2
+    for j in range(ncmd):
+        k0 = span * (2.0 * j / (ncmd - 1) - 1.0) if ncmd > 1 else 0.0
+        b = np.zeros(n)
+        for _it in range(60):
+            nxt, A, _ = jac_beta(b, k0)
+            r = nxt - b
+            if np.max(np.abs(r)) < 1e-13:
+                break
+            b = b - np.linalg.solve(A - np.eye(n), r)
+        _, A, Bv = jac_beta(b, k0)
+        KG[j, 0] = k0
+        KG[j, 1 : 1 + n] = b
+        KG[j, 1 + n :] = _lq(A, Bv, Qb, 4.0 * Rk * h)
+    # the connector: (y, e, β) about the straight train
+    lam = float(np.sum(G[:, 0] + np.abs(G[:, 1]))) or 1.0
+
+    def z_of(q: FloatArray) -> FloatArray:
+        return np.concatenate([[q[1], q[-1]], beta_of(q)])
+
+    def g(z: FloatArray, k0: float) -> FloatArray:
+        return z_of(f(_state(z[0], z[1], z[2:]), k0))
+
+    z0 = np.zeros(n + 2)
+    A = np.empty((n + 2, n + 2))
+    for i in range(n + 2):
+        d = np.zeros(n + 2)
+        d[i] = eps
+        A[:, i] = (g(z0 + d, 0.0) - g(z0 - d, 0.0)) / (2 * eps)
+    Bv = ((g(z0, eps) - g(z0, -eps)) / (2 * eps)).reshape(-1, 1)
+    Qc = np.diag([1.0 / (0.1 * lam) ** 2, 1.0 / 0.2**2] + [1.0 / 0.3**2] * n)
+    KC = _lq(A, Bv, Qc * h, 4.0 * Rk * h)
+    return KG, KC
+
+
+def plan_search(
+    vehicle: Vehicle,
+    q0: ArrayLike,
+    goal: tuple[float, float, float],
+    *,
+    drive: Any,
+    u_max: float,
+    du_max: float,
+    beta_max: ArrayLike,
+    yard: Yard | None = None,
+    footprint: Footprint | None = None,
+    time_max: float = 10.0,
+    margin: float = MARGIN,
+) -> SearchPlan:
+    """Search a manoeuvre from ``q0`` to ``goal`` through ``yard`` (module docstring).
+
+    Raises
+    ------
+    NoPlan
+        With the reason: the start or goal not clear, the goal unreachable, or the
+        budget ``time_max`` (s) used up.
+    """
+    started = time.perf_counter()
+    veh = vehicle
+    n, m = veh.n, veh.n + 3
+    yard = yard if yard is not None else Yard()
+    fp = footprint if footprint is not None else Footprint.default(veh.L, veh.Lh)
+    q0 = np.array(q0, dtype=float)
+    goal_ = np.array(goal, dtype=float)
+    if not (math.isfinite(u_max) and math.isfinite(du_max)):
+        raise InputError("planner 'search' needs finite u_max and du_max")
+    k0, kn, ell = _curvatures(veh, drive, margin)
+    steer_max = drive.steer_max if drive.steer_max is not None else math.atan(ell * k0 / margin)
+    rate_ = drive.steer_rate_max if drive.steer_rate_max is not None else math.inf
+    S = _settings(veh, k0, kn, yard, margin * rate_, margin * u_max, ell)
+    L = np.array(veh.L, dtype=float)
+    Lh = np.array(veh.Lh, dtype=float)
+    FP = np.array(fp.arrays())
+    FP = np.ascontiguousarray(FP)
+    RHO = np.hypot(np.maximum(FP[1], FP[2]), 0.5 * FP[0])
+    BMAX = margin * np.broadcast_to(np.asarray(beta_max, dtype=float), (n,)).copy()
+    packed = yard.pack()
+    G = veh.coefficients
+    c0, unit0, obst0 = train_clearance(q0, L, Lh, *FP, *packed)
+    if c0 < yard.clearance or (yard.clearance == 0.0 and c0 <= 0.0):
+        from .geometry import describe_obstacle
+
+        raise NoPlan(
+            f"start boxed in: unit {unit0} is {c0:.3g} m from {describe_obstacle(obst0)}, "
+            f"closer than the clearance {yard.clearance:g} m"
+        )
+    qg = np.concatenate([goal_[:2], np.full(n + 1, goal_[2])])
+    cg, unitg, obstg = train_clearance(qg, L, Lh, *FP, *packed)
+    if cg < yard.clearance or (yard.clearance == 0.0 and cg <= 0.0):
+        from .geometry import describe_obstacle
+
+        raise NoPlan(
+            f"goal unreachable: there unit {unitg} is {cg:.3g} m from "
+            f"{describe_obstacle(obstg)}, closer than the clearance {yard.clearance:g} m"
+        )
+    for i in range(n):
+        if abs(q0[2 + i] - q0[3 + i]) > BMAX[i]:
+            q0b = abs(q0[2 + i] - q0[3 + i])
+            raise NoPlan(f"start folded: beta_{i + 1} = {q0b:.3g} rad is past the plan's bound")
+    H, HG = _grid(yard, fp, goal_, S, q0, 0.5 / kn)
+    if not math.isfinite(K.heuristic(q0, goal_, H, HG)):
+        raise NoPlan("goal unreachable: no way round the obstacles for the last trailer")
+    cap = int(S[K.S_MAXN])
+    NQ = np.empty((cap, m))
+    NCMD = np.empty(cap)
+    NDIR = np.empty(cap, dtype=np.int64)
+    NPAR = np.empty(cap, dtype=np.int64)
+    NTGT = np.empty(cap)
+    budget = 4000
+    KG, KC = gains(G, S, BMAX)
+    args = (L, Lh, FP, RHO, BMAX, KG, KC, *packed)
+    global _compiled
+    while True:
+        S[K.S_DEADLINE] = budget
+        t0 = time.perf_counter()
+        flag, node, nodes, expansions = K.search(
+            q0, goal_, S, G, *args, H, HG, NQ, NCMD, NDIR, NPAR, NTGT
+        )
+        if not _compiled:  # the first call compiled the search: its time is not the budget's
+            started += time.perf_counter() - t0
+            _compiled = True
+        spent = time.perf_counter() - started
+        if flag == K.F_FOUND:
+            break
+        if flag == K.F_EXHAUSTED:
+            raise NoPlan(
+                f"goal unreachable: the search expanded every reachable state ({expansions}) "
+                "without a clear way in"
+            )
+        if nodes >= cap or spent * 3.0 > time_max:
+            raise NoPlan(
+                f"no plan within plan_time_max = {time_max:g} s ({expansions} states expanded)"
+            )
+        budget *= 2
+    path = _rebuild(node, q0, goal_, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT)
+    plan = time_parametrise(
+        path,
+        u_max=margin * u_max,
+        a_max=margin * du_max,
+        steer_max=margin * steer_max,
+        steer_rate=margin * rate_,
+        wheelbase=ell,
+    )
+    spent = time.perf_counter() - started
+    plan = Plan(**{**vars(plan), "solve_time": spent, "iterations": int(expansions)})
+    length = float(np.sum(np.hypot(np.diff(path[:, 0]), np.diff(path[:, 1]))))
+    return SearchPlan(plan, path[:, :m].copy(), spent, length, int(expansions), int(nodes))
+
+
+def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT) -> FloatArray:  # type: ignore[no-untyped-def]
+    """The fine path of the found node's primitives and the connector (see time_parametrise)."""
+    m = q0.shape[0]
+    chain = []
+    k = node
+    while k > 0:
+        chain.append(k)
+        k = int(NPAR[k])
+    chain.reverse()
+    rows = [np.concatenate([q0, [0.0, 1.0, 0.0]])]
+    cap = int(math.ceil(S[K.S_LEN] / S[K.S_STEP])) + 2
+    out = np.empty(m)
+    for k in chain:
+        par = int(NPAR[k])
+        mode = int(NDIR[k])
+        target = float(NTGT[k])
+        c0 = float(NCMD[par])
+        if int(NDIR[par]) != mode:
+            c0 = target if mode > 0 else K.steady(NQ[par], int(target), args[5], S[K.S_K0])
+        buf = np.empty((cap, m + 3))
+        ok, _, steps = K.primitive(
+            NQ[par], mode, c0, target, S[K.S_LEN], S, G, *args, out, buf, True
+        )
+        if not ok:  # the search accepted it: the same call cannot fail
+            raise RuntimeError("a primitive of the found path failed when rebuilt")
+        rows.extend(buf[:steps])
+    buf = np.empty((200000, m + 3))
+    standing = int(NDIR[node]) != -1
+    ok, steps = K.connector(NQ[node], float(NCMD[node]), standing, goal, S, G, *args, buf, True)
+    if not ok:
+        raise RuntimeError("the connector of the found path failed when rebuilt")
+    rows.extend(buf[:steps])
+    return np.array(rows)

@@ -178,12 +178,48 @@ def _summary_text(result: Any) -> str:
 
 
 def _plan_first(config: RunConfig, args: argparse.Namespace) -> None:
-    """A planned dock plans before its run, saying so (IPOPT takes seconds)."""
+    """A planned dock plans before its run, saying so (IPOPT takes seconds).
+
+    A searched dock with no plan fails the run (exit 1, the reason in one line): in a
+    yard, staging instead would drive into the walls.
+    """
     if config.planner == "none":
         return
-    if not args.quiet:
+    if not args.quiet and config.planner == "ocp":
         print("ntrailer: planning the dock (CasADi, IPOPT)...", file=sys.stderr, flush=True)
     config.dock_plan  # noqa: B018  (computed once, kept by the config)
+    if config.planner == "search" and config.dock_plan is None:
+        raise SimulationError(f"no plan: {config.plan_failure}")
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from .outputs import Outputs
+    from .planout import plan_dict, plan_figure, plan_text
+    from .searchplan import NoPlan, plan_for
+
+    config = resolve_run(args)
+    if config.strategy != "dock" or config.planner != "search":
+        config = config.replace(strategy="dock", planner="search")
+    with Outputs() as out:  # every output checked before the work, written all or none
+        js = out.file("--json", args.json, (".json",))
+        png = out.file("--plot", args.plot, (".png",))
+        try:
+            searched = plan_for(config)
+        except NoPlan as exc:
+            raise SimulationError(f"no plan: {exc}") from None
+        data = plan_dict(searched, config)
+        if js is not None:
+            import json
+
+            out.stage(js).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+        if png is not None:
+            from .plot import save_figure
+
+            save_figure(plan_figure(searched, config), out.stage(png))
+        out.commit()
+    if not args.quiet:
+        print(plan_text(data))
+    return 0
 
 
 def _plan_text(config: Any) -> str:
@@ -194,9 +230,10 @@ def _plan_text(config: Any) -> str:
         return f"\n  plan                  none: {config.plan_failure}; the dock staged instead"
     plan = config.dock_plan[0]
     cusps = f"{plan.cusps} cusp" + ("" if plan.cusps == 1 else "s")
+    how = "search" if config.planner == "search" else "IPOPT"
     return (
         f"\n  plan                  {plan.duration:.3f} s, {cusps}, tractor "
-        f"{plan.tractor_travel:.3g} m (IPOPT {plan.solve_time:.2g} s)"
+        f"{plan.tractor_travel:.3g} m ({how} {plan.solve_time:.2g} s)"
     )
 
 
@@ -480,6 +517,20 @@ def build_parser() -> argparse.ArgumentParser:
         _add_option(out, opt)
     _add_force(sim)
     sim.set_defaults(handler=_cmd_simulate)
+
+    pln = sub.add_parser(
+        "plan",
+        help="plan a dock through a yard without simulating",
+        description="Plan the dock (planner 'search') and print its time, length, cusps, "
+        "least clearance and the planning wall time.",
+    )
+    add_run_arguments(pln)
+    po = pln.add_argument_group("output")
+    po.add_argument("--json", metavar="FILE", help="the plan as JSON (docs/plan-schema.md)")
+    po.add_argument("--plot", metavar="FILE", help="the yard, footprints and swept path (PNG)")
+    po.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    po.add_argument("-q", "--quiet", action="store_true", help="print no summary")
+    pln.set_defaults(handler=_cmd_plan)
 
     rep = sub.add_parser(
         "reproduce",

@@ -80,7 +80,7 @@ MAX_SIGMA_POS = 1000.0
 KZ_NOISY = 10.0
 """The paper's ``k_z`` (rad/s): the filter bandwidth used when the measurements are noisy."""
 LAWS = ("paper", "normalized")
-PLANNERS = ("none", "ocp")
+PLANNERS = ("none", "ocp", "search")
 SATURATIONS = ("scale", "clip")
 LIMIT_KEYS = ("u_max", "w_max", "du_max", "dw_max")
 DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max", "steer_rate_max")
@@ -989,8 +989,19 @@ TABLE: tuple[Key, ...] = (
         meaning="strategy `dock`: `none` stages on the goal's axis, then reverses along it; "
         "`ocp` plans the time-optimal manoeuvre to the goal (cusps allowed, the train straight "
         "and stopped at the end; CasADi and IPOPT, extra `planner`) and tracks it by "
-        "time-varying LQ, then stages if it did not dock",
+        "time-varying LQ, then stages if it did not dock; `search` plans around the yard's "
+        "obstacles by a compiled hybrid A* over motion primitives (every footprint kept "
+        "clear) and tracks it the same way; no plan fails the run",
         default="none",
+    ),
+    Key(
+        name="plan_time_max",
+        kind=Real(POSITIVE),
+        meaning="planner `search`: the planning budget (wall time after the first compile); "
+        "a plan not found within it is no plan (the run fails: exit 1)",
+        default=10.0,
+        unit="s",
+        metavar="S",
     ),
     Key(
         name="u_max",
@@ -1443,6 +1454,7 @@ class RunConfig:
     path: Any = DEFAULTS["path"]
     direction: int = DEFAULTS["direction"]
     planner: str = DEFAULTS["planner"]
+    plan_time_max: float = DEFAULTS["plan_time_max"]
     u_max: float | None = DEFAULTS["u_max"]
     w_max: float | None = DEFAULTS["w_max"]
     du_max: float | None = DEFAULTS["du_max"]
@@ -1619,7 +1631,15 @@ class RunConfig:
                 f"planner = {self.planner!r} plans the dock: it needs strategy 'dock', "
                 f"not {self.strategy!r}"
             )
-        planner.bounds(self, 1.0)
+        if self.planner == "search":
+            lim = self.limits
+            if not math.isfinite(lim.u_max) or not math.isfinite(lim.du_max):
+                raise InputError(
+                    f"planner 'search' needs finite u_max and du_max (here {lim.u_max:g} m/s "
+                    f"and {lim.du_max:g} m/s^2): the plan's speed profile keeps them"
+                )
+        else:
+            planner.bounds(self, 1.0)
         if importlib.util.find_spec("casadi") is None:
             raise InputError(planner.EXTRA)
 
@@ -1638,11 +1658,23 @@ class RunConfig:
             from . import planner
 
             try:
-                found = planner.plan(self)
+                if self.planner == "search":
+                    from .searchplan import plan_for
+
+                    searched = plan_for(self)
+                    object.__setattr__(self, "_search_plan", searched)
+                    found = searched.plan
+                else:
+                    found = planner.plan(self)
             except planner.PlanError as e:
                 cached = str(e)
             else:
-                table, h = planner.reference_table(found, self)
+                if self.planner == "search":
+                    from .searchplan import reference_table
+
+                    table, h = reference_table(found, self)
+                else:
+                    table, h = planner.reference_table(found, self)
                 table.setflags(write=False)
                 cached = (found, table, h)
             object.__setattr__(self, "_dock_plan", cached)

@@ -510,6 +510,8 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
         P[P_PLAN] = 1.0
         P[P_PLANH] = planned[2]
         P[P_PLANK] = planned[1].shape[0] - 1
+        if not car:  # a searched plan's virtual wheelbase (ntrailer.searchplan)
+            P[P_ELL] = planned[0].wheelbase
     P.setflags(write=False)
     path = config.follow_path
     if planned is not None:

@@ -548,3 +548,44 @@ def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT) -> FloatArr
         raise RuntimeError("the connector of the found path failed when rebuilt")
     rows.extend(buf[:steps])
     return np.array(rows)
+
+
+def plan_for(config: Any, q0: ArrayLike | None = None) -> SearchPlan:
+    """:func:`plan_search` for a run: its vehicle, start (or ``q0``), goal, limits and yard.
+
+    Raises
+    ------
+    NoPlan
+        As :func:`plan_search`.
+    """
+    lim = config.limits
+    return plan_search(
+        config.vehicle,
+        config.initial if q0 is None else q0,
+        tuple(config.goal),
+        drive=config.drive,
+        u_max=lim.u_max,
+        du_max=lim.du_max,
+        beta_max=config.beta_max,
+        yard=config.yard,
+        footprint=config.footprint,
+        time_max=float(config.plan_time_max),
+    )
+
+
+def reference_table(plan: Plan, config: Any) -> tuple[FloatArray, float]:
+    """:func:`ntrailer.planner.reference_table` of a searched plan (any tractor).
+
+    A tractor that is not car-like is tracked as one of :data:`VIRTUAL_WHEELBASE`, its
+    steering bounded by the plan's curvature limit.
+    """
+    from types import SimpleNamespace
+
+    from . import planner
+
+    drive = config.drive
+    if drive.steer_max is None or drive.wheelbase is None:
+        k0, _, ell = _curvatures(config.vehicle, drive, 1.0)
+        drive = SimpleNamespace(wheelbase=ell, steer_max=math.atan(ell * k0), steer_rate_max=None)
+    shim = SimpleNamespace(vehicle=config.vehicle, limits=config.limits, drive=drive)
+    return planner.reference_table(plan, shim)

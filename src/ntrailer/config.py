@@ -689,7 +689,7 @@ class Obstacles(Kind):
 
     def parse(self, key: Key, text: Any) -> Any:  # noqa: D102
         texts = [text] if isinstance(text, str) else list(text)
-        out = []
+        out: list[dict[str, Any]] = []
         for t in texts:
             kind, _, numbers_ = t.partition(":")
             values = _split_floats(key.flag, numbers_)
@@ -1616,7 +1616,7 @@ class RunConfig:
                     f"{name}: unit {unit}'s footprint overlaps {describe_obstacle(code)} at {what}"
                 )
             raise InputError(
-                f"{name}: unit {unit}'s footprint is {d:.3g} m from {describe_obstacle(code)} "
+                f"{name}: unit {unit}'s footprint is {d:.6g} m from {describe_obstacle(code)} "
                 f"at {what}, closer than clearance = {yard.clearance:g} m"
             )
 

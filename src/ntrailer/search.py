@@ -41,7 +41,7 @@ from numba.typed import Dict
 from numpy.typing import NDArray
 
 from ._jit import jit
-from .geometry import axle_points, train_free
+from .geometry import axle_points, train_clearance
 from .vehicle import rate
 
 FloatArray = NDArray[np.float64]
@@ -70,6 +70,7 @@ S_DEADLINE = 19  # wall-clock budget: the search stops after this many expansion
 S_NCMD = 20  # curvature targets per direction (odd)
 S_SIZE = 21
 
+CMD_IN_CELL = True  # the tractor's curvature is part of a cell (without: more expansions, measured)
 F_NONE = 0
 F_FOUND = 1
 F_EXHAUSTED = 2  # every reachable cell expanded: the goal cannot be reached
@@ -153,9 +154,29 @@ def rk4(
 
 
 @jit
-def _free(q, L, Lh, FP, Y0, Y1, Y2, Y3, Y4, Y5, margin):  # type: ignore[no-untyped-def]
-    """The yard's exact check (:func:`ntrailer.geometry.train_free`) at ``margin`` (m)."""
-    return train_free(q, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5, margin)
+def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, Y0, Y1, Y2, Y3, Y4, Y5):  # type: ignore[no-untyped-def]
+    """Whether the step from ``cur`` to ``nxt`` keeps clearance ``c`` (m), continuously.
+
+    ``GS = (d, s)``: the exact clearance ``d`` of the last state checked by the yard's
+    :func:`ntrailer.geometry.train_clearance`, and ``s``, how far any footprint point
+    can have moved since (:func:`_moved`, plus 5 %). The clearance is 1-Lipschitz in
+    the points' movement, so while ``d - s >= c`` every state since is clear and no
+    check is needed. Otherwise (and at the ``last`` step, which also checks the train
+    against itself) the new state is checked exactly (and ``cur`` too, when its bound
+    is not enough), and the step counts as clear when both ends keep ``c`` plus half
+    the step's movement: every point between is within that of one end.
+    """
+    delta = 1.05 * _moved(cur, nxt, L, Lh, RHO, A0, A1)
+    GS[1] += delta
+    if not last and GS[0] - GS[1] >= c:
+        return True
+    d, _, _ = train_clearance(nxt, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
+    before = GS[0] - (GS[1] - delta)  # the bound at cur; if too low, cur's exact value
+    if before < c + 0.5 * delta:
+        before, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
+    GS[0] = d
+    GS[1] = 0.0
+    return d > 0.0 and min(before, d) >= c + 0.5 * delta
 
 
 @jit
@@ -180,6 +201,7 @@ def _moved(q0, q1, L, Lh, RHO, A0, A1):  # type: ignore[no-untyped-def]
 @jit
 def primitive(  # type: ignore[no-untyped-def]
     q,
+    d0,
     mode,
     cmd0,
     target,
@@ -226,7 +248,7 @@ def primitive(  # type: ignore[no-untyped-def]
     A1 = np.empty((n + 1, 2))
     cur = q.copy()
     nxt = np.empty(m)
-    checked = S[S_CLEAR]  # the start was checked at the clearance itself
+    GS = np.array([d0, 0.0])  # the start's exact clearance (the guard's)
     c = cmd0
     k0lim = S[S_K0]
     for k in range(steps):
@@ -237,17 +259,15 @@ def primitive(  # type: ignore[no-untyped-def]
             c1 = max(want, c - rate_ * h)
         kmax, umin = rk4(cur, mode, c, c1, h, G, W, T, nxt)
         if kmax > k0max or umin <= 0.05:
-            return False, c1, k
+            return False, c1, k, 0.0
         for i in range(n):
             if abs(nxt[2 + i] - nxt[3 + i]) > BMAX[i]:
-                return False, c1, k
-        half = 0.525 * _moved(cur, nxt, L, Lh, RHO, A0, A1)
-        need = S[S_CLEAR] + half
-        if need > checked and not _free(cur, L, Lh, FP, Y0, Y1, Y2, Y3, Y4, Y5, need):
-            return False, c1, k
-        if not _free(nxt, L, Lh, FP, Y0, Y1, Y2, Y3, Y4, Y5, need):
-            return False, c1, k
-        checked = need
+                return False, c1, k, 0.0
+        last = k == steps - 1
+        if not _guard(
+            cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[S_CLEAR], Y0, Y1, Y2, Y3, Y4, Y5
+        ):
+            return False, c1, k, 0.0
         if keep:  # the state, the tractor's curvature and speed per metre, the step
             for j in range(m):
                 PATH[k, j] = nxt[j]
@@ -260,7 +280,7 @@ def primitive(  # type: ignore[no-untyped-def]
         c = c1
     for j in range(m):
         OUT[j] = cur[j]
-    return True, c, steps
+    return True, c, steps, GS[0]
 
 
 @jit
@@ -275,6 +295,7 @@ def goal_frame(q, goal):  # type: ignore[no-untyped-def]
 @jit
 def connector(  # type: ignore[no-untyped-def]
     q,
+    d0,
     cmd0,
     standing,
     goal,
@@ -316,7 +337,7 @@ def connector(  # type: ignore[no-untyped-def]
     cur = q.copy()
     nxt = np.empty(m)
     c = cmd0
-    checked = S[S_CLEAR]
+    GS = np.array([d0, 0.0])
     cap = PATH.shape[0] if keep else 100000
     k = 0
     while k < cap:
@@ -327,27 +348,24 @@ def connector(  # type: ignore[no-untyped-def]
         if ce <= 0.3:
             return False, k
         h = h0 if x > h0 * ce else x / ce
-        want = -(KC[0] * y + KC[1] * e)
-        for i in range(n):
-            want -= KC[2 + i] * (cur[2 + i] - cur[3 + i])
-        want = min(S[S_K0], max(-S[S_K0], want))
         if standing and k == 0:
-            c = want
+            c = 0.0  # standing: the steering starts straight
+        v = -(KC[0] * y + KC[1] * e + KC[n + 2] * c)  # the curvature's rate (1/m per m)
+        for i in range(n):
+            v -= KC[2 + i] * (cur[2 + i] - cur[3 + i])
         step_ = S[S_RATE0] * h
-        c1 = min(c + step_, max(c - step_, want))
+        c1 = min(S[S_K0], max(-S[S_K0], c + min(step_, max(-step_, v * h))))
         kmax, umin = rk4(cur, -1, c1, c1, h, G, W, T, nxt)
         if kmax > S[S_K0] * (1.0 + 1e-9) or umin <= 0.05:
             return False, k
         for i in range(n):
             if abs(nxt[2 + i] - nxt[3 + i]) > BMAX[i]:
                 return False, k
-        half = 0.525 * _moved(cur, nxt, L, Lh, RHO, A0, A1)
-        need = S[S_CLEAR] + half
-        if need > checked and not _free(cur, L, Lh, FP, Y0, Y1, Y2, Y3, Y4, Y5, need):
+        last = h < h0  # the step onto the goal's line
+        if not _guard(
+            cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[S_CLEAR], Y0, Y1, Y2, Y3, Y4, Y5
+        ):
             return False, k
-        if not _free(nxt, L, Lh, FP, Y0, Y1, Y2, Y3, Y4, Y5, need):
-            return False, k
-        checked = need
         if keep:
             for j in range(m):
                 PATH[k, j] = nxt[j]
@@ -363,6 +381,9 @@ def connector(  # type: ignore[no-untyped-def]
             x, y, e = goal_frame(cur, goal)
             if x <= 1e-6:
                 break
+    d, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
+    if d <= 0.0 or d < S[S_CLEAR]:  # the end, and the train against itself
+        return False, k
     x, y, e = goal_frame(cur, goal)
     tol = S[S_TOL]
     if abs(x) > tol or abs(y) > tol or abs(e) > tol:
@@ -386,24 +407,75 @@ def _cell(q, dirn, cmd, S, n):  # type: ignore[no-untyped-def]
     ncmd = int(S[S_NCMD])
     span = S[S_K0]
     ic = int(round((cmd / span + 1.0) * 0.5 * (ncmd - 1))) if span > 0.0 else 0
-    key = key * np.int64(97) + np.int64(ic)
+    key = key * np.int64(97) + np.int64(ic if S[S_NCMD] > 0 and CMD_IN_CELL else 0)
     return key
 
 
 @jit
+def _mod2pi(a: float) -> float:
+    return a - 2.0 * math.pi * math.floor(a / (2.0 * math.pi))
+
+
+@jit
+def dubins(x0: float, y0: float, t0: float, x1: float, y1: float, t1: float, R: float) -> float:
+    """Length (m) of the shortest Dubins path of radius ``R`` (the words LSL, RSR, LSR, RSL).
+
+    Forward only, without obstacles (Shkel and Lumelsky's closed forms); ``inf`` if no
+    word applies. The heuristic's turn term.
+    """
+    dx, dy = (x1 - x0) / R, (y1 - y0) / R
+    d = math.hypot(dx, dy)
+    th = math.atan2(dy, dx) if d > 0.0 else 0.0
+    a = _mod2pi(t0 - th)
+    b = _mod2pi(t1 - th)
+    sa, ca, sb, cb = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
+    cab = math.cos(a - b)
+    best = math.inf
+    p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb)  # LSL
+    if p2 >= 0.0:
+        g = math.atan2(cb - ca, d + sa - sb)
+        best = min(best, _mod2pi(-a + g) + math.sqrt(p2) + _mod2pi(b - g))
+    p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa)  # RSR
+    if p2 >= 0.0:
+        g = math.atan2(ca - cb, d - sa + sb)
+        best = min(best, _mod2pi(a - g) + math.sqrt(p2) + _mod2pi(-b + g))
+    p2 = -2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb)  # LSR
+    if p2 >= 0.0:
+        p = math.sqrt(p2)
+        g = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
+        best = min(best, _mod2pi(-a + g) + p + _mod2pi(-b + g))
+    p2 = -2.0 + d * d + 2.0 * cab - 2.0 * d * (sa + sb)  # RSL
+    if p2 >= 0.0:
+        p = math.sqrt(p2)
+        g = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
+        best = min(best, _mod2pi(a - g) + p + _mod2pi(b - g))
+    return best * R
+
+
+@jit
 def heuristic(q, goal, H, HG):  # type: ignore[no-untyped-def]
-    """The last trailer's distance to the goal: the larger of the grid's and the straight line.
+    """The last trailer's cost-to-go (m): the larger of the grid's and the turn's.
 
     ``H`` holds the grid distances (m) over cells of ``HG[2]`` m from ``(HG[0], HG[1])``
-    to the connector's start (:mod:`ntrailer.searchplan`), plus the connector's length.
+    to the connector's starts on the goal's axis (:func:`grid_distance`), plus the
+    connector's length; the turn term is the shortest Dubins path of radius ``HG[3]``
+    to one of those starts at ``HG[4]``, ``HG[5]``, ``HG[6]`` m out, forward or in
+    reverse, plus that distance. ``inf`` outside the grid or where no way leads.
     """
-    d = math.hypot(q[0] - goal[0], q[1] - goal[1])
     i = int(math.floor((q[0] - HG[0]) / HG[2]))
     j = int(math.floor((q[1] - HG[1]) / HG[2]))
-    if 0 <= i < H.shape[0] and 0 <= j < H.shape[1]:
-        turn = HG[3] * abs(wrap(q[q.shape[0] - 1] - goal[2]))
-        return max(d, H[i, j] + turn)
-    return math.inf
+    if not (0 <= i < H.shape[0] and 0 <= j < H.shape[1]):
+        return math.inf
+    th = q[q.shape[0] - 1]
+    c, s = math.cos(goal[2]), math.sin(goal[2])
+    turn = math.inf
+    for k in range(4, 7):
+        x = HG[k]
+        sx, sy = goal[0] + x * c, goal[1] + x * s
+        fw = dubins(q[0], q[1], th, sx, sy, goal[2], HG[3])
+        bw = dubins(q[0], q[1], th + math.pi, sx, sy, goal[2] + math.pi, HG[3])
+        turn = min(turn, min(fw, bw) + x)
+    return max(H[i, j], turn)
 
 
 @jit
@@ -467,6 +539,8 @@ def search(  # type: ignore[no-untyped-def]
     NDIR,
     NPAR,
     NTGT,
+    NCL,
+    STATS,
 ):
     """Hybrid A* from ``q0`` to the goal (module docstring).
 
@@ -494,6 +568,7 @@ def search(  # type: ignore[no-untyped-def]
     NDIR[0] = 0
     NPAR[0] = -1
     NTGT[0] = 0.0
+    NCL[0], _, _ = train_clearance(q0, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
     G_[0] = 0.0
     count = 1
     heap = [(S[S_EPS] * heuristic(q0, goal, H, HG), 0)]
@@ -516,8 +591,10 @@ def search(  # type: ignore[no-untyped-def]
                 if abs(q[2 + i] - q[3 + i]) > 0.35:
                     straight = False
             if straight:
+                STATS[0] += 1
                 ok, _ = connector(
                     q,
+                    NCL[node],
                     NCMD[node],
                     NDIR[node] != -1,
                     goal,
@@ -551,8 +628,9 @@ def search(  # type: ignore[no-untyped-def]
                 c0 = NCMD[node]
                 if cusp:  # standing, the steering turns to what the primitive wants first
                     c0 = target if mode > 0 else steady(q, j, KG, S[S_K0])
-                ok, c1, _ = primitive(
+                ok, c1, _, dend = primitive(
                     q,
+                    NCL[node],
                     mode,
                     c0,
                     target,
@@ -576,8 +654,10 @@ def search(  # type: ignore[no-untyped-def]
                     dummy,
                     False,
                 )
+                STATS[1] += 1
                 if not ok:
                     continue
+                STATS[2] += 1
                 g = G_[node] + S[S_LEN] * (1.0 if mode > 0 else S[S_WREV])
                 if cusp and NDIR[node] != 0:
                     g += S[S_CUSP]
@@ -596,6 +676,7 @@ def search(  # type: ignore[no-untyped-def]
                 NDIR[count] = mode
                 NPAR[count] = node
                 NTGT[count] = target
+                NCL[count] = dend
                 G_[count] = g
                 heapq.heappush(heap, (g + S[S_EPS] * hval, count))
                 count += 1

@@ -34,6 +34,10 @@ __all__ = ["NoPlan", "SearchPlan", "plan_search", "time_parametrise"]
 
 FloatArray = NDArray[np.float64]
 
+CONNECT = (0.03, 0.1, 0.2, 1.0)
+"""The connector's LQ scales: lateral offset (in train lengths), heading (rad), joints (rad),
+and the weight of the curvature's rate (per its limit squared)."""
+
 MARGIN = 0.9
 """The plan's limits (speed, acceleration, steering, its rate, joints) are the run's
 times this, leaving the tracker some authority (as ``--planner ocp``)."""
@@ -43,6 +47,7 @@ VIRTUAL_WHEELBASE = 1.0
 angle standing for its curvature (``κ_0 = tan φ / ℓ``)."""
 
 
+_DEBUG = False
 _compiled = False  # whether this process has compiled the search (its first call)
 
 
@@ -148,7 +153,8 @@ def _grid(
         ]
     )
     D = K.grid_distance(free, seeds, cellsize)
-    return D, np.array([x0, y0, cellsize, turn])
+    xm = 0.5 * (S[K.S_XLO] + S[K.S_XHI])
+    return D, np.array([x0, y0, cellsize, turn, S[K.S_XLO], xm, S[K.S_XHI]])
 
 
 def time_parametrise(
@@ -246,7 +252,7 @@ def _settings(
     length = max(0.1, min(0.5 * r0, 0.35 * lam))
     S = np.zeros(K.S_SIZE)
     S[K.S_LEN] = length
-    S[K.S_STEP] = length / max(4, math.ceil(length / 0.05))
+    S[K.S_STEP] = length / max(3, math.ceil(length / 0.1))
     S[K.S_K0] = k0
     S[K.S_KN] = kn
     # commands move at the steering rate at the plan's speed, or over a primitive
@@ -264,8 +270,8 @@ def _settings(
     S[K.S_EPS] = 2.0
     S[K.S_KY] = 3.0 / lam
     S[K.S_KTH] = 8.0 / lam
-    S[K.S_XLO] = 2.0 * lam
-    S[K.S_XHI] = 4.0 * lam
+    S[K.S_XLO] = 1.0 * lam
+    S[K.S_XHI] = 3.0 * lam
     S[K.S_TOL] = 0.006
     S[K.S_NCMD] = 5
     S[K.S_MAXN] = 400000
@@ -396,8 +402,17 @@ def gains(G: FloatArray, S: FloatArray, BMAX: FloatArray) -> tuple[FloatArray, F
         d[i] = eps
         A[:, i] = (g(z0 + d, 0.0) - g(z0 - d, 0.0)) / (2 * eps)
     Bv = ((g(z0, eps) - g(z0, -eps)) / (2 * eps)).reshape(-1, 1)
-    Qc = np.diag([1.0 / (0.1 * lam) ** 2, 1.0 / 0.2**2] + [1.0 / 0.3**2] * n)
-    KC = _lq(A, Bv, Qc * h, 4.0 * Rk * h)
+    # the tractor's curvature is a state too, its rate (per metre) the input: the
+    # steering rate limit then enters the design, not only the saturation
+    Aa = np.zeros((n + 3, n + 3))
+    Aa[: n + 2, : n + 2] = A
+    Aa[: n + 2, n + 2] = Bv[:, 0]
+    Aa[n + 2, n + 2] = 1.0
+    Ba = np.zeros((n + 3, 1))
+    Ba[n + 2, 0] = h
+    scales = [CONNECT[0] * lam, CONNECT[1]] + [CONNECT[2]] * n + [k0max]
+    Qc = np.diag(np.array(scales) ** -2.0)
+    KC = _lq(Aa, Ba, Qc * h, CONNECT[3] * h / S[K.S_RATE0] ** 2)
     return KG, KC
 
 
@@ -465,7 +480,7 @@ def plan_search(
         if abs(q0[2 + i] - q0[3 + i]) > BMAX[i]:
             q0b = abs(q0[2 + i] - q0[3 + i])
             raise NoPlan(f"start folded: beta_{i + 1} = {q0b:.3g} rad is past the plan's bound")
-    H, HG = _grid(yard, fp, goal_, S, q0, 0.5 / kn)
+    H, HG = _grid(yard, fp, goal_, S, q0, 1.0 / kn)
     if not math.isfinite(K.heuristic(q0, goal_, H, HG)):
         raise NoPlan("goal unreachable: no way round the obstacles for the last trailer")
     cap = int(S[K.S_MAXN])
@@ -474,6 +489,8 @@ def plan_search(
     NDIR = np.empty(cap, dtype=np.int64)
     NPAR = np.empty(cap, dtype=np.int64)
     NTGT = np.empty(cap)
+    NCL = np.empty(cap)
+    STATS = np.zeros(3, dtype=np.int64)  # connectors tried, primitives tried, clear
     budget = 4000
     KG, KC = gains(G, S, BMAX)
     args = (L, Lh, FP, RHO, BMAX, KG, KC, *packed)
@@ -482,12 +499,14 @@ def plan_search(
         S[K.S_DEADLINE] = budget
         t0 = time.perf_counter()
         flag, node, nodes, expansions = K.search(
-            q0, goal_, S, G, *args, H, HG, NQ, NCMD, NDIR, NPAR, NTGT
+            q0, goal_, S, G, *args, H, HG, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS
         )
         if not _compiled:  # the first call compiled the search: its time is not the budget's
             started += time.perf_counter() - t0
             _compiled = True
         spent = time.perf_counter() - started
+        if _DEBUG:
+            print("search", budget, flag, expansions, nodes, STATS, f"{spent:.3f}")
         if flag == K.F_FOUND:
             break
         if flag == K.F_EXHAUSTED:
@@ -500,7 +519,7 @@ def plan_search(
                 f"no plan within plan_time_max = {time_max:g} s ({expansions} states expanded)"
             )
         budget *= 2
-    path = _rebuild(node, q0, goal_, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT)
+    path = _rebuild(node, q0, goal_, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL)
     plan = time_parametrise(
         path,
         u_max=margin * u_max,
@@ -515,7 +534,7 @@ def plan_search(
     return SearchPlan(plan, path[:, :m].copy(), spent, length, int(expansions), int(nodes))
 
 
-def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT) -> FloatArray:  # type: ignore[no-untyped-def]
+def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> FloatArray:  # type: ignore[no-untyped-def]
     """The fine path of the found node's primitives and the connector (see time_parametrise)."""
     m = q0.shape[0]
     chain = []
@@ -535,15 +554,17 @@ def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT) -> FloatArr
         if int(NDIR[par]) != mode:
             c0 = target if mode > 0 else K.steady(NQ[par], int(target), args[5], S[K.S_K0])
         buf = np.empty((cap, m + 3))
-        ok, _, steps = K.primitive(
-            NQ[par], mode, c0, target, S[K.S_LEN], S, G, *args, out, buf, True
+        ok, _, steps, _ = K.primitive(
+            NQ[par], NCL[par], mode, c0, target, S[K.S_LEN], S, G, *args, out, buf, True
         )
         if not ok:  # the search accepted it: the same call cannot fail
             raise RuntimeError("a primitive of the found path failed when rebuilt")
         rows.extend(buf[:steps])
     buf = np.empty((200000, m + 3))
     standing = int(NDIR[node]) != -1
-    ok, steps = K.connector(NQ[node], float(NCMD[node]), standing, goal, S, G, *args, buf, True)
+    ok, steps = K.connector(
+        NQ[node], NCL[node], float(NCMD[node]), standing, goal, S, G, *args, buf, True
+    )
     if not ok:
         raise RuntimeError("the connector of the found path failed when rebuilt")
     rows.extend(buf[:steps])

@@ -152,6 +152,10 @@ def _grid(
             xs,
         ]
     )
+    i0 = int((q0[0] - x0) / cellsize)
+    j0 = int((q0[1] - y0) / cellsize)
+    if 0 <= i0 < nx and 0 <= j0 < ny:
+        free[i0, j0] = True  # the start's own cell (its body may reach over the wall's)
     D = K.grid_distance(free, seeds, cellsize)
     xm = 0.5 * (S[K.S_XLO] + S[K.S_XHI])
     return D, np.array([x0, y0, cellsize, turn, S[K.S_XLO], xm, S[K.S_XHI]])
@@ -482,7 +486,7 @@ def plan_search(
             raise NoPlan(f"start folded: beta_{i + 1} = {q0b:.3g} rad is past the plan's bound")
     H, HG = _grid(yard, fp, goal_, S, q0, 1.0 / kn)
     if not math.isfinite(K.heuristic(q0, goal_, H, HG)):
-        raise NoPlan("goal unreachable: no way round the obstacles for the last trailer")
+        raise NoPlan(_unreachable(H, HG, q0, veh, yard, fp))
     cap = int(S[K.S_MAXN])
     NQ = np.empty((cap, m))
     NCMD = np.empty(cap)
@@ -510,9 +514,15 @@ def plan_search(
         if flag == K.F_FOUND:
             break
         if flag == K.F_EXHAUSTED:
+            reach = float(np.max(np.hypot(NQ[:nodes, 0] - q0[0], NQ[:nodes, 1] - q0[1])))
+            if reach < 2.0 * S[K.S_LEN]:
+                raise NoPlan(
+                    f"start boxed in: within the limits and the clearance the last trailer "
+                    f"gets at most {reach:.2g} m from its start ({nodes} states reachable)"
+                )
             raise NoPlan(
-                f"goal unreachable: the search expanded every reachable state ({expansions}) "
-                "without a clear way in"
+                f"goal unreachable: every reachable state searched ({expansions}, the last "
+                f"trailer up to {reach:.3g} m from its start), no clear way onto the goal"
             )
         if nodes >= cap or spent * 3.0 > time_max:
             raise NoPlan(
@@ -532,6 +542,37 @@ def plan_search(
     plan = Plan(**{**vars(plan), "solve_time": spent, "iterations": int(expansions)})
     length = float(np.sum(np.hypot(np.diff(path[:, 0]), np.diff(path[:, 1]))))
     return SearchPlan(plan, path[:, :m].copy(), spent, length, int(expansions), int(nodes))
+
+
+def _unreachable(
+    H: FloatArray, HG: FloatArray, q0: FloatArray, veh: Vehicle, yard: Yard, fp: Footprint
+) -> str:
+    """Why the grid finds no way: the start shut in (its free area too small), or the goal."""
+    free = np.isfinite(H)  # cells that reach the goal: none reach the start
+    packed = yard.pack()
+    cell = HG[2]
+    nx, ny = H.shape
+    half = 0.25 * fp.width[-1]
+    w, f, none = np.array([2.0 * half]), np.array([half]), np.zeros(0)
+    q = np.zeros(3)
+    for i in range(nx):
+        for j in range(ny):
+            q[0] = HG[0] + (i + 0.5) * cell
+            q[1] = HG[1] + (j + 0.5) * cell
+            free[i, j] = train_free(q, none, none, w, f, f, *packed, yard.clearance)
+    i0 = min(max(int((q0[0] - HG[0]) / cell), 0), nx - 1)
+    j0 = min(max(int((q0[1] - HG[1]) / cell), 0), ny - 1)
+    free[i0, j0] = True
+    seeds = np.array([[i0, j0, 0.0]])
+    area = float(np.count_nonzero(np.isfinite(K.grid_distance(free, seeds, cell)))) * cell**2
+    body = sum((a + b) * c for a, b, c in zip(fp.front, fp.rear, fp.width, strict=True))
+    if area < 4.0 * body:
+        return (
+            f"start boxed in: the last trailer's free area around the start is {area:.3g} m², "
+            f"no way out to the goal"
+        )
+    del veh
+    return "goal unreachable: no way round the obstacles for the last trailer"
 
 
 def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> FloatArray:  # type: ignore[no-untyped-def]

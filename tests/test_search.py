@@ -1,0 +1,177 @@
+"""The searched dock (``--planner search``): plans clear of the yard, within the limits, docked.
+
+The clearance is recomputed here with shapely from the plan's states (the footprints
+built from :func:`ntrailer.vehicle.positions`), independently of the yard's compiled
+checker that the planner uses.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ntrailer.cli import main
+from ntrailer.config import RunConfig, load_toml
+from ntrailer.searchplan import NoPlan, plan_for
+from ntrailer.vehicle import positions
+
+shapely = pytest.importorskip("shapely")
+from shapely.geometry import Point, Polygon, box  # noqa: E402
+
+YARDS = Path(__file__).resolve().parents[1] / "src" / "ntrailer" / "data" / "yards"
+LOT = YARDS / "parking_lot.toml"
+
+
+def _config(path: Path, **changes: object) -> RunConfig:
+    data = load_toml(path)
+    data.update(changes)
+    return RunConfig.from_mapping(data)
+
+
+def _rectangles(q: np.ndarray, config: RunConfig) -> list[Polygon]:
+    axles, _ = positions(q, config.vehicle)
+    fp = config.footprint
+    out = []
+    for i in range(config.vehicle.n + 1):
+        th = q[2 + i]
+        e = np.array([math.cos(th), math.sin(th)])
+        nrm = np.array([-e[1], e[0]])
+        p = axles[i]
+        hw = 0.5 * fp.width[i]
+        front, rear = p + fp.front[i] * e, p - fp.rear[i] * e
+        out.append(Polygon([rear - hw * nrm, front - hw * nrm, front + hw * nrm, rear + hw * nrm]))
+    return out
+
+
+def _least_clearance(states: np.ndarray, config: RunConfig) -> float:
+    yard = config.yard
+    obstacles = [Polygon(p) for p in yard.polygons] + [
+        Point(x, y).buffer(r, 256) for x, y, r in yard.circles
+    ]
+    x0, x1, y0, y1 = yard.bounds
+    inside = box(x0, y0, x1, y1)
+    least = math.inf
+    for q in states:
+        for rect in _rectangles(q, config):
+            for ob in obstacles:
+                least = min(least, rect.distance(ob))
+            least = min(least, rect.exterior.distance(inside.exterior))
+            if not inside.contains(rect):
+                least = 0.0
+    return least
+
+
+@pytest.fixture(scope="module")
+def lot_plan():  # type: ignore[no-untyped-def]
+    config = _config(LOT, planner="search")
+    return config, plan_for(config)
+
+
+def test_plan_in_the_parking_lot_keeps_clear_and_ends_docked(lot_plan) -> None:  # type: ignore[no-untyped-def]
+    config, searched = lot_plan
+    plan = searched.plan
+    # clearance: shapely on the fine path and on the uniform grid (circles as 256-gons
+    # inside the true circle: at most 1 m (1 - cos(pi/256)) = 0.08 mm closer)
+    least = min(_least_clearance(searched.path, config), _least_clearance(plan.states, config))
+    assert least >= config.yard.clearance - 1e-4, least
+    # docked at the end: 1 cm, 1 deg, every joint within 1 deg, stopped
+    q = plan.states[-1]
+    xg, yg, thg = config.goal
+    assert math.hypot(q[0] - xg, q[1] - yg) <= 0.01
+    assert abs((q[-1] - thg + math.pi) % (2 * math.pi) - math.pi) <= math.radians(1.0)
+    assert np.max(np.abs(q[2:-1] - q[3:])) <= math.radians(1.0)
+    assert plan.speed[-1] == 0.0 and plan.speed[0] == 0.0
+    # within the limits: speed, steering, joints
+    assert np.max(np.abs(plan.speed)) <= config.u_max * (1 + 1e-9)
+    assert np.max(np.abs(plan.steering)) <= config.steer_max * (1 + 1e-9)
+    beta = np.abs(plan.states[:, 2:-1] - plan.states[:, 3:])
+    assert np.max(beta) <= config.beta_max[0]  # type: ignore[index]
+    # the uniform grid follows the fine path (it is its resampling in time)
+    assert plan.times[0] == 0.0
+    assert np.allclose(np.diff(plan.times), plan.times[1] - plan.times[0])
+
+
+def test_the_fine_path_obeys_the_model(lot_plan) -> None:  # type: ignore[no-untyped-def]
+    """Each step of the fine path is an RK4 step of eqs. (1)-(4): the last trailer's
+    displacement is along its heading (no sideways slip) to second order."""
+    _, searched = lot_plan
+    p = searched.path
+    d = np.diff(p[:, :2], axis=0)
+    th = 0.5 * (p[1:, -1] + p[:-1, -1])
+    side = -d[:, 0] * np.sin(th) + d[:, 1] * np.cos(th)
+    step = np.hypot(d[:, 0], d[:, 1])
+    assert np.all(np.abs(side) <= 1e-3 * np.maximum(step, 1e-9) + 1e-9)
+
+
+def _boxed() -> dict[str, object]:
+    """The parking lot with four walls 0.45 m around the truck's start: clear, but shut in."""
+    data = load_toml(LOT)
+    config = RunConfig.from_mapping(data)
+    rects = _rectangles(np.array(config.initial), config)
+    x0, y0, x1, y1 = shapely.unary_union(rects).envelope.buffer(0.45, join_style=2).bounds
+    t = 0.3
+    walls = [
+        [[x0 - t, y0 - t], [x1 + t, y0 - t], [x1 + t, y0], [x0 - t, y0]],
+        [[x0 - t, y1], [x1 + t, y1], [x1 + t, y1 + t], [x0 - t, y1 + t]],
+        [[x0 - t, y0], [x0, y0], [x0, y1], [x0 - t, y1]],
+        [[x1, y0], [x1 + t, y0], [x1 + t, y1], [x1, y1]],
+    ]
+    data["obstacles"] = list(data["obstacles"]) + [{"polygon": w} for w in walls]
+    return data
+
+
+def _toml(data: dict[str, object]) -> str:
+    def value(v: object) -> str:
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(float(v)) if isinstance(v, float) else str(v)
+
+    return "\n".join(f"{k} = {value(v)}" for k, v in data.items()) + "\n"
+
+
+def test_a_boxed_in_start_gives_no_plan_with_its_reason() -> None:
+    boxed = RunConfig.from_mapping({**_boxed(), "planner": "search"})
+    with pytest.raises(NoPlan, match="start boxed in"):
+        plan_for(boxed)
+
+
+def test_cli_plan_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    js, png = tmp_path / "plan.json", tmp_path / "plan.png"
+    code = main(["plan", "--config", str(LOT), "--json", str(js), "--plot", str(png)])
+    assert code == 0
+    text = capsys.readouterr().out
+    for word in ("manoeuvre time", "cusps", "least clearance", "planning time"):
+        assert word in text
+    data = json.loads(js.read_text())
+    for key in ("planning_time", "manoeuvre_time", "cusps", "min_clearance", "t", "states"):
+        assert key in data
+    t, states, inputs = np.array(data["t"]), np.array(data["states"]), np.array(data["inputs"])
+    assert states.shape == (len(t), 4) and inputs.shape == (len(t), 2)
+    assert np.allclose(np.diff(t), data["dt"])
+    assert abs(t[-1] - data["manoeuvre_time"]) < 1e-9
+    config = _config(LOT)
+    assert data["min_clearance"] >= config.yard.clearance
+    assert png.stat().st_size > 10_000
+
+
+def test_cli_plan_boxed_in_exits_1_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    toml = tmp_path / "boxed.toml"
+    toml.write_text(_toml(_boxed()), encoding="utf-8")
+    js = tmp_path / "plan.json"
+    code = main(["plan", "--config", str(toml), "--json", str(js)])
+    err = capsys.readouterr().err.strip()
+    assert code == 1, err
+    assert "no plan: start boxed in" in err and "\n" not in err
+    assert not js.exists()

@@ -38,6 +38,10 @@ CONNECT = (0.03, 0.1, 0.2, 1.0)
 """The connector's LQ scales: lateral offset (in train lengths), heading (rad), joints (rad),
 and the weight of the curvature's rate (per its limit squared)."""
 
+CREEP = 0.25
+"""The plan's speed over its last metres (a fraction of ``u_max``), so that the tracker
+settles on the goal (``docs/yards-planner.md``)."""
+
 MARGIN = 0.9
 """The plan's limits (speed, acceleration, steering, its rate, joints) are the run's
 times this, leaving the tracker some authority (as ``--planner ocp``)."""
@@ -84,6 +88,11 @@ class SearchPlan:
     def cusps(self) -> int:
         """How many times the tractor changes direction."""
         return self.plan.cusps
+
+
+def _length(veh: Vehicle) -> float:
+    """The train's length Λ = Σ (L_i + |Lh_i|) (m), 1 m without trailers."""
+    return sum(a + abs(b) for a, b in zip(veh.L, veh.Lh, strict=True)) or 1.0
 
 
 def _curvatures(veh: Vehicle, drive: Any, margin: float) -> tuple[float, float, float]:
@@ -170,6 +179,7 @@ def time_parametrise(
     steer_rate: float,
     wheelbase: float,
     step: float = 0.05,
+    creep: float = 0.0,
 ) -> Plan:
     """A speed profile along a searched path, sampled every ``step`` s (module docstring).
 
@@ -187,6 +197,8 @@ def time_parametrise(
         ``ℓ`` (m) of ``φ = atan(ℓ κ_0)``.
     step : float
         The time grid (s).
+    creep : float
+        The last this many metres go at :data:`CREEP` times ``u_max`` at most.
     """
     m = path.shape[1] - 3
     q = path[:, :m]
@@ -198,11 +210,15 @@ def time_parametrise(
     # where the direction changes (a cusp) the speed is 0; segments between
     stops = np.zeros(len(ds), dtype=bool)
     stops[0] = stops[-1] = True
-    stops[1:] |= np.r_[sign[1:] != sign[:-1]]
     stops[:-1] |= np.r_[sign[1:] != sign[:-1]]
     vmax = u_max / ratio  # the leading unit's speed limit
+    # the last ``creep`` m at a fraction of it: the tracker's time to settle on the goal
+    to_end = np.cumsum(ds[::-1])[::-1] - ds
+    vmax = np.where(to_end <= creep, np.minimum(vmax, CREEP * u_max), vmax)
     if math.isfinite(steer_rate):
         dphi = np.abs(np.diff(phi, prepend=phi[0]))
+        dphi[1:][sign[1:] != sign[:-1]] = 0.0  # a cusp: turned while standing
+        dphi[:2] = 0.0  # the start likewise
         with np.errstate(divide="ignore"):
             per_m = np.where(ds > 0, dphi / np.maximum(ds, 1e-12), 0.0)
         lim = np.where(per_m > 1e-9, steer_rate / np.maximum(per_m, 1e-12), np.inf)
@@ -216,22 +232,50 @@ def time_parametrise(
             v[k] = min(v[k], vmax[k])
     for k in range(len(v) - 2, -1, -1):
         v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2.0 * min(acc[k], acc[k + 1]) * ds[k + 1]))
-    # times of the samples; at a stop, the steering turns while standing
+    # at the start and at each cusp the steering turns while standing: a sample of its
+    # own (the same state, no distance, the new steering angle) before the motion
+    rows = []
+    for k in range(len(v)):
+        if k >= 1 and (k == 1 or sign[k] != sign[k - 1]):
+            rows.append((k - 1, phi[k]))  # standing, steered for the motion ahead
+        rows.append((k, phi[k]))
+    idx = np.array([r[0] for r in rows])
+    phi_r = np.array([r[1] for r in rows])
+    stand = np.r_[False, idx[1:] == idx[:-1]]
+    q, v, ratio = q[idx], v[idx], ratio[idx]
+    ds = np.where(stand, 0.0, ds[idx])
+    ds[0] = 0.0
+    sign = sign[idx]
+    phi = phi_r
+    phi[0] = 0.0  # the tractor starts with its wheels straight
     t = np.zeros(len(v))
     for k in range(1, len(v)):
         vv = v[k] + v[k - 1]
-        dt = 2.0 * ds[k] / vv if vv > 0 else 0.0
-        if sign[k] != sign[k - 1] and k > 1 or (k == 1):
-            turn = abs(phi[k] - phi[k - 1]) / steer_rate if math.isfinite(steer_rate) else 0.0
-            dt += turn
+        if stand[k]:
+            dt = abs(phi[k] - phi[k - 1]) / steer_rate if math.isfinite(steer_rate) else 0.0
+        else:
+            dt = 2.0 * ds[k] / vv if vv > 0 else 0.0
         t[k] = t[k - 1] + dt
-    # the samples on the uniform grid: states by linear interpolation over time
+    # the samples on the uniform grid: each step of the path at constant acceleration
+    # (its speed linear in time), so the distance into it is quadratic in time and the
+    # states are interpolated linearly in distance, consistent with the speed
     total = float(t[-1])
     N = max(4, int(math.ceil(total / step)))
     grid = np.linspace(0.0, total, N + 1)
-    states = np.column_stack([np.interp(grid, t, q[:, j]) for j in range(m)])
-    speed = np.interp(grid, t, sign * ratio * v)
-    steering = np.interp(grid, t, phi)
+    k = np.clip(np.searchsorted(t, grid, side="right"), 1, len(t) - 1)
+    span = t[k] - t[k - 1]
+    tau = np.clip(grid - t[k - 1], 0.0, np.maximum(span, 0.0))
+    moving = (span > 0.0) & (ds[k] > 0.0)
+    acc_k = np.where(moving, (v[k] - v[k - 1]) / np.where(span > 0.0, span, 1.0), 0.0)
+    gone = v[k - 1] * tau + 0.5 * acc_k * tau**2
+    frac = np.where(moving, np.clip(gone / np.where(ds[k] > 0.0, ds[k], 1.0), 0.0, 1.0), 0.0)
+    frac = np.where(span > 0.0, frac, 1.0)
+    states = q[k - 1] + frac[:, None] * (q[k] - q[k - 1])
+    lead = np.where(moving, v[k - 1] + acc_k * tau, 0.0)
+    speed = sign[k] * ratio[k] * lead
+    steering = phi[k - 1] + np.where(span > 0.0, tau / np.where(span > 0.0, span, 1.0), 1.0) * (
+        phi[k] - phi[k - 1]
+    )
     speed[0] = speed[-1] = 0.0
     h = total / N
     return Plan(
@@ -537,6 +581,7 @@ def plan_search(
         steer_max=margin * steer_max,
         steer_rate=margin * rate_,
         wheelbase=ell,
+        creep=0.5 * _length(veh),
     )
     spent = time.perf_counter() - started
     plan = Plan(**{**vars(plan), "solve_time": spent, "iterations": int(expansions)})

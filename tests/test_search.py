@@ -175,3 +175,35 @@ def test_cli_plan_boxed_in_exits_1_in_one_line(
     assert code == 1, err
     assert "no plan: start boxed in" in err and "\n" not in err
     assert not js.exists()
+
+
+@pytest.mark.slow
+def test_controller_in_a_users_loop_replans_after_a_shove() -> None:
+    """Controller(strategy="dock", planner="search") in a user's loop on the kinematic
+    plant: shoved 0.4 m sideways at 5 s (off its plan), it plans again from where it is
+    and docks (1 cm, 1 deg, joints within 1 deg)."""
+    from ntrailer.controller import Controller
+    from ntrailer.plant import KinematicPlant
+
+    data = load_toml(LOT)
+    data.pop("strategy", None)
+    c = Controller(strategy="dock", planner="search", **data)
+    cfg = c.params.config
+    plant = KinematicPlant(cfg.vehicle)
+    q = np.array(cfg.initial, dtype=float)
+    plant.reset(q)
+    t, dt = 0.0, cfg.dt
+    for _ in range(int(70.0 / dt)):
+        w, u = c.step(t, q)
+        if 5.0 <= t < 5.5:  # the shove: the plant is moved, not by the model
+            q = q.copy()
+            q[1] += 0.4 * dt / 0.5
+            plant.reset(q)
+        q = plant.advance(t, (w, u), dt)
+        t += dt
+    assert c.replans and all(why is None for _, why in c.replans)
+    xg, yg, thg = cfg.goal
+    assert math.hypot(q[0] - xg, q[1] - yg) <= 0.01
+    assert abs(q[-1] - thg) <= math.radians(1.0)
+    assert np.max(np.abs(q[2:-1] - q[3:])) <= math.radians(1.0)
+    assert c.command == (0.0, 0.0)

@@ -839,6 +839,8 @@ class Controller:
         self.params = params(config, **changes)
         self._S = init(self.params)
         self._W = np.empty(work_size(self.params.n))
+        self.replans: list[tuple[float, str | None]] = []
+        """Each replanning of a searched dock: its time (s) and None, or why no plan."""
         self._open_loop: Callable[[float], tuple[float, float]] | None = (
             self.config.open_loop if callable(self.config.open_loop) else None
         )
@@ -873,6 +875,7 @@ class Controller:
                 self.params = params(self.params.config.replace(initial=tuple(start)))
         self._S = init(self.params, q0)
         self._t0 = t0
+        self.replans = []
 
     @property
     def state(self) -> FloatArray:
@@ -923,7 +926,34 @@ class Controller:
         if self._open_loop is not None:
             olw, olu = _pair("open_loop", self._open_loop(tk))
         q = _measurement(self.params, q_measured, S)  # the last check: it may store q
+        if self.replans and self.replans[-1][1] is not None:
+            return 0.0, 0.0  # a searched dock that found no new plan stands
+        before = S[S_PHASE]
         w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self.params.T)
+        if before == 5 and S[S_PHASE] not in (5, 3) and self.params.config.planner == "search":
+            return self._replan(tk, q, aw, au, olw, olu)
+        return w0, u0
+
+    def _replan(
+        self, t: float, q: FloatArray, aw: float, au: float, olw: float, olu: float
+    ) -> tuple[float, float]:
+        """The searched plan was lost (or ended off the goal): plan again from ``q``.
+
+        In a yard, staging would drive into the walls; a new plan from where the train is
+        (``ntrailer.searchplan``) is tracked instead. With no plan the tractor stops and
+        :attr:`replans` says why.
+        """
+        self.replans.append((t, None))
+        config = self.params.config.replace(initial=tuple(float(v) for v in q))
+        if config.dock_plan is None:
+            self.replans[-1] = (t, config.plan_failure)
+            S = self._S
+            S[S_OUTW] = S[S_OUTU] = 0.0
+            return 0.0, 0.0
+        self.params = params(config)
+        self._S = init(self.params, q)
+        S, P = self._S, self.params.P
+        w0, u0, _ = step_into(P, self.params.G, S, self._W, t, q, aw, au, olw, olu, self.params.T)
         return w0, u0
 
     @property

@@ -68,7 +68,9 @@ S_XHI = 17
 S_TOL = 18  # connector: the end within this of the goal (m, rad) and every joint
 S_DEADLINE = 19  # wall-clock budget: the search stops after this many expansions
 S_NCMD = 20  # curvature targets per direction (odd)
-S_SIZE = 21
+S_CONB = 21  # connector: tried where every joint is within this (rad)
+S_CONY = 22  # connector: and the lateral offset within this times x, the heading this (rad)
+S_SIZE = 23
 
 CMD_IN_CELL = True  # the tractor's curvature is part of a cell (without: more expansions, measured)
 F_NONE = 0
@@ -585,10 +587,10 @@ def search(  # type: ignore[no-untyped-def]
             return F_BUDGET, -1, count, expansions
         q = NQ[node]
         x, y, e = goal_frame(q, goal)
-        if S[S_XLO] <= x <= S[S_XHI] and abs(y) <= 0.15 * x and abs(e) <= 0.35:
+        if S[S_XLO] <= x <= S[S_XHI] and abs(y) <= S[S_CONY] * x and abs(e) <= S[S_CONY]:
             straight = True
             for i in range(n):
-                if abs(q[2 + i] - q[3 + i]) > 0.35:
+                if abs(q[2 + i] - q[3 + i]) > S[S_CONB]:
                     straight = False
             if straight:
                 STATS[0] += 1

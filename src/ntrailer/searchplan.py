@@ -322,6 +322,8 @@ def _settings(
     S[K.S_XHI] = 3.0 * lam
     S[K.S_TOL] = 0.006
     S[K.S_NCMD] = 5
+    S[K.S_CONB] = 0.35
+    S[K.S_CONY] = 0.35
     S[K.S_MAXN] = 400000
     del n
     return S

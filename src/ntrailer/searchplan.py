@@ -551,7 +551,8 @@ def plan_search(
         flag, node, nodes, expansions = K.search(
             q0, goal_, S, G, *args, H, HG, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS
         )
-        if not _compiled:  # the first call compiled the search: its time is not the budget's
+        compiling = not _compiled
+        if compiling:  # the first call compiled the search: its time is not the budget's
             started += time.perf_counter() - t0
             _compiled = True
         spent = time.perf_counter() - started
@@ -570,11 +571,14 @@ def plan_search(
                 f"goal unreachable: every reachable state searched ({expansions}, the last "
                 f"trailer up to {reach:.3g} m from its start), no clear way onto the goal"
             )
-        if nodes >= cap or spent * 3.0 > time_max:
+        # again from the start with the budget the time left allows at this rate
+        rate = expansions / max(time.perf_counter() - t0, 1e-6)
+        nxt = 2 * budget if compiling else int(0.9 * rate * (time_max - spent))
+        if nodes >= cap or nxt <= 1.5 * budget:
             raise NoPlan(
                 f"no plan within plan_time_max = {time_max:g} s ({expansions} states expanded)"
             )
-        budget *= 2
+        budget = min(nxt, 8 * budget)
     path = _rebuild(node, q0, goal_, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL)
     plan = time_parametrise(
         path,

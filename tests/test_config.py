@@ -118,6 +118,7 @@ ADDED_SINCE = {
     "--obstacles",
     "--bounds",
     "--clearance",
+    "--plan-time-max",
 }
 
 
@@ -422,8 +423,13 @@ BAD = {
     ],
     "plant": [("bullet", "unknown plant 'bullet'; use one of: kinematic, mujoco")],
     "planner": [
-        ("rrt", "unknown planner 'rrt'; use one of: none, ocp"),
+        ("rrt", "unknown planner 'rrt'; use one of: none, ocp, search"),
         ("ocp", "planner = 'ocp' plans the dock: it needs strategy 'dock', not 'paper'"),
+        ("search", "planner = 'search' plans the dock: it needs strategy 'dock', not 'paper'"),
+    ],
+    "plan_time_max": [
+        (0, "plan_time_max = 0 s must be > 0"),
+        (math.inf, "plan_time_max = inf is not a finite number"),
     ],
     "friction": [
         (0, "friction = 0 must be > 0"),

@@ -156,7 +156,7 @@ def rk4(
 
 
 @jit
-def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, Y0, Y1, Y2, Y3, Y4, Y5):  # type: ignore[no-untyped-def]
+def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, Y0, Y1, Y2, Y3, Y4, Y5):
     """Whether the step from ``cur`` to ``nxt`` keeps clearance ``c`` (m), continuously.
 
     ``GS = (d, s)``: the exact clearance ``d`` of the last state checked by the yard's
@@ -182,7 +182,7 @@ def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, Y0, Y1, Y2, Y3, Y4, Y5
 
 
 @jit
-def _moved(q0, q1, L, Lh, RHO, A0, A1):  # type: ignore[no-untyped-def]
+def _moved(q0, q1, L, Lh, RHO, A0, A1):
     """A bound on how far any footprint point moves from ``q0`` to ``q1`` (m).
 
     For a rigid unit, a point at distance ``ρ`` from ``P_i`` moves at most ``|ΔP_i| +
@@ -201,7 +201,7 @@ def _moved(q0, q1, L, Lh, RHO, A0, A1):  # type: ignore[no-untyped-def]
 
 
 @jit
-def primitive(  # type: ignore[no-untyped-def]
+def primitive(
     q,
     d0,
     mode,
@@ -286,7 +286,7 @@ def primitive(  # type: ignore[no-untyped-def]
 
 
 @jit
-def goal_frame(q, goal):  # type: ignore[no-untyped-def]
+def goal_frame(q, goal):
     """The last trailer's pose in the goal's frame: ``(x, y, heading error)``."""
     m = q.shape[0]
     dx, dy = q[0] - goal[0], q[1] - goal[1]
@@ -295,7 +295,7 @@ def goal_frame(q, goal):  # type: ignore[no-untyped-def]
 
 
 @jit
-def connector(  # type: ignore[no-untyped-def]
+def connector(
     q,
     d0,
     cmd0,
@@ -397,7 +397,7 @@ def connector(  # type: ignore[no-untyped-def]
 
 
 @jit
-def _cell(q, dirn, cmd, S, n):  # type: ignore[no-untyped-def]
+def _cell(q, dirn, cmd, S, n):
     """The node's cell: last trailer's position and heading, joints, direction, command."""
     key = np.int64(int(math.floor(q[0] / S[S_RES])) + 100003)
     key = key * np.int64(200011) + np.int64(int(math.floor(q[1] / S[S_RES])) + 100003)
@@ -455,7 +455,7 @@ def dubins(x0: float, y0: float, t0: float, x1: float, y1: float, t1: float, R: 
 
 
 @jit
-def heuristic(q, goal, H, HG):  # type: ignore[no-untyped-def]
+def heuristic(q, goal, H, HG):
     """The last trailer's cost-to-go (m): the larger of the grid's and the turn's.
 
     ``H`` holds the grid distances (m) over cells of ``HG[2]`` m from ``(HG[0], HG[1])``
@@ -481,7 +481,7 @@ def heuristic(q, goal, H, HG):  # type: ignore[no-untyped-def]
 
 
 @jit
-def grid_distance(FREE, SEEDS, cell):  # type: ignore[no-untyped-def]
+def grid_distance(FREE, SEEDS, cell):
     """Distances (m) of every free cell to the nearest seed, over free cells.
 
     ``SEEDS`` rows ``(i, j, d)``: cell ``(i, j)`` starts at distance ``d``. Dijkstra over
@@ -516,7 +516,7 @@ def grid_distance(FREE, SEEDS, cell):  # type: ignore[no-untyped-def]
 
 
 @jit
-def search(  # type: ignore[no-untyped-def]
+def search(
     q0,
     goal,
     S,

@@ -262,19 +262,19 @@ def time_parametrise(
     total = float(t[-1])
     N = max(4, int(math.ceil(total / step)))
     grid = np.linspace(0.0, total, N + 1)
-    k = np.clip(np.searchsorted(t, grid, side="right"), 1, len(t) - 1)
-    span = t[k] - t[k - 1]
-    tau = np.clip(grid - t[k - 1], 0.0, np.maximum(span, 0.0))
-    moving = (span > 0.0) & (ds[k] > 0.0)
-    acc_k = np.where(moving, (v[k] - v[k - 1]) / np.where(span > 0.0, span, 1.0), 0.0)
-    gone = v[k - 1] * tau + 0.5 * acc_k * tau**2
-    frac = np.where(moving, np.clip(gone / np.where(ds[k] > 0.0, ds[k], 1.0), 0.0, 1.0), 0.0)
+    seg = np.clip(np.searchsorted(t, grid, side="right"), 1, len(t) - 1)
+    span = t[seg] - t[seg - 1]
+    tau = np.clip(grid - t[seg - 1], 0.0, np.maximum(span, 0.0))
+    moving = (span > 0.0) & (ds[seg] > 0.0)
+    acc_k = np.where(moving, (v[seg] - v[seg - 1]) / np.where(span > 0.0, span, 1.0), 0.0)
+    gone = v[seg - 1] * tau + 0.5 * acc_k * tau**2
+    frac = np.where(moving, np.clip(gone / np.where(ds[seg] > 0.0, ds[seg], 1.0), 0.0, 1.0), 0.0)
     frac = np.where(span > 0.0, frac, 1.0)
-    states = q[k - 1] + frac[:, None] * (q[k] - q[k - 1])
-    lead = np.where(moving, v[k - 1] + acc_k * tau, 0.0)
-    speed = sign[k] * ratio[k] * lead
-    steering = phi[k - 1] + np.where(span > 0.0, tau / np.where(span > 0.0, span, 1.0), 1.0) * (
-        phi[k] - phi[k - 1]
+    states = q[seg - 1] + frac[:, None] * (q[seg] - q[seg - 1])
+    lead = np.where(moving, v[seg - 1] + acc_k * tau, 0.0)
+    speed = sign[seg] * ratio[seg] * lead
+    steering = phi[seg - 1] + np.where(span > 0.0, tau / np.where(span > 0.0, span, 1.0), 1.0) * (
+        phi[seg] - phi[seg - 1]
     )
     speed[0] = speed[-1] = 0.0
     h = total / N
@@ -329,7 +329,7 @@ def _settings(
     return S
 
 
-def _step_fn(G: FloatArray, h: float):  # type: ignore[no-untyped-def]
+def _step_fn(G: FloatArray, h: float) -> Any:
     W = np.empty((5, G.shape[0] + 3))
     T = np.empty(2 * G.shape[0] + 1)
     out = np.empty(G.shape[0] + 3)
@@ -509,7 +509,7 @@ def plan_search(
     BMAX = margin * np.broadcast_to(np.asarray(beta_max, dtype=float), (n,)).copy()
     packed = yard.pack()
     G = veh.coefficients
-    c0, unit0, obst0 = train_clearance(q0, L, Lh, *FP, *packed)
+    c0, unit0, obst0 = train_clearance(q0, L, Lh, FP[0], FP[1], FP[2], *packed)
     if c0 < yard.clearance or (yard.clearance == 0.0 and c0 <= 0.0):
         from .geometry import describe_obstacle
 
@@ -518,7 +518,7 @@ def plan_search(
             f"closer than the clearance {yard.clearance:g} m"
         )
     qg = np.concatenate([goal_[:2], np.full(n + 1, goal_[2])])
-    cg, unitg, obstg = train_clearance(qg, L, Lh, *FP, *packed)
+    cg, unitg, obstg = train_clearance(qg, L, Lh, FP[0], FP[1], FP[2], *packed)
     if cg < yard.clearance or (yard.clearance == 0.0 and cg <= 0.0):
         from .geometry import describe_obstacle
 
@@ -573,7 +573,7 @@ def plan_search(
             )
         # again from the start with the budget the time left allows at this rate
         rate = expansions / max(time.perf_counter() - t0, 1e-6)
-        nxt = 2 * budget if compiling else int(0.9 * rate * (time_max - spent))
+        nxt = 2 * budget if compiling else int(0.7 * rate * (time_max - spent))
         if nodes >= cap or nxt <= 1.5 * budget:
             raise NoPlan(
                 f"no plan within plan_time_max = {time_max:g} s ({expansions} states expanded)"
@@ -626,7 +626,9 @@ def _unreachable(
     return "goal unreachable: no way round the obstacles for the last trailer"
 
 
-def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> FloatArray:  # type: ignore[no-untyped-def]
+def _rebuild(
+    node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL
+) -> FloatArray:
     """The fine path of the found node's primitives and the connector (see time_parametrise)."""
     m = q0.shape[0]
     chain = []
@@ -646,17 +648,15 @@ def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> Flo
         if int(NDIR[par]) != mode:
             c0 = target if mode > 0 else K.steady(NQ[par], int(target), args[5], S[K.S_K0])
         buf = np.empty((cap, m + 3))
-        ok, _, steps, _ = K.primitive(
-            NQ[par], NCL[par], mode, c0, target, S[K.S_LEN], S, G, *args, out, buf, True
-        )
+        call = (NQ[par], NCL[par], mode, c0, target, S[K.S_LEN], S, G, *args, out, buf, True)
+        ok, _, steps, _ = K.primitive(*call)
         if not ok:  # the search accepted it: the same call cannot fail
             raise RuntimeError("a primitive of the found path failed when rebuilt")
         rows.extend(buf[:steps])
     buf = np.empty((200000, m + 3))
     standing = int(NDIR[node]) != -1
-    ok, steps = K.connector(
-        NQ[node], NCL[node], float(NCMD[node]), standing, goal, S, G, *args, buf, True
-    )
+    call = (NQ[node], NCL[node], float(NCMD[node]), standing, goal, S, G, *args, buf, True)
+    ok, steps = K.connector(*call)
     if not ok:
         raise RuntimeError("the connector of the found path failed when rebuilt")
     rows.extend(buf[:steps])

@@ -119,6 +119,8 @@ ADDED_SINCE = {
     "--bounds",
     "--clearance",
     "--plan-time-max",
+    "--rosbag",
+    "--mcap",
 }
 
 
@@ -205,10 +207,12 @@ def test_readme_has_a_row_for_every_key_and_the_other_flags():
         "--npz",
         "--record-stride",
         "--write-mjcf",
+        "--rosbag",
+        "--mcap",
     )
     for flag in (*flags, "-q"):
         assert any(f"`{flag}" in f for f in firsts), flag
-    assert len(rows) == len(TABLE) + 8  # with --write-mjcf
+    assert len(rows) == len(TABLE) + 10  # with --write-mjcf, --rosbag and --mcap
     assert markdown_table().count("\n") == len(TABLE) + 2 + 2
 
 
@@ -518,7 +522,8 @@ def test_issue_14_inputs_are_refused_at_once(tmp_path, capsys, flags):
 def test_beta_max_inf_means_no_joint_limit(tmp_path, capsys):
     path = tmp_path / "o.json"
     argv = ["simulate", "--initial", "-1,1,0,0,0,0", "--duration", "3", "--beta-max", "inf"]
-    assert main([*argv, "--stop-on-jackknife", "--json", str(path), "-q"]) == 0
+    every = ["--record-stride", "1"]  # every sample in the JSON
+    assert main([*argv, "--stop-on-jackknife", *every, "--json", str(path), "-q"]) == 0
     data = json.loads(path.read_text())
     assert data["config"]["beta_max"] == ["inf"] * 3
     assert data["summary"]["jackknife"] is None and data["summary"]["max_joint_angle"] > math.pi / 2

@@ -28,6 +28,7 @@ Every check lives here or in the dataclass it builds (:class:`~ntrailer.vehicle.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import numbers
@@ -38,12 +39,12 @@ import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .control import Gains
 from .errors import InputError
 from .limits import Limits
-from .slip import ESTIMATORS, SlipFunction, SlipProfile, parse_slip
+from .slip import ESTIMATORS, SlipProfile, parse_slip
 from .strategy import STRATEGIES, DockStrategy, SafeStrategy
 from .vehicle import Vehicle, state_labels
 
@@ -83,15 +84,6 @@ LAWS = ("paper", "normalized")
 PLANNERS = ("none", "ocp", "search")
 SATURATIONS = ("scale", "clip")
 LIMIT_KEYS = ("u_max", "w_max", "du_max", "dw_max")
-DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max", "steer_rate_max")
-YARD_KEYS = (
-    "footprint_width",
-    "footprint_front",
-    "footprint_rear",
-    "obstacles",
-    "bounds",
-    "clearance",
-)
 VEHICLE_KEYS = ("trailers", "L", "Lh")
 IGNORED_KEYS = ("description",)
 """Keys a configuration file may hold that do not change the run."""
@@ -657,6 +649,12 @@ class Obstacles(Kind):
     repeat = True
 
     def check(self, key: Key, value: Any, n: int) -> tuple[tuple[Any, ...], ...]:  # noqa: D102
+        try:
+            return _checked_obstacles(value)  # the stored form: checked once
+        except TypeError:  # not hashable (lists from TOML or JSON): check it now
+            return self._check(key, value)
+
+    def _check(self, key: Key, value: Any) -> tuple[tuple[Any, ...], ...]:
         from .geometry import Yard
 
         if isinstance(value, (str, Mapping)) or not isinstance(value, (list, tuple)):
@@ -715,6 +713,13 @@ class Obstacles(Kind):
             "polygons simple, >= 3 vertices, any orientation; circles r > 0; "
             "the flag may be repeated"
         )
+
+
+@functools.lru_cache(maxsize=256)
+def _checked_obstacles(value: Any) -> tuple[tuple[Any, ...], ...]:
+    key = KEY["obstacles"]
+    assert isinstance(key.kind, Obstacles)
+    return key.kind._check(key, value)
 
 
 @dataclass(frozen=True)
@@ -779,6 +784,12 @@ class Key:
         A value for the template when the default is unset.
     py_type : str
         Its Python type in the docs (default: the kind's).
+    controller : bool
+        Whether it reaches the compiled controller as it is: then the parameter vector
+        ``P`` has a slot for it, ``P_<NAME>`` (:func:`ntrailer.layout.parameters`), which
+        :func:`ntrailer.controller.params` fills with :meth:`packed` of its value. A
+        new controller parameter is then this entry, the code that reads ``P_<NAME>``,
+        and a test.
     """
 
     name: str
@@ -793,6 +804,23 @@ class Key:
     hint: str = ""
     example: Any = None
     py_type: str = ""
+    controller: bool = False
+
+    def __post_init__(self) -> None:
+        if self.controller and not isinstance(self.kind, (Real, Integer, Choice, Switch)):
+            raise TypeError(f"key {self.name}: only a single number, choice or switch packs")
+
+    def packed(self, value: Any) -> float:
+        """Its value as the controller's parameter vector holds it (a float).
+
+        A number as it is (unset: ``inf``, "no bound"), a choice by its index, a switch
+        as 1 or 0.
+        """
+        if isinstance(self.kind, Choice):
+            return float(self.kind.options.index(value))
+        if isinstance(self.kind, Switch):
+            return 1.0 if value else 0.0
+        return math.inf if value is None else float(value)
 
     @property
     def flag(self) -> str:
@@ -1285,6 +1313,38 @@ DEFAULTS: dict[str, Any] = {k.name: k.default for k in TABLE}
 """Every key's default value (``None``: unset)."""
 FIELD_KEYS: tuple[Key, ...] = tuple(k for k in TABLE if k.name not in VEHICLE_KEYS)
 """The keys that are fields of :class:`RunConfig` (the others make its vehicle)."""
+DRIVE_KEYS: tuple[str, ...] = tuple(k.name for k in TABLE if k.group == "drive")
+"""The keys of the tractor's drive (:class:`Drive`): the table's group ``drive``."""
+YARD_KEYS: tuple[str, ...] = tuple(k.name for k in TABLE if k.group == "yard")
+"""The keys of the yard and the footprints: the table's group ``yard``."""
+CONTROLLER_KEYS: tuple[Key, ...] = tuple(k for k in TABLE if k.controller)
+"""The keys packed into the controller's parameters as they are (:attr:`Key.controller`)."""
+
+_FACTORIES: dict[str, Callable[[], Any]] = {
+    "gains": lambda: Gains(*DEFAULTS["gains"]),
+    "slip": lambda: parse_slip(DEFAULTS["slip"]),
+}
+"""Keys whose field holds an object made from the default, not the default itself."""
+
+
+def _keys_as_fields(keys: Sequence[Key]) -> Callable[[type], type]:
+    """A class decorator: the run keys ``keys`` as fields, in the table's order.
+
+    Applied under ``@dataclass``, it declares each key once, from :data:`TABLE`: its name,
+    and its default (or :data:`_FACTORIES`' object made from it). The class's own fields
+    come first. A key added to the table is a field of :class:`RunConfig` at once.
+    """
+
+    def declare(cls: type) -> type:
+        annotations = dict(cls.__dict__.get("__annotations__", {}))
+        for key in keys:
+            annotations[key.name] = "Any"
+            factory = _FACTORIES.get(key.name)
+            setattr(cls, key.name, field(default_factory=factory) if factory else key.default)
+        cls.__annotations__ = annotations
+        return cls
+
+    return declare
 
 
 @dataclass(frozen=True)
@@ -1385,19 +1445,21 @@ class Estimation:
 
 
 @dataclass(frozen=True)
+@_keys_as_fields([KEY[name] for name in DRIVE_KEYS])
 class Drive:
     """What the tractor's actuators take: wheel speeds, a steering angle, or neither.
+
+    Its fields are the keys of the table's group ``drive`` (:data:`DRIVE_KEYS`).
 
     Parameters
     ----------
     {parameters}
     """
 
-    track: float | None = DEFAULTS["track"]
-    wheel_radius: float | None = DEFAULTS["wheel_radius"]
-    wheelbase: float | None = DEFAULTS["wheelbase"]
-    steer_max: float | None = DEFAULTS["steer_max"]
-    steer_rate_max: float | None = DEFAULTS["steer_rate_max"]
+    if TYPE_CHECKING:  # the fields come from the table (_keys_as_fields)
+
+        def __init__(self, *values: Any, **keys: Any) -> None: ...
+        def __getattr__(self, name: str) -> Any: ...
 
     def __post_init__(self) -> None:
         _check_fields(self, DRIVE_KEYS)
@@ -1419,11 +1481,21 @@ class Drive:
         return self.wheelbase is not None
 
 
+@functools.lru_cache(maxsize=64)
+def _yard_of(obstacles: tuple[Any, ...], bounds: Any, clearance: float) -> Any:
+    """The :class:`ntrailer.geometry.Yard` of checked keys, built once (a sweep's runs share it)."""
+    from .geometry import Yard
+
+    entries = [{kind: data} for kind, data in obstacles]
+    return Yard.from_obstacles(entries, bounds, clearance)
+
+
 def _default_vehicle() -> Vehicle:
     return Vehicle.uniform(DEFAULTS["trailers"], DEFAULTS["L"], DEFAULTS["Lh"])
 
 
 @dataclass(frozen=True)
+@_keys_as_fields(FIELD_KEYS)
 class RunConfig:
     """Everything that defines one simulation; validated on construction.
 
@@ -1440,46 +1512,12 @@ class RunConfig:
     """
 
     vehicle: Vehicle = field(default_factory=_default_vehicle)
-    initial: tuple[float, ...] | None = DEFAULTS["initial"]
-    goal: tuple[float, float, float] = DEFAULTS["goal"]
-    duration: float = DEFAULTS["duration"]
-    dt: float = DEFAULTS["dt"]
-    substeps: int = DEFAULTS["substeps"]
-    gains: Gains = field(default_factory=lambda: Gains(*DEFAULTS["gains"]))
-    slip: SlipProfile | SlipFunction = field(default_factory=lambda: parse_slip(DEFAULTS["slip"]))
-    estimator: str = DEFAULTS["estimator"]
-    open_loop: tuple[float, float] | InputFunction | None = DEFAULTS["open_loop"]
-    law: str = DEFAULTS["law"]
-    strategy: str = DEFAULTS["strategy"]
-    path: Any = DEFAULTS["path"]
-    direction: int = DEFAULTS["direction"]
-    planner: str = DEFAULTS["planner"]
-    plan_time_max: float = DEFAULTS["plan_time_max"]
-    u_max: float | None = DEFAULTS["u_max"]
-    w_max: float | None = DEFAULTS["w_max"]
-    du_max: float | None = DEFAULTS["du_max"]
-    dw_max: float | None = DEFAULTS["dw_max"]
-    saturation: str = DEFAULTS["saturation"]
-    beta_max: float | tuple[float, ...] = DEFAULTS["beta_max"]
-    stop_on_jackknife: bool = DEFAULTS["stop_on_jackknife"]
-    noise: tuple[float, float] = DEFAULTS["noise"]
-    seed: int = DEFAULTS["seed"]
-    delay: int = DEFAULTS["delay"]
-    kz: float | None = DEFAULTS["kz"]
-    track: float | None = DEFAULTS["track"]
-    wheel_radius: float | None = DEFAULTS["wheel_radius"]
-    wheelbase: float | None = DEFAULTS["wheelbase"]
-    steer_max: float | None = DEFAULTS["steer_max"]
-    steer_rate_max: float | None = DEFAULTS["steer_rate_max"]
-    plant: str = DEFAULTS["plant"]
-    friction: float = DEFAULTS["friction"]
-    patch: tuple[tuple[float, float, float, float, float], ...] = DEFAULTS["patch"]
-    footprint_width: tuple[float, ...] | None = DEFAULTS["footprint_width"]
-    footprint_front: tuple[float, ...] | None = DEFAULTS["footprint_front"]
-    footprint_rear: tuple[float, ...] | None = DEFAULTS["footprint_rear"]
-    obstacles: tuple[tuple[Any, ...], ...] = DEFAULTS["obstacles"]
-    bounds: tuple[float, float, float, float] | None = DEFAULTS["bounds"]
-    clearance: float = DEFAULTS["clearance"]
+    # then every other key of TABLE, in its order (_keys_as_fields)
+
+    if TYPE_CHECKING:  # the fields come from the table (_keys_as_fields)
+
+        def __init__(self, vehicle: Vehicle = ..., **keys: Any) -> None: ...
+        def __getattr__(self, name: str) -> Any: ...
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, Vehicle):
@@ -1534,7 +1572,7 @@ class RunConfig:
         if self.strategy in ("safe", "dock", "follow"):
             SafeStrategy.for_vehicle(self.vehicle)  # refuses hitches that make it unstable
             need = 2.0 * SafeStrategy.STAGE_BETA
-            for i, b in enumerate(self.beta_max, start=1):  # type: ignore[arg-type]
+            for i, b in enumerate(self.beta_max, start=1):
                 if b <= need:
                     raise InputError(
                         f"beta_max_{i} = {b:g} rad is too small for strategy "
@@ -1543,7 +1581,7 @@ class RunConfig:
                         f"give beta_max > {need:g} rad"
                     )
             q0 = tuple(self.initial or ())  # set by now (the default start)
-            for i, b in enumerate(self.beta_max, start=1):  # type: ignore[arg-type]
+            for i, b in enumerate(self.beta_max, start=1):
                 beta = q0[1 + i] - q0[2 + i]
                 beta = (beta + math.pi) % (2.0 * math.pi) - math.pi
                 if abs(beta) > b:
@@ -1580,10 +1618,7 @@ class RunConfig:
             return None
         cached = vars(self).get("_yard")
         if cached is None:
-            from .geometry import Yard
-
-            entries = [{kind: data} for kind, data in self.obstacles]
-            cached = Yard.from_obstacles(entries, self.bounds, self.clearance)
+            cached = _yard_of(self.obstacles, self.bounds, self.clearance)
             object.__setattr__(self, "_yard", cached)
         return cached
 
@@ -1758,9 +1793,7 @@ class RunConfig:
     @property
     def drive(self) -> Drive:
         """The tractor's drive geometry as a :class:`Drive`."""
-        return Drive(
-            self.track, self.wheel_radius, self.wheelbase, self.steer_max, self.steer_rate_max
-        )
+        return Drive(**{name: getattr(self, name) for name in DRIVE_KEYS})
 
     @property
     def noisy(self) -> bool:
@@ -1829,7 +1862,13 @@ class RunConfig:
 def _check_names(mapping: Mapping[str, Any], source: str) -> None:
     unknown = [k for k in mapping if k not in KEY and k not in IGNORED_KEYS]
     if unknown:
-        raise InputError(f"{source}: unknown key {unknown[0]!r}; known keys: {', '.join(KEYS)}")
+        import difflib
+
+        close = difflib.get_close_matches(str(unknown[0]), KEYS, n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise InputError(
+            f"{source}: unknown key {unknown[0]!r}{hint}; known keys: {', '.join(KEYS)}"
+        )
     text = mapping.get("description", "")
     if not isinstance(text, str):
         raise InputError(f"{source}: description = {text!r} must be a string")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import gc
 import json
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,11 +25,9 @@ from .files import atomic_write
 from .vehicle import Vehicle, joint_angles, positions, state_labels
 
 # atomic_write moved to ntrailer.files; re-exported here for one release (0.1.x), then dropped
-__all__ = ["SCHEMA", "PhaseRecord", "Result", "atomic_write", "goal_errors", "summarize"]
+__all__ = ["SCHEMA", "PhaseRecord", "Result", "atomic_write", "goal_errors"]
 
 SCHEMA = "ntrailer.result/1"
-SETTLE_POSITION = 0.01  # m
-SETTLE_HEADING = math.radians(1.0)  # rad
 
 FloatArray = NDArray[np.floating[Any]]
 
@@ -71,47 +69,6 @@ def tracked_joint_angles(state: FloatArray) -> FloatArray:
     b0 = beta[0]
     offset = b0 - wrap_angles(b0)
     return beta - offset
-
-
-def summarize(
-    t: FloatArray,
-    state: FloatArray,
-    tractor_input: FloatArray,
-    goal: tuple[float, float, float],
-    beta_max: float | Sequence[float],
-) -> dict[str, Any]:
-    """The ``"summary"`` of a result (see ``docs/result-schema.md``)."""
-    err = goal_errors(state, goal)
-    dist = np.hypot(err[:, 0], err[:, 1])
-    inside = (dist <= SETTLE_POSITION) & (np.abs(err[:, 2]) <= SETTLE_HEADING)
-    settling: float | None = None
-    if inside[-1]:
-        outside = np.flatnonzero(~inside)
-        settling = float(t[0] if outside.size == 0 else t[outside[-1] + 1])
-    signed = tracked_joint_angles(state)
-    beta = np.abs(signed)
-    per_joint = beta.max(axis=0) if beta.shape[1] else np.zeros(0)
-    jackknife = None
-    limit = np.broadcast_to(np.asarray(beta_max, dtype=float), beta.shape[1:])
-    over = beta > limit
-    if over.any():
-        k = int(np.flatnonzero(over.any(axis=1))[0])
-        j = int(np.flatnonzero(over[k])[0])  # the first joint past its limit
-        jackknife = {
-            "time": float(t[k]),
-            "joint": j + 1,
-            "angle": float(signed[k, j]),
-        }
-    return {
-        "final_position_error": float(dist[-1]),
-        "final_heading_error": float(err[-1, 2]),
-        "max_joint_angle": float(per_joint.max()) if per_joint.size else 0.0,
-        "max_joint_angles": [float(b) for b in per_joint],
-        "settling_time": settling,
-        "jackknife": jackknife,
-        "max_abs_w0": float(np.abs(tractor_input[:, 0]).max()),
-        "max_abs_u0": float(np.abs(tractor_input[:, 1]).max()),
-    }
 
 
 class PhaseRecord(dict[str, Any]):
@@ -210,7 +167,8 @@ class Result:
     slip_estimate : ndarray, shape (K, 2)
         ``(δ̂_ω, δ̂_u)`` used at sample ``k``.
     summary : dict
-        See :func:`summarize`.
+        The run's summary, accumulated from every sample by :mod:`ntrailer.metrics`
+        (``docs/result-schema.md``).
     slip_estimate_raw : ndarray, shape (K, 2)
         The estimator's output before its filter (``kz``); equal to
         ``slip_estimate`` when there is no filter.
@@ -273,6 +231,65 @@ class Result:
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, _frozen(getattr(self, name)))
 
+    def thinned(self, stride: int) -> Result:
+        """The run as recorded every ``stride``-th sample (what ``record_stride`` records).
+
+        The rows of the samples ``k = 0, R, 2R, ... < K`` and the last one, the phase
+        switches seen at those samples, and the same summary (from every sample): the
+        result :func:`~ntrailer.simulate` returns with ``record_stride = R``, bit for
+        bit (``tests/test_result.py``). ``ntrailer simulate --json`` writes a long run
+        thinned so (``docs/result-schema.md``, "JSON rows").
+
+        Parameters
+        ----------
+        stride : int
+            ``R >= 1``; this result must have recorded every sample.
+
+        Returns
+        -------
+        Result
+        """
+        if isinstance(stride, bool) or not isinstance(stride, int | np.integer) or stride < 1:
+            raise InputError(f"stride = {stride!r} must be an integer >= 1")
+        if stride == 1:
+            return self
+        if self.record_stride != 1:
+            raise InputError(
+                f"a result recorded every {self.record_stride} samples cannot be thinned again"
+            )
+        steps = len(self.t) - 1
+        ks = np.r_[np.arange(0, steps, stride), steps]
+        rows = ks[:-1]
+        phases = self.phases[:1]
+        if len(rows):  # the phase of each kept row, and where it changes
+            starts = np.array([p["t"] for p in self.phases])
+            at = np.searchsorted(starts, self.t[rows], side="right") - 1
+            keep = np.r_[0, np.flatnonzero(np.diff(at)) + 1]
+            phases = tuple(
+                PhaseRecord(t=float(self.t[rows[j]]), name=self.phases[at[j]]["name"]) for j in keep
+            )
+
+        def pick(a: FloatArray | None, r: np.ndarray) -> FloatArray | None:
+            return None if a is None else np.array(a[r])
+
+        return Result(
+            config=dict(self.config),
+            t=np.array(self.t[ks]),
+            state=np.array(self.state[ks]),
+            tractor_input=np.array(self.tractor_input[rows]),
+            trailer_command=np.array(self.trailer_command[rows]),
+            slip=np.array(self.slip[rows]),
+            slip_estimate=np.array(self.slip_estimate[rows]),
+            summary=self.summary,
+            slip_estimate_raw=pick(self.slip_estimate_raw, rows),
+            tractor_command=pick(self.tractor_command, rows),
+            measured_state=pick(self.measured_state, rows),
+            phases=phases,
+            record_stride=int(stride),
+            reference_path=self.reference_path,
+            plant=self.plant,
+        )
+
     @property
     def vehicle(self) -> Vehicle:
         """The vehicle of the run, rebuilt from the config."""
@@ -321,15 +338,12 @@ class Result:
         yard = self.yard
         if yard is None:
             return None
-        from .geometry import train_clearance
+        from .geometry import states_clearance
 
         w, f, r = self.footprint.arrays()
         L, Lh = np.array(self.vehicle.L), np.array(self.vehicle.Lh)
-        packed = yard.pack()
-        out = np.empty((len(self.state), 3))
-        for k, q in enumerate(np.asarray(self.state, dtype=float)):
-            out[k] = train_clearance(np.ascontiguousarray(q), L, Lh, w, f, r, *packed)
-        return out
+        Q = np.array(self.state, dtype=float)  # a writable copy (one compiled version)
+        return np.asarray(states_clearance(Q, L, Lh, w, f, r, *yard.pack()))
 
     @property
     def goal(self) -> tuple[float, float, float]:

@@ -51,6 +51,7 @@ COMPILED = (
     "limits",
     "metrics",
     "plant",
+    "search",
     "slip",
     "strategy",
     "vehicle",

@@ -3,7 +3,7 @@ r"""A compiled hybrid-A* search over motion primitives of the n-trailer model (e
 The search (``--planner search``; ``docs/yards-planner.md``) looks for a collision-free
 manoeuvre of the whole train from a start to the last trailer at its goal, the train
 straight. Its moves are short **motion primitives**, each integrated by RK4 over the
-exact kinematics (:func:`ntrailer.vehicle.rate`, :func:`ntrailer.vehicle.tractor_input`):
+exact kinematics (:func:`ntrailer.vehicle.rate`, eqs. 1-4):
 
 * **forward**, tractor-led: the tractor's curvature ``κ_0 = ω_0 / u_0`` moves to one of
   a few targets in ``[-κ_0max, κ_0max]`` (a car-like tractor: ``tan φ_max / ℓ``) at a
@@ -16,15 +16,16 @@ exact kinematics (:func:`ntrailer.vehicle.rate`, :func:`ntrailer.vehicle.tractor
 
 A state is kept per cell of the last trailer's pose, every joint angle, the direction
 and the curvature (the steady-turn states of a lattice, in continuous form). Every
-primitive checks, at every RK4 step of ``step`` metres, every unit's footprint against
-the yard by its exact clearance, inflated by half the farthest any footprint point moved
-over the step (so the footprint between two checks is covered, ``docs/yards-planner.md``),
-and every joint against ``beta_max``. The heuristic is the larger of the last trailer's
-straight-line distance to the goal and its distance on a 2-D grid around the obstacles
-(:func:`grid_distance`). The goal is reached through the **connector**: from a node in
-front of the goal, the dock's reverse law (``docs/dock.md``) in the goal's frame steers
-the last trailer onto the goal's axis and stops it on the goal's line; the connector
-counts only if it is clear and ends within the tolerances.
+primitive checks every unit's footprint against the yard with its exact clearance
+(:func:`ntrailer.geometry.train_clearance`) wherever a bound on how far the footprints
+moved since the last exact check no longer proves it (:func:`_guard`: clear between the
+samples too, ``docs/yards-planner.md``), and every joint against ``beta_max``. The
+heuristic is the larger of a 2-D grid distance of the last trailer around the obstacles
+(:func:`grid_distance`) and a Dubins path of its turn radius (:func:`dubins`), both to
+the connector's starts. The goal is reached through the **connector**
+(:func:`connector`): from a node in front of the goal on its axis, an LQ law in the
+goal's frame reverses the last trailer onto the axis and stops it on the goal's line;
+it counts only if it is clear and ends within the tolerances, the train straight.
 
 Everything here is compiled (``ntrailer._jit.jit``); :mod:`ntrailer.searchplan` sets it
 up and turns the result into a time-parametrised plan. Units: SI, angles in radians.

@@ -1,9 +1,10 @@
 r"""``--planner search``: plan a dock through a yard by hybrid A*, then time-parametrise it.
 
 :func:`plan_search` sets up the compiled search (:mod:`ntrailer.search`) for a run:
-primitive lengths and cells scaled to the train, the curvature limits of the tractor
-(car-like: ``tan φ_max / ℓ``) and of the last trailer (its steady turn at that limit),
-the heuristic's grid around the yard's obstacles, the budget of ``plan_time_max``. It
+primitive lengths and cells scaled to the train, the tractor's curvature limit
+(car-like: ``tan φ_max / ℓ``), the reverse's steady turns and LQ gains and the
+connector's (:func:`gains`), the heuristic's grid around the yard's obstacles, the
+budget of ``plan_time_max``. It
 then rebuilds the chosen primitives finely and gives the path a speed profile within
 the limits (:func:`time_parametrise`): ``|u_0| ≤ u_max``, ``|du_0/dt| ≤ du_max``,
 ``|dφ/dt| ≤ steer_rate_max`` (slowing where the curvature changes, steering while
@@ -626,9 +627,7 @@ def _unreachable(
     return "goal unreachable: no way round the obstacles for the last trailer"
 
 
-def _rebuild(
-    node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL
-) -> FloatArray:
+def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> FloatArray:
     """The fine path of the found node's primitives and the connector (see time_parametrise)."""
     m = q0.shape[0]
     chain = []

@@ -207,3 +207,11 @@ def test_controller_in_a_users_loop_replans_after_a_shove() -> None:
     assert abs(q[-1] - thg) <= math.radians(1.0)
     assert np.max(np.abs(q[2:-1] - q[3:])) <= math.radians(1.0)
     assert c.command == (0.0, 0.0)
+
+
+def test_simulate_without_a_plan_fails_with_its_reason() -> None:
+    from ntrailer.simulate import SimulationError, simulate
+
+    boxed = RunConfig.from_mapping({**_boxed(), "planner": "search"})
+    with pytest.raises(SimulationError, match="no plan: start boxed in"):
+        simulate(boxed)

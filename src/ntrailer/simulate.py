@@ -202,6 +202,8 @@ def simulate(
     from .batch import check_record_stride, recorded_rows, run_engine
 
     R = check_record_stride(record_stride)
+    if config.planner == "search" and config.dock_plan is None:  # in a yard: no staging
+        raise SimulationError(f"no plan: {config.plan_failure}")
     if plant is None and config.plant == "mujoco":
         from .physics import MujocoPlant
 

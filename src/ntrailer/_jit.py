@@ -52,6 +52,7 @@ COMPILED = (
     "limits",
     "metrics",
     "plant",
+    "search",
     "slip",
     "strategy",
     "vehicle",

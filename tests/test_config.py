@@ -121,6 +121,10 @@ ADDED_SINCE = {
     "--plan-time-max",
     "--rosbag",
     "--mcap",
+    "--dropout-max",
+    "--gate-position",
+    "--gate-angle",
+    "--faults",
 }
 
 
@@ -465,6 +469,22 @@ BAD = {
     "bounds": [
         ([0, 1, 0], "bounds has 3 values; it needs 4"),
         ([1, 0, 0, 1], "bounds = [1.0, 0.0, 0.0, 1.0] must have x0 < x1 and y0 < y1 (m)"),
+    ],
+    "dropout_max": [
+        (0, "dropout_max = 0 s must be > 0"),
+        (math.inf, "dropout_max = inf is not a finite number"),
+    ],
+    "gate_position": [
+        (0, "gate_position = 0 m must be > 0 (inf: no gate)"),
+        (-1.0, "gate_position = -1 m must be > 0"),
+    ],
+    "gate_angle": [
+        (0, "gate_angle = 0 rad must be > 0 (inf: no gate)"),
+        ("x", "gate_angle = 'x' must be a number, not str"),
+    ],
+    "faults": [
+        (["bogus:1"], "faults: 'bogus:1' is not a fault spec"),
+        (["dropout:2,1"], "T0 = 2 s and T1 = 1 s must be 0 <= T0 < T1"),
     ],
     "clearance": [
         (-0.1, "clearance = -0.1 m must be >= 0"),

@@ -286,8 +286,9 @@ def yard_config(name, **changes):
 
 def test_the_physics_plant_accounts_its_clearance_too():
     pytest.importorskip("mujoco")
+    # bounded inputs: the paper's unbounded law tips the physics plant over (issue 27)
     cfg = RunConfig(plant="mujoco", obstacles=OBSTACLES, bounds=(-1.0, 2.0, -1.0, 1.2),
-                    duration=2.0, dt=0.01)  # fmt: skip
+                    duration=2.0, dt=0.01, u_max=0.5, w_max=2.0)  # fmt: skip
     r = nt.simulate(cfg)
     best, when, overlap = shapely_clearance(r)
     assert r.summary["min_clearance"] == pytest.approx(best, abs=1e-9)

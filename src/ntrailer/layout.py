@@ -597,9 +597,45 @@ ENV = Layout(
 )
 """The Gymnasium env's compiled parameters (:mod:`ntrailer._gym`)."""
 
-FIXED_LAYOUTS = (STATE, SAFE, DOCK, ACCUMULATOR, METRIC_ROW, RECORD, LANE_PARAMETERS,
-           LANE_LIMITS, GOAL, GOAL_FRAME, ENV)
+FIXED_LAYOUTS: tuple[Layout, ...] = (
+    STATE, SAFE, DOCK, ACCUMULATOR, METRIC_ROW, RECORD, LANE_PARAMETERS, LANE_LIMITS, GOAL,
+    GOAL_FRAME, ENV,
+)
 
+
+SEARCH = Layout(
+    "the search's settings",
+    "SR_",
+    _fields(
+        ("step", 1, "m", "RK4 step along the primitive's leading unit (m)"),
+        ("len", 1, "m", "primitive length (m)"),
+        ("k0", 1, "1/m", "tractor curvature limit κ_0max (1/m)"),
+        ("kn", 1, "1/m", "last trailer's curvature targets span [-κ_nmax, κ_nmax] (1/m)"),
+        ("rate0", 1, "1/m²", "the forward command's rate (1/m per m)"),
+        ("raten", 1, "1/m²", "the reverse command's rate (1/m per m)"),
+        ("res", 1, "m", "cell size of the last trailer's position (m)"),
+        ("resth", 1, "rad", "cell of its heading (rad)"),
+        ("resb", 1, "rad", "cell of each joint angle (rad)"),
+        ("clear", 1, "m", "the clearance every footprint keeps (m)"),
+        ("wrev", 1, "", "cost factor of reverse travel"),
+        ("cusp", 1, "m", "cost of a cusp (m)"),
+        ("eps", 1, "", "heuristic weight (>= 1)"),
+        ("maxn", 1, "", "nodes at most"),
+        ("ky", 1, "1/m", "connector: lateral gain k_y (1/m)"),
+        ("kth", 1, "1/m", "connector: heading gain k_θ (1/m)"),
+        ("xlo", 1, "m", "connector: tried from goal-frame x in [x_lo, x_hi] (m)"),
+        ("xhi", 1, "m", "connector: the upper end of that range (m)"),
+        ("tol", 1, "m, rad", "connector: the end within this of the goal (m, rad) and every joint"),
+        ("deadline", 1, "", "wall-clock budget: the search stops after this many expansions"),
+        ("ncmd", 1, "", "curvature targets per direction (odd)"),
+        ("conb", 1, "rad", "connector: tried where every joint is within this (rad)"),
+        ("cony", 1, "rad",
+         "connector: and the lateral offset within this times x, the heading this (rad)"),
+    ),
+    symbol="S",
+)
+"""The settings of the motion-primitive search (:func:`ntrailer.searchplan.settings`)."""
+FIXED_LAYOUTS = (*FIXED_LAYOUTS, SEARCH)
 
 
 def layouts() -> tuple[Layout, ...]:

@@ -42,36 +42,32 @@ from numba.typed import Dict
 from numpy.typing import NDArray
 
 from ._jit import jit
+from ._offsets import (
+    SR_CLEAR,
+    SR_CONB,
+    SR_CONY,
+    SR_CUSP,
+    SR_DEADLINE,
+    SR_EPS,
+    SR_K0,
+    SR_LEN,
+    SR_NCMD,
+    SR_RATE0,
+    SR_RES,
+    SR_RESB,
+    SR_RESTH,
+    SR_STEP,
+    SR_TOL,
+    SR_WREV,
+    SR_XHI,
+    SR_XLO,
+)
 from .geometry import axle_points, train_clearance
 from .vehicle import rate
 
 FloatArray = NDArray[np.float64]
 
-# the layout of the search's settings vector S (searchplan.settings builds it)
-S_STEP = 0  # RK4 step along the primitive's leading unit (m)
-S_LEN = 1  # primitive length (m)
-S_K0 = 2  # tractor curvature limit κ_0max (1/m)
-S_KN = 3  # last trailer's curvature targets span [-κ_nmax, κ_nmax] (1/m)
-S_RATE0 = 4  # the forward command's rate (1/m per m)
-S_RATEN = 5  # the reverse command's rate (1/m per m)
-S_RES = 6  # cell size of the last trailer's position (m)
-S_RESTH = 7  # cell of its heading (rad)
-S_RESB = 8  # cell of each joint angle (rad)
-S_CLEAR = 9  # the clearance every footprint keeps (m)
-S_WREV = 10  # cost factor of reverse travel
-S_CUSP = 11  # cost of a cusp (m)
-S_EPS = 12  # heuristic weight (>= 1)
-S_MAXN = 13  # nodes at most
-S_KY = 14  # connector: lateral gain k_y (1/m)
-S_KTH = 15  # connector: heading gain k_θ (1/m)
-S_XLO = 16  # connector: tried from goal-frame x in [x_lo, x_hi] (m)
-S_XHI = 17
-S_TOL = 18  # connector: the end within this of the goal (m, rad) and every joint
-S_DEADLINE = 19  # wall-clock budget: the search stops after this many expansions
-S_NCMD = 20  # curvature targets per direction (odd)
-S_CONB = 21  # connector: tried where every joint is within this (rad)
-S_CONY = 22  # connector: and the lateral offset within this times x, the heading this (rad)
-S_SIZE = 23
+# the search's settings vector: ntrailer.layout.SEARCH (SR_... in ntrailer._offsets)
 
 CMD_IN_CELL = True  # the tractor's curvature is part of a cell (without: more expansions, measured)
 F_NONE = 0
@@ -231,20 +227,20 @@ def primitive(
     """Integrate one primitive from ``q`` into ``OUT``: ``(ok, command at its end, steps)``.
 
     ``mode`` +1 forward (the tractor's curvature, from ``cmd0`` towards ``target`` at
-    ``S[S_RATE0]`` per metre), -1 reverse (towards :func:`steady` turn ``target``, an
+    ``S[SR_RATE0]`` per metre), -1 reverse (towards :func:`steady` turn ``target``, an
     index of ``KG``), over ``length`` m of the tractor in RK4 steps of at most
-    ``S[S_STEP]``. Fails on a
+    ``S[SR_STEP]``. Fails on a
     joint past ``BMAX``, a tractor past ``κ_0max`` or turning round, or a footprint
-    closer than ``S[S_CLEAR]`` plus half its movement over the step. With ``keep``,
+    closer than ``S[SR_CLEAR]`` plus half its movement over the step. With ``keep``,
     the states after each step go to ``PATH`` rows ``0..steps-1``, then the tractor's
     curvature, its speed per metre (1) and the signed step (m).
     """
     m = q.shape[0]
     n = m - 3
-    steps = max(1, int(math.ceil(length / S[S_STEP] - 1e-9)))
+    steps = max(1, int(math.ceil(length / S[SR_STEP] - 1e-9)))
     h = length / steps
-    rate_ = S[S_RATE0]
-    k0max = S[S_K0] * (1.0 + 1e-9)
+    rate_ = S[SR_RATE0]
+    k0max = S[SR_K0] * (1.0 + 1e-9)
     W = np.empty((5, m))
     T = np.empty(2 * n + 1)
     A0 = np.empty((n + 1, 2))
@@ -253,7 +249,7 @@ def primitive(
     nxt = np.empty(m)
     GS = np.array([d0, 0.0])  # the start's exact clearance (the guard's)
     c = cmd0
-    k0lim = S[S_K0]
+    k0lim = S[SR_K0]
     for k in range(steps):
         want = target if mode > 0 else steady(cur, int(target), KG, k0lim)
         if c < want:
@@ -268,7 +264,7 @@ def primitive(
                 return False, c1, k, 0.0
         last = k == steps - 1
         if not _guard(
-            cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[S_CLEAR], Y0, Y1, Y2, Y3, Y4, Y5
+            cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[SR_CLEAR], Y0, Y1, Y2, Y3, Y4, Y5
         ):
             return False, c1, k, 0.0
         if keep:  # the state, the tractor's curvature and speed per metre, the step
@@ -325,14 +321,14 @@ def connector(
     Per metre of the tractor's reverse, its curvature is the LQ feedback ``κ_0 = -KC ·
     (y, e_θ, β_1..β_n)`` of the goal-frame offset, heading error and joints (linearised
     about the straight train, :func:`ntrailer.searchplan.gains`), saturated at ``κ_0max``
-    and moved at most ``S[S_RATE0]`` per metre; the last step is cut to end on the
+    and moved at most ``S[SR_RATE0]`` per metre; the last step is cut to end on the
     goal's line. Checks as :func:`primitive`. Returns
-    ``(ok, steps)``: ok when clear and within ``S[S_TOL]`` of the goal (m, rad), every
+    ``(ok, steps)``: ok when clear and within ``S[SR_TOL]`` of the goal (m, rad), every
     joint too; with ``keep`` the states and tractor curvatures go to ``PATH``.
     """
     m = q.shape[0]
     n = m - 3
-    h0 = S[S_STEP]
+    h0 = S[SR_STEP]
     W = np.empty((5, m))
     T = np.empty(2 * n + 1)
     A0 = np.empty((n + 1, 2))
@@ -356,17 +352,17 @@ def connector(
         v = -(KC[0] * y + KC[1] * e + KC[n + 2] * c)  # the curvature's rate (1/m per m)
         for i in range(n):
             v -= KC[2 + i] * (cur[2 + i] - cur[3 + i])
-        step_ = S[S_RATE0] * h
-        c1 = min(S[S_K0], max(-S[S_K0], c + min(step_, max(-step_, v * h))))
+        step_ = S[SR_RATE0] * h
+        c1 = min(S[SR_K0], max(-S[SR_K0], c + min(step_, max(-step_, v * h))))
         kmax, umin = rk4(cur, -1, c1, c1, h, G, W, T, nxt)
-        if kmax > S[S_K0] * (1.0 + 1e-9) or umin <= 0.05:
+        if kmax > S[SR_K0] * (1.0 + 1e-9) or umin <= 0.05:
             return False, k
         for i in range(n):
             if abs(nxt[2 + i] - nxt[3 + i]) > BMAX[i]:
                 return False, k
         last = h < h0  # the step onto the goal's line
         if not _guard(
-            cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[S_CLEAR], Y0, Y1, Y2, Y3, Y4, Y5
+            cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[SR_CLEAR], Y0, Y1, Y2, Y3, Y4, Y5
         ):
             return False, k
         if keep:
@@ -385,10 +381,10 @@ def connector(
             if x <= 1e-6:
                 break
     d, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
-    if d <= 0.0 or d < S[S_CLEAR]:  # the end, and the train against itself
+    if d <= 0.0 or d < S[SR_CLEAR]:  # the end, and the train against itself
         return False, k
     x, y, e = goal_frame(cur, goal)
-    tol = S[S_TOL]
+    tol = S[SR_TOL]
     if abs(x) > tol or abs(y) > tol or abs(e) > tol:
         return False, k
     for i in range(n):
@@ -400,17 +396,17 @@ def connector(
 @jit
 def _cell(q, dirn, cmd, S, n):
     """The node's cell: last trailer's position and heading, joints, direction, command."""
-    key = np.int64(int(math.floor(q[0] / S[S_RES])) + 100003)
-    key = key * np.int64(200011) + np.int64(int(math.floor(q[1] / S[S_RES])) + 100003)
-    key = key * np.int64(1031) + np.int64(int(math.floor(wrap(q[n + 2]) / S[S_RESTH])) + 500)
+    key = np.int64(int(math.floor(q[0] / S[SR_RES])) + 100003)
+    key = key * np.int64(200011) + np.int64(int(math.floor(q[1] / S[SR_RES])) + 100003)
+    key = key * np.int64(1031) + np.int64(int(math.floor(wrap(q[n + 2]) / S[SR_RESTH])) + 500)
     for i in range(n):
         b = q[2 + i] - q[3 + i]
-        key = key * np.int64(131) + np.int64(int(round(b / S[S_RESB])) + 60)
+        key = key * np.int64(131) + np.int64(int(round(b / S[SR_RESB])) + 60)
     key = key * np.int64(3) + np.int64(dirn + 1)
-    ncmd = int(S[S_NCMD])
-    span = S[S_K0]
+    ncmd = int(S[SR_NCMD])
+    span = S[SR_K0]
     ic = int(round((cmd / span + 1.0) * 0.5 * (ncmd - 1))) if span > 0.0 else 0
-    key = key * np.int64(97) + np.int64(ic if S[S_NCMD] > 0 and CMD_IN_CELL else 0)
+    key = key * np.int64(97) + np.int64(ic if S[SR_NCMD] > 0 and CMD_IN_CELL else 0)
     return key
 
 
@@ -560,8 +556,8 @@ def search(
     m = q0.shape[0]
     n = m - 3
     cap = NQ.shape[0]
-    ncmd = int(S[S_NCMD])
-    budget = int(S[S_DEADLINE])
+    ncmd = int(S[SR_NCMD])
+    budget = int(S[SR_DEADLINE])
     best = Dict.empty(key_type=types.int64, value_type=types.float64)
     G_ = np.empty(cap)
     closed = np.zeros(cap, dtype=np.bool_)
@@ -574,7 +570,7 @@ def search(
     NCL[0], _, _ = train_clearance(q0, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
     G_[0] = 0.0
     count = 1
-    heap = [(S[S_EPS] * heuristic(q0, goal, H, HG), 0)]
+    heap = [(S[SR_EPS] * heuristic(q0, goal, H, HG), 0)]
     out = np.empty(m)
     dummy = np.empty((1, m + 3))
     expansions = 0
@@ -588,10 +584,10 @@ def search(
             return F_BUDGET, -1, count, expansions
         q = NQ[node]
         x, y, e = goal_frame(q, goal)
-        if S[S_XLO] <= x <= S[S_XHI] and abs(y) <= S[S_CONY] * x and abs(e) <= S[S_CONY]:
+        if S[SR_XLO] <= x <= S[SR_XHI] and abs(y) <= S[SR_CONY] * x and abs(e) <= S[SR_CONY]:
             straight = True
             for i in range(n):
-                if abs(q[2 + i] - q[3 + i]) > S[S_CONB]:
+                if abs(q[2 + i] - q[3 + i]) > S[SR_CONB]:
                     straight = False
             if straight:
                 STATS[0] += 1
@@ -622,7 +618,7 @@ def search(
                 if ok:
                     return F_FOUND, node, count, expansions
         for mode in (1, -1):
-            span = S[S_K0]
+            span = S[SR_K0]
             for j in range(ncmd):
                 target = span * (2.0 * j / (ncmd - 1) - 1.0) if ncmd > 1 else 0.0
                 if mode < 0:
@@ -630,14 +626,14 @@ def search(
                 cusp = NDIR[node] != mode
                 c0 = NCMD[node]
                 if cusp:  # standing, the steering turns to what the primitive wants first
-                    c0 = target if mode > 0 else steady(q, j, KG, S[S_K0])
+                    c0 = target if mode > 0 else steady(q, j, KG, S[SR_K0])
                 ok, c1, _, dend = primitive(
                     q,
                     NCL[node],
                     mode,
                     c0,
                     target,
-                    S[S_LEN],
+                    S[SR_LEN],
                     S,
                     G,
                     L,
@@ -661,9 +657,9 @@ def search(
                 if not ok:
                     continue
                 STATS[2] += 1
-                g = G_[node] + S[S_LEN] * (1.0 if mode > 0 else S[S_WREV])
+                g = G_[node] + S[SR_LEN] * (1.0 if mode > 0 else S[SR_WREV])
                 if cusp and NDIR[node] != 0:
-                    g += S[S_CUSP]
+                    g += S[SR_CUSP]
                 hval = heuristic(out, goal, H, HG)
                 if not math.isfinite(hval):
                     continue
@@ -681,6 +677,6 @@ def search(
                 NTGT[count] = target
                 NCL[count] = dend
                 G_[count] = g
-                heapq.heappush(heap, (g + S[S_EPS] * hval, count))
+                heapq.heappush(heap, (g + S[SR_EPS] * hval, count))
                 count += 1
     return F_EXHAUSTED, -1, count, expansions

@@ -26,6 +26,32 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import search as K
+from ._offsets import (
+    SR_CLEAR,
+    SR_CONB,
+    SR_CONY,
+    SR_CUSP,
+    SR_DEADLINE,
+    SR_EPS,
+    SR_K0,
+    SR_KN,
+    SR_KTH,
+    SR_KY,
+    SR_LEN,
+    SR_MAXN,
+    SR_NCMD,
+    SR_RATE0,
+    SR_RATEN,
+    SR_RES,
+    SR_RESB,
+    SR_RESTH,
+    SR_SIZE,
+    SR_STEP,
+    SR_TOL,
+    SR_WREV,
+    SR_XHI,
+    SR_XLO,
+)
 from .errors import InputError
 from .geometry import Footprint, Yard, train_clearance, train_free
 from .planner import Plan, PlanError
@@ -117,18 +143,18 @@ def _grid(
 ) -> tuple[FloatArray, FloatArray]:
     """The heuristic's grid: the last trailer's distances to the connector's starts.
 
-    The seeds are the cells along the goal's axis from ``S_XLO`` to ``S_XHI`` in front
+    The seeds are the cells along the goal's axis from ``SR_XLO`` to ``SR_XHI`` in front
     of it, each at its distance to the goal. A cell is free when a square of half the
     last trailer's width around its centre keeps the clearance from the yard
     (:func:`ntrailer.geometry.train_free`). Returns the distances (m) and ``(x0, y0,
     cell, turn)``: the grid's corner, its cell (m) and the heading term's radius (m).
     """
-    cell = S[K.S_RES]
+    cell = S[SR_RES]
     packed = yard.pack()
     b = yard.bounds
     if b is None:  # the box around the start, the goal and the obstacles, padded
         ax = np.array(
-            [goal[0] + S[K.S_XHI] * math.cos(goal[2]), goal[1] + S[K.S_XHI] * math.sin(goal[2])]
+            [goal[0] + S[SR_XHI] * math.cos(goal[2]), goal[1] + S[SR_XHI] * math.sin(goal[2])]
         )
         pts = [q0[:2], goal[:2], ax]
         if packed.verts.size:
@@ -154,7 +180,7 @@ def _grid(
             q[0] = x0 + (i + 0.5) * cellsize
             q[1] = y0 + (j + 0.5) * cellsize
             free[i, j] = train_free(q, none, none, w, f, f, *packed, yard.clearance)
-    xs = np.arange(S[K.S_XLO], S[K.S_XHI] + 1e-9, 0.5 * cellsize)
+    xs = np.arange(S[SR_XLO], S[SR_XHI] + 1e-9, 0.5 * cellsize)
     seeds = np.column_stack(
         [
             np.floor((goal[0] + xs * math.cos(goal[2]) - x0) / cellsize),
@@ -167,8 +193,8 @@ def _grid(
     if 0 <= i0 < nx and 0 <= j0 < ny:
         free[i0, j0] = True  # the start's own cell (its body may reach over the wall's)
     D = K.grid_distance(free, seeds, cellsize)
-    xm = 0.5 * (S[K.S_XLO] + S[K.S_XHI])
-    return D, np.array([x0, y0, cellsize, turn, S[K.S_XLO], xm, S[K.S_XHI]])
+    xm = 0.5 * (S[SR_XLO] + S[SR_XHI])
+    return D, np.array([x0, y0, cellsize, turn, S[SR_XLO], xm, S[SR_XHI]])
 
 
 def time_parametrise(
@@ -299,33 +325,33 @@ def _settings(
     lam = sum(a + abs(b) for a, b in zip(veh.L, veh.Lh, strict=True)) or 1.0
     r0 = 1.0 / k0
     length = max(0.1, min(0.5 * r0, 0.35 * lam))
-    S = np.zeros(K.S_SIZE)
-    S[K.S_LEN] = length
-    S[K.S_STEP] = length / max(3, math.ceil(length / 0.1))
-    S[K.S_K0] = k0
-    S[K.S_KN] = kn
+    S = np.zeros(SR_SIZE)
+    S[SR_LEN] = length
+    S[SR_STEP] = length / max(3, math.ceil(length / 0.1))
+    S[SR_K0] = k0
+    S[SR_KN] = kn
     # commands move at the steering rate at the plan's speed, or over a primitive
     per_m0 = k0 / length
     if math.isfinite(steer_rate):
         per_m0 = min(per_m0 * 2.0, steer_rate / (ell * max(u, 1e-3)))
-    S[K.S_RATE0] = per_m0
-    S[K.S_RATEN] = per_m0 * kn / k0
-    S[K.S_RES] = length
-    S[K.S_RESTH] = 0.15
-    S[K.S_RESB] = 0.3
-    S[K.S_CLEAR] = yard.clearance
-    S[K.S_WREV] = 1.2
-    S[K.S_CUSP] = 2.0 * length + 0.5 * lam
-    S[K.S_EPS] = 2.0
-    S[K.S_KY] = 3.0 / lam
-    S[K.S_KTH] = 8.0 / lam
-    S[K.S_XLO] = 1.0 * lam
-    S[K.S_XHI] = 3.0 * lam
-    S[K.S_TOL] = 0.006
-    S[K.S_NCMD] = 5
-    S[K.S_CONB] = 0.35
-    S[K.S_CONY] = 0.35
-    S[K.S_MAXN] = 400000
+    S[SR_RATE0] = per_m0
+    S[SR_RATEN] = per_m0 * kn / k0
+    S[SR_RES] = length
+    S[SR_RESTH] = 0.15
+    S[SR_RESB] = 0.3
+    S[SR_CLEAR] = yard.clearance
+    S[SR_WREV] = 1.2
+    S[SR_CUSP] = 2.0 * length + 0.5 * lam
+    S[SR_EPS] = 2.0
+    S[SR_KY] = 3.0 / lam
+    S[SR_KTH] = 8.0 / lam
+    S[SR_XLO] = 1.0 * lam
+    S[SR_XHI] = 3.0 * lam
+    S[SR_TOL] = 0.006
+    S[SR_NCMD] = 5
+    S[SR_CONB] = 0.35
+    S[SR_CONY] = 0.35
+    S[SR_MAXN] = 400000
     del n
     return S
 
@@ -376,10 +402,10 @@ def gains(G: FloatArray, S: FloatArray, BMAX: FloatArray) -> tuple[FloatArray, F
     the tractor's curvature its limit.
     """
     n = G.shape[0]
-    h = S[K.S_STEP]
+    h = S[SR_STEP]
     f = _step_fn(G, h)
-    k0max = S[K.S_K0]
-    ncmd = int(S[K.S_NCMD])
+    k0max = S[SR_K0]
+    ncmd = int(S[SR_NCMD])
     eps = 1e-6
 
     def beta_of(q: FloatArray) -> FloatArray:
@@ -463,7 +489,7 @@ def gains(G: FloatArray, S: FloatArray, BMAX: FloatArray) -> tuple[FloatArray, F
     Ba[n + 2, 0] = h
     scales = [CONNECT[0] * lam, CONNECT[1]] + [CONNECT[2]] * n + [k0max]
     Qc = np.diag(np.array(scales) ** -2.0)
-    KC = _lq(Aa, Ba, Qc * h, CONNECT[3] * h / S[K.S_RATE0] ** 2)
+    KC = _lq(Aa, Ba, Qc * h, CONNECT[3] * h / S[SR_RATE0] ** 2)
     return KG, KC
 
 
@@ -534,7 +560,7 @@ def plan_search(
     H, HG = _grid(yard, fp, goal_, S, q0, 1.0 / kn)
     if not math.isfinite(K.heuristic(q0, goal_, H, HG)):
         raise NoPlan(_unreachable(H, HG, q0, veh, yard, fp))
-    cap = int(S[K.S_MAXN])
+    cap = int(S[SR_MAXN])
     NQ = np.empty((cap, m))
     NCMD = np.empty(cap)
     NDIR = np.empty(cap, dtype=np.int64)
@@ -547,7 +573,7 @@ def plan_search(
     args = (L, Lh, FP, RHO, BMAX, KG, KC, *packed)
     global _compiled
     while True:
-        S[K.S_DEADLINE] = budget
+        S[SR_DEADLINE] = budget
         t0 = time.perf_counter()
         flag, node, nodes, expansions = K.search(
             q0, goal_, S, G, *args, H, HG, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS
@@ -563,7 +589,7 @@ def plan_search(
             break
         if flag == K.F_EXHAUSTED:
             reach = float(np.max(np.hypot(NQ[:nodes, 0] - q0[0], NQ[:nodes, 1] - q0[1])))
-            if reach < 2.0 * S[K.S_LEN]:
+            if reach < 2.0 * S[SR_LEN]:
                 raise NoPlan(
                     f"start boxed in: within the limits and the clearance the last trailer "
                     f"gets at most {reach:.2g} m from its start ({nodes} states reachable)"
@@ -637,7 +663,7 @@ def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> Flo
         k = int(NPAR[k])
     chain.reverse()
     rows = [np.concatenate([q0, [0.0, 1.0, 0.0]])]
-    cap = int(math.ceil(S[K.S_LEN] / S[K.S_STEP])) + 2
+    cap = int(math.ceil(S[SR_LEN] / S[SR_STEP])) + 2
     out = np.empty(m)
     for k in chain:
         par = int(NPAR[k])
@@ -645,9 +671,9 @@ def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> Flo
         target = float(NTGT[k])
         c0 = float(NCMD[par])
         if int(NDIR[par]) != mode:
-            c0 = target if mode > 0 else K.steady(NQ[par], int(target), args[5], S[K.S_K0])
+            c0 = target if mode > 0 else K.steady(NQ[par], int(target), args[5], S[SR_K0])
         buf = np.empty((cap, m + 3))
-        call = (NQ[par], NCL[par], mode, c0, target, S[K.S_LEN], S, G, *args, out, buf, True)
+        call = (NQ[par], NCL[par], mode, c0, target, S[SR_LEN], S, G, *args, out, buf, True)
         ok, _, steps, _ = K.primitive(*call)
         if not ok:  # the search accepted it: the same call cannot fail
             raise RuntimeError("a primitive of the found path failed when rebuilt")

@@ -34,6 +34,7 @@ from .config import (
     markdown_table,
 )
 from .errors import InputError
+from .planner import PlanBudgetError
 from .simulate import SimulationError, simulate
 
 __all__ = ["add_run_arguments", "build_parser", "flag_table", "main", "resolve_run"]
@@ -181,8 +182,8 @@ def _plan_first(config: RunConfig, args: argparse.Namespace) -> None:
     """A planned dock plans before its run, saying so (IPOPT takes seconds)."""
     if config.planner == "none":
         return
-    if not args.quiet:
-        print("ntrailer: planning the dock (CasADi, IPOPT)...", file=sys.stderr, flush=True)
+    if not args.quiet and sys.stderr.isatty():  # a file or a pipe gets nothing (docs/limits.md)
+        print(f"ntrailer: planning the dock (CasADi, {config.solver})...", file=sys.stderr, flush=True)
     config.dock_plan  # noqa: B018  (computed once, kept by the config)
 
 
@@ -645,7 +646,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (InputError, _UsageError) as exc:
         print(f"ntrailer {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except SimulationError as exc:
+    except (SimulationError, PlanBudgetError) as exc:
         print(f"ntrailer {args.command}: run failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except MemoryError:

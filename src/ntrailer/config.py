@@ -80,7 +80,7 @@ MAX_SIGMA_POS = 1000.0
 KZ_NOISY = 10.0
 """The paper's ``k_z`` (rad/s): the filter bandwidth used when the measurements are noisy."""
 LAWS = ("paper", "normalized")
-PLANNERS = ("none", "ocp")
+PLANNERS = ("none", "ocp", "mpc")
 SATURATIONS = ("scale", "clip")
 LIMIT_KEYS = ("u_max", "w_max", "du_max", "dw_max")
 DRIVE_KEYS = ("track", "wheel_radius", "wheelbase", "steer_max", "steer_rate_max")
@@ -896,8 +896,34 @@ TABLE: tuple[Key, ...] = (
         meaning="strategy `dock`: `none` stages on the goal's axis, then reverses along it; "
         "`ocp` plans the time-optimal manoeuvre to the goal (cusps allowed, the train straight "
         "and stopped at the end; CasADi and IPOPT, extra `planner`) and tracks it by "
-        "time-varying LQ, then stages if it did not dock",
+        "time-varying LQ, then stages if it did not dock; `mpc` replans it from the measured "
+        "state every `replan_every` s (a receding horizon, the slip estimate in its model)",
         default="none",
+    ),
+    Key(
+        name="solver",
+        kind=Choice(("fatrop", "ipopt")),
+        meaning="planner `ocp`/`mpc`: the NLP solver of the stage-wise transcription "
+        "(`fatrop` exploits its stages, `ipopt` is the fallback when fatrop fails)",
+        default="fatrop",
+    ),
+    Key(
+        name="plan_time_max",
+        kind=Real(POSITIVE),
+        meaning="planner: wall-time budget of planning (over all initial guesses, each "
+        "iteration capped); a plan not found within it is no plan, the run fails (exit 1)",
+        default=60.0,
+        unit="s",
+        metavar="S",
+    ),
+    Key(
+        name="replan_every",
+        kind=Real(POSITIVE),
+        meaning="planner `mpc`: the receding horizon's replanning period; a solve over it "
+        "keeps the previous plan (counted in the summary)",
+        default=0.1,
+        unit="s",
+        metavar="S",
     ),
     Key(
         name="u_max",
@@ -1276,6 +1302,9 @@ class RunConfig:
     path: Any = DEFAULTS["path"]
     direction: int = DEFAULTS["direction"]
     planner: str = DEFAULTS["planner"]
+    solver: str = DEFAULTS["solver"]
+    plan_time_max: float = DEFAULTS["plan_time_max"]
+    replan_every: float = DEFAULTS["replan_every"]
     u_max: float | None = DEFAULTS["u_max"]
     w_max: float | None = DEFAULTS["w_max"]
     du_max: float | None = DEFAULTS["du_max"]
@@ -1380,6 +1409,8 @@ class RunConfig:
         planner.bounds(self, 1.0)
         if importlib.util.find_spec("casadi") is None:
             raise InputError(planner.EXTRA)
+        if self.initial is not None:
+            planner.check_reachable(self)  # degenerate limits, a goal beyond the run
 
     @property
     def dock_plan(self) -> Any:
@@ -1389,7 +1420,7 @@ class RunConfig:
         (:func:`ntrailer.planner.reference_table`) as ``(plan, table, h)``. None too when
         no manoeuvre was found (:attr:`plan_failure` says why): the dock then stages.
         """
-        if self.planner == "none":
+        if self.planner != "ocp":  # none, or mpc (ntrailer.mpc plans in its loop)
             return None
         cached = getattr(self, "_dock_plan", None)
         if cached is None:
@@ -1409,7 +1440,7 @@ class RunConfig:
     @property
     def plan_failure(self) -> str | None:
         """Why ``planner = 'ocp'`` found no manoeuvre (None if it did, or has no planner)."""
-        if self.planner == "none" or self.dock_plan is not None:
+        if self.planner != "ocp" or self.dock_plan is not None:
             return None
         return str(vars(self)["_dock_plan"])
 

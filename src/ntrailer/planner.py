@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -51,7 +52,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError
 
-__all__ = ["EXTRA", "Plan", "PlanError", "bounds", "plan", "reference_table"]
+__all__ = [
+    "EXTRA",
+    "Plan",
+    "PlanBudgetError",
+    "PlanError",
+    "bounds",
+    "check_reachable",
+    "plan",
+    "reference_table",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -178,6 +188,111 @@ def _target_headings(q0: FloatArray, goal_heading: float, n: int) -> float:
     return goal_heading + 2.0 * math.pi * round((q0[n + 2] - goal_heading) / (2.0 * math.pi))
 
 
+def plan_bounds(config: Any, margin: float) -> Any:
+    """The plan's :class:`ntrailer.ocp.Bounds`: the run's limits times ``margin``."""
+    from .ocp import Bounds
+
+    n = config.vehicle.n
+    u_max, a_max, s_max, s_rate, ell = bounds(config, margin)
+    beta = margin * np.broadcast_to(np.asarray(config.beta_max, dtype=float), (n,))
+    return Bounds(u_max, a_max, s_max, s_rate, ell, tuple(float(b) for b in beta))
+
+
+def shortest_time(config: Any, q0: ArrayLike, margin: float = 0.9) -> float:
+    """A lower bound (s) on any manoeuvre from ``q0`` to the goal within the plan's limits.
+
+    The last trailer covers at least the straight distance to the goal; the train turns
+    by the heading change on arcs no tighter than the tractor's tightest turn
+    ``R = ℓ / tan φ_eff`` (``φ_eff``: the steering reachable at its rate within half the
+    run); a lateral offset ``y`` from the start's heading line needs an S of at least
+    ``2 sqrt(R |y| - y²/4)`` for ``|y| < 2 R``. Each is covered at the plan's speed limit.
+    """
+    b = plan_bounds(config, margin)
+    q0 = np.asarray(q0, dtype=float)
+    n = config.vehicle.n
+    xg, yg, thg = config.goal
+    th0 = q0[n + 2]
+    dx, dy = xg - q0[0], yg - q0[1]
+    dist = math.hypot(dx, dy)
+    turn = abs(_target_headings(q0, thg, n) - th0)
+    phi = b.phi_max
+    if math.isfinite(b.phi_rate):
+        phi = min(phi, 0.5 * b.phi_rate * config.duration)
+    radius = b.wheelbase / math.tan(phi) if phi > 0.0 else math.inf
+    lateral = abs(-dx * math.sin(th0) + dy * math.cos(th0))
+    s_curve = 2.0 * math.sqrt(max(radius * lateral - 0.25 * lateral**2, 0.0))
+    if lateral >= 2.0 * radius:
+        s_curve = 0.0
+    return max(dist, radius * turn, s_curve) / b.u_max
+
+
+def check_reachable(config: Any, q0: ArrayLike | None = None, margin: float = 0.9) -> None:
+    """Refuse a goal the plan cannot reach within the run's duration (one line).
+
+    Raises
+    ------
+    InputError
+        When :func:`shortest_time` exceeds ``duration``: the limits (a steering range or
+        rate too small) or the distance make every manoeuvre longer than the run.
+    """
+    q0 = np.asarray(config.initial if q0 is None else q0, dtype=float)
+    need = shortest_time(config, q0, margin)
+    if need <= config.duration:
+        return
+    drive = config.drive
+    what = f"the goal {tuple(config.goal)} is {need:.4g} s away at least"
+    why = (
+        f" (u_max {config.limits.u_max:g} m/s, steer_max {drive.steer_max:g} rad, "
+        f"steer_rate_max {drive.steer_rate_max if drive.steer_rate_max is not None else 'none'}"
+        f"{'' if drive.steer_rate_max is None else ' rad/s'}, margin {margin:g})"
+    )
+    raise InputError(
+        f"planner {config.planner!r}: {what}{why}, longer than the run's duration "
+        f"{config.duration:g} s: no manoeuvre fits; raise the limits or the duration"
+    )
+
+
+def initial_guesses(
+    config: Any, q0: FloatArray, T0_speed: float, intervals: int, ell: float, s_max: float
+) -> list[tuple[float, FloatArray]]:
+    """The cold start's guesses ``(T, states (N + 1, m + 2))``, the likelier first.
+
+    The last trailer's pose moving evenly from the start to the goal, the train
+    straight, at the speed that covers the distance in twice the time, reversing first
+    (the dock ends reversing), then forward; last a pull forward and a reverse in (a cusp
+    half-way). The solver finds the cusps; the faster solution is taken.
+    """
+    veh = config.vehicle
+    n, m, N = veh.n, veh.n + 3, intervals
+    xg, yg, thg = config.goal
+    th_t = _target_headings(q0, thg, n)
+    dist = math.hypot(xg - q0[0], yg - q0[1]) + abs(th_t - q0[m - 1]) * float(sum(veh.L))
+    T0 = max(1.0, 2.0 * dist / T0_speed)
+    s = np.linspace(0.0, 1.0, N + 1)
+    ramp = np.minimum(1.0, 4.0 * np.minimum(s, 1.0 - s))  # start and end standing
+    reach = float(sum(veh.L)) + 2.0 * ell / math.tan(s_max)  # a pull-out for a cusp
+    out = []
+    for kind in (-1.0, 1.0, 0.0):
+        z = np.zeros((N + 1, m + 2))
+        z[:, :2] = np.outer(1.0 - s, q0[:2]) + np.outer(s, (xg, yg))
+        z[:, m] = kind * 0.5 * dist / T0 * ramp
+        if kind == 0.0:
+            bump = reach * np.sin(np.pi * s)
+            z[:, :2] += np.outer(bump, (math.cos(q0[m - 1]), math.sin(q0[m - 1])))
+            z[:, m] = (reach + dist) / T0 * np.where(s < 0.5, 1.0, -1.0) * ramp
+        for i in range(n + 1):
+            z[:, 2 + i] = q0[2 + i] + (th_t - q0[2 + i]) * s
+        out.append((T0, z))
+    return out
+
+
+class PlanBudgetError(RuntimeError):
+    """No plan within the budget: none found within ``plan_time_max``, or longer than the run.
+
+    Not bad input but a failed run: the command line says "run failed" (exit 1).
+    """
+
+
 def plan(
     config: Any,
     q0: ArrayLike | None = None,
@@ -187,6 +302,8 @@ def plan(
     margin: float = 0.9,
     speed0: float = 0.0,
     steering0: float = 0.0,
+    solver: str | None = None,
+    time_max: float | None = None,
 ) -> Plan:
     """Plan the time-optimal dock from ``q0`` to the configuration's goal (module docstring).
 
@@ -194,7 +311,8 @@ def plan(
     ----------
     config : RunConfig
         Vehicle, goal, limits (``u_max``, ``du_max``), the car-like tractor
-        (``wheelbase``, ``steer_max``, ``steer_rate_max``) and ``beta_max``.
+        (``wheelbase``, ``steer_max``, ``steer_rate_max``), ``beta_max``, ``duration``
+        (the plan's ``T`` may not exceed it), ``solver`` and ``plan_time_max``.
     q0 : array_like, shape (n + 3,), optional
         The start (default: the configuration's ``initial``).
     intervals : int
@@ -208,6 +326,10 @@ def plan(
         limits times this, in (0, 1].
     speed0, steering0 : float
         The tractor's speed (m/s) and steering angle (rad) at the start.
+    solver : {"fatrop", "ipopt"}, optional
+        Default the configuration's ``solver``; when fatrop finds nothing, IPOPT tries.
+    time_max : float, optional
+        The wall-time budget (s), default the configuration's ``plan_time_max``.
 
     Returns
     -------
@@ -216,11 +338,16 @@ def plan(
     Raises
     ------
     InputError
-        Without the ``planner`` extra, or with unbounded limits.
+        Without the ``planner`` extra, with unbounded limits, or a goal no manoeuvre
+        reaches within ``duration`` (:func:`check_reachable`).
     PlanError
-        When IPOPT finds no feasible manoeuvre.
+        When the solvers find no feasible manoeuvre.
+    PlanBudgetError
+        When none was found within ``time_max``.
     """
-    ca = _casadi()
+    _casadi()
+    from .ocp import transcription
+
     if not 0.0 < margin <= 1.0:
         raise InputError(f"margin = {margin:g} must be in (0, 1]")
     if isinstance(intervals, bool) or not isinstance(intervals, int) or intervals < 4:
@@ -228,104 +355,86 @@ def plan(
     veh = config.vehicle
     n, m = veh.n, veh.n + 3
     q0 = np.array(config.initial if q0 is None else q0, dtype=float)
-    u_max, a_max, s_max, s_rate, ell = bounds(config, margin)
-    beta_max = margin * np.broadcast_to(np.asarray(config.beta_max, dtype=float), (n,))
+    check_reachable(config, q0, margin)
+    b = plan_bounds(config, margin)
+    budget = float(config.plan_time_max if time_max is None else time_max)
+    first = str(config.solver if solver is None else solver)
+    names = [first] + [s for s in ("ipopt",) if s != first]
     xg, yg, thg = config.goal
-    th_t = _target_headings(q0, thg, n)
-    f = _model(ca, veh.L, veh.Lh, ell)
-    step = _rk4(ca, f, m)
-    N = intervals
-    opti = ca.Opti()
-    Z = opti.variable(m + 2, N + 1)
-    V = opti.variable(2, N)
-    T = opti.variable()
-    h = T / N
-    for k in range(N):
-        z = Z[:, k]
-        for j in range(substeps):
-            z = step(z, V[:, k], h / substeps)
-            for i in range(n if j < substeps - 1 else 0):  # the joints between the nodes too
-                opti.subject_to(opti.bounded(-beta_max[i], z[2 + i] - z[3 + i], beta_max[i]))
-        opti.subject_to(Z[:, k + 1] == z)
-    opti.subject_to(Z[:, 0] == np.concatenate([q0, [speed0, steering0]]))
-    opti.subject_to(Z[0, N] == xg)
-    opti.subject_to(Z[1, N] == yg)
-    for i in range(n + 1):
-        opti.subject_to(Z[2 + i, N] == th_t)
-    opti.subject_to(Z[m, N] == 0.0)
-    opti.subject_to(opti.bounded(-u_max, Z[m, :], u_max))
-    opti.subject_to(opti.bounded(-s_max, Z[m + 1, :], s_max))
-    opti.subject_to(opti.bounded(-a_max, V[0, :], a_max))
-    if math.isfinite(s_rate):
-        opti.subject_to(opti.bounded(-s_rate, V[1, :], s_rate))
-    for i in range(n):
-        b = Z[2 + i, :] - Z[3 + i, :]
-        opti.subject_to(opti.bounded(-beta_max[i], b, beta_max[i]))
-    opti.subject_to(T >= 0.1)
-    opti.minimize(T)
-    opts = {"print_level": 0, "max_iter": 3000, "sb": "yes", "tol": 1e-9}
-    opti.solver("ipopt", {"print_time": False}, opts)
-    # the initial guesses: the last trailer's pose moving evenly from the start to the
-    # goal, the train straight, at the speed that covers the distance in twice the time,
-    # first in the direction the goal lies in (ahead: forward), then the other; the
-    # solver finds the cusps, and the faster solution is taken. If neither converged, a
-    # pull forward and a reverse in.
-    dist = math.hypot(xg - q0[0], yg - q0[1]) + abs(th_t - q0[m - 1]) * float(sum(veh.L))
-    T0 = max(1.0, 2.0 * dist / u_max)
-    ahead = (xg - q0[0]) * math.cos(q0[m - 1]) + (yg - q0[1]) * math.sin(q0[m - 1])
-    first = 1.0 if ahead >= 0.0 else -1.0
-    s = np.linspace(0.0, 1.0, N + 1)
-    best: tuple[float, Any, Any] | None = None
-    status = []
+    goal = (xg, yg, _target_headings(q0, thg, n))
+    z0 = np.concatenate([q0, [speed0, steering0]])
+    guesses = initial_guesses(config, q0, b.u_max, intervals, b.wheelbase, b.phi_max)
     started = time.perf_counter()
     iterations = 0
-    ramp = np.minimum(1.0, 4.0 * np.minimum(s, 1.0 - s))  # start and end standing
-    reach = float(sum(veh.L)) + 2.0 * ell / math.tan(s_max)  # a pull-out for a cusp
-    for kind in (first, -first, 0.0):
-        if kind == 0.0 and best is not None:
+    status: list[str] = []
+    best = None
+    over = False
+    for name in names:
+        tr = transcription(veh.L, veh.Lh, b, intervals, substeps, name)
+        for T0, z in guesses:
+            left = budget - (time.perf_counter() - started)
+            if left <= 0.0:
+                over = True
+                break
+            guess = tr.pack(T0, z, np.zeros((intervals, 2)))
+            sol = tr.solve(z0, goal, guess, wall=budget)
+            iterations += sol.iterations
+            if time.perf_counter() - started > budget:
+                over = True
+            if not sol.success:
+                status.append(f"{name}: {sol.status}")
+                continue
+            best = sol  # the first guess that converges (the likelier first)
             break
-        pos = np.outer(1.0 - s, q0[:2]) + np.outer(s, (xg, yg))
-        speed = kind * 0.5 * dist / T0 * ramp
-        if kind == 0.0:  # pull forward first, then reverse in: a cusp half-way
-            bump = reach * np.sin(np.pi * s)
-            pos += np.outer(bump, (math.cos(q0[m - 1]), math.sin(q0[m - 1])))
-            speed = (reach + dist) / T0 * np.where(s < 0.5, 1.0, -1.0) * ramp
-        opti.set_initial(T, T0)
-        opti.set_initial(Z[0, :], pos[:, 0])
-        opti.set_initial(Z[1, :], pos[:, 1])
-        for i in range(n + 1):
-            opti.set_initial(Z[2 + i, :], q0[2 + i] + (th_t - q0[2 + i]) * s)
-        opti.set_initial(Z[m, :], speed)
-        opti.set_initial(Z[m + 1, :], 0.0)
-        opti.set_initial(V, 0.0)
-        try:
-            sol = opti.solve()
-        except RuntimeError:
-            status.append(str(opti.stats().get("return_status", "failure")))
-            continue
-        finally:
-            iterations += int(opti.stats().get("iter_count", 0))
-        Ts = float(sol.value(T))
-        if best is None or Ts < best[0]:
-            best = (Ts, np.atleast_2d(sol.value(Z)), np.atleast_2d(sol.value(V)))
-    if best is None:
-        raise PlanError(
-            f"no manoeuvre found from {tuple(round(float(v), 3) for v in q0)} to the goal "
-            f"{config.goal}: IPOPT stopped with {' and '.join(repr(x) for x in status)}"
-        )
+        if best is not None or over:
+            break
     elapsed = time.perf_counter() - started
-    Ts, Zs, Vs = best
+    if best is None:
+        start = tuple(round(float(v), 3) for v in q0)
+        if over:
+            raise PlanBudgetError(
+                f"no plan from {start} to the goal {config.goal} within plan_time_max = "
+                f"{budget:g} s ({elapsed:.3g} s of {'/'.join(names)}, {iterations} iterations)"
+            )
+        raise PlanError(
+            f"no manoeuvre found from {start} to the goal {config.goal}: "
+            + " and ".join(repr(x) for x in status)
+        )
+    if best.duration > config.duration:
+        raise PlanBudgetError(
+            f"no plan within the run: the manoeuvre found takes {best.duration:.4g} s, "
+            f"longer than duration = {config.duration:g} s"
+        )
+    Zs, Vs = best.states, best.inputs
     return Plan(
-        times=np.linspace(0.0, Ts, N + 1),
-        states=Zs[:m].T.copy(),
-        speed=Zs[m].copy(),
-        steering=Zs[m + 1].copy(),
-        accel=Vs[0].copy(),
-        steering_rate=Vs[1].copy(),
-        wheelbase=ell,
+        times=np.linspace(0.0, best.duration, intervals + 1),
+        states=Zs[:, :m].copy(),
+        speed=Zs[:, m].copy(),
+        steering=Zs[:, m + 1].copy(),
+        accel=Vs[:, 0].copy(),
+        steering_rate=Vs[:, 1].copy(),
+        wheelbase=b.wheelbase,
         solve_time=elapsed,
         iterations=iterations,
     )
+
+
+@lru_cache(maxsize=16)
+def _linearised_step(L: tuple[float, ...], Lh: tuple[float, ...], ell: float) -> Any:
+    """``(z, v, δ, h) -> (z⁺, ∂z⁺/∂z, ∂z⁺/∂v)``: one RK4 step of ``h`` s under slip ``δ``."""
+    ca = _casadi()
+    from .ocp import _model as slip_model
+
+    f = slip_model(ca, L, Lh, ell)
+    m = len(L) + 3
+    z, v, d = ca.SX.sym("z", m + 2), ca.SX.sym("v", 2), ca.SX.sym("d", 2)
+    h = ca.SX.sym("h")
+    k1 = f(z, v, d)
+    k2 = f(z + h / 2 * k1, v, d)
+    k3 = f(z + h / 2 * k2, v, d)
+    k4 = f(z + h * k3, v, d)
+    nxt = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("lin", [z, v, d, h], [nxt, ca.jacobian(nxt, z), ca.jacobian(nxt, v)])
 
 
 def reference_table(

@@ -175,6 +175,10 @@ def simulate(
         from .physics import MujocoPlant
 
         plant = MujocoPlant.from_config(config)
+    if plant is None and config.planner == "mpc":  # replanning runs in Python (ntrailer.mpc)
+        from .plant import KinematicPlant
+
+        plant = KinematicPlant(config.vehicle, config.substeps)
     if plant is not None:
         return _simulate_plant(config, plant, R)
     out = run_engine([config], record=True, record_stride=R)
@@ -292,6 +296,13 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
             )
     cp = params(config)
     P, G = cp.P, cp.G
+    table = cp.T
+    horizon = None
+    if config.planner == "mpc":  # the receding horizon replans before the steps it serves
+        from .mpc import RecedingHorizon
+
+        P = P.copy()
+        horizon = RecedingHorizon(config, P)
     n = config.vehicle.n
     m = n + 3
     K, dt, D = config.samples, config.dt, config.delay
@@ -299,6 +310,9 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     S = np.empty(cp.state_size)
     W = np.empty(work_size(n))
     init_into(P, q0, S)
+    if horizon is not None:
+        first = horizon.start(S)
+        table = table if first is None else first
     acc = np.empty(mt.ACCUMULATOR)
     offsets = np.empty(n)
     max_beta = np.empty(n)
@@ -338,7 +352,12 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         olw, olu = P[23], P[24]
         if open_loop is not None:
             olw, olu = (float(v) for v in open_loop(t))
-        w0, u0, _ = step_into(P, G, S, W, t, np.array(qm, dtype=float), aw, au, olw, olu, cp.T)
+        qm = np.array(qm, dtype=float)
+        if horizon is not None:
+            table = horizon.update(t, qm, S) if k > 0 else table
+            if table is None:
+                table = cp.T
+        w0, u0, _ = step_into(P, G, S, W, t, qm, aw, au, olw, olu, table)
         aw, au = w0, u0
         mt.applied(acc, w0, u0)
         qn = np.array(plant.advance(t, (w0, u0), dt, slip), dtype=float)
@@ -369,6 +388,8 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     row = np.empty(len(mt.METRICS))
     mt.finish(acc, q, goal, dt, S[S_PTIME], row)
     summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, q))
+    if horizon is not None:
+        summary.update(horizon.summary())
     return {
         "row": row,
         "max_beta": max_beta,
@@ -378,6 +399,7 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         "record": rec,
         "measured": measured,
         "steps": steps,
+        "horizon": horizon,
     }
 
 

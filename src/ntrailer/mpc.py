@@ -1,0 +1,275 @@
+r"""The receding-horizon dock (``planner = "mpc"``): replan the time-optimal dock as you go.
+
+The planned dock (``planner = "ocp"``, :mod:`ntrailer.planner`) plans once and tracks;
+under slip the train leaves its plan. This one replans, as a driver does:
+
+1. **At the start** the time-optimal problem of :mod:`ntrailer.ocp` is solved cold
+   (``intervals`` = 50 stages, one RK4 step each, the time to go ``T`` free) from the
+   measured state.
+2. **Every** ``replan_every`` s (default 0.1 s) it is solved again from the measured
+   ``q``, the applied speed ``u_0`` and the steering ``φ``, warm-started from the
+   previous solution shifted by the time elapsed (its nodes interpolated at the new
+   node times, ``T`` reduced by the elapsed time), with the ``model`` estimator's slip
+   ``δ̂`` held over the horizon in the prediction (eq. 3). The horizon is the time to
+   go: it shrinks to the goal, and once it is under :data:`FINAL` s the plan in hand is
+   kept to its end (the controller's end check then stops the train, docked).
+3. **Between solves** the newest plan is tracked by the time-varying LQ regulator of
+   :func:`ntrailer.planner.reference_table` (the compiled step, phase ``plan``), over a
+   window of :data:`WINDOW` s (or to the plan's end).
+4. **A solve that fails**, or takes longer than ``replan_every``, keeps the previous plan
+   and is counted (``replan_failures``); when no plan has been found for
+   :data:`NO_PLAN` s the dock stages (``--planner none``'s manoeuvre).
+
+In simulation the solve runs synchronously at its sample; each solve's wall time is
+recorded against the period it must fit (``solve_time`` in the summary).
+
+Units: SI, angles in radians.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .ocp import T_MIN, Solution, transcription
+
+__all__ = ["FINAL", "INTERVALS", "NO_PLAN", "WINDOW", "RecedingHorizon"]
+
+FloatArray = NDArray[np.float64]
+
+INTERVALS = 50
+"""Stages of the receding horizon (one RK4 step each, as fatrop's truck example)."""
+WINDOW = 1.5
+"""Seconds of reference and gains computed after each solve (the plan's end if sooner)."""
+FINAL = 1.0
+"""Under this time to go (s) the plan in hand is kept to its end."""
+NO_PLAN = 1.0
+"""Without a plan found for this long (s), the dock stages."""
+MARGIN = 0.9
+"""The plan's bounds are the limits times this (as ``planner = "ocp"``)."""
+POSITION_SCALE, HEADING_SCALE = 0.05, 0.1
+"""Bryson's scales (m, rad) of the tracker between solves."""
+
+
+class RecedingHorizon:
+    """The replanning loop of one run around the compiled controller step.
+
+    Parameters
+    ----------
+    config : RunConfig
+        ``planner = "mpc"``: vehicle, goal, limits, ``solver``, ``replan_every``,
+        ``plan_time_max`` (the cold solve's budget), ``estimator``.
+    P : ndarray
+        A writable copy of the controller's parameters: the plan's step and length
+        are set on each new plan.
+    """
+
+    def __init__(self, config: Any, P: FloatArray) -> None:
+        from . import planner
+
+        self.config = config
+        self.P = P
+        veh = config.vehicle
+        self.n, self.m = veh.n, veh.n + 3
+        self.bounds = planner.plan_bounds(config, MARGIN)
+        self.tr = transcription(veh.L, veh.Lh, self.bounds, INTERVALS, 1, config.solver)
+        self.every = float(config.replan_every)
+        self.use_slip = config.estimator == "model"
+        self.solve_times: list[float] = []
+        self.iterations: list[int] = []
+        self.replans = 0
+        self.failures = 0
+        self.staged = False
+        self.table: FloatArray | None = None
+        self.last_try = -math.inf
+        self.last_found = 0.0
+        self.history: list[tuple[float, FloatArray]] = []  # (t, predicted nodes)
+        q0 = np.asarray(config.initial, dtype=float)
+        started = time.perf_counter()
+        try:
+            found = planner.plan(config, q0, intervals=INTERVALS, substeps=1, margin=MARGIN)
+        except planner.PlanBudgetError:
+            raise
+        except planner.PlanError as e:
+            self.cold_failure: str | None = str(e)
+            self.sol = None
+            self.cold_time = time.perf_counter() - started
+            return
+        self.cold_failure = None
+        self.cold_time = time.perf_counter() - started
+        z = np.column_stack([found.states, found.speed, found.steering])
+        v = np.column_stack([found.accel, found.steering_rate])
+        self.sol = (found.duration, z, v)
+        self.t_plan = 0.0
+        self.history.append((0.0, z[:, : self.m].copy()))
+
+    # --- the plan in hand ---------------------------------------------------------------
+
+    def _install(self, t: float, S: FloatArray, slip: tuple[float, float]) -> None:
+        """Compute the window's reference and gains of the plan in hand, from time ``t``."""
+        from .controller import P_PLAN, P_PLANH, P_PLANK, S_PTIME
+
+        assert self.sol is not None
+        T, z, v = self.sol
+        table, h = window_table(self.config, self.bounds.wheelbase, T, z, v, slip)
+        self.table = table
+        self.P[P_PLAN] = 1.0
+        self.P[P_PLANH] = h
+        self.P[P_PLANK] = table.shape[0] - 1
+        S[S_PTIME] = t
+
+    def start(self, S: FloatArray) -> FloatArray | None:
+        """The first plan's table (None when the cold solve found none: the dock stages)."""
+        from .controller import P_PLAN
+
+        if self.sol is None:
+            self.P[P_PLAN] = 0.0
+            self.staged = True
+            return None
+        self._install(0.0, S, (0.0, 0.0))
+        self.last_try = 0.0
+        return self.table
+
+    def update(self, t: float, qm: FloatArray, S: FloatArray) -> FloatArray | None:
+        """Replan if it is time (before the controller's step at ``t``); the table to use."""
+        from .controller import P_PLAN, S_DU, S_DW, S_OUTU, S_PHASE, S_PHI
+
+        if self.staged or self.sol is None:
+            return self.table
+        if int(S[S_PHASE]) != 5 and t > 0.0:  # the step left the plan: staged or docked
+            self.staged = int(S[S_PHASE]) != 3
+            return self.table
+        if t - self.last_try < self.every - 1e-9:
+            return self.table
+        T_prev, z_prev, v_prev = self.sol
+        elapsed = t - self.t_plan
+        if T_prev - elapsed < FINAL:  # near the goal: keep the plan in hand to its end
+            return self.table
+        self.last_try = t
+        slip = (float(S[S_DW]), float(S[S_DU])) if self.use_slip else (0.0, 0.0)
+        z0 = np.concatenate([qm, [S[S_OUTU], S[S_PHI]]])
+        sol = self._solve(z0, elapsed, slip)
+        self.replans += 1
+        self.solve_times.append(sol.wall_time)
+        self.iterations.append(sol.iterations)
+        if sol.success and sol.wall_time <= self.every:
+            self.sol = (sol.duration, sol.states, sol.inputs)
+            self.t_plan = t
+            self.last_found = t
+            self.history.append((t, sol.states[:, : self.m].copy()))
+            self._install(t, S, slip)
+            return self.table
+        self.failures += 1
+        if t - self.last_found >= NO_PLAN:  # no plan for a second: stage
+            self.P[P_PLAN] = 0.0
+            S[S_PHASE] = -1.0
+            self.staged = True
+        return self.table
+
+    def _solve(self, z0: FloatArray, elapsed: float, slip: tuple[float, float]) -> Solution:
+        """The warm-started solve: the previous solution shifted by ``elapsed`` s."""
+        from .planner import _target_headings
+
+        assert self.sol is not None
+        T_prev, z_prev, v_prev = self.sol
+        N = INTERVALS
+        T = max(T_prev - elapsed, 2.0 * T_MIN)
+        old = np.linspace(0.0, T_prev, N + 1)
+        new = elapsed + np.linspace(0.0, T, N + 1)
+        z = np.column_stack([np.interp(new, old, z_prev[:, j]) for j in range(z_prev.shape[1])])
+        z[0] = z0
+        idx = np.minimum((new[:N] / (T_prev / N)).astype(int), N - 1)
+        v = v_prev[idx]
+        guess = self.tr.pack(T, z, v)
+        xg, yg, thg = self.config.goal
+        goal = (xg, yg, _target_headings(z0[: self.m], thg, self.n))
+        return self.tr.solve(
+            z0, goal, guess, slip=slip, wall=self.every, max_iter=200, warm=True
+        )
+
+    # --- the record -----------------------------------------------------------------------
+
+    def summary(self) -> dict[str, Any]:
+        """``replans``, ``replan_failures`` and the solves' wall times (s) against the period."""
+        times = np.asarray(self.solve_times, dtype=float)
+        dist = None
+        if times.size:
+            dist = {
+                "median": float(np.median(times)),
+                "p99": float(np.percentile(times, 99)),
+                "max": float(times.max()),
+                "cold": self.cold_time,
+                "budget": self.every,
+            }
+        return {"replans": self.replans, "replan_failures": self.failures, "solve_time": dist}
+
+
+def window_table(
+    config: Any,
+    ell: float,
+    T: float,
+    z: FloatArray,
+    v: FloatArray,
+    slip: tuple[float, float],
+    *,
+    window: float = WINDOW,
+    step: float = 0.01,
+) -> tuple[FloatArray, float]:
+    """The reference and TVLQR gains of a plan over its first ``window`` s (or all of it).
+
+    The layout of :func:`ntrailer.planner.reference_table`: row ``k`` at ``k h`` holds
+    ``z_ref``, ``v_ref`` and the gain of ``v = v_ref - K (z - z_ref)``. The reference is
+    the plan's input integrated at ``h`` (each interval from its node) on the model with
+    the slip ``slip`` held; the gains are the Riccati recursion backwards from the
+    window's end (terminal weight 100 Q). A window reaching the plan's end ends at the
+    goal node, with zero input.
+    """
+    from .planner import _linearised_step, bounds
+
+    veh = config.vehicle
+    m = veh.n + 3
+    N = v.shape[0]
+    dT = T / N
+    sub = max(1, math.ceil(dT / step - 1e-9))
+    h = dT / sub
+    total = N * sub
+    K = min(total, math.ceil(window / h))
+    lin = _linearised_step(veh.L, veh.Lh, ell)
+    Z = np.zeros((K + 1, m + 2))
+    A = np.zeros((K, m + 2, m + 2))
+    B = np.zeros((K, m + 2, 2))
+    V = v[np.arange(K) // sub]
+    for k in range(K):
+        if k % sub == 0:
+            Z[k] = z[k // sub]
+        zn, a, b = lin(Z[k], V[k], slip, h)
+        Z[k + 1] = np.asarray(zn).ravel()
+        A[k], B[k] = np.asarray(a), np.asarray(b)
+    if K == total:
+        Z[K] = z[N]
+    u_max, a_max, s_max, s_rate, _ = bounds(config, 1.0)
+    s_rate = s_rate if math.isfinite(s_rate) else 10.0 * s_max
+    q = np.array([POSITION_SCALE] * 2 + [HEADING_SCALE] * (m - 2) + [u_max, s_max]) ** -2.0
+    Q = np.diag(q)
+    R = np.diag(np.array([a_max, s_rate]) ** -2.0)
+    P = 100.0 * Q
+    gains = np.zeros((K + 1, 2, m + 2))
+    for k in range(K - 1, -1, -1):
+        Ak, Bk = A[k], B[k]
+        BtP = Bk.T @ P
+        Kk = np.linalg.solve(R + BtP @ Bk, BtP @ Ak)
+        P = Q + Ak.T @ P @ (Ak - Bk @ Kk)
+        P = 0.5 * (P + P.T)
+        gains[k] = Kk
+    gains[K] = gains[K - 1]
+    table = np.zeros((K + 1, 3 * m + 8))
+    table[:, : m + 2] = Z
+    table[:K, m + 2 : m + 4] = V
+    if K < total:
+        table[K, m + 2 : m + 4] = V[-1]
+    table[:, m + 4 :] = gains.reshape(K + 1, -1)
+    return table, h

@@ -668,3 +668,41 @@ def test_template_scenarios_file_runs_as_the_readme_says():
     assert {j.set for j in sc.jobs} == {"positions", "orientations", "slip"}
     readme = (path.parents[1] / "README.md").read_text(encoding="utf-8")
     assert "examples/scenarios.toml" in readme
+
+
+# --- the planner's budget (issue 27, item 2) ----------------------------------------------
+
+PLANNER_CASES = [
+    # a goal beyond the run: the plan's shortest time against the duration, up front
+    (["--goal=-1000,0,0", "--duration", "20"], 2, "is 5556 s away at least"),
+    # degenerate limits: a steering range or rate too small for the goal
+    (["--steer-max", "1e-6"], 2, "steer_max 1e-06 rad"),
+    (["--steer-rate-max", "1e-6"], 2, "steer_rate_max 1e-06 rad/s"),
+    (["--planner", "mpc", "--steer-max", "1e-6"], 2, "planner 'mpc': the goal"),
+    # a budget too small to plan in: no plan, a failed run
+    (["--plan-time-max", "0.01"], 1, "no plan from (0.0, 0.0, 0.0, 0.0, 0.0) to the goal"),
+    # the new keys' own values
+    (["--solver", "bogus"], 2, "unknown solver 'bogus'; use one of: fatrop, ipopt"),
+    (["--plan-time-max", "-1"], 2, "plan_time_max = -1 s must be > 0"),
+    (["--replan-every", "0"], 2, "replan_every = 0 s must be > 0"),
+    (["--planner", "mpc", "--replan-every", "nan"], 2, "replan_every = nan is not a finite"),
+]
+
+
+@pytest.mark.parametrize("argv, code, match", PLANNER_CASES)
+def test_the_planner_has_a_budget(argv, code, match, env, capsys):
+    """Each in one line, with its exit status, in seconds, nothing left behind."""
+    pytest.importorskip("casadi")
+    got, out, err, elapsed = run_main(["simulate", "--preset", "truck", *argv], capsys)
+    assert got == code, err
+    assert err.count("\n") == 1 and match in err, err
+    assert "Traceback" not in err and "internal error" not in err
+    assert elapsed < 30.0  # the budget's 10 s target, with room for a loaded machine
+    assert list(env.iterdir()) == []
+
+
+def test_planning_is_quiet_on_stderr_when_it_is_not_a_terminal(env, capsys):
+    """``planning the dock ...`` only on a terminal: a file gets nothing (docs/limits.md)."""
+    pytest.importorskip("casadi")
+    got, out, err, _ = run_main(["simulate", "--preset", "truck", "--goal=-2,0,0"], capsys)
+    assert got == 0 and err == "", err

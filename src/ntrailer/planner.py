@@ -240,11 +240,12 @@ def check_reachable(config: Any, q0: ArrayLike | None = None, margin: float = 0.
     if need <= config.duration:
         return
     drive = config.drive
-    what = f"the goal {tuple(config.goal)} is {need:.4g} s away at least"
+    goal = tuple(round(float(v), 4) for v in config.goal)
+    what = f"the goal {goal} is {need:.4g} s away at least"
+    rate = "none" if drive.steer_rate_max is None else f"{drive.steer_rate_max:g} rad/s"
     why = (
         f" (u_max {config.limits.u_max:g} m/s, steer_max {drive.steer_max:g} rad, "
-        f"steer_rate_max {drive.steer_rate_max if drive.steer_rate_max is not None else 'none'}"
-        f"{'' if drive.steer_rate_max is None else ' rad/s'}, margin {margin:g})"
+        f"steer_rate_max {rate}, margin {margin:g})"
     )
     raise InputError(
         f"planner {config.planner!r}: {what}{why}, longer than the run's duration "
@@ -384,8 +385,10 @@ def plan(
             if not sol.success:
                 status.append(f"{name}: {sol.status}")
                 continue
-            best = sol  # the first guess that converges (the likelier first)
-            break
+            if best is None or sol.duration < best.duration:
+                best = sol
+            if best.duration <= config.duration:
+                break  # the first guess that converges within the run (the likelier first)
         if best is not None or over:
             break
     elapsed = time.perf_counter() - started

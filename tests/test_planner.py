@@ -220,7 +220,7 @@ def test_the_cli_says_it_plans_and_prints_the_plan(capsys):
     args = ["simulate", "--preset", "truck", "--goal=-8,0,0", "--duration", "50"]
     assert main(args) == 0
     captured = capsys.readouterr()
-    assert "ntrailer: planning the dock (CasADi, IPOPT)..." in captured.err
+    assert captured.err == ""  # stderr is no terminal here: planning says nothing
     plan = planner.plan(TRUCK.replace(goal=(-8.0, 0.0, 0.0)))
     line = next(x for x in captured.out.splitlines() if x.startswith("  plan "))
     assert line.startswith(f"  plan                  {plan.duration:.3f} s, 0 cusps, tractor 8")

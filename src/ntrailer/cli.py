@@ -183,21 +183,32 @@ def _plan_first(config: RunConfig, args: argparse.Namespace) -> None:
     if config.planner == "none":
         return
     if not args.quiet and sys.stderr.isatty():  # a file or a pipe gets nothing (docs/limits.md)
-        print(f"ntrailer: planning the dock (CasADi, {config.solver})...", file=sys.stderr, flush=True)
+        print(f"ntrailer: planning the dock ({config.solver})...", file=sys.stderr, flush=True)
     config.dock_plan  # noqa: B018  (computed once, kept by the config)
 
 
-def _plan_text(config: Any) -> str:
+def _plan_text(config: Any, summary: Any = None) -> str:
     """The summary's line on a planned dock's plan (empty without a planner)."""
     if config.planner == "none":
         return ""
+    if config.planner == "mpc":
+        s = summary or {}
+        st = s.get("solve_time")
+        times = "" if not st else (
+            f", solve median {st['median'] * 1e3:.3g} ms / p99 {st['p99'] * 1e3:.3g} ms / max "
+            f"{st['max'] * 1e3:.3g} ms against {st['budget'] * 1e3:.3g} ms, cold {st['cold']:.2g} s"
+        )
+        return (
+            f"\n  replans               {s.get('replans', 0)}, "
+            f"{s.get('replan_failures', 0)} failed or late ({config.solver}){times}"
+        )
     if config.dock_plan is None:
         return f"\n  plan                  none: {config.plan_failure}; the dock staged instead"
     plan = config.dock_plan[0]
     cusps = f"{plan.cusps} cusp" + ("" if plan.cusps == 1 else "s")
     return (
         f"\n  plan                  {plan.duration:.3f} s, {cusps}, tractor "
-        f"{plan.tractor_travel:.3g} m (IPOPT {plan.solve_time:.2g} s)"
+        f"{plan.tractor_travel:.3g} m ({config.solver} {plan.solve_time:.2g} s)"
     )
 
 
@@ -255,7 +266,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             write_npz(result, out.stage(npz))
         out.commit()
     if not args.quiet:
-        print(_summary_text(result) + _plan_text(config))
+        print(_summary_text(result) + _plan_text(config, result.summary))
     return 0
 
 

@@ -45,8 +45,9 @@ INTERVALS = 50
 """Stages of the receding horizon (one RK4 step each, as fatrop's truck example)."""
 WINDOW = 1.5
 """Seconds of reference and gains computed after each solve (the plan's end if sooner)."""
-FINAL = 1.0
-"""Under this time to go (s) the plan in hand is kept to its end."""
+FINAL = 3.0
+"""Under this time to go (s) the plan in hand is kept to its end (short horizons are
+hard to solve: the intervals shrink with ``T``)."""
 NO_PLAN = 1.0
 """Without a plan found for this long (s), the dock stages."""
 MARGIN = 0.9
@@ -81,6 +82,7 @@ class RecedingHorizon:
         self.use_slip = config.estimator == "model"
         self.solve_times: list[float] = []
         self.iterations: list[int] = []
+        self.failed: list[tuple[float, str, float]] = []
         self.replans = 0
         self.failures = 0
         self.staged = False
@@ -115,7 +117,8 @@ class RecedingHorizon:
 
         assert self.sol is not None
         T, z, v = self.sol
-        table, h = window_table(self.config, self.bounds.wheelbase, T, z, v, slip)
+        window = T if T < FINAL + WINDOW + self.every else WINDOW  # the last: to the end
+        table, h = window_table(self.config, self.bounds.wheelbase, T, z, v, slip, window=window)
         self.table = table
         self.P[P_PLAN] = 1.0
         self.P[P_PLANH] = h
@@ -153,6 +156,8 @@ class RecedingHorizon:
         slip = (float(S[S_DW]), float(S[S_DU])) if self.use_slip else (0.0, 0.0)
         z0 = np.concatenate([qm, [S[S_OUTU], S[S_PHI]]])
         sol = self._solve(z0, elapsed, slip)
+        if not sol.success:  # the shifted plan led nowhere: a cold start from here
+            sol = self._cold(z0, slip, sol)
         self.replans += 1
         self.solve_times.append(sol.wall_time)
         self.iterations.append(sol.iterations)
@@ -164,6 +169,7 @@ class RecedingHorizon:
             self._install(t, S, slip)
             return self.table
         self.failures += 1
+        self.failed.append((t, sol.status, sol.wall_time))
         if t - self.last_found >= NO_PLAN:  # no plan for a second: stage
             self.P[P_PLAN] = 0.0
             S[S_PHASE] = -1.0
@@ -190,6 +196,27 @@ class RecedingHorizon:
         return self.tr.solve(
             z0, goal, guess, slip=slip, wall=self.every, max_iter=200, warm=True
         )
+
+    def _cold(self, z0: FloatArray, slip: tuple[float, float], failed: Solution) -> Solution:
+        """The planner's initial guesses from ``z0``, the first that converges (else ``failed``)."""
+        from dataclasses import replace
+
+        from .planner import _target_headings, initial_guesses
+
+        xg, yg, thg = self.config.goal
+        goal = (xg, yg, _target_headings(z0[: self.m], thg, self.n))
+        b = self.bounds
+        spent = failed.wall_time
+        for T0, z in initial_guesses(
+            self.config, z0[: self.m], b.u_max, INTERVALS, b.wheelbase, b.phi_max
+        ):
+            z[0] = z0
+            guess = self.tr.pack(T0, z, np.zeros((INTERVALS, 2)))
+            sol = self.tr.solve(z0, goal, guess, slip=slip, max_iter=200, warm=True)
+            spent += sol.wall_time
+            if sol.success:
+                return replace(sol, wall_time=spent)
+        return replace(failed, wall_time=spent)
 
     # --- the record -----------------------------------------------------------------------
 

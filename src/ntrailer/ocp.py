@@ -10,8 +10,9 @@ r"""The dock's time-optimal control problem, transcribed stage-wise for fatrop o
    |\varphi| \le \varphi_\text{max},\; |\dot\varphi| \le \dot\varphi_\text{max},\;
    |\beta_i| \le \beta_\text{max},
 
-on eqs. (1)-(4) with the last trailer's slip ``δ`` of eq. (3) held over the horizon
-(zero for an offline plan; the ``model`` estimator's ``δ̂`` for the receding horizon).
+on eqs. (1)-(4) with the last trailer's slip ``δ`` of eq. (3) in the prediction, fading
+as ``exp(-τ / SLIP_MEMORY)`` over the horizon (zero for an offline plan; the ``model``
+estimator's ``δ̂`` for the receding horizon, which re-estimates it at every replan).
 It is written the way a structure-exploiting solver wants it: the variables stage by
 stage, ``w = (x_0, v_0, x_1, v_1, …, x_N)`` with ``x_k = (q, u_0, φ, T)`` (the free time
 ``T`` a state that stays constant, ``T_{k+1} = T_k``: it couples the stages only through
@@ -47,6 +48,9 @@ SOLVERS = ("fatrop", "ipopt")
 
 T_MIN = 0.05
 """The shortest manoeuvre (s) the transcription allows (a floor for the free time)."""
+
+SLIP_MEMORY = 2.0
+"""The slip ``δ`` of the prediction fades as ``exp(-τ / SLIP_MEMORY)`` over the horizon (s)."""
 
 
 @dataclass(frozen=True)
@@ -190,7 +194,10 @@ class Transcription:
         beta = list(bounds.beta_max)
         for k in range(N):
             w += [X[k], V[k]]
-            nxt, inner = step(X[k], V[k], d)
+            # the slip estimate fades over the horizon (SLIP_MEMORY): a pulse is not
+            # planned as if for ever, a persistent slip is re-estimated at each replan
+            fade = ca.exp(-k * X[k][nx - 1] / N / SLIP_MEMORY)
+            nxt, inner = step(X[k], V[k], d * fade)
             g.append(X[k + 1] - nxt)  # the gap-closing constraint, fatrop's form
             lbg += [0.0] * nx
             ubg += [0.0] * nx

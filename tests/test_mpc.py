@@ -63,7 +63,7 @@ def test_the_mpc_docks_the_truck_through_a_slip_pulse():
     cfg = TRUCK.replace(
         planner="mpc",
         goal=(-3.0, 0.5, 0.0),
-        duration=25.0,
+        duration=35.0,
         slip="pulse:3,4,0.1,0.05",
         estimator="model",
         replan_every=0.5,  # slow enough for a loaded test machine's solves

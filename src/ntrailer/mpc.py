@@ -17,7 +17,9 @@ under slip the train leaves its plan. This one replans, as a driver does:
    :func:`ntrailer.planner.reference_table` (the compiled step, phase ``plan``), over a
    window of :data:`WINDOW` s (or to the plan's end).
 4. **A solve that fails**, or takes longer than ``replan_every``, keeps the previous plan
-   and is counted (``replan_failures``); when no plan has been found for
+   and is counted (``replan_failures``); a warm solve that fails is retried with a fresh
+   barrier, then cold from the planner's guesses; a late solution is not tracked but
+   seeds the next solve (as a solver running on would). When no plan has been found for
    :data:`NO_PLAN` s the dock stages (``--planner none``'s manoeuvre).
 
 In simulation the solve runs synchronously at its sample; each solve's wall time is
@@ -77,7 +79,9 @@ class RecedingHorizon:
         veh = config.vehicle
         self.n, self.m = veh.n, veh.n + 3
         self.bounds = planner.plan_bounds(config, MARGIN)
-        self.tr = transcription(veh.L, veh.Lh, self.bounds, INTERVALS, 1, config.solver)
+        self.tr = transcription(
+            veh.L, veh.Lh, self.bounds, INTERVALS, 1, config.solver, codegen=True
+        )
         self.every = float(config.replan_every)
         self.use_slip = config.estimator == "model"
         self.solve_times: list[float] = []
@@ -93,7 +97,9 @@ class RecedingHorizon:
         q0 = np.asarray(config.initial, dtype=float)
         started = time.perf_counter()
         try:
-            found = planner.plan(config, q0, intervals=INTERVALS, substeps=1, margin=MARGIN)
+            found = planner.plan(
+                config, q0, intervals=INTERVALS, substeps=1, margin=MARGIN, codegen=True
+            )
         except planner.PlanBudgetError:
             raise
         except planner.PlanError as e:
@@ -107,6 +113,7 @@ class RecedingHorizon:
         v = np.column_stack([found.accel, found.steering_rate])
         self.sol = (found.duration, z, v)
         self.t_plan = 0.0
+        self.seed, self.t_seed = self.sol, 0.0  # what the next solve is shifted from
         self.history.append((0.0, z[:, : self.m].copy()))
 
     # --- the plan in hand ---------------------------------------------------------------
@@ -155,14 +162,17 @@ class RecedingHorizon:
         self.last_try = t
         slip = (float(S[S_DW]), float(S[S_DU])) if self.use_slip else (0.0, 0.0)
         z0 = np.concatenate([qm, [S[S_OUTU], S[S_PHI]]])
-        sol = self._solve(z0, elapsed, slip)
+        sol = self._solve(z0, t - self.t_seed, slip)
         if not sol.success:  # the shifted plan led nowhere: a cold start from here
             sol = self._cold(z0, slip, sol)
         self.replans += 1
         self.solve_times.append(sol.wall_time)
         self.iterations.append(sol.iterations)
+        if sol.success:  # late or not, it seeds the next solve (as if solved meanwhile)
+            self.seed = (sol.duration, sol.states, sol.inputs)
+            self.t_seed = t
         if sol.success and sol.wall_time <= self.every:
-            self.sol = (sol.duration, sol.states, sol.inputs)
+            self.sol = self.seed
             self.t_plan = t
             self.last_found = t
             self.history.append((t, sol.states[:, : self.m].copy()))
@@ -180,8 +190,7 @@ class RecedingHorizon:
         """The warm-started solve: the previous solution shifted by ``elapsed`` s."""
         from .planner import _target_headings
 
-        assert self.sol is not None
-        T_prev, z_prev, v_prev = self.sol
+        T_prev, z_prev, v_prev = self.seed
         N = INTERVALS
         T = max(T_prev - elapsed, 2.0 * T_MIN)
         old = np.linspace(0.0, T_prev, N + 1)
@@ -191,6 +200,7 @@ class RecedingHorizon:
         idx = np.minimum((new[:N] / (T_prev / N)).astype(int), N - 1)
         v = v_prev[idx]
         guess = self.tr.pack(T, z, v)
+        self._guess = guess
         xg, yg, thg = self.config.goal
         goal = (xg, yg, _target_headings(z0[: self.m], thg, self.n))
         return self.tr.solve(
@@ -207,6 +217,10 @@ class RecedingHorizon:
         goal = (xg, yg, _target_headings(z0[: self.m], thg, self.n))
         b = self.bounds
         spent = failed.wall_time
+        shifted = self.tr.solve(z0, goal, self._guess, slip=slip, max_iter=200)  # barrier anew
+        spent += shifted.wall_time
+        if shifted.success:
+            return replace(shifted, wall_time=spent)
         for T0, z in initial_guesses(
             self.config, z0[: self.m], b.u_max, INTERVALS, b.wheelbase, b.phi_max
         ):

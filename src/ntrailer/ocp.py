@@ -147,6 +147,13 @@ class Transcription:
     substeps : int
         RK4 steps per interval; the joint bounds hold after each.
     solver : {"fatrop", "ipopt"}
+    codegen : bool
+        Evaluate the NLP's functions (cost, constraints, their derivatives, the
+        Lagrangian's Hessian) by C code that CasADi generates and the system's C compiler
+        builds at first use (``gcc -O0``: about 25 s of CPU for the truck's 50 stages),
+        cached by vehicle and grid in ``$XDG_CACHE_HOME/ntrailer/ocp`` (default
+        ``~/.cache/ntrailer``), as numba caches its code; without a compiler, or with
+        ``NTRAILER_CODEGEN=0``, the expanded SX graph is interpreted (about 4 times slower).
     """
 
     def __init__(
@@ -157,6 +164,7 @@ class Transcription:
         intervals: int,
         substeps: int,
         solver: str,
+        codegen: bool = False,
     ) -> None:
         import casadi as ca
 
@@ -229,6 +237,8 @@ class Transcription:
         self._ca = ca
         self._nlp = nlp
         self._opts = opts
+        self.key = f"{solver}-{L}-{Lh}-{bounds.wheelbase!r}-{N}-{substeps}-{SLIP_MEMORY}"
+        self._library = _compiled(self) if codegen else None
         self._solvers: dict[tuple[int, float, bool], Any] = {}
         # the variable layout: x_k at k (nx + 2), v_k after it
         self.x_at = np.array([k * (nx + 2) for k in range(N + 1)])
@@ -265,7 +275,11 @@ class Transcription:
                 inner.update(mu_init=1e-4, bound_push=1e-6)
             if warm:
                 inner["tol"] = 1e-6  # a replan is refined by the next one
-            self._solvers[key] = self._ca.nlpsol("dock", self.solver_name, self._nlp, opts)
+            if self._library is not None:  # the compiled NLP functions (codegen, cached)
+                opts.pop("expand")
+                self._solvers[key] = self._ca.nlpsol("dock", self.solver_name, self._library, opts)
+            else:
+                self._solvers[key] = self._ca.nlpsol("dock", self.solver_name, self._nlp, opts)
         return self._solvers[key]
 
     def unpack(self, w: FloatArray) -> tuple[float, FloatArray, FloatArray]:
@@ -350,6 +364,55 @@ class Transcription:
         )
 
 
+def _cache_dir() -> Any:
+    import os
+    from pathlib import Path
+
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "ntrailer" / "ocp"
+
+
+def _compiled(tr: Transcription) -> str | None:
+    """The path of the compiled NLP functions of ``tr``, built at first use; else None."""
+    import hashlib
+    import os
+    import shutil
+    import subprocess
+    import tempfile
+
+    if os.environ.get("NTRAILER_CODEGEN", "1") == "0":
+        return None
+    compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    if compiler is None:
+        return None
+    key = hashlib.sha1(f"{tr.key}-{tr._ca.__version__}".encode()).hexdigest()[:16]
+    folder = _cache_dir()
+    path = folder / f"ocp-{key}.so"
+    if path.exists():
+        return str(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=folder) as tmp:
+            solver = tr._ca.nlpsol("dock", tr.solver_name, tr._nlp, tr._opts)
+            cwd = os.getcwd()
+            os.chdir(tmp)
+            try:
+                solver.generate_dependencies("nlp.c")
+            finally:
+                os.chdir(cwd)
+            out = os.path.join(tmp, "nlp.so")
+            subprocess.run(
+                [compiler, "-O0", "-fPIC", "-shared", os.path.join(tmp, "nlp.c"), "-o", out],
+                check=True,
+                capture_output=True,
+                timeout=900,
+            )
+            os.replace(out, path)  # atomic: a concurrent build writes the same file
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return str(path)
+
+
 @lru_cache(maxsize=16)
 def transcription(
     L: tuple[float, ...],
@@ -358,6 +421,7 @@ def transcription(
     intervals: int,
     substeps: int,
     solver: str,
+    codegen: bool = False,
 ) -> Transcription:
     """The :class:`Transcription` of these arguments, built once per process."""
-    return Transcription(L, Lh, bounds, intervals, substeps, solver)
+    return Transcription(L, Lh, bounds, intervals, substeps, solver, codegen)

@@ -305,6 +305,7 @@ def plan(
     steering0: float = 0.0,
     solver: str | None = None,
     time_max: float | None = None,
+    codegen: bool = False,
 ) -> Plan:
     """Plan the time-optimal dock from ``q0`` to the configuration's goal (module docstring).
 
@@ -331,6 +332,8 @@ def plan(
         Default the configuration's ``solver``; when fatrop finds nothing, IPOPT tries.
     time_max : float, optional
         The wall-time budget (s), default the configuration's ``plan_time_max``.
+    codegen : bool
+        Compiled NLP functions (:class:`ntrailer.ocp.Transcription`), built at first use.
 
     Returns
     -------
@@ -371,7 +374,9 @@ def plan(
     best = None
     over = False
     for name in names:
-        tr = transcription(veh.L, veh.Lh, b, intervals, substeps, name)
+        tr = transcription(
+            veh.L, veh.Lh, b, intervals, substeps, name, codegen and name == first
+        )
         for T0, z in guesses:
             left = budget - (time.perf_counter() - started)
             if left <= 0.0:

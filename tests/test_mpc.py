@@ -91,3 +91,18 @@ def test_the_mpc_docks_fatrops_task_under_slip_within_1_2_t_star(slip):
     run = plant_loop(cfg, KinematicPlant(cfg.vehicle, cfg.substeps))
     assert _docked(run, cfg)
     assert run["summary"]["dock_time"] <= 1.2 * T_STAR
+
+
+def test_the_controller_replans_in_its_step():
+    """``Controller(planner="mpc")``: its ``step`` triggers the solves; it drives the plan."""
+    import ntrailer as nt
+
+    cfg = TRUCK.replace(planner="mpc", goal=(-3.0, 0.5, 0.0), duration=35.0, replan_every=0.5)
+    ctrl = nt.Controller(cfg)
+    plant = KinematicPlant(cfg.vehicle, cfg.substeps)
+    plant.reset(cfg.initial)
+    for k in range(int(3.0 / cfg.dt)):
+        w0, u0 = ctrl.step(k * cfg.dt, plant.state())
+        plant.advance(k * cfg.dt, (w0, u0), cfg.dt, None)
+    assert ctrl.phase == "plan" and ctrl._horizon.replans >= 5
+    assert u0 < 0.0  # reversing towards the goal behind it, as the plan says

@@ -837,6 +837,7 @@ class Controller:
         self.params = params(config, **changes)
         self._S = init(self.params)
         self._W = np.empty(work_size(self.params.n))
+        self._start_horizon(0.0)
         self._open_loop: Callable[[float], tuple[float, float]] | None = (
             self.config.open_loop if callable(self.config.open_loop) else None
         )
@@ -871,6 +872,18 @@ class Controller:
                 self.params = params(self.params.config.replace(initial=tuple(start)))
         self._S = init(self.params, q0)
         self._t0 = t0
+        self._start_horizon(t0)
+
+    def _start_horizon(self, t0: float) -> None:
+        """``planner = "mpc"``: the receding horizon (ntrailer.mpc) plans from the start."""
+        self._P, self._T, self._horizon = self.params.P, self.params.T, None
+        if self.params.config.planner == "mpc":
+            from .mpc import RecedingHorizon
+
+            self._P = self.params.P.copy()
+            self._horizon = RecedingHorizon(self.params.config, self._P)
+            first = self._horizon.start(self._S, t0)
+            self._T = self._T if first is None else first
 
     @property
     def state(self) -> FloatArray:
@@ -912,7 +925,7 @@ class Controller:
         """
         tk = _real("t", t)
         S = self._S
-        P = self.params.P
+        P = self._P
         if applied is None:
             aw, au = S[S_OUTW], S[S_OUTU]
         else:
@@ -921,7 +934,10 @@ class Controller:
         if self._open_loop is not None:
             olw, olu = _pair("open_loop", self._open_loop(tk))
         q = _measurement(self.params, q_measured, S)  # the last check: it may store q
-        w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self.params.T)
+        if self._horizon is not None:  # replans when it is time (a solve, synchronously)
+            table = self._horizon.update(tk, q, S)
+            self._T = self._T if table is None else table
+        w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self._T)
         return w0, u0
 
     @property

@@ -20,7 +20,8 @@ under slip the train leaves its plan. This one replans, as a driver does:
    and is counted (``replan_failures``); a warm solve that fails is retried with a fresh
    barrier, then cold from the planner's guesses; a late solution is not tracked but
    seeds the next solve (as a solver running on would). When no plan has been found for
-   :data:`NO_PLAN` s the dock stages (``--planner none``'s manoeuvre).
+   :data:`NO_PLAN` s the dock stages (``--planner none``'s manoeuvre), unless the plan in
+   hand already reaches the goal (its last seconds: it is then tracked to its end).
 
 In simulation the solve runs synchronously at its sample; each solve's wall time is
 recorded against the period it must fit (``solve_time`` in the summary).
@@ -90,10 +91,12 @@ class RecedingHorizon:
         self.replans = 0
         self.failures = 0
         self.staged = False
+        self.to_end = False  # the table in hand reaches the plan's end (kept on failures)
         self.table: FloatArray | None = None
         self.last_try = -math.inf
         self.last_found = 0.0
         self.history: list[tuple[float, FloatArray]] = []  # (t, predicted nodes)
+        self.durations: list[float] = []  # the time to go T of each plan in history (s)
         q0 = np.asarray(config.initial, dtype=float)
         started = time.perf_counter()
         try:
@@ -115,6 +118,7 @@ class RecedingHorizon:
         self.t_plan = 0.0
         self.seed, self.t_seed = self.sol, 0.0  # what the next solve is shifted from
         self.history.append((0.0, z[:, : self.m].copy()))
+        self.durations.append(found.duration)
 
     # --- the plan in hand ---------------------------------------------------------------
 
@@ -124,7 +128,9 @@ class RecedingHorizon:
 
         assert self.sol is not None
         T, z, v = self.sol
-        window = T if T < FINAL + WINDOW + self.every else WINDOW  # the last: to the end
+        last = T < FINAL + WINDOW + NO_PLAN + 2.0 * self.every  # the last seconds: to the end
+        window = T if last else WINDOW
+        self.to_end = window == T
         table, h = window_table(self.config, self.bounds.wheelbase, T, z, v, slip, window=window)
         self.table = table
         self.P[P_PLAN] = 1.0
@@ -132,16 +138,16 @@ class RecedingHorizon:
         self.P[P_PLANK] = table.shape[0] - 1
         S[S_PTIME] = t
 
-    def start(self, S: FloatArray) -> FloatArray | None:
-        """The first plan's table (None when the cold solve found none: the dock stages)."""
+    def start(self, S: FloatArray, t0: float = 0.0) -> FloatArray | None:
+        """The first plan's table, from time ``t0`` (None when none was found: it stages)."""
         from .controller import P_PLAN
 
         if self.sol is None:
             self.P[P_PLAN] = 0.0
             self.staged = True
             return None
-        self._install(0.0, S, (0.0, 0.0))
-        self.last_try = 0.0
+        self.t_plan = self.t_seed = self.last_found = self.last_try = t0
+        self._install(t0, S, (0.0, 0.0))
         return self.table
 
     def update(self, t: float, qm: FloatArray, S: FloatArray) -> FloatArray | None:
@@ -150,7 +156,7 @@ class RecedingHorizon:
 
         if self.staged or self.sol is None:
             return self.table
-        if int(S[S_PHASE]) != 5 and t > 0.0:  # the step left the plan: staged or docked
+        if int(S[S_PHASE]) != 5 and t > self.t_plan:  # the step left the plan: staged, docked
             self.staged = int(S[S_PHASE]) != 3
             return self.table
         if t - self.last_try < self.every - 1e-9:
@@ -176,11 +182,12 @@ class RecedingHorizon:
             self.t_plan = t
             self.last_found = t
             self.history.append((t, sol.states[:, : self.m].copy()))
+            self.durations.append(sol.duration)
             self._install(t, S, slip)
             return self.table
         self.failures += 1
         self.failed.append((t, sol.status, sol.wall_time))
-        if t - self.last_found >= NO_PLAN:  # no plan for a second: stage
+        if not self.to_end and t - self.last_found >= NO_PLAN:  # no plan for 1 s: stage
             self.P[P_PLAN] = 0.0
             S[S_PHASE] = -1.0
             self.staged = True

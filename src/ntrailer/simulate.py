@@ -354,9 +354,8 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
             olw, olu = (float(v) for v in open_loop(t))
         qm = np.array(qm, dtype=float)
         if horizon is not None:
-            table = horizon.update(t, qm, S) if k > 0 else table
-            if table is None:
-                table = cp.T
+            new = horizon.update(t, qm, S)
+            table = table if new is None else new
         w0, u0, _ = step_into(P, G, S, W, t, qm, aw, au, olw, olu, table)
         aw, au = w0, u0
         mt.applied(acc, w0, u0)

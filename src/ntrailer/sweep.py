@@ -708,14 +708,20 @@ def _per_run_chunk(base: dict[str, Any], columns: Sequence[str], rows: list[list
     On the physics plant; or, for a planned dock (``planner``), on the engine in one
     thread, each run planned first.
     """
-    if base.get("plant", "kinematic") != "mujoco":
+    physics = base.get("plant", "kinematic") == "mujoco"
+    if not physics and base.get("planner") != "mpc":
         return _run_chunk(base, columns, rows, 1)
-    from .physics import MujocoPlant
+    from .plant import KinematicPlant
     from .simulate import plant_loop
 
     sweep = Sweep(RunConfig.from_mapping(base), tuple(columns), np.array(rows, dtype=float))
     configs = [sweep.config(i) for i in range(len(rows))]
-    out = [plant_loop(c, MujocoPlant.from_config(c)) for c in configs]
+    if physics:
+        from .physics import MujocoPlant
+
+        out = [plant_loop(c, MujocoPlant.from_config(c)) for c in configs]
+    else:  # the receding horizon replans in Python around the compiled step
+        out = [plant_loop(c, KinematicPlant(c.vehicle, c.substeps)) for c in configs]
     return (
         np.array([o["row"] for o in out]),
         np.array([o["max_beta"] for o in out]).reshape(len(rows), -1),

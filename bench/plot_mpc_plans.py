@@ -1,0 +1,74 @@
+"""The receding horizon's predicted plans over time: docs/mpc-plans.png.
+
+Run: python bench/plot_mpc_plans.py [--replan-every S] [--out PATH]
+
+fatrop's truck task (``--preset truck --planner mpc``) under the slip pulse of
+(0.1 rad/s, 0.05 m/s) for 1 s at 5 s, the ``model`` estimator: the last trailer's
+path as driven, and its path as predicted by the plan found at each replan (every
+tenth drawn, coloured by the time it was found).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ntrailer.config import RunConfig, load_preset  # noqa: E402
+from ntrailer.plant import KinematicPlant  # noqa: E402
+from ntrailer.simulate import plant_loop  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--replan-every", type=float, default=0.1)
+    ap.add_argument("--out", default="docs/mpc-plans.png")
+    args = ap.parse_args()
+    cfg = RunConfig.from_mapping(load_preset("truck")).replace(
+        planner="mpc",
+        slip="pulse:5,6,0.1,0.05",
+        estimator="model",
+        replan_every=args.replan_every,
+    )
+    run = plant_loop(cfg, KinematicPlant(cfg.vehicle, cfg.substeps))
+    h, s = run["horizon"], run["summary"]
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.6))
+    cmap = plt.get_cmap("viridis")
+    t_end = max(t for t, _ in h.history) or 1.0
+    for i, (t, plan) in enumerate(h.history):
+        if i % 10 and i != len(h.history) - 1:
+            continue
+        ax.plot(plan[:, 0], plan[:, 1], color=cmap(t / t_end), lw=0.9, alpha=0.8)
+    q = run["states"]
+    ax.plot(q[:, 0], q[:, 1], "k", lw=2.0, label="last trailer, driven")
+    ax.plot(*cfg.goal[:2], "r*", ms=12, label="goal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+    ax.legend(loc="best", fontsize=8)
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0.0, t_end))
+    fig.colorbar(sm, ax=ax, label="plan found at t (s)")
+    ts = np.array([t for t, _ in h.history])
+    T = np.array(h.durations)
+    bx.plot(ts, T, ".-", ms=3, label="time to go T")
+    bx.plot(ts, ts + T, ".", ms=3, label="predicted arrival t + T")
+    bx.axvspan(5.0, 6.0, color="orange", alpha=0.3, label="slip pulse")
+    bx.set_xlabel("t (s)")
+    bx.set_ylabel("s")
+    bx.legend(loc="best", fontsize=8)
+    docked = f"docked at {s['dock_time']:.2f} s" if s["docked"] else "not docked"
+    fig.suptitle(
+        f"--planner mpc, replan every {args.replan_every:g} s: {h.replans} replans, "
+        f"{h.failures} late or failed; {docked}"
+    )
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=110)
+    print(args.out, docked, h.replans, h.failures)
+
+
+if __name__ == "__main__":
+    main()

@@ -105,7 +105,8 @@ def main() -> None:
     for name, _ in tasks:
         f, i = optimum[(name, "fatrop")], optimum[(name, "ipopt")]
         print(f"\n{name}: fatrop's T against IPOPT's: {100 * (f - i) / i:+.3f} %")
-    print("\n| solver | warm median (ms) | p99 (ms) | max (ms) | iterations | late or failed | run |")
+    head = "| solver | warm median (ms) | p99 (ms) | max (ms) | iterations | late or failed | run |"
+    print("\n" + head)
     print("|---|---|---|---|---|---|---|")
     for solver in ocp.SOLVERS:
         w = warm(solver)

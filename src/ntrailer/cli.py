@@ -194,10 +194,13 @@ def _plan_text(config: Any, summary: Any = None) -> str:
     if config.planner == "mpc":
         s = summary or {}
         st = s.get("solve_time")
-        times = "" if not st else (
-            f", solve median {st['median'] * 1e3:.3g} ms / p99 {st['p99'] * 1e3:.3g} ms / max "
-            f"{st['max'] * 1e3:.3g} ms against {st['budget'] * 1e3:.3g} ms, cold {st['cold']:.2g} s"
-        )
+        times = ""
+        if st:
+            ms = {k: f"{st[k] * 1e3:.3g}" for k in ("median", "p99", "max", "budget")}
+            times = (
+                f", solve median {ms['median']} ms / p99 {ms['p99']} ms / max {ms['max']} ms "
+                f"against {ms['budget']} ms, cold {st['cold']:.2g} s"
+            )
         return (
             f"\n  replans               {s.get('replans', 0)}, "
             f"{s.get('replan_failures', 0)} failed or late ({config.solver}){times}"

@@ -210,9 +210,7 @@ class RecedingHorizon:
         self._guess = guess
         xg, yg, thg = self.config.goal
         goal = (xg, yg, _target_headings(z0[: self.m], thg, self.n))
-        return self.tr.solve(
-            z0, goal, guess, slip=slip, wall=self.every, max_iter=200, warm=True
-        )
+        return self.tr.solve(z0, goal, guess, slip=slip, wall=self.every, max_iter=200, warm=True)
 
     def _cold(self, z0: FloatArray, slip: tuple[float, float], failed: Solution) -> Solution:
         """The planner's initial guesses from ``z0``, the first that converges (else ``failed``)."""

@@ -374,9 +374,7 @@ def plan(
     best = None
     over = False
     for name in names:
-        tr = transcription(
-            veh.L, veh.Lh, b, intervals, substeps, name, codegen and name == first
-        )
+        tr = transcription(veh.L, veh.Lh, b, intervals, substeps, name, codegen and name == first)
         for T0, z in guesses:
             left = budget - (time.perf_counter() - started)
             if left <= 0.0:

@@ -112,6 +112,9 @@ ADDED_SINCE = {
     "--patch",
     "--write-mjcf",
     "--planner",
+    "--solver",
+    "--plan-time-max",
+    "--replan-every",
 }
 
 
@@ -415,8 +418,11 @@ BAD = {
         (0.3, "steer_rate_max needs steer_max and wheelbase"),
     ],
     "plant": [("bullet", "unknown plant 'bullet'; use one of: kinematic, mujoco")],
+    "solver": [("snopt", "unknown solver 'snopt'; use one of: fatrop, ipopt")],
+    "plan_time_max": [(0, "plan_time_max = 0 s must be > 0")],
+    "replan_every": [(-0.1, "replan_every = -0.1 s must be > 0")],
     "planner": [
-        ("rrt", "unknown planner 'rrt'; use one of: none, ocp"),
+        ("rrt", "unknown planner 'rrt'; use one of: none, ocp, mpc"),
         ("ocp", "planner = 'ocp' plans the dock: it needs strategy 'dock', not 'paper'"),
     ],
     "friction": [
@@ -560,7 +566,9 @@ def test_presets_are_config_files_too(name, capsys):
     data = load_toml(path)
     assert isinstance(data["description"], str)
     assert RunConfig.from_mapping(data) == RunConfig.from_mapping(load_preset(name))
-    assert main(["simulate", "--config", str(path), "--duration", "0.2", "-q"]) == 0
+    # a planned dock refuses a run too short for any manoeuvre (planner.check_reachable)
+    plain = ["--planner", "none"] if data.get("planner", "none") != "none" else []
+    assert main(["simulate", "--config", str(path), "--duration", "0.2", "-q", *plain]) == 0
 
 
 def test_description_must_be_text(tmp_path):

@@ -58,7 +58,16 @@ def _docked(run, config):
     )
 
 
-def test_the_mpc_docks_the_truck_through_a_slip_pulse():
+@pytest.fixture
+def unhurried(monkeypatch):
+    """Solves are never late: the replanning itself, whatever this machine's load (the
+    solves' wall times are the benchmark's, bench/bench_planner.py)."""
+    from ntrailer import mpc
+
+    monkeypatch.setattr(mpc.RecedingHorizon, "budget_factor", math.inf)
+
+
+def test_the_mpc_docks_the_truck_through_a_slip_pulse(unhurried):
     """A short task with a pulse of (0.1 rad/s, 0.05 m/s) for 1 s: replanned, docked."""
     cfg = TRUCK.replace(
         planner="mpc",
@@ -66,12 +75,12 @@ def test_the_mpc_docks_the_truck_through_a_slip_pulse():
         duration=35.0,
         slip="pulse:3,4,0.1,0.05",
         estimator="model",
-        replan_every=0.5,  # slow enough for a loaded test machine's solves
+        replan_every=0.5,
     )
     run = plant_loop(cfg, KinematicPlant(cfg.vehicle, cfg.substeps))
     s = run["summary"]
     assert _docked(run, cfg), run["states"][-1]
-    assert s["replans"] >= 10 and s["replan_failures"] <= s["replans"] // 2
+    assert s["replans"] >= 40 and s["replan_failures"] <= 5
     assert s["solve_time"]["median"] > 0.0
 
 
@@ -86,14 +95,15 @@ def test_the_mpc_docks_the_truck_through_a_slip_pulse():
         "pulse:0.05,0.2,0.2,0.2",  # eq. 26 scaled to the truck's speed
     ],
 )
-def test_the_mpc_docks_fatrops_task_under_slip_within_1_2_t_star(slip):
-    cfg = TRUCK.replace(planner="mpc", slip=slip, estimator="model", replan_every=0.5)
+def test_the_mpc_docks_fatrops_task_under_slip_within_1_2_t_star(slip, unhurried):
+    """The issue's slip study at the default period, solves never late (see docs/dock.md)."""
+    cfg = TRUCK.replace(planner="mpc", slip=slip, estimator="model")
     run = plant_loop(cfg, KinematicPlant(cfg.vehicle, cfg.substeps))
     assert _docked(run, cfg)
     assert run["summary"]["dock_time"] <= 1.2 * T_STAR
 
 
-def test_the_controller_replans_in_its_step():
+def test_the_controller_replans_in_its_step(unhurried):
     """``Controller(planner="mpc")``: its ``step`` triggers the solves; it drives the plan."""
     import ntrailer as nt
 

@@ -151,7 +151,7 @@ def test_off_the_plan_the_dock_stages_instead():
 
 
 def test_the_controller_replans_from_where_it_is_reset():
-    ctrl = nt.Controller(TRUCK.replace(goal=(-8.0, 0.0, 0.0)))
+    ctrl = nt.Controller(TRUCK.replace(goal=(-8.0, 0.0, 0.0), duration=50.0))
     first = ctrl.config.dock_plan[0]
     assert first.states[0] == pytest.approx(TRUCK.initial)
     ctrl.reset([0.5, 0.2, 0.1, 0.1, 0.1])
@@ -221,7 +221,7 @@ def test_the_cli_says_it_plans_and_prints_the_plan(capsys):
     assert main(args) == 0
     captured = capsys.readouterr()
     assert captured.err == ""  # stderr is no terminal here: planning says nothing
-    plan = planner.plan(TRUCK.replace(goal=(-8.0, 0.0, 0.0)))
+    plan = planner.plan(TRUCK.replace(goal=(-8.0, 0.0, 0.0), duration=50.0))
     line = next(x for x in captured.out.splitlines() if x.startswith("  plan "))
     assert line.startswith(f"  plan                  {plan.duration:.3f} s, 0 cusps, tractor 8")
     docked = next(x for x in captured.out.splitlines() if x.startswith("  docked "))

@@ -72,6 +72,10 @@ class RecedingHorizon:
         are set on each new plan.
     """
 
+    budget_factor = 1.0
+    """A solve is late past ``budget_factor × replan_every`` of wall time (tests raise it to
+    check the replanning itself, whatever the machine's load)."""
+
     def __init__(self, config: Any, P: FloatArray) -> None:
         from . import planner
 
@@ -177,7 +181,7 @@ class RecedingHorizon:
         if sol.success:  # late or not, it seeds the next solve (as if solved meanwhile)
             self.seed = (sol.duration, sol.states, sol.inputs)
             self.t_seed = t
-        if sol.success and sol.wall_time <= self.every:
+        if sol.success and sol.wall_time <= self.budget_factor * self.every:
             self.sol = self.seed
             self.t_plan = t
             self.last_found = t

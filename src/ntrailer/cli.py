@@ -196,7 +196,7 @@ def _plan_text(config: Any, summary: Any = None) -> str:
         st = s.get("solve_time")
         times = ""
         if st:
-            ms = {k: f"{st[k] * 1e3:.3g}" for k in ("median", "p99", "max", "budget")}
+            ms = {k: f"{st[k] * 1e3:.0f}" for k in ("median", "p99", "max", "budget")}
             times = (
                 f", solve median {ms['median']} ms / p99 {ms['p99']} ms / max {ms['max']} ms "
                 f"against {ms['budget']} ms, cold {st['cold']:.2g} s"

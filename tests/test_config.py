@@ -125,6 +125,8 @@ ADDED_SINCE = {
     "--gate-position",
     "--gate-angle",
     "--faults",
+    "--solver",
+    "--replan-every",
 }
 
 
@@ -430,8 +432,10 @@ BAD = {
         (0.3, "steer_rate_max needs steer_max and wheelbase"),
     ],
     "plant": [("bullet", "unknown plant 'bullet'; use one of: kinematic, mujoco")],
+    "solver": [("snopt", "unknown solver 'snopt'; use one of: fatrop, ipopt")],
+    "replan_every": [(-0.1, "replan_every = -0.1 s must be > 0")],
     "planner": [
-        ("rrt", "unknown planner 'rrt'; use one of: none, ocp, search"),
+        ("rrt", "unknown planner 'rrt'; use one of: none, ocp, mpc, search"),
         ("ocp", "planner = 'ocp' plans the dock: it needs strategy 'dock', not 'paper'"),
         ("search", "planner = 'search' plans the dock: it needs strategy 'dock', not 'paper'"),
     ],
@@ -621,7 +625,9 @@ def test_presets_are_config_files_too(name, capsys):
     data = load_toml(path)
     assert isinstance(data["description"], str)
     assert RunConfig.from_mapping(data) == RunConfig.from_mapping(load_preset(name))
-    assert main(["simulate", "--config", str(path), "--duration", "0.2", "-q"]) == 0
+    # a planned dock refuses a run too short for any manoeuvre (planner.check_reachable)
+    plain = ["--planner", "none"] if data.get("planner", "none") != "none" else []
+    assert main(["simulate", "--config", str(path), "--duration", "0.2", "-q", *plain]) == 0
 
 
 def test_description_must_be_text(tmp_path):

@@ -35,6 +35,7 @@ from .config import (
     markdown_table,
 )
 from .errors import InputError, Interrupted
+from .planner import PlanBudgetError
 from .simulate import SimulationError, simulate
 
 __all__ = ["add_run_arguments", "build_parser", "flag_table", "main", "resolve_run"]
@@ -306,8 +307,9 @@ def _plan_first(config: RunConfig, args: argparse.Namespace) -> None:
     """
     if config.planner == "none":
         return
-    if not args.quiet and config.planner == "ocp":
-        print("ntrailer: planning the dock (CasADi, IPOPT)...", file=sys.stderr, flush=True)
+    if not args.quiet and sys.stderr.isatty():  # a file or a pipe gets nothing (docs/limits.md)
+        how = "hybrid A*" if config.planner == "search" else config.solver
+        print(f"ntrailer: planning the dock ({how})...", file=sys.stderr, flush=True)
     config.dock_plan  # noqa: B018  (computed once, kept by the config)
     if config.planner == "search" and config.dock_plan is None:
         raise SimulationError(f"no plan: {config.plan_failure}")
@@ -343,15 +345,29 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _plan_text(config: Any) -> str:
+def _plan_text(config: Any, summary: Any = None) -> str:
     """The summary's line on a planned dock's plan (empty without a planner)."""
     if config.planner == "none":
         return ""
+    if config.planner == "mpc":
+        s = summary or {}
+        st = s.get("solve_time")
+        times = ""
+        if st:
+            ms = {k: f"{st[k] * 1e3:.0f}" for k in ("median", "p99", "max", "budget")}
+            times = (
+                f", solve median {ms['median']} ms / p99 {ms['p99']} ms / max {ms['max']} ms "
+                f"against {ms['budget']} ms, cold {st['cold']:.2g} s"
+            )
+        return (
+            f"\n  replans               {s.get('replans', 0)}, "
+            f"{s.get('replan_failures', 0)} failed or late ({config.solver}){times}"
+        )
     if config.dock_plan is None:
         return f"\n  plan                  none: {config.plan_failure}; the dock staged instead"
     plan = config.dock_plan[0]
     cusps = f"{plan.cusps} cusp" + ("" if plan.cusps == 1 else "s")
-    how = "search" if config.planner == "search" else "IPOPT"
+    how = "search" if config.planner == "search" else config.solver
     return (
         f"\n  plan                  {plan.duration:.3f} s, {cusps}, tractor "
         f"{plan.tractor_travel:.3g} m ({how} {plan.solve_time:.2g} s)"
@@ -443,7 +459,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         _write_ros(out, bag, mcap, result, config)
         out.commit()
     if not args.quiet:
-        print(_summary_text(result) + _plan_text(config))
+        print(_summary_text(result) + _plan_text(config, result.summary))
         if js is not None and thin > 1:
             print(
                 f"  {args.json}: every {thin}th sample ({json_rows} rows); "
@@ -1051,7 +1067,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (InputError, _UsageError) as exc:
         print(f"ntrailer {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except SimulationError as exc:
+    except (SimulationError, PlanBudgetError) as exc:
         print(f"ntrailer {args.command}: run failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except MemoryError:

@@ -1206,6 +1206,7 @@ class Controller:
         self._W = np.empty(work_size(self.params.n))
         self.replans: list[tuple[float, str | None]] = []
         """Each replanning of a searched dock: its time (s) and None, or why no plan."""
+        self._start_horizon(0.0)
         self._open_loop: Callable[[float], tuple[float, float]] | None = (
             self.config.open_loop if callable(self.config.open_loop) else None
         )
@@ -1241,6 +1242,18 @@ class Controller:
         self._S = init(self.params, q0)
         self._t0 = t0
         self.replans = []
+        self._start_horizon(t0)
+
+    def _start_horizon(self, t0: float) -> None:
+        """``planner = "mpc"``: the receding horizon (ntrailer.mpc) plans from the start."""
+        self._P, self._T, self._horizon = self.params.P, self.params.T, None
+        if self.params.config.planner == "mpc":
+            from .mpc import RecedingHorizon
+
+            self._P = self.params.P.copy()
+            self._horizon = RecedingHorizon(self.params.config, self._P)
+            first = self._horizon.start(self._S, t0)
+            self._T = self._T if first is None else first
 
     @property
     def state(self) -> FloatArray:
@@ -1287,7 +1300,7 @@ class Controller:
         """
         tk = _real("t", t)
         S = self._S
-        P = self.params.P
+        P = self._P
         if applied is None:
             aw, au = S[S_OUTW], S[S_OUTU]
         else:
@@ -1299,9 +1312,13 @@ class Controller:
         q = _measurement(self.params, q_measured, S)  # the last check: it may store q
         if self.replans and self.replans[-1][1] is not None:
             return 0.0, 0.0  # a searched dock that found no new plan stands
+        if self._horizon is not None:  # replans when it is time (a solve, synchronously)
+            table = self._horizon.update(tk, q, S)
+            self._T = self._T if table is None else table
         before = S[S_PHASE]
-        w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self.params.T)
-        if before == 5 and S[S_PHASE] not in (5, 3) and self.params.config.planner == "search":
+        w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self._T)
+        lost = before == PHASE_PLAN and S[S_PHASE] not in (PHASE_PLAN, PHASE_STOP)
+        if lost and self.params.config.planner == "search":
             return self._replan(tk, q, aw, au, olw, olu)
         return w0, u0
 
@@ -1323,8 +1340,9 @@ class Controller:
             return 0.0, 0.0
         self.params = params(config)
         self._S = init(self.params, q)
-        S, P = self._S, self.params.P
-        w0, u0, _ = step_into(P, self.params.G, S, self._W, t, q, aw, au, olw, olu, self.params.T)
+        self._P, self._T = self.params.P, self.params.T
+        S, P = self._S, self._P
+        w0, u0, _ = step_into(P, self.params.G, S, self._W, t, q, aw, au, olw, olu, self._T)
         return w0, u0
 
     @property

@@ -209,6 +209,10 @@ def simulate(
         from .physics import MujocoPlant
 
         plant = MujocoPlant.from_config(config)
+    if plant is None and config.planner == "mpc":  # replanning runs in Python (ntrailer.mpc)
+        from .plant import KinematicPlant
+
+        plant = KinematicPlant(config.vehicle, config.substeps)
     if plant is not None:
         if config.faults:
             raise InputError(
@@ -331,6 +335,13 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
             )
     cp = params(config)
     P, G = cp.P, cp.G
+    table = cp.T
+    horizon = None
+    if config.planner == "mpc":  # the receding horizon replans before the steps it serves
+        from .mpc import RecedingHorizon
+
+        P = P.copy()
+        horizon = RecedingHorizon(config, P)
     n = config.vehicle.n
     m = n + 3
     K, dt, D = config.samples, config.dt, config.delay
@@ -338,6 +349,9 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     S = np.empty(cp.state_size)
     W = np.empty(work_size(n))
     init_into(P, q0, S)
+    if horizon is not None:
+        first = horizon.start(S)
+        table = table if first is None else first
     acc = np.empty(ACC_SIZE)
     offsets = np.empty(n)
     max_beta = np.empty(n)
@@ -387,7 +401,11 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         olw, olu = P[P_OLW], P[P_OLU]
         if open_loop is not None:
             olw, olu = (float(v) for v in open_loop(t))
-        w0, u0, _ = step_into(P, G, S, W, t, np.array(qm, dtype=float), aw, au, olw, olu, cp.T)
+        qm = np.array(qm, dtype=float)
+        if horizon is not None:
+            new = horizon.update(t, qm, S)
+            table = table if new is None else new
+        w0, u0, _ = step_into(P, G, S, W, t, qm, aw, au, olw, olu, table)
         aw, au = w0, u0
         mt.applied(acc, w0, u0)
         qn = np.array(plant.advance(t, (w0, u0), dt, slip), dtype=float)
@@ -424,6 +442,8 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, q))
     if config.yard is not None:
         summary.update(clearance_summary(clr))
+    if horizon is not None:
+        summary.update(horizon.summary())
     return {
         "row": row,
         "max_beta": max_beta,
@@ -435,6 +455,7 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         "steps": steps,
         "clearance": clr,
         "failure": failure,
+        "horizon": horizon,
     }
 
 

@@ -160,6 +160,7 @@ RUN_HERE = {  # run by test_a_site_python_block_runs below
     ("docs/result-schema.md", 0): None,
     ("docs/result-schema.md", 1): None,
     ("docs/ros.md", 0): "rosbags",
+    ("docs/faults.md", 0): None,
 }
 
 
@@ -198,8 +199,22 @@ def test_a_site_python_block_runs(where, tmp_path, monkeypatch, capsys):
         r.to_json(tmp_path / "x.json")
     if page == "docs/gym.md":  # a few steps of the training it shows, not 200 000
         block = block.replace("total_timesteps=200_000", "total_timesteps=200")
-    exec(compile(block, page, "exec"), {})
+    if page == "docs/faults.md":  # its last line shows the refusal of a time going back
+        with pytest.raises(nt.InputError, match="is not after the last step"):
+            exec(compile(block, page, "exec"), {})
+    else:
+        exec(compile(block, page, "exec"), {})
     out = capsys.readouterr().out
+    if page == "docs/faults.md":
+        lines = out.splitlines()
+        assert lines[0] == "predicted 0.001"
+        assert eval(lines[1]) == {  # the dict the page prints in its comment
+            "predicted_samples": 2,
+            "predicted_time": 0.002,
+            "rejected_samples": 0,
+            "dropouts": 1,
+            "controlled_stops": 0,
+        }
     if page == "docs/ros.md":
         assert out.splitlines() == ["2001 2000 3", "2000000000 unit_3", "True True"]
         assert all(f"# {line}" in block for line in out.splitlines())

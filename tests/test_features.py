@@ -1,7 +1,8 @@
 """The feature goldens (``tests/golden/features.*``), reproduced bit for bit.
 
 They were written by ``tests/golden/make_features.py`` on the main of before the
-redesign (issue 21): the dock in its variants, the follower, the presets, the planned
+redesign (issue 21; the planned truck again after the stage-wise OCP of issue 22, whose
+optimum moved the run by 2e-11 m): the dock in its variants, the follower, the presets, the planned
 dock, the physics plant, the lane engine's strategies beside the scalar engine, the
 Gym env's expert and the Controller in a user's loop. A refactor must give the same
 bits; a change of behaviour must regenerate them on purpose and say why.
@@ -20,6 +21,11 @@ HERE = Path(__file__).resolve().parent / "golden"
 GOLD = np.load(HERE / "features.npz")
 META = json.loads((HERE / "features.json").read_text())
 NEEDS = {"truck_ocp": "casadi", "mujoco": "mujoco"}
+# The planned dock's plan is a numerical optimum: CasADi evaluates its NLP either by C
+# code it compiled on first use (cached) or by its SX virtual machine until then, and
+# the two round differently in the last bits (the plan's states moved by 2e-11 m). The
+# run that tracks it is held to 1e-8 instead of bit for bit.
+PLANNED = "truck_ocp"
 
 
 def _equal_summary(new, old, where=""):
@@ -46,7 +52,10 @@ def test_the_same_arrays_bit_for_bit(runs):
     arrays, _ = runs
     assert sorted(arrays) == sorted(GOLD.files)
     for key in GOLD.files:
-        np.testing.assert_array_equal(arrays[key], GOLD[key], err_msg=key)
+        if key.startswith(PLANNED + "/"):
+            np.testing.assert_allclose(arrays[key], GOLD[key], rtol=1e-8, atol=1e-9, err_msg=key)
+        else:
+            np.testing.assert_array_equal(arrays[key], GOLD[key], err_msg=key)
 
 
 def test_the_same_summaries_and_phases(runs):
@@ -54,4 +63,11 @@ def test_the_same_summaries_and_phases(runs):
     assert sorted(meta) == sorted(META)
     for name, old in META.items():
         assert meta[name]["phases"] == old["phases"], name
+        if name == PLANNED:
+            new = meta[name]["summary"]
+            assert new["dock_time"] == old["summary"]["dock_time"], name
+            assert new["docked"] == old["summary"]["docked"], name
+            assert math.isclose(new["final_position_error"],
+                                old["summary"]["final_position_error"], rel_tol=1e-6), name
+            continue
         _equal_summary(meta[name]["summary"], old["summary"], f"{name}: ")

@@ -1808,13 +1808,13 @@ class RunConfig:
 
     @property
     def dock_plan(self) -> Any:
-        """The planned manoeuvre of ``planner = 'ocp'``, computed once; else None.
+        """The planned manoeuvre of ``planner = 'ocp'`` or ``'search'``, computed once; else None.
 
         A :class:`ntrailer.planner.Plan` with its reference table
         (:func:`ntrailer.planner.reference_table`) as ``(plan, table, h)``. None too when
         no manoeuvre was found (:attr:`plan_failure` says why): the dock then stages.
         """
-        if self.planner != "ocp":  # none, or mpc (ntrailer.mpc plans in its loop)
+        if self.planner not in ("ocp", "search"):  # none, or mpc (ntrailer.mpc plans in its loop)
             return None
         cached = getattr(self, "_dock_plan", None)
         if cached is None:
@@ -1845,8 +1845,8 @@ class RunConfig:
 
     @property
     def plan_failure(self) -> str | None:
-        """Why ``planner = 'ocp'`` found no manoeuvre (None if it did, or has no planner)."""
-        if self.planner != "ocp" or self.dock_plan is not None:
+        """Why the planner found no manoeuvre (None if it did, or has no plan of its own)."""
+        if self.planner not in ("ocp", "search") or self.dock_plan is not None:
             return None
         return str(vars(self)["_dock_plan"])
 

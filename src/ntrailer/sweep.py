@@ -970,9 +970,10 @@ def _run_on_dask(
         submit()
         while running:
             try:
-                finished = distributed.wait(
-                    list(running), timeout=0.25, return_when="FIRST_COMPLETED"
-                ).done
+                with client.as_current():  # not the process's default client (a user's own)
+                    finished = distributed.wait(
+                        list(running), timeout=0.25, return_when="FIRST_COMPLETED"
+                    ).done
             except TimeoutError:
                 finished = set()
             for fut in finished:

@@ -1803,12 +1803,12 @@ class RunConfig:
             planner.bounds(self, 1.0)
         if importlib.util.find_spec("casadi") is None:
             raise InputError(planner.EXTRA)
-        if self.initial is not None:
-            planner.check_reachable(self)  # degenerate limits, a goal beyond the run
+        if self.initial is not None and self.planner != "search":
+            planner.check_reachable(self)  # the OCP's degenerate limits, a goal beyond the run
 
     @property
     def dock_plan(self) -> Any:
-        """The planned manoeuvre of ``planner = 'ocp'`` or ``'search'``, computed once; else None.
+        """The planned manoeuvre of ``planner = 'ocp'`` or ``'search'``, computed once.
 
         A :class:`ntrailer.planner.Plan` with its reference table
         (:func:`ntrailer.planner.reference_table`) as ``(plan, table, h)``. None too when
@@ -2046,7 +2046,7 @@ def list_presets() -> dict[str, str]:
 
 
 def load_preset(name: str) -> dict[str, Any]:
-    """The run keys of a shipped preset (``ntrailer presets`` lists them).
+    """The run keys of a shipped preset or yard (``ntrailer presets``, ``ntrailer yards``).
 
     Raises
     ------
@@ -2054,8 +2054,15 @@ def load_preset(name: str) -> dict[str, Any]:
         For an unknown name (the known ones are listed).
     """
     files = _preset_files()
-    if name not in files:
-        raise InputError(f"unknown preset {name!r}; use one of: {', '.join(files)}")
+    if name not in files:  # a shipped yard is a preset too (ntrailer yards lists them)
+        from importlib import resources
+
+        folder = Path(str(resources.files("ntrailer") / "data" / "yards"))
+        yards = {p.stem: p for p in sorted(folder.glob("*.toml"))}
+        if name not in yards:
+            known = ", ".join([*files, *yards])
+            raise InputError(f"unknown preset {name!r}; use one of: {known}")
+        files = yards
     data = tomllib.loads(files[name].read_text(encoding="utf-8"))
     data.pop("description", None)
     return data

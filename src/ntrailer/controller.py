@@ -1416,12 +1416,12 @@ def _check_changes(what: str, changes: Mapping[str, Any]) -> None:
     """Refuse a keyword that is neither a field of :class:`RunConfig` nor a run key."""
     from dataclasses import fields
 
-    from .config import KEYS
+    from .config import IGNORED_KEYS, KEYS
     from .errors import did_you_mean
 
     names = [f.name for f in fields(RunConfig)]
     for name in changes:
-        if name not in names and name not in KEYS:
+        if name not in names and name not in KEYS and name not in IGNORED_KEYS:
             known = dict.fromkeys([*names, *KEYS])
             raise InputError(
                 f"{what}: unknown key {name!r}{did_you_mean(name, known)} (fields of "

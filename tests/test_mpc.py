@@ -84,10 +84,13 @@ def test_the_mpc_docks_the_truck_through_a_slip_pulse(unhurried):
     assert s["solve_time"]["median"] > 0.0
 
 
-MISSED = pytest.mark.xfail(
-    reason="target missed: the arrival slips past 1.2 T* (docs/dock.md, --planner mpc)",
-    strict=True,
-)
+MISSED = [
+    pytest.mark.xfail(
+        reason="target missed: the arrival slips past 1.2 T* (docs/dock.md, --planner mpc)",
+        strict=True,
+    ),
+    pytest.mark.study,  # a known miss: run with -m study, not in CI's slow stage
+]
 
 
 @pytest.mark.slow

@@ -283,7 +283,7 @@ def window_table(
     window's end (terminal weight 100 Q). A window reaching the plan's end ends at the
     goal node, with zero input.
     """
-    from .planner import _linearised_step, bounds
+    from .planner import _linearised_step, tracking_table
 
     veh = config.vehicle
     m = veh.n + 3
@@ -306,25 +306,7 @@ def window_table(
         A[k], B[k] = np.asarray(a), np.asarray(b)
     if K == total:
         Z[K] = z[N]
-    u_max, a_max, s_max, s_rate, _ = bounds(config, 1.0)
-    s_rate = s_rate if math.isfinite(s_rate) else 10.0 * s_max
-    q = np.array([POSITION_SCALE] * 2 + [HEADING_SCALE] * (m - 2) + [u_max, s_max]) ** -2.0
-    Q = np.diag(q)
-    R = np.diag(np.array([a_max, s_rate]) ** -2.0)
-    P = 100.0 * Q
-    gains = np.zeros((K + 1, 2, m + 2))
-    for k in range(K - 1, -1, -1):
-        Ak, Bk = A[k], B[k]
-        BtP = Bk.T @ P
-        Kk = np.linalg.solve(R + BtP @ Bk, BtP @ Ak)
-        P = Q + Ak.T @ P @ (Ak - Bk @ Kk)
-        P = 0.5 * (P + P.T)
-        gains[k] = Kk
-    gains[K] = gains[K - 1]
-    table = np.zeros((K + 1, 3 * m + 8))
-    table[:, : m + 2] = Z
-    table[:K, m + 2 : m + 4] = V
-    if K < total:
+    table = tracking_table(config, Z, V, A, B, POSITION_SCALE, HEADING_SCALE)
+    if K < total:  # a window short of the plan's end holds its last input
         table[K, m + 2 : m + 4] = V[-1]
-    table[:, m + 4 :] = gains.reshape(K + 1, -1)
     return table, h

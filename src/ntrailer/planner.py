@@ -495,7 +495,44 @@ def reference_table(
         Z[k + 1] = np.asarray(zn).ravel()
         A[k], B[k] = np.asarray(a), np.asarray(b)
     Z[K] = nodes[N]
-    # Bryson's rule: each error and input weighted by the inverse square of its scale
+    return tracking_table(config, Z, V, A, B, position_scale, heading_scale), h
+
+
+def tracking_table(
+    config: Any,
+    Z: FloatArray,
+    V: FloatArray,
+    A: FloatArray,
+    B: FloatArray,
+    position_scale: float,
+    heading_scale: float,
+) -> FloatArray:
+    """The TVLQR gains along a reference and the controller's table of both.
+
+    Bryson's rule weights each error and input by the inverse square of its scale
+    (positions ``position_scale`` m, headings ``heading_scale`` rad, ``u_0`` and ``φ``
+    by their bounds, the inputs by theirs); the Riccati recursion runs backward from
+    ``100 Q`` along the linearisation ``z_{k+1} ≈ A_k z_k + B_k v_k``.
+
+    Parameters
+    ----------
+    config : RunConfig
+        The run (its limits: the scales of ``u_0``, ``φ`` and the inputs).
+    Z : ndarray, shape (K + 1, n + 5)
+        The reference ``z = (q, u_0, φ)``.
+    V : ndarray, shape (K, 2)
+        The reference input ``v = (du_0/dt, dφ/dt)`` over each row's step (the last
+        row's input is zero: the goal).
+    A, B : ndarray, shapes (K, n + 5, n + 5) and (K, n + 5, 2)
+        The linearisation at each row.
+    position_scale, heading_scale : float
+
+    Returns
+    -------
+    ndarray, shape (K + 1, 3 (n + 3) + 8)
+        :func:`reference_table`'s rows.
+    """
+    K, m = A.shape[0], Z.shape[1] - 2
     u_max, a_max, s_max, s_rate, _ = bounds(config, 1.0)
     s_rate = s_rate if math.isfinite(s_rate) else 10.0 * s_max
     q = np.array([position_scale] * 2 + [heading_scale] * (m - 2) + [u_max, s_max]) ** -2.0
@@ -515,4 +552,4 @@ def reference_table(
     table[:, : m + 2] = Z
     table[:K, m + 2 : m + 4] = V
     table[:, m + 4 :] = gains.reshape(K + 1, -1)
-    return table, h
+    return table

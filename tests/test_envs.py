@@ -458,7 +458,10 @@ def test_the_estimate_bounds_what_a_vector_env_uses():
     from ntrailer.envs.vector import ENV_BYTES, ENV_UNIT_BYTES
 
     for n, N in ((0, 5000), (3, 5000)):
-        ParkingVectorEnv(num_envs=2, trailers=n).reset(seed=0)  # compiled, cached
+        warm = ParkingVectorEnv(num_envs=2, trailers=n, threads=1)
+        warm.reset(seed=0)
+        warm.step(np.zeros((2, 2)))  # every function traced below compiled or loaded first
+        del warm
         tracemalloc.start()
         env = ParkingVectorEnv(num_envs=N, trailers=n, threads=1)
         env.reset(seed=0)

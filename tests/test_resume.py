@@ -16,11 +16,18 @@ import ntrailer as nt
 import ntrailer.sweep
 from ntrailer.checkpoint import CHUNKS, plan_changes, sweep_plan
 from ntrailer.cli import main
-from ntrailer.sweep import FAULT_ENV, SweepFailed, plan_sweep, run_sweep
+from ntrailer.sweep import HOOKS_ENV, SweepFailed, plan_sweep, run_sweep
+from sweep_faults import FAULT_ENV  # tests/, on pytest's path
 
 GRID = "x=-1.5:1.5:5,y=-1:1:3"  # 15 runs
 FLAGS = ["--grid", GRID, "--duration", "2", "--chunk", "2"]  # 8 chunks, the last of one run
 CHUNK_COUNT = 8
+
+
+@pytest.fixture(autouse=True)
+def fault_hooks(monkeypatch):
+    """Every sweep here calls tests/sweep_faults.py's observers (faults chosen by FAULT_ENV)."""
+    monkeypatch.setenv(HOOKS_ENV, "sweep_faults")
 
 
 def sweep(out, *extra):
@@ -175,7 +182,7 @@ def test_sigint_to_a_real_process_keeps_its_chunks(reference, tmp_path):
     """An outside SIGINT, sent once the first chunk is on disk: exit 130, then --resume."""
     out = tmp_path / "sw"
     env = {**os.environ, "PYTHONPATH": str(Path(nt.__file__).parents[1])}
-    env.pop(FAULT_ENV, None)
+    env.pop(HOOKS_ENV, None)
     code = "import sys; from ntrailer.cli import main; sys.exit(main())"
     # chunks of one run, each about 10 ms: the signal comes long before the 15th
     args = ["sweep", "--out", str(out), "--grid", GRID, "--duration", "2", "--chunk", "1"]
@@ -210,7 +217,12 @@ def cluster():
 
 
 def _set_fault(client, spec):
+    tests = str(Path(__file__).parent)
+
     def setenv(value):
+        if tests not in sys.path:
+            sys.path.insert(0, tests)
+        os.environ[HOOKS_ENV] = "sweep_faults"
         if value is None:
             os.environ.pop(FAULT_ENV, None)
         else:
@@ -362,7 +374,7 @@ def test_a_real_process_waiting_on_a_silent_scheduler_obeys_one_signal(silent_sc
     pytest.importorskip("distributed")
     address, accepted = silent_scheduler
     env = {**os.environ, "PYTHONPATH": str(Path(nt.__file__).parents[1])}
-    env.pop(FAULT_ENV, None)
+    env.pop(HOOKS_ENV, None)
     args = ["sweep", "--out", "o", "--grid", "x=0", "--duration", "0.1", "--scheduler", address]
     proc = subprocess.Popen(
         [sys.executable, "-m", "ntrailer.cli", *args], cwd=tmp_path, env=env,
@@ -387,6 +399,7 @@ def test_a_real_process_waiting_on_a_silent_scheduler_obeys_one_signal(silent_sc
 
 
 def _interrupted_once(out, monkeypatch, capsys):
+    monkeypatch.setenv(HOOKS_ENV, "sweep_faults")  # again, after a monkeypatch.undo()
     monkeypatch.setenv(FAULT_ENV, "signal:INT:2")
     assert sweep(out) == 130
     monkeypatch.delenv(FAULT_ENV)

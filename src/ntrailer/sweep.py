@@ -35,6 +35,7 @@ A run is
 from __future__ import annotations
 
 import csv
+import importlib
 import io
 import itertools
 import json
@@ -336,8 +337,8 @@ def _run_chunk(
     configs = [sweep.config(i) for i in range(len(rows))]
     out = simulate_batch(configs, threads=threads, engine=engine)
     initial = np.array([c.initial for c in configs], dtype=float).reshape(out.final_state.shape)
-    if os.environ.get(FAULT_ENV):
-        _chunk_fault(index)
+    if hook := _hook("chunk_computed"):
+        hook(index)
     metrics = out.metrics
     if sweep.base.yard is not None and out.clearance is not None:  # its clearance columns
         metrics = np.hstack([metrics, out.clearance])
@@ -534,38 +535,24 @@ def _stop_on_signals(stop: _Stop) -> Iterator[None]:
             signal.signal(s, handler)
 
 
-FAULT_ENV = "NTRAILER_SWEEP_FAULT"
-"""A test hook: faults injected at known points, so tests of recovery are deterministic.
+HOOKS_ENV = "NTRAILER_SWEEP_HOOKS"
+"""Observers of a sweep's progress (for tests of recovery): a module's name, or unset.
 
-``signal:INT:K`` (or ``TERM``): the sweep sends itself the signal once ``K`` chunks
-have finished in this session; ``exit:I:MARKER``: the process that has just computed
-chunk ``I`` exits at once, if it can create the file ``MARKER`` (so once), as a
-killed Dask worker would; ``raise:I``: chunk ``I`` raises every time it runs.
+The module must be importable in every process of the sweep. Of its functions, those
+present are called: ``chunk_computed(index)`` in the process that has just computed
+chunk ``index``, before its result is returned; ``chunks_finished(count)`` in the
+sweep's own process, each time a finished chunk has been kept (``count`` in this
+session). ``tests/sweep_faults.py`` injects faults through them (a signal, a worker
+that dies, a chunk that raises), so that the tests of recovery are deterministic.
 """
 
 
-def _fault(kind: str) -> list[str] | None:
-    spec = os.environ.get(FAULT_ENV, "")
-    parts = spec.split(":")
-    return parts[1:] if spec and parts[0] == kind else None
-
-
-def _chunk_fault(index: int) -> None:
-    """The test hook's faults of the process computing chunk ``index``."""
-    if (f := _fault("raise")) and int(f[0]) == index:
-        raise RuntimeError(f"{FAULT_ENV}: chunk {index} fails")
-    if (f := _fault("exit")) and int(f[0]) == index:
-        try:
-            os.close(os.open(":".join(f[1:]), os.O_WRONLY | os.O_CREAT | os.O_EXCL))
-        except FileExistsError:
-            return
-        os._exit(1)
-
-
-def _signal_fault(done: int) -> None:
-    """The test hook's signal, once ``done`` chunks have finished in this session."""
-    if (f := _fault("signal")) and int(f[1]) == done:
-        os.kill(os.getpid(), getattr(signal, f"SIG{f[0]}"))
+def _hook(name: str) -> Callable[[int], None] | None:
+    """The observer ``name`` of the module named by :data:`HOOKS_ENV`, if any."""
+    module = os.environ.get(HOOKS_ENV)
+    if not module:
+        return None
+    return getattr(importlib.import_module(module), name, None)
 
 
 def _spans(runs: int, chunk: int) -> list[range]:
@@ -725,7 +712,8 @@ def run_sweep(
             finished += 1
             bar.set_postfix_str(f"chunks {len(parts)}/{len(spans)}", refresh=False)
             bar.update(len(spans[i]))
-            _signal_fault(finished)
+            if hook := _hook("chunks_finished"):
+                hook(finished)
 
         try:
             if todo:

@@ -23,7 +23,6 @@ from ntrailer.config import (
     Estimation,
     RunConfig,
     Sensing,
-    default_initial,
     list_presets,
     load_preset,
     load_toml,
@@ -32,6 +31,7 @@ from ntrailer.config import (
 )
 from ntrailer.errors import InputError
 from ntrailer.limits import Limits
+from ntrailer.vehicle import default_initial
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"

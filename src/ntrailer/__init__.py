@@ -24,7 +24,6 @@ _gc.disable()
 try:
     from . import physics as physics
     from .config import RunConfig as RunConfig
-    from .config import default_initial as default_initial
     from .config import load_toml as load_toml
     from .control import Gains as Gains
     from .control import goal_frame as goal_frame
@@ -42,6 +41,7 @@ try:
     from .slip import estimate_paper as estimate_paper
     from .slip import parse_slip as parse_slip
     from .vehicle import Vehicle as Vehicle
+    from .vehicle import default_initial as default_initial
     from .vehicle import forward_chain as forward_chain
     from .vehicle import inverse_chain as inverse_chain
     from .vehicle import joint_matrix as joint_matrix

@@ -162,7 +162,7 @@ def simulate(
     ----------
     config : RunConfig, optional
         The run; default the paper's system from :func:`default_initial
-        <ntrailer.config.default_initial>`.
+        <ntrailer.vehicle.default_initial>`.
     plant : Plant, optional
         What the controller drives (:class:`~ntrailer.plant.Plant`): default the
         config's ``plant``, the kinematic RK4 plant of eqs. (1)-(4) on the compiled

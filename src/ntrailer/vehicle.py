@@ -179,6 +179,15 @@ class Vehicle:
                 )
 
 
+def default_initial(n: int) -> tuple[float, ...]:
+    """The default start ``(1, 0.5, 0, ..., 0)``: 1 m ahead of and 0.5 m beside the goal.
+
+    The paper gives no initial conditions (``docs/paper-notes.md``); this one is a
+    start in the goal's first quadrant with the whole train straight.
+    """
+    return (1.0, 0.5) + (0.0,) * (n + 1)
+
+
 def state_labels(n: int) -> tuple[str, ...]:
     """Names of the entries of ``q`` for ``n`` trailers: ``x_n, y_n, theta_0..theta_n``."""
     return ("x_n", "y_n", *(f"theta_{i}" for i in range(n + 1)))

@@ -19,6 +19,10 @@ A *unit-step* is one RK4 step of one unit (the tractor or a trailer): a run cost
 The estimates are deliberately simple upper bounds, per sample or per run, measured on
 the code as it is (``docs/limits.md`` gives the measurements); they do not need to be
 exact, only to refuse, in well under a second, what could never finish or fit.
+
+Why one module, over 800 lines: every command's estimates (memory, disk, work) are upper
+bounds measured on the same code and checked in the same way, so they are read and kept
+up to date together; over a third of it is documentation of the measurements.
 """
 
 from __future__ import annotations

@@ -29,6 +29,10 @@ Examples
 [0.0, -0.4636]
 >>> float(lateral_errors(p, [[-0.5, 0.2]])[0])
 0.2
+
+Why one module, over 800 lines: a path, its file format, its checks and the measures of
+how well it was followed belong together (the checks name the file's line), and 40 % of
+the module is docstrings and examples.
 """
 
 from __future__ import annotations

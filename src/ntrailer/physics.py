@@ -50,6 +50,10 @@ than the measurement can follow), or a hitch past its stop by more than
 ``joint_margin`` (past a full turn when it has no stop). MuJoCo's automatic reset on a
 bad state is off (the run ends instead), and its own messages are caught: nothing
 reaches the terminal, and no ``MUJOCO_LOG.TXT`` is written.
+
+Why one module, over 800 lines: the model's generation (:func:`mjcf`), the plant that
+steps it and the measures of its slip share the body and joint indexing of one MuJoCo
+model, which no other module needs; a quarter of it is documentation.
 """
 
 from __future__ import annotations

@@ -32,6 +32,11 @@ The messages of one topic share their layout (the same frames and array lengths)
 they are decoded together: the first is decoded by ``rosbags``, and the others are
 read as columns of numbers at the offsets it has, after checking that every other
 byte is the same (a message that differs is decoded alone).
+
+Why one module, over 800 lines: one task, a log read and replayed sample by sample.
+Reading the message kinds, rebuilding the state and reporting every defect of a log
+(gaps, duplicates, NaN, order) are most of its code and are used nowhere else; a fifth
+of it is documentation.
 """
 
 from __future__ import annotations

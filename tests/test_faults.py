@@ -10,6 +10,7 @@ from ntrailer.cli import main
 from ntrailer.config import load_preset
 from ntrailer.controller import JUMP_CONFIRM, STOP_DECEL
 from ntrailer.errors import InputError
+from ntrailer.layout import STATE
 from ntrailer.plant import KinematicPlant
 
 # the paper geometry with limits, docking
@@ -106,7 +107,8 @@ def test_repeated_or_backwards_time_is_refused_without_a_state_change():
             ctrl.step(t, q)
         assert np.array_equal(ctrl.state, before, equal_nan=True)
     ctrl.step(0.002, q)  # and it goes on
-    assert ctrl.state[0] == 3
+    view = STATE.view(ctrl.state, n=ctrl.config.vehicle.n, delay=ctrl.config.delay)
+    assert view.k == 3  # samples stepped
 
 
 def test_step_with_none_predicts_then_stops_then_resumes():

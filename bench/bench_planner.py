@@ -1,6 +1,6 @@
 """The planned dock's solves: fatrop against IPOPT, interpreted against compiled, cold and warm.
 
-Run: python bench/bench_planner.py [--repeats R] [--skip-paper]
+Run: python bench/bench_planner.py [--repeats R] [--skip-paper] [--skip-warm] [--skip-ipopt]
 
 Side by side in one run, on this machine (its load is printed: the figures of a shared
 machine are upper bounds):
@@ -41,11 +41,20 @@ PAPER = RunConfig(
 )
 
 
-def cold(config: RunConfig, solver: str, codegen: bool, repeats: int) -> tuple[float, float, int]:
-    """Best wall time (s) of the cold solve, its ``T`` (s) and iterations."""
+def cold(
+    config: RunConfig, solver: str, codegen: bool, repeats: int
+) -> tuple[float, float, int, float]:
+    """Best wall time (s) of the cold solve, its ``T`` (s), iterations and the set-up (s).
+
+    The set-up is building the transcription and its solver (with ``codegen``, loading
+    the cached compiled functions, or generating and compiling them at first use).
+    """
     b = planner.plan_bounds(config, 0.9)
     veh = config.vehicle
+    t0 = time.perf_counter()
     tr = ocp.transcription(veh.L, veh.Lh, b, 50, 1, solver, codegen)
+    tr._solver(3000, float("inf"), False, None)
+    setup = time.perf_counter() - t0
     q0 = np.asarray(config.initial, dtype=float)
     xg, yg, thg = config.goal
     best, sol = np.inf, None
@@ -61,7 +70,7 @@ def cold(config: RunConfig, solver: str, codegen: bool, repeats: int) -> tuple[f
             break
         best = np.inf
     assert sol is not None, "no guess converged"
-    return best, sol.duration, sol.iterations
+    return best, sol.duration, sol.iterations, setup
 
 
 def warm(solver: str) -> dict[str, float]:
@@ -75,9 +84,11 @@ def warm(solver: str) -> dict[str, float]:
     t = np.asarray(h.solve_times)
     return {
         "median": float(np.median(t)),
+        "p95": float(np.percentile(t, 95)),
         "p99": float(np.percentile(t, 99)),
         "max": float(t.max()),
         "iterations": float(np.median(h.iterations)),
+        "max_iterations": float(np.max(h.iterations)),
         "failures": h.failures,
         "replans": h.replans,
         "docked": run["summary"]["docked"],
@@ -89,30 +100,41 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--skip-paper", action="store_true")
+    ap.add_argument("--skip-warm", action="store_true")
+    ap.add_argument("--skip-ipopt", action="store_true")
     args = ap.parse_args()
     print(machine())
-    print("\n| task | solver | NLP functions | cold (s) | T (s) | iterations |")
-    print("|---|---|---|---|---|---|")
+    print("\n| task | solver | NLP functions | set-up (s) | cold (s) | T (s) | iterations |")
+    print("|---|---|---|---|---|---|---|")
     optimum = {}
+    solvers = ocp.SOLVERS[:1] if args.skip_ipopt else ocp.SOLVERS
     tasks = [("truck", TRUCK)] + ([] if args.skip_paper else [("paper, car-like", PAPER)])
     for name, cfg in tasks:
-        for solver in ocp.SOLVERS:
+        for solver in solvers:
             for codegen in (False, True):
-                wall, T, it = cold(cfg, solver, codegen, args.repeats)
+                wall, T, it, setup = cold(cfg, solver, codegen, args.repeats)
                 optimum[(name, solver)] = T
                 kind = "compiled" if codegen else "interpreted (SX)"
-                print(f"| {name} | {solver} | {kind} | {wall:.3f} | {T:.3f} | {it} |")
+                print(f"| {name} | {solver} | {kind} | {setup:.2f} | {wall:.3f} | {T:.3f} | {it} |")
     for name, _ in tasks:
+        if args.skip_ipopt:
+            break
         f, i = optimum[(name, "fatrop")], optimum[(name, "ipopt")]
         print(f"\n{name}: fatrop's T against IPOPT's: {100 * (f - i) / i:+.3f} %")
-    head = "| solver | warm median (ms) | p99 (ms) | max (ms) | iterations | late or failed | run |"
+    if args.skip_warm:
+        return
+    head = (
+        "| solver | warm median (ms) | p95 (ms) | p99 (ms) | max (ms) | iterations median / max "
+        "| late or failed | run |"
+    )
     print("\n" + head)
-    print("|---|---|---|---|---|---|---|")
-    for solver in ocp.SOLVERS:
+    print("|---|---|---|---|---|---|---|---|")
+    for solver in solvers:
         w = warm(solver)
         print(
-            f"| {solver} | {1e3 * w['median']:.1f} | {1e3 * w['p99']:.1f} | "
-            f"{1e3 * w['max']:.1f} | {w['iterations']:.0f} | {w['failures']} of "
+            f"| {solver} | {1e3 * w['median']:.1f} | {1e3 * w['p95']:.1f} | {1e3 * w['p99']:.1f} | "
+            f"{1e3 * w['max']:.1f} | {w['iterations']:.0f} / {w['max_iterations']:.0f} | "
+            f"{w['failures']} of "
             f"{w['replans']} | docked {w['docked']} at {w['dock_time']} s |"
         )
 

@@ -16,12 +16,17 @@ under slip the train leaves its plan. This one replans, as a driver does:
 3. **Between solves** the newest plan is tracked by the time-varying LQ regulator of
    :func:`ntrailer.planner.reference_table` (the compiled step, phase ``plan``), over a
    window of :data:`WINDOW` s (or to the plan's end).
-4. **A solve that fails**, or takes longer than ``replan_every``, keeps the previous plan
-   and is counted (``replan_failures``); a warm solve that fails is retried with a fresh
-   barrier, then cold from the planner's guesses; a late solution is not tracked but
-   seeds the next solve (as a solver running on would). When no plan has been found for
-   :data:`NO_PLAN` s the dock stages (``--planner none``'s manoeuvre), unless the plan in
-   hand already reaches the goal (its last seconds: it is then tracked to its end).
+4. **A solve that fails** (a warm one stops after :data:`WARM_ITERATIONS`), or takes
+   longer than ``replan_every``, keeps the previous plan and is counted
+   (``replan_failures``); after a failed solve the next samples try, one solve each, a
+   fresh barrier from the shifted guess, then the planner's cold guesses; a late solution
+   is not tracked but seeds the next solve (as a solver running on would). When no plan
+   has been found for :data:`NO_PLAN` s the dock stages (``--planner none``'s
+   manoeuvre), unless the plan in hand already reaches the goal (its last seconds: it is
+   then tracked to its end).
+5. **The start of each replan** is the plan in hand's reference at the sample plus the
+   measured deviation from it, filtered over :data:`DEVIATION_FILTER` s: a replan from
+   one noisy sample would re-optimise the time to go from the noise.
 
 In simulation the solve runs synchronously at its sample; each solve's wall time is
 recorded against the period it must fit (``solve_time`` in the summary).
@@ -51,7 +56,7 @@ from ._offsets import (
 )
 from .ocp import T_MIN, Solution, transcription
 
-__all__ = ["FINAL", "INTERVALS", "NO_PLAN", "WINDOW", "RecedingHorizon"]
+__all__ = ["FINAL", "INTERVALS", "NO_PLAN", "WARM_ITERATIONS", "WINDOW", "RecedingHorizon"]
 
 FloatArray = NDArray[np.float64]
 
@@ -59,13 +64,29 @@ INTERVALS = 50
 """Stages of the receding horizon (one RK4 step each, as fatrop's truck example)."""
 WINDOW = 1.5
 """Seconds of reference and gains computed after each solve (the plan's end if sooner)."""
-FINAL = 3.0
-"""Under this time to go (s) the plan in hand is kept to its end (short horizons are
-hard to solve: the intervals shrink with ``T``)."""
+FINAL = 5.0
+"""Under this time to go (s) the plan in hand is kept to its end. Short horizons are
+hard to solve: on fatrop's truck task the warm solves take 7-24 iterations while more
+than 5 s are left, and 30-300 under 5 s (the steering rides its bound to the goal and
+the barrier re-finds each active bound), which made the 99th percentile of the solve
+times (docs/dock.md)."""
+WARM_ITERATIONS = 40
+"""A warm solve stops after this many iterations (then the plan in hand is kept, and the
+failure counted): a solve cannot stall the loop (the 99th percentile of a run's warm
+iterations on the truck task is 24)."""
+WARM_TOL = 1e-4
+"""The warm solves' tolerance (a replan is refined by the next one; 1e-6 took 20 % more
+iterations on the truck task's replans)."""
 NO_PLAN = 1.0
 """Without a plan found for this long (s), the dock stages."""
 MARGIN = 0.9
 """The plan's bounds are the limits times this (as ``planner = "ocp"``)."""
+DEVIATION_FILTER = 0.3
+"""Time constant (s) of the first-order filter of the measured deviation from the plan in
+hand, from which each replan starts (the plan's state plus the filtered deviation): a
+replan from one noisy sample re-optimises the time to go from the noise (docs/dock.md)."""
+SLIP_HOLD = 2.0
+"""The slip estimate fades as ``exp(-τ / SLIP_HOLD)`` over the horizon's time ``τ`` (s)."""
 POSITION_SCALE, HEADING_SCALE = 0.05, 0.1
 """Bryson's scales (m, rad) of the tracker between solves."""
 
@@ -82,6 +103,9 @@ class RecedingHorizon:
         A writable copy of the controller's parameters: the plan's step and length
         are set on each new plan.
     """
+
+    slip_memory = SLIP_HOLD
+    """The prediction's slip fades as ``exp(-τ / slip_memory)`` over the horizon (s)."""
 
     budget_factor = 1.0
     """A solve is late past ``budget_factor × replan_every`` of wall time (tests raise it to
@@ -110,6 +134,8 @@ class RecedingHorizon:
         self.table: FloatArray | None = None
         self.last_try = -math.inf
         self.last_found = 0.0
+        self.fallback = 0  # failed solves in a row (the next fallback to try, _attempt)
+        self.deviation: FloatArray | None = None  # filtered measured q - the plan's (_filter)
         self.history: list[tuple[float, FloatArray]] = []  # (t, predicted nodes)
         self.durations: list[float] = []  # the time to go T of each plan in history (s)
         q0 = np.asarray(config.initial, dtype=float)
@@ -146,6 +172,8 @@ class RecedingHorizon:
         self.to_end = window == T
         table, h = window_table(self.config, self.bounds.wheelbase, T, z, v, slip, window=window)
         self.table = table
+        if self.deviation is not None:  # the new plan starts at the filtered state
+            self.deviation = self.deviation * 0.0
         self.P[P_PLAN] = 1.0
         self.P[P_PLANH] = h
         self.P[P_PLANK] = table.shape[0] - 1
@@ -161,10 +189,26 @@ class RecedingHorizon:
         self._install(t0, S, (0.0, 0.0))
         return self.table
 
+    def _filter(self, t: float, qm: FloatArray, S: FloatArray) -> FloatArray:
+        """The replan's start ``q``: the plan's reference at ``t`` plus the filtered deviation."""
+        table = self.table
+        assert table is not None
+        h = float(self.P[P_PLANH])
+        k = min(int(round((t - S[S_PTIME]) / h)), table.shape[0] - 1)
+        ref = table[k, : self.m]
+        if self.deviation is None:
+            self.deviation = qm - ref
+        else:
+            a = min(1.0, self.config.dt / DEVIATION_FILTER) if DEVIATION_FILTER > 0 else 1.0
+            self.deviation += a * (qm - ref - self.deviation)
+        return ref + self.deviation
+
     def update(self, t: float, qm: FloatArray, S: FloatArray) -> FloatArray | None:
         """Replan if it is time (before the controller's step at ``t``); the table to use."""
         if self.staged or self.sol is None:
             return self.table
+        if self.table is not None and int(S[S_PHASE]) == 5:
+            qm = self._filter(t, qm, S)
         if int(S[S_PHASE]) != 5 and t > self.t_plan:  # the step left the plan: staged, docked
             self.staged = int(S[S_PHASE]) != 3
             return self.table
@@ -177,9 +221,7 @@ class RecedingHorizon:
         self.last_try = t
         slip = (float(S[S_DW]), float(S[S_DU])) if self.use_slip else (0.0, 0.0)
         z0 = np.concatenate([qm, [S[S_OUTU], S[S_PHI]]])
-        sol = self._solve(z0, t - self.t_seed, slip)
-        if not sol.success:  # the shifted plan led nowhere: a cold start from here
-            sol = self._cold(z0, slip, sol)
+        sol = self._attempt(z0, t - self.t_seed, slip)
         self.replans += 1
         self.solve_times.append(sol.wall_time)
         self.iterations.append(sol.iterations)
@@ -202,10 +244,8 @@ class RecedingHorizon:
             self.staged = True
         return self.table
 
-    def _solve(self, z0: FloatArray, elapsed: float, slip: tuple[float, float]) -> Solution:
-        """The warm-started solve: the previous solution shifted by ``elapsed`` s."""
-        from .planner import _target_headings
-
+    def _solve_guess(self, z0: FloatArray, elapsed: float) -> FloatArray:
+        """The previous solution shifted by ``elapsed`` s, from ``z0`` (``self._guess``)."""
         T_prev, z_prev, v_prev = self.seed
         N = INTERVALS
         T = max(T_prev - elapsed, 2.0 * T_MIN)
@@ -215,36 +255,71 @@ class RecedingHorizon:
         z[0] = z0
         idx = np.minimum((new[:N] / (T_prev / N)).astype(int), N - 1)
         v = v_prev[idx]
-        guess = self.tr.pack(T, z, v)
-        self._guess = guess
+        self._guess = self.tr.pack(T, z, v)
+        return self._guess
+
+    def _solve(self, z0: FloatArray, elapsed: float, slip: tuple[float, float]) -> Solution:
+        """The warm-started solve: the previous solution shifted by ``elapsed`` s."""
+        from .planner import _target_headings
+
+        guess = self._solve_guess(z0, elapsed)
         xg, yg, thg = self.config.goal
         goal = (xg, yg, _target_headings(z0[: self.m], thg, self.n))
-        return self.tr.solve(z0, goal, guess, slip=slip, wall=self.every, max_iter=200, warm=True)
+        return self.tr.solve(
+            z0,
+            goal,
+            guess,
+            slip=slip,
+            slip_memory=self.slip_memory,
+            wall=self.every,
+            max_iter=WARM_ITERATIONS,
+            warm=True,
+            tol=WARM_TOL,
+        )
 
-    def _cold(self, z0: FloatArray, slip: tuple[float, float], failed: Solution) -> Solution:
-        """The planner's initial guesses from ``z0``, the first that converges (else ``failed``)."""
-        from dataclasses import replace
+    def _attempt(self, z0: FloatArray, elapsed: float, slip: tuple[float, float]) -> Solution:
+        """One solve at this sample: warm, or the next fallback after failed ones.
 
+        After a failed warm solve the next samples try, one solve each, the shifted guess
+        with a fresh barrier, then the planner's cold guesses from the state of that sample
+        (``self.fallback`` counts them); a success returns to warm solves. So no sample
+        runs more than one solve, and a failure costs at most one solve's time.
+        """
         from .planner import _target_headings, initial_guesses
 
-        xg, yg, thg = self.config.goal
-        goal = (xg, yg, _target_headings(z0[: self.m], thg, self.n))
-        b = self.bounds
-        spent = failed.wall_time
-        shifted = self.tr.solve(z0, goal, self._guess, slip=slip, max_iter=200)  # barrier anew
-        spent += shifted.wall_time
-        if shifted.success:
-            return replace(shifted, wall_time=spent)
-        for T0, z in initial_guesses(
-            self.config, z0[: self.m], b.u_max, INTERVALS, b.wheelbase, b.phi_max
-        ):
-            z[0] = z0
-            guess = self.tr.pack(T0, z, np.zeros((INTERVALS, 2)))
-            sol = self.tr.solve(z0, goal, guess, slip=slip, max_iter=200, warm=True)
-            spent += sol.wall_time
-            if sol.success:
-                return replace(sol, wall_time=spent)
-        return replace(failed, wall_time=spent)
+        stage = self.fallback
+        if stage == 0:
+            sol = self._solve(z0, elapsed, slip)
+        else:
+            self._solve_guess(z0, elapsed)
+            xg, yg, thg = self.config.goal
+            goal = (xg, yg, _target_headings(z0[: self.m], thg, self.n))
+            if stage == 1:  # the shifted guess, the barrier anew
+                sol = self.tr.solve(
+                    z0, goal, self._guess, slip=slip, slip_memory=self.slip_memory, max_iter=200
+                )
+            else:
+                b = self.bounds
+                guesses = initial_guesses(
+                    self.config, z0[: self.m], b.u_max, INTERVALS, b.wheelbase, b.phi_max
+                )
+                T0, z = guesses[(stage - 2) % len(guesses)]
+                z[0] = z0
+                guess = self.tr.pack(T0, z, np.zeros((INTERVALS, 2)))
+                sol = self.tr.solve(
+                    z0,
+                    goal,
+                    guess,
+                    slip=slip,
+                    slip_memory=self.slip_memory,
+                    max_iter=200,
+                    warm=True,
+                )
+        if sol.success:
+            self.fallback = 0
+        else:
+            self.fallback = stage + 1 if stage < 4 else 0
+        return sol
 
     # --- the record -----------------------------------------------------------------------
 

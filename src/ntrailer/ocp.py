@@ -50,7 +50,11 @@ T_MIN = 0.05
 """The shortest manoeuvre (s) the transcription allows (a floor for the free time)."""
 
 SLIP_MEMORY = 2.0
-"""The slip ``δ`` of the prediction fades as ``exp(-τ / SLIP_MEMORY)`` over the horizon (s)."""
+"""The slip ``δ`` of the prediction fades as ``exp(-τ / SLIP_MEMORY)`` over the horizon (s)
+by default (a parameter of the NLP: :meth:`Transcription.solve`'s ``slip_memory``)."""
+
+OPTIMISE = "-O1"
+"""The C compiler's optimisation of the generated NLP functions (built once, cached)."""
 
 
 @dataclass(frozen=True)
@@ -112,6 +116,24 @@ class Solution:
     lam_g: FloatArray
 
 
+def _stages(ca: Any, step: Any, X: list[Any], V: list[Any], p: Any, n: int) -> Any:
+    """The constraints stage by stage: the gap ``x_{k+1} - F(x_k, v_k)``, then the joints.
+
+    ``p = (δ_ω, δ_u, 1/τ)``: the slip of eq. (3) in the prediction, fading as
+    ``exp(-t_k / τ)`` at the stage's time ``t_k = k T / N`` (``1/τ = 0``: held).
+    """
+    N = len(V)
+    nx = X[0].shape[0]
+    g = []
+    for k in range(N):
+        fade = ca.exp(-k * X[k][nx - 1] / N * p[2])
+        nxt, inner = step(X[k], V[k], p[:2] * fade)
+        g.append(X[k + 1] - nxt)  # the gap-closing constraint, fatrop's form
+        g.append(ca.vertcat(*[X[k][2 + i] - X[k][3 + i] for i in range(n)], inner))
+    g.append(ca.vertcat(*[X[N][2 + i] - X[N][3 + i] for i in range(n)]))
+    return ca.vertcat(*g)
+
+
 def _model(ca: Any, L: tuple[float, ...], Lh: tuple[float, ...], ell: float) -> Any:
     """``f(z, v, δ)``: eqs. (1)-(4) with speed and steering as states, slip of eq. (3)."""
     n = len(L)
@@ -149,9 +171,11 @@ class Transcription:
     solver : {"fatrop", "ipopt"}
     codegen : bool
         Evaluate the NLP's functions (cost, constraints, their derivatives, the
-        Lagrangian's Hessian) by C code that CasADi generates and the system's C compiler
-        builds at first use (``gcc -O0``: about 25 s of CPU for the truck's 50 stages),
-        cached by vehicle and grid in ``$XDG_CACHE_HOME/ntrailer/ocp`` (default
+        Lagrangian's Hessian) by C code that CasADi generates from the NLP's MX graph
+        (each stage a call of the one stage function, so its code and its derivatives'
+        are written once) and the system's C compiler builds at first use
+        (:data:`OPTIMISE`: about 19 s of CPU for the truck's 50 stages), cached by
+        vehicle and grid in ``$XDG_CACHE_HOME/ntrailer/ocp`` (default
         ``~/.cache/ntrailer``), as numba caches its code; without a compiler, or with
         ``NTRAILER_CODEGEN=0``, the expanded SX graph is interpreted (about 4 times slower).
     """
@@ -193,31 +217,29 @@ class Transcription:
                 joints += [z[2 + i] - z[3 + i] for i in range(n)]
         step = ca.Function("F", [x, v, d], [ca.vertcat(z, x[nx - 1]), ca.vertcat(*joints)])
         self.step = step
-        X = [ca.SX.sym(f"x{k}", nx) for k in range(N + 1)]
-        V = [ca.SX.sym(f"v{k}", 2) for k in range(N)]
-        w: list[Any] = []
-        g: list[Any] = []
+        beta = list(bounds.beta_max)
         lbg: list[float] = []
         ubg: list[float] = []
-        beta = list(bounds.beta_max)
-        for k in range(N):
-            w += [X[k], V[k]]
-            # the slip estimate fades over the horizon (SLIP_MEMORY): a pulse is not
-            # planned as if for ever, a persistent slip is re-estimated at each replan
-            fade = ca.exp(-k * X[k][nx - 1] / N / SLIP_MEMORY)
-            nxt, inner = step(X[k], V[k], d * fade)
-            g.append(X[k + 1] - nxt)  # the gap-closing constraint, fatrop's form
-            lbg += [0.0] * nx
-            ubg += [0.0] * nx
-            g.append(ca.vertcat(*[X[k][2 + i] - X[k][3 + i] for i in range(n)], inner))
-            lbg += [-b for b in beta] * substeps
-            ubg += beta * substeps
-        w.append(X[N])
-        g.append(ca.vertcat(*[X[N][2 + i] - X[N][3 + i] for i in range(n)]))
+        for _ in range(N):
+            lbg += [0.0] * nx + [-b for b in beta] * substeps
+            ubg += [0.0] * nx + beta * substeps
         lbg += [-b for b in beta]
         ubg += beta
         self.nw = nw = N * (nx + 2) + nx
-        nlp = {"x": ca.vertcat(*w), "f": X[N][nx - 1], "g": ca.vertcat(*g), "p": d}
+        X = [ca.SX.sym(f"x{k}", nx) for k in range(N + 1)]
+        V = [ca.SX.sym(f"v{k}", 2) for k in range(N)]
+        w = ca.vertcat(*[e for k in range(N) for e in (X[k], V[k])], X[N])
+        p = ca.SX.sym("p", 3)
+        nlp = {"x": w, "f": X[N][nx - 1], "g": _stages(ca, step, X, V, p, n), "p": p}
+        # the same NLP on the MX graph, where each stage calls the one function F: its
+        # generated C code holds F and its derivatives once (1.7 MB for the truck, against
+        # 9 MB unrolled), so an optimising compile is affordable and 2-8 times faster
+        wm = ca.MX.sym("w", nw)
+        at = [k * (nx + 2) for k in range(N + 1)]
+        Xm = [wm[o : o + nx] for o in at]
+        Vm = [wm[o + nx : o + nx + 2] for o in at[:N]]
+        pm = ca.MX.sym("p", 3)
+        self._nlp_mx = {"x": wm, "f": Xm[N][nx - 1], "g": _stages(ca, step, Xm, Vm, pm, n), "p": pm}
         self.lbg = np.array(lbg)
         self.ubg = np.array(ubg)
         if solver == "fatrop":
@@ -237,9 +259,9 @@ class Transcription:
         self._ca = ca
         self._nlp = nlp
         self._opts = opts
-        self.key = f"{solver}-{L}-{Lh}-{bounds.wheelbase!r}-{N}-{substeps}-{SLIP_MEMORY}"
+        self.key = f"{solver}-{L}-{Lh}-{bounds.wheelbase!r}-{N}-{substeps}-mx-{OPTIMISE}"
         self._library = _compiled(self) if codegen else None
-        self._solvers: dict[tuple[int, float, bool], Any] = {}
+        self._solvers: dict[tuple[int, float, bool, float | None], Any] = {}
         # the variable layout: x_k at k (nx + 2), v_k after it
         self.x_at = np.array([k * (nx + 2) for k in range(N + 1)])
         lbw = np.full(nw, -np.inf)
@@ -255,8 +277,8 @@ class Transcription:
                     lbw[o + nx + 1], ubw[o + nx + 1] = -bounds.phi_rate, bounds.phi_rate
         self._lbw, self._ubw = lbw, ubw
 
-    def _solver(self, max_iter: int, wall: float, warm: bool) -> Any:
-        key = (max_iter, wall, warm)
+    def _solver(self, max_iter: int, wall: float, warm: bool, tol: float | None) -> Any:
+        key = (max_iter, wall, warm, tol)
         if key not in self._solvers:
             opts = {k: (dict(v) if isinstance(v, dict) else v) for k, v in self._opts.items()}
             inner = opts[self.solver_name]
@@ -275,6 +297,8 @@ class Transcription:
                 inner.update(mu_init=1e-4, bound_push=1e-6)
             if warm:
                 inner["tol"] = 1e-6  # a replan is refined by the next one
+            if tol is not None:
+                inner["tol"] = tol
             if self._library is not None:  # the compiled NLP functions (codegen, cached)
                 opts.pop("expand")
                 self._solvers[key] = self._ca.nlpsol("dock", self.solver_name, self._library, opts)
@@ -307,18 +331,23 @@ class Transcription:
         guess: FloatArray,
         *,
         slip: tuple[float, float] = (0.0, 0.0),
+        slip_memory: float = SLIP_MEMORY,
         t_max: float = math.inf,
         max_iter: int = 3000,
         wall: float = math.inf,
         lam: tuple[FloatArray, FloatArray] | None = None,
         warm: bool = False,
+        tol: float | None = None,
     ) -> Solution:
         """Solve from ``z0 = (q, u_0, φ)`` to ``goal = (x, y, θ)`` (θ on its branch).
 
-        ``guess`` is a variable vector (:meth:`pack`); ``lam`` the multipliers of a
+        ``guess`` is a variable vector (:meth:`pack`); ``slip`` the prediction's
+        ``δ = (δ_ω, δ_u)`` (eq. 3), fading as ``exp(-t / slip_memory)`` over the horizon
+        (``inf``: held); ``lam`` the multipliers of a
         previous solve (a warm start); ``t_max`` bounds ``T`` (s); ``max_iter`` and
         ``wall`` (s) bound the solver (IPOPT stops itself at ``wall``; fatrop is
-        bounded by iterations, and a solve past ``wall`` is reported as over budget).
+        bounded by iterations, and a solve past ``wall`` is reported as over budget);
+        ``tol`` the solver's tolerance (default 1e-9 cold, 1e-6 warm).
         """
         m, nx = self.m, self.nx
         lbw, ubw = self._lbw.copy(), self._ubw.copy()
@@ -331,14 +360,14 @@ class Transcription:
         lbw[o + 1], ubw[o + 1] = yg, yg
         lbw[o + 2 : o + m] = ubw[o + 2 : o + m] = thg
         lbw[o + m] = ubw[o + m] = 0.0
-        solver = self._solver(int(max_iter), float(wall), warm or lam is not None)
+        solver = self._solver(int(max_iter), float(wall), warm or lam is not None, tol)
         args: dict[str, Any] = {
             "x0": np.clip(guess, lbw, ubw),
             "lbx": lbw,
             "ubx": ubw,
             "lbg": self.lbg,
             "ubg": self.ubg,
-            "p": np.asarray(slip, dtype=float),
+            "p": np.array([slip[0], slip[1], 1.0 / slip_memory]),
         }
         if lam is not None:
             args["lam_x0"], args["lam_g0"] = lam
@@ -393,7 +422,8 @@ def _compiled(tr: Transcription) -> str | None:
     try:
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            solver = tr._ca.nlpsol("dock", tr.solver_name, tr._nlp, tr._opts)
+            opts = {k: v for k, v in tr._opts.items() if k != "expand"}
+            solver = tr._ca.nlpsol("dock", tr.solver_name, tr._nlp_mx, opts)
             cwd = os.getcwd()
             os.chdir(tmp)
             try:
@@ -402,7 +432,7 @@ def _compiled(tr: Transcription) -> str | None:
                 os.chdir(cwd)
             out = os.path.join(tmp, "nlp.so")
             subprocess.run(
-                [compiler, "-O0", "-fPIC", "-shared", os.path.join(tmp, "nlp.c"), "-o", out],
+                [compiler, OPTIMISE, "-fPIC", "-shared", os.path.join(tmp, "nlp.c"), "-o", out],
                 check=True,
                 capture_output=True,
                 timeout=900,

@@ -84,13 +84,16 @@ def test_the_mpc_docks_the_truck_through_a_slip_pulse(unhurried):
     assert s["solve_time"]["median"] > 0.0
 
 
-MISSED = [
-    pytest.mark.xfail(
-        reason="target missed: the arrival slips past 1.2 T* (docs/dock.md, --planner mpc)",
-        strict=True,
-    ),
-    pytest.mark.study,  # a known miss: run with -m study, not in CI's slow stage
-]
+def _missed(reason):
+    return [pytest.mark.xfail(reason=reason, strict=True), pytest.mark.study]
+
+
+# the time-optimal replan from the state just after the pulse (90 % of the limits) already
+# arrives later than 1.2 T*: 36.98 s for the pulse at 15 s, 42.07 s at 25 s (docs/dock.md)
+LATE_PULSE = _missed("the optimum from the disturbed state arrives after 1.2 T* (docs/dock.md)")
+# a slip that acts on a standing train moves it out of the dock's 1 cm, 1 deg within 1 s
+# (test_a_constant_slip_moves_a_standing_train_out_of_the_dock): docked cannot hold
+CONSTANT = _missed("a constant slip moves the standing train: docked cannot hold to the end")
 
 
 @pytest.mark.slow
@@ -98,9 +101,9 @@ MISSED = [
     "slip",
     [
         "pulse:5,6,0.1,0.05",
-        pytest.param("pulse:15,16,0.1,0.05", marks=MISSED),
-        pytest.param("pulse:25,26,0.1,0.05", marks=MISSED),
-        pytest.param("constant:0.02,0.01", marks=MISSED),
+        pytest.param("pulse:15,16,0.1,0.05", marks=LATE_PULSE),
+        pytest.param("pulse:25,26,0.1,0.05", marks=LATE_PULSE),
+        pytest.param("constant:0.02,0.01", marks=CONSTANT),
         "pulse:0.05,0.2,0.2,0.2",  # eq. 26 scaled to the truck's speed
     ],
 )
@@ -110,6 +113,32 @@ def test_the_mpc_docks_fatrops_task_under_slip_within_1_2_t_star(slip, unhurried
     run = plant_loop(cfg, KinematicPlant(cfg.vehicle, cfg.substeps))
     assert _docked(run, cfg)
     assert run["summary"]["dock_time"] <= 1.2 * T_STAR
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "seed", [0, pytest.param(1, marks=pytest.mark.study), pytest.param(2, marks=pytest.mark.study)]
+)
+def test_the_mpc_docks_fatrops_task_under_noise_within_1_2_t_star(seed, unhurried):
+    """0.5 mm and 5 mrad of noise: the replans start from the filtered deviation."""
+    cfg = TRUCK.replace(planner="mpc", noise=(0.0005, 0.005), seed=seed)
+    run = plant_loop(cfg, KinematicPlant(cfg.vehicle, cfg.substeps))
+    assert _docked(run, cfg)
+    assert run["summary"]["dock_time"] <= 1.2 * T_STAR
+
+
+def test_a_constant_slip_moves_a_standing_train_out_of_the_dock():
+    """Under eq. (3)'s slip (0.02 rad/s, 0.01 m/s) a train at the goal, straight, with the
+    input held at (0, 0), leaves 1 cm and 1 deg within 1 s: no run can end docked."""
+    cfg = TRUCK.replace(slip="constant:0.02,0.01")
+    plant = KinematicPlant(cfg.vehicle, cfg.substeps)
+    xg, yg, thg = cfg.goal
+    plant.reset((xg, yg, thg, thg, thg))
+    for k in range(int(round(1.0 / cfg.dt))):
+        q = np.asarray(plant.advance(k * cfg.dt, (0.0, 0.0), cfg.dt, cfg.slip), dtype=float)
+    moved = math.hypot(q[0] - xg, q[1] - yg)
+    turned = abs(q[4] - thg)
+    assert moved >= 0.0099 and turned >= math.radians(1.1), (moved, turned)
 
 
 def test_the_controller_replans_in_its_step(unhurried):
@@ -125,3 +154,20 @@ def test_the_controller_replans_in_its_step(unhurried):
         plant.advance(k * cfg.dt, (w0, u0), cfg.dt, None)
     assert ctrl.phase == "plan" and ctrl._horizon.replans >= 5
     assert u0 < 0.0  # reversing towards the goal behind it, as the plan says
+
+
+@pytest.mark.slow
+@pytest.mark.study  # 1-2.5 min: a study, run with -m study
+def test_the_mpc_docks_fatrops_task_on_the_physics_plant(unhurried):
+    """MuJoCo's rigid bodies, wheels with friction 0.2: a plant the plan was not made on."""
+    pytest.importorskip("mujoco")
+    import ntrailer as nt
+
+    cfg = TRUCK.replace(planner="mpc", plant="mujoco", friction=0.2)
+    r = nt.simulate(cfg)
+    s = r.summary
+    q = np.asarray(r.state)[-1]
+    xg, yg, thg = cfg.goal
+    assert s["docked"] and s["dock_time"] <= 1.2 * T_STAR
+    assert math.hypot(q[0] - xg, q[1] - yg) <= 0.01
+    assert s["replans"] >= 100

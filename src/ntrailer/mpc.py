@@ -283,11 +283,14 @@ class RecedingHorizon:
         After a failed warm solve the next samples try, one solve each, the shifted guess
         with a fresh barrier, then the planner's cold guesses from the state of that sample
         (``self.fallback`` counts them); a success returns to warm solves. So no sample
-        runs more than one solve, and a failure costs at most one solve's time.
+        runs more than one solve, and a failure costs at most one solve's time. Once the
+        plan in hand reaches the goal (``to_end``) only warm solves are tried.
         """
         from .planner import _target_headings, initial_guesses
 
-        stage = self.fallback
+        # the plan in hand reaches the goal: no fallback, whose other local optima arrived
+        # later near the goal (noise seed 1: +0.8 s, +1.9 s, and the plan then lost)
+        stage = 0 if self.to_end else self.fallback
         if stage == 0:
             sol = self._solve(z0, elapsed, slip)
         else:

@@ -190,3 +190,21 @@ def test_the_mpc_docks_fatrops_task_on_the_physics_plant(unhurried):
     assert s["docked"] and s["dock_time"] <= 1.2 * T_STAR
     assert math.hypot(q[0] - xg, q[1] - yg) <= 0.01
     assert s["replans"] >= 100
+
+
+def test_the_replans_start_from_a_filtered_deviation():
+    """The filter follows an offset (exp(-1 s / 0.3 s) left after 1 s) and averages noise
+    (about sqrt(dt / 2 tau) of it, here 0.041) at 1 kHz."""
+    from ntrailer.mpc import DEVIATION_FILTER, filter_deviation
+
+    dt, sigma, offset = 0.001, 0.005, 0.02
+    rng = np.random.default_rng(3)
+    dev = None
+    out = []
+    for _ in range(2000):
+        dev = filter_deviation(dev, offset + sigma * rng.standard_normal(5), dt)
+        out.append(dev.copy())
+    late = np.array(out[1000:])
+    follow = math.exp(-1.0 / DEVIATION_FILTER)  # of the first sample's error, at most
+    assert np.abs(late.mean(axis=0) - offset).max() <= follow * 4 * sigma + 0.2 * sigma
+    assert late.std(axis=0).max() <= 0.1 * sigma

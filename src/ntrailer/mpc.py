@@ -10,9 +10,10 @@ under slip the train leaves its plan. This one replans, as a driver does:
    ``q``, the applied speed ``u_0`` and the steering ``φ``, warm-started from the
    previous solution shifted by the time elapsed (its nodes interpolated at the new
    node times, ``T`` reduced by the elapsed time), with the ``model`` estimator's slip
-   ``δ̂`` held over the horizon in the prediction (eq. 3). The horizon is the time to
-   go: it shrinks to the goal, and once it is under :data:`FINAL` s the plan in hand is
-   kept to its end (the controller's end check then stops the train, docked).
+   ``δ̂`` in the prediction (eq. 3), fading over the horizon (:data:`SLIP_HOLD`). The
+   horizon is the time to go: it shrinks to the goal, and once it is under
+   :data:`FINAL` s the plan in hand is kept to its end (the controller's end check then
+   stops the train, docked).
 3. **Between solves** the newest plan is tracked by the time-varying LQ regulator of
    :func:`ntrailer.planner.reference_table` (the compiled step, phase ``plan``), over a
    window of :data:`WINDOW` s (or to the plan's end).
@@ -56,7 +57,15 @@ from ._offsets import (
 )
 from .ocp import T_MIN, Solution, transcription
 
-__all__ = ["FINAL", "INTERVALS", "NO_PLAN", "WARM_ITERATIONS", "WINDOW", "RecedingHorizon"]
+__all__ = [
+    "FINAL",
+    "INTERVALS",
+    "filter_deviation",
+    "NO_PLAN",
+    "WARM_ITERATIONS",
+    "WINDOW",
+    "RecedingHorizon",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -196,11 +205,7 @@ class RecedingHorizon:
         h = float(self.P[P_PLANH])
         k = min(int(round((t - S[S_PTIME]) / h)), table.shape[0] - 1)
         ref = table[k, : self.m]
-        if self.deviation is None:
-            self.deviation = qm - ref
-        else:
-            a = min(1.0, self.config.dt / DEVIATION_FILTER) if DEVIATION_FILTER > 0 else 1.0
-            self.deviation += a * (qm - ref - self.deviation)
+        self.deviation = filter_deviation(self.deviation, qm - ref, self.config.dt)
         return ref + self.deviation
 
     def update(self, t: float, qm: FloatArray, S: FloatArray) -> FloatArray | None:
@@ -339,6 +344,19 @@ class RecedingHorizon:
                 "budget": self.every,
             }
         return {"replans": self.replans, "replan_failures": self.failures, "solve_time": dist}
+
+
+def filter_deviation(
+    previous: FloatArray | None, measured: FloatArray, dt: float, tau: float = DEVIATION_FILTER
+) -> FloatArray:
+    """One sample of the first-order filter (time constant ``tau`` s) of the deviation.
+
+    ``previous`` is the filtered deviation (None: start from ``measured``); ``dt`` (s) the
+    sample time. White noise of standard deviation σ leaves about σ √(dt / (2 τ)).
+    """
+    if previous is None or tau <= 0.0:
+        return np.array(measured, dtype=float)
+    return previous + min(1.0, dt / tau) * (measured - previous)
 
 
 def window_table(

@@ -1,5 +1,6 @@
 """Shared set-up of the tests: the golden runs importable, the engine compiled once."""
 
+import os
 import sys
 from pathlib import Path
 
@@ -7,6 +8,11 @@ import pytest
 
 # the golden runs' definitions (tests/golden/make_golden.py) are importable by the tests
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+# on a cold cache, the engine compiles where it is first used (a test of the first use
+# itself, tests/test_startup.py, runs its commands without this): no test's Controller or
+# command runs uncompiled for a while and starts a background compile
+os.environ.setdefault("NTRAILER_COMPILE", "foreground")
 
 
 def pytest_configure(config):

@@ -159,11 +159,17 @@ def test_use_python_runs_every_golden_run_uncompiled_to_the_bit(tmp_path):
     assert compiled == []
 
 
-def _first_run(tmp_path, *args):
+def _cold_env(tmp_path):
+    """A child's environment as a new user's: a fresh numba cache, the first-use paths on."""
     env = {
         k: v for k, v in os.environ.items() if k not in ("NTRAILER_COMPILE", "NUMBA_DISABLE_JIT")
     }
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    return env
+
+
+def _first_run(tmp_path, *args):
+    env = _cold_env(tmp_path)
     return subprocess.run(
         [sys.executable, "-m", "ntrailer.cli", "simulate", *args],
         env=env,
@@ -270,3 +276,161 @@ from ntrailer.batch import simulate_batch
 simulate_batch([nt.RunConfig(initial=(x, 0.5, 0, 0, 0, 0)) for x in (1.0, 2.0, 3.0)])
 nt.Controller().step(0.0, [1, 0.5, 0, 0, 0, 0])
 """
+
+
+# ---- a first Controller: its step uncompiled while the compiled one is built ----------
+
+FIRST_CONTROLLER = """
+import json, sys
+import numpy as np
+import ntrailer as nt
+from ntrailer import _jit
+states = np.load(sys.argv[1])
+config = nt.RunConfig(slip="paper", estimator="model")
+a, b = nt.Controller(config), nt.Controller(config)
+commands = [list(a.step(k * 0.001, q)) for k, q in enumerate(states)]
+b.reset(states[0])
+b.step(0.0, list(states[0]))
+compiled = [key for key, d in _jit._DISPATCHERS.items() if d.signatures]
+print(json.dumps({"commands": commands, "compiled": [a.compiled, b.compiled], "n": len(compiled)}))
+"""
+
+
+def test_a_first_controller_steps_uncompiled_says_so_once_and_gives_the_same_commands(tmp_path):
+    """A fresh cache: both Controllers step the Python twins, nothing compiles here."""
+    states = nt.simulate(duration=0.3, slip="paper", estimator="model").state
+    np.save(tmp_path / "states.npy", states)
+    env = _cold_env(tmp_path)
+    out = subprocess.run(
+        [sys.executable, "-c", FIRST_CONTROLLER, str(tmp_path / "states.npy")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    lines = out.stderr.strip().splitlines()
+    pid = _pid(lines[0]) if lines else None
+    try:
+        assert out.returncode == 0, out.stderr
+        assert len(lines) == 1, out.stderr  # said once, for two Controllers
+        assert lines[0].startswith("ntrailer: first use: this Controller steps uncompiled")
+        assert "ntrailer compile" in lines[0]
+        report = json.loads(out.stdout)
+        assert report["compiled"] == [False, False]
+        assert report["n"] == 0  # not one function compiled in that process
+        ctrl = nt.Controller(nt.RunConfig(slip="paper", estimator="model"))  # compiled here
+        assert ctrl.compiled
+        here = [ctrl.step(k * 0.001, q) for k, q in enumerate(states)]
+        np.testing.assert_allclose(report["commands"], here, rtol=0, atol=1e-12)
+    finally:
+        if pid is not None:
+            _stop(pid)
+
+
+def test_an_uncompiled_controller_switches_to_the_compiled_step_once_it_is_loaded(monkeypatch):
+    """The loader thread loads the compiled step (here: cached); the steps stay the same."""
+    from ntrailer import _jit, _startup, controller
+
+    monkeypatch.setattr(_startup, "POLL_SECONDS", 0.0)
+    monkeypatch.setattr(
+        _startup, "_SWITCH", {"notice": "", "loader": None, "ready": False, "next": 0.0}
+    )
+    config = nt.RunConfig(slip="paper", estimator="model")
+    states = nt.simulate(config.replace(duration=2.0)).state
+    first, reference = nt.Controller(config), nt.Controller(config)
+    functions = (controller.init, controller._measurement, controller.step_into)
+    first._init, first._measure, first._step_into = (_jit.python_twin(f) for f in functions)
+    assert not first.compiled and reference.compiled
+    switched = None
+    for k, q in enumerate(states):
+        assert first.step(k * 0.001, q) == pytest.approx(reference.step(k * 0.001, q), abs=1e-12)
+        if switched is None and first.compiled:
+            switched = k
+    assert switched is not None, "still uncompiled after 2 000 steps"
+    assert first.state == pytest.approx(reference.state, abs=1e-12)
+
+
+def test_python_twins_leave_every_module_compiled():
+    from ntrailer import _jit, controller
+
+    twin = _jit.python_twin(controller.step_into)
+    assert twin is _jit.python_twin(controller.step_into)  # made once
+    assert not hasattr(twin, "py_func") and hasattr(controller.step_into, "py_func")
+    assert twin.__code__ is controller.step_into.py_func.__code__
+    callee = twin.__globals__["gate_into"]  # what the twin calls: a twin in turn
+    assert not hasattr(callee, "py_func")
+    assert callee.__code__ is controller.gate_into.py_func.__code__
+    assert hasattr(vars(controller)["gate_into"], "py_func")  # the module keeps its own
+
+
+@pytest.mark.slow
+def test_a_first_controller_switches_by_itself_when_the_background_compile_is_done(tmp_path):
+    code = (
+        "import json, time, numpy as np, ntrailer as nt\n"
+        "c = nt.Controller(); q = np.array(nt.default_initial(3), float); k = 0\n"
+        "start = time.monotonic()\n"
+        "while not c.compiled and time.monotonic() - start < 900:\n"
+        "    c.step(k * 0.001, q); k += 1\n"
+        "print(json.dumps([c.compiled, k]))\n"
+    )
+    env = _cold_env(tmp_path)
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=1200
+    )
+    pid = _pid(out.stderr)
+    try:
+        assert out.returncode == 0, out.stderr
+        compiled, steps = json.loads(out.stdout)
+        assert compiled and steps > 1
+    finally:
+        _stop(pid)
+
+
+# ---- a first small sweep, and `ntrailer compile` ------------------------------------------
+
+
+def test_a_first_small_sweep_runs_uncompiled_and_gives_the_compiled_rows(tmp_path):
+    env = _cold_env(tmp_path)
+    grid = "x=1:2:2,y=0.5,theta=0"
+    args = ["sweep", "-q", "--grid", grid, "--duration", "2"]
+    out = subprocess.run(
+        [sys.executable, "-m", "ntrailer.cli", *args, "--out", str(tmp_path / "first")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    lines = out.stderr.strip().splitlines()
+    pid = _pid(lines[0]) if lines else None
+    try:
+        assert out.returncode == 0, out.stderr
+        assert len(lines) == 1 and "this sweep runs uncompiled" in lines[0], out.stderr
+        assert main([*args, "--out", str(tmp_path / "again")]) == 0  # compiled, here
+        first = np.genfromtxt(tmp_path / "first" / "runs.csv", delimiter=",", names=True)
+        again = np.genfromtxt(tmp_path / "again" / "runs.csv", delimiter=",", names=True)
+        assert first.dtype.names == again.dtype.names and len(first) == 2
+        for name in first.dtype.names:
+            np.testing.assert_allclose(first[name], again[name], rtol=0, atol=1e-12, err_msg=name)
+    finally:
+        if pid is not None:
+            _stop(pid)
+
+
+def test_a_large_or_cached_first_sweep_is_left_to_compile(monkeypatch, warm_engine):
+    """Beyond PLAIN_UNIT_STEPS a sweep compiles; a cached kernel is simply loaded."""
+    from ntrailer import _engine
+    from ntrailer._startup import PLAIN_UNIT_STEPS, first_sweep
+
+    monkeypatch.delenv("NTRAILER_COMPILE", raising=False)
+    runs = PLAIN_UNIT_STEPS // (20_000 * 4) + 1  # 20 s runs of n = 3: 80 000 unit-steps each
+    assert first_sweep([nt.RunConfig()] * runs) is None
+    assert first_sweep([nt.RunConfig(duration=1.0)] * 2) is None  # cached (warm_engine)
+    assert hasattr(_engine.run_one, "py_func")  # nothing rebound
+
+
+def test_ntrailer_compile_compiles_what_the_first_commands_need(capsys, warm_engine):
+    assert main(["compile"]) == 0
+    out = capsys.readouterr()
+    names = [line.split()[0] for line in out.out.splitlines()]
+    assert names == ["simulate", "controller", "sweep", "all"]
+    assert "compiling the engine into" in out.err

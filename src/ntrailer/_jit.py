@@ -32,6 +32,7 @@ __all__ = [
     "jit",
     "jit_parallel",
     "parallel",
+    "python_twin",
     "use_python",
     "variant",
 ]
@@ -183,6 +184,8 @@ def parallel(dispatcher: F) -> F:
         return dispatcher
     f = d.py_func
     return jit_parallel(_copy(f, f.__globals__, "parallel"))
+
+
 """Compile a loop that runs on every numba thread (``prange``): the vector env's step
 (:mod:`ntrailer._gym`), a short call every sample. The batch engines are not: their
 calls are long, and :func:`ntrailer.batch.run_engine` spreads them over Python threads."""
@@ -219,6 +222,65 @@ def use_python() -> int:
                 names[key] = d.py_func
                 rebound += 1
     return rebound
+
+
+_PY_TWINS: dict[int, Any] = {}
+"""The Python twins made by :func:`python_twin`, by the id of what they copy."""
+
+_PY_SPACES: dict[int, dict[str, Any]] = {}
+"""The twins' globals: one copy of each module's (or twin's) globals, by its id."""
+
+
+def python_twin(f: Any) -> Any:
+    """A plain-Python copy of ``f`` (compiled or not) that calls no compiled code.
+
+    :func:`use_python` for one call tree instead of the whole process: ``f``'s code
+    object over a copy of its module's globals in which every compiled function
+    (and every plain function of that module) names its own twin in turn, so that
+    calling the twin compiles nothing and gives the numbers of ``NUMBA_DISABLE_JIT=1``,
+    while the modules, and every other caller, keep the compiled functions. A first
+    :class:`~ntrailer.controller.Controller` steps through these while its compiled
+    step is built (:mod:`ntrailer._startup`). With ``NUMBA_DISABLE_JIT=1``, ``f``'s
+    Python function itself.
+    """
+    source = getattr(f, "py_func", f)
+    if not hasattr(f, "py_func") and getattr(numba.config, "DISABLE_JIT", False):
+        return f
+    key = id(f)
+    twin = _PY_TWINS.get(key)
+    if twin is not None:
+        return twin
+    space = _py_space(source.__globals__)
+    twin = types.FunctionType(
+        source.__code__, space, source.__name__, source.__defaults__, source.__closure__
+    )
+    twin.__qualname__ = source.__qualname__
+    twin.__module__ = source.__module__
+    twin.__doc__ = source.__doc__
+    twin.__kwdefaults__ = source.__kwdefaults__
+    _PY_TWINS[key] = twin
+    return twin
+
+
+def _py_space(names: dict[str, Any]) -> dict[str, Any]:
+    """The twins' copy of the globals ``names`` (see :func:`python_twin`)."""
+    key = id(names)
+    space = _PY_SPACES.get(key)
+    if space is not None:
+        return space
+    space = dict(names)
+    _PY_SPACES[key] = space  # before the recursion: functions that call each other
+    module = names.get("__name__")
+    for name, value in names.items():
+        if _DISPATCHERS.get(id(value)) is value:
+            space[name] = python_twin(value)
+        elif (
+            isinstance(value, types.FunctionType)
+            and value.__globals__ is names
+            and value.__module__ == module
+        ):
+            space[name] = python_twin(value)
+    return space
 
 
 def _ours(module: str) -> bool:

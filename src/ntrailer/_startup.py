@@ -12,13 +12,17 @@ import gc
 import os
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
 __all__ = [
     "compile_common",
     "compile_in_background",
+    "controller_functions",
     "first_run",
+    "poll_compiled",
     "freeze_objects",
     "skip_blas_probe",
 ]
@@ -123,7 +127,7 @@ def first_run(config: Any) -> str | None:
     """
     import numba
 
-    from . import _engine, _jit
+    from . import _engine
     from .batch import _cached
 
     numba_config: Any = numba.config
@@ -136,29 +140,77 @@ def first_run(config: Any) -> str | None:
     unit_steps = config.samples * config.substeps * (config.vehicle.n + 1)
     if unit_steps > PLAIN_UNIT_STEPS:
         return None
+    return _go_uncompiled("simulate", "this run")
+
+
+def first_sweep(configs: Any, engine: str = "auto") -> str | None:
+    """Run this command's small sweep uncompiled if its kernels were never compiled here.
+
+    :func:`first_run` for ``ntrailer sweep``: a batch's kernel (the lanes' loop of
+    the paper's law, for a default sweep) compiles in 10-20 s of CPU time on first
+    use, and the same source runs as plain Python at about 25-45 µs a unit-step
+    (the lanes in Python; ``bench/first_run.sh``), so a sweep of up to
+    :data:`PLAIN_UNIT_STEPS` unit-steps in all (five 20 s runs of the default train)
+    is quicker uncompiled; a larger one (a 21 × 21 grid: 35 million unit-steps,
+    15-25 minutes uncompiled) compiles in the foreground as before. Only a sweep on
+    this process's threads (no scheduler) of the kinematic plant. Returns the
+    notice printed on stderr, or None.
+    """
+    import numba
+
+    from . import _engine
+    from .batch import _cached, block_kernels, check_engine, choose_lanes, controller_params
+
+    numba_config: Any = numba.config
+    if getattr(numba_config, "DISABLE_JIT", False) or os.environ.get("NTRAILER_COMPILE") == (
+        "foreground"
+    ):
+        return None
+    if not configs or any(getattr(c, "plant", "kinematic") != "kinematic" for c in configs):
+        return None
+    unit_steps = sum(c.samples * c.substeps * (c.vehicle.n + 1) for c in configs)
+    if unit_steps > PLAIN_UNIT_STEPS:
+        return None
+    if choose_lanes(configs, False, check_engine(engine)):
+        import numpy as np
+
+        P = np.stack([controller_params(c).P for c in configs])
+        kernels = block_kernels(P, [(i, i + 1) for i in range(len(configs))])
+    else:
+        kernels = [_engine.run_range, _engine.run_one]
+    if all(_cached(k) for k in kernels):
+        return None
+    return _go_uncompiled("sweep", "this sweep")
+
+
+def _go_uncompiled(first: str, what: str) -> str:
+    """Rebind this process to plain Python, start the background compile, say so once."""
+    from . import _jit
+
     _jit.use_python()
     folder = Path(_jit.CACHE_DIR)
     if _compiling(folder):
         how = "the engine is compiling in the background for the runs after it"
     else:
-        pid = compile_in_background()
+        pid = compile_in_background(first)
         how = (
             f"the engine compiles in the background (pid {pid}, about a minute of CPU, once) "
             "for the runs after it"
             if pid
             else "the engine compiles on the next run"
         )
-    notice = f"ntrailer: first use: this run runs uncompiled (a few seconds); {how}"
+    notice = f"ntrailer: first use: {what} runs uncompiled (a few seconds); {how}"
     print(notice, file=sys.stderr, flush=True)
     return notice
 
 
-def compile_in_background() -> int | None:
+def compile_in_background(first: str = "simulate") -> int | None:
     """Start a detached process that compiles the engine into numba's cache.
 
-    It compiles what a newcomer's first commands need, in this order: a single run
-    (``simulate``), :class:`~ntrailer.controller.Controller`'s step, and a batch of
-    the paper's law (a first ``sweep``), then ends. Its output goes nowhere; it
+    It compiles what a newcomer's first commands need (:data:`FIRST_USES`), ``first``
+    first and then the others in their order: a single run (``simulate``),
+    :class:`~ntrailer.controller.Controller`'s step (``controller``), and a batch of
+    the paper's law (``sweep``), then ends. Its output goes nowhere; it
     writes its pid to the cache folder's :data:`LOCK` while it runs, so that a second
     first run does not start another one.
 
@@ -173,7 +225,7 @@ def compile_in_background() -> int | None:
     try:
         folder.mkdir(parents=True, exist_ok=True)
         proc = subprocess.Popen(
-            [sys.executable, "-m", "ntrailer._startup"],
+            [sys.executable, "-m", "ntrailer._startup", first],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
@@ -193,28 +245,209 @@ def _package_path() -> str:
     return here + (os.pathsep + rest if rest else "")
 
 
-def compile_common() -> None:
-    """Compile (or load from the cache) what a newcomer's first commands need.
+def _compile_simulate() -> None:
+    import ntrailer as nt
 
-    A single run (``simulate``), :class:`~ntrailer.controller.Controller`'s step, and a
-    batch of the paper's law on the lanes (a first ``sweep``): the background
-    compile's work, and the test suite's before its workers start (``tests/conftest.py``).
-    """
+    nt.simulate(duration=0.01)
+
+
+def _compile_controller() -> None:
+    import ntrailer as nt
+    from ntrailer.controller import init
+
+    ctrl = nt.Controller()
+    ctrl.step(0.0, list(nt.default_initial(3)))
+    init(ctrl.params, nt.default_initial(3))  # a reset's measurement check
+
+
+def _compile_sweep() -> None:
     import ntrailer as nt
     from ntrailer.batch import simulate_batch
 
-    nt.simulate(duration=0.01)
-    nt.Controller().step(0.0, list(nt.default_initial(3)))
     simulate_batch([nt.RunConfig(initial=(x, 0.5, 0, 0, 0, 0)) for x in (1.0, 2.0)])
 
 
-def _compile_everything() -> None:
+FIRST_USES = {
+    "simulate": _compile_simulate,
+    "controller": _compile_controller,
+    "sweep": _compile_sweep,
+}
+"""What a newcomer's first commands compile, in the background compile's usual order."""
+
+
+def compile_common(first: str = "simulate") -> list[tuple[str, float]]:
+    """Compile (or load from the cache) what a newcomer's first commands need.
+
+    A single run (``simulate``), :class:`~ntrailer.controller.Controller`'s step
+    (``controller``), and a batch of the paper's law on the lanes (a first ``sweep``),
+    ``first`` first: the background compile's work, ``ntrailer compile``'s, and the
+    test suite's before its workers start (``tests/conftest.py``).
+
+    Returns
+    -------
+    list of (str, float)
+        Each part's name and its wall time (s), in the order done.
+    """
+    previous = os.environ.get("NTRAILER_COMPILE")
+    os.environ["NTRAILER_COMPILE"] = "foreground"  # compile, never a first-use twin
+    done = []
+    try:
+        for name in [first, *(k for k in FIRST_USES if k != first)]:
+            start = time.perf_counter()
+            FIRST_USES[name]()
+            done.append((name, time.perf_counter() - start))
+    finally:
+        if previous is None:
+            del os.environ["NTRAILER_COMPILE"]
+        else:
+            os.environ["NTRAILER_COMPILE"] = previous
+    return done
+
+
+# ---- a first Controller: its step uncompiled while the compiled one is built ----------
+
+_SWITCH: dict[str, Any] = {"notice": None, "loader": None, "ready": False, "next": 0.0}
+"""The process's first-use state: the notice printed, the loader thread, whether the
+compiled step is loaded, and when to look at the cache again (monotonic s)."""
+
+POLL_SECONDS = 1.0
+"""How often (s) an uncompiled Controller looks whether its compiled step can be loaded."""
+
+
+def controller_functions() -> tuple[Any, Any, Any, str | None]:
+    """The functions a :class:`~ntrailer.controller.Controller` calls, and a notice.
+
+    ``(init, measurement, step_into, notice)``: the controller module's own (compiled)
+    functions, and None, when the compiled step is in numba's cache (the usual
+    case), was loaded in this process, compiled code is disabled
+    (``NUMBA_DISABLE_JIT=1``) or ``NTRAILER_COMPILE=foreground``. Else (numba's cache
+    has never held the step here: a first Controller compiles for 15-30 s of CPU)
+    their plain-Python twins (:func:`ntrailer._jit.python_twin`: the same source,
+    about 0.5 ms a step instead of 5 µs), a detached process compiling the step
+    into the cache (:func:`compile_in_background`, the controller first), and the
+    one-line notice, printed once a process on stderr. The Controller then calls
+    :func:`poll_compiled` after its steps and switches to the compiled step when it
+    is loaded.
+    """
+    import numba
+
+    from . import _jit, controller
+    from .batch import _cached
+
+    compiled = (controller.init, controller._measurement, controller.step_into, None)
+    numba_config: Any = numba.config
+    if getattr(numba_config, "DISABLE_JIT", False) or _SWITCH["ready"]:
+        return compiled
+    if os.environ.get("NTRAILER_COMPILE") == "foreground":
+        return compiled
+    if controller.step_into.signatures or _cached(controller.step_into):
+        return compiled
+    notice = _SWITCH["notice"]
+    if notice is None:
+        if _compiling(Path(_jit.CACHE_DIR)):
+            how = "it is compiling in the background"
+        else:
+            pid = compile_in_background("controller")
+            how = (
+                f"it compiles in the background (pid {pid}, 15-30 s of CPU, once)"
+                if pid
+                else "it compiles in a thread of this process"
+            )
+        notice = (
+            "ntrailer: first use: this Controller steps uncompiled (about 0.5 ms a step, "
+            f"not 5 us) until its compiled step is ready; {how}, then it switches by itself "
+            "(Controller.compiled). `ntrailer compile` compiles ahead, e.g. at deployment"
+        )
+        _SWITCH["notice"] = notice
+        print(notice, file=sys.stderr, flush=True)
+    return (
+        _jit.python_twin(controller.init),
+        _jit.python_twin(controller._measurement),
+        _jit.python_twin(controller.step_into),
+        notice,
+    )
+
+
+def poll_compiled(params: Any, step_args: tuple[Any, ...]) -> tuple[Any, Any, Any] | None:
+    """The compiled ``(init, measurement, step_into)`` once they are loaded, else None.
+
+    Called by an uncompiled Controller after a step with that step's arguments. At
+    most every :data:`POLL_SECONDS` it looks at the cache; once the background
+    compile has written the step (or has ended, or never started), a daemon thread
+    loads it (or compiles it) by calling the compiled functions on copies of the
+    arguments, so the controller's loop never waits for the load; when the thread
+    is done, every Controller of the process switches at its next step.
+    """
+    from . import _jit, controller
+    from .batch import _cached
+
+    if _SWITCH["ready"]:
+        return controller.init, controller._measurement, controller.step_into
+    now = time.monotonic()
+    if now < _SWITCH["next"]:
+        return None
+    _SWITCH["next"] = now + POLL_SECONDS
+    loader = _SWITCH["loader"]
+    if loader is None:
+        if not _cached(controller.step_into) and _compiling(Path(_jit.CACHE_DIR)):
+            return None
+        copies = tuple(_copy_like(a) for a in step_args)
+        loader = threading.Thread(
+            target=_load_controller, args=(params, copies), name="ntrailer-load", daemon=True
+        )
+        _SWITCH["loader"] = loader
+        loader.start()
+        return None
+    if loader.is_alive():
+        return None
+    return (
+        (controller.init, controller._measurement, controller.step_into)
+        if _SWITCH["ready"]
+        else None
+    )
+
+
+def _copy_like(value: Any) -> Any:
+    """A copy of an argument that numba types alike (a read-only array stays read-only)."""
+    import numpy as np
+
+    if not isinstance(value, np.ndarray):
+        return value
+    copy = value.copy()
+    copy.flags.writeable = value.flags.writeable
+    return copy
+
+
+def _load_controller(params: Any, args: tuple[Any, ...]) -> None:
+    """The loader thread: the compiled step and its checks called once on copies."""
+    import numpy as np
+
+    from . import controller
+
+    try:
+        P, G, _, W, t, q, aw, au, olw, olu, T = args
+        q = np.array(params.q0, dtype=float)  # the start: finite (a step's may be missing)
+        S = controller.init(params, q.copy())  # init_into and check_and_unwrap, as in reset
+        controller._measurement(params, q.copy(), S)  # as in a step
+        controller.step_into(P, G, S, W, 0.0 * t, q, aw, au, olw, olu, T)  # a first step
+    except Exception as exc:  # not expected: stay uncompiled, and say so once
+        print(
+            f"ntrailer: the Controller's compiled step could not be loaded ({exc}); "
+            "it stays uncompiled in this process",
+            file=sys.stderr,
+            flush=True,
+        )
+        return
+    _SWITCH["ready"] = True
+
+
+def _compile_everything(first: str = "simulate") -> None:
     """The background process's work (see :func:`compile_in_background`)."""
     from . import _jit
 
     folder = Path(_jit.CACHE_DIR)
     try:
-        compile_common()
+        compile_common(first if first in FIRST_USES else "simulate")
     finally:
         try:
             if (folder / LOCK).read_text().strip() == str(os.getpid()):
@@ -224,4 +457,4 @@ def _compile_everything() -> None:
 
 
 if __name__ == "__main__":
-    _compile_everything()
+    _compile_everything(*sys.argv[1:2])

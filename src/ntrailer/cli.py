@@ -538,6 +538,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     varied = len(grid or box or {}) + len(params)
     for_sweep(base, runs, varied, chunk or DEFAULT_CHUNK, out).check(force=args.force)
     sweep = plan_sweep(base, grid=grid, samples=samples, box=box, seed=seed, params=params)
+    if getattr(args, "own_process", False) and args.scheduler is None and runs <= 64:
+        from ._startup import first_sweep  # never compiled here: a small sweep uncompiled
+
+        first_sweep([sweep.config(i) for i in range(runs)], args.engine)
     argv = list(getattr(args, "argv", None) or sys.argv[1:])
     command = shlex.join(["ntrailer", *argv, *([] if "--resume" in argv else ["--resume"])])
     try:
@@ -623,6 +627,20 @@ def _write_sweep_bags(sweep: Any, chosen: list[int], out: Path, quiet: bool) -> 
         outputs.commit()
     if not quiet:
         print(f"ntrailer sweep: wrote {len(chosen)} bags in {out / 'bags'}")
+
+
+def _cmd_compile(args: argparse.Namespace) -> int:
+    import time
+
+    from . import _jit
+    from ._startup import compile_common
+
+    print(f"ntrailer compile: compiling the engine into {_jit.CACHE_DIR} ...", file=sys.stderr)
+    start = time.perf_counter()
+    for name, seconds in compile_common():
+        print(f"{name:10s} {seconds:6.1f} s")
+    print(f"{'all':10s} {time.perf_counter() - start:6.1f} s: compiled and cached")
+    return 0
 
 
 def _cmd_presets(args: argparse.Namespace) -> int:
@@ -984,6 +1002,20 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--plot", metavar="PATH.png", help="draw the replayed run")
     o.add_argument("-q", "--quiet", action="store_true", help="print no summary")
     rpl.set_defaults(handler=_cmd_replay)
+
+    cmp = sub.add_parser(
+        "compile",
+        help="compile the engine now (first use only; otherwise a first run compiles it)",
+        description=(
+            "Compile the engine into numba's cache now: a single run (simulate), the "
+            "Controller's step and the paper's law on the lanes (a first sweep), about a "
+            "minute of CPU once per install and version; later commands load it in 0.3 s. "
+            "Without it, a first simulate or Controller runs uncompiled while a background "
+            "process compiles (docs/performance.md, 'The first five minutes'). Run it where "
+            "a controller is deployed, or after installing on a machine that sweeps."
+        ),
+    )
+    cmp.set_defaults(handler=_cmd_compile)
 
     pre = sub.add_parser("presets", help="list the shipped presets", description="List presets.")
     pre.set_defaults(handler=_cmd_presets)

@@ -1202,7 +1202,11 @@ class Controller:
             config = RunConfig.from_mapping(_flat(changes))
             changes = {}
         self.params = params(config, **changes)
-        self._S = init(self.params)
+        from ._startup import controller_functions
+
+        # the compiled functions, or (a first use: nothing compiled yet) their Python twins
+        self._init, self._measure, self._step_into, _ = controller_functions()
+        self._S = self._init(self.params)
         self._W = np.empty(work_size(self.params.n))
         self.replans: list[tuple[float, str | None]] = []
         """Each replanning of a searched dock: its time (s) and None, or why no plan."""
@@ -1236,10 +1240,10 @@ class Controller:
         t0 = _real("t0", t0)
         if q0 is not None and self.params.config.planner != "none":
             # a planned dock plans from where it starts (the measurement is checked first)
-            start = _measurement(self.params, q0)
+            start = self._measure(self.params, q0)
             if not np.array_equal(start, self.params.q0):
                 self.params = params(self.params.config.replace(initial=tuple(start)))
-        self._S = init(self.params, q0)
+        self._S = self._init(self.params, q0)
         self._t0 = t0
         self.replans = []
         self._start_horizon(t0)
@@ -1309,14 +1313,16 @@ class Controller:
         if self._open_loop is not None:
             olw, olu = _pair("open_loop", self._open_loop(tk))
         _check_time(S, tk)
-        q = _measurement(self.params, q_measured, S)  # the last check: it may store q
+        q = self._measure(self.params, q_measured, S)  # the last check: it may store q
         if self.replans and self.replans[-1][1] is not None:
             return 0.0, 0.0  # a searched dock that found no new plan stands
         if self._horizon is not None:  # replans when it is time (a solve, synchronously)
             table = self._horizon.update(tk, q, S)
             self._T = self._T if table is None else table
         before = S[S_PHASE]
-        w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self._T)
+        w0, u0, _ = self._step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self._T)
+        if self._step_into is not step_into:  # a first use: switch once it is compiled
+            self._switch((P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self._T))
         lost = before == PHASE_PLAN and S[S_PHASE] not in (PHASE_PLAN, PHASE_STOP)
         if lost and self.params.config.planner == "search":
             return self._replan(tk, q, aw, au, olw, olu)
@@ -1339,11 +1345,30 @@ class Controller:
             S[S_OUTW] = S[S_OUTU] = 0.0
             return 0.0, 0.0
         self.params = params(config)
-        self._S = init(self.params, q)
+        self._S = self._init(self.params, q)
         self._P, self._T = self.params.P, self.params.T
         S, P = self._S, self._P
-        w0, u0, _ = step_into(P, self.params.G, S, self._W, t, q, aw, au, olw, olu, self._T)
+        w0, u0, _ = self._step_into(P, self.params.G, S, self._W, t, q, aw, au, olw, olu, self._T)
         return w0, u0
+
+    def _switch(self, step_args: tuple[Any, ...]) -> None:
+        """Call the compiled functions from now on, once they are loaded (a first use)."""
+        from ._startup import poll_compiled
+
+        functions = poll_compiled(self.params, step_args)
+        if functions is not None:
+            self._init, self._measure, self._step_into = functions
+
+    @property
+    def compiled(self) -> bool:
+        """Whether :meth:`step` runs the compiled step (False on a first use, for a while).
+
+        A Controller made before numba's cache held its compiled step runs the same
+        source as plain Python (about 0.5 ms a step) while a detached process compiles
+        it, and switches by itself when it is loaded; ``ntrailer compile`` compiles it
+        ahead (``docs/performance.md``, "The first Controller").
+        """
+        return self._step_into is step_into
 
     @property
     def phase(self) -> str:

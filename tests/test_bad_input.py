@@ -477,14 +477,20 @@ def _python(args, cwd, **kw):
     return done, time.perf_counter() - t0
 
 
-@pytest.mark.parametrize("argv", SUBPROCESS)
-def test_bad_input_as_a_program(argv, tmp_path, inputs, read_only):
-    """The same answers from a real process: nothing else reaches its stderr."""
-    startup, _ = _python(["-c", "import ntrailer.cli"], tmp_path)
+@pytest.fixture(scope="module")
+def import_seconds(tmp_path_factory):
+    """How long a process takes to start and import the command (after a first import)."""
+    cwd = tmp_path_factory.mktemp("import")
+    startup, _ = _python(["-c", "import ntrailer.cli"], cwd)  # bytecode written, files cached
     assert startup.returncode == 0, startup.stderr
-    _, baseline = _python(["-c", "import ntrailer.cli"], tmp_path)
+    return _python(["-c", "import ntrailer.cli"], cwd)[1]
+
+
+@pytest.mark.parametrize("argv", SUBPROCESS)
+def test_bad_input_as_a_program(argv, tmp_path, inputs, read_only, import_seconds):
+    """The same answers from a real process: nothing else reaches its stderr."""
     done, elapsed = _python(["-m", "ntrailer.cli", *_expand(argv, inputs, read_only)], tmp_path)
-    check_answer(done.returncode, done.stderr, elapsed - baseline, 2, "error:")
+    check_answer(done.returncode, done.stderr, elapsed - import_seconds, 2, "error:")
     assert done.stdout == ""
     assert list(tmp_path.iterdir()) == []
 

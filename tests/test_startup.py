@@ -288,7 +288,8 @@ from ntrailer import _jit
 states = np.load(sys.argv[1])
 config = nt.RunConfig(slip="paper", estimator="model")
 a, b = nt.Controller(config), nt.Controller(config)
-commands = [list(a.step(k * 0.001, q)) for k, q in enumerate(states)]
+commands = [a.step(k * 0.001, q) for k, q in enumerate(states)]
+assert all(type(v) is float for c in commands for v in c)  # as the compiled step's
 b.reset(states[0])
 b.step(0.0, list(states[0]))
 compiled = [key for key, d in _jit._DISPATCHERS.items() if d.signatures]

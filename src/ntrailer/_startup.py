@@ -340,7 +340,8 @@ def controller_functions() -> tuple[Any, Any, Any, str | None]:
         return compiled
     if os.environ.get("NTRAILER_COMPILE") == "foreground":
         return compiled
-    if controller.step_into.signatures or _cached(controller.step_into):
+    step: Any = controller.step_into
+    if step.signatures or _cached(step):
         return compiled
     notice = _SWITCH["notice"]
     if notice is None:

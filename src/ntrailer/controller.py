@@ -1322,6 +1322,7 @@ class Controller:
         before = S[S_PHASE]
         w0, u0, _ = self._step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self._T)
         if self._step_into is not step_into:  # a first use: switch once it is compiled
+            w0, u0 = float(w0), float(u0)  # as the compiled step returns them
             self._switch((P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self._T))
         lost = before == PHASE_PLAN and S[S_PHASE] not in (PHASE_PLAN, PHASE_STOP)
         if lost and self.params.config.planner == "search":

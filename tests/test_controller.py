@@ -372,12 +372,15 @@ def test_the_state_holds_the_last_measurement_unwrapped(estimator):
     plant = KinematicPlant(ctrl.config.vehicle)
     plant.reset(ctrl.config.initial)
     m = ctrl.config.vehicle.n + 3
+    at = controller.S_QPREV
+    held, measured = [], []  # every sample's stored q(k - 1), and the plant's q
     for k in range(ctrl.config.samples):  # the tractor turns by 10 rad
         q = plant.state()
         command = ctrl.step(k * ctrl.config.dt, _wrap_headings(q))
-        at = controller.S_QPREV
-        np.testing.assert_allclose(ctrl.state[at : at + m], q, rtol=0, atol=1e-12)
+        held.append(ctrl.state[at : at + m])
+        measured.append(q)
         plant.advance(k * ctrl.config.dt, command, ctrl.config.dt, None)
+    np.testing.assert_allclose(np.array(held), np.array(measured), rtol=0, atol=1e-12)
     assert abs(q[2] - ctrl.config.initial[2]) > 9.0
 
 
@@ -411,6 +414,7 @@ def test_headings_wrapped_by_a_sensor_give_the_same_commands(estimator, strategy
     ctrl_wrapped.reset()  # from the configured, continuous q0; then the sensor's angles
     crossed = 0
     command = (0.0, 0.0)
+    wrapped, continuous = [], []  # every sample's command and slip estimate, each way
     for k in range(config.samples):
         t = k * config.dt
         q = plant.state()
@@ -419,10 +423,14 @@ def test_headings_wrapped_by_a_sensor_give_the_same_commands(estimator, strategy
         # the plant applies ctrl's commands: the shadow controller is told so
         shadow = ctrl_wrapped.step(t, qw, applied=command)
         command = ctrl.step(t, q)
-        # equal but for the round-off of the 2 pi moved (the estimators divide it by dt)
-        np.testing.assert_allclose(shadow, command, rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(ctrl_wrapped.slip_estimate, ctrl.slip_estimate, atol=1e-9)
+        wrapped.append((*shadow, *ctrl_wrapped.slip_estimate))
+        continuous.append((*command, *ctrl.slip_estimate))
         plant.advance(t, command, config.dt, config.slip)
+    # equal at every sample but for the round-off of the 2 pi moved (the estimators
+    # divide it by dt); one check of all samples costs what one a sample did 10 000 times
+    wrapped, continuous = np.array(wrapped), np.array(continuous)
+    np.testing.assert_allclose(wrapped[:, :2], continuous[:, :2], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(wrapped[:, 2:], continuous[:, 2:], atol=1e-9)
     assert crossed > 0  # the test did wrap something
 
 

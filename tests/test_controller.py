@@ -16,8 +16,6 @@ No test here times anything (the benchmarks do).
 import importlib.util
 import math
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -819,27 +817,26 @@ def test_phase_names():
     assert paper.phase == "park"  # the paper's strategy is the law alone, from the start
 
 
-def test_the_controller_loop_example_runs_and_reports_its_error(tmp_path):
+def test_the_controller_loop_example_runs_and_reports_its_error(tmp_path, capsys):
+    """The example's main (tests/test_first_steps.py runs it as a program, as the README)."""
     figure = tmp_path / "loop.png"
     example = ROOT / "examples" / "controller_loop.py"
-    done = subprocess.run(
-        [sys.executable, str(example), str(figure), "--duration", "20"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    assert done.returncode == 0, done.stderr
-    m = re.search(r"final position error ([0-9.e+-]+) m", done.stdout)
-    assert m, done.stdout
+    spec = importlib.util.spec_from_file_location("controller_loop", example)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    runs = []  # what main's run returned (the run itself, recorded)
+    run = module.run
+    module.run = lambda *args, **kwargs: runs.append(run(*args, **kwargs)) or runs[-1]
+    module.main([str(figure), "--duration", "20"])
+    module.run = run
+    stdout = capsys.readouterr().out
+    m = re.search(r"final position error ([0-9.e+-]+) m", stdout)
+    assert m, stdout
     printed = float(m.group(1))
     assert printed < 0.01  # from 3 m away, despite the lag, the geometry and the slip
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the printed error is the final state's distance to the goal (to the printed digits)
-    spec = importlib.util.spec_from_file_location("controller_loop", example)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    config, t, states, *_ = module.run(duration=20.0)
+    config, t, states, *_ = runs[0]
     assert t[-1] == pytest.approx(20.0) and config.goal == (0.0, 0.0, 0.0)
     assert printed == pytest.approx(math.hypot(*states[-1, :2]), rel=1e-3)
     # and the estimator is what brings it there: without it, several times farther

@@ -1,9 +1,12 @@
-"""What the ``ntrailer`` command does in its own process to start and end sooner.
+"""What ntrailer does to start and end sooner, and to wait for no compile on first use.
 
-Only :func:`ntrailer.cli.main` called as the process's command line (``argv`` not
-given: the console script, ``python -m ntrailer.cli``) uses these; a program that
-imports ntrailer, or calls ``main(argv)``, is left as it is. The measurements are in
-``docs/performance.md`` ("``ntrailer simulate --json out.json`` as a whole command").
+:func:`ntrailer.cli.main` called as the process's command line (``argv`` not given:
+the console script, ``python -m ntrailer.cli``) uses most of these: a quick start and
+end, and a first ``simulate`` or small ``sweep`` uncompiled (:func:`first_run`,
+:func:`first_sweep`); a program that imports ntrailer, or calls ``main(argv)``, is
+left as it is, but for a first :class:`~ntrailer.controller.Controller`, which steps
+uncompiled until its compiled step is loaded (:func:`controller_functions`). The
+measurements are in ``docs/performance.md`` ("The first five minutes").
 """
 
 from __future__ import annotations
@@ -341,6 +344,8 @@ def controller_functions() -> tuple[Any, Any, Any, str | None]:
     if os.environ.get("NTRAILER_COMPILE") == "foreground":
         return compiled
     step: Any = controller.step_into
+    if not hasattr(step, "signatures"):  # this process runs uncompiled (_jit.use_python)
+        return compiled
     if step.signatures or _cached(step):
         return compiled
     notice = _SWITCH["notice"]

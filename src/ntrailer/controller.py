@@ -1369,7 +1369,7 @@ class Controller:
         it, and switches by itself when it is loaded; ``ntrailer compile`` compiles it
         ahead (``docs/performance.md``, "The first Controller").
         """
-        return self._step_into is step_into
+        return hasattr(self._step_into, "signatures")  # numba's dispatcher, not Python
 
     @property
     def phase(self) -> str:

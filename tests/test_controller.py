@@ -16,8 +16,6 @@ No test here times anything (the benchmarks do).
 import importlib.util
 import math
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -372,12 +370,15 @@ def test_the_state_holds_the_last_measurement_unwrapped(estimator):
     plant = KinematicPlant(ctrl.config.vehicle)
     plant.reset(ctrl.config.initial)
     m = ctrl.config.vehicle.n + 3
+    at = controller.S_QPREV
+    held, measured = [], []  # every sample's stored q(k - 1), and the plant's q
     for k in range(ctrl.config.samples):  # the tractor turns by 10 rad
         q = plant.state()
         command = ctrl.step(k * ctrl.config.dt, _wrap_headings(q))
-        at = controller.S_QPREV
-        np.testing.assert_allclose(ctrl.state[at : at + m], q, rtol=0, atol=1e-12)
+        held.append(ctrl.state[at : at + m])
+        measured.append(q)
         plant.advance(k * ctrl.config.dt, command, ctrl.config.dt, None)
+    np.testing.assert_allclose(np.array(held), np.array(measured), rtol=0, atol=1e-12)
     assert abs(q[2] - ctrl.config.initial[2]) > 9.0
 
 
@@ -411,6 +412,7 @@ def test_headings_wrapped_by_a_sensor_give_the_same_commands(estimator, strategy
     ctrl_wrapped.reset()  # from the configured, continuous q0; then the sensor's angles
     crossed = 0
     command = (0.0, 0.0)
+    wrapped, continuous = [], []  # every sample's command and slip estimate, each way
     for k in range(config.samples):
         t = k * config.dt
         q = plant.state()
@@ -419,10 +421,14 @@ def test_headings_wrapped_by_a_sensor_give_the_same_commands(estimator, strategy
         # the plant applies ctrl's commands: the shadow controller is told so
         shadow = ctrl_wrapped.step(t, qw, applied=command)
         command = ctrl.step(t, q)
-        # equal but for the round-off of the 2 pi moved (the estimators divide it by dt)
-        np.testing.assert_allclose(shadow, command, rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(ctrl_wrapped.slip_estimate, ctrl.slip_estimate, atol=1e-9)
+        wrapped.append((*shadow, *ctrl_wrapped.slip_estimate))
+        continuous.append((*command, *ctrl.slip_estimate))
         plant.advance(t, command, config.dt, config.slip)
+    # equal at every sample but for the round-off of the 2 pi moved (the estimators
+    # divide it by dt); one check of all samples costs what one a sample did 10 000 times
+    wrapped, continuous = np.array(wrapped), np.array(continuous)
+    np.testing.assert_allclose(wrapped[:, :2], continuous[:, :2], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(wrapped[:, 2:], continuous[:, 2:], atol=1e-9)
     assert crossed > 0  # the test did wrap something
 
 
@@ -811,27 +817,26 @@ def test_phase_names():
     assert paper.phase == "park"  # the paper's strategy is the law alone, from the start
 
 
-def test_the_controller_loop_example_runs_and_reports_its_error(tmp_path):
+def test_the_controller_loop_example_runs_and_reports_its_error(tmp_path, capsys):
+    """The example's main (tests/test_first_steps.py runs it as a program, as the README)."""
     figure = tmp_path / "loop.png"
     example = ROOT / "examples" / "controller_loop.py"
-    done = subprocess.run(
-        [sys.executable, str(example), str(figure), "--duration", "20"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    assert done.returncode == 0, done.stderr
-    m = re.search(r"final position error ([0-9.e+-]+) m", done.stdout)
-    assert m, done.stdout
+    spec = importlib.util.spec_from_file_location("controller_loop", example)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    runs = []  # what main's run returned (the run itself, recorded)
+    run = module.run
+    module.run = lambda *args, **kwargs: runs.append(run(*args, **kwargs)) or runs[-1]
+    module.main([str(figure), "--duration", "20"])
+    module.run = run
+    stdout = capsys.readouterr().out
+    m = re.search(r"final position error ([0-9.e+-]+) m", stdout)
+    assert m, stdout
     printed = float(m.group(1))
     assert printed < 0.01  # from 3 m away, despite the lag, the geometry and the slip
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the printed error is the final state's distance to the goal (to the printed digits)
-    spec = importlib.util.spec_from_file_location("controller_loop", example)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    config, t, states, *_ = module.run(duration=20.0)
+    config, t, states, *_ = runs[0]
     assert t[-1] == pytest.approx(20.0) and config.goal == (0.0, 0.0, 0.0)
     assert printed == pytest.approx(math.hypot(*states[-1, :2]), rel=1e-3)
     # and the estimator is what brings it there: without it, several times farther

@@ -107,6 +107,99 @@ def test_the_fine_path_obeys_the_model(lot_plan) -> None:  # type: ignore[no-unt
     assert np.all(np.abs(side) <= 1e-3 * np.maximum(step, 1e-9) + 1e-9)
 
 
+AISLE = YARDS / "warehouse_aisle.toml"
+
+
+@pytest.fixture(scope="module")
+def aisle_plan():  # type: ignore[no-untyped-def]
+    config = _config(AISLE, planner="search")
+    return config, plan_for(config)
+
+
+def _docked(q: np.ndarray, goal: tuple[float, float, float]) -> bool:
+    xg, yg, thg = goal
+    return (
+        math.hypot(q[0] - xg, q[1] - yg) <= 0.01
+        and abs((q[-1] - thg + math.pi) % (2 * math.pi) - math.pi) <= math.radians(1.0)
+        and float(np.max(np.abs(q[2:-1] - q[3:]))) <= math.radians(1.0)
+    )
+
+
+def test_the_aisle_plans_clear_into_its_side_bay(aisle_plan) -> None:  # type: ignore[no-untyped-def]
+    """The tug with 3 carts turns its carts out of the 3 m aisle into the 3 m bay (by an
+    exit reversed): every unit clear of the racks and the wall by the clearance,
+    measured here with shapely on every state, docked at the end, one cusp or two."""
+    config, searched = aisle_plan
+    plan = searched.plan
+    least = min(_least_clearance(searched.path, config), _least_clearance(plan.states, config))
+    assert least >= config.yard.clearance - 1e-4, least
+    assert _docked(plan.states[-1], tuple(config.goal))
+    assert _docked(searched.path[-1], tuple(config.goal))
+    assert 1 <= searched.cusps <= 2
+    beta = np.abs(plan.states[:, 2:-1] - plan.states[:, 3:])
+    assert np.max(beta) <= config.beta_max[0]  # type: ignore[index]
+    # the whole train ends inside the bay (5.5 <= x <= 8.5, above the aisle y >= 1.5)
+    for rect in _rectangles(plan.states[-1], config):
+        x0, y0, x1, y1 = rect.bounds
+        assert x0 >= 5.5 and x1 <= 8.5 and y0 >= 1.5, rect.bounds
+
+
+def test_the_aisle_path_obeys_the_model(aisle_plan) -> None:  # type: ignore[no-untyped-def]
+    """No sideways slip of the last cart along the fine path beyond the connector's end
+    tolerance (6 mrad: its difference from the exit's end is blended out along the exit,
+    docs/yards-planner.md), and the path is continuous where the connector joins the
+    exit (no step longer than the RK4 step, 5 % over)."""
+    _, searched = aisle_plan
+    p = searched.path
+    d = np.diff(p[:, :2], axis=0)
+    th = 0.5 * (p[1:, -1] + p[:-1, -1])
+    side = -d[:, 0] * np.sin(th) + d[:, 1] * np.cos(th)
+    step = np.hypot(d[:, 0], d[:, 1])
+    assert np.all(np.abs(side) <= (0.006 + 1e-3) * np.maximum(step, 1e-9) + 1e-6)
+    assert np.max(step) <= 0.1 * 1.05
+    assert np.max(np.abs(np.diff(p[:, 2:], axis=0))) <= 0.2
+
+
+def test_exits_run_backwards_are_reverse_manoeuvres_onto_the_goal() -> None:
+    """An exit driven forward out of the goal ends straight, and run backwards by the
+    model's own RK4 step from its end (open loop, its curvatures reversed) it returns
+    to the goal: the kinematics are driftless (eqs. 1-4)."""
+    import ntrailer.search as K
+    from ntrailer import searchplan as SP
+
+    config = _config(AISLE)
+    veh = config.vehicle
+    k0, kn, ell = SP._curvatures(veh, config.drive, SP.MARGIN)
+    S = SP._settings(veh, k0, kn, config.yard, math.inf, SP.MARGIN * config.u_max, ell)
+    L, Lh = np.array(veh.L), np.array(veh.Lh)
+    FP = np.ascontiguousarray(np.array(config.footprint.arrays()))
+    RHO = np.hypot(np.maximum(FP[1], FP[2]), 0.5 * FP[0])
+    BMAX = SP.MARGIN * np.full(veh.n, config.beta_max[0])  # type: ignore[index]
+    G = veh.coefficients
+    KG, KC, KF = SP.gains(G, S, BMAX)
+    goal = np.array(config.goal, dtype=float)
+    TP, TQ, TG, paths = SP.exits(goal, S, G, L, Lh, FP, RHO, BMAX, KF, config.yard.pack())
+    assert len(paths) >= 2  # this goal needs exits: the goal's own axis is not used
+    m = veh.n + 3
+    for ex, tq, tg in zip(paths, TQ, TG, strict=True):
+        if not len(ex):
+            continue
+        assert np.max(np.abs(tq[2:-1] - tq[3:])) <= 0.5 * 0.006 + 1e-12
+        assert tg[1] >= SP.EXIT_MARGIN
+        least = _least_clearance(ex[:, :m], config)
+        assert least >= config.yard.clearance + SP.EXIT_MARGIN - 1e-4
+        # each step backwards: one RK4 step in reverse from the state after it, its
+        # curvature ramp reversed, lands on the state before it (RK4's local error)
+        W, T, out = np.empty((5, m)), np.empty(2 * veh.n + 1), np.empty(m)
+        states = np.vstack([np.r_[goal[:2], np.full(m - 2, goal[2])], ex[:, :m]])
+        curv = np.r_[0.0, ex[:, m]]
+        worst = 0.0
+        for k in range(len(ex), 0, -1):
+            K.rk4(states[k], -1, curv[k], curv[k - 1], ex[k - 1, m + 2], G, W, T, out)
+            worst = max(worst, float(np.max(np.abs(out - states[k - 1]))))
+        assert worst <= 1e-5, worst
+
+
 def _boxed() -> dict[str, object]:
     """The parking lot with four walls 0.45 m around the truck's start: clear, but shut in."""
     data = load_toml(LOT)

@@ -62,7 +62,7 @@ from ._offsets import (
     SR_XHI,
     SR_XLO,
 )
-from .geometry import axle_points, train_clearance
+from .geometry import axle_points, train_clearance, train_free
 from .vehicle import rate
 
 FloatArray = NDArray[np.float64]
@@ -175,7 +175,58 @@ def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, Y0, Y1, Y2, Y3, Y4, Y5
         before, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
     GS[0] = d
     GS[1] = 0.0
-    return d > 0.0 and min(before, d) >= c + 0.5 * delta
+    if d <= 0.0 or min(before, d) < c:
+        return False
+    if min(before, d) >= c + 0.5 * delta:
+        return True
+    return _between(cur, nxt, before, d, c, L, Lh, FP, RHO, A0, A1, Y0, Y1, Y2, Y3, Y4, Y5) >= 0.0
+
+
+@jit
+def _between(cur, nxt, da, db, c, L, Lh, FP, RHO, A0, A1, Y0, Y1, Y2, Y3, Y4, Y5):
+    """How far beyond ``c`` the step from ``cur`` (clearance ``da``) to ``nxt`` (``db``) stays.
+
+    The plan's reference runs linearly between its fine states
+    (``ntrailer.searchplan.time_parametrise``); where :func:`_guard`'s half-movement
+    bound of the whole step is not enough, the step is cut into 2, 4, then 8 pieces,
+    each new point checked exactly, and it counts when every piece keeps ``c`` plus
+    half its own movement (+5 %); a point closer than ``c`` fails it at once. Returns
+    the least margin of the pieces beyond ``c`` (m), ``-1`` when the step fails.
+    """
+    m = cur.shape[0]
+    q = np.empty(m)
+    prev = np.empty(m)
+    D = np.empty(9)
+    D[0] = da
+    D[8] = db
+    for level in range(1, 4):
+        pieces = 1 << level
+        stride = 8 // pieces
+        ok = True
+        for k in range(1, pieces, 2):  # the new points of this level
+            a = k / pieces
+            for j in range(m):
+                q[j] = cur[j] + a * (nxt[j] - cur[j])
+            D[k * stride], _, _ = train_clearance(
+                q, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5
+            )
+            if D[k * stride] < c:
+                return -1.0
+        worst = math.inf
+        for k in range(pieces):
+            a0, a1 = k / pieces, (k + 1) / pieces
+            for j in range(m):
+                prev[j] = cur[j] + a0 * (nxt[j] - cur[j])
+                q[j] = cur[j] + a1 * (nxt[j] - cur[j])
+            delta = 1.05 * _moved(prev, q, L, Lh, RHO, A0, A1)
+            mg = min(D[k * stride], D[(k + 1) * stride]) - c - 0.5 * delta
+            worst = min(worst, mg)
+            if mg < 0.0:
+                ok = False
+                break
+        if ok:
+            return worst
+    return -1.0
 
 
 @jit
@@ -315,6 +366,7 @@ def connector(
     Y5,
     PATH,
     keep,
+    END,
 ):
     """Reverse from ``q`` onto the goal by the dock's law in the goal's frame (docs/dock.md).
 
@@ -324,7 +376,8 @@ def connector(
     and moved at most ``S[SR_RATE0]`` per metre; the last step is cut to end on the
     goal's line. Checks as :func:`primitive`. Returns
     ``(ok, steps)``: ok when clear and within ``S[SR_TOL]`` of the goal (m, rad), every
-    joint too; with ``keep`` the states and tractor curvatures go to ``PATH``.
+    joint too; with ``keep`` the states and tractor curvatures go to ``PATH``. The end
+    state goes to ``END``.
     """
     m = q.shape[0]
     n = m - 3
@@ -380,6 +433,8 @@ def connector(
             x, y, e = goal_frame(cur, goal)
             if x <= 1e-6:
                 break
+    for j in range(m):
+        END[j] = cur[j]
     d, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
     if d <= 0.0 or d < S[SR_CLEAR]:  # the end, and the train against itself
         return False, k
@@ -391,6 +446,100 @@ def connector(
         if abs(cur[2 + i] - cur[3 + i]) > tol:
             return False, k
     return True, k
+
+
+@jit
+def exit_path(
+    qg, s1, kappa, psi, cap, S, G, L, Lh, FP, RHO, BMAX, KF, Y0, Y1, Y2, Y3, Y4, Y5, PATH
+):
+    """Drive **forward** out of the goal ``qg``: straight, a turn, then straighten the train.
+
+    The kinematics (eqs. 1-4) are driftless, so this path run backwards is a reverse
+    manoeuvre onto the goal: an exit's end ``Y`` (a straight train) is a target the
+    :func:`connector` can reverse onto, and the exit reversed finishes the dock. The
+    tractor's curvature stays 0 for ``s1`` m, moves to ``kappa`` (1/m) at ``S[SR_RATE0]``
+    per metre and back to 0 when the tractor has turned ``psi`` (rad), then follows the
+    forward LQ law ``dκ_0/ds = -KF · (β, κ_0)`` (clipped to the same rate) until every
+    joint is within ``S[SR_TOL] / 2`` of straight and at least ``S[SR_LEN]`` m of it have
+    passed. Every state is checked exactly (every unit, the yard and the train itself)
+    and a step counts when both ends keep the clearance plus half its movement
+    (:func:`_guard`'s rule). Row ``k`` of ``PATH``: the state after step ``k``, the
+    tractor's curvature, 1, the step (m). Returns ``(ok, steps, margin)``: ``margin``
+    (m) is how far beyond the clearance the exit stayed (its steps' worst).
+    """
+    m = qg.shape[0]
+    n = m - 3
+    h = S[SR_STEP]
+    r = S[SR_RATE0]
+    k0 = S[SR_K0]
+    clear = S[SR_CLEAR]
+    btol = 0.5 * S[SR_TOL]
+    W = np.empty((5, m))
+    T = np.empty(2 * n + 1)
+    A0 = np.empty((n + 1, 2))
+    A1 = np.empty((n + 1, 2))
+    cur = qg.copy()
+    nxt = np.empty(m)
+    c = 0.0
+    d_prev, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
+    margin = d_prev - clear
+    th0 = qg[2]
+    sg = 1.0 if kappa >= 0.0 else -1.0
+    phase = 0
+    s = 0.0
+    tail = 0.0
+    for k in range(cap):
+        if phase == 0 and s >= s1 - 1e-9:
+            phase = 1 if kappa != 0.0 else 2
+        if phase == 1 and sg * (cur[2] - th0) + c * c / (2.0 * r) >= psi:
+            phase = 3  # back to straight steering, then the LQ law
+        if phase == 3 and c == 0.0:
+            phase = 2
+        if phase == 2:
+            v = -KF[n] * c
+            for i in range(n):
+                v -= KF[i] * (cur[2 + i] - cur[3 + i])
+            c1 = c + min(r * h, max(-r * h, v * h))
+        else:
+            want = kappa if phase == 1 else 0.0
+            c1 = min(want, c + r * h) if c < want else max(want, c - r * h)
+        c1 = min(k0, max(-k0, c1))
+        kmax, umin = rk4(cur, 1, c, c1, h, G, W, T, nxt)
+        if kmax > k0 * (1.0 + 1e-9) or umin <= 0.05:
+            return False, k, margin
+        for i in range(n):
+            if abs(nxt[2 + i] - nxt[3 + i]) > BMAX[i]:
+                return False, k, margin
+        d, _, _ = train_clearance(nxt, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
+        delta = 1.05 * _moved(cur, nxt, L, Lh, RHO, A0, A1)
+        mg = min(d_prev, d) - 0.5 * delta - clear
+        if d <= 0.0 or min(d_prev, d) < clear:
+            return False, k, margin
+        if mg < 0.0:  # the bound of the whole step is not enough: its pieces, exactly
+            args = (L, Lh, FP, RHO, A0, A1, Y0, Y1, Y2, Y3, Y4, Y5)
+            mg = _between(cur, nxt, d_prev, d, clear, *args)
+            if mg < 0.0:
+                return False, k, margin
+        margin = min(margin, mg)
+        for j in range(m):
+            PATH[k, j] = nxt[j]
+        PATH[k, m] = c1
+        PATH[k, m + 1] = 1.0
+        PATH[k, m + 2] = h
+        for j in range(m):
+            cur[j] = nxt[j]
+        c = c1
+        d_prev = d
+        s += h
+        if phase == 2:
+            tail += h
+            done = tail >= S[SR_LEN] and abs(c) <= 0.02 * k0
+            for i in range(n):
+                if abs(cur[2 + i] - cur[3 + i]) > btol:
+                    done = False
+            if done:
+                return True, k + 1, margin
+    return False, cap, margin
 
 
 @jit
@@ -452,29 +601,47 @@ def dubins(x0: float, y0: float, t0: float, x1: float, y1: float, t1: float, R: 
 
 
 @jit
-def heuristic(q, goal, H, HG):
-    """The last trailer's cost-to-go (m): the larger of the grid's and the turn's.
+def heuristic(q, TP, TG, H, H3, HG):
+    """The last trailer's cost-to-go (m): the largest of the grid's, the pose's, the turn's.
 
     ``H`` holds the grid distances (m) over cells of ``HG[2]`` m from ``(HG[0], HG[1])``
-    to the connector's starts on the goal's axis (:func:`grid_distance`), plus the
-    connector's length; the turn term is the shortest Dubins path of radius ``HG[3]``
-    to one of those starts at ``HG[4]``, ``HG[5]``, ``HG[6]`` m out, forward or in
-    reverse, plus that distance. ``inf`` outside the grid or where no way leads.
+    to the connector's starts on the targets' axes (``TP``: :func:`grid_distance`), plus
+    the connector's and the exit's length (``TG[:, 0]``); the pose term is ``H3``
+    (:func:`pose_distance`: the turn and the obstacles) at the last trailer's heading,
+    or the grid's plus ``HG[8]`` m where the straight train finds no way there; the turn
+    term is the shortest Dubins path of radius ``HG[3]`` to one of the connector's starts
+    at ``HG[4..6]`` m in front of a target, forward or in reverse, plus that distance and
+    the exit, or inside a target's connector range (``HG[9]``: ``SR_CONY``) the distance
+    along its axis (a Dubins path to a point just behind would loop round); only with
+    ``HG[10]`` > 0. ``inf``
+    outside the grid or where no way leads.
     """
     i = int(math.floor((q[0] - HG[0]) / HG[2]))
     j = int(math.floor((q[1] - HG[1]) / HG[2]))
     if not (0 <= i < H.shape[0] and 0 <= j < H.shape[1]):
         return math.inf
+    if not math.isfinite(H[i, j]):
+        return math.inf
     th = q[q.shape[0] - 1]
-    c, s = math.cos(goal[2]), math.sin(goal[2])
+    nt = H3.shape[2]
+    k = int(round(_mod2pi(th) / (2.0 * math.pi / nt))) % nt
+    pose = H3[i, j, k] if math.isfinite(H3[i, j, k]) else H[i, j] + HG[8]
+    if HG[10] <= 0.0:
+        return max(H[i, j], pose)
     turn = math.inf
-    for k in range(4, 7):
-        x = HG[k]
-        sx, sy = goal[0] + x * c, goal[1] + x * s
-        fw = dubins(q[0], q[1], th, sx, sy, goal[2], HG[3])
-        bw = dubins(q[0], q[1], th + math.pi, sx, sy, goal[2] + math.pi, HG[3])
-        turn = min(turn, min(fw, bw) + x)
-    return max(H[i, j], turn)
+    for t in range(TP.shape[0]):
+        x, y, e = goal_frame(q, TP[t])
+        if HG[4] <= x <= HG[6] and abs(y) <= HG[9] * x and abs(e) <= HG[9]:
+            turn = min(turn, x + TG[t, 0])  # in the connector's range: it goes from here
+            continue
+        c, s = math.cos(TP[t, 2]), math.sin(TP[t, 2])
+        for kk in range(4, 7):
+            x = HG[kk]
+            sx, sy = TP[t, 0] + x * c, TP[t, 1] + x * s
+            fw = dubins(q[0], q[1], th, sx, sy, TP[t, 2], HG[3])
+            bw = dubins(q[0], q[1], th + math.pi, sx, sy, TP[t, 2] + math.pi, HG[3])
+            turn = min(turn, min(fw, bw) + x + TG[t, 0])
+    return max(H[i, j], pose, turn)
 
 
 @jit
@@ -513,9 +680,86 @@ def grid_distance(FREE, SEEDS, cell):
 
 
 @jit
+def pose_free(nx, ny, nt, x0, y0, cell, L, Lh, FP, clear, Y0, Y1, Y2, Y3, Y4, Y5):
+    """Which ``(x, y, θ)`` cells of the last trailer hold the **straight** train clear.
+
+    Cell ``(i, j, k)``: the last trailer's axle at the centre of the square ``(i, j)`` of
+    ``cell`` m from ``(x0, y0)``, heading ``2π k / nt``, every unit straight ahead of it;
+    free when :func:`ntrailer.geometry.train_free` keeps ``clear`` (m).
+    """
+    n = L.shape[0]
+    FREE = np.zeros((nx, ny, nt), dtype=np.bool_)
+    q = np.empty(n + 3)
+    for k in range(nt):
+        th = 2.0 * math.pi * k / nt
+        for j in range(n + 1):
+            q[2 + j] = th
+        for i in range(nx):
+            q[0] = x0 + (i + 0.5) * cell
+            for j in range(ny):
+                q[1] = y0 + (j + 0.5) * cell
+                FREE[i, j, k] = train_free(
+                    q, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5, clear
+                )
+    return FREE
+
+
+@jit
+def pose_distance(FREE, SEEDS, cell, kn, wrev):
+    """Cost-to-go (m) of every free ``(x, y, θ)`` cell of the last trailer (:func:`pose_free`).
+
+    A backward Dijkstra from ``SEEDS`` rows ``(i, j, k, d)`` over arcs of one cell's
+    length of the last trailer, each turning a whole number of heading bins up to the
+    turn ``kn`` (1/m) allows (at least one), forward (cost
+    1 per m) or in reverse (``wrev`` per m), between free cells: the turn and the
+    obstacles together, for a rigid straight train (a train that bends turns tighter:
+    used as a heuristic, not a bound). Cells not reached are ``inf``.
+    """
+    nx, ny, nt = FREE.shape
+    D = np.full((nx, ny, nt), np.inf)
+    heap = [(0.0, 0)]
+    heap.pop()
+    for r in range(SEEDS.shape[0]):
+        a, b, c = int(SEEDS[r, 0]), int(SEEDS[r, 1]), int(SEEDS[r, 2]) % nt
+        if 0 <= a < nx and 0 <= b < ny and FREE[a, b, c] and SEEDS[r, 3] < D[a, b, c]:
+            D[a, b, c] = SEEDS[r, 3]
+            heapq.heappush(heap, (SEEDS[r, 3], (a * ny + b) * nt + c))
+    dth = 2.0 * math.pi / nt
+    turns = max(1, int(round(cell * kn / dth)))
+    while len(heap) > 0:
+        d, key = heapq.heappop(heap)
+        c = key % nt
+        b = (key // nt) % ny
+        a = key // (nt * ny)
+        if d > D[a, b, c]:
+            continue
+        x, y, th = (a + 0.5) * cell, (b + 0.5) * cell, c * dth
+        for dirn in (1, -1):  # the move that led here: undo it
+            s = -dirn * cell
+            cost = cell * (1.0 if dirn > 0 else wrev)
+            for turn in range(-turns, turns + 1):
+                kap = turn * dth / cell
+                if turn == 0:
+                    px, py, pth = x + s * math.cos(th), y + s * math.sin(th), th
+                else:
+                    pth = th + s * kap
+                    px = x + (math.sin(pth) - math.sin(th)) / kap
+                    py = y - (math.cos(pth) - math.cos(th)) / kap
+                i = int(math.floor(px / cell))
+                j = int(math.floor(py / cell))
+                k = int(round(pth / dth)) % nt
+                if 0 <= i < nx and 0 <= j < ny and FREE[i, j, k] and d + cost < D[i, j, k]:
+                    D[i, j, k] = d + cost
+                    heapq.heappush(heap, (d + cost, (i * ny + j) * nt + k))
+    return D
+
+
+@jit
 def search(
     q0,
-    goal,
+    TP,
+    TQ,
+    TG,
     S,
     G,
     L,
@@ -532,6 +776,7 @@ def search(
     Y4,
     Y5,
     H,
+    H3,
     HG,
     NQ,
     NCMD,
@@ -543,7 +788,11 @@ def search(
 ):
     """Hybrid A* from ``q0`` to the goal (module docstring).
 
-    The nodes go to ``NQ`` (state), ``NCMD`` (command at the node), ``NDIR`` (direction
+    The targets: ``TP[t]`` the last trailer's pose of target ``t`` (``t = 0`` the goal,
+    others the ends of exits, :func:`exit_path`), ``TQ[t]`` its state, ``TG[t]`` its
+    exit's length (m) and margin (m: how far the connector's end may be from ``TQ[t]``
+    in any footprint point's movement). ``STATS[3]`` gets the target reached. The nodes
+    go to ``NQ`` (state), ``NCMD`` (command at the node), ``NDIR`` (direction
     that reached it: +1, -1, 0 at the start), ``NPAR`` (parent) and ``NTGT`` (the
     primitive's target), at most ``NQ.shape[0]`` of them.
 
@@ -570,9 +819,12 @@ def search(
     NCL[0], _, _ = train_clearance(q0, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
     G_[0] = 0.0
     count = 1
-    heap = [(S[SR_EPS] * heuristic(q0, goal, H, HG), 0)]
+    heap = [(S[SR_EPS] * heuristic(q0, TP, TG, H, H3, HG), 0)]
     out = np.empty(m)
+    end = np.empty(m)
     dummy = np.empty((1, m + 3))
+    A0 = np.empty((n + 1, 2))
+    A1 = np.empty((n + 1, 2))
     expansions = 0
     while len(heap) > 0:
         _, node = heapq.heappop(heap)
@@ -583,40 +835,49 @@ def search(
         if expansions > budget:
             return F_BUDGET, -1, count, expansions
         q = NQ[node]
-        x, y, e = goal_frame(q, goal)
-        if S[SR_XLO] <= x <= S[SR_XHI] and abs(y) <= S[SR_CONY] * x and abs(e) <= S[SR_CONY]:
+        for t in range(TP.shape[0]):
+            x, y, e = goal_frame(q, TP[t])
+            if not (
+                S[SR_XLO] <= x <= S[SR_XHI] and abs(y) <= S[SR_CONY] * x and abs(e) <= S[SR_CONY]
+            ):
+                continue
             straight = True
             for i in range(n):
                 if abs(q[2 + i] - q[3 + i]) > S[SR_CONB]:
                     straight = False
-            if straight:
-                STATS[0] += 1
-                ok, _ = connector(
-                    q,
-                    NCL[node],
-                    NCMD[node],
-                    NDIR[node] != -1,
-                    goal,
-                    S,
-                    G,
-                    L,
-                    Lh,
-                    FP,
-                    RHO,
-                    BMAX,
-                    KG,
-                    KC,
-                    Y0,
-                    Y1,
-                    Y2,
-                    Y3,
-                    Y4,
-                    Y5,
-                    dummy,
-                    False,
-                )
-                if ok:
-                    return F_FOUND, node, count, expansions
+            if not straight:
+                continue
+            STATS[0] += 1
+            ok, _ = connector(
+                q,
+                NCL[node],
+                NCMD[node],
+                NDIR[node] != -1,
+                TP[t],
+                S,
+                G,
+                L,
+                Lh,
+                FP,
+                RHO,
+                BMAX,
+                KG,
+                KC,
+                Y0,
+                Y1,
+                Y2,
+                Y3,
+                Y4,
+                Y5,
+                dummy,
+                False,
+                end,
+            )
+            if ok and math.isfinite(TG[t, 1]):  # an exit: the connector's end joins it
+                ok = 1.05 * _moved(end, TQ[t], L, Lh, RHO, A0, A1) <= TG[t, 1]
+            if ok:
+                STATS[3] = t
+                return F_FOUND, node, count, expansions
         for mode in (1, -1):
             span = S[SR_K0]
             for j in range(ncmd):
@@ -660,7 +921,7 @@ def search(
                 g = G_[node] + S[SR_LEN] * (1.0 if mode > 0 else S[SR_WREV])
                 if cusp and NDIR[node] != 0:
                     g += S[SR_CUSP]
-                hval = heuristic(out, goal, H, HG)
+                hval = heuristic(out, TP, TG, H, H3, HG)
                 if not math.isfinite(hval):
                     continue
                 key = _cell(out, mode, c1, S, n)

@@ -53,7 +53,7 @@ from ._offsets import (
     SR_XLO,
 )
 from .errors import InputError
-from .geometry import Footprint, Yard, train_clearance, train_free
+from .geometry import Footprint, PackedYard, Yard, train_clearance, train_free
 from .planner import Plan, PlanError
 from .vehicle import Vehicle
 
@@ -78,7 +78,48 @@ VIRTUAL_WHEELBASE = 1.0
 angle standing for its curvature (``κ_0 = tan φ / ℓ``)."""
 
 
+EXIT_JOINT = 0.05
+"""rad: the exits' straightening law weighs each joint at this scale (:func:`gains`)."""
+
+EXIT_TARGETS = 12
+"""The most exits kept as the search's targets besides the goal (:func:`exits`)."""
+
+EXIT_STARTS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5)
+"""The exits' straight run out of the goal before they turn, in train lengths Λ."""
+
+EXIT_TURNS = (1.0, 0.7, 0.45, 0.25)
+"""The exits' tractor curvatures, as fractions of its limit κ_0max (each sign)."""
+
+EXIT_ANGLES = (0.25 * math.pi, 0.5 * math.pi, 0.75 * math.pi, math.pi)
+"""How far (rad) the exits' tractor turns before the train is straightened."""
+
+EXIT_FREE = (0.6, 0.7, 0.8, 0.9)
+"""More straight runs: these fractions of the straight train's free run out of the goal
+(where it ends before 1.5 Λ: a bay opening onto an aisle)."""
+
+EXIT_MARGIN = 0.02
+"""m: an exit keeps the clearance plus this, so that the connector's end may join it
+(their difference is blended into the exit, :func:`_join`)."""
+
+SEARCH_TIME_MAX = 10.0
+"""s: the search's planning budget when ``plan_time_max`` is unset (issue 23's 10 s; the
+OCP keeps 60 s, :data:`ntrailer.planner.OCP_TIME_MAX`)."""
+
+PORTFOLIO = ((2.0, 0.0), (3.0, 1.0))
+"""The search's restarts take these in turn: the heuristic's weight ε and whether it
+has the Dubins term (measured on the yards' own starts: the aisle plans in 3851
+expansions with ε = 2 and no Dubins term and not in 6000 with it, the parking lot in
+2876 with ε = 3 and the Dubins term and not in 6000 without it)."""
+
+POSE_HEADINGS = 72
+"""Heading bins of the heuristic's pose term (:func:`_pose_grid`)."""
+
+POSE_PENALTY = 6.0
+"""Train lengths added to the grid distance where the pose term finds no way."""
+
+_POSES: dict[bytes, FloatArray] = {}
 _DEBUG = False
+_EXITS: dict[bytes, tuple[FloatArray, FloatArray, FloatArray, list[FloatArray]]] = {}
 _compiled = False  # whether this process has compiled the search (its first call)
 
 
@@ -139,24 +180,34 @@ def _curvatures(veh: Vehicle, drive: Any, margin: float) -> tuple[float, float, 
 
 
 def _grid(
-    yard: Yard, fp: Footprint, goal: FloatArray, S: FloatArray, q0: FloatArray, turn: float
+    yard: Yard,
+    fp: Footprint,
+    TP: FloatArray,
+    TG: FloatArray,
+    S: FloatArray,
+    q0: FloatArray,
+    turn: float,
 ) -> tuple[FloatArray, FloatArray]:
     """The heuristic's grid: the last trailer's distances to the connector's starts.
 
-    The seeds are the cells along the goal's axis from ``SR_XLO`` to ``SR_XHI`` in front
-    of it, each at its distance to the goal. A cell is free when a square of half the
-    last trailer's width around its centre keeps the clearance from the yard
+    The seeds are the cells along each target's axis (``TP``: the goal and the exits'
+    ends) from ``SR_XLO`` to ``SR_XHI`` in front of it, each at its distance to the
+    target plus the target's exit (``TG[:, 0]``). A cell is free when a square of half
+    the last trailer's width around its centre keeps the clearance from the yard
     (:func:`ntrailer.geometry.train_free`). Returns the distances (m) and ``(x0, y0,
-    cell, turn)``: the grid's corner, its cell (m) and the heading term's radius (m).
+    cell, turn, x_lo, x_mid, x_hi, headings, penalty, cony, dubins)``: the grid's
+    corner, its cell (m), the turn term's radius (m), the connector's range (m), the
+    pose term's heading bins and penalty (m), the connector's lateral and heading cone,
+    and whether the turn term is used (:data:`PORTFOLIO` sets it per restart).
     """
     cell = S[SR_RES]
     packed = yard.pack()
     b = yard.bounds
-    if b is None:  # the box around the start, the goal and the obstacles, padded
-        ax = np.array(
-            [goal[0] + S[SR_XHI] * math.cos(goal[2]), goal[1] + S[SR_XHI] * math.sin(goal[2])]
+    if b is None:  # the box around the start, the targets and the obstacles, padded
+        ax = np.column_stack(
+            [TP[:, 0] + S[SR_XHI] * np.cos(TP[:, 2]), TP[:, 1] + S[SR_XHI] * np.sin(TP[:, 2])]
         )
-        pts = [q0[:2], goal[:2], ax]
+        pts = [q0[:2], TP[:, :2], ax]
         if packed.verts.size:
             pts.append(packed.verts)
         if packed.circles.size:
@@ -181,11 +232,16 @@ def _grid(
             q[1] = y0 + (j + 0.5) * cellsize
             free[i, j] = train_free(q, none, none, w, f, f, *packed, yard.clearance)
     xs = np.arange(S[SR_XLO], S[SR_XHI] + 1e-9, 0.5 * cellsize)
-    seeds = np.column_stack(
+    seeds = np.vstack(
         [
-            np.floor((goal[0] + xs * math.cos(goal[2]) - x0) / cellsize),
-            np.floor((goal[1] + xs * math.sin(goal[2]) - y0) / cellsize),
-            xs,
+            np.column_stack(
+                [
+                    np.floor((tp[0] + xs * math.cos(tp[2]) - x0) / cellsize),
+                    np.floor((tp[1] + xs * math.sin(tp[2]) - y0) / cellsize),
+                    xs + tg[0],
+                ]
+            )
+            for tp, tg in zip(TP, TG, strict=True)
         ]
     )
     i0 = int((q0[0] - x0) / cellsize)
@@ -194,7 +250,169 @@ def _grid(
         free[i0, j0] = True  # the start's own cell (its body may reach over the wall's)
     D = K.grid_distance(free, seeds, cellsize)
     xm = 0.5 * (S[SR_XLO] + S[SR_XHI])
-    return D, np.array([x0, y0, cellsize, turn, S[SR_XLO], xm, S[SR_XHI]])
+    lam = S[SR_XLO]  # the connector's range starts one train length out
+    return D, np.array(
+        [
+            x0,
+            y0,
+            cellsize,
+            turn,
+            S[SR_XLO],
+            xm,
+            S[SR_XHI],
+            POSE_HEADINGS,
+            POSE_PENALTY * lam,
+            S[SR_CONY],
+            1.0,
+        ]
+    )
+
+
+def _pose_grid(
+    HG: FloatArray,
+    H: FloatArray,
+    TP: FloatArray,
+    TG: FloatArray,
+    S: FloatArray,
+    L: FloatArray,
+    Lh: FloatArray,
+    FP: FloatArray,
+    packed: Any,
+    kn: float,
+) -> FloatArray:
+    """The pose term of the heuristic (:func:`ntrailer.search.pose_distance`), cached.
+
+    Over the 2-D grid's squares and :data:`POSE_HEADINGS` headings, seeded like the grid
+    along each target's axis at the target's heading; the straight train is held to half
+    the clearance (it stands for a train that bends).
+    """
+    key = b"".join(
+        np.ascontiguousarray(a, dtype=float).tobytes() for a in (HG, TP, TG, S, L, Lh, FP, *packed)
+    )
+    if key in _POSES:
+        return _POSES[key]
+    nx, ny = H.shape
+    nt = int(POSE_HEADINGS)
+    x0, y0, cell = HG[0], HG[1], HG[2]
+    free = K.pose_free(nx, ny, nt, x0, y0, cell, L, Lh, FP, 0.5 * S[SR_CLEAR], *packed)
+    xs = np.arange(S[SR_XLO], S[SR_XHI] + 1e-9, 0.5 * cell)
+    seeds = np.vstack(
+        [
+            np.column_stack(
+                [
+                    np.floor((tp[0] + xs * math.cos(tp[2]) - x0) / cell),
+                    np.floor((tp[1] + xs * math.sin(tp[2]) - y0) / cell),
+                    np.full(len(xs), round((tp[2] % (2 * math.pi)) / (2 * math.pi / nt)) % nt),
+                    xs + tg[0],
+                ]
+            )
+            for tp, tg in zip(TP, TG, strict=True)
+        ]
+    )
+    D = K.pose_distance(free, seeds, cell, kn, S[SR_WREV])
+    if len(_POSES) > 16:
+        _POSES.clear()
+    _POSES[key] = D
+    return D
+
+
+def exits(
+    goal: FloatArray,
+    S: FloatArray,
+    G: FloatArray,
+    L: FloatArray,
+    Lh: FloatArray,
+    FP: FloatArray,
+    RHO: FloatArray,
+    BMAX: FloatArray,
+    KF: FloatArray,
+    packed: PackedYard,
+) -> tuple[FloatArray, FloatArray, FloatArray, list[FloatArray]]:
+    """The search's targets: the goal, and the ends of clear forward exits out of it.
+
+    Each exit (:func:`ntrailer.search.exit_path`) drives the train forward out of the
+    goal (the train straight there): straight for a few of :data:`EXIT_STARTS`, a turn
+    of :data:`EXIT_TURNS` × κ_0max by :data:`EXIT_ANGLES`, then straightens the train.
+    Run backwards it reverses onto the goal, so its end is a target for the connector:
+    a train that can reverse straight onto the goal's own axis needs none (target 0),
+    one that must turn into a bay from an aisle uses an exit. Of the clear exits whose
+    end leaves room in front for the connector (the straight train at ``SR_XLO`` or
+    midway to ``SR_XHI`` clear), the shortest per end cell (Λ, 0.5 rad) are kept, at
+    most :data:`EXIT_TARGETS`. Cached per goal, settings, train and yard.
+
+    Returns
+    -------
+    TP : ndarray, shape (T, 3)
+        The targets' poses of the last trailer.
+    TQ : ndarray, shape (T, n + 3)
+        Their states.
+    TG : ndarray, shape (T, 2)
+        The exit's length (m) and its margin beyond the clearance (m; ``inf`` for the goal).
+    paths : list of ndarray
+        The exits' rows (``time_parametrise``'s path format), forward from the goal
+        (``paths[0]`` empty).
+    """
+    key = b"".join(
+        np.ascontiguousarray(a, dtype=float).tobytes()
+        for a in (goal, S, G, L, Lh, FP, BMAX, KF, *packed)
+    )
+    if key in _EXITS:
+        return _EXITS[key]
+    n = L.shape[0]
+    m = n + 3
+    lam = float(np.sum(L + np.abs(Lh))) or 1.0
+    qg = np.concatenate([goal[:2], np.full(n + 1, goal[2])])
+    h, k0, r = S[SR_STEP], S[SR_K0], S[SR_RATE0]
+
+    def straight_free(x: float, base: FloatArray, th: float) -> bool:
+        q = np.concatenate([base + x * np.array([math.cos(th), math.sin(th)]), np.full(n + 1, th)])
+        return bool(train_free(q, L, Lh, FP[0], FP[1], FP[2], *packed, S[SR_CLEAR]))
+
+    run = 0.0  # the straight train's free run forward out of the goal
+    while run < 1.5 * lam and straight_free(run + 0.05 * lam, goal[:2], goal[2]):
+        run += 0.05 * lam
+    starts = sorted({*(f * lam for f in EXIT_STARTS), *(f * run for f in EXIT_FREE)})
+    found = []
+    for s1 in starts:
+        for frac in EXIT_TURNS:
+            for sign in (1.0, -1.0):
+                kap = sign * frac * k0
+                for psi in EXIT_ANGLES:
+                    far = s1 + psi / abs(kap) + 2.0 * abs(kap) / r + 6.0 * lam
+                    cap = int(math.ceil(far / h)) + 2
+                    buf = np.empty((cap, m + 3))
+                    args = (S, G, L, Lh, FP, RHO, BMAX, KF, *packed, buf)
+                    ok, steps, margin = K.exit_path(qg, s1, kap, psi, cap, *args)
+                    if ok and margin >= EXIT_MARGIN:
+                        found.append((steps * h, margin, buf[:steps].copy()))
+    found.sort(key=lambda e: e[0])
+    xlo, xm = S[SR_XLO], 0.5 * (S[SR_XLO] + S[SR_XHI])
+    # the goal itself is a target when the straight train fits on its axis, as far as
+    # midway through the connector's range (else the search would hunt for a way onto
+    # an axis that only an exit reaches: the aisle's bay)
+    direct = straight_free(xlo, goal[:2], goal[2]) and straight_free(xm, goal[:2], goal[2])
+    TP, TQ, TG, paths = [goal[:3].copy()], [qg], [(0.0, math.inf)], [np.zeros((0, m + 3))]
+    seen = set()
+    for length, margin, path in found:
+        y = path[-1, :m]
+        th = y[m - 1]
+        cell = (math.floor(y[0] / lam), math.floor(y[1] / lam), round(K.wrap(th) / 0.5))
+        if not straight_free(xlo, y[:2], th) or cell in seen:
+            continue
+        seen.add(cell)
+        TP.append(np.array([y[0], y[1], th]))
+        TQ.append(y.copy())
+        TG.append((length, margin))
+        paths.append(path)
+        if len(paths) > EXIT_TARGETS:
+            break
+    if not direct and len(paths) > 1:
+        TP, TQ, TG, paths = TP[1:], TQ[1:], TG[1:], paths[1:]
+    out = (np.array(TP), np.array(TQ), np.array(TG, dtype=float), paths)
+    if len(_EXITS) > 16:
+        _EXITS.clear()
+    _EXITS[key] = out
+    return out
 
 
 def time_parametrise(
@@ -356,13 +574,13 @@ def _settings(
     return S
 
 
-def _step_fn(G: FloatArray, h: float) -> Any:
+def _step_fn(G: FloatArray, h: float, mode: int = -1) -> Any:
     W = np.empty((5, G.shape[0] + 3))
     T = np.empty(2 * G.shape[0] + 1)
     out = np.empty(G.shape[0] + 3)
 
     def f(q: FloatArray, k0: float) -> FloatArray:
-        K.rk4(q, -1, k0, k0, h, G, W, T, out)
+        K.rk4(q, mode, k0, k0, h, G, W, T, out)
         return out.copy()
 
     return f
@@ -393,13 +611,19 @@ def _lq(A: FloatArray, B: FloatArray, Q: FloatArray, R: float) -> FloatArray:
     return np.asarray(np.linalg.solve(R + BtP @ B, BtP @ A)).ravel()
 
 
-def gains(G: FloatArray, S: FloatArray, BMAX: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """The reverse primitives' steady turns and gains ``KG``, the connector's gain ``KC``.
+def gains(
+    G: FloatArray, S: FloatArray, BMAX: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The reverse primitives' gains ``KG``, the connector's ``KC``, the exits' ``KF``.
+
+    ``KG``: each reverse primitive's steady turn and its gain on the joints; ``KF``: the
+    exits' straightening gain.
 
     Linearised by central differences of one RK4 step of the reverse (per metre of the
     tractor), about each steady turn (found by Newton) and about the straight train;
     LQ weights: joints 0.2 rad, lateral offset a fifth of the train, heading 0.2 rad,
-    the tractor's curvature its limit.
+    the tractor's curvature its limit. ``KF``: forward, about the straight train, the
+    joints and the tractor's curvature the state, its rate (per metre) the input.
     """
     n = G.shape[0]
     h = S[SR_STEP]
@@ -490,7 +714,28 @@ def gains(G: FloatArray, S: FloatArray, BMAX: FloatArray) -> tuple[FloatArray, F
     scales = [CONNECT[0] * lam, CONNECT[1]] + [CONNECT[2]] * n + [k0max]
     Qc = np.diag(np.array(scales) ** -2.0)
     KC = _lq(Aa, Ba, Qc * h, CONNECT[3] * h / S[SR_RATE0] ** 2)
-    return KG, KC
+    # the exits' tail: forward, straighten the joints (β, κ_0) by the curvature's rate
+    ff = _step_fn(G, h, 1)
+    bs = np.zeros(n)
+    Af = np.empty((n, n))
+    for i in range(n):
+        d = np.zeros(n)
+        d[i] = eps
+        Af[:, i] = (
+            beta_of(ff(_state(0.0, 0.0, d), 0.0)) - beta_of(ff(_state(0.0, 0.0, -d), 0.0))
+        ) / (2 * eps)
+    Bf = (beta_of(ff(_state(0.0, 0.0, bs), eps)) - beta_of(ff(_state(0.0, 0.0, bs), -eps))) / (
+        2 * eps
+    )
+    Fa = np.zeros((n + 1, n + 1))
+    Fa[:n, :n] = Af
+    Fa[:n, n] = Bf
+    Fa[n, n] = 1.0
+    Fb = np.zeros((n + 1, 1))
+    Fb[n, 0] = h
+    Qf = np.diag(np.array([EXIT_JOINT] * n + [k0max]) ** -2.0)
+    KF = _lq(Fa, Fb, Qf * h, CONNECT[3] * h / S[SR_RATE0] ** 2) if n else np.zeros(1)
+    return KG, KC, KF
 
 
 def plan_search(
@@ -557,8 +802,11 @@ def plan_search(
         if abs(q0[2 + i] - q0[3 + i]) > BMAX[i]:
             q0b = abs(q0[2 + i] - q0[3 + i])
             raise NoPlan(f"start folded: beta_{i + 1} = {q0b:.3g} rad is past the plan's bound")
-    H, HG = _grid(yard, fp, goal_, S, q0, 1.0 / kn)
-    if not math.isfinite(K.heuristic(q0, goal_, H, HG)):
+    KG, KC, KF = gains(G, S, BMAX)
+    TP, TQ, TG, exit_paths = exits(goal_, S, G, L, Lh, FP, RHO, BMAX, KF, packed)
+    H, HG = _grid(yard, fp, TP, TG, S, q0, 1.0 / kn)
+    H3 = _pose_grid(HG, H, TP, TG, S, L, Lh, FP, packed, kn)
+    if not math.isfinite(K.heuristic(q0, TP, TG, H, H3, HG)):
         raise NoPlan(_unreachable(H, HG, q0, veh, yard, fp))
     cap = int(S[SR_MAXN])
     NQ = np.empty((cap, m))
@@ -567,16 +815,18 @@ def plan_search(
     NPAR = np.empty(cap, dtype=np.int64)
     NTGT = np.empty(cap)
     NCL = np.empty(cap)
-    STATS = np.zeros(3, dtype=np.int64)  # connectors tried, primitives tried, clear
+    STATS = np.zeros(4, dtype=np.int64)  # connectors tried, primitives tried, clear, target
     budget = 4000
-    KG, KC = gains(G, S, BMAX)
     args = (L, Lh, FP, RHO, BMAX, KG, KC, *packed)
     global _compiled
+    attempt = 0
     while True:
         S[SR_DEADLINE] = budget
+        S[SR_EPS], HG[10] = PORTFOLIO[attempt % len(PORTFOLIO)]
+        attempt += 1
         t0 = time.perf_counter()
         flag, node, nodes, expansions = K.search(
-            q0, goal_, S, G, *args, H, HG, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS
+            q0, TP, TQ, TG, S, G, *args, H, H3, HG, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS
         )
         compiling = not _compiled
         if compiling:  # the first call compiled the search: its time is not the budget's
@@ -601,12 +851,15 @@ def plan_search(
         # again from the start with the budget the time left allows at this rate
         rate = expansions / max(time.perf_counter() - t0, 1e-6)
         nxt = 2 * budget if compiling else int(0.7 * rate * (time_max - spent))
-        if nodes >= cap or nxt <= 1.5 * budget:
+        if nodes >= cap or nxt < 1000:  # (the next weight may plan with less)
             raise NoPlan(
                 f"no plan within plan_time_max = {time_max:g} s ({expansions} states expanded)"
             )
-        budget = min(nxt, 8 * budget)
-    path = _rebuild(node, q0, goal_, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL)
+        budget = min(nxt, 2 * budget)
+    target = int(STATS[3])
+    path = _rebuild(node, q0, TP[target], S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL)
+    if len(exit_paths[target]):  # the exit backwards: from its end (the connector's) on
+        path = np.vstack([path, _join(path[-1, :m], exit_paths[target], qg)])
     plan = time_parametrise(
         path,
         u_max=margin * u_max,
@@ -620,6 +873,32 @@ def plan_search(
     plan = Plan(**{**vars(plan), "solve_time": spent, "iterations": int(expansions)})
     length = float(np.sum(np.hypot(np.diff(path[:, 0]), np.diff(path[:, 1]))))
     return SearchPlan(plan, path[:, :m].copy(), spent, length, int(expansions), int(nodes))
+
+
+def _join(end: FloatArray, ex: FloatArray, qg: FloatArray) -> FloatArray:
+    """An exit's rows backwards, from the connector's ``end`` onto the goal state ``qg``.
+
+    Row ``k`` of the forward exit ``ex`` is the state after its step ``k``; backwards,
+    each row is the state before, its curvature and the step reversed, the last row the
+    goal. The connector ends within ``SR_TOL`` of the exit's end, not on it: that
+    difference is blended out linearly along the exit, so the path is
+    continuous and still ends on the goal; every blended state is within the difference
+    of the exit's own, which kept :data:`EXIT_MARGIN` more than the clearance (the
+    search accepted the join only when the difference moves no footprint point further,
+    :func:`ntrailer.search.search`).
+    """
+    m = qg.shape[0]
+    back = ex[::-1].copy()
+    back[:-1, :m] = ex[-2::-1, :m]
+    back[:-1, m] = ex[-2::-1, m]
+    back[-1, :m] = qg
+    back[-1, m] = 0.0
+    back[:, m + 1] = 1.0
+    back[:, m + 2] = -ex[::-1, m + 2]
+    gap = end - ex[-1, :m]
+    w = 1.0 - np.arange(1, len(back) + 1) / len(back)
+    back[:, :m] += w[:, None] * gap
+    return back
 
 
 def _unreachable(
@@ -654,7 +933,10 @@ def _unreachable(
 
 
 def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> FloatArray:
-    """The fine path of the found node's primitives and the connector (see time_parametrise)."""
+    """The fine path of the found node's primitives and the connector onto ``goal``.
+
+    ``goal`` is the reached target's pose (see time_parametrise for the rows).
+    """
     m = q0.shape[0]
     chain = []
     k = node
@@ -680,7 +962,8 @@ def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> Flo
         rows.extend(buf[:steps])
     buf = np.empty((200000, m + 3))
     standing = int(NDIR[node]) != -1
-    call = (NQ[node], NCL[node], float(NCMD[node]), standing, goal, S, G, *args, buf, True)
+    end = np.empty(m)
+    call = (NQ[node], NCL[node], float(NCMD[node]), standing, goal, S, G, *args, buf, True, end)
     ok, steps = K.connector(*call)
     if not ok:
         raise RuntimeError("the connector of the found path failed when rebuilt")
@@ -707,7 +990,7 @@ def plan_for(config: Any, q0: ArrayLike | None = None) -> SearchPlan:
         beta_max=config.beta_max,
         yard=config.yard,
         footprint=config.footprint,
-        time_max=float(config.plan_time_max),
+        time_max=SEARCH_TIME_MAX if config.plan_time_max is None else float(config.plan_time_max),
     )
 
 

@@ -1071,11 +1071,13 @@ TABLE: tuple[Key, ...] = (
     ),
     Key(
         name="plan_time_max",
-        kind=Real(POSITIVE),
+        kind=Real(POSITIVE, optional=True),
         meaning="planner `ocp`, `mpc` or `search`: wall-time budget of planning (the OCP: "
         "over all initial guesses, each iteration capped; the search: after its first "
-        "compile); a plan not found within it is no plan, the run fails (exit 1)",
-        default=60.0,
+        "compile); a plan not found within it is no plan, the run fails (exit 1); unset: "
+        "10 s for `search`, 60 s for `ocp`/`mpc` (a cold OCP compiles its C code within it)",
+        default=None,
+        example=10.0,
         unit="s",
         metavar="S",
     ),

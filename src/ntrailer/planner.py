@@ -69,6 +69,11 @@ EXTRA = "the planner needs CasADi: pip install 'ntrailer[planner]'"
 """The one-line message when the ``planner`` extra is missing."""
 
 
+OCP_TIME_MAX = 60.0
+"""s: the OCP's planning budget when ``plan_time_max`` is unset (a cold solve compiles
+CasADi's C code within it)."""
+
+
 class PlanError(InputError):
     """No manoeuvre was found (the solver failed, or the goal cannot be reached)."""
 
@@ -361,7 +366,9 @@ def plan(
     q0 = np.array(config.initial if q0 is None else q0, dtype=float)
     check_reachable(config, q0, margin)
     b = plan_bounds(config, margin)
-    budget = float(config.plan_time_max if time_max is None else time_max)
+    if time_max is None:
+        time_max = OCP_TIME_MAX if config.plan_time_max is None else config.plan_time_max
+    budget = float(time_max)
     first = str(config.solver if solver is None else solver)
     names = [first] + [s for s in ("ipopt",) if s != first]
     xg, yg, thg = config.goal

@@ -308,3 +308,60 @@ def test_simulate_without_a_plan_fails_with_its_reason() -> None:
     boxed = RunConfig.from_mapping({**_boxed(), "planner": "search"})
     with pytest.raises(SimulationError, match="no plan: start boxed in"):
         simulate(boxed)
+
+
+def _seeded_starts(config: RunConfig, count: int, seed: int) -> list[np.ndarray]:
+    """Feasible starts near the yard's own (the benchmark's rule, bench/bench_yards.py):
+    the last trailer moved by up to 2 m in x and y, the train straight, turned by up to
+    0.3 rad; a start that breaks the clearance (measured here with shapely) is drawn again."""
+    rng = np.random.default_rng(seed)
+    base = np.array(config.initial, dtype=float)
+    out: list[np.ndarray] = []
+    while len(out) < count:
+        q = base.copy()
+        q[:2] += rng.uniform(-2.0, 2.0, 2)
+        q[2:] = base[-1] + rng.uniform(-0.3, 0.3)
+        if _least_clearance(q[None, :], config) >= config.yard.clearance:
+            out.append(q)
+    return out
+
+
+def _study(count: int, seed: int, time_max: float) -> dict[str, float]:
+    """Per shipped yard, the share of ``count`` seeded starts planned; every plan found is
+    checked here: clear by shapely on every fine and every uniform-grid state, docked."""
+    shares = {}
+    for path in sorted(YARDS.glob("*.toml")):
+        config = _config(path, planner="search", plan_time_max=time_max)
+        planned = 0
+        for q0 in _seeded_starts(config, count, seed):
+            try:
+                searched = plan_for(config, q0)
+            except NoPlan:
+                continue
+            planned += 1
+            least = min(
+                _least_clearance(searched.path, config),
+                _least_clearance(searched.plan.states, config),
+            )
+            assert least >= config.yard.clearance - 1e-4, (path.stem, q0, least)
+            assert _docked(searched.plan.states[-1], tuple(config.goal)), (path.stem, q0)
+        shares[path.stem] = planned / count
+    return shares
+
+
+@pytest.mark.slow
+def test_seeded_starts_in_every_yard_plan_clear() -> None:
+    """Two seeded starts per shipped yard (10 s each at most): every plan keeps the
+    clearance and docks; half the starts plan at least (measured 0.2-1.0 of 10 per yard)."""
+    shares = _study(2, seed=1, time_max=10.0)
+    assert sum(shares.values()) >= 0.5 * len(shares), shares
+
+
+@pytest.mark.slow
+@pytest.mark.study
+@pytest.mark.xfail(strict=True, reason="issue 23's >= 0.99 planned: missed in the parking lot")
+def test_planned_share_target_in_every_yard() -> None:
+    """Issue 23's target on 20 seeded starts per yard: planned >= 0.99 (the 200-start
+    study is `python bench/bench_yards.py --starts 200`)."""
+    shares = _study(20, seed=2, time_max=10.0)
+    assert min(shares.values()) >= 0.99, shares

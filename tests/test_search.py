@@ -107,6 +107,99 @@ def test_the_fine_path_obeys_the_model(lot_plan) -> None:  # type: ignore[no-unt
     assert np.all(np.abs(side) <= 1e-3 * np.maximum(step, 1e-9) + 1e-9)
 
 
+AISLE = YARDS / "warehouse_aisle.toml"
+
+
+@pytest.fixture(scope="module")
+def aisle_plan():  # type: ignore[no-untyped-def]
+    config = _config(AISLE, planner="search")
+    return config, plan_for(config)
+
+
+def _docked(q: np.ndarray, goal: tuple[float, float, float]) -> bool:
+    xg, yg, thg = goal
+    return (
+        math.hypot(q[0] - xg, q[1] - yg) <= 0.01
+        and abs((q[-1] - thg + math.pi) % (2 * math.pi) - math.pi) <= math.radians(1.0)
+        and float(np.max(np.abs(q[2:-1] - q[3:]))) <= math.radians(1.0)
+    )
+
+
+def test_the_aisle_plans_clear_into_its_side_bay(aisle_plan) -> None:  # type: ignore[no-untyped-def]
+    """The tug with 3 carts turns its carts out of the 3 m aisle into the 3 m bay (by an
+    exit reversed): every unit clear of the racks and the wall by the clearance,
+    measured here with shapely on every state, docked at the end, one cusp or two."""
+    config, searched = aisle_plan
+    plan = searched.plan
+    least = min(_least_clearance(searched.path, config), _least_clearance(plan.states, config))
+    assert least >= config.yard.clearance - 1e-4, least
+    assert _docked(plan.states[-1], tuple(config.goal))
+    assert _docked(searched.path[-1], tuple(config.goal))
+    assert 1 <= searched.cusps <= 2
+    beta = np.abs(plan.states[:, 2:-1] - plan.states[:, 3:])
+    assert np.max(beta) <= config.beta_max[0]  # type: ignore[index]
+    # the whole train ends inside the bay (5.5 <= x <= 8.5, above the aisle y >= 1.5)
+    for rect in _rectangles(plan.states[-1], config):
+        x0, y0, x1, y1 = rect.bounds
+        assert x0 >= 5.5 and x1 <= 8.5 and y0 >= 1.5, rect.bounds
+
+
+def test_the_aisle_path_obeys_the_model(aisle_plan) -> None:  # type: ignore[no-untyped-def]
+    """No sideways slip of the last cart along the fine path beyond the connector's end
+    tolerance (6 mrad: its difference from the exit's end is blended out along the exit,
+    docs/yards-planner.md), and the path is continuous where the connector joins the
+    exit (no step longer than the RK4 step, 5 % over)."""
+    _, searched = aisle_plan
+    p = searched.path
+    d = np.diff(p[:, :2], axis=0)
+    th = 0.5 * (p[1:, -1] + p[:-1, -1])
+    side = -d[:, 0] * np.sin(th) + d[:, 1] * np.cos(th)
+    step = np.hypot(d[:, 0], d[:, 1])
+    assert np.all(np.abs(side) <= (0.006 + 1e-3) * np.maximum(step, 1e-9) + 1e-6)
+    assert np.max(step) <= 0.1 * 1.05
+    assert np.max(np.abs(np.diff(p[:, 2:], axis=0))) <= 0.2
+
+
+def test_exits_run_backwards_are_reverse_manoeuvres_onto_the_goal() -> None:
+    """An exit driven forward out of the goal ends straight, and run backwards by the
+    model's own RK4 step from its end (open loop, its curvatures reversed) it returns
+    to the goal: the kinematics are driftless (eqs. 1-4)."""
+    import ntrailer.search as K
+    from ntrailer import searchplan as SP
+
+    config = _config(AISLE)
+    veh = config.vehicle
+    k0, kn, ell = SP._curvatures(veh, config.drive, SP.MARGIN)
+    S = SP._settings(veh, k0, kn, config.yard, math.inf, SP.MARGIN * config.u_max, ell)
+    L, Lh = np.array(veh.L), np.array(veh.Lh)
+    FP = np.ascontiguousarray(np.array(config.footprint.arrays()))
+    RHO = np.hypot(np.maximum(FP[1], FP[2]), 0.5 * FP[0])
+    BMAX = SP.MARGIN * np.full(veh.n, config.beta_max[0])  # type: ignore[index]
+    G = veh.coefficients
+    KG, KC, KF = SP.gains(G, S, BMAX)
+    goal = np.array(config.goal, dtype=float)
+    TP, TQ, TG, paths = SP.exits(goal, S, G, L, Lh, FP, RHO, BMAX, KF, config.yard.pack())
+    assert len(paths) >= 2  # this goal needs exits: the goal's own axis is not used
+    m = veh.n + 3
+    for ex, tq, tg in zip(paths, TQ, TG, strict=True):
+        if not len(ex):
+            continue
+        assert np.max(np.abs(tq[2:-1] - tq[3:])) <= 0.5 * 0.006 + 1e-12
+        assert tg[1] >= SP.EXIT_MARGIN
+        least = _least_clearance(ex[:, :m], config)
+        assert least >= config.yard.clearance + SP.EXIT_MARGIN - 1e-4
+        # each step backwards: one RK4 step in reverse from the state after it, its
+        # curvature ramp reversed, lands on the state before it (RK4's local error)
+        W, T, out = np.empty((5, m)), np.empty(2 * veh.n + 1), np.empty(m)
+        states = np.vstack([np.r_[goal[:2], np.full(m - 2, goal[2])], ex[:, :m]])
+        curv = np.r_[0.0, ex[:, m]]
+        worst = 0.0
+        for k in range(len(ex), 0, -1):
+            K.rk4(states[k], -1, curv[k], curv[k - 1], ex[k - 1, m + 2], G, W, T, out)
+            worst = max(worst, float(np.max(np.abs(out - states[k - 1]))))
+        assert worst <= 1e-5, worst
+
+
 def _boxed() -> dict[str, object]:
     """The parking lot with four walls 0.45 m around the truck's start: clear, but shut in."""
     data = load_toml(LOT)
@@ -215,3 +308,60 @@ def test_simulate_without_a_plan_fails_with_its_reason() -> None:
     boxed = RunConfig.from_mapping({**_boxed(), "planner": "search"})
     with pytest.raises(SimulationError, match="no plan: start boxed in"):
         simulate(boxed)
+
+
+def _seeded_starts(config: RunConfig, count: int, seed: int) -> list[np.ndarray]:
+    """Feasible starts near the yard's own (the benchmark's rule, bench/bench_yards.py):
+    the last trailer moved by up to 2 m in x and y, the train straight, turned by up to
+    0.3 rad; a start that breaks the clearance (measured here with shapely) is drawn again."""
+    rng = np.random.default_rng(seed)
+    base = np.array(config.initial, dtype=float)
+    out: list[np.ndarray] = []
+    while len(out) < count:
+        q = base.copy()
+        q[:2] += rng.uniform(-2.0, 2.0, 2)
+        q[2:] = base[-1] + rng.uniform(-0.3, 0.3)
+        if _least_clearance(q[None, :], config) >= config.yard.clearance:
+            out.append(q)
+    return out
+
+
+def _study(count: int, seed: int, time_max: float) -> dict[str, float]:
+    """Per shipped yard, the share of ``count`` seeded starts planned; every plan found is
+    checked here: clear by shapely on every fine and every uniform-grid state, docked."""
+    shares = {}
+    for path in sorted(YARDS.glob("*.toml")):
+        config = _config(path, planner="search", plan_time_max=time_max)
+        planned = 0
+        for q0 in _seeded_starts(config, count, seed):
+            try:
+                searched = plan_for(config, q0)
+            except NoPlan:
+                continue
+            planned += 1
+            least = min(
+                _least_clearance(searched.path, config),
+                _least_clearance(searched.plan.states, config),
+            )
+            assert least >= config.yard.clearance - 1e-4, (path.stem, q0, least)
+            assert _docked(searched.plan.states[-1], tuple(config.goal)), (path.stem, q0)
+        shares[path.stem] = planned / count
+    return shares
+
+
+@pytest.mark.slow
+def test_seeded_starts_in_every_yard_plan_clear() -> None:
+    """Two seeded starts per shipped yard (10 s each at most): every plan keeps the
+    clearance and docks; half the starts plan at least (measured 0.2-1.0 of 10 per yard)."""
+    shares = _study(2, seed=1, time_max=10.0)
+    assert sum(shares.values()) >= 0.5 * len(shares), shares
+
+
+@pytest.mark.slow
+@pytest.mark.study
+@pytest.mark.xfail(strict=True, reason="issue 23's >= 0.99 planned: missed in the parking lot")
+def test_planned_share_target_in_every_yard() -> None:
+    """Issue 23's target on 20 seeded starts per yard: planned >= 0.99 (the 200-start
+    study is `python bench/bench_yards.py --starts 200`)."""
+    shares = _study(20, seed=2, time_max=10.0)
+    assert min(shares.values()) >= 0.99, shares

@@ -101,7 +101,7 @@ def test_the_codes_are_the_user_facing_names():
 
     assert PHASES == ("approach", "park", "reverse", "stop", "forward", "plan")
     assert STRATEGIES == ("paper", "safe", "dock", "follow")
-    assert STATUS == ("ok", "stopped_on_jackknife", "non_finite", "diverged", "unstable")
+    assert STATUS == ("ok", "stopped_on_jackknife", "non_finite", "diverged", "unstable", "no_plan")
 
 
 def test_a_controller_key_gets_its_slot_and_its_value(monkeypatch):

@@ -368,9 +368,15 @@ def _plan_text(config: Any, summary: Any = None) -> str:
     plan = config.dock_plan[0]
     cusps = f"{plan.cusps} cusp" + ("" if plan.cusps == 1 else "s")
     how = "search" if config.planner == "search" else config.solver
+    again = ""
+    if config.planner == "search" and summary is not None and "replans" in summary:
+        rt = summary.get("replan_time")
+        again = f"\n  replans               {summary['replans']}" + (
+            f" (search median {rt['median']:.2g} s, max {rt['max']:.2g} s)" if rt else ""
+        )
     return (
         f"\n  plan                  {plan.duration:.3f} s, {cusps}, tractor "
-        f"{plan.tractor_travel:.3g} m ({how} {plan.solve_time:.2g} s)"
+        f"{plan.tractor_travel:.3g} m ({how} {plan.solve_time:.2g} s){again}"
     )
 
 

@@ -1205,7 +1205,8 @@ class Controller:
         self._S = init(self.params)
         self._W = np.empty(work_size(self.params.n))
         self.replans: list[tuple[float, str | None]] = []
-        """Each replanning of a searched dock: its time (s) and None, or why no plan."""
+        """Each replanning of a searched dock: its time (s) and None, or why no plan
+        (ntrailer.replan: the trigger, the stop, the new plan)."""
         self._start_horizon(0.0)
         self._open_loop: Callable[[float], tuple[float, float]] | None = (
             self.config.open_loop if callable(self.config.open_loop) else None
@@ -1245,8 +1246,15 @@ class Controller:
         self._start_horizon(t0)
 
     def _start_horizon(self, t0: float) -> None:
-        """``planner = "mpc"``: the receding horizon (ntrailer.mpc) plans from the start."""
+        """``planner = "mpc"``: the receding horizon (ntrailer.mpc) plans from the start;
+        ``"search"``: the plan's keeper (ntrailer.replan) plans again when it is lost."""
         self._P, self._T, self._horizon = self.params.P, self.params.T, None
+        self._keeper = None
+        if self.params.config.planner == "search" and self.params.P[P_PLAN] != 0.0:
+            from .replan import PlanKeeper
+
+            self._keeper = PlanKeeper(self.params.config, self.params.P, self.params.T)
+            self.replans = self._keeper.replans
         if self.params.config.planner == "mpc":
             from .mpc import RecedingHorizon
 
@@ -1310,39 +1318,12 @@ class Controller:
             olw, olu = _pair("open_loop", self._open_loop(tk))
         _check_time(S, tk)
         q = _measurement(self.params, q_measured, S)  # the last check: it may store q
-        if self.replans and self.replans[-1][1] is not None:
-            return 0.0, 0.0  # a searched dock that found no new plan stands
+        if self._keeper is not None:  # a searched dock: plans again when it leaves its plan
+            return self._keeper.step(step_into, self.params.G, S, self._W, tk, q, aw, au, olw, olu)
         if self._horizon is not None:  # replans when it is time (a solve, synchronously)
             table = self._horizon.update(tk, q, S)
             self._T = self._T if table is None else table
-        before = S[S_PHASE]
         w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self._T)
-        lost = before == PHASE_PLAN and S[S_PHASE] not in (PHASE_PLAN, PHASE_STOP)
-        if lost and self.params.config.planner == "search":
-            return self._replan(tk, q, aw, au, olw, olu)
-        return w0, u0
-
-    def _replan(
-        self, t: float, q: FloatArray, aw: float, au: float, olw: float, olu: float
-    ) -> tuple[float, float]:
-        """The searched plan was lost (or ended off the goal): plan again from ``q``.
-
-        In a yard, staging would drive into the walls; a new plan from where the train is
-        (``ntrailer.searchplan``) is tracked instead. With no plan the tractor stops and
-        :attr:`replans` says why.
-        """
-        self.replans.append((t, None))
-        config = self.params.config.replace(initial=tuple(float(v) for v in q))
-        if config.dock_plan is None:
-            self.replans[-1] = (t, config.plan_failure)
-            S = self._S
-            S[S_OUTW] = S[S_OUTU] = 0.0
-            return 0.0, 0.0
-        self.params = params(config)
-        self._S = init(self.params, q)
-        self._P, self._T = self.params.P, self.params.T
-        S, P = self._S, self._P
-        w0, u0, _ = step_into(P, self.params.G, S, self._W, t, q, aw, au, olw, olu, self._T)
         return w0, u0
 
     @property

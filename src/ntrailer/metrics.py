@@ -74,6 +74,7 @@ from ._offsets import (
     M_TRACKING_ERROR_MAX,
     M_TRACKING_ERROR_RMS,
     STATUS_DIVERGED,
+    STATUS_NO_PLAN,
     STATUS_NON_FINITE,
     STATUS_OK,
     STATUS_STOPPED_ON_JACKKNIFE,
@@ -321,6 +322,12 @@ def check_state(acc: FloatArray, q: FloatArray, t: float) -> bool:
             acc[ACC_STATUS] = STATUS_NON_FINITE
     acc[ACC_FAIL_T] = t
     return True
+
+
+def fail_no_plan(acc: FloatArray, t: float) -> None:
+    """Mark the run failed at ``t``: a searched dock found no plan (status ``no_plan``)."""
+    acc[ACC_STATUS] = STATUS_NO_PLAN
+    acc[ACC_FAIL_T] = t
 
 
 def fail_unstable(acc: FloatArray, t: float) -> None:

@@ -209,7 +209,7 @@ def simulate(
         from .physics import MujocoPlant
 
         plant = MujocoPlant.from_config(config)
-    if plant is None and config.planner == "mpc":  # replanning runs in Python (ntrailer.mpc)
+    if plant is None and config.planner in ("mpc", "search"):  # replanning runs in Python
         from .plant import KinematicPlant
 
         plant = KinematicPlant(config.vehicle, config.substeps)
@@ -294,6 +294,8 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
     """
     run = plant_loop(config, plant)
     summary, rec, steps = run["summary"], run["record"], run["steps"]
+    if summary["status"] == "no_plan":  # a searched dock that found no (new) plan
+        raise SimulationError(run["failure"])
     if summary["status"] in ("non_finite", "diverged", "unstable"):
         raise SimulationError(_failure(summary, rec[:steps, :2], run["failure"]))
     every = run["states"]
@@ -342,6 +344,11 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
 
         P = P.copy()
         horizon = RecedingHorizon(config, P)
+    keeper = None
+    if config.planner == "search" and config.dock_plan is not None:  # replans in the yard
+        from .replan import PlanKeeper
+
+        keeper = PlanKeeper(config, P, table)
     n = config.vehicle.n
     m = n + 3
     K, dt, D = config.samples, config.dt, config.delay
@@ -383,6 +390,11 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     if config.yard is not None:  # the clearance at every sample, as the engine accounts it
         views = yard_views(yard_array(config.yard, config.footprint))
         lengths = (np.array(config.vehicle.L), np.array(config.vehicle.Lh))
+    last = K
+    if config.planner == "search" and keeper is None:  # no plan: the run fails at its start
+        mt.fail_no_plan(acc, 0.0)
+        failure = f"no plan: {config.plan_failure}"
+        last = 0
     for k in range(K + 1):
         t = k * dt
         jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
@@ -390,7 +402,7 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
             mt.track(acc, cp.T, npts, q)
         if config.yard is not None:
             clearance_sample(clr, q, t, *lengths, views)
-        if k == K:
+        if k == last:
             break
         if stop and jackknifed:
             mt.stop(acc)
@@ -405,7 +417,14 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         if horizon is not None:
             new = horizon.update(t, qm, S)
             table = table if new is None else new
-        w0, u0, _ = step_into(P, G, S, W, t, qm, aw, au, olw, olu, table)
+        if keeper is not None:
+            w0, u0 = keeper.step(step_into, G, S, W, t, qm, aw, au, olw, olu)
+            if keeper.standing_failed:  # no new plan: the tractor stands, the run ends
+                mt.fail_no_plan(acc, t)
+                failure = f"no plan at t = {t:g} s: {keeper.replans[-1][1]}"
+                break
+        else:
+            w0, u0, _ = step_into(P, G, S, W, t, qm, aw, au, olw, olu, table)
         aw, au = w0, u0
         mt.applied(acc, w0, u0)
         qn = np.array(plant.advance(t, (w0, u0), dt, slip), dtype=float)
@@ -444,6 +463,8 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         summary.update(clearance_summary(clr))
     if horizon is not None:
         summary.update(horizon.summary())
+    if keeper is not None:
+        summary.update(keeper.summary())
     return {
         "row": row,
         "max_beta": max_beta,
@@ -456,6 +477,7 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         "clearance": clr,
         "failure": failure,
         "horizon": horizon,
+        "keeper": keeper,
     }
 
 

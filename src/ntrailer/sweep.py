@@ -794,7 +794,7 @@ def _per_run_chunk(base: dict[str, Any], columns: Sequence[str], rows: list[list
     thread, each run planned first.
     """
     physics = base.get("plant", "kinematic") == "mujoco"
-    if not physics and base.get("planner") != "mpc":
+    if not physics and base.get("planner") not in ("mpc", "search"):
         return _run_chunk(base, columns, rows, 1)
     from .plant import KinematicPlant
     from .simulate import plant_loop
@@ -805,11 +805,20 @@ def _per_run_chunk(base: dict[str, Any], columns: Sequence[str], rows: list[list
         from .physics import MujocoPlant
 
         out = [plant_loop(c, MujocoPlant.from_config(c)) for c in configs]
-    else:  # the receding horizon replans in Python around the compiled step
+    else:  # the receding horizon, or the searched plan's keeper, replans in Python
         out = [plant_loop(c, KinematicPlant(c.vehicle, c.substeps)) for c in configs]
     yard = sweep.base.yard is not None  # its clearance columns after the metrics
+    searched = sweep.base.planner == "search"  # then how often each run planned again
+
+    def columns_of(o: dict[str, Any]) -> np.ndarray:
+        parts = [o["row"], o["clearance"] if yard else np.empty(0)]
+        if searched:
+            keeper = o["keeper"]
+            parts.append(np.array([np.nan if keeper is None else len(keeper.replans)]))
+        return np.concatenate(parts)
+
     return (
-        np.array([np.concatenate([o["row"], o["clearance"]]) if yard else o["row"] for o in out]),
+        np.array([columns_of(o) for o in out]),
         np.array([o["max_beta"] for o in out]).reshape(len(rows), -1),
         np.array([o["final"] for o in out]),
         np.array([c.initial for c in configs], dtype=float),
@@ -1043,6 +1052,10 @@ def _connect(distributed: Any, scheduler: str, stop: _Stop) -> Any:
 FAILED_STATE = "the state stopped being finite"
 FAILED_DIVERGED = "the state diverged (|q_i| > 1e9)"
 FAILED_UNSTABLE = "the physics became unstable"
+FAILED_NO_PLAN = "no plan"
+SEARCH_COLUMNS = ("replans",)
+"""What a sweep of ``planner = "search"`` adds to ``runs.csv``: how often each run planned
+again (:mod:`ntrailer.replan`; empty for a run with no first plan)."""
 TRACKING = ("tracking_error_rms", "tracking_error_max", "end_error")
 YARD_COLUMNS = (
     "min_clearance",
@@ -1101,7 +1114,9 @@ def _table(
     failure = np.full(len(M), "", dtype=object)
     at = m.get("failure_time", np.full(len(M), np.nan))
     for k in np.flatnonzero(failed):
-        why = {3: FAILED_DIVERGED, 4: FAILED_UNSTABLE}.get(int(code[k]), FAILED_STATE)
+        why = {3: FAILED_DIVERGED, 4: FAILED_UNSTABLE, 5: FAILED_NO_PLAN}.get(
+            int(code[k]), FAILED_STATE
+        )
         failure[k] = why if np.isnan(at[k]) else f"{why} at t = {at[k]:g} s"
     for name in m:  # a failed run's numbers mean nothing: empty, never calm-looking
         if name not in ("samples", "status", "failure_time"):
@@ -1148,7 +1163,11 @@ def _table(
     table.update({"docked": docked, "dock_time": dock_time, "final_max_joint_angle": final_beta})
     if sweep.base.follow_path is not None:  # strategy follow: how well each run tracked
         table.update({name: m[name] for name in TRACKING})
-    if M.shape[1] == len(METRICS) + len(YARD_COLUMNS):  # a yard: each run's clearance
+    searched = sweep.base.planner == "search" and M.shape[1] > len(METRICS) + (
+        len(YARD_COLUMNS) if sweep.base.yard is not None else 0
+    )
+    if sweep.base.yard is not None and M.shape[1] >= len(METRICS) + len(YARD_COLUMNS):
+        # a yard: each run's clearance
         clr = {name: M[:, len(METRICS) + j].copy() for j, name in enumerate(YARD_COLUMNS)}
         least = np.where(np.isfinite(clr["min_clearance"]), clr["min_clearance"], np.nan)
         for name in ("min_clearance_unit", "min_clearance_obstacle", "min_clearance_time"):
@@ -1163,6 +1182,8 @@ def _table(
                 "collision": clr["collision"] == 1.0,
             }
         )
+    if searched:  # a searched dock: how often each run planned again
+        table["replans"] = M[:, -1].copy()
     return table
 
 
@@ -1221,7 +1242,7 @@ def _counts(t: Mapping[str, np.ndarray]) -> dict[str, Any]:
         },
         "failures": {
             str(reason): int(sum(str(f).startswith(reason) for f in t["failure"][failed]))
-            for reason in (FAILED_STATE, FAILED_DIVERGED, FAILED_UNSTABLE)
+            for reason in (FAILED_STATE, FAILED_DIVERGED, FAILED_UNSTABLE, FAILED_NO_PLAN)
             if any(str(f).startswith(reason) for f in t["failure"][failed])
         },
     }
@@ -1260,6 +1281,7 @@ def _summary(
             if "collision" in t
             else {}
         ),
+        **({"replans": _dist(t["replans"])} if "replans" in t else {}),
         "elapsed_s": elapsed,
         "vehicle_steps_per_s": runs * K / elapsed if elapsed > 0 else None,
         "scheduler": scheduler,

@@ -1,0 +1,174 @@
+"""Replanning a searched dock in the run (ntrailer.replan), and runs with no plan.
+
+Docked and clear are measured here from the recorded states: the pose against the
+goal, and every footprint's distance to the yard with shapely (the footprints built
+from :func:`ntrailer.vehicle.positions`, as in ``test_search.py``), never read back
+from the run's own summary.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ntrailer.cli import main
+from ntrailer.config import RunConfig, load_toml
+from ntrailer.replan import ReplanTrigger, tracking_errors
+
+shapely = pytest.importorskip("shapely")
+from test_search import LOT, _boxed, _least_clearance, _toml  # noqa: E402
+
+YARDS = Path(__file__).resolve().parents[1] / "src" / "ntrailer" / "data" / "yards"
+
+
+def _config(name: str, **changes: object) -> RunConfig:
+    return RunConfig.from_mapping({**load_toml(YARDS / f"{name}.toml"), **changes})
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def _docked(q: np.ndarray, config: RunConfig) -> bool:
+    xg, yg, thg = config.goal
+    return (
+        math.hypot(q[0] - xg, q[1] - yg) <= 0.01
+        and abs(_wrap(q[-1] - thg)) <= math.radians(1.0)
+        and float(np.max(np.abs(_wrap(q[2:-1] - q[3:])))) <= math.radians(1.0)
+    )
+
+
+def test_the_trigger_is_a_quarter_of_the_clearance_and_the_farthest_corner() -> None:
+    cfg = _config("loading_dock")
+    g = ReplanTrigger.for_config(cfg)
+    # clearance 0.3 m: lateral 0.075 m; the trailer's corner 7.5 m ahead, 1.25 m aside
+    rho = math.hypot(7.5, 1.25)
+    assert g.lateral == pytest.approx(0.075) and g.longitudinal == pytest.approx(0.15)
+    assert g.heading == pytest.approx(max(0.075 / rho, 0.01)) and g.joint == pytest.approx(
+        2 * g.heading
+    )
+    bare = ReplanTrigger.for_config(RunConfig(strategy="dock"))  # no yard: 0.1 m
+    assert bare.lateral == 0.1 and bare.longitudinal == 0.2
+
+
+def test_tracking_errors_are_in_the_last_trailers_frame() -> None:
+    ref = np.array([1.0, 2.0, 0.5 * math.pi + 0.1, 0.5 * math.pi])  # facing +y
+    q = ref + np.array([0.1, 0.3, 0.0, 0.02])  # 0.1 m to its right, 0.3 m ahead
+    lon, lat, head, joint = tracking_errors(q, ref)
+    assert lon == pytest.approx(0.3) and lat == pytest.approx(-0.1)
+    assert head == pytest.approx(0.02) and joint == pytest.approx(0.02)
+    q[3] += 2 * math.pi  # a heading a turn off is the same heading
+    assert tracking_errors(q, ref)[2] == pytest.approx(0.02)
+
+
+def _pulse_run(**changes: object):  # type: ignore[no-untyped-def]
+    from ntrailer.simulate import simulate
+
+    cfg = _config("parking_lot", planner="search", slip="pulse:0.05,0.2,2,2", estimator="model",
+                  **changes)  # fmt: skip
+    r = simulate(cfg)
+    s = r.summary
+    assert s["replans"] >= 1 and s["replan_failures"] == 0 and len(s["replan_at"]) == s["replans"]
+    assert _docked(r.state[-1], cfg)
+    assert np.all(r.tractor_input[-1] == 0.0)
+    least = _least_clearance(r.state[::4], cfg)
+    assert least >= 0.8 * cfg.yard.clearance
+    return r
+
+
+def test_simulate_replans_after_the_slip_pulse_of_eq26_and_docks_clear() -> None:
+    """The parking lot with eq. 26's pulse scaled to the truck's speed (2 m/s: δ = (2, 2)
+    for 0.15 s) and the model estimator, from 7 m in front of the space (a short plan):
+    off its plan at once, it stops, plans again from where it stands and docks, every
+    footprint at least 0.8 x clearance from the yard."""
+    _pulse_run(initial=[1.75, 3.0, 0.5 * math.pi, 0.5 * math.pi], duration=40.0)
+
+
+@pytest.mark.slow
+def test_the_picture_of_a_replanned_run_marks_the_replans() -> None:
+    """The same from 8 m out; the run's picture marks the replans."""
+    from ntrailer.plot import run_figure
+
+    r = _pulse_run(initial=[1.75, 4.0, 0.5 * math.pi, 0.5 * math.pi], duration=40.0)
+    fig = run_figure(r)
+    labels = [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().texts]
+    assert f"replanned ({r.summary['replans']})" in labels
+
+
+def test_a_start_with_no_plan_fails_the_sweep_run_and_is_counted(tmp_path: Path) -> None:
+    toml = tmp_path / "boxed.toml"
+    toml.write_text(_toml({**_boxed(), "planner": "search", "duration": 5.0}), encoding="utf-8")
+    x0 = float(_boxed()["initial"][0])  # type: ignore[index]
+    out = tmp_path / "sw"
+    argv = ["sweep", "--config", str(toml), "--grid", f"x={x0}:{x0 + 0.05}:2", "--out", str(out),
+            "-q", "--workers", "1"]  # fmt: skip
+    assert main(argv) == 0
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    assert len(rows) == 2
+    for row in rows:
+        assert row["status"] == "failed" and row["failure"].startswith("no plan")
+        assert row["docked"] == "false" and row["replans"] == ""
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["counts"]["failed"] == 2 and summary["failures"] == {"no plan": 2}
+
+
+def test_simulate_with_no_plan_says_why_in_one_line_and_exits_1(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    toml = tmp_path / "boxed.toml"
+    toml.write_text(_toml({**_boxed(), "planner": "search"}), encoding="utf-8")
+    js = tmp_path / "run.json"
+    code = main(["simulate", "--config", str(toml), "--json", str(js)])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and "\n" not in err
+    assert "run failed: no plan: start boxed in" in err
+    assert not js.exists()
+
+
+@pytest.mark.slow
+def test_a_sweep_replans_and_writes_how_often(tmp_path: Path) -> None:
+    """Two parking-lot starts under eq. 26's scaled pulse: each docks, with its replans."""
+    out = tmp_path / "sw"
+    argv = ["sweep", "--config", str(LOT), "--planner", "search", "--slip", "pulse:0.05,0.2,2,2",
+            "--estimator", "model", "--grid", "x=-8:-7:2,y=5", "--out", str(out), "-q",
+            "--workers", "1"]  # fmt: skip
+    assert main(argv) == 0
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    assert [r["status"] for r in rows] == ["ok", "ok"]
+    assert all(r["docked"] == "true" and float(r["replans"]) >= 1 for r in rows)
+    assert all(r["collision"] == "false" for r in rows)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["replans"]["min"] >= 1
+
+
+@pytest.mark.slow
+def test_a_users_loop_replans_after_the_slip_pulse() -> None:
+    """Controller(strategy="dock", planner="search") stepped by hand, the slip of eq. 26
+    scaled to 2 m/s in the plant: it plans again and docks clear."""
+    from ntrailer.controller import Controller
+    from ntrailer.plant import KinematicPlant
+    from ntrailer.slip import parse_slip
+
+    data = load_toml(LOT)
+    data.pop("strategy", None)
+    c = Controller(strategy="dock", planner="search", estimator="model", **data)
+    cfg = c.params.config
+    plant = KinematicPlant(cfg.vehicle)
+    slip = parse_slip("pulse:0.05,0.2,2,2")
+    q = np.array(cfg.initial, dtype=float)
+    plant.reset(q)
+    t, dt = 0.0, cfg.dt
+    states = [q]
+    for _ in range(int(60.0 / dt)):
+        w, u = c.step(t, q)
+        q = plant.advance(t, (w, u), dt, slip)
+        states.append(q)
+        t += dt
+    assert c.replans and all(why is None for _, why in c.replans)
+    assert _docked(q, cfg) and c.command == (0.0, 0.0)
+    assert _least_clearance(np.array(states[::4]), cfg) >= 0.8 * cfg.yard.clearance

@@ -43,6 +43,24 @@ def _docked(q: np.ndarray, config: RunConfig) -> bool:
     )
 
 
+def _every_sample_clearance(states: np.ndarray, config: RunConfig) -> float:
+    """The yard's exact checker (held to shapely in test_geometry.py) on every recorded state."""
+    from ntrailer.geometry import states_clearance
+
+    veh = config.vehicle
+    w, f, r = (np.ascontiguousarray(a, dtype=float) for a in config.footprint.arrays())
+    L, Lh = np.array(veh.L, dtype=float), np.array(veh.Lh, dtype=float)
+    Q = np.ascontiguousarray(states, dtype=float)
+    return float(states_clearance(Q, L, Lh, w, f, r, *config.yard.pack())[:, 0].min())
+
+
+def _clear(states: np.ndarray, config: RunConfig) -> None:
+    """At least 0.8 x clearance: shapely on every 4th state, the exact checker on all."""
+    keep = 0.8 * config.yard.clearance
+    assert _least_clearance(states[::4], config) >= keep
+    assert _every_sample_clearance(states, config) >= keep
+
+
 def test_the_trigger_is_a_quarter_of_the_clearance_and_the_farthest_corner() -> None:
     cfg = _config("loading_dock")
     g = ReplanTrigger.for_config(cfg)
@@ -76,8 +94,7 @@ def _pulse_run(**changes: object):  # type: ignore[no-untyped-def]
     assert s["replans"] >= 1 and s["replan_failures"] == 0 and len(s["replan_at"]) == s["replans"]
     assert _docked(r.state[-1], cfg)
     assert np.all(r.tractor_input[-1] == 0.0)
-    least = _least_clearance(r.state[::4], cfg)
-    assert least >= 0.8 * cfg.yard.clearance
+    _clear(r.state, cfg)
     return r
 
 
@@ -132,11 +149,12 @@ def test_simulate_with_no_plan_says_why_in_one_line_and_exits_1(
 
 @pytest.mark.slow
 def test_a_sweep_replans_and_writes_how_often(tmp_path: Path) -> None:
-    """Two parking-lot starts under eq. 26's scaled pulse: each docks, with its replans."""
+    """Two parking-lot starts 7 and 8 m in front of the space under eq. 26's scaled pulse:
+    each docks, with its replans."""
     out = tmp_path / "sw"
     argv = ["sweep", "--config", str(LOT), "--planner", "search", "--slip", "pulse:0.05,0.2,2,2",
-            "--estimator", "model", "--grid", "x=-8:-7:2,y=5", "--out", str(out), "-q",
-            "--workers", "1"]  # fmt: skip
+            "--estimator", "model", "--grid", f"x=1.75,y=3:4:2,theta={0.5 * math.pi}",
+            "--duration", "40", "--out", str(out), "-q", "--workers", "1"]  # fmt: skip
     assert main(argv) == 0
     rows = list(csv.DictReader((out / "runs.csv").open()))
     assert [r["status"] for r in rows] == ["ok", "ok"]
@@ -156,6 +174,7 @@ def test_a_users_loop_replans_after_the_slip_pulse() -> None:
 
     data = load_toml(LOT)
     data.pop("strategy", None)
+    data["initial"] = [1.75, 3.0, 0.5 * math.pi, 0.5 * math.pi]  # 7 m in front of the space
     c = Controller(strategy="dock", planner="search", estimator="model", **data)
     cfg = c.params.config
     plant = KinematicPlant(cfg.vehicle)
@@ -164,11 +183,26 @@ def test_a_users_loop_replans_after_the_slip_pulse() -> None:
     plant.reset(q)
     t, dt = 0.0, cfg.dt
     states = [q]
-    for _ in range(int(60.0 / dt)):
+    for _ in range(int(40.0 / dt)):
         w, u = c.step(t, q)
         q = plant.advance(t, (w, u), dt, slip)
         states.append(q)
         t += dt
     assert c.replans and all(why is None for _, why in c.replans)
     assert _docked(q, cfg) and c.command == (0.0, 0.0)
-    assert _least_clearance(np.array(states[::4]), cfg) >= 0.8 * cfg.yard.clearance
+    _clear(np.array(states), cfg)
+
+
+@pytest.mark.slow
+def test_the_mujoco_plant_docks_clear_at_the_loading_dock() -> None:
+    """The searched plan tracked on the MuJoCo plant (a plant the plan was not made on),
+    from the yard's own start: docked, every footprint >= 0.8 x clearance from the yard
+    (the study over 20 starts: docs/yards-planner.md, bench/bench_yard_runs.py)."""
+    pytest.importorskip("mujoco")
+    from ntrailer.simulate import simulate
+
+    cfg = _config("loading_dock", planner="search", plant="mujoco")
+    r = simulate(cfg)
+    assert r.plant != "kinematic"
+    assert _docked(r.state[-1], cfg) and np.all(r.tractor_input[-1] == 0.0)
+    _clear(r.state, cfg)

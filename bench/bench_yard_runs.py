@@ -37,7 +37,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_yards import YARDS, starts  # noqa: E402
-
 from ntrailer.config import RunConfig, load_toml  # noqa: E402
 from ntrailer.geometry import states_clearance  # noqa: E402
 from ntrailer.plant import KinematicPlant  # noqa: E402
@@ -139,7 +138,8 @@ def main() -> int:
             cfg = base.replace(initial=q0)
             t0 = time.perf_counter()
             plan = cfg.dock_plan
-            row: dict = {"start": q0, "planned": plan is not None, "plan_s": time.perf_counter() - t0}
+            spent = time.perf_counter() - t0
+            row: dict = {"start": q0, "planned": plan is not None, "plan_s": spent}
             if plan is None:
                 row["why"] = cfg.plan_failure
             else:

@@ -206,3 +206,14 @@ def test_the_mujoco_plant_docks_clear_at_the_loading_dock() -> None:
     assert r.plant != "kinematic"
     assert _docked(r.state[-1], cfg) and np.all(r.tractor_input[-1] == 0.0)
     _clear(r.state, cfg)
+
+
+def test_a_controller_with_no_plan_stands_and_says_why() -> None:
+    from ntrailer.controller import Controller
+
+    data = _boxed()
+    data.pop("strategy", None)
+    c = Controller(strategy="dock", planner="search", **data)
+    assert c.plan_failure is not None and c.plan_failure.startswith("start boxed in")
+    assert c.step(0.0, data["initial"]) == (0.0, 0.0)
+    assert c.step(0.01, data["initial"]) == (0.0, 0.0)

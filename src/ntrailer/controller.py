@@ -1246,10 +1246,17 @@ class Controller:
         self._start_horizon(t0)
 
     def _start_horizon(self, t0: float) -> None:
-        """``planner = "mpc"``: the receding horizon (ntrailer.mpc) plans from the start;
-        ``"search"``: the plan's keeper (ntrailer.replan) plans again when it is lost."""
+        """Start the planner's own loop: the receding horizon, or the searched plan's keeper.
+
+        ``planner = "mpc"``: the receding horizon (ntrailer.mpc) plans from the start;
+        ``"search"``: the plan's keeper (ntrailer.replan) plans again when it is lost.
+        """
         self._P, self._T, self._horizon = self.params.P, self.params.T, None
         self._keeper = None
+        self.plan_failure: str | None = None
+        """A searched dock with no plan from its start: why (the tractor then stands)."""
+        if self.params.config.planner == "search" and self.params.P[P_PLAN] == 0.0:
+            self.plan_failure = self.params.config.plan_failure
         if self.params.config.planner == "search" and self.params.P[P_PLAN] != 0.0:
             from .replan import PlanKeeper
 
@@ -1318,6 +1325,9 @@ class Controller:
             olw, olu = _pair("open_loop", self._open_loop(tk))
         _check_time(S, tk)
         q = _measurement(self.params, q_measured, S)  # the last check: it may store q
+        if self.plan_failure is not None:  # a searched dock with no plan stands (no staging)
+            S[S_OUTW] = S[S_OUTU] = 0.0
+            return 0.0, 0.0
         if self._keeper is not None:  # a searched dock: plans again when it leaves its plan
             return self._keeper.step(step_into, self.params.G, S, self._W, tk, q, aw, au, olw, olu)
         if self._horizon is not None:  # replans when it is time (a solve, synchronously)

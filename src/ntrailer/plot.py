@@ -603,8 +603,9 @@ def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
         draw_swept(ax, result.state, veh, result.footprint)
         replans = result.summary.get("replan_at") or []
         if replans:  # a searched dock planned again here (ntrailer.replan)
-            k = np.searchsorted(result.t, np.asarray(replans, dtype=float)).clip(0, len(result.t) - 1)
-            ax.plot(result.state[k, 0], result.state[k, 1], "D", color="tab:purple", ms=6,
+            at = np.asarray(replans, dtype=float)
+            ks = np.searchsorted(result.t, at).clip(0, len(result.t) - 1)
+            ax.plot(result.state[ks, 0], result.state[ks, 1], "D", color="tab:purple", ms=6,
                     mfc="none", mew=1.5, zorder=6, label=f"replanned ({len(replans)})")  # fmt: skip
         for j, k in enumerate(idx):
             draw_footprints(ax, result.state[k], veh, result.footprint,

@@ -164,7 +164,9 @@ class PlanKeeper:
         The parameters and reference table of the plan being tracked.
     """
 
-    def __init__(self, config: Any, P: FloatArray, T: FloatArray, trigger: ReplanTrigger | None = None):
+    def __init__(
+        self, config: Any, P: FloatArray, T: FloatArray, trigger: ReplanTrigger | None = None
+    ):
         self.config = config
         self.trigger = trigger if trigger is not None else ReplanTrigger.for_config(config)
         self.P, self.T = P, T
@@ -230,9 +232,14 @@ class PlanKeeper:
                 self._halt(t, why, S)
         before = S.copy() if not self.halting else None
         w0, u0, _ = step_into(self.P, G, S, W, t, qm, aw, au, olw, olu, self.T)
-        if before is not None and before[S_PHASE] == PHASE_PLAN and S[S_PHASE] not in (
-            PHASE_PLAN,
-            PHASE_STOP,
+        if (
+            before is not None
+            and before[S_PHASE] == PHASE_PLAN
+            and S[S_PHASE]
+            not in (
+                PHASE_PLAN,
+                PHASE_STOP,
+            )
         ):  # the step's own checks: the plan ended off the goal, or PLAN_LOST
             S[:] = before
             ended = t - S[S_PTIME] >= self.P[P_PLANK] * self.P[P_PLANH]
@@ -325,7 +332,9 @@ class PlanKeeper:
             "replans": len(self.replans),
             "replan_failures": sum(1 for _, why in self.replans if why is not None),
             "replan_time": (
-                {"median": float(np.median(times)), "max": float(times.max())} if times.size else None
+                {"median": float(np.median(times)), "max": float(times.max())}
+                if times.size
+                else None
             ),
             "replan_at": [t for t, _ in self.replans],
             "replan_reasons": [why for _, why in self.triggers],

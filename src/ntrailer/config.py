@@ -1058,8 +1058,9 @@ TABLE: tuple[Key, ...] = (
         "time-varying LQ, then stages if it did not dock; `mpc` replans it from the measured "
         "state every `replan_every` s (a receding horizon, the slip estimate in its model); "
         "`search` plans around the yard's obstacles by a compiled hybrid A* over motion "
-        "primitives (every footprint kept clear) and tracks it the same way; no plan fails the "
-        "run",
+        "primitives (every footprint kept clear) and tracks it the same way, planning again "
+        "from where the train stands when it leaves the plan (docs/yards-planner.md); no plan "
+        "fails the run",
         default="none",
     ),
     Key(

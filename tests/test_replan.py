@@ -217,3 +217,17 @@ def test_a_controller_with_no_plan_stands_and_says_why() -> None:
     assert c.plan_failure is not None and c.plan_failure.startswith("start boxed in")
     assert c.step(0.0, data["initial"]) == (0.0, 0.0)
     assert c.step(0.01, data["initial"]) == (0.0, 0.0)
+
+
+@pytest.mark.slow
+def test_measurement_noise_alone_does_not_trip_a_replan() -> None:
+    """0.5 mm and 5 mrad of noise (σ; the heading bound is 0.0138 rad here): no replan,
+    thanks to the PERSIST samples a bound must be broken in a row, and docked clear."""
+    from ntrailer.simulate import simulate
+
+    cfg = _config("parking_lot", planner="search", noise=(0.0005, 0.005), seed=1,
+                  initial=[1.75, 3.0, 0.5 * math.pi, 0.5 * math.pi], duration=40.0)  # fmt: skip
+    r = simulate(cfg)
+    assert r.summary["replans"] == 0
+    assert _docked(r.state[-1], cfg)
+    _clear(r.state, cfg)

@@ -12,7 +12,8 @@ walls. :class:`PlanKeeper` wraps the compiled controller step instead:
    ``lateral`` across it), its heading error, and every joint angle's error
    ``β_i − β_i^ref`` (``β_i = θ_{i−1} − θ_i``). Also the step's own end checks: the
    plan over with the train standing off the goal (the dock's 1 cm, 0.01 rad), or the
-   step's coarser :data:`ntrailer.controller.PLAN_LOST`.
+   step's coarser :data:`ntrailer.controller.PLAN_LOST`. A bound trips the trigger when it
+   is broken :data:`PERSIST` samples in a row (measurement noise alone does not).
 2. **A controlled stop.** The new plan starts at rest, so the train first stops:
    the command is ``(0, 0)`` through the limits (``|du_0/dt| <= du_max`` and the
    steering rate; phase ``stop``), the estimators running on, until the measurement
@@ -54,9 +55,12 @@ from ._offsets import (
     S_PTIME,
 )
 
-__all__ = ["CLEARANCE_FLOOR", "PlanKeeper", "ReplanTrigger", "tracking_errors"]
+__all__ = ["CLEARANCE_FLOOR", "PERSIST", "PlanKeeper", "ReplanTrigger", "tracking_errors"]
 
 FloatArray = NDArray[np.float64]
+
+PERSIST = 5
+"""Samples in a row a bound must be broken to trip the trigger (a noise spike does not)."""
 
 STILL = 1e-4
 """A halted train stands still when it moved less than this (m, rad) over one sample."""
@@ -175,6 +179,7 @@ class PlanKeeper:
         self.halting = False  # stopping before a replan
         self.triggers: list[tuple[float, str]] = []  # each trigger's time and what tripped it
         self._m = config.vehicle.n + 3
+        self._off = 0  # consecutive samples off the plan
         self._standing: float | None = None  # since when the halted train stands (s)
         self._last = np.zeros(self._m)  # the previous measurement while standing
 
@@ -228,7 +233,8 @@ class PlanKeeper:
                 return 0.0, 0.0
         if not self.halting:
             why = self.off_plan(t, qm, S)
-            if why is not None:
+            self._off = self._off + 1 if why is not None else 0
+            if why is not None and self._off >= PERSIST:
                 self._halt(t, why, S)
         before = S.copy() if not self.halting else None
         w0, u0, _ = step_into(self.P, G, S, W, t, qm, aw, au, olw, olu, self.T)

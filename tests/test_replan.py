@@ -213,6 +213,7 @@ def test_a_controller_with_no_plan_stands_and_says_why() -> None:
 
     data = _boxed()
     data.pop("strategy", None)
+    data.pop("planner", None)
     c = Controller(strategy="dock", planner="search", **data)
     assert c.plan_failure is not None and c.plan_failure.startswith("start boxed in")
     assert c.step(0.0, data["initial"]) == (0.0, 0.0)

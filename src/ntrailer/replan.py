@@ -306,7 +306,7 @@ class PlanKeeper:
         from dataclasses import replace
 
         from .geometry import train_clearance
-        from .searchplan import plan_search
+        from .searchplan import plan_search, time_budget
 
         config = self.config
         yard = config.yard
@@ -328,7 +328,7 @@ class PlanKeeper:
             beta_max=config.beta_max,
             yard=yard,
             footprint=config.footprint,
-            time_max=float(config.plan_time_max),
+            time_max=time_budget(config),
         )
 
     def summary(self) -> dict[str, Any]:

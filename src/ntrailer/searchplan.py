@@ -105,6 +105,13 @@ SEARCH_TIME_MAX = 10.0
 """s: the search's planning budget when ``plan_time_max`` is unset (issue 23's 10 s; the
 OCP keeps 60 s, :data:`ntrailer.planner.OCP_TIME_MAX`)."""
 
+
+
+def time_budget(config: Any) -> float:
+    """The search's planning budget (s): ``plan_time_max``, or :data:`SEARCH_TIME_MAX` unset."""
+    return SEARCH_TIME_MAX if config.plan_time_max is None else float(config.plan_time_max)
+
+
 PORTFOLIO = ((2.0, 0.0), (3.0, 1.0))
 """The search's restarts take these in turn: the heuristic's weight ε and whether it
 has the Dubins term (measured on the yards' own starts: the aisle plans in 3851
@@ -990,7 +997,7 @@ def plan_for(config: Any, q0: ArrayLike | None = None) -> SearchPlan:
         beta_max=config.beta_max,
         yard=config.yard,
         footprint=config.footprint,
-        time_max=SEARCH_TIME_MAX if config.plan_time_max is None else float(config.plan_time_max),
+        time_max=time_budget(config),
     )
 
 

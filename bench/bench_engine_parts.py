@@ -33,10 +33,15 @@ DT = 1e-3
 
 
 @numba.njit
-def steps(P, G, Q, S, W, T):
+def steps(P, G, Q, V, S, W, T):
     s = 0.0
+    aw, au = 0.0, 0.0  # the input applied over the previous sample (the gate predicts with it)
+    qm = np.empty(Q.shape[1])  # the step writes a missing or rejected entry into its measurement
     for k in range(Q.shape[0]):
-        w0, u0, known = ctl.step_into(P, G, S, W, k * DT, Q[k], 0.0, 0.0, 0.0, 0.0, T)
+        for i in range(qm.shape[0]):
+            qm[i] = Q[k, i]
+        w0, u0, known = ctl.step_into(P, G, S, W, k * DT, qm, aw, au, 0.0, 0.0, T)
+        aw, au = V[k, 0], V[k, 1]
         s += w0
     return s
 
@@ -80,7 +85,7 @@ def main() -> None:
     goal = np.array([0.0, 0.0, 0.0, 1.0, 0.0])
     beta_max = np.full(3, np.pi / 2)
     parts = {
-        "controller step (step_into)": lambda: steps(p.P, p.G, Q, ctl.init(p), W, p.T),
+        "controller step (step_into)": lambda: steps(p.P, p.G, Q, V, ctl.init(p), W, p.T),
         "plant RK4 step (advance)": lambda: plants(p.G, Q, V, W, out, False),
         "plant RK4 step, trig reused": lambda: plants(p.G, Q, V, W, out, True),
         "summary per sample (sample, applied, check_state)": lambda: summaries(

@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._jit import jit
+from ._jit import jit, variant
 from ._offsets import (
     DOCKING_ACCEL,
     DOCKING_DECEL,
@@ -247,6 +247,167 @@ TIME_SNAP = 1e-9  # s: an elapsed time within this of dt is dt (rounding of k dt
 RATE_SPAN = 2.0  # the rate limits allow at most this many dt of change after a gap
 STOP_DECEL = 1.0  # m/s^2: the controlled stop's deceleration without du_max
 STOP_TURN = 2.0  # rad/s^2: how fast a turn in place stops without dw_max
+PREDICT_ALWAYS = False
+"""Whether :func:`gate_into` predicts at every sample (the pure :func:`step`, whose
+``info["innovation"]`` is then exact), or only when :func:`within_gate` cannot accept
+the sample without the prediction (:class:`Controller`, the engines): the same
+verdicts, the same bits, without an RK4 step per sample (``docs/faults.md``)."""
+BOUND_MARGIN = 1e-9
+"""The relative margin of :func:`within_gate`'s bound (and ``BOUND_MARGIN`` times the
+entries' own size as an absolute one): it covers the rounding of the prediction and of
+the distances, many orders of magnitude below it."""
+
+
+@jit
+def within_gate(
+    P: FloatArray, G: FloatArray, S: FloatArray, qm: FloatArray, step: float, aw: float, au: float
+) -> tuple[bool, float, float]:
+    """Whether every entry of ``qm`` is within the gate of any prediction over ``step`` (compiled).
+
+    The prediction (:func:`gate_into`) moves the gate's estimate ``q̂`` by RK4 steps,
+    each a weighted mean of the model's rates (eqs. 1-4) at some states, under the
+    input ``(aw, au)`` and the slip estimate ``(δ̂_ω, δ̂_u)``. Whatever the state, the
+    rates are bounded, joint by joint: from ``|sin|, |cos| <= 1`` in the recurrence of
+    eq. 5, ``|ω_i| <= |G_i2| |ω_{i-1}| + |G_i3| |u_{i-1}|`` and ``|u_i| <= |G_i4|
+    |ω_{i-1}| + |u_{i-1}|``, from ``|ω_0| = |aw|``, ``|u_0| = |au|``; the last trailer's
+    plus ``|δ̂_ω|, |δ̂_u|``. So the prediction lies within ``step`` times these rates of
+    ``q̂``, and by the triangle inequality a measurement whose distance from ``q̂`` plus
+    that bound is within the gate is within the gate of the prediction: the gate's
+    verdict is "accepted" for every entry without computing it. A missing entry, or one
+    the bound cannot clear, returns False (the gate then predicts).
+
+    Returns
+    -------
+    (accepted, position, heading) : (bool, float, float)
+        Whether every entry is accepted, and the bounds on the position's and the worst
+        heading's innovation (m, rad).
+    """
+    m = qm.shape[0]
+    qe = gate_offset(S, m)
+    gm, ga = P[P_GATE_POSITION], P[P_GATE_ANGLE]
+    grow = (1.0 + BOUND_MARGIN) * step
+    w, u = abs(aw), abs(au)
+    worst = 0.0
+    for i in range(2, m):  # the headings θ_0 .. θ_n, their rate bounds along the chain
+        if i > 2:
+            j = i - 3
+            w, u = abs(G[j, 2]) * w + abs(G[j, 3]) * u, abs(G[j, 4]) * w + u
+        rate = w + abs(S[S_DW]) if i == m - 1 else w
+        d = abs(wrap_angle(qm[i] - S[qe + i])) + grow * rate
+        d += BOUND_MARGIN * (1.0 + abs(qm[i]) + abs(S[qe + i]))
+        if not d <= ga:  # (a NaN entry fails too)
+            return False, 0.0, 0.0
+        worst = max(worst, d)
+    dx, dy = qm[0] - S[qe], qm[1] - S[qe + 1]
+    d = math.hypot(dx, dy) + grow * (u + abs(S[S_DU]))
+    d += BOUND_MARGIN * (1.0 + abs(qm[0]) + abs(qm[1]) + abs(S[qe]) + abs(S[qe + 1]))
+    if not d <= gm:
+        return False, 0.0, 0.0
+    return True, d, worst
+
+
+@jit
+def judge_into(
+    P: FloatArray,
+    G: FloatArray,
+    S: FloatArray,
+    W: FloatArray,
+    t: float,
+    qm: FloatArray,
+    aw: float,
+    au: float,
+    step: float,
+) -> tuple[int, int, bool]:
+    """The gate's prediction and verdicts, its missing and rejected entries replaced (compiled).
+
+    :func:`gate_into`'s steps 2-4 (``docs/faults.md``): ``q̂`` advanced over ``step``
+    (s) under ``(aw, au)`` and the slip estimate into ``W[6m:7m]``, each entry's
+    verdict (``W[9m:10m]``: 0 accepted, 1 missing, 2 rejected), a true jump after
+    :data:`JUMP_CONFIRM` consistent samples, and the last raw measurement in ``S``.
+    Returns the entries replaced by the prediction, the entries rejected and whether
+    the rejected ones were taken as a true jump.
+    """
+    m = qm.shape[0]
+    zero = m - m
+    dt = P[P_DT]
+    qe = gate_offset(S, m)
+    qc = qe + m
+    nrep, nrej = 0, 0
+    jumped = False
+    # the prediction q̂(t) into W[6m:7m] (the estimator's area, free until step 2)
+    u = 10 * m
+    W[u], W[u + 1], W[u + 2], W[u + 3] = S[S_DW], S[S_DU], 0.0, 0.0
+    sub = int(P[P_SUB])
+    nsub = sub * min(max(1, int(math.ceil(step / dt - 1e-9))), 100)
+    no_table = np.zeros((1, 3, 2))
+    advance(
+        S,
+        qe,
+        t - step,
+        aw,
+        au,
+        G,
+        zero + 2,
+        W,
+        u,
+        no_table,
+        zero,
+        nsub,
+        step / nsub,
+        W,
+        W,
+        6 * m,
+        zero > 0,
+        W,
+        trig_offset(m),
+    )
+    pr = 6 * m
+    gm, ga = P[P_GATE_POSITION], P[P_GATE_ANGLE]
+    # the verdict per entry into W[9m:10m]: 0 accepted, 1 missing, 2 rejected
+    v = 9 * m
+    for i in range(m):
+        W[v + i] = 1.0 if qm[i] != qm[i] else 0.0
+    dpos = 0.0
+    if W[v] + W[v + 1] > 0.0:  # a position fix is both coordinates or neither
+        W[v], W[v + 1] = 1.0, 1.0
+    else:
+        dpos = math.hypot(qm[0] - W[pr], qm[1] - W[pr + 1])
+        if dpos > gm:
+            W[v], W[v + 1] = 2.0, 2.0
+    S[S_INNOVP], S[S_INNOVA] = dpos, 0.0  # what the gate saw (0 for a missing entry)
+    for i in range(2, m):
+        if W[v + i] == 0.0:
+            d = abs(wrap_angle(qm[i] - W[pr + i]))
+            S[S_INNOVA] = max(S[S_INNOVA], d)
+            if d > ga:
+                W[v + i] = 2.0
+    consistent = True  # every rejected entry within the gate of the last measurement
+    for i in range(m):
+        if W[v + i] == 2.0:
+            nrej += 1
+            if i >= 2 and abs(wrap_angle(qm[i] - S[qc + i])) > ga:
+                consistent = False
+    if W[v] == 2.0 and math.hypot(qm[0] - S[qc], qm[1] - S[qc + 1]) > gm:
+        consistent = False
+    if nrej == 0:
+        S[S_NCONF] = 0.0
+    else:
+        S[S_NCONF] = S[S_NCONF] + 1.0 if consistent else 1.0
+        if S[S_NCONF] >= JUMP_CONFIRM:  # a true jump: take it (the age runs on)
+            S[S_NCONF] = 0.0
+            nrej = 0
+            jumped = True
+            for i in range(m):
+                if W[v + i] == 2.0:
+                    W[v + i] = 0.0
+    for i in range(m):
+        S[qc + i] = W[pr + i] if W[v + i] == 1.0 else qm[i]  # the raw one, or q̂
+        if W[v + i] != 0.0:
+            nrep += 1
+            qm[i] = W[pr + i]
+    if nrej > 0:
+        S[S_NREJ] += 1.0
+    return nrep, nrej, jumped
 
 
 @jit
@@ -264,7 +425,9 @@ def gate_into(
 
     The prediction is the gate's last estimate ``q̂`` (in ``S``) advanced by the
     model (:func:`ntrailer.plant.advance`, the plant's own RK4 step) over the real
-    elapsed time under the input applied ``(aw, au)`` and the slip estimate. A missing
+    elapsed time under the input applied ``(aw, au)`` and the slip estimate
+    (:func:`judge_into`); it is computed only when :func:`within_gate` cannot show
+    every entry within the gate of it without (unless :data:`PREDICT_ALWAYS`). A missing
     entry (NaN), a position further than ``P[P_GATE_POSITION]`` from the prediction or a heading
     further than ``P[P_GATE_ANGLE]`` is replaced by the prediction, unless it is the
     :data:`JUMP_CONFIRM`-th consistent rejected sample in a row (then accepted). The
@@ -300,87 +463,24 @@ def gate_into(
                 nrep += 1
             S[qc + i] = qm[i]
     else:
-        # the prediction q̂(t) into W[6m:7m] (the estimator's area, free until step 2),
-        # under the input that moved the plant into this measurement: with a delay D,
-        # the one applied at sample k - 1 - D (in the ring; at rest before it)
+        # the input that moved the plant into this measurement: with a delay D, the
+        # one applied at sample k - 1 - D (in the ring; at rest before it)
         D = int(P[P_DELAY])
         if D > 0:
             aw, au = 0.0, 0.0
             if k - 1 - D >= 0:
                 at = S_QPREV + 2 * m - 3 + 4 * (k % (D + 1))  # the ring's slot k - 1 - D
                 aw, au = S[at], S[at + 1]
-        u = 10 * m
-        W[u], W[u + 1], W[u + 2], W[u + 3] = S[S_DW], S[S_DU], 0.0, 0.0
-        sub = int(P[P_SUB])
-        nsub = sub * min(max(1, int(math.ceil(step / dt - 1e-9))), 100)
-        no_table = np.zeros((1, 3, 2))
-        advance(
-            S,
-            qe,
-            t - step,
-            aw,
-            au,
-            G,
-            zero + 2,
-            W,
-            u,
-            no_table,
-            zero,
-            nsub,
-            step / nsub,
-            W,
-            W,
-            6 * m,
-            zero > 0,
-            W,
-            trig_offset(m),
-        )
-        pr = 6 * m
-        gm, ga = P[P_GATE_POSITION], P[P_GATE_ANGLE]
-        # the verdict per entry into W[9m:10m]: 0 accepted, 1 missing, 2 rejected
-        v = 9 * m
-        for i in range(m):
-            W[v + i] = 1.0 if qm[i] != qm[i] else 0.0
-        dpos = 0.0
-        if W[v] + W[v + 1] > 0.0:  # a position fix is both coordinates or neither
-            W[v], W[v + 1] = 1.0, 1.0
-        else:
-            dpos = math.hypot(qm[0] - W[pr], qm[1] - W[pr + 1])
-            if dpos > gm:
-                W[v], W[v + 1] = 2.0, 2.0
-        S[S_INNOVP], S[S_INNOVA] = dpos, 0.0  # what the gate saw (0 for a missing entry)
-        for i in range(2, m):
-            if W[v + i] == 0.0:
-                d = abs(wrap_angle(qm[i] - W[pr + i]))
-                S[S_INNOVA] = max(S[S_INNOVA], d)
-                if d > ga:
-                    W[v + i] = 2.0
-        consistent = True  # every rejected entry within the gate of the last measurement
-        for i in range(m):
-            if W[v + i] == 2.0:
-                nrej += 1
-                if i >= 2 and abs(wrap_angle(qm[i] - S[qc + i])) > ga:
-                    consistent = False
-        if W[v] == 2.0 and math.hypot(qm[0] - S[qc], qm[1] - S[qc + 1]) > gm:
-            consistent = False
-        if nrej == 0:
+        fast, bound_p, bound_a = False, 0.0, 0.0
+        if not PREDICT_ALWAYS:
+            fast, bound_p, bound_a = within_gate(P, G, S, qm, step, aw, au)
+        if fast:  # within the gate of any prediction: every entry accepted, none predicted
             S[S_NCONF] = 0.0
-        else:
-            S[S_NCONF] = S[S_NCONF] + 1.0 if consistent else 1.0
-            if S[S_NCONF] >= JUMP_CONFIRM:  # a true jump: take it (the age runs on)
-                S[S_NCONF] = 0.0
-                nrej = 0
-                jumped = True
-                for i in range(m):
-                    if W[v + i] == 2.0:
-                        W[v + i] = 0.0
-        for i in range(m):
-            S[qc + i] = W[pr + i] if W[v + i] == 1.0 else qm[i]  # the raw one, or q̂
-            if W[v + i] != 0.0:
-                nrep += 1
-                qm[i] = W[pr + i]
-        if nrej > 0:
-            S[S_NREJ] += 1.0
+            S[S_INNOVP], S[S_INNOVA] = bound_p, bound_a  # (bounds on the innovations)
+            for i in range(m):
+                S[qc + i] = qm[i]
+        else:  # the prediction, the verdicts, a true jump
+            nrep, nrej, jumped = judge_into(P, G, S, W, t, qm, aw, au, step)
     # measured whole, and consistent with the model: a jump is trusted from the next
     # sample that agrees with it (a sensor that keeps disagreeing ends in the stop)
     full = nrep == 0 and not jumped
@@ -1135,7 +1235,7 @@ def step(
     _check_time(S, tk)
     q = _measurement(params, q_measured, S)
     W = np.empty(work_size(params.n))
-    w0, u0, _ = step_into(params.P, params.G, S, W, tk, q, aw, au, olw, olu, params.T)
+    w0, u0, _ = step_predicting(params.P, params.G, S, W, tk, q, aw, au, olw, olu, params.T)
     return (w0, u0), S, _info(S)
 
 
@@ -1432,3 +1532,10 @@ def _check_changes(what: str, changes: Mapping[str, Any]) -> None:
 def _flat(changes: Mapping[str, Any]) -> dict[str, Any]:
     """Keyword changes in the flat TOML form (tuples become lists)."""
     return {k: list(v) if isinstance(v, tuple) else v for k, v in changes.items()}
+
+
+step_predicting = variant(
+    step_into, "predicting", gate_into=variant(gate_into, "predicting", PREDICT_ALWAYS=True)
+)
+""":func:`step_into` whose gate predicts at every sample (:data:`PREDICT_ALWAYS`): the
+same commands and state but for the innovations, which are exact (the pure :func:`step`)."""

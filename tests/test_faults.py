@@ -301,3 +301,85 @@ def test_a_gap_longer_than_dropout_max_counts_as_a_dropout_and_the_command_does_
     # the rate limits allow 2 dt of change after a gap, not 0.5 s of it
     assert abs(u - held[1]) <= DOCK["du_max"] * 2 * dt * (1 + 1e-9)
     assert abs(w - held[0]) <= DOCK["dw_max"] * 2 * dt * (1 + 1e-9)
+
+
+# --- the gate's cost (controller.within_gate): the same verdicts without the prediction ---
+
+
+def test_the_bound_of_within_gate_holds_the_rk4_prediction_from_random_states():
+    """The bound on how far the prediction moves q̂, against the plant's own RK4 step."""
+    rng = np.random.default_rng(24)
+    config = nt.RunConfig(gate_position=1e6, gate_angle=1e6)  # (finite: the bound is computed)
+    p = nt.controller.params(config)
+    vehicle = config.vehicle
+    m = vehicle.n + 3
+    W = np.zeros(nt.controller.work_size(vehicle.n))
+    for trial in range(300):
+        S = nt.controller.init(p)
+        q = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(-0.6, 0.6, m - 2)])
+        qe = nt.controller.gate_offset(S, m)
+        S[qe : qe + m] = q
+        dw, du = rng.uniform(-1, 1, 2)
+        S[nt.controller.S_DW], S[nt.controller.S_DU] = dw, du
+        aw, au = rng.uniform(-4, 4), rng.uniform(-2, 2)
+        step = config.dt * rng.choice([1.0, 2.0, 3.5])
+        ok, bp, ba = nt.controller.within_gate(p.P, p.G, S, W, q.copy(), step, aw, au)
+        assert ok
+        plant = KinematicPlant(vehicle)
+        plant.reset(q)
+        nsub = int(math.ceil(step / config.dt - 1e-9))
+        slip = nt.SlipProfile("constant", (dw, du))
+        pred = q
+        for _ in range(nsub):  # the prediction's RK4 steps, by the plant
+            pred = plant.advance(0.0, (aw, au), step / nsub, slip)
+        assert np.hypot(*(pred[:2] - q[:2])) <= bp
+        assert np.abs(pred[2:] - q[2:]).max() <= ba
+
+
+def test_controller_step_gives_the_pure_steps_commands_and_verdicts_bit_for_bit():
+    """The gate that predicts only when needed (Controller) against the one that always does."""
+    config = nt.RunConfig(**DOCK, noise=(5e-4, 5e-3), seed=3)
+    ctrl = nt.Controller(config)
+    ctrl.reset()
+    p = ctrl.params
+    S = nt.controller.init(p)
+    plant = KinematicPlant(config.vehicle)
+    plant.reset(config.initial)
+    rng = np.random.default_rng(1)
+    innov = [nt.controller.S_INNOVP, nt.controller.S_INNOVA]
+    predicted = 0
+    for k in range(3000):
+        t = k * config.dt
+        q = plant.state() + rng.normal(0, [5e-4, 5e-4, 5e-3, 5e-3, 5e-3, 5e-3])
+        if 1000 <= k < 1100:
+            q[:2] = np.nan  # a dropout of the position fix
+        if k % 397 == 5:
+            q[3] += 1.0  # an outlier
+        mine = ctrl.step(t, q)
+        command, S, info = nt.controller.step(p, S, t, q)
+        assert mine == command
+        keep = np.ones(S.size, bool)
+        keep[innov] = False
+        assert np.array_equal(ctrl.state[keep], S[keep], equal_nan=True)
+        predicted += info["measurement"] != "measured"
+        plant.advance(t, command, config.dt, config.slip)
+    assert ctrl.faults == nt.controller.fault_counts(S)
+    assert ctrl.faults["rejected_samples"] >= 5 and predicted >= 100
+
+
+def test_a_run_without_noise_or_faults_runs_its_gate_open_and_one_with_noise_does_not():
+    # dt = 0.1 s and a slip of 3 m/s the estimator does not know: the innovation of an
+    # exact measurement is about 0.3 m, past the 0.2 m gate; the engine's exact run must
+    # not reject the truth, and gives the run with the gates opened by hand, bit for bit
+    base = dict(dt=0.1, duration=20.0, slip="constant:0,3", estimator="none", u_max=1.0, w_max=4.0)
+    r = nt.simulate(**base)
+    opened = nt.simulate(**base, gate_position=math.inf, gate_angle=math.inf)
+    assert np.array_equal(r.state, opened.state)
+    # the same with the Controller in a loop (the configured gate): it rejects the truth
+    ctrl = nt.Controller(nt.RunConfig(**base))
+    plant = KinematicPlant(ctrl.config.vehicle)
+    plant.reset(ctrl.config.initial)
+    for k in range(50):
+        command = ctrl.step(k * 0.1, plant.state())
+        plant.advance(k * 0.1, command, 0.1, ctrl.config.slip)
+    assert ctrl.faults["rejected_samples"] > 0

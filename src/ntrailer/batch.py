@@ -40,6 +40,8 @@ from numpy.typing import NDArray
 
 from . import metrics as mt
 from ._offsets import (
+    P_GATE_ANGLE,
+    P_GATE_POSITION,
     REC_SIZE,
     REC_U0,
     REC_W0,
@@ -362,6 +364,12 @@ def run_engine(
     m = n + 3
     ps = [controller_params(c) for c in configs]
     P = np.stack([x.P for x in ps])
+    # a run without noise or faults measures the plant's exact state (D samples old): its
+    # gate has nothing to reject, a rejection there could only be of the truth, so it runs
+    # open and predicts nothing (the rows of before the gate, bit for bit; issue 24)
+    exact = np.array([c.noise == (0.0, 0.0) and not c.faults for c in configs])
+    P[exact, P_GATE_POSITION] = math.inf
+    P[exact, P_GATE_ANGLE] = math.inf
     G = np.stack([x.G for x in ps]) if n else np.zeros((B, 0, 8))
     q0 = np.array([c.initial for c in configs], dtype=float).reshape(B, m)
     targets = [c.target for c in configs]

@@ -44,6 +44,7 @@ import math
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -258,23 +259,77 @@ entries' own size as an absolute one): it covers the rounding of the prediction 
 the distances, many orders of magnitude below it."""
 
 
+BOUND_SUBSTEPS = 8
+"""At most this many RK4 steps in a prediction are bounded (:func:`within_gate`); a longer
+one (a gap of many samples) is predicted."""
+
+
+@jit
+def stage_rate_bounds(
+    G: FloatArray,
+    S: FloatArray,
+    qe: int,
+    aw: float,
+    au: float,
+    W: FloatArray,
+    dev: int,
+    prev: int,
+    tau: float,
+    cur: int,
+) -> None:
+    """Bounds on the model's rates at any state an RK4 stage can reach (compiled; eqs. 1-5).
+
+    The stage's state is the gate's estimate ``q̂`` (``S[qe:]``) moved by at most
+    ``W[dev + j]`` (the substep's start) plus ``tau`` times the previous stage's bounds
+    ``W[prev + j]`` in each heading ``θ_j`` (``tau = 0``: the substep's first stage;
+    ``cur`` must not be ``prev``).
+    So each joint angle ``β_i = θ_{i-1} - θ_i`` is within the sum ``δ_i`` of the two of
+    ``β̂_i``, and ``|sin β_i| <= min(1, |β̂_i| + δ_i)``, ``|cos β_i| <= 1`` in the
+    recurrence of eq. 5 give ``|ω_i| <= |G_i2| |ω_{i-1}| + |G_i3| s_i |u_{i-1}|``,
+    ``|u_i| <= |G_i4| s_i |ω_{i-1}| + |u_{i-1}|`` from ``(|aw|, |au|)``. Written to
+    ``W[cur + j]``: the bound on ``θ̇_j`` (the last trailer's plus ``|δ̂_ω|``), then
+    on the last trailer's speed (plus ``|δ̂_u|``) at ``W[cur + n + 1]``.
+    """
+    n = G.shape[0]
+    w, u = abs(aw), abs(au)
+    W[cur] = w
+    for i in range(n):
+        d = W[dev + i] + W[dev + i + 1]
+        if tau != 0.0:  # (else W[prev:] is not read: the first stage has none before it)
+            d += tau * (W[prev + i] + W[prev + i + 1])
+        sb = min(1.0, abs(S[qe + 2 + i] - S[qe + 3 + i]) + d)
+        w, u = abs(G[i, 2]) * w + abs(G[i, 3]) * sb * u, abs(G[i, 4]) * sb * w + u
+        W[cur + i + 1] = w
+    W[cur + n] = w + abs(S[S_DW])
+    W[cur + n + 1] = u + abs(S[S_DU])
+
+
 @jit
 def within_gate(
-    P: FloatArray, G: FloatArray, S: FloatArray, qm: FloatArray, step: float, aw: float, au: float
+    P: FloatArray,
+    G: FloatArray,
+    S: FloatArray,
+    W: FloatArray,
+    qm: FloatArray,
+    step: float,
+    aw: float,
+    au: float,
 ) -> tuple[bool, float, float]:
-    """Whether every entry of ``qm`` is within the gate of any prediction over ``step`` (compiled).
+    """Whether every entry of ``qm`` is within the gate of the prediction, without it (compiled).
 
-    The prediction (:func:`gate_into`) moves the gate's estimate ``q̂`` by RK4 steps,
-    each a weighted mean of the model's rates (eqs. 1-4) at some states, under the
-    input ``(aw, au)`` and the slip estimate ``(δ̂_ω, δ̂_u)``. Whatever the state, the
-    rates are bounded, joint by joint: from ``|sin|, |cos| <= 1`` in the recurrence of
-    eq. 5, ``|ω_i| <= |G_i2| |ω_{i-1}| + |G_i3| |u_{i-1}|`` and ``|u_i| <= |G_i4|
-    |ω_{i-1}| + |u_{i-1}|``, from ``|ω_0| = |aw|``, ``|u_0| = |au|``; the last trailer's
-    plus ``|δ̂_ω|, |δ̂_u|``. So the prediction lies within ``step`` times these rates of
-    ``q̂``, and by the triangle inequality a measurement whose distance from ``q̂`` plus
-    that bound is within the gate is within the gate of the prediction: the gate's
-    verdict is "accepted" for every entry without computing it. A missing entry, or one
-    the bound cannot clear, returns False (the gate then predicts).
+    The prediction (:func:`judge_into`) moves the gate's estimate ``q̂`` by RK4 steps
+    under the input ``(aw, au)`` and the slip estimate; each step adds ``h/6`` of its
+    four stages' rates, ``k_1 + 2 k_2 + 2 k_3 + k_4``, each at a state near ``q̂``.
+    :func:`stage_rate_bounds` bounds every stage's rates, stage after stage, from how far
+    that stage can have moved; their weighted sum bounds how far the prediction is from
+    ``q̂``, heading by heading and in position. By the triangle inequality a measurement
+    whose distance from ``q̂`` plus that bound is within the gate is within the gate of
+    the prediction: the gate's verdict is "accepted" for every entry, without computing
+    the prediction. The distances are bounded too, to save their cost (``|Δx| + |Δy|``
+    for the position's, ``|Δθ_j|`` unwrapped for a heading's), and every bound grows by
+    :data:`BOUND_MARGIN` for rounding. A missing entry, one the bound cannot clear or a
+    prediction of more than :data:`BOUND_SUBSTEPS` RK4 steps returns False (the gate
+    then predicts). Scratch: ``W[6m:10m]``, the prediction's and the verdicts' area.
 
     Returns
     -------
@@ -283,23 +338,40 @@ def within_gate(
         heading's innovation (m, rad).
     """
     m = qm.shape[0]
+    n = m - 3
     qe = gate_offset(S, m)
+    dt = P[P_DT]
+    nsub = int(P[P_SUB]) * min(max(1, int(math.ceil(step / dt - 1e-9))), 100)
+    if nsub > BOUND_SUBSTEPS:
+        return False, 0.0, 0.0
+    h = step / nsub
+    # the deviation so far, the stages' weighted sum, two stages' bounds (n + 2 each)
+    dev, tot, ka, kb = 6 * m, 7 * m, 8 * m, 9 * m
+    for j in range(n + 2):
+        W[dev + j] = 0.0
+    for _ in range(nsub):
+        stage_rate_bounds(G, S, qe, aw, au, W, dev, ka, 0.0, ka)  # k_1, at the start
+        for j in range(n + 2):
+            W[tot + j] = W[ka + j]
+        stage_rate_bounds(G, S, qe, aw, au, W, dev, ka, 0.5 * h, kb)  # k_2, at h/2 k_1
+        for j in range(n + 2):
+            W[tot + j] += 2.0 * W[kb + j]
+        stage_rate_bounds(G, S, qe, aw, au, W, dev, kb, 0.5 * h, ka)  # k_3, at h/2 k_2
+        for j in range(n + 2):
+            W[tot + j] += 2.0 * W[ka + j]
+        stage_rate_bounds(G, S, qe, aw, au, W, dev, ka, h, kb)  # k_4, at h k_3
+        for j in range(n + 2):
+            W[dev + j] += h / 6.0 * (W[tot + j] + W[kb + j])
     gm, ga = P[P_GATE_POSITION], P[P_GATE_ANGLE]
-    grow = (1.0 + BOUND_MARGIN) * step
-    w, u = abs(aw), abs(au)
+    grow = 1.0 + BOUND_MARGIN
     worst = 0.0
-    for i in range(2, m):  # the headings θ_0 .. θ_n, their rate bounds along the chain
-        if i > 2:
-            j = i - 3
-            w, u = abs(G[j, 2]) * w + abs(G[j, 3]) * u, abs(G[j, 4]) * w + u
-        rate = w + abs(S[S_DW]) if i == m - 1 else w
-        d = abs(wrap_angle(qm[i] - S[qe + i])) + grow * rate
-        d += BOUND_MARGIN * (1.0 + abs(qm[i]) + abs(S[qe + i]))
+    for j in range(n + 1):  # the headings θ_0 .. θ_n (|wrap(a)| <= |a|: not wrapped)
+        d = abs(qm[2 + j] - S[qe + 2 + j]) + grow * W[dev + j]
+        d += BOUND_MARGIN * (1.0 + abs(qm[2 + j]) + abs(S[qe + 2 + j]))
         if not d <= ga:  # (a NaN entry fails too)
             return False, 0.0, 0.0
         worst = max(worst, d)
-    dx, dy = qm[0] - S[qe], qm[1] - S[qe + 1]
-    d = math.hypot(dx, dy) + grow * (u + abs(S[S_DU]))
+    d = abs(qm[0] - S[qe]) + abs(qm[1] - S[qe + 1]) + grow * W[dev + n + 1]  # >= hypot
     d += BOUND_MARGIN * (1.0 + abs(qm[0]) + abs(qm[1]) + abs(S[qe]) + abs(S[qe + 1]))
     if not d <= gm:
         return False, 0.0, 0.0
@@ -472,8 +544,15 @@ def gate_into(
                 at = S_QPREV + 2 * m - 3 + 4 * (k % (D + 1))  # the ring's slot k - 1 - D
                 aw, au = S[at], S[at + 1]
         fast, bound_p, bound_a = False, 0.0, 0.0
-        if not PREDICT_ALWAYS:
-            fast, bound_p, bound_a = within_gate(P, G, S, qm, step, aw, au)
+        if PREDICT_ALWAYS:
+            pass
+        elif P[P_GATE_POSITION] == math.inf and P[P_GATE_ANGLE] == math.inf:
+            fast, bound_p, bound_a = True, math.inf, math.inf  # open: every entry passes,
+            for i in range(m):  # none predicted unless missing
+                if qm[i] != qm[i]:
+                    fast = False
+        else:
+            fast, bound_p, bound_a = within_gate(P, G, S, W, qm, step, aw, au)
         if fast:  # within the gate of any prediction: every entry accepted, none predicted
             S[S_NCONF] = 0.0
             S[S_INNOVP], S[S_INNOVA] = bound_p, bound_a  # (bounds on the innovations)
@@ -843,6 +922,16 @@ class ControllerParams:
         """Length of the controller's state vector."""
         return state_size(self.n, self.config.delay)
 
+    @cached_property
+    def measured_size(self) -> int:
+        """Entries of a measurement, ``n + 3`` (cached: every step checks it)."""
+        return self.n + 3
+
+    @cached_property
+    def keeps_measurement(self) -> bool:
+        """Whether the step's check keeps the measurement (no estimator keeps it)."""
+        return bool(self.P[P_EST] == ESTIMATOR_NONE)
+
 
 def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerParams:
     """The controller parameters of a run configuration (:class:`~ntrailer.config.RunConfig`).
@@ -1028,16 +1117,20 @@ def _chain_oversteers(vehicle: Any, dock: DockStrategy, P: FloatArray) -> bool:
     return amplification * wanted > math.tan(P[P_PHIMAX]) / P[P_ELL]
 
 
-def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = None) -> FloatArray:
+def _measurement(
+    params: ControllerParams, q: ArrayLike, S: FloatArray | None = None, t: float | None = None
+) -> FloatArray:
     """``q`` as a new float array of the right length and finite, or InputError.
 
     Only real numbers are measurements: text (even ``"1.0"``), booleans and ``None``
     are refused, where numpy would convert them. Given the controller state ``S``,
     the headings are also unwrapped against its last measurement
     (:func:`check_and_unwrap`), and, without an estimator, stored as its last
-    measurement: call it after every other check of a step.
+    measurement: call it after every other check of a step. Given the step's time
+    ``t`` too, a ``t`` that repeats or precedes the last step's is refused first
+    (:func:`check_step`), the state unchanged.
     """
-    m = params.n + 3
+    m = params.measured_size
     if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (m,):
         arr = q.copy()  # the common case, fast
     elif q is None and S is not None:  # a dropout: nothing measured (issue 24)
@@ -1049,8 +1142,9 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
             raise InputError(f"the measured state must be {m} numbers, got {q!r}") from None
         if raw.dtype.kind not in "iuf" and not (raw.dtype.kind == "O" and _all_real(raw)):
             raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
-        if not isinstance(q, np.ndarray):  # numpy reads True as 1 in a list of numbers
-            if raw.ndim and not _all_real(np.array(q, dtype=object)):
+        if not isinstance(q, np.ndarray) and raw.ndim:  # numpy reads True as 1 in a list
+            plain = type(q) in (list, tuple) and _PLAIN_NUMBERS.issuperset(map(type, q))
+            if not plain and not _all_real(np.array(q, dtype=object)):
                 raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
         arr = np.array(raw, dtype=float)
         if arr.shape != (m,):
@@ -1060,8 +1154,15 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
             )
     if S is None:
         bad = check_and_unwrap(arr, _NO_STATE, False, False)
+    elif t is None:
+        bad = check_and_unwrap(arr, S, True, params.keeps_measurement)
     else:
-        bad = check_and_unwrap(arr, S, True, params.P[P_EST] == 0.0)
+        bad = check_step(arr, S, t, params.keeps_measurement)
+        if bad == TIME_REFUSED:
+            raise InputError(
+                f"t = {t!r} s is not after the last step's t = {float(S[S_TLAST])!r} s: a "
+                "repeated or backwards time is refused (the controller's state is unchanged)"
+            )
     if bad >= 0:
         raise InputError(
             f"the measured state's entry {bad} is {arr[bad]}, not a finite number within "
@@ -1070,16 +1171,8 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
     return arr
 
 
-def _check_time(S: FloatArray, t: float) -> None:
-    """Refuse a step time that repeats or precedes the last step's (the state unchanged)."""
-    if S[S_K] > 0 and S[S_KGATE] == S[S_K] - 1 and not t > S[S_TLAST]:
-        raise InputError(
-            f"t = {t!r} s is not after the last step's t = {float(S[S_TLAST])!r} s: a repeated or "
-            "backwards time is refused (the controller's state is unchanged)"
-        )
-
-
 _NO_STATE = np.zeros(0)
+_PLAIN_NUMBERS = frozenset((float, int))
 
 
 def _all_real(raw: NDArray[Any]) -> bool:
@@ -1134,6 +1227,23 @@ def check_and_unwrap(q: FloatArray, S: FloatArray, unwrap: bool, keep: bool) -> 
                 if q[i] == q[i]:
                     S[S_QPREV + i] = q[i]
     return -1
+
+
+TIME_REFUSED = -2
+""":func:`check_step`'s answer for a time that repeats or precedes the last step's."""
+
+
+@jit
+def check_step(q: FloatArray, S: FloatArray, t: float, keep: bool) -> int:
+    """:func:`check_and_unwrap` of a step at time ``t``, after the time's own check (compiled).
+
+    A ``t`` that is not after the last step's (the gate's ``S[S_TLAST]``, when the gate
+    saw the last step) gives :data:`TIME_REFUSED` and changes nothing; else the index
+    of ``q``'s first bad entry, or -1, as :func:`check_and_unwrap` with ``unwrap``.
+    """
+    if S[S_K] > 0 and S[S_KGATE] == S[S_K] - 1 and not t > S[S_TLAST]:
+        return TIME_REFUSED
+    return check_and_unwrap(q, S, True, keep)
 
 
 def init(params: ControllerParams, q0: ArrayLike | None = None) -> FloatArray:
@@ -1232,8 +1342,7 @@ def step(
     olw, olu = (params.P[P_OLW], params.P[P_OLU])
     if open_loop is not None:
         olw, olu = _pair("open_loop", open_loop)
-    _check_time(S, tk)
-    q = _measurement(params, q_measured, S)
+    q = _measurement(params, q_measured, S, tk)
     W = np.empty(work_size(params.n))
     w0, u0, _ = step_predicting(params.P, params.G, S, W, tk, q, aw, au, olw, olu, params.T)
     return (w0, u0), S, _info(S)
@@ -1347,6 +1456,9 @@ class Controller:
     def _start_horizon(self, t0: float) -> None:
         """``planner = "mpc"``: the receding horizon (ntrailer.mpc) plans from the start."""
         self._P, self._T, self._horizon = self.params.P, self.params.T, None
+        self._search = self.params.config.planner == "search"  # replans when lost
+        self._G = self.params.G
+        self._olw, self._olu = self._P.item(P_OLW), self._P.item(P_OLU)
         if self.params.config.planner == "mpc":
             from .mpc import RecedingHorizon
 
@@ -1401,25 +1513,25 @@ class Controller:
         tk = _real("t", t)
         S = self._S
         P = self._P
-        if applied is None:
-            aw, au = S[S_OUTW], S[S_OUTU]
+        if applied is None:  # (Python floats: numba's dispatch types them fastest)
+            aw, au = S.item(S_OUTW), S.item(S_OUTU)
         else:
             aw, au = _pair("applied", applied)
-        olw, olu = P[P_OLW], P[P_OLU]
+        olw, olu = self._olw, self._olu
         if self._open_loop is not None:
             olw, olu = _pair("open_loop", self._open_loop(tk))
-        _check_time(S, tk)
-        q = _measurement(self.params, q_measured, S)  # the last check: it may store q
+        q = _measurement(self.params, q_measured, S, tk)  # the last check: it may store q
         if self.replans and self.replans[-1][1] is not None:
             return 0.0, 0.0  # a searched dock that found no new plan stands
         if self._horizon is not None:  # replans when it is time (a solve, synchronously)
             table = self._horizon.update(tk, q, S)
             self._T = self._T if table is None else table
+        if not self._search:
+            return step_into(P, self._G, S, self._W, tk, q, aw, au, olw, olu, self._T)[:2]
         before = S[S_PHASE]
         w0, u0, _ = step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self._T)
-        lost = before == PHASE_PLAN and S[S_PHASE] not in (PHASE_PLAN, PHASE_STOP)
-        if lost and self.params.config.planner == "search":
-            return self._replan(tk, q, aw, au, olw, olu)
+        if before == PHASE_PLAN and S[S_PHASE] not in (PHASE_PLAN, PHASE_STOP):
+            return self._replan(tk, q, aw, au, olw, olu)  # the searched plan was lost
         return w0, u0
 
     def _replan(
@@ -1440,7 +1552,7 @@ class Controller:
             return 0.0, 0.0
         self.params = params(config)
         self._S = init(self.params, q)
-        self._P, self._T = self.params.P, self.params.T
+        self._P, self._T, self._G = self.params.P, self.params.T, self.params.G
         S, P = self._S, self._P
         w0, u0, _ = step_into(P, self.params.G, S, self._W, t, q, aw, au, olw, olu, self._T)
         return w0, u0

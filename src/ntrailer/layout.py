@@ -414,8 +414,9 @@ STATE = Layout(
         ("nstop", 1, "", "controlled stops"),
         ("rej", 1, "", "entries rejected in the last step"),
         ("step", 1, "s", "the last step's real elapsed time"),
-        ("innovp", 1, "m", "the last step's innovation in position"),
-        ("innova", 1, "rad", "the last step's worst innovation in a heading"),
+        ("innovp", 1, "m", "the last step's innovation in position (a bound on it where "
+         "the gate did not predict: controller.within_gate)"),
+        ("innova", 1, "rad", "the last step's worst innovation in a heading (or a bound)"),
     ),
     tail=(
         Field("qprev", lambda s: s["m"], "m, m, rad…",

@@ -314,7 +314,7 @@ def test_the_bound_of_within_gate_holds_the_rk4_prediction_from_random_states():
     vehicle = config.vehicle
     m = vehicle.n + 3
     W = np.zeros(nt.controller.work_size(vehicle.n))
-    for trial in range(300):
+    for _ in range(300):
         S = nt.controller.init(p)
         q = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(-0.6, 0.6, m - 2)])
         qe = nt.controller.gate_offset(S, m)

@@ -511,7 +511,6 @@ def gate_into(
     whole leaves ``qm`` bit for bit.
     """
     m = qm.shape[0]
-    zero = m - m
     dt = P[P_DT]
     k = int(S[S_K])
     qe = gate_offset(S, m)
@@ -1143,7 +1142,7 @@ def _measurement(
         if raw.dtype.kind not in "iuf" and not (raw.dtype.kind == "O" and _all_real(raw)):
             raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
         if not isinstance(q, np.ndarray) and raw.ndim:  # numpy reads True as 1 in a list
-            plain = type(q) in (list, tuple) and _PLAIN_NUMBERS.issuperset(map(type, q))
+            plain = isinstance(q, (list, tuple)) and _PLAIN_NUMBERS.issuperset(map(type, q))
             if not plain and not _all_real(np.array(q, dtype=object)):
                 raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
         arr = np.array(raw, dtype=float)

@@ -44,12 +44,13 @@ import math
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._jit import jit
+from ._jit import jit, variant
 from ._offsets import (
     DOCKING_ACCEL,
     DOCKING_DECEL,
@@ -247,6 +248,238 @@ TIME_SNAP = 1e-9  # s: an elapsed time within this of dt is dt (rounding of k dt
 RATE_SPAN = 2.0  # the rate limits allow at most this many dt of change after a gap
 STOP_DECEL = 1.0  # m/s^2: the controlled stop's deceleration without du_max
 STOP_TURN = 2.0  # rad/s^2: how fast a turn in place stops without dw_max
+PREDICT_ALWAYS = False
+"""Whether :func:`gate_into` predicts at every sample (the pure :func:`step`, whose
+``info["innovation"]`` is then exact), or only when :func:`within_gate` cannot accept
+the sample without the prediction (:class:`Controller`, the engines): the same
+verdicts, the same bits, without an RK4 step per sample (``docs/faults.md``)."""
+BOUND_MARGIN = 1e-9
+"""The relative margin of :func:`within_gate`'s bound (and ``BOUND_MARGIN`` times the
+entries' own size as an absolute one): it covers the rounding of the prediction and of
+the distances, many orders of magnitude below it."""
+
+
+BOUND_SUBSTEPS = 8
+"""At most this many RK4 steps in a prediction are bounded (:func:`within_gate`); a longer
+one (a gap of many samples) is predicted."""
+
+
+@jit
+def stage_rate_bounds(
+    G: FloatArray,
+    S: FloatArray,
+    qe: int,
+    aw: float,
+    au: float,
+    W: FloatArray,
+    dev: int,
+    prev: int,
+    tau: float,
+    cur: int,
+) -> None:
+    """Bounds on the model's rates at any state an RK4 stage can reach (compiled; eqs. 1-5).
+
+    The stage's state is the gate's estimate ``q̂`` (``S[qe:]``) moved by at most
+    ``W[dev + j]`` (the substep's start) plus ``tau`` times the previous stage's bounds
+    ``W[prev + j]`` in each heading ``θ_j`` (``tau = 0``: the substep's first stage;
+    ``cur`` must not be ``prev``).
+    So each joint angle ``β_i = θ_{i-1} - θ_i`` is within the sum ``δ_i`` of the two of
+    ``β̂_i``, and ``|sin β_i| <= min(1, |β̂_i| + δ_i)``, ``|cos β_i| <= 1`` in the
+    recurrence of eq. 5 give ``|ω_i| <= |G_i2| |ω_{i-1}| + |G_i3| s_i |u_{i-1}|``,
+    ``|u_i| <= |G_i4| s_i |ω_{i-1}| + |u_{i-1}|`` from ``(|aw|, |au|)``. Written to
+    ``W[cur + j]``: the bound on ``θ̇_j`` (the last trailer's plus ``|δ̂_ω|``), then
+    on the last trailer's speed (plus ``|δ̂_u|``) at ``W[cur + n + 1]``.
+    """
+    n = G.shape[0]
+    w, u = abs(aw), abs(au)
+    W[cur] = w
+    for i in range(n):
+        d = W[dev + i] + W[dev + i + 1]
+        if tau != 0.0:  # (else W[prev:] is not read: the first stage has none before it)
+            d += tau * (W[prev + i] + W[prev + i + 1])
+        sb = min(1.0, abs(S[qe + 2 + i] - S[qe + 3 + i]) + d)
+        w, u = abs(G[i, 2]) * w + abs(G[i, 3]) * sb * u, abs(G[i, 4]) * sb * w + u
+        W[cur + i + 1] = w
+    W[cur + n] = w + abs(S[S_DW])
+    W[cur + n + 1] = u + abs(S[S_DU])
+
+
+@jit
+def within_gate(
+    P: FloatArray,
+    G: FloatArray,
+    S: FloatArray,
+    W: FloatArray,
+    qm: FloatArray,
+    step: float,
+    aw: float,
+    au: float,
+) -> tuple[bool, float, float]:
+    """Whether every entry of ``qm`` is within the gate of the prediction, without it (compiled).
+
+    The prediction (:func:`judge_into`) moves the gate's estimate ``q̂`` by RK4 steps
+    under the input ``(aw, au)`` and the slip estimate; each step adds ``h/6`` of its
+    four stages' rates, ``k_1 + 2 k_2 + 2 k_3 + k_4``, each at a state near ``q̂``.
+    :func:`stage_rate_bounds` bounds every stage's rates, stage after stage, from how far
+    that stage can have moved; their weighted sum bounds how far the prediction is from
+    ``q̂``, heading by heading and in position. By the triangle inequality a measurement
+    whose distance from ``q̂`` plus that bound is within the gate is within the gate of
+    the prediction: the gate's verdict is "accepted" for every entry, without computing
+    the prediction. The distances are bounded too, to save their cost (``|Δx| + |Δy|``
+    for the position's, ``|Δθ_j|`` unwrapped for a heading's), and every bound grows by
+    :data:`BOUND_MARGIN` for rounding. A missing entry, one the bound cannot clear or a
+    prediction of more than :data:`BOUND_SUBSTEPS` RK4 steps returns False (the gate
+    then predicts). Scratch: ``W[6m:10m]``, the prediction's and the verdicts' area.
+
+    Returns
+    -------
+    (accepted, position, heading) : (bool, float, float)
+        Whether every entry is accepted, and the bounds on the position's and the worst
+        heading's innovation (m, rad).
+    """
+    m = qm.shape[0]
+    n = m - 3
+    qe = gate_offset(S, m)
+    dt = P[P_DT]
+    nsub = int(P[P_SUB]) * min(max(1, int(math.ceil(step / dt - 1e-9))), 100)
+    if nsub > BOUND_SUBSTEPS:
+        return False, 0.0, 0.0
+    h = step / nsub
+    # the deviation so far, the stages' weighted sum, two stages' bounds (n + 2 each)
+    dev, tot, ka, kb = 6 * m, 7 * m, 8 * m, 9 * m
+    for j in range(n + 2):
+        W[dev + j] = 0.0
+    for _ in range(nsub):
+        stage_rate_bounds(G, S, qe, aw, au, W, dev, ka, 0.0, ka)  # k_1, at the start
+        for j in range(n + 2):
+            W[tot + j] = W[ka + j]
+        stage_rate_bounds(G, S, qe, aw, au, W, dev, ka, 0.5 * h, kb)  # k_2, at h/2 k_1
+        for j in range(n + 2):
+            W[tot + j] += 2.0 * W[kb + j]
+        stage_rate_bounds(G, S, qe, aw, au, W, dev, kb, 0.5 * h, ka)  # k_3, at h/2 k_2
+        for j in range(n + 2):
+            W[tot + j] += 2.0 * W[ka + j]
+        stage_rate_bounds(G, S, qe, aw, au, W, dev, ka, h, kb)  # k_4, at h k_3
+        for j in range(n + 2):
+            W[dev + j] += h / 6.0 * (W[tot + j] + W[kb + j])
+    gm, ga = P[P_GATE_POSITION], P[P_GATE_ANGLE]
+    grow = 1.0 + BOUND_MARGIN
+    worst = 0.0
+    for j in range(n + 1):  # the headings θ_0 .. θ_n (|wrap(a)| <= |a|: not wrapped)
+        d = abs(qm[2 + j] - S[qe + 2 + j]) + grow * W[dev + j]
+        d += BOUND_MARGIN * (1.0 + abs(qm[2 + j]) + abs(S[qe + 2 + j]))
+        if not d <= ga:  # (a NaN entry fails too)
+            return False, 0.0, 0.0
+        worst = max(worst, d)
+    d = abs(qm[0] - S[qe]) + abs(qm[1] - S[qe + 1]) + grow * W[dev + n + 1]  # >= hypot
+    d += BOUND_MARGIN * (1.0 + abs(qm[0]) + abs(qm[1]) + abs(S[qe]) + abs(S[qe + 1]))
+    if not d <= gm:
+        return False, 0.0, 0.0
+    return True, d, worst
+
+
+@jit
+def judge_into(
+    P: FloatArray,
+    G: FloatArray,
+    S: FloatArray,
+    W: FloatArray,
+    t: float,
+    qm: FloatArray,
+    aw: float,
+    au: float,
+    step: float,
+) -> tuple[int, int, bool]:
+    """The gate's prediction and verdicts, its missing and rejected entries replaced (compiled).
+
+    :func:`gate_into`'s steps 2-4 (``docs/faults.md``): ``q̂`` advanced over ``step``
+    (s) under ``(aw, au)`` and the slip estimate into ``W[6m:7m]``, each entry's
+    verdict (``W[9m:10m]``: 0 accepted, 1 missing, 2 rejected), a true jump after
+    :data:`JUMP_CONFIRM` consistent samples, and the last raw measurement in ``S``.
+    Returns the entries replaced by the prediction, the entries rejected and whether
+    the rejected ones were taken as a true jump.
+    """
+    m = qm.shape[0]
+    zero = m - m
+    dt = P[P_DT]
+    qe = gate_offset(S, m)
+    qc = qe + m
+    nrep, nrej = 0, 0
+    jumped = False
+    # the prediction q̂(t) into W[6m:7m] (the estimator's area, free until step 2)
+    u = 10 * m
+    W[u], W[u + 1], W[u + 2], W[u + 3] = S[S_DW], S[S_DU], 0.0, 0.0
+    sub = int(P[P_SUB])
+    nsub = sub * min(max(1, int(math.ceil(step / dt - 1e-9))), 100)
+    no_table = np.zeros((1, 3, 2))
+    advance(
+        S,
+        qe,
+        t - step,
+        aw,
+        au,
+        G,
+        zero + 2,
+        W,
+        u,
+        no_table,
+        zero,
+        nsub,
+        step / nsub,
+        W,
+        W,
+        6 * m,
+        zero > 0,
+        W,
+        trig_offset(m),
+    )
+    pr = 6 * m
+    gm, ga = P[P_GATE_POSITION], P[P_GATE_ANGLE]
+    # the verdict per entry into W[9m:10m]: 0 accepted, 1 missing, 2 rejected
+    v = 9 * m
+    for i in range(m):
+        W[v + i] = 1.0 if qm[i] != qm[i] else 0.0
+    dpos = 0.0
+    if W[v] + W[v + 1] > 0.0:  # a position fix is both coordinates or neither
+        W[v], W[v + 1] = 1.0, 1.0
+    else:
+        dpos = math.hypot(qm[0] - W[pr], qm[1] - W[pr + 1])
+        if dpos > gm:
+            W[v], W[v + 1] = 2.0, 2.0
+    S[S_INNOVP], S[S_INNOVA] = dpos, 0.0  # what the gate saw (0 for a missing entry)
+    for i in range(2, m):
+        if W[v + i] == 0.0:
+            d = abs(wrap_angle(qm[i] - W[pr + i]))
+            S[S_INNOVA] = max(S[S_INNOVA], d)
+            if d > ga:
+                W[v + i] = 2.0
+    consistent = True  # every rejected entry within the gate of the last measurement
+    for i in range(m):
+        if W[v + i] == 2.0:
+            nrej += 1
+            if i >= 2 and abs(wrap_angle(qm[i] - S[qc + i])) > ga:
+                consistent = False
+    if W[v] == 2.0 and math.hypot(qm[0] - S[qc], qm[1] - S[qc + 1]) > gm:
+        consistent = False
+    if nrej == 0:
+        S[S_NCONF] = 0.0
+    else:
+        S[S_NCONF] = S[S_NCONF] + 1.0 if consistent else 1.0
+        if S[S_NCONF] >= JUMP_CONFIRM:  # a true jump: take it (the age runs on)
+            S[S_NCONF] = 0.0
+            nrej = 0
+            jumped = True
+            for i in range(m):
+                if W[v + i] == 2.0:
+                    W[v + i] = 0.0
+    for i in range(m):
+        S[qc + i] = W[pr + i] if W[v + i] == 1.0 else qm[i]  # the raw one, or q̂
+        if W[v + i] != 0.0:
+            nrep += 1
+            qm[i] = W[pr + i]
+    if nrej > 0:
+        S[S_NREJ] += 1.0
+    return nrep, nrej, jumped
 
 
 @jit
@@ -264,7 +497,9 @@ def gate_into(
 
     The prediction is the gate's last estimate ``q̂`` (in ``S``) advanced by the
     model (:func:`ntrailer.plant.advance`, the plant's own RK4 step) over the real
-    elapsed time under the input applied ``(aw, au)`` and the slip estimate. A missing
+    elapsed time under the input applied ``(aw, au)`` and the slip estimate
+    (:func:`judge_into`); it is computed only when :func:`within_gate` cannot show
+    every entry within the gate of it without (unless :data:`PREDICT_ALWAYS`). A missing
     entry (NaN), a position further than ``P[P_GATE_POSITION]`` from the prediction or a heading
     further than ``P[P_GATE_ANGLE]`` is replaced by the prediction, unless it is the
     :data:`JUMP_CONFIRM`-th consistent rejected sample in a row (then accepted). The
@@ -276,7 +511,6 @@ def gate_into(
     whole leaves ``qm`` bit for bit.
     """
     m = qm.shape[0]
-    zero = m - m
     dt = P[P_DT]
     k = int(S[S_K])
     qe = gate_offset(S, m)
@@ -300,87 +534,31 @@ def gate_into(
                 nrep += 1
             S[qc + i] = qm[i]
     else:
-        # the prediction q̂(t) into W[6m:7m] (the estimator's area, free until step 2),
-        # under the input that moved the plant into this measurement: with a delay D,
-        # the one applied at sample k - 1 - D (in the ring; at rest before it)
+        # the input that moved the plant into this measurement: with a delay D, the
+        # one applied at sample k - 1 - D (in the ring; at rest before it)
         D = int(P[P_DELAY])
         if D > 0:
             aw, au = 0.0, 0.0
             if k - 1 - D >= 0:
                 at = S_QPREV + 2 * m - 3 + 4 * (k % (D + 1))  # the ring's slot k - 1 - D
                 aw, au = S[at], S[at + 1]
-        u = 10 * m
-        W[u], W[u + 1], W[u + 2], W[u + 3] = S[S_DW], S[S_DU], 0.0, 0.0
-        sub = int(P[P_SUB])
-        nsub = sub * min(max(1, int(math.ceil(step / dt - 1e-9))), 100)
-        no_table = np.zeros((1, 3, 2))
-        advance(
-            S,
-            qe,
-            t - step,
-            aw,
-            au,
-            G,
-            zero + 2,
-            W,
-            u,
-            no_table,
-            zero,
-            nsub,
-            step / nsub,
-            W,
-            W,
-            6 * m,
-            zero > 0,
-            W,
-            trig_offset(m),
-        )
-        pr = 6 * m
-        gm, ga = P[P_GATE_POSITION], P[P_GATE_ANGLE]
-        # the verdict per entry into W[9m:10m]: 0 accepted, 1 missing, 2 rejected
-        v = 9 * m
-        for i in range(m):
-            W[v + i] = 1.0 if qm[i] != qm[i] else 0.0
-        dpos = 0.0
-        if W[v] + W[v + 1] > 0.0:  # a position fix is both coordinates or neither
-            W[v], W[v + 1] = 1.0, 1.0
+        fast, bound_p, bound_a = False, 0.0, 0.0
+        if PREDICT_ALWAYS:
+            pass
+        elif P[P_GATE_POSITION] == math.inf and P[P_GATE_ANGLE] == math.inf:
+            fast, bound_p, bound_a = True, math.inf, math.inf  # open: every entry passes,
+            for i in range(m):  # none predicted unless missing
+                if qm[i] != qm[i]:
+                    fast = False
         else:
-            dpos = math.hypot(qm[0] - W[pr], qm[1] - W[pr + 1])
-            if dpos > gm:
-                W[v], W[v + 1] = 2.0, 2.0
-        S[S_INNOVP], S[S_INNOVA] = dpos, 0.0  # what the gate saw (0 for a missing entry)
-        for i in range(2, m):
-            if W[v + i] == 0.0:
-                d = abs(wrap_angle(qm[i] - W[pr + i]))
-                S[S_INNOVA] = max(S[S_INNOVA], d)
-                if d > ga:
-                    W[v + i] = 2.0
-        consistent = True  # every rejected entry within the gate of the last measurement
-        for i in range(m):
-            if W[v + i] == 2.0:
-                nrej += 1
-                if i >= 2 and abs(wrap_angle(qm[i] - S[qc + i])) > ga:
-                    consistent = False
-        if W[v] == 2.0 and math.hypot(qm[0] - S[qc], qm[1] - S[qc + 1]) > gm:
-            consistent = False
-        if nrej == 0:
+            fast, bound_p, bound_a = within_gate(P, G, S, W, qm, step, aw, au)
+        if fast:  # within the gate of any prediction: every entry accepted, none predicted
             S[S_NCONF] = 0.0
-        else:
-            S[S_NCONF] = S[S_NCONF] + 1.0 if consistent else 1.0
-            if S[S_NCONF] >= JUMP_CONFIRM:  # a true jump: take it (the age runs on)
-                S[S_NCONF] = 0.0
-                nrej = 0
-                jumped = True
-                for i in range(m):
-                    if W[v + i] == 2.0:
-                        W[v + i] = 0.0
-        for i in range(m):
-            S[qc + i] = W[pr + i] if W[v + i] == 1.0 else qm[i]  # the raw one, or q̂
-            if W[v + i] != 0.0:
-                nrep += 1
-                qm[i] = W[pr + i]
-        if nrej > 0:
-            S[S_NREJ] += 1.0
+            S[S_INNOVP], S[S_INNOVA] = bound_p, bound_a  # (bounds on the innovations)
+            for i in range(m):
+                S[qc + i] = qm[i]
+        else:  # the prediction, the verdicts, a true jump
+            nrep, nrej, jumped = judge_into(P, G, S, W, t, qm, aw, au, step)
     # measured whole, and consistent with the model: a jump is trusted from the next
     # sample that agrees with it (a sensor that keeps disagreeing ends in the stop)
     full = nrep == 0 and not jumped
@@ -743,6 +921,16 @@ class ControllerParams:
         """Length of the controller's state vector."""
         return state_size(self.n, self.config.delay)
 
+    @cached_property
+    def measured_size(self) -> int:
+        """Entries of a measurement, ``n + 3`` (cached: every step checks it)."""
+        return self.n + 3
+
+    @cached_property
+    def keeps_measurement(self) -> bool:
+        """Whether the step's check keeps the measurement (no estimator keeps it)."""
+        return bool(self.P[P_EST] == ESTIMATOR_NONE)
+
 
 def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerParams:
     """The controller parameters of a run configuration (:class:`~ntrailer.config.RunConfig`).
@@ -928,16 +1116,20 @@ def _chain_oversteers(vehicle: Any, dock: DockStrategy, P: FloatArray) -> bool:
     return amplification * wanted > math.tan(P[P_PHIMAX]) / P[P_ELL]
 
 
-def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = None) -> FloatArray:
+def _measurement(
+    params: ControllerParams, q: ArrayLike, S: FloatArray | None = None, t: float | None = None
+) -> FloatArray:
     """``q`` as a new float array of the right length and finite, or InputError.
 
     Only real numbers are measurements: text (even ``"1.0"``), booleans and ``None``
     are refused, where numpy would convert them. Given the controller state ``S``,
     the headings are also unwrapped against its last measurement
     (:func:`check_and_unwrap`), and, without an estimator, stored as its last
-    measurement: call it after every other check of a step.
+    measurement: call it after every other check of a step. Given the step's time
+    ``t`` too, a ``t`` that repeats or precedes the last step's is refused first
+    (:func:`check_step`), the state unchanged.
     """
-    m = params.n + 3
+    m = params.measured_size
     if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (m,):
         arr = q.copy()  # the common case, fast
     elif q is None and S is not None:  # a dropout: nothing measured (issue 24)
@@ -949,8 +1141,9 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
             raise InputError(f"the measured state must be {m} numbers, got {q!r}") from None
         if raw.dtype.kind not in "iuf" and not (raw.dtype.kind == "O" and _all_real(raw)):
             raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
-        if not isinstance(q, np.ndarray):  # numpy reads True as 1 in a list of numbers
-            if raw.ndim and not _all_real(np.array(q, dtype=object)):
+        if not isinstance(q, np.ndarray) and raw.ndim:  # numpy reads True as 1 in a list
+            plain = isinstance(q, (list, tuple)) and _PLAIN_NUMBERS.issuperset(map(type, q))
+            if not plain and not _all_real(np.array(q, dtype=object)):
                 raise InputError(f"the measured state must be {m} real numbers, got {q!r}")
         arr = np.array(raw, dtype=float)
         if arr.shape != (m,):
@@ -960,8 +1153,15 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
             )
     if S is None:
         bad = check_and_unwrap(arr, _NO_STATE, False, False)
+    elif t is None:
+        bad = check_and_unwrap(arr, S, True, params.keeps_measurement)
     else:
-        bad = check_and_unwrap(arr, S, True, params.P[P_EST] == 0.0)
+        bad = check_step(arr, S, t, params.keeps_measurement)
+        if bad == TIME_REFUSED:
+            raise InputError(
+                f"t = {t!r} s is not after the last step's t = {float(S[S_TLAST])!r} s: a "
+                "repeated or backwards time is refused (the controller's state is unchanged)"
+            )
     if bad >= 0:
         raise InputError(
             f"the measured state's entry {bad} is {arr[bad]}, not a finite number within "
@@ -970,16 +1170,8 @@ def _measurement(params: ControllerParams, q: ArrayLike, S: FloatArray | None = 
     return arr
 
 
-def _check_time(S: FloatArray, t: float) -> None:
-    """Refuse a step time that repeats or precedes the last step's (the state unchanged)."""
-    if S[S_K] > 0 and S[S_KGATE] == S[S_K] - 1 and not t > S[S_TLAST]:
-        raise InputError(
-            f"t = {t!r} s is not after the last step's t = {float(S[S_TLAST])!r} s: a repeated or "
-            "backwards time is refused (the controller's state is unchanged)"
-        )
-
-
 _NO_STATE = np.zeros(0)
+_PLAIN_NUMBERS = frozenset((float, int))
 
 
 def _all_real(raw: NDArray[Any]) -> bool:
@@ -1034,6 +1226,23 @@ def check_and_unwrap(q: FloatArray, S: FloatArray, unwrap: bool, keep: bool) -> 
                 if q[i] == q[i]:
                     S[S_QPREV + i] = q[i]
     return -1
+
+
+TIME_REFUSED = -2
+""":func:`check_step`'s answer for a time that repeats or precedes the last step's."""
+
+
+@jit
+def check_step(q: FloatArray, S: FloatArray, t: float, keep: bool) -> int:
+    """:func:`check_and_unwrap` of a step at time ``t``, after the time's own check (compiled).
+
+    A ``t`` that is not after the last step's (the gate's ``S[S_TLAST]``, when the gate
+    saw the last step) gives :data:`TIME_REFUSED` and changes nothing; else the index
+    of ``q``'s first bad entry, or -1, as :func:`check_and_unwrap` with ``unwrap``.
+    """
+    if S[S_K] > 0 and S[S_KGATE] == S[S_K] - 1 and not t > S[S_TLAST]:
+        return TIME_REFUSED
+    return check_and_unwrap(q, S, True, keep)
 
 
 def init(params: ControllerParams, q0: ArrayLike | None = None) -> FloatArray:
@@ -1132,10 +1341,9 @@ def step(
     olw, olu = (params.P[P_OLW], params.P[P_OLU])
     if open_loop is not None:
         olw, olu = _pair("open_loop", open_loop)
-    _check_time(S, tk)
-    q = _measurement(params, q_measured, S)
+    q = _measurement(params, q_measured, S, tk)
     W = np.empty(work_size(params.n))
-    w0, u0, _ = step_into(params.P, params.G, S, W, tk, q, aw, au, olw, olu, params.T)
+    w0, u0, _ = step_predicting(params.P, params.G, S, W, tk, q, aw, au, olw, olu, params.T)
     return (w0, u0), S, _info(S)
 
 
@@ -1256,6 +1464,8 @@ class Controller:
         ``"search"``: the plan's keeper (ntrailer.replan) plans again when it is lost.
         """
         self._P, self._T, self._horizon = self.params.P, self.params.T, None
+        self._G = self.params.G
+        self._olw, self._olu = self._P.item(P_OLW), self._P.item(P_OLU)
         self._keeper = None
         self.plan_failure: str | None = None
         """A searched dock with no plan from its start: why (the tractor then stands)."""
@@ -1320,28 +1530,26 @@ class Controller:
         tk = _real("t", t)
         S = self._S
         P = self._P
-        if applied is None:
-            aw, au = S[S_OUTW], S[S_OUTU]
+        if applied is None:  # (Python floats: numba's dispatch types them fastest)
+            aw, au = S.item(S_OUTW), S.item(S_OUTU)
         else:
             aw, au = _pair("applied", applied)
-        olw, olu = P[P_OLW], P[P_OLU]
+        olw, olu = self._olw, self._olu
         if self._open_loop is not None:
             olw, olu = _pair("open_loop", self._open_loop(tk))
-        _check_time(S, tk)
-        q = self._measure(self.params, q_measured, S)  # the last check: it may store q
+        q = self._measure(self.params, q_measured, S, tk)  # the last check: it may store q
         if self.plan_failure is not None:  # a searched dock with no plan stands (no staging)
             S[S_OUTW] = S[S_OUTU] = 0.0
             return 0.0, 0.0
         if self._keeper is not None:  # a searched dock: plans again when it leaves its plan
-            G, W = self.params.G, self._W
-            return self._keeper.step(self._step_into, G, S, W, tk, q, aw, au, olw, olu)
+            return self._keeper.step(self._step_into, self._G, S, self._W, tk, q, aw, au, olw, olu)
         if self._horizon is not None:  # replans when it is time (a solve, synchronously)
             table = self._horizon.update(tk, q, S)
             self._T = self._T if table is None else table
-        w0, u0, _ = self._step_into(P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self._T)
+        w0, u0, _ = self._step_into(P, self._G, S, self._W, tk, q, aw, au, olw, olu, self._T)
         if self._step_into is not step_into:  # a first use: switch once it is compiled
             w0, u0 = float(w0), float(u0)  # as the compiled step returns them
-            self._switch((P, self.params.G, S, self._W, tk, q, aw, au, olw, olu, self._T))
+            self._switch((P, self._G, S, self._W, tk, q, aw, au, olw, olu, self._T))
         return w0, u0
 
     def _switch(self, step_args: tuple[Any, ...]) -> None:
@@ -1450,3 +1658,10 @@ def _check_changes(what: str, changes: Mapping[str, Any]) -> None:
 def _flat(changes: Mapping[str, Any]) -> dict[str, Any]:
     """Keyword changes in the flat TOML form (tuples become lists)."""
     return {k: list(v) if isinstance(v, tuple) else v for k, v in changes.items()}
+
+
+step_predicting = variant(
+    step_into, "predicting", gate_into=variant(gate_into, "predicting", PREDICT_ALWAYS=True)
+)
+""":func:`step_into` whose gate predicts at every sample (:data:`PREDICT_ALWAYS`): the
+same commands and state but for the innovations, which are exact (the pure :func:`step`)."""

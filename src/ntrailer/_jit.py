@@ -41,7 +41,6 @@ F = TypeVar("F", bound=Callable[..., Any])
 COMPILED = (
     "_jit",
     "_engine",
-    "_faulted",
     "_gym",
     "_lanes",
     "_replay",

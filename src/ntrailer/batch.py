@@ -409,6 +409,7 @@ def run_engine(
     config: Any = nb.config
     most = int(config.NUMBA_NUM_THREADS)
     workers = nb.get_num_threads() if threads is None else min(threads, most)
+    fault_out = None
     if lanes:
         from . import _lanes
 
@@ -432,41 +433,9 @@ def run_engine(
         args = (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table)
         args2 = (ol_tabled, K, R, stop, record, states, rec, meas, rows, max_beta, final, paths)
         args3 = (yards, clrs)
-        if B == 1:  # a single run (simulate): the loop itself, no range around it
-            # (row 0 of every input: the run's own, or the shared row of an unused one;
-            # axis 0 of these arrays is the batch's vehicles, not a packed vector's slots)
-            _announce(_engine.run_one)
-            calls = [
-                partial(
-                    _engine.run_one,
-                    P[0],
-                    G[0],
-                    beta_max[0],
-                    goal[0],
-                    q0[0],
-                    noise[0],
-                    bool(noisy[0]),
-                    int(kind[0]),
-                    p[0],
-                    table[0],
-                    rec_slip[0],
-                    ol_table[0],
-                    bool(ol_tabled[0]),
-                    K,
-                    R,
-                    bool(stop[0]),
-                    record,
-                    states[0],
-                    rec[0],
-                    meas[0],
-                    rows[0],
-                    max_beta[0],
-                    final[0],
-                    paths[0],
-                    yards[0],
-                    clrs[0],
-                )
-            ]
+        if B == 1 or any(c.faults for c in configs):  # one loop a run, on its own
+            calls, fault_out = _one_calls(configs, args, args2, args3, rows_rec, record)
+            _announce(calls[0].func)
         else:
             _announce(_engine.run_range)
             size = max(1, -(-B // (4 * workers)))  # a few ranges a thread, for the balance
@@ -474,9 +443,6 @@ def run_engine(
                 partial(_engine.run_range, lo, min(lo + size, B), *args, *args2, *args3)
                 for lo in range(0, B, size)
             ]
-    fault_out = None
-    if not lanes and any(c.faults for c in configs):  # issue 24: runs with injected faults
-        calls, fault_out = _fault_calls(configs, args, args2, args3, rows_rec, record)
     _spread(calls, workers)
     return {
         "faults": fault_out,
@@ -501,22 +467,25 @@ def _yard_rows(configs: Sequence[RunConfig]) -> FloatArray:
             out[i, : len(r)] = r
     return out
 
-def _fault_calls(
+
+def _one_calls(
     configs: Sequence[RunConfig],
     args: tuple[Any, ...],
     args2: tuple[Any, ...],
     args3: tuple[Any, ...],
     rows_rec: int,
     record: bool,
-) -> tuple[list[Any], list[dict[str, Any] | None]]:
-    """The engine's calls for a batch with faults: each run on its own (issue 24).
+) -> tuple[list[Any], list[dict[str, Any] | None] | None]:
+    """The engine's calls of a batch, each run's loop on its own (a single run, or faults).
 
-    A run with faults goes to :func:`ntrailer._faulted.run_faulted`, one without to
-    :func:`ntrailer._engine.run_one` (bit for bit as ever); both with the run's rows of
-    the inputs (``args``, ``args2``: :func:`run_engine`'s). Returns the calls and, per
-    run, the fault schedule and the loop's fault outputs (None without faults).
+    A run with faults (issue 24) goes to :data:`ntrailer._engine.run_faulted`, one
+    without to :func:`ntrailer._engine.run_one` (bit for bit as ever), with the run's
+    rows of the inputs (``args``, ``args2``, ``args3``: :func:`run_engine`'s; row 0 of an
+    input no run uses: the shared row). Returns the calls and, per run, the fault
+    schedule and the loop's fault outputs (None without faults; None for the batch
+    if no run has faults).
     """
-    from . import _engine, _faulted
+    from . import _engine
     from . import faults as fl
 
     (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table) = args
@@ -530,51 +499,23 @@ def _fault_calls(
         tv = v if kind[v] >= 6 else z
         sv = v if record else z
         mv = v if record and noisy[v] else z
-        if not c.faults:
-            out.append(None)
-            calls.append(
-                partial(
-                    _engine.run_one,
-                    P[v],
-                    G[v],
-                    beta_max[v],
-                    goal[v],
-                    q0[v],
-                    noise[nv],
-                    bool(noisy[v]),
-                    int(kind[v]),
-                    p[v],
-                    table[tv],
-                    rec_slip[tv],
-                    ol_table[v if ol_tabled[v] else z],
-                    bool(ol_tabled[v]),
-                    K,
-                    R,
-                    bool(stop[v]),
-                    record,
-                    states[sv],
-                    rec[sv],
-                    meas[mv],
-                    rows[v],
-                    max_beta[v],
-                    final[v],
-                    paths[v],
-                    yards[v],
-                    clrs[v],
-                )
-            )
-            continue
-        sched = fl.schedule(c)
-        fo = {
-            "schedule": sched,
-            "fout": np.zeros(fl.FOUT),
-            "stops": np.zeros((fl.MAX_STOPS, fl.STOP_COLUMNS)),
-            "frec": np.zeros((rows_rec if record else 1, fl.FREC)),
-        }
+        faults: tuple[Any, ...]
+        if c.faults:
+            sched = fl.schedule(c)
+            fo = {
+                "schedule": sched,
+                "fout": np.zeros(fl.FOUT),
+                "stops": np.zeros((fl.MAX_STOPS, fl.STOP_COLUMNS)),
+                "frec": np.zeros((rows_rec if record else 1, fl.FREC)),
+            }
+            faults = (sched["tau"], sched["add"], fo["frec"], fo["fout"], fo["stops"])
+            kernel = _engine.run_faulted
+        else:
+            fo, faults, kernel = None, _engine.no_faults(q0.shape[1]), _engine.run_one
         out.append(fo)
         calls.append(
             partial(
-                _faulted.run_faulted,
+                kernel,
                 P[v],
                 G[v],
                 beta_max[v],
@@ -584,6 +525,10 @@ def _fault_calls(
                 bool(noisy[v]),
                 int(kind[v]),
                 p[v],
+                table[tv],
+                rec_slip[tv],
+                ol_table[v if ol_tabled[v] else z],
+                bool(ol_tabled[v]),
                 K,
                 R,
                 bool(stop[v]),
@@ -595,14 +540,12 @@ def _fault_calls(
                 max_beta[v],
                 final[v],
                 paths[v],
-                sched["tau"],
-                sched["add"],
-                fo["frec"],
-                fo["fout"],
-                fo["stops"],
+                yards[v],
+                clrs[v],
+                *faults,
             )
         )
-    return calls, out
+    return calls, out if any(o is not None for o in out) else None
 
 
 def _tabulate_input(f: Any, K: int, dt: float) -> FloatArray:

@@ -16,7 +16,7 @@ noise's). A sample whose time does not follow the last stepped one (a late sampl
 overtaken by the next) is refused by the controller, as :meth:`Controller.step
 <ntrailer.controller.Controller.step>` refuses it, and the command is held. The plant
 holds each command from its sample's time to the next one's
-(:func:`ntrailer._faulted.run_faulted`); the summary's times stay on the ``k dt`` grid.
+(:data:`ntrailer._engine.run_faulted`); the summary's times stay on the ``k dt`` grid.
 """
 
 from __future__ import annotations
@@ -167,13 +167,14 @@ def schedule(config: Any) -> dict[str, Any]:
     return {"tau": tau, "add": add, "dropouts": dropouts, "outliers": outliers}
 
 
-# the compiled loop's outputs (ntrailer._faulted): the per-run vector FOUT
+# the compiled loop's outputs (ntrailer._engine.run_faulted): the per-run vector FOUT
 (F_REFUSED, F_DW, F_DU, F_RATIO, F_OUTSIDE, F_STEPS, F_WMAX, F_UMAX, F_NSTOPS) = range(9)
 (F_NPRED, F_TPRED, F_NREJ, F_NDROP, F_NSTOP) = range(9, 14)
 FOUT = 14
 # per recorded stop: start, standstill, resumed (s; NaN if not), distance (m), speed (m/s)
 STOP_COLUMNS = 5
 # per recorded row: measurement status of the last step, rejected entries, refused samples
+(FREC_MODE, FREC_REJECTED, FREC_REFUSED) = range(3)
 FREC = 3
 
 

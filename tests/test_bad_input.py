@@ -56,13 +56,17 @@ SCENARIOS = [  # (file, message), from tests/test_reproduce.py
 CASES = [
     # --- issue 14: resource bounds, refused by the budget before any work ---------------
     row("substeps-1e6", ["simulate", "--substeps", "1000000"], match="substeps"),
-    row("record-stride-0", ["simulate", "--record-stride", "0"], match="--record-stride '0'"),
+    row(
+        "record-stride-0",
+        ["simulate", "--record-stride", "0"],
+        match="record_stride = 0 must be >= 1",
+    ),
     row("record-stride-neg", ["simulate", "--record-stride", "-1"], match="must be >= 1"),
     row("record-stride-x", ["simulate", "--record-stride", "x"], match="not an integer"),
     row(
         "animate-record-stride-0",
         ["animate", "--record-stride", "0", "--out", "a.gif"],
-        match="--record-stride '0'",
+        match="record_stride = 0 must be >= 1",
     ),
     row(
         "animate-from-record-stride",

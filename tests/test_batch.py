@@ -122,8 +122,10 @@ def test_batch_equals_single_runs_for_every_feature(substeps):
 
 
 def test_batch_refuses_mixed_shapes():
-    with pytest.raises(ValueError, match="same trailers, dt, duration and substeps"):
+    with pytest.raises(ValueError, match="same trailers, dt, duration, substeps and record_stride"):
         simulate_batch([nt.RunConfig(), nt.RunConfig(dt=0.002)])
+    with pytest.raises(ValueError, match="record_stride = 4; the first has .* record_stride = 1"):
+        simulate_batch([nt.RunConfig(), nt.RunConfig(record_stride=4)], record=True)
     with pytest.raises(ValueError, match="at least one run"):
         simulate_batch([])
 

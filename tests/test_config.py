@@ -211,14 +211,13 @@ def test_readme_has_a_row_for_every_key_and_the_other_flags():
         "--json",
         "--plot",
         "--npz",
-        "--record-stride",
         "--write-mjcf",
         "--rosbag",
         "--mcap",
     )
     for flag in (*flags, "-q"):
         assert any(f"`{flag}" in f for f in firsts), flag
-    assert len(rows) == len(TABLE) + 10  # with --write-mjcf, --rosbag and --mcap
+    assert len(rows) == len(TABLE) + 9  # with --write-mjcf, --rosbag and --mcap
     assert markdown_table().count("\n") == len(TABLE) + 2 + 2
 
 
@@ -354,6 +353,11 @@ BAD = {
         (50.0, "dt = 50 s is longer than duration = 20 s"),
         (1e-9, "samples; at most 50000000 are allowed"),
         ("fast", "dt = 'fast' must be a number, not str"),
+    ],
+    "record_stride": [
+        (0, "record_stride = 0 must be >= 1"),
+        (-3, "record_stride = -3 must be >= 1"),
+        (2.5, "record_stride = 2.5 must be an integer, not float"),
     ],
     "substeps": [
         (0, "substeps = 0 must be >= 1"),

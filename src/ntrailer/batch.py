@@ -44,7 +44,7 @@ from ._offsets import (
     REC_U0,
     REC_W0,
 )
-from .config import RunConfig
+from .config import RunConfig, recorded_rows
 from .controller import params as controller_params
 from .controller import state_size
 from .errors import InputError
@@ -58,7 +58,6 @@ __all__ = [
     "ENGINES",
     "METRICS",
     "check_engine",
-    "check_record_stride",
     "check_threads",
     "choose_lanes",
     "lanes_support",
@@ -82,8 +81,8 @@ class BatchResult:
     max_joint_angles : ndarray, shape (B, n)
     final_state : ndarray, shape (B, n+3)
     states : ndarray, shape (B, K+1, n+3), or None
-        Recorded trajectories (``record=True``); rows past a stop are zero. With a
-        ``record_stride`` ``R``: ``ceil(K / R) + 1`` rows, the samples ``0, R, 2R, ...``
+        Recorded trajectories (``record=True``); rows past a stop are zero. With the
+        runs' ``record_stride`` ``R``: ``ceil(K / R) + 1`` rows, the samples ``0, R, 2R, ...``
         and the final state (and ``ceil(K / R)`` rows in ``inputs``, ``record`` and
         ``measured``).
     inputs : ndarray, shape (B, K, 2), or None
@@ -121,18 +120,19 @@ class BatchResult:
         return self.metrics[:, METRICS.index("status")] >= 2.0
 
 
-def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int]:
+def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int, int]:
     if not configs:
         raise InputError("a batch needs at least one run")
     first = configs[0]
-    shape = (first.vehicle.n, first.dt, first.samples, first.substeps)
+    shape = (first.vehicle.n, first.dt, first.samples, first.substeps, first.record_stride)
     for i, c in enumerate(configs):
-        if (c.vehicle.n, c.dt, c.samples, c.substeps) != shape:
+        if (c.vehicle.n, c.dt, c.samples, c.substeps, c.record_stride) != shape:
             raise InputError(
-                f"run {i}: every run of a batch needs the same trailers, dt, duration and "
-                f"substeps (n = {c.vehicle.n}, dt = {c.dt:g}, {c.samples} samples, "
-                f"substeps = {c.substeps}; the first has n = {shape[0]}, dt = {shape[1]:g}, "
-                f"{shape[2]} samples, substeps = {shape[3]})"
+                f"run {i}: every run of a batch needs the same trailers, dt, duration, "
+                f"substeps and record_stride (n = {c.vehicle.n}, dt = {c.dt:g}, "
+                f"{c.samples} samples, substeps = {c.substeps}, record_stride = "
+                f"{c.record_stride}; the first has n = {shape[0]}, dt = {shape[1]:g}, "
+                f"{shape[2]} samples, substeps = {shape[3]}, record_stride = {shape[4]})"
             )
     return shape
 
@@ -205,30 +205,6 @@ def _cached(dispatcher: Any) -> bool:
         return True
 
 
-def check_record_stride(record_stride: Any) -> int:
-    """Refuse a record stride that is not an integer >= 1.
-
-    Parameters
-    ----------
-    record_stride : int
-
-    Returns
-    -------
-    int
-
-    Raises
-    ------
-    InputError
-    """
-    if (
-        isinstance(record_stride, bool)
-        or not isinstance(record_stride, int | np.integer)
-        or record_stride < 1
-    ):
-        raise InputError(f"record_stride = {record_stride!r} must be an integer >= 1")
-    return int(record_stride)
-
-
 def check_threads(threads: Any) -> int | None:
     """Refuse a thread count that is not None or an integer >= 1.
 
@@ -249,24 +225,6 @@ def check_threads(threads: Any) -> int | None:
     if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
         raise InputError(f"threads = {threads!r} must be an integer >= 1 (or None: every core)")
     return int(threads)
-
-
-def recorded_rows(samples: int, record_stride: int = 1) -> int:
-    """Interval rows a run of ``samples`` samples records every ``record_stride``-th sample.
-
-    The samples ``k = 0, R, 2R, ... < samples``: ``ceil(samples / R)`` rows (the states
-    have one row more, the final state).
-
-    Parameters
-    ----------
-    samples : int
-    record_stride : int
-
-    Returns
-    -------
-    int
-    """
-    return -(-int(samples) // int(record_stride))
 
 
 ENGINES = ("auto", "lanes", "scalar")
@@ -342,21 +300,20 @@ def run_engine(
     configs: Sequence[RunConfig],
     record: bool,
     threads: int | None = None,
-    record_stride: int = 1,
     engine: str = "auto",
 ) -> dict[str, Any]:
     """Run configs on the engine; the raw arrays (for :func:`simulate_batch` and simulate).
 
-    With ``record``, the samples ``0, R, 2R, ...`` (``R = record_stride``) and the final
-    state are recorded: ``ceil(K / R)`` record rows and one state row more per run.
+    With ``record``, the samples ``0, R, 2R, ...`` (``R``: the runs' ``record_stride``)
+    and the final state are recorded: ``ceil(K / R)`` record rows and one state row
+    more per run (:func:`ntrailer.config.recorded_samples`).
     ``engine`` is one of :data:`ENGINES`; both engines give the same rows, bit for bit.
     """
     import numba as nb
 
-    R = check_record_stride(record_stride)
     threads = check_threads(threads)
     lanes = choose_lanes(configs, record, check_engine(engine))
-    n, dt, K, sub = _check(configs)
+    n, dt, K, sub, R = _check(configs)
     rows_rec = recorded_rows(K, R)
     B = len(configs)
     m = n + 3
@@ -567,7 +524,6 @@ def simulate_batch(
     configs: Sequence[RunConfig],
     record: bool = False,
     threads: int | None = None,
-    record_stride: int = 1,
     engine: str = "auto",
 ) -> BatchResult:
     """Simulate many runs at once with the compiled engine.
@@ -575,7 +531,10 @@ def simulate_batch(
     Parameters
     ----------
     configs : sequence of RunConfig
-        Runs with the same ``n``, ``dt``, ``duration`` and ``substeps``.
+        Runs with the same ``n``, ``dt``, ``duration``, ``substeps`` and
+        ``record_stride`` (with ``record``, every ``record_stride``-th sample
+        ``0, R, 2R, ...`` and the final state are kept; the summaries still see every
+        sample).
     record : bool
         Keep every trajectory (memory ``B (K+1) (n+3)`` floats and ``13 B K`` more)
         as well as the summaries.
@@ -583,9 +542,6 @@ def simulate_batch(
         Threads, an integer >= 1 (default: numba's thread count, all cores unless
         ``NUMBA_NUM_THREADS`` says fewer; at most that many); anything else raises
         :class:`~ntrailer.errors.InputError`.
-    record_stride : int
-        With ``record``, keep every ``record_stride``-th sample (``0, R, 2R, ...``)
-        and the final state; the summaries still see every sample.
     engine : {"auto", "lanes", "scalar"}
         The lane engine (:mod:`ntrailer._lanes`), the scalar one, or the lanes when
         they support the batch (:data:`ENGINES`): the same summaries, bit for bit.
@@ -594,7 +550,7 @@ def simulate_batch(
     -------
     BatchResult
     """
-    out = run_engine(configs, record, threads, record_stride, engine)
+    out = run_engine(configs, record, threads, engine)
     rec = out["record"]
     return BatchResult(
         configs=tuple(configs),

@@ -275,19 +275,11 @@ RECORD_WAY = "a larger --record-stride"
 """The way out of a recording too large: record every K-th sample (``--record-stride K``)."""
 
 
-def recorded_samples(config: Any, record_stride: int = 1) -> int:
-    """Samples a run records with ``record_stride``: ``ceil(samples / record_stride)``.
+def recorded_samples(config: Any) -> int:
+    """The record rows of a run: :func:`ntrailer.config.recorded_rows` of its samples and stride."""
+    from .config import recorded_rows
 
-    Parameters
-    ----------
-    config : RunConfig
-    record_stride : int
-
-    Returns
-    -------
-    int
-    """
-    return -(-int(config.samples) // max(1, int(record_stride)))
+    return recorded_rows(config.samples, config.record_stride)
 
 
 @dataclass
@@ -342,7 +334,6 @@ class Budget:
         runs: int = 1,
         kept: int | None = None,
         ways: Sequence[str] | None = None,
-        record_stride: int | None = None,
     ) -> None:
         """Add the work of ``runs`` single runs of ``config`` and the memory of ``kept``.
 
@@ -354,20 +345,18 @@ class Budget:
         kept : int, optional
             How many of the recorded runs are in memory at once (default ``runs``).
         ways : sequence of str, optional
-            Ways out (default :func:`run_ways`).
-        record_stride : int, optional
-            The run records every ``record_stride``-th sample (``--record-stride``);
-            given, the recording's ways out name a larger one.
+            Ways out (default :func:`run_ways`); the recording's also name a larger
+            ``--record-stride`` (the run records every ``record_stride``-th sample).
         """
         ways = list(run_ways(config) if ways is None else ways)
-        K = recorded_samples(config, record_stride or 1)
+        K = recorded_samples(config)
         kept = runs if kept is None else kept
         numbers = recorded_numbers(config)
         self.add_memory(
             f"recording {_count(K)} samples of {_count(numbers)} numbers"
             + (f" for {kept} runs" if kept > 1 else ""),
             kept * K * numbers * RECORD_BYTES,
-            [*ways, RECORD_WAY] if record_stride is not None else ways,
+            [*ways, RECORD_WAY],
         )
         self.add_work(
             _work_text(config) + (f" x {runs} runs" if runs > 1 else ""),
@@ -602,7 +591,6 @@ def for_run(
     plot: Path | None = None,
     npz: Path | None = None,
     what: str = "this run",
-    record_stride: int = 1,
 ) -> Budget:
     """The budget of one single run and the outputs written from its result.
 
@@ -612,18 +600,16 @@ def for_run(
     json, plot, npz : Path, optional
         The outputs of ``simulate`` (``--json``, ``--plot``, ``--npz``).
     what : str
-        For the messages.
-    record_stride : int
-        The run records every ``record_stride``-th sample: the recording and the
-        outputs are that many times smaller (the work is not).
+        For the messages. The run records every ``record_stride``-th sample: the
+        recording and the outputs are that many times smaller (the work is not).
 
     Returns
     -------
     Budget
     """
     b = Budget(what)
-    b.add_run(config, record_stride=record_stride)
-    K = recorded_samples(config, record_stride)
+    b.add_run(config)
+    K = recorded_samples(config)
     ways = [*run_ways(config), RECORD_WAY]
     if json is not None:
         numbers = K * json_numbers(config)

@@ -171,12 +171,6 @@ OUTPUTS = (
     Option(("--plot",), "PATH.png", "draw the paths and the vehicle"),
     Option(("--npz",), "PATH.npz", "write the result's arrays in binary (long runs)"),
     Option(
-        ("--record-stride",),
-        "K",
-        "record every K-th sample (integer >= 1; 1): K times less memory and file, "
-        "the summary still from every sample",
-    ),
-    Option(
         ("--write-mjcf",),
         "FILE.xml",
         "write the physics plant's MuJoCo model of this run's vehicle and ground (opens in "
@@ -379,11 +373,6 @@ def _samples(result: Any) -> int:
     return round(float(result.t[-1]) / float(result.config["dt"]))
 
 
-def _record_stride(args: argparse.Namespace) -> int:
-    """``--record-stride`` as an integer >= 1 (default 1)."""
-    return _positive_int("--record-stride", args.record_stride) or 1
-
-
 JSON_ROWS = 2000
 """The most sample rows ``simulate --json`` writes without ``--record-stride``."""
 
@@ -416,20 +405,20 @@ def _check_seed(config: RunConfig) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .batch import recorded_rows
     from .budget import for_run
+    from .config import recorded_rows
     from .outputs import Outputs
 
     config = resolve_run(args)
     _check_seed(config)
-    stride = _record_stride(args)
+    stride = config.record_stride
     with Outputs() as out:  # every output checked before the work, written all or none
         js = out.file("--json", args.json, (".json",))
         png = out.file("--plot", args.plot, (".png",))
         npz = out.file("--npz", args.npz, (".npz",))
         xml = out.file("--write-mjcf", args.write_mjcf, (".xml",))
         bag, mcap = _declare_ros(out, args)
-        budget = for_run(config, json=js, plot=png, npz=npz, record_stride=stride)
+        budget = for_run(config, json=js, plot=png, npz=npz)
         _budget_ros(budget, config.vehicle.n, recorded_rows(config.samples, stride), bag, mcap)
         budget.check(force=args.force)
         if xml is not None:
@@ -441,8 +430,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             from ._startup import first_run
 
             first_run(config)
-        result = simulate(config, record_stride=stride)
-        thin = 1 if args.record_stride is not None else json_stride(config.samples)
+        result = simulate(config)
+        thin = 1 if stride > 1 or args.record_stride is not None else json_stride(config.samples)
         json_rows = 0
         if js is not None:
             written = result.thinned(thin)
@@ -669,8 +658,8 @@ def _read_result(path: str) -> Any:
 
 def _cmd_animate(args: argparse.Namespace) -> int:
     from .animate import _writer, animate, check_dpi, check_fps
-    from .batch import recorded_rows
     from .budget import Budget, add_animation, for_run
+    from .config import recorded_rows
     from .outputs import Outputs, check_file
 
     try:
@@ -682,11 +671,8 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     _writer(Path(args.out), fps)  # a bad suffix or a missing ffmpeg: before any work
     out = check_file("--out", args.out, (".gif", ".mp4"))
     gif = out.suffix.lower() == ".gif"
-    record_stride = _record_stride(args)
     if args.from_json:
         flags = _run_flags_given(args)
-        if args.record_stride is not None:
-            flags.append("--record-stride")
         if flags:
             raise _UsageError(f"--from cannot be combined with run flags ({', '.join(flags)})")
         result = _read_result(args.from_json)
@@ -697,9 +683,10 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     else:
         config = resolve_run(args)
         _check_seed(config)
+        record_stride = config.record_stride
         samples = recorded_rows(config.samples, record_stride)
         dt = config.dt * record_stride
-        budget = for_run(config, what="this animation", record_stride=record_stride)
+        budget = for_run(config, what="this animation")
     if stride is not None and stride > samples:
         what = "recorded samples" if record_stride > 1 else "samples"
         raise _UsageError(f"--stride {stride} is more than the run's {samples} {what}")
@@ -711,7 +698,7 @@ def _cmd_animate(args: argparse.Namespace) -> int:
         budget.check(force=args.force)
         if not args.from_json:
             _plan_first(config, args)
-            result = simulate(config, record_stride=record_stride)
+            result = simulate(config)
         _write_ros(outputs, bag, mcap, result, None if args.from_json else config)
         count = animate(result, out, fps=fps, stride=stride, dpi=dpi, progress=_progress(args))
         outputs.commit()
@@ -867,12 +854,6 @@ def build_parser() -> argparse.ArgumentParser:
         "--stride",
         metavar="K",
         help="recorded samples per frame (default: real time)",
-    )
-    a.add_argument(
-        "--record-stride",
-        metavar="K",
-        help="record every K-th sample of the run (integer >= 1; 1); --stride then counts "
-        "recorded samples",
     )
     a.add_argument("--dpi", metavar="DPI", help="resolution of the 8 x 6.5 in frames (80)")
     for opt in ROS_OUTPUTS:

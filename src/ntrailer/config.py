@@ -41,6 +41,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from .control import Gains
 from .errors import InputError
 from .limits import Limits
@@ -58,6 +60,8 @@ __all__ = [
     "Range",
     "RunConfig",
     "Sensing",
+    "recorded_rows",
+    "recorded_samples",
     "default_initial",
     "list_presets",
     "load_preset",
@@ -780,6 +784,43 @@ class FaultSpecs(Kind):
 
 # -- the table -----------------------------------------------------------------------
 
+
+def recorded_samples(steps: int, record_stride: int) -> np.ndarray:
+    """The samples a run of ``steps`` samples records: ``0, R, 2R, ... < steps``, then ``steps``.
+
+    The one formula of the record (key ``record_stride``, ``R``): the record rows (the
+    inputs, the slip, the phase, the measurement) are those of the samples before
+    ``steps``, ``ceil(steps / R)`` of them (:func:`recorded_rows`), and the states have
+    one row more, the final state.
+
+    Parameters
+    ----------
+    steps : int
+        Samples the run took (``K``, or fewer after a stop).
+    record_stride : int
+        ``R >= 1``.
+
+    Returns
+    -------
+    ndarray of int, ``ceil(steps / R) + 1`` entries
+
+    Examples
+    --------
+    >>> recorded_samples(7, 3).tolist()
+    [0, 3, 6, 7]
+    """
+    return np.r_[np.arange(0, int(steps), int(record_stride)), int(steps)]
+
+
+def recorded_rows(steps: int, record_stride: int) -> int:
+    """How many record rows :func:`recorded_samples` gives: ``ceil(steps / R)``.
+
+    >>> recorded_rows(7, 3), recorded_rows(6, 3)
+    (3, 2)
+    """
+    return len(range(0, int(steps), int(record_stride)))
+
+
 GROUPS = {
     "run": "run (flags override --config)",
     "limits": "actuator and joint limits",
@@ -787,6 +828,7 @@ GROUPS = {
     "drive": "drive outputs (extra columns in the JSON result)",
     "yard": "yard: footprints, obstacles, walls and clearance (docs/yards.md)",
     "physics": "physics plant (needs pip install 'ntrailer[physics]')",
+    "record": "recording",
 }
 """The command line's argument groups of run keys: id -> title."""
 
@@ -978,6 +1020,16 @@ TABLE: tuple[Key, ...] = (
         meaning="fixed RK4 steps per sample",
         default=1,
         metavar="K",
+    ),
+    Key(
+        name="record_stride",
+        kind=Integer(Range(1, MAX_SAMPLES, integer=True)),
+        meaning="record every K-th sample (`k = 0, K, 2K, …`) and the final state: K times "
+        "less memory and file; the summary is still accounted from every sample",
+        default=1,
+        metavar="K",
+        group="record",
+        allowed_text="an integer ≥ 1",
     ),
     Key(
         name="gains",

@@ -937,7 +937,7 @@ def replay(
     row = np.empty(M_SIZE)
     mt.finish(acc, states[K], goal, dt, S[S_PTIME], row)
     summary = mt.summary(row, max_beta, mt.final_joint_angles(q0, states[K]))
-    result = _result(config, np.arange(K + 1), states, rec, None, summary, 1, "replay")
+    result = _result(config, np.arange(K + 1), states, rec, None, summary, "replay", 1)
     report: dict[str, Any] = {
         "topics": dataclasses.asdict(topics),
         "applied": "logged" if use_log else "commanded",

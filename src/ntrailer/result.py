@@ -215,10 +215,7 @@ class Result:
     def __post_init__(self) -> None:
         if not isinstance(self.plant, str) or not self.plant:
             raise InputError(f"plant = {self.plant!r} must be a non-empty string")
-        R = self.record_stride
-        if isinstance(R, bool) or not isinstance(R, int | np.integer) or R < 1:
-            raise InputError(f"record_stride = {R!r} must be an integer >= 1")
-        object.__setattr__(self, "record_stride", int(R))
+        object.__setattr__(self, "record_stride", _check_stride(self.record_stride))
         object.__setattr__(self, "phases", tuple(PhaseRecord(p) for p in self.phases))
         for name in ("t", "state", "tractor_input", "trailer_command", "slip", "slip_estimate"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
@@ -274,7 +271,7 @@ class Result:
             return None if a is None else np.array(a[r])
 
         return Result(
-            config=dict(self.config),
+            config={**self.config, "record_stride": int(stride)},
             t=np.array(self.t[ks]),
             state=np.array(self.state[ks]),
             tractor_input=np.array(self.tractor_input[rows]),
@@ -627,6 +624,15 @@ def _check_numbers(config: Mapping[str, Any], key: str, count: int | None) -> li
     return out
 
 
+def _check_stride(R: Any) -> int:
+    """A result's ``record_stride`` checked as the run key is (an integer >= 1)."""
+    if isinstance(R, bool) or not isinstance(R, int | np.integer):
+        raise InputError(f"record_stride = {R!r} must be an integer >= 1")
+    from .config import KEY
+
+    return int(KEY["record_stride"].check(int(R), 0))
+
+
 def _check_config_keys(config: Mapping[str, Any], n: int) -> None:
     """Check each stored run key as a fresh one is checked (its type, range, names).
 
@@ -687,8 +693,7 @@ def _checked_fields(data: Any) -> dict[str, Any]:
     R = data.get("record_stride", 1)
     if isinstance(R, np.ndarray) and R.shape == () and R.dtype.kind in "iu":
         R = int(R)
-    if isinstance(R, bool) or not isinstance(R, int) or R < 1:
-        raise InputError(f"record_stride = {R!r} must be an integer >= 1")
+    R = _check_stride(R)
     samples = t / dt  # the sample index of each row
     last = round(float(samples[-1]))
     want = np.r_[np.arange(K) * R, last]

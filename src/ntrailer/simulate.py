@@ -53,7 +53,7 @@ from ._offsets import (
     S_WANTW,
     S_WN,
 )
-from .config import RunConfig
+from .config import RunConfig, recorded_rows, recorded_samples
 from .errors import InputError
 from .geometry import clearance_sample, clearance_start, clearance_summary, yard_array, yard_views
 from .result import Result
@@ -132,28 +132,10 @@ def _phases(codes: np.ndarray, t: np.ndarray) -> tuple[dict[str, Any], ...]:
     return tuple({"t": float(t[k]), "name": PHASES[int(codes[k])]} for k in ks)
 
 
-def recorded_samples(steps: int, record_stride: int) -> np.ndarray:
-    """The sample indices a run of ``steps`` samples records: ``0, R, 2R, ... < steps``, ``steps``.
-
-    Parameters
-    ----------
-    steps : int
-        Samples the run took (``K``, or fewer after a stop).
-    record_stride : int
-        ``R``.
-
-    Returns
-    -------
-    ndarray of int, ``ceil(steps / R) + 1`` entries
-    """
-    return np.r_[np.arange(0, steps, record_stride), steps]
-
-
 def simulate(
     config: RunConfig | None = None,
     /,
     plant: Any = None,
-    record_stride: int = 1,
     **changes: Any,
 ) -> Result:
     """Simulate one run of the tractor and its trailers.
@@ -169,15 +151,15 @@ def simulate(
         engine or, with ``plant = "mujoco"``, :class:`ntrailer.physics.MujocoPlant`
         of the config. Any object with ``reset(q0)``, ``advance(t, v0, dt, slip) -> q``
         and ``state()`` works; the result's ``plant`` is its ``name``.
-    record_stride : int
-        Record every ``record_stride``-th sample (``k = 0, R, 2R, ...``) and the final
-        state instead of every sample, so a long run takes ``R`` times less memory and
-        file; the summary is still computed from every sample. ``t`` then steps by
-        ``R·dt`` (the last step may be shorter), and the interval rows (``slip``,
-        ``tractor_input``, ...) are the values at the recorded samples.
     **changes
         Fields of :class:`~ntrailer.config.RunConfig` to set or override, e.g.
-        ``simulate(slip="paper", estimator="model")``.
+        ``simulate(slip="paper", estimator="model")``. The key ``record_stride`` ``R``
+        records every ``R``-th sample (``k = 0, R, 2R, ...``) and the final state
+        instead of every sample, so a long run takes ``R`` times less memory and file;
+        the summary is still computed from every sample. ``t`` then steps by ``R·dt``
+        (the last step may be shorter), and the interval rows (``slip``,
+        ``tractor_input``, ...) are the values at the recorded samples
+        (:func:`~ntrailer.config.recorded_samples`).
 
     Returns
     -------
@@ -200,9 +182,9 @@ def simulate(
         config = RunConfig(**changes)
     elif changes:
         config = config.replace(**changes)
-    from .batch import check_record_stride, recorded_rows, run_engine
+    from .batch import run_engine
 
-    R = check_record_stride(record_stride)
+    R = config.record_stride
     if config.planner == "search" and config.dock_plan is None:  # in a yard: no staging
         raise SimulationError(f"no plan: {config.plan_failure}")
     if plant is None and config.plant == "mujoco":
@@ -219,8 +201,8 @@ def simulate(
                 "faults are injected on the kinematic engine; with a plant of your own, "
                 "feed the controller None or NaN entries yourself (docs/faults.md)"
             )
-        return _simulate_plant(config, plant, R)
-    out = run_engine([config], record=True, record_stride=R)
+        return _simulate_plant(config, plant)
+    out = run_engine([config], record=True)
     row, beta = out["rows"][0], out["max_beta"][0]
     final = mt.final_joint_angles(np.asarray(config.initial), out["final"][0])
     summary = mt.summary(row, beta, final)
@@ -244,7 +226,6 @@ def simulate(
         rec,
         None if out["measured"] is None else out["measured"][0, :rows],
         summary,
-        R,
     )
 
 
@@ -255,12 +236,14 @@ def _result(
     rec: np.ndarray,
     measured: np.ndarray | None,
     summary: dict[str, Any],
-    record_stride: int,
     plant: str = "kinematic",
+    record_stride: int | None = None,
 ) -> Result:
+    """The result of a run's recorded samples ``ks`` (at the config's stride unless given)."""
     t = ks * config.dt
+    stride = config.record_stride if record_stride is None else record_stride
     return Result(
-        config=config.to_dict(),
+        config={**config.to_dict(), "record_stride": stride},
         t=t,
         state=states,
         tractor_input=rec[:, REC_W0 : REC_U0 + 1],
@@ -272,7 +255,7 @@ def _result(
         measured_state=measured if config.noisy else None,
         phases=_phases(rec[:, REC_PHASE], t),
         summary=summary,
-        record_stride=record_stride,
+        record_stride=stride,
         reference_path=_reference_path(config),
         plant=plant,
     )
@@ -286,7 +269,7 @@ def _reference_path(config: RunConfig) -> np.ndarray | None:
     return np.column_stack([path.points, path.table[:, 3]])
 
 
-def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Result:
+def _simulate_plant(config: RunConfig, plant: Any) -> Result:
     """The loop of :func:`simulate` around a plant of the user's, driven from Python.
 
     It records every sample (the delayed measurement needs the past states), then keeps
@@ -297,7 +280,7 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
     if summary["status"] in ("non_finite", "diverged", "unstable"):
         raise SimulationError(_failure(summary, rec[:steps, :2], run["failure"]))
     every = run["states"]
-    ks = recorded_samples(steps, record_stride)
+    ks = recorded_samples(steps, config.record_stride)
     return _result(
         config,
         ks,
@@ -305,7 +288,6 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
         rec[ks[:-1]],
         run["measured"][ks[:-1]] if config.noisy else None,
         summary,
-        record_stride,
         _plant_name(plant),
     )
 
@@ -321,11 +303,11 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     :func:`simulate` and the physics sweep build on it.
     """
     from .controller import (
-    init_into,
-    params,
-    step_into,
-    work_size,
-)
+        init_into,
+        params,
+        step_into,
+        work_size,
+    )
 
     for name in ("reset", "advance", "state"):
         if not callable(getattr(plant, name, None)):

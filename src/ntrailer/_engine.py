@@ -23,6 +23,7 @@ from every sample whatever ``R``.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -187,11 +188,23 @@ def run_one(
     mode = rejected = refused = 0.0  # ... measurement status, rejected, refused samples
     for k in range(K + 1):
         t = k * dt
-        jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
-        if npts >= 2:
-            mt.track(acc, path, npts, q)
-        if in_yard:
-            geo.clearance_sample(clr, q, t, GL, GLh, views)
+        jackknifed = account(
+            acc,
+            max_beta,
+            offsets,
+            q,
+            k,
+            t,
+            goal,
+            beta_max,
+            path,
+            npts,
+            clr,
+            GL,
+            GLh,
+            views,
+            in_yard,
+        )
         if k == K:
             break
         if stop_on_jackknife and jackknifed:
@@ -279,19 +292,7 @@ def run_one(
                 sw, su = rec_slip[k, 0], rec_slip[k, 1]
             else:
                 sw, su = slip_value(kind, p, zero, t + 0.5 * dt)
-            rec[j, REC_W0] = w0
-            rec[j, REC_U0] = u0
-            rec[j, REC_W0_WANTED] = S[S_WANTW]
-            rec[j, REC_U0_WANTED] = S[S_WANTU]
-            rec[j, REC_WN] = S[S_WN]
-            rec[j, REC_UN] = S[S_UN]
-            rec[j, REC_SLIP_W] = sw
-            rec[j, REC_SLIP_U] = su
-            rec[j, REC_RAW_W] = S[S_RAWW]
-            rec[j, REC_RAW_U] = S[S_RAWU]
-            rec[j, REC_EST_W] = S[S_DW]
-            rec[j, REC_EST_U] = S[S_DU]
-            rec[j, REC_PHASE] = S[S_PHASE]
+            record_row(rec, j, w0, u0, sw, su, S)
             if FAULTS:
                 frec[j, fl.FREC_MODE] = mode
                 frec[j, fl.FREC_REJECTED] = rejected
@@ -319,6 +320,58 @@ def run_one(
         fout[fl.F_NREJ] = S[S_NREJ]
         fout[fl.F_NDROP] = S[S_NDROP]
         fout[fl.F_NSTOP] = S[S_NSTOP]
+
+
+@jit
+def account(
+    acc, max_beta, offsets, q, k, t, goal, beta_max, path, npts, clr, GL, GLh, views, in_yard
+):
+    """Sample ``k``'s accounting at time ``t``; whether a joint has jackknifed.
+
+    The summary (:func:`ntrailer.metrics.sample`), the follower's distance from its
+    path (``npts`` points of ``path``, when 2 or more) and, ``in_yard``, the clearance
+    (:func:`ntrailer.geometry.clearance_sample` with the hitch lengths ``GL, GLh``): the
+    engine's loop and the plant's (:func:`ntrailer.simulate.plant_loop`) both call it.
+    """
+    jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
+    if npts >= 2:
+        mt.track(acc, path, npts, q)
+    if in_yard:
+        geo.clearance_sample(clr, q, t, GL, GLh, views)
+    return jackknifed
+
+
+@jit
+def record_row(rec, j, w0, u0, sw, su, S):
+    """Record row ``j`` (:data:`RECORD`): the applied input, the controller state ``S``, the slip."""
+    rec[j, REC_W0] = w0
+    rec[j, REC_U0] = u0
+    rec[j, REC_W0_WANTED] = S[S_WANTW]
+    rec[j, REC_U0_WANTED] = S[S_WANTU]
+    rec[j, REC_WN] = S[S_WN]
+    rec[j, REC_UN] = S[S_UN]
+    rec[j, REC_SLIP_W] = sw
+    rec[j, REC_SLIP_U] = su
+    rec[j, REC_RAW_W] = S[S_RAWW]
+    rec[j, REC_RAW_U] = S[S_RAWU]
+    rec[j, REC_EST_W] = S[S_DW]
+    rec[j, REC_EST_U] = S[S_DU]
+    rec[j, REC_PHASE] = S[S_PHASE]
+
+
+def measurement_noise(config: Any) -> np.ndarray | None:
+    """A run's measurement noise at every sample, ``(K, n + 3)``, from its seed (None: none)."""
+    if config.noise == (0.0, 0.0):
+        return None
+    n = config.vehicle.n
+    sp, sa = config.noise
+    sigma = np.array([sp, sp] + [sa] * (n + 1))
+    return np.random.default_rng(config.seed).standard_normal((config.samples, n + 3)) * sigma
+
+
+def goal_row(target: Any) -> np.ndarray:
+    """The goal as the loops take it: ``x, y, θ, cos θ, sin θ``."""
+    return np.array([*target, math.cos(target[2]), math.sin(target[2])], dtype=float)
 
 
 @jit

@@ -26,7 +26,6 @@ the status ``non_finite`` (``diverged``) and its failure time in its summary.
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -321,19 +320,16 @@ def run_engine(
     P = np.stack([x.P for x in ps])
     G = np.stack([x.G for x in ps]) if n else np.zeros((B, 0, 8))
     q0 = np.array([c.initial for c in configs], dtype=float).reshape(B, m)
-    targets = [c.target for c in configs]
-    goal = np.array([(*g, math.cos(g[2]), math.sin(g[2])) for g in targets], dtype=float)
+    from ._engine import goal_row, measurement_noise
+
+    goal = np.array([goal_row(c.target) for c in configs])
     beta_max = np.array([c.beta_max for c in configs], dtype=float).reshape(B, n)
     noisy = np.array([c.noisy for c in configs])
-    with_noise = [c.noise != (0.0, 0.0) for c in configs]
-    noise = np.zeros((B, K, m) if any(with_noise) else (1, 1, m))
-    for i, c in enumerate(configs):
-        if with_noise[i]:
-            sp, sa = c.noise
-            sigma = np.array([sp, sp] + [sa] * (n + 1))
-            noise[i] = np.random.default_rng(c.seed).standard_normal((K, m)) * sigma
-    if not any(with_noise):
-        noise = np.zeros((1, 1, m))
+    noises = [measurement_noise(c) for c in configs]
+    noise = np.zeros((B, K, m) if any(z is not None for z in noises) else (1, 1, m))
+    for i, z in enumerate(noises):
+        if z is not None:
+            noise[i] = z
     kind = np.zeros(B, dtype=np.int64)
     p = np.zeros((B, 4))
     tabled = [not isinstance(c.slip, SlipProfile) for c in configs]

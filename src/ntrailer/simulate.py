@@ -16,7 +16,6 @@ its own locals.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -34,6 +33,7 @@ from ._offsets import (
     REC_PHASE,
     REC_RAW_U,
     REC_RAW_W,
+    REC_SIZE,
     REC_SLIP_U,
     REC_SLIP_W,
     REC_U0,
@@ -42,20 +42,11 @@ from ._offsets import (
     REC_W0,
     REC_W0_WANTED,
     REC_WN,
-    S_DU,
-    S_DW,
-    S_PHASE,
     S_PTIME,
-    S_RAWU,
-    S_RAWW,
-    S_UN,
-    S_WANTU,
-    S_WANTW,
-    S_WN,
 )
 from .config import RunConfig, recorded_rows, recorded_samples
 from .errors import InputError
-from .geometry import clearance_sample, clearance_start, clearance_summary, yard_array, yard_views
+from .geometry import CLEARANCE, clearance_start, clearance_summary, yard_array, yard_views
 from .result import Result
 
 __all__ = ["SimulationError", "plant_loop", "recorded_samples", "rk4_step", "simulate"]
@@ -302,12 +293,8 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     ``failure() -> (t, reason) | None``, status ``unstable``; else empty).
     :func:`simulate` and the physics sweep build on it.
     """
-    from .controller import (
-        init_into,
-        params,
-        step_into,
-        work_size,
-    )
+    from ._engine import account, goal_row, measurement_noise, record_row
+    from .controller import init_into, params, step_into, work_size
 
     for name in ("reset", "advance", "state"):
         if not callable(getattr(plant, name, None)):
@@ -338,14 +325,9 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     offsets = np.empty(n)
     max_beta = np.empty(n)
     mt.start(acc, max_beta, offsets, q0)
-    target = config.target
-    goal = np.array([*target, math.cos(target[2]), math.sin(target[2])])
+    goal = goal_row(config.target)
     beta_max = np.array(config.beta_max, dtype=float).reshape(n)
-    noise = None
-    if config.noise != (0.0, 0.0):
-        sp, sa = config.noise
-        sigma = np.array([sp, sp] + [sa] * (n + 1))
-        noise = np.random.default_rng(config.seed).standard_normal((K, m)) * sigma
+    noise = measurement_noise(config)
     open_loop = config.open_loop if callable(config.open_loop) else None
     slip = config.slip
     plant_failure = getattr(plant, "failure", None)
@@ -354,24 +336,36 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     plant.reset(q0.copy())
     q = np.asarray(plant.state(), dtype=float)
     states = [q]
-    rec = np.zeros((K, 13))
+    rec = np.zeros((K, REC_SIZE))
     measured = np.zeros((K, m))
     stop = config.stop_on_jackknife and n > 0
     aw = au = 0.0
     steps = 0
     npts = mt.path_points(cp.T) if config.follow_path is not None else 0
-    clr = np.empty(5)
+    # the yard's clearance at every sample, as the engine accounts it
+    in_yard = config.yard is not None
+    views = yard_views(yard_array(config.yard, config.footprint) if in_yard else np.zeros(1))
+    lengths = (np.array(config.vehicle.L, dtype=float), np.array(config.vehicle.Lh, dtype=float))
+    clr = np.empty(len(CLEARANCE))
     clearance_start(clr)
-    if config.yard is not None:  # the clearance at every sample, as the engine accounts it
-        views = yard_views(yard_array(config.yard, config.footprint))
-        lengths = (np.array(config.vehicle.L), np.array(config.vehicle.Lh))
-    for k in range(K + 1):
+    for k in range(K + 1):  # the engine's loop (_engine.run_one), the plant's step in Python
         t = k * dt
-        jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
-        if npts >= 2:
-            mt.track(acc, cp.T, npts, q)
-        if config.yard is not None:
-            clearance_sample(clr, q, t, *lengths, views)
+        jackknifed = account(
+            acc,
+            max_beta,
+            offsets,
+            q,
+            k,
+            t,
+            goal,
+            beta_max,
+            cp.T,
+            npts,
+            clr,
+            *lengths,
+            views,
+            in_yard,
+        )
         if k == K:
             break
         if stop and jackknifed:
@@ -393,21 +387,7 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         qn = np.array(plant.advance(t, (w0, u0), dt, slip), dtype=float)
         true_slip = getattr(plant, "true_slip", None)
         d = true_slip() if callable(true_slip) else slip(t + 0.5 * dt)
-        rec[k] = (
-            w0,
-            u0,
-            S[S_WANTW],
-            S[S_WANTU],
-            S[S_WN],
-            S[S_UN],
-            d[0],
-            d[1],
-            S[S_RAWW],
-            S[S_RAWU],
-            S[S_DW],
-            S[S_DU],
-            S[S_PHASE],
-        )
+        record_row(rec, k, w0, u0, float(d[0]), float(d[1]), S)
         measured[k] = qm
         steps = k + 1
         broke = plant_failure() if plant_failure is not None else None

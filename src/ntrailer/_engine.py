@@ -188,23 +188,14 @@ def run_one(
     mode = rejected = refused = 0.0  # ... measurement status, rejected, refused samples
     for k in range(K + 1):
         t = k * dt
-        jackknifed = account(
-            acc,
-            max_beta,
-            offsets,
-            q,
-            k,
-            t,
-            goal,
-            beta_max,
-            path,
-            npts,
-            clr,
-            GL,
-            GLh,
-            views,
-            in_yard,
-        )
+        # account(...) and record_row(...) below, written out: called every sample, even as
+        # twins numba inlines, they made simulate(duration=20) 1.11-1.14x slower than the
+        # previous main in turn (bench/bench_against.py), where this loop measured 0.89x
+        jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
+        if npts >= 2:
+            mt.track(acc, path, npts, q)
+        if in_yard:
+            geo.clearance_sample(clr, q, t, GL, GLh, views)
         if k == K:
             break
         if stop_on_jackknife and jackknifed:
@@ -292,7 +283,19 @@ def run_one(
                 sw, su = rec_slip[k, 0], rec_slip[k, 1]
             else:
                 sw, su = slip_value(kind, p, zero, t + 0.5 * dt)
-            record_row(rec, j, w0, u0, sw, su, S)
+            rec[j, REC_W0] = w0  # record_row(rec, j, w0, u0, sw, su, S), written out
+            rec[j, REC_U0] = u0
+            rec[j, REC_W0_WANTED] = S[S_WANTW]
+            rec[j, REC_U0_WANTED] = S[S_WANTU]
+            rec[j, REC_WN] = S[S_WN]
+            rec[j, REC_UN] = S[S_UN]
+            rec[j, REC_SLIP_W] = sw
+            rec[j, REC_SLIP_U] = su
+            rec[j, REC_RAW_W] = S[S_RAWW]
+            rec[j, REC_RAW_U] = S[S_RAWU]
+            rec[j, REC_EST_W] = S[S_DW]
+            rec[j, REC_EST_U] = S[S_DU]
+            rec[j, REC_PHASE] = S[S_PHASE]
             if FAULTS:
                 frec[j, fl.FREC_MODE] = mode
                 frec[j, fl.FREC_REJECTED] = rejected

@@ -46,7 +46,7 @@ from ._offsets import (
     REC_U0,
     REC_W0,
 )
-from .config import RunConfig
+from .config import RunConfig, recorded_rows
 from .controller import params as controller_params
 from .controller import state_size
 from .errors import InputError
@@ -60,7 +60,6 @@ __all__ = [
     "ENGINES",
     "METRICS",
     "check_engine",
-    "check_record_stride",
     "check_threads",
     "choose_lanes",
     "lanes_support",
@@ -84,8 +83,8 @@ class BatchResult:
     max_joint_angles : ndarray, shape (B, n)
     final_state : ndarray, shape (B, n+3)
     states : ndarray, shape (B, K+1, n+3), or None
-        Recorded trajectories (``record=True``); rows past a stop are zero. With a
-        ``record_stride`` ``R``: ``ceil(K / R) + 1`` rows, the samples ``0, R, 2R, ...``
+        Recorded trajectories (``record=True``); rows past a stop are zero. With the
+        runs' ``record_stride`` ``R``: ``ceil(K / R) + 1`` rows, the samples ``0, R, 2R, ...``
         and the final state (and ``ceil(K / R)`` rows in ``inputs``, ``record`` and
         ``measured``).
     inputs : ndarray, shape (B, K, 2), or None
@@ -123,18 +122,19 @@ class BatchResult:
         return self.metrics[:, METRICS.index("status")] >= 2.0
 
 
-def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int]:
+def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int, int]:
     if not configs:
         raise InputError("a batch needs at least one run")
     first = configs[0]
-    shape = (first.vehicle.n, first.dt, first.samples, first.substeps)
+    shape = (first.vehicle.n, first.dt, first.samples, first.substeps, first.record_stride)
     for i, c in enumerate(configs):
-        if (c.vehicle.n, c.dt, c.samples, c.substeps) != shape:
+        if (c.vehicle.n, c.dt, c.samples, c.substeps, c.record_stride) != shape:
             raise InputError(
-                f"run {i}: every run of a batch needs the same trailers, dt, duration and "
-                f"substeps (n = {c.vehicle.n}, dt = {c.dt:g}, {c.samples} samples, "
-                f"substeps = {c.substeps}; the first has n = {shape[0]}, dt = {shape[1]:g}, "
-                f"{shape[2]} samples, substeps = {shape[3]})"
+                f"run {i}: every run of a batch needs the same trailers, dt, duration, "
+                f"substeps and record_stride (n = {c.vehicle.n}, dt = {c.dt:g}, "
+                f"{c.samples} samples, substeps = {c.substeps}, record_stride = "
+                f"{c.record_stride}; the first has n = {shape[0]}, dt = {shape[1]:g}, "
+                f"{shape[2]} samples, substeps = {shape[3]}, record_stride = {shape[4]})"
             )
     return shape
 
@@ -207,30 +207,6 @@ def _cached(dispatcher: Any) -> bool:
         return True
 
 
-def check_record_stride(record_stride: Any) -> int:
-    """Refuse a record stride that is not an integer >= 1.
-
-    Parameters
-    ----------
-    record_stride : int
-
-    Returns
-    -------
-    int
-
-    Raises
-    ------
-    InputError
-    """
-    if (
-        isinstance(record_stride, bool)
-        or not isinstance(record_stride, int | np.integer)
-        or record_stride < 1
-    ):
-        raise InputError(f"record_stride = {record_stride!r} must be an integer >= 1")
-    return int(record_stride)
-
-
 def check_threads(threads: Any) -> int | None:
     """Refuse a thread count that is not None or an integer >= 1.
 
@@ -251,24 +227,6 @@ def check_threads(threads: Any) -> int | None:
     if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
         raise InputError(f"threads = {threads!r} must be an integer >= 1 (or None: every core)")
     return int(threads)
-
-
-def recorded_rows(samples: int, record_stride: int = 1) -> int:
-    """Interval rows a run of ``samples`` samples records every ``record_stride``-th sample.
-
-    The samples ``k = 0, R, 2R, ... < samples``: ``ceil(samples / R)`` rows (the states
-    have one row more, the final state).
-
-    Parameters
-    ----------
-    samples : int
-    record_stride : int
-
-    Returns
-    -------
-    int
-    """
-    return -(-int(samples) // int(record_stride))
 
 
 ENGINES = ("auto", "lanes", "scalar")
@@ -344,21 +302,20 @@ def run_engine(
     configs: Sequence[RunConfig],
     record: bool,
     threads: int | None = None,
-    record_stride: int = 1,
     engine: str = "auto",
 ) -> dict[str, Any]:
     """Run configs on the engine; the raw arrays (for :func:`simulate_batch` and simulate).
 
-    With ``record``, the samples ``0, R, 2R, ...`` (``R = record_stride``) and the final
-    state are recorded: ``ceil(K / R)`` record rows and one state row more per run.
+    With ``record``, the samples ``0, R, 2R, ...`` (``R``: the runs' ``record_stride``)
+    and the final state are recorded: ``ceil(K / R)`` record rows and one state row
+    more per run (:func:`ntrailer.config.recorded_samples`).
     ``engine`` is one of :data:`ENGINES`; both engines give the same rows, bit for bit.
     """
     import numba as nb
 
-    R = check_record_stride(record_stride)
     threads = check_threads(threads)
     lanes = choose_lanes(configs, record, check_engine(engine))
-    n, dt, K, sub = _check(configs)
+    n, dt, K, sub, R = _check(configs)
     rows_rec = recorded_rows(K, R)
     B = len(configs)
     m = n + 3
@@ -372,19 +329,16 @@ def run_engine(
     P[exact, P_GATE_ANGLE] = math.inf
     G = np.stack([x.G for x in ps]) if n else np.zeros((B, 0, 8))
     q0 = np.array([c.initial for c in configs], dtype=float).reshape(B, m)
-    targets = [c.target for c in configs]
-    goal = np.array([(*g, math.cos(g[2]), math.sin(g[2])) for g in targets], dtype=float)
+    from ._engine import goal_row, measurement_noise
+
+    goal = np.array([goal_row(c.target) for c in configs])
     beta_max = np.array([c.beta_max for c in configs], dtype=float).reshape(B, n)
     noisy = np.array([c.noisy for c in configs])
-    with_noise = [c.noise != (0.0, 0.0) for c in configs]
-    noise = np.zeros((B, K, m) if any(with_noise) else (1, 1, m))
-    for i, c in enumerate(configs):
-        if with_noise[i]:
-            sp, sa = c.noise
-            sigma = np.array([sp, sp] + [sa] * (n + 1))
-            noise[i] = np.random.default_rng(c.seed).standard_normal((K, m)) * sigma
-    if not any(with_noise):
-        noise = np.zeros((1, 1, m))
+    noises = [measurement_noise(c) for c in configs]
+    noise = np.zeros((B, K, m) if any(z is not None for z in noises) else (1, 1, m))
+    for i, z in enumerate(noises):
+        if z is not None:
+            noise[i] = z
     kind = np.zeros(B, dtype=np.int64)
     p = np.zeros((B, 4))
     tabled = [not isinstance(c.slip, SlipProfile) for c in configs]
@@ -417,6 +371,7 @@ def run_engine(
     config: Any = nb.config
     most = int(config.NUMBA_NUM_THREADS)
     workers = nb.get_num_threads() if threads is None else min(threads, most)
+    fault_out = None
     if lanes:
         from . import _lanes
 
@@ -440,41 +395,9 @@ def run_engine(
         args = (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table)
         args2 = (ol_tabled, K, R, stop, record, states, rec, meas, rows, max_beta, final, paths)
         args3 = (yards, clrs)
-        if B == 1:  # a single run (simulate): the loop itself, no range around it
-            # (row 0 of every input: the run's own, or the shared row of an unused one;
-            # axis 0 of these arrays is the batch's vehicles, not a packed vector's slots)
-            _announce(_engine.run_one)
-            calls = [
-                partial(
-                    _engine.run_one,
-                    P[0],
-                    G[0],
-                    beta_max[0],
-                    goal[0],
-                    q0[0],
-                    noise[0],
-                    bool(noisy[0]),
-                    int(kind[0]),
-                    p[0],
-                    table[0],
-                    rec_slip[0],
-                    ol_table[0],
-                    bool(ol_tabled[0]),
-                    K,
-                    R,
-                    bool(stop[0]),
-                    record,
-                    states[0],
-                    rec[0],
-                    meas[0],
-                    rows[0],
-                    max_beta[0],
-                    final[0],
-                    paths[0],
-                    yards[0],
-                    clrs[0],
-                )
-            ]
+        if B == 1 or any(c.faults for c in configs):  # one loop a run, on its own
+            calls, fault_out = _one_calls(configs, args, args2, args3, rows_rec, record)
+            _announce(calls[0].func)
         else:
             _announce(_engine.run_range)
             size = max(1, -(-B // (4 * workers)))  # a few ranges a thread, for the balance
@@ -482,9 +405,6 @@ def run_engine(
                 partial(_engine.run_range, lo, min(lo + size, B), *args, *args2, *args3)
                 for lo in range(0, B, size)
             ]
-    fault_out = None
-    if not lanes and any(c.faults for c in configs):  # issue 24: runs with injected faults
-        calls, fault_out = _fault_calls(configs, args, args2, args3, rows_rec, record)
     _spread(calls, workers)
     return {
         "faults": fault_out,
@@ -509,22 +429,25 @@ def _yard_rows(configs: Sequence[RunConfig]) -> FloatArray:
             out[i, : len(r)] = r
     return out
 
-def _fault_calls(
+
+def _one_calls(
     configs: Sequence[RunConfig],
     args: tuple[Any, ...],
     args2: tuple[Any, ...],
     args3: tuple[Any, ...],
     rows_rec: int,
     record: bool,
-) -> tuple[list[Any], list[dict[str, Any] | None]]:
-    """The engine's calls for a batch with faults: each run on its own (issue 24).
+) -> tuple[list[Any], list[dict[str, Any] | None] | None]:
+    """The engine's calls of a batch, each run's loop on its own (a single run, or faults).
 
-    A run with faults goes to :func:`ntrailer._faulted.run_faulted`, one without to
-    :func:`ntrailer._engine.run_one` (bit for bit as ever); both with the run's rows of
-    the inputs (``args``, ``args2``: :func:`run_engine`'s). Returns the calls and, per
-    run, the fault schedule and the loop's fault outputs (None without faults).
+    A run with faults (issue 24) goes to :data:`ntrailer._engine.run_faulted`, one
+    without to :func:`ntrailer._engine.run_one` (bit for bit as ever), with the run's
+    rows of the inputs (``args``, ``args2``, ``args3``: :func:`run_engine`'s; row 0 of an
+    input no run uses: the shared row). Returns the calls and, per run, the fault
+    schedule and the loop's fault outputs (None without faults; None for the batch
+    if no run has faults).
     """
-    from . import _engine, _faulted
+    from . import _engine
     from . import faults as fl
 
     (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table) = args
@@ -538,51 +461,23 @@ def _fault_calls(
         tv = v if kind[v] >= 6 else z
         sv = v if record else z
         mv = v if record and noisy[v] else z
-        if not c.faults:
-            out.append(None)
-            calls.append(
-                partial(
-                    _engine.run_one,
-                    P[v],
-                    G[v],
-                    beta_max[v],
-                    goal[v],
-                    q0[v],
-                    noise[nv],
-                    bool(noisy[v]),
-                    int(kind[v]),
-                    p[v],
-                    table[tv],
-                    rec_slip[tv],
-                    ol_table[v if ol_tabled[v] else z],
-                    bool(ol_tabled[v]),
-                    K,
-                    R,
-                    bool(stop[v]),
-                    record,
-                    states[sv],
-                    rec[sv],
-                    meas[mv],
-                    rows[v],
-                    max_beta[v],
-                    final[v],
-                    paths[v],
-                    yards[v],
-                    clrs[v],
-                )
-            )
-            continue
-        sched = fl.schedule(c)
-        fo = {
-            "schedule": sched,
-            "fout": np.zeros(fl.FOUT),
-            "stops": np.zeros((fl.MAX_STOPS, fl.STOP_COLUMNS)),
-            "frec": np.zeros((rows_rec if record else 1, fl.FREC)),
-        }
+        faults: tuple[Any, ...]
+        if c.faults:
+            sched = fl.schedule(c)
+            fo = {
+                "schedule": sched,
+                "fout": np.zeros(fl.FOUT),
+                "stops": np.zeros((fl.MAX_STOPS, fl.STOP_COLUMNS)),
+                "frec": np.zeros((rows_rec if record else 1, fl.FREC)),
+            }
+            faults = (sched["tau"], sched["add"], fo["frec"], fo["fout"], fo["stops"])
+            kernel = _engine.run_faulted
+        else:
+            fo, faults, kernel = None, _engine.no_faults(q0.shape[1]), _engine.run_one
         out.append(fo)
         calls.append(
             partial(
-                _faulted.run_faulted,
+                kernel,
                 P[v],
                 G[v],
                 beta_max[v],
@@ -592,6 +487,10 @@ def _fault_calls(
                 bool(noisy[v]),
                 int(kind[v]),
                 p[v],
+                table[tv],
+                rec_slip[tv],
+                ol_table[v if ol_tabled[v] else z],
+                bool(ol_tabled[v]),
                 K,
                 R,
                 bool(stop[v]),
@@ -603,14 +502,12 @@ def _fault_calls(
                 max_beta[v],
                 final[v],
                 paths[v],
-                sched["tau"],
-                sched["add"],
-                fo["frec"],
-                fo["fout"],
-                fo["stops"],
+                yards[v],
+                clrs[v],
+                *faults,
             )
         )
-    return calls, out
+    return calls, out if any(o is not None for o in out) else None
 
 
 def _tabulate_input(f: Any, K: int, dt: float) -> FloatArray:
@@ -632,7 +529,6 @@ def simulate_batch(
     configs: Sequence[RunConfig],
     record: bool = False,
     threads: int | None = None,
-    record_stride: int = 1,
     engine: str = "auto",
 ) -> BatchResult:
     """Simulate many runs at once with the compiled engine.
@@ -640,7 +536,10 @@ def simulate_batch(
     Parameters
     ----------
     configs : sequence of RunConfig
-        Runs with the same ``n``, ``dt``, ``duration`` and ``substeps``.
+        Runs with the same ``n``, ``dt``, ``duration``, ``substeps`` and
+        ``record_stride`` (with ``record``, every ``record_stride``-th sample
+        ``0, R, 2R, ...`` and the final state are kept; the summaries still see every
+        sample).
     record : bool
         Keep every trajectory (memory ``B (K+1) (n+3)`` floats and ``13 B K`` more)
         as well as the summaries.
@@ -648,9 +547,6 @@ def simulate_batch(
         Threads, an integer >= 1 (default: numba's thread count, all cores unless
         ``NUMBA_NUM_THREADS`` says fewer; at most that many); anything else raises
         :class:`~ntrailer.errors.InputError`.
-    record_stride : int
-        With ``record``, keep every ``record_stride``-th sample (``0, R, 2R, ...``)
-        and the final state; the summaries still see every sample.
     engine : {"auto", "lanes", "scalar"}
         The lane engine (:mod:`ntrailer._lanes`), the scalar one, or the lanes when
         they support the batch (:data:`ENGINES`): the same summaries, bit for bit.
@@ -659,7 +555,7 @@ def simulate_batch(
     -------
     BatchResult
     """
-    out = run_engine(configs, record, threads, record_stride, engine)
+    out = run_engine(configs, record, threads, engine)
     rec = out["record"]
     return BatchResult(
         configs=tuple(configs),

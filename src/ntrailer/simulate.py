@@ -16,7 +16,6 @@ its own locals.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -34,6 +33,7 @@ from ._offsets import (
     REC_PHASE,
     REC_RAW_U,
     REC_RAW_W,
+    REC_SIZE,
     REC_SLIP_U,
     REC_SLIP_W,
     REC_U0,
@@ -42,20 +42,11 @@ from ._offsets import (
     REC_W0,
     REC_W0_WANTED,
     REC_WN,
-    S_DU,
-    S_DW,
-    S_PHASE,
     S_PTIME,
-    S_RAWU,
-    S_RAWW,
-    S_UN,
-    S_WANTU,
-    S_WANTW,
-    S_WN,
 )
-from .config import RunConfig
+from .config import RunConfig, recorded_rows, recorded_samples
 from .errors import InputError
-from .geometry import clearance_sample, clearance_start, clearance_summary, yard_array, yard_views
+from .geometry import CLEARANCE, clearance_start, clearance_summary, yard_array, yard_views
 from .result import Result
 
 __all__ = ["SimulationError", "plant_loop", "recorded_samples", "rk4_step", "simulate"]
@@ -132,28 +123,10 @@ def _phases(codes: np.ndarray, t: np.ndarray) -> tuple[dict[str, Any], ...]:
     return tuple({"t": float(t[k]), "name": PHASES[int(codes[k])]} for k in ks)
 
 
-def recorded_samples(steps: int, record_stride: int) -> np.ndarray:
-    """The sample indices a run of ``steps`` samples records: ``0, R, 2R, ... < steps``, ``steps``.
-
-    Parameters
-    ----------
-    steps : int
-        Samples the run took (``K``, or fewer after a stop).
-    record_stride : int
-        ``R``.
-
-    Returns
-    -------
-    ndarray of int, ``ceil(steps / R) + 1`` entries
-    """
-    return np.r_[np.arange(0, steps, record_stride), steps]
-
-
 def simulate(
     config: RunConfig | None = None,
     /,
     plant: Any = None,
-    record_stride: int = 1,
     **changes: Any,
 ) -> Result:
     """Simulate one run of the tractor and its trailers.
@@ -169,15 +142,15 @@ def simulate(
         engine or, with ``plant = "mujoco"``, :class:`ntrailer.physics.MujocoPlant`
         of the config. Any object with ``reset(q0)``, ``advance(t, v0, dt, slip) -> q``
         and ``state()`` works; the result's ``plant`` is its ``name``.
-    record_stride : int
-        Record every ``record_stride``-th sample (``k = 0, R, 2R, ...``) and the final
-        state instead of every sample, so a long run takes ``R`` times less memory and
-        file; the summary is still computed from every sample. ``t`` then steps by
-        ``R·dt`` (the last step may be shorter), and the interval rows (``slip``,
-        ``tractor_input``, ...) are the values at the recorded samples.
     **changes
         Fields of :class:`~ntrailer.config.RunConfig` to set or override, e.g.
-        ``simulate(slip="paper", estimator="model")``.
+        ``simulate(slip="paper", estimator="model")``. The key ``record_stride`` ``R``
+        records every ``R``-th sample (``k = 0, R, 2R, ...``) and the final state
+        instead of every sample, so a long run takes ``R`` times less memory and file;
+        the summary is still computed from every sample. ``t`` then steps by ``R·dt``
+        (the last step may be shorter), and the interval rows (``slip``,
+        ``tractor_input``, ...) are the values at the recorded samples
+        (:func:`~ntrailer.config.recorded_samples`).
 
     Returns
     -------
@@ -200,9 +173,9 @@ def simulate(
         config = RunConfig(**changes)
     elif changes:
         config = config.replace(**changes)
-    from .batch import check_record_stride, recorded_rows, run_engine
+    from .batch import run_engine
 
-    R = check_record_stride(record_stride)
+    R = config.record_stride
     if config.planner == "search" and config.dock_plan is None:  # in a yard: no staging
         raise SimulationError(f"no plan: {config.plan_failure}")
     if plant is None and config.plant == "mujoco":
@@ -219,8 +192,8 @@ def simulate(
                 "faults are injected on the kinematic engine; with a plant of your own, "
                 "feed the controller None or NaN entries yourself (docs/faults.md)"
             )
-        return _simulate_plant(config, plant, R)
-    out = run_engine([config], record=True, record_stride=R)
+        return _simulate_plant(config, plant)
+    out = run_engine([config], record=True)
     row, beta = out["rows"][0], out["max_beta"][0]
     final = mt.final_joint_angles(np.asarray(config.initial), out["final"][0])
     summary = mt.summary(row, beta, final)
@@ -244,7 +217,6 @@ def simulate(
         rec,
         None if out["measured"] is None else out["measured"][0, :rows],
         summary,
-        R,
     )
 
 
@@ -255,12 +227,14 @@ def _result(
     rec: np.ndarray,
     measured: np.ndarray | None,
     summary: dict[str, Any],
-    record_stride: int,
     plant: str = "kinematic",
+    record_stride: int | None = None,
 ) -> Result:
+    """The result of a run's recorded samples ``ks`` (at the config's stride unless given)."""
     t = ks * config.dt
+    stride = config.record_stride if record_stride is None else record_stride
     return Result(
-        config=config.to_dict(),
+        config={**config.to_dict(), "record_stride": stride},
         t=t,
         state=states,
         tractor_input=rec[:, REC_W0 : REC_U0 + 1],
@@ -272,7 +246,7 @@ def _result(
         measured_state=measured if config.noisy else None,
         phases=_phases(rec[:, REC_PHASE], t),
         summary=summary,
-        record_stride=record_stride,
+        record_stride=stride,
         reference_path=_reference_path(config),
         plant=plant,
     )
@@ -286,7 +260,7 @@ def _reference_path(config: RunConfig) -> np.ndarray | None:
     return np.column_stack([path.points, path.table[:, 3]])
 
 
-def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Result:
+def _simulate_plant(config: RunConfig, plant: Any) -> Result:
     """The loop of :func:`simulate` around a plant of the user's, driven from Python.
 
     It records every sample (the delayed measurement needs the past states), then keeps
@@ -299,7 +273,7 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
     if summary["status"] in ("non_finite", "diverged", "unstable"):
         raise SimulationError(_failure(summary, rec[:steps, :2], run["failure"]))
     every = run["states"]
-    ks = recorded_samples(steps, record_stride)
+    ks = recorded_samples(steps, config.record_stride)
     return _result(
         config,
         ks,
@@ -307,7 +281,6 @@ def _simulate_plant(config: RunConfig, plant: Any, record_stride: int = 1) -> Re
         rec[ks[:-1]],
         run["measured"][ks[:-1]] if config.noisy else None,
         summary,
-        record_stride,
         _plant_name(plant),
     )
 
@@ -322,12 +295,8 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     ``failure() -> (t, reason) | None``, status ``unstable``; else empty).
     :func:`simulate` and the physics sweep build on it.
     """
-    from .controller import (
-    init_into,
-    params,
-    step_into,
-    work_size,
-)
+    from ._engine import account, goal_row, measurement_noise, record_row
+    from .controller import init_into, params, step_into, work_size
 
     for name in ("reset", "advance", "state"):
         if not callable(getattr(plant, name, None)):
@@ -363,14 +332,9 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     offsets = np.empty(n)
     max_beta = np.empty(n)
     mt.start(acc, max_beta, offsets, q0)
-    target = config.target
-    goal = np.array([*target, math.cos(target[2]), math.sin(target[2])])
+    goal = goal_row(config.target)
     beta_max = np.array(config.beta_max, dtype=float).reshape(n)
-    noise = None
-    if config.noise != (0.0, 0.0):
-        sp, sa = config.noise
-        sigma = np.array([sp, sp] + [sa] * (n + 1))
-        noise = np.random.default_rng(config.seed).standard_normal((K, m)) * sigma
+    noise = measurement_noise(config)
     open_loop = config.open_loop if callable(config.open_loop) else None
     slip = config.slip
     plant_failure = getattr(plant, "failure", None)
@@ -379,29 +343,41 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
     plant.reset(q0.copy())
     q = np.asarray(plant.state(), dtype=float)
     states = [q]
-    rec = np.zeros((K, 13))
+    rec = np.zeros((K, REC_SIZE))
     measured = np.zeros((K, m))
     stop = config.stop_on_jackknife and n > 0
     aw = au = 0.0
     steps = 0
     npts = mt.path_points(cp.T) if config.follow_path is not None else 0
-    clr = np.empty(5)
+    # the yard's clearance at every sample, as the engine accounts it
+    in_yard = config.yard is not None
+    views = yard_views(yard_array(config.yard, config.footprint) if in_yard else np.zeros(1))
+    lengths = (np.array(config.vehicle.L, dtype=float), np.array(config.vehicle.Lh, dtype=float))
+    clr = np.empty(len(CLEARANCE))
     clearance_start(clr)
-    if config.yard is not None:  # the clearance at every sample, as the engine accounts it
-        views = yard_views(yard_array(config.yard, config.footprint))
-        lengths = (np.array(config.vehicle.L), np.array(config.vehicle.Lh))
     last = K
     if config.planner == "search" and keeper is None:  # no plan: the run fails at its start
         mt.fail_no_plan(acc, 0.0)
         failure = f"no plan: {config.plan_failure}"
         last = 0
-    for k in range(K + 1):
+    for k in range(K + 1):  # the engine's loop (_engine.run_one), the plant's step in Python
         t = k * dt
-        jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
-        if npts >= 2:
-            mt.track(acc, cp.T, npts, q)
-        if config.yard is not None:
-            clearance_sample(clr, q, t, *lengths, views)
+        jackknifed = account(
+            acc,
+            max_beta,
+            offsets,
+            q,
+            k,
+            t,
+            goal,
+            beta_max,
+            cp.T,
+            npts,
+            clr,
+            *lengths,
+            views,
+            in_yard,
+        )
         if k == last:
             break
         if stop and jackknifed:
@@ -430,21 +406,7 @@ def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:
         qn = np.array(plant.advance(t, (w0, u0), dt, slip), dtype=float)
         true_slip = getattr(plant, "true_slip", None)
         d = true_slip() if callable(true_slip) else slip(t + 0.5 * dt)
-        rec[k] = (
-            w0,
-            u0,
-            S[S_WANTW],
-            S[S_WANTU],
-            S[S_WN],
-            S[S_UN],
-            d[0],
-            d[1],
-            S[S_RAWW],
-            S[S_RAWU],
-            S[S_DW],
-            S[S_DU],
-            S[S_PHASE],
-        )
+        record_row(rec, k, w0, u0, float(d[0]), float(d[1]), S)
         measured[k] = qm
         steps = k + 1
         broke = plant_failure() if plant_failure is not None else None

@@ -63,3 +63,16 @@ def test_the_module_graph_has_no_cycle():
     for m in sorted(g):
         if m not in state:
             visit(m)
+
+
+def test_a_module_over_800_lines_says_why_in_its_docstring():
+    """Issue 21: no module above 800 lines without a reason given in its docstring."""
+    long = []
+    for p in sorted(SRC.rglob("*.py")):
+        if p.name == "_offsets.py":  # generated
+            continue
+        text = p.read_text()
+        doc = ast.get_docstring(ast.parse(text)) or ""
+        if text.count("\n") > 800 and "Why one module" not in doc:
+            long.append(f"{p.relative_to(SRC)}: {text.count(chr(10))} lines")
+    assert not long, "\n".join(long)

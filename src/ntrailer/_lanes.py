@@ -36,6 +36,10 @@ open-loop callable, and without a record (summaries only);
 Blocks of at most :data:`LANES` vehicles (:func:`lane_width`) go to threads:
 :func:`ntrailer.batch.run_engine` calls :func:`run_plain_block` or :func:`run_block`
 for each block on a pool of Python threads (the kernels release the GIL).
+
+Why one module, over 800 lines: the lanes' step, plant and accounting are compiled into
+the same block kernels and must stay beside each other for numba to inline and vectorise
+them (``docs/performance.md``).
 """
 
 # ruff: noqa: D103, E501

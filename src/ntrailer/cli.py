@@ -5,6 +5,10 @@ the command is mapped back to the tractor through the inverse joint matrices
 (eq. 9). Wheel slip on the last trailer (eq. 3) and slip estimators (eqs. 17-21)
 are included. Velocities are ordered (omega, u): angular first, then linear.
 Angles are in radians, lengths in metres, times in seconds.
+
+Why one module, over 800 lines: every command's parser, its refusals and its outputs are
+one interface, generated from the key table; each command is a short function over the
+library.
 """
 
 from __future__ import annotations

@@ -23,6 +23,10 @@ Every check lives here or in the dataclass it builds (:class:`~ntrailer.vehicle.
 :class:`~ntrailer.control.Gains`, :class:`~ntrailer.slip.SlipProfile`, :class:`Sensing`,
 :class:`Estimation`, :class:`Drive`), and each raises :class:`~ntrailer.errors.InputError`
 (a ``ValueError``) with a one-line message naming the key and the bad value.
+
+Why one module, over 800 lines: the key table is one declaration (every key's kind,
+bounds, unit, help and group) and RunConfig its checks; the kinds of value live in
+:mod:`ntrailer._kinds`.
 """
 
 from __future__ import annotations

@@ -36,6 +36,11 @@ One step, at sample ``k`` and time ``t``, with the measured state ``q(k)``
 
 Units: SI, angles in radians. State order ``q = (x_n, y_n, θ_0 … θ_n)``;
 velocities ``(ω, u)``, angular first.
+
+Why one module, over 800 lines: the controller's step, its measurement gate and
+:class:`Controller` are written once, beside the compiled functions that the step calls,
+so that a user's loop and the engines run the same code; a quarter of it is
+documentation.
 """
 
 from __future__ import annotations

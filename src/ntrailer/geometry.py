@@ -27,6 +27,10 @@ Obstacle codes returned by :func:`train_clearance` (:data:`WALL`, :func:`self_co
 The compiled functions take the state ``q = (x_n, y_n, θ_0, …, θ_n)``, the lengths
 ``L``, ``Lh`` (shape (n,)), the footprint as three arrays of shape (n + 1,) and the
 packed yard (:meth:`Yard.pack`).
+
+Why one module, over 800 lines: footprints, yards and their exact, compiled distances
+(polygon-polygon, circles, walls, unit to unit) are one computation that the engine, the
+planner and the checks all call; a fifth of it is documentation.
 """
 
 from __future__ import annotations

@@ -29,6 +29,9 @@ it counts only if it is clear and ends within the tolerances, the train straight
 
 Everything here is compiled (``ntrailer._jit.jit``); :mod:`ntrailer.searchplan` sets it
 up and turns the result into a time-parametrised plan. Units: SI, angles in radians.
+
+Why one module, over 800 lines: the search's compiled kernels (primitives, collision
+guard, heuristics, connector, the A* loop) call each other and are compiled together.
 """
 
 from __future__ import annotations

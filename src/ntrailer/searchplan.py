@@ -13,6 +13,10 @@ standing at cusps), starting and ending at rest. The result is a
 tracks ``--planner ocp``'s (:func:`ntrailer.planner.reference_table`).
 
 Units: SI, angles in radians.
+
+Why one module, over 800 lines: it turns one search into one plan: the search's set-up
+from a run, the goal's exits, the time parametrisation and the plan's checks all read
+the same scaled primitives.
 """
 
 from __future__ import annotations

@@ -19,6 +19,10 @@ The decisions (:func:`direct`, :func:`staged`, :func:`phase_after`) and the
 approach (:func:`approach`) are compiled scalar functions, the ones the controller
 step calls; :class:`SafeStrategy` holds their parameters. Phases are coded
 :data:`PHASES`.
+
+Why one module, over 800 lines: the safe and dock strategies share the staging approach,
+its phase decisions and the reverse's Riccati gains, and each piece is compiled into the
+one controller step; split, they would import each other.
 """
 
 from __future__ import annotations

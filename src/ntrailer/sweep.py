@@ -30,6 +30,9 @@ A run is
 * **failed** (``status``) when its state stopped being finite (or diverged, or its
   physics became unstable): its row then has the reason in ``failure``, empty numbers,
   and counts as neither converged, clean nor docked.
+
+Why one module, over 800 lines: a sweep's grid, its runners (local, Dask), its chunks
+and its tables are one pipeline, whose interruption and resumption must see all of it.
 """
 
 from __future__ import annotations

@@ -3,9 +3,9 @@
 The state is ``q = (x_n, y_n, θ_0..θ_n)``; the control is the tractor's speed ``u_0``
 (``|u_0| ≤ u_max``) and curvature ``κ_0`` (the car-like limit ``tan φ_max / ℓ``, as the
 search's); the propagator integrates eqs. (1)-(4) by the same compiled RK4 step as the
-search (:func:`ntrailer.search.rk4`, steps of at most 0.1 m); a state is valid when
+search (:func:`ntrailer.planning.search.rk4`, steps of at most 0.1 m); a state is valid when
 every joint is within ``beta_max`` and the yard's exact checker
-(:func:`ntrailer.geometry.train_free`) finds every footprint ``clearance`` clear. The goal
+(:func:`ntrailer.model.geometry.train_free`) finds every footprint ``clearance`` clear. The goal
 is the goal state (the train straight) within ``threshold`` in OMPL's distance (the
 Euclidean norm over ``q``: metres and radians), the only goal a sampling-based control
 planner reaches; KPIECE1 (OMPL 2.0's Python bindings do not construct SST). Planning
@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from ntrailer import search as K
-from ntrailer.geometry import train_free
-from ntrailer.searchplan import MARGIN, _curvatures
+from ntrailer.model.geometry import train_free
+from ntrailer.planning import search as K
+from ntrailer.planning.searchplan import MARGIN, _curvatures
 
 
 def peer_plan(config: Any, q0: Any, time_max: float, threshold: float = 0.5) -> dict[str, Any]:

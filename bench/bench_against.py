@@ -53,7 +53,7 @@ print(best)
 """,
     "lanes": """
 import time, numpy as np, ntrailer as nt
-from ntrailer.batch import simulate_batch
+from ntrailer.engine.batch import simulate_batch
 xs = np.linspace(-2, 2, 20)
 cfgs = [nt.RunConfig(strategy=s, initial=(x, y, 0, 0, 0, 0), u_max=1.0, w_max=4.0)
         for s in ("paper", "safe", "dock") for x in xs for y in xs if abs(x) + abs(y) > 0.3]

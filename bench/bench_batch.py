@@ -2,7 +2,7 @@
 
 Run: python bench/bench_batch.py [--quick] [--old SRC]
 
-Vehicle-step: one sample of one vehicle (the controller step of ntrailer.controller
+Vehicle-step: one sample of one vehicle (the controller step of ntrailer.control.controller
 with the paper's law and estimator none, one RK4 step of the plant, the on-the-fly
 summary). Each figure is the best of several repeats, since these machines are shared
 and noisy; ratios are taken within one run. With ``--old SRC`` (or
@@ -19,7 +19,7 @@ import numpy as np
 
 import ntrailer as nt
 from _common import SRC, add_old_argument, effective_cores, machine, old_src, run_child
-from ntrailer.batch import simulate_batch
+from ntrailer.engine.batch import simulate_batch
 
 
 def configs(n, batch, steps, seed=0):
@@ -51,7 +51,7 @@ ENGINE_RATE = """
 import json, time
 import numpy as np
 import ntrailer as nt
-from ntrailer.batch import simulate_batch
+from ntrailer.engine.batch import simulate_batch
 n, batch, steps, threads, repeats = {n}, {batch}, {steps}, {threads}, {repeats}
 rng = np.random.default_rng(0)
 veh = nt.Vehicle.uniform(n, 0.05, 0.17)

@@ -18,9 +18,9 @@ import numpy as np
 
 import ntrailer as nt
 from _common import best_of, machine
-from ntrailer import geometry as g
 from ntrailer._jit import jit
-from ntrailer.yards import list_yards, load_yard
+from ntrailer.config.yards import list_yards, load_yard
+from ntrailer.model import geometry as g
 
 
 @jit

@@ -63,7 +63,7 @@ if {no_scipy}:
     sys.modules["scipy"] = None
 import ntrailer.cli as cli
 stamps.append(("imports", time.time()))
-import ntrailer.result as result
+import ntrailer.io.result as result
 engine = sys.modules["ntrailer.simulate"]
 run = cli.simulate
 def timed_run(*args, **kwargs):
@@ -259,9 +259,9 @@ def bench_simulate(repeats: int, old: Path | None) -> None:
 
 def bench_formats(repeats: int) -> None:
     import ntrailer as nt
-    from ntrailer.files import atomic_write
-    from ntrailer.npz import read_npz, write_npz
-    from ntrailer.result import _collector_paused, _plain
+    from ntrailer.io.files import atomic_write
+    from ntrailer.io.npz import read_npz, write_npz
+    from ntrailer.io.result import _collector_paused, _plain
 
     print("\n## What each format costs (this process)\n")
     tmp = Path(tempfile.mkdtemp(prefix="ntrailer-bench-"))
@@ -375,7 +375,7 @@ COMPILE = """
 import json, time
 t0 = time.perf_counter()
 import ntrailer as nt
-from ntrailer.batch import simulate_batch
+from ntrailer.engine.batch import simulate_batch
 t1 = time.perf_counter()
 out = {"imports": t1 - t0}
 if {serial}:

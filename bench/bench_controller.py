@@ -22,7 +22,7 @@ import numpy as np
 
 import ntrailer as nt
 from _common import SRC, add_old_argument, machine, old_src, run_child, table
-from ntrailer import controller as ctl
+from ntrailer.control import controller as ctl
 
 DT = 1e-3
 
@@ -136,7 +136,7 @@ if hasattr(nt, "Controller"):
         box[0] = i + 1
         ctrl.step(i * 1e-3, qs[i % 64])
 else:
-    from ntrailer.control import controller_step
+    from ntrailer.control.law import controller_step
     box = [0]
     def one():
         i = box[0]
@@ -189,7 +189,7 @@ def main() -> None:
     q = states(3)[1]
     pure = interleaved({"pure": lambda: ctl.step(params, S, 0.0, q)}, N // 4, R)["pure"]
     print(
-        f"\nthe pure nt.controller.step(params, state, t, q) (a new state and info dict "
+        f"\nthe pure nt.control.controller.step(params, state, t, q) (a new state and info dict "
         f"each call): {pure:.2f} us"
     )
     if old is not None:

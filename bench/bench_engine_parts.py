@@ -23,10 +23,10 @@ import numpy as np
 
 import ntrailer as nt
 from _common import machine, table
-from ntrailer import controller as ctl
-from ntrailer import metrics as mt
-from ntrailer.batch import run_engine
-from ntrailer.plant import advance
+from ntrailer.control import controller as ctl
+from ntrailer.engine import metrics as mt
+from ntrailer.engine.batch import run_engine
+from ntrailer.plants.kinematic import advance
 
 K = 20_000
 DT = 1e-3

@@ -31,7 +31,7 @@ import numpy as np
 
 
 def rates(cfgs, threads, engines, repeats):
-    from ntrailer.batch import simulate_batch
+    from ntrailer.engine.batch import simulate_batch
 
     steps = len(cfgs) * cfgs[0].samples
     best = dict.fromkeys(engines, np.inf)
@@ -45,7 +45,7 @@ def rates(cfgs, threads, engines, repeats):
 
 def numpy_reference(cfgs):
     """The same step vectorised over the batch in numpy (paper law, estimator none)."""
-    from ntrailer.vehicle import Vehicle
+    from ntrailer.model.vehicle import Vehicle
 
     veh: Vehicle = cfgs[0].vehicle
     n = veh.n
@@ -94,8 +94,8 @@ def numpy_reference(cfgs):
 def asm_report():
     import numba
 
-    from ntrailer import _lanes
-    from ntrailer import metrics as mt
+    from ntrailer.engine import lanes as _lanes
+    from ntrailer.engine import metrics as mt
 
     m, nl, n = 6, 64, 3
     X, GT = np.random.rand(m, nl), np.random.rand(n, 8, nl)
@@ -135,10 +135,10 @@ def parts(nl=128, K=2000, repeats=3):
     import numba
 
     from bench_batch import configs
-    from ntrailer import _lanes
-    from ntrailer import metrics as mt
-    from ntrailer.batch import simulate_batch
-    from ntrailer.controller import params
+    from ntrailer.control.controller import params
+    from ntrailer.engine import lanes as _lanes
+    from ntrailer.engine import metrics as mt
+    from ntrailer.engine.batch import simulate_batch
 
     cf = configs(3, nl, K)
     P = np.stack([params(c).P for c in cf])
@@ -210,7 +210,7 @@ def issue_case():
     """One child's line: the lanes at n = 3, batch 10 000, on 1 and 2 threads; numpy."""
     import ntrailer
     from bench_batch import configs
-    from ntrailer.batch import simulate_batch
+    from ntrailer.engine.batch import simulate_batch
 
     cf = configs(3, 10_000, 1000)
     for th in (1, 2):
@@ -242,7 +242,7 @@ def strategies(repeats):
     import ntrailer as nt
     from _common import effective_cores, machine
     from bench_batch import configs
-    from ntrailer.batch import simulate_batch
+    from ntrailer.engine.batch import simulate_batch
 
     xs = np.linspace(-2.0, 2.0, 45)
     grid = [(x, y, 0.0, 0.0, 0.0, 0.0) for x in xs for y in xs]
@@ -306,8 +306,8 @@ def main():
     sys.path.insert(0, os.path.dirname(__file__))
     from _common import effective_cores, machine
     from bench_batch import configs
-    from ntrailer import _lanes
-    from ntrailer.batch import simulate_batch
+    from ntrailer.engine import lanes as _lanes
+    from ntrailer.engine.batch import simulate_batch
 
     repeats = 2 if args.quick else 3
     work = 3e6 if args.quick else 1e7  # vehicle-steps per figure at n = 3

@@ -22,8 +22,8 @@ import numpy as np
 
 import ntrailer as nt
 from _common import best_of, machine
-from ntrailer.config import RunConfig, load_preset
-from ntrailer.physics import MujocoPlant
+from ntrailer.config.run import RunConfig, load_preset
+from ntrailer.plants.mujoco import MujocoPlant
 
 
 def main() -> None:

@@ -23,8 +23,8 @@ import time
 import numpy as np
 
 from _common import machine
-from ntrailer import ocp, planner
-from ntrailer.config import RunConfig, load_preset
+from ntrailer.config.run import RunConfig, load_preset
+from ntrailer.planning import ocp, planner
 
 TRUCK = RunConfig.from_mapping(load_preset("truck"))
 PAPER = RunConfig(
@@ -75,8 +75,8 @@ def cold(
 
 def warm(solver: str) -> dict[str, float]:
     """The receding horizon's re-solves on the truck task (s)."""
-    from ntrailer.plant import KinematicPlant
-    from ntrailer.simulate import plant_loop
+    from ntrailer.engine.simulate import plant_loop
+    from ntrailer.plants.kinematic import KinematicPlant
 
     cfg = TRUCK.replace(planner="mpc", solver=solver, duration=35.0)
     run = plant_loop(cfg, KinematicPlant(cfg.vehicle, cfg.substeps))

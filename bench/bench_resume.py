@@ -29,8 +29,8 @@ import numpy as np
 
 import ntrailer as nt
 from _common import effective_cores, machine
-from ntrailer.checkpoint import Checkpoints, sweep_plan
-from ntrailer.sweep import FAULT_ENV, _run_chunk, _spans, parse_grid, plan_sweep, run_sweep
+from ntrailer.study.checkpoint import Checkpoints, sweep_plan
+from ntrailer.study.sweep import FAULT_ENV, _run_chunk, _spans, parse_grid, plan_sweep, run_sweep
 
 GRID = "x=-2:2:101,y=-2:2:101,theta=0"
 

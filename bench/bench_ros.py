@@ -32,9 +32,9 @@ from _common import SRC, best_of, machine
 sys.path.insert(0, str(SRC))
 
 import ntrailer as nt  # noqa: E402
-from ntrailer.foxglove import write_mcap  # noqa: E402
-from ntrailer.replay import read_log, replay  # noqa: E402
-from ntrailer.rosbag import write_rosbag  # noqa: E402
+from ntrailer.io.foxglove import write_mcap  # noqa: E402
+from ntrailer.io.replay import read_log, replay  # noqa: E402
+from ntrailer.io.rosbag import write_rosbag  # noqa: E402
 
 
 def main() -> None:

@@ -209,7 +209,7 @@ def main() -> None:
     )
 
     # where ntrailer's time goes
-    from ntrailer.batch import run_engine
+    from ntrailer.engine.batch import run_engine
 
     cfg = nt.RunConfig(duration=DURATION, initial=Q0)
     t_cfg = best_of(lambda: nt.RunConfig(duration=DURATION, initial=Q0), args.repeats)

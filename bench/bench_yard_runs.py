@@ -4,7 +4,7 @@ For each yard (``src/ntrailer/data/yards/*.toml``, each with its own vehicle), t
 seeded feasible starts of ``bench/bench_yards.py`` (the last trailer moved by up to
 ``--spread`` m, its heading by up to 0.3 rad, the train straight, every footprint
 clear). Each start is planned once (``--planner search``); a start with a plan is run
-(``ntrailer.simulate.plant_loop``, replanning by ``ntrailer.replan``) under each of:
+(``ntrailer.engine.simulate.plant_loop``, replanning by ``ntrailer.planning.replan``) under each of:
 
 * ``kinematic``: the kinematic plant, no slip;
 * ``slip``: the slip pulse of eq. 26 scaled to the vehicle's speed, ``δ = (u_max, u_max)``
@@ -16,7 +16,7 @@ Every result is measured here from the recorded states, not read back from the r
 summary: docked (the last trailer within 1 cm and 1 degree of the goal, every joint
 within 1 degree of straight, the last command ``(0, 0)``), and the least clearance of
 every footprint to every obstacle and the wall at every sample by the yard's exact
-checker (``ntrailer.geometry.states_clearance``, held to shapely to 1e-9 m in
+checker (``ntrailer.model.geometry.states_clearance``, held to shapely to 1e-9 m in
 ``tests/test_geometry.py``); a collision is a clearance of 0.
 
     PYTHONPATH=src python bench/bench_yard_runs.py --starts 20 --json runs.json
@@ -37,10 +37,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_yards import YARDS, starts  # noqa: E402
-from ntrailer.config import RunConfig, load_toml  # noqa: E402
-from ntrailer.geometry import states_clearance  # noqa: E402
-from ntrailer.plant import KinematicPlant  # noqa: E402
-from ntrailer.simulate import plant_loop  # noqa: E402
+from ntrailer.config.run import RunConfig, load_toml  # noqa: E402
+from ntrailer.engine.simulate import plant_loop  # noqa: E402
+from ntrailer.model.geometry import states_clearance  # noqa: E402
+from ntrailer.plants.kinematic import KinematicPlant  # noqa: E402
 
 
 def docked(run: dict, config: RunConfig) -> bool:
@@ -79,7 +79,7 @@ def condition(config: RunConfig, name: str, late: float) -> RunConfig:
         u = config.limits.u_max
         slip = f"pulse:0.05,0.2,{u:g},{u:g}" if late <= 0 else None
         if slip is None:  # two pulses: eq. 26's at the start and one late in the run
-            from ntrailer.slip import SlipProfile  # noqa: F401
+            from ntrailer.model.slip import SlipProfile  # noqa: F401
 
             def two(t: float, u: float = u) -> tuple[float, float]:
                 on = 0.05 <= t <= 0.2 or late <= t <= late + 0.15
@@ -94,7 +94,7 @@ def condition(config: RunConfig, name: str, late: float) -> RunConfig:
 
 def run_one(config: RunConfig, name: str) -> dict:
     if name == "mujoco":
-        from ntrailer.physics import MujocoPlant
+        from ntrailer.plants.mujoco import MujocoPlant
 
         plant = MujocoPlant.from_config(config)
     else:

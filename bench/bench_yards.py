@@ -34,9 +34,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from ntrailer.config import RunConfig, load_toml  # noqa: E402
-from ntrailer.geometry import train_clearance  # noqa: E402
-from ntrailer.searchplan import NoPlan, plan_for  # noqa: E402
+from ntrailer.config.run import RunConfig, load_toml  # noqa: E402
+from ntrailer.model.geometry import train_clearance  # noqa: E402
+from ntrailer.planning.searchplan import NoPlan, plan_for  # noqa: E402
 
 YARDS = Path(__file__).resolve().parents[1] / "src" / "ntrailer" / "data" / "yards"
 
@@ -151,7 +151,7 @@ def run_yard(
         row["peer_solved"] = sum(p["solved"] for p in peers) / max(1, len(peers))
         row["peer_time_median"] = float(np.median([p["time"] for p in peers]))
     if args.execute:
-        from ntrailer.simulate import SimulationError, simulate
+        from ntrailer.engine.simulate import SimulationError, simulate
 
         docked = collisions = 0
         least = math.inf

@@ -18,9 +18,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ntrailer.config import RunConfig, load_preset  # noqa: E402
-from ntrailer.plant import KinematicPlant  # noqa: E402
-from ntrailer.simulate import plant_loop  # noqa: E402
+from ntrailer.config.run import RunConfig, load_preset  # noqa: E402
+from ntrailer.engine.simulate import plant_loop  # noqa: E402
+from ntrailer.plants.kinematic import KinematicPlant  # noqa: E402
 
 
 def main() -> None:

@@ -29,8 +29,8 @@ import math
 import numpy as np
 
 import ntrailer as nt
-from ntrailer.config import load_preset
-from ntrailer.plant import KinematicPlant
+from ntrailer.config.run import load_preset
+from ntrailer.plants.kinematic import KinematicPlant
 
 SLIP = (0.05, 0.05)  # (delta_w rad/s, delta_u m/s) of the last cart
 

@@ -33,10 +33,10 @@ from typing import Any
 import numpy as np
 
 import ntrailer as nt
-from ntrailer import faults as fl
-from ntrailer.batch import run_engine
-from ntrailer.config import load_preset
-from ntrailer.metrics import METRICS
+from ntrailer.config.run import load_preset
+from ntrailer.control import faults as fl
+from ntrailer.engine.batch import run_engine
+from ntrailer.engine.metrics import METRICS
 
 CASES = {
     "paper n = 3": {

@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 import ntrailer as nt
-from ntrailer.config import load_preset
-from ntrailer.plant import KinematicPlant
+from ntrailer.config.run import load_preset
+from ntrailer.plants.kinematic import KinematicPlant
 
 DOCK = dict(strategy="dock", u_max=1.0, w_max=4.0, du_max=2.0, dw_max=20.0)
 RUNS = {
@@ -52,9 +52,10 @@ def config_of(spec: object) -> nt.RunConfig:
 
 def innovations(config: nt.RunConfig) -> tuple[float, float]:
     """The largest position (m) and heading (rad) innovation along the run."""
-    params, plant = nt.controller.params(config), KinematicPlant(config.vehicle, config.substeps)
+    params = nt.control.controller.params(config)
+    plant = KinematicPlant(config.vehicle, config.substeps)
     q0 = np.array(config.initial)
-    S = nt.controller.init(params, q0)
+    S = nt.control.controller.init(params, q0)
     plant.reset(q0)
     n, D = config.vehicle.n, config.delay
     noise = np.zeros((config.samples, n + 3))
@@ -66,7 +67,7 @@ def innovations(config: nt.RunConfig) -> tuple[float, float]:
     worst = np.zeros(2)
     for k in range(config.samples):
         qm = (states[k - D] if k >= D else states[0]) + noise[k]
-        command, S, info = nt.controller.step(params, S, k * config.dt, qm)
+        command, S, info = nt.control.controller.step(params, S, k * config.dt, qm)
         worst = np.maximum(worst, info["innovation"])
         states.append(plant.advance(k * config.dt, command, config.dt, config.slip))
     return float(worst[0]), float(worst[1])

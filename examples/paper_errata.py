@@ -10,7 +10,7 @@ Run: python examples/paper_errata.py
 import math
 
 from ntrailer import Gains, simulate, wrap_angle
-from ntrailer.simulate import rk4_step
+from ntrailer.engine.simulate import rk4_step
 
 PAPER_GAINS = Gains()
 

@@ -30,8 +30,8 @@ from pathlib import Path
 import numpy as np
 
 import ntrailer as nt
-from ntrailer.config import RunConfig, load_preset
-from ntrailer.physics import MujocoPlant, PhysicsParams
+from ntrailer.config.run import RunConfig, load_preset
+from ntrailer.plants.mujoco import MujocoPlant, PhysicsParams
 
 ICE = (1.0, 2.0, -5.0, 5.0, 0.1)
 GOAL_ICE = (-1.0, 0.6, -5.0, 5.0, 0.1)

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ntrailer.reproduce import Job, load_scenarios, run_jobs
+from ntrailer.study.reproduce import Job, load_scenarios, run_jobs
 
 
 def scenario_jobs(sets, **changes):

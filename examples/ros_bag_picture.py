@@ -21,7 +21,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from ntrailer.plot import new_figure, save_figure
+from ntrailer.viz.plot import new_figure, save_figure
 
 
 def _yaw(q) -> float:

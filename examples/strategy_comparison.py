@@ -13,8 +13,8 @@ import tempfile
 import numpy as np
 
 import ntrailer as nt
-from ntrailer.plot import draw_goal, new_figure, save_figure
-from ntrailer.sweep import plan_sweep, run_sweep
+from ntrailer.study.sweep import plan_sweep, run_sweep
+from ntrailer.viz.plot import draw_goal, new_figure, save_figure
 
 
 def main(out="docs/strategy-comparison.png"):

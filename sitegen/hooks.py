@@ -36,12 +36,14 @@ def public_names() -> list[tuple[str, str]]:
     """``(name, where it is defined)`` of each public name of ``ntrailer/__init__.py``.
 
     From its ``from .module import name as name`` lines, in order: ``("simulate",
-    "ntrailer.simulate.simulate")``; a module (``from . import physics``) is itself.
+    "ntrailer.engine.simulate.simulate")``; a module (``from . import physics``) is itself.
     """
     text = (ROOT / "src" / "ntrailer" / "__init__.py").read_text(encoding="utf-8")
     out = []
-    for module, name in re.findall(r"^\s+from \.(\w*) import (\w+) as \2$", text, re.M):
-        out.append((name, f"ntrailer.{module}.{name}" if module else f"ntrailer.{name}"))
+    for module, name, alias in re.findall(
+        r"^\s+from \.([\w.]*) import (\w+) as (\w+)(?:\s+#.*)?$", text, re.M
+    ):  # a name (name as name), or a module under its public name (module as alias)
+        out.append((alias, f"ntrailer.{module}.{name}" if module else f"ntrailer.{name}"))
     return out
 
 

@@ -1,4 +1,4 @@
-"""Faults injected into a sweep at known points, through :data:`ntrailer.sweep.HOOKS_ENV`.
+"""Faults injected into a sweep at known points, through :data:`ntrailer.study.sweep.HOOKS_ENV`.
 
 With ``NTRAILER_SWEEP_HOOKS=sweep_faults`` the sweep calls this module's observers, and
 ``NTRAILER_SWEEP_FAULT`` chooses the fault, so the tests of recovery are deterministic:

@@ -5,9 +5,9 @@ import pytest
 from PIL import Image
 
 import ntrailer as nt
-from ntrailer import animate as animate_module
-from ntrailer.animate import animate, frame_indices
 from ntrailer.cli import main
+from ntrailer.viz import animate as animate_module
+from ntrailer.viz.animate import animate, frame_indices
 
 
 def test_animation_frame_count_and_from_json(tmp_path, capsys):
@@ -88,8 +88,8 @@ def test_frames_of_every_stride_end_on_the_last_sample():
 
 
 def test_an_animation_of_a_jackknife_says_so_from_the_frame_it_happens():
-    from ntrailer.animate import frame_text, jackknife_at
-    from ntrailer.vehicle import positions
+    from ntrailer.model.vehicle import positions
+    from ntrailer.viz.animate import frame_text, jackknife_at
 
     r = nt.simulate(initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0), duration=2.0)
     j = r.summary["jackknife"]

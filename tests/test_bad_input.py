@@ -503,13 +503,13 @@ def test_bad_input_as_a_program(argv, tmp_path, inputs, read_only, import_second
 
 
 def test_second_output_failing_removes_the_first(env, capsys, monkeypatch):
-    import ntrailer.plot
+    import ntrailer.viz.plot
 
     def broken_save(fig, path, *args, **kwargs):
         Path(path).write_bytes(b"half a PNG")
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(ntrailer.plot, "save_figure", broken_save)
+    monkeypatch.setattr(ntrailer.viz.plot, "save_figure", broken_save)
     (env / "o.json").write_text("the old result\n")  # an earlier output stays as it was
     code, _, err, _ = run_main(
         ["simulate", "--duration", "0.2", "--json", "o.json", "--plot", "p.png", "--npz", "r.npz"],
@@ -522,7 +522,7 @@ def test_second_output_failing_removes_the_first(env, capsys, monkeypatch):
 
 
 def test_failing_commit_puts_back_what_it_replaced(tmp_path, monkeypatch):
-    from ntrailer.outputs import Outputs
+    from ntrailer.io.outputs import Outputs
 
     (tmp_path / "a.json").write_text("old a")
     real = os.replace
@@ -546,13 +546,13 @@ def test_failing_commit_puts_back_what_it_replaced(tmp_path, monkeypatch):
 
 
 def test_sweep_writes_all_outputs_or_none(env, capsys, monkeypatch):
-    import ntrailer.plot
+    import ntrailer.viz.plot
 
     def broken(*args, **kwargs):
         raise OSError(28, "No space left on device")
 
-    real = ntrailer.plot.save_figure
-    monkeypatch.setattr(ntrailer.plot, "save_figure", broken)
+    real = ntrailer.viz.plot.save_figure
+    monkeypatch.setattr(ntrailer.viz.plot, "save_figure", broken)
     argv = ["sweep", "--out", "o", "--grid", "x=0|1", "--duration", "0.1"]
     code, _, err, _ = run_main(argv, capsys)
     # the lane engine's first compile, if this is the first sweep of the session, says so
@@ -562,7 +562,7 @@ def test_sweep_writes_all_outputs_or_none(env, capsys, monkeypatch):
     # no runs.csv, no summary.json, no roa.png: only the finished chunks (issue 15)
     assert [p.name for p in env.iterdir()] == ["o"]
     assert [p.name for p in (env / "o").iterdir()] == [".chunks"]
-    monkeypatch.setattr(ntrailer.plot, "save_figure", real)
+    monkeypatch.setattr(ntrailer.viz.plot, "save_figure", real)
     code, _, err, _ = run_main([*argv, "--resume", "-q"], capsys)
     assert code == 0, err
     assert sorted(p.name for p in (env / "o").iterdir()) == ["roa.png", "runs.csv", "summary.json"]
@@ -572,9 +572,9 @@ def test_sweep_writes_all_outputs_or_none(env, capsys, monkeypatch):
 
 
 def test_force_lifts_the_work_cap_but_not_the_memory_check(env, capsys, monkeypatch):
-    import ntrailer.budget
+    import ntrailer.study.budget
 
-    monkeypatch.setattr(ntrailer.budget, "MAX_WORK", 100)
+    monkeypatch.setattr(ntrailer.study.budget, "MAX_WORK", 100)
     code, _, err, _ = run_main(["simulate", "--duration", "0.1", "-q"], capsys)
     assert code == 2 and "past the cap of 1e+02" in err and "--force" in err
     code, _, err, _ = run_main(["simulate", "--duration", "0.1", "-q", "--force"], capsys)
@@ -600,8 +600,8 @@ def test_record_stride_fits_a_run_the_budget_refuses(env, capsys, monkeypatch):
 
 
 def test_defaults_fit_the_budget():
-    from ntrailer.budget import for_run, for_runs, for_sweep
-    from ntrailer.reproduce import load_scenarios
+    from ntrailer.study.budget import for_run, for_runs, for_sweep
+    from ntrailer.study.reproduce import load_scenarios
 
     base = nt.RunConfig()
     for_run(base, json=Path("o.json"), plot=Path("p.png")).check(available=2 * 10**9)
@@ -614,7 +614,7 @@ def test_estimates_bound_what_simulate_uses():
     """The recording estimate is at least what tracemalloc sees (n = 3, noise on)."""
     import tracemalloc
 
-    from ntrailer.budget import RECORD_BYTES, recorded_numbers
+    from ntrailer.study.budget import RECORD_BYTES, recorded_numbers
 
     for cfg in (nt.RunConfig(duration=2.0), nt.RunConfig(duration=2.0, noise=(0.01, 0.01))):
         tracemalloc.start()
@@ -631,16 +631,16 @@ def test_warnings_and_matplotlib_logs_never_reach_stderr(env, capsys, monkeypatc
     import logging
     import warnings
 
-    import ntrailer.plot
+    import ntrailer.viz.plot
 
-    real = ntrailer.plot.run_figure
+    real = ntrailer.viz.plot.run_figure
 
     def noisy(result, *args, **kwargs):
         warnings.warn("a warning from deep inside", UserWarning, stacklevel=1)
         logging.getLogger("matplotlib.text").warning("posx and posy should be finite values")
         return real(result, *args, **kwargs)
 
-    monkeypatch.setattr(ntrailer.plot, "run_figure", noisy)
+    monkeypatch.setattr(ntrailer.viz.plot, "run_figure", noisy)
     code, _, err, _ = run_main(["simulate", "--duration", "0.2", "--plot", "p.png", "-q"], capsys)
     assert code == 0 and err == ""
 
@@ -658,7 +658,7 @@ def test_npz_round_trip_and_animate_from_it(env, capsys):
         ["simulate", "--duration", "0.5", "--npz", "r.npz", "--json", "r.json", "-q"], capsys
     )
     assert code == 0, err
-    from ntrailer.npz import read_npz
+    from ntrailer.io.npz import read_npz
 
     a, b = read_npz(env / "r.npz"), nt.Result.from_json(env / "r.json")
     assert a.config == b.config and a.summary == b.summary and a.phases == b.phases
@@ -685,8 +685,8 @@ def test_diverging_runs_fail_cleanly(flags, env, capsys):
 def test_failed_sweep_rows_are_marked_not_calm():
     import numpy as np
 
-    from ntrailer.batch import METRICS
-    from ntrailer.sweep import _csv, _summary, _table, plan_sweep
+    from ntrailer.engine.batch import METRICS
+    from ntrailer.study.sweep import _csv, _summary, _table, plan_sweep
 
     sweep = plan_sweep(nt.RunConfig(duration=0.1), grid={"x": [0.0, 1.0, 2.0]})
     M = np.zeros((3, len(METRICS)))
@@ -732,7 +732,7 @@ def test_a_sweep_with_a_diverging_run_reports_it(env, capsys):
 
 
 def test_template_scenarios_file_runs_as_the_readme_says():
-    from ntrailer.reproduce import load_scenarios
+    from ntrailer.study.reproduce import load_scenarios
 
     path = Path(__file__).resolve().parents[1] / "examples" / "scenarios.toml"
     sc = load_scenarios(path)

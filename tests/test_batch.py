@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import ntrailer as nt
-from ntrailer.batch import simulate_batch
 from ntrailer.cli import main
-from ntrailer.sweep import parse_box, parse_grid, parse_params, plan_sweep, run_sweep
+from ntrailer.engine.batch import simulate_batch
+from ntrailer.study.sweep import parse_box, parse_grid, parse_params, plan_sweep, run_sweep
 
 MIXED = [
     dict(initial=(1.0, 0.5, 0, 0, 0, 0)),
@@ -313,7 +313,7 @@ def test_calls_are_spread_over_at_most_the_threads_asked_for():
     import threading
     import time
 
-    from ntrailer.batch import _spread
+    from ntrailer.engine.batch import _spread
 
     for threads in (1, 2, 3):
         seen: list[tuple[int, int]] = []

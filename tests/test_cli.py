@@ -8,7 +8,7 @@ import pytest
 
 import ntrailer as nt
 from ntrailer.cli import main
-from ntrailer.config import RunConfig, load_toml
+from ntrailer.config.run import RunConfig, load_toml
 
 
 def run_cli(capsys, *argv):
@@ -23,7 +23,7 @@ def test_simulate_defaults_writes_schema(tmp_path, capsys):
     assert code == 0, err
     assert "final position error" in out
     data = json.loads(path.read_text())
-    assert data["schema"] == "ntrailer.result/1"
+    assert data["schema"] == "ntrailer.io.result/1"
     K = 2000
     n = data["config"]["trailers"]
     assert n == 3

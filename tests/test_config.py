@@ -12,7 +12,7 @@ import pytest
 
 import ntrailer as nt
 from ntrailer.cli import build_parser, flag_table, main, resolve_run
-from ntrailer.config import (
+from ntrailer.config.run import (
     DEFAULTS,
     FIELD_KEYS,
     GROUPS,
@@ -30,8 +30,8 @@ from ntrailer.config import (
     toml_template,
 )
 from ntrailer.errors import InputError
-from ntrailer.limits import Limits
-from ntrailer.vehicle import default_initial
+from ntrailer.model.limits import Limits
+from ntrailer.model.vehicle import default_initial
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -222,7 +222,7 @@ def test_readme_has_a_row_for_every_key_and_the_other_flags():
 
 
 def test_docstrings_list_every_key():
-    import ntrailer.config as config
+    import ntrailer.config.run as config
 
     for key in TABLE:
         assert f"\n{key.name} " in config.__doc__, key.name
@@ -599,7 +599,7 @@ def test_replace_lets_an_automatic_kz_follow_the_noise():
 
 def test_template_is_current_and_loads():
     assert TEMPLATE.read_text(encoding="utf-8") == toml_template(), (
-        "examples/run.toml is stale: write ntrailer.config.toml_template() to it"
+        "examples/run.toml is stale: write ntrailer.config.run.toml_template() to it"
     )
     data = load_toml(TEMPLATE)
     assert set(data) == {"description"}
@@ -623,7 +623,7 @@ def test_template_works_on_the_command_line(capsys):
 
 @pytest.mark.parametrize("name", sorted(list_presets()))
 def test_presets_are_config_files_too(name, capsys):
-    from ntrailer.config import _preset_files
+    from ntrailer.config.run import _preset_files
 
     path = _preset_files()[name]
     data = load_toml(path)

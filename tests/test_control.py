@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ntrailer.control import Gains, goal_frame, lyapunov, paper_law, sign, wrap_angle
+from ntrailer.control.law import Gains, goal_frame, lyapunov, paper_law, sign, wrap_angle
 
 RNG = np.random.default_rng(7)
 

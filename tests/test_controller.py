@@ -1,4 +1,4 @@
-"""ntrailer.controller: the controller taken out of the simulator.
+"""ntrailer.control.controller: the controller taken out of the simulator.
 
 - ``Controller`` (and the pure ``init``/``step``) driven by hand in a plain loop is
   ``simulate()``, bit for bit, for every feature of the step; ``simulate(plant=...)``
@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 import ntrailer as nt
-from ntrailer import controller
-from ntrailer.plant import KinematicPlant, ReplayPlant
+from ntrailer.control import controller
+from ntrailer.plants.kinematic import KinematicPlant, ReplayPlant
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_Q0 = (1.0, 0.5, 0.0, 0.0, 0.0, 0.0)  # the default start
@@ -800,7 +800,7 @@ def test_replay_plant_refuses_what_it_cannot_replay():
     ):
         with pytest.raises(nt.InputError, match=message):
             ReplayPlant(bad)
-    assert isinstance(plant, nt.plant.Plant)
+    assert isinstance(plant, nt.plants.kinematic.Plant)
 
 
 # --- phases, and the example -------------------------------------------------------------

@@ -261,7 +261,7 @@ def test_color_by_is_accepted_and_bad_values_are_refused(tmp_path, capsys, color
 def test_the_run_figure_draws_every_dock_phase_in_its_colour():
     from matplotlib.colors import to_rgba
 
-    from ntrailer.plot import PHASE_COLORS, phase_spans, run_figure
+    from ntrailer.viz.plot import PHASE_COLORS, phase_spans, run_figure
 
     r = nt.simulate(initial=_start(-1.0, 1.0, 0.0), strategy="dock", duration=20.0, **LIMITS)
     spans = phase_spans(r)
@@ -288,7 +288,7 @@ def test_the_run_figure_draws_every_dock_phase_in_its_colour():
 def test_the_animation_colours_the_vehicle_by_phase(tmp_path, capsys):
     from PIL import Image
 
-    from ntrailer.plot import PHASE_COLORS
+    from ntrailer.viz.plot import PHASE_COLORS
 
     js = tmp_path / "r.json"
     args = ["--initial", "-1,1,0,0,0,0", "--strategy", "dock", "--u-max", "1", "--w-max", "4"]
@@ -453,8 +453,8 @@ def _car_constraints_hold(r, ell, phi_max, phi_rate):
 
 def test_the_lq_gains_stabilise_the_linearised_reverse():
     """Checked on a linearisation made here from the numpy model (not the compiled one)."""
-    from ntrailer.strategy import reverse_gains
-    from ntrailer.vehicle import state_derivative
+    from ntrailer.control.strategy import reverse_gains
+    from ntrailer.model.vehicle import state_derivative
 
     for veh, ell, phi, rate in [
         (nt.Vehicle((1.1, 0.8), (0.1, 0.2)), 0.4, math.pi / 6, math.pi / 10),
@@ -483,7 +483,7 @@ def test_the_lq_gains_stabilise_the_linearised_reverse():
 
 
 def test_the_chain_is_kept_where_it_does_not_oversteer_the_tractor():
-    from ntrailer.controller import params
+    from ntrailer.control.controller import params
 
     paper = params(strategy="dock", wheelbase=0.4, steer_max=0.5, steer_rate_max=0.6)
     assert paper.view.rev == 0.0 and not paper.view.gains.any()  # the chain, results unchanged
@@ -514,7 +514,7 @@ def test_the_truck_docks_at_fatrops_goal_within_its_steering():
 def test_the_riccati_solver_agrees_with_scipys():
     """strategy.care against scipy (in the dev extra, through python-control)."""
     linalg = pytest.importorskip("scipy.linalg")
-    from ntrailer.strategy import care
+    from ntrailer.control.strategy import care
 
     rng = np.random.default_rng(3)
     for size in (2, 4, 6, 9):

@@ -192,7 +192,7 @@ def test_a_site_python_block_runs(where, tmp_path, monkeypatch, capsys):
     block = _site_blocks()[where]
     monkeypatch.chdir(tmp_path)
     if page == "docs/result-schema.md":  # the files it reads, as the page's commands write
-        from ntrailer.npz import write_npz
+        from ntrailer.io.npz import write_npz
 
         r = nt.simulate(duration=0.5)
         write_npz(r, tmp_path / "run.npz")
@@ -358,8 +358,8 @@ def test_the_site_builds_strictly_and_its_search_finds_every_flag(tmp_path):
 def test_sphinx_roles_of_docstrings_show_as_the_code_they_name():
     hooks = _hooks()
     html = (
-        "from a :class:<code>~ntrailer.vehicle.Vehicle</code>, "
-        ":func:<code>default_initial &lt;ntrailer.config.default_initial&gt;</code> and "
+        "from a :class:<code>~ntrailer.model.vehicle.Vehicle</code>, "
+        ":func:<code>default_initial &lt;ntrailer.config.run.default_initial&gt;</code> and "
         ":meth:<code>MujocoPlant.true_slip</code>"
     )
     assert hooks.on_page_content(html, None, {}, None) == (

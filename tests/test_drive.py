@@ -1,11 +1,11 @@
-"""ntrailer.drive: wheel speeds and steering angles keep the documented conventions."""
+"""ntrailer.model.drive: wheel speeds and steering angles keep the documented conventions."""
 
 import math
 
 import numpy as np
 import pytest
 
-from ntrailer.drive import car_like, car_like_inverse, differential_drive
+from ntrailer.model.drive import car_like, car_like_inverse, differential_drive
 
 RNG = np.random.default_rng(4)
 

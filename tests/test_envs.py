@@ -21,7 +21,7 @@ from ntrailer.envs import (  # noqa: E402
     ParkingVectorEnv,
     compute_reward,
 )
-from ntrailer.plant import KinematicPlant  # noqa: E402
+from ntrailer.plants.kinematic import KinematicPlant  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ONE = {"trailers": 1, "L": 0.3, "Lh": 0.2}
@@ -439,8 +439,8 @@ def test_step_before_reset_and_bad_actions_and_goals_are_clear_errors():
 
 
 def test_a_vector_env_past_the_memory_budget_is_refused(monkeypatch):
-    from ntrailer.budget import BudgetError
     from ntrailer.envs.vector import ENV_BYTES, ENV_UNIT_BYTES
+    from ntrailer.study.budget import BudgetError
 
     monkeypatch.setenv("NTRAILER_MEMORY", "8G")
     t0 = time.monotonic()

@@ -7,11 +7,11 @@ import pytest
 
 import ntrailer as nt
 from ntrailer.cli import main
-from ntrailer.config import load_preset
-from ntrailer.controller import JUMP_CONFIRM, STOP_DECEL
+from ntrailer.config.run import load_preset
+from ntrailer.control.controller import JUMP_CONFIRM, STOP_DECEL
+from ntrailer.control.layout import STATE
 from ntrailer.errors import InputError
-from ntrailer.layout import STATE
-from ntrailer.plant import KinematicPlant
+from ntrailer.plants.kinematic import KinematicPlant
 
 # the issue's paper geometry with limits, docking
 DOCK = dict(strategy="dock", u_max=1.0, w_max=4.0, du_max=2.0, dw_max=20.0, duration=30.0)
@@ -149,7 +149,7 @@ def test_a_missing_pose_with_the_hitch_encoders_reading_is_predicted_entry_by_en
     w, u = ctrl.step(config.dt, partial)
     assert math.isfinite(w) and math.isfinite(u)
     assert ctrl.measurement == "predicted"
-    _, _, info = nt.controller.step(ctrl.params, ctrl.state, 2 * config.dt, q)
+    _, _, info = nt.control.controller.step(ctrl.params, ctrl.state, 2 * config.dt, q)
     assert info["measurement"] == "measured"
     with pytest.raises(InputError, match="entry 1"):
         ctrl.step(3 * config.dt, [1.0, math.inf, 0.0, 0.0, 0.0, 0.0])  # inf is not missing
@@ -171,7 +171,8 @@ def test_a_true_jump_is_accepted_after_the_documented_consistent_samples():
     assert status[:JUMP_CONFIRM] == ["predicted"] * JUMP_CONFIRM
     assert status[JUMP_CONFIRM] == "measured"
     assert ctrl.faults["rejected_samples"] == JUMP_CONFIRM - 1
-    assert ctrl.state[nt.controller.gate_offset(ctrl.state, 6)] == moved[0]  # in the estimate
+    offset = nt.control.controller.gate_offset(ctrl.state, 6)
+    assert ctrl.state[offset] == moved[0]  # in the estimate
 
 
 def test_irregular_time_keeps_every_command_within_the_rate_limits_over_its_real_interval():
@@ -312,20 +313,20 @@ def test_the_bound_of_within_gate_holds_the_rk4_prediction_from_random_states():
     """The bound on how far the prediction moves q̂, against the plant's own RK4 step."""
     rng = np.random.default_rng(24)
     config = nt.RunConfig(gate_position=1e6, gate_angle=1e6)  # (finite: the bound is computed)
-    p = nt.controller.params(config)
+    p = nt.control.controller.params(config)
     vehicle = config.vehicle
     m = vehicle.n + 3
-    W = np.zeros(nt.controller.work_size(vehicle.n))
+    W = np.zeros(nt.control.controller.work_size(vehicle.n))
     for _ in range(300):
-        S = nt.controller.init(p)
+        S = nt.control.controller.init(p)
         q = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(-0.6, 0.6, m - 2)])
-        qe = nt.controller.gate_offset(S, m)
+        qe = nt.control.controller.gate_offset(S, m)
         S[qe : qe + m] = q
         dw, du = rng.uniform(-1, 1, 2)
-        S[nt.controller.S_DW], S[nt.controller.S_DU] = dw, du
+        S[nt.control.controller.S_DW], S[nt.control.controller.S_DU] = dw, du
         aw, au = rng.uniform(-4, 4), rng.uniform(-2, 2)
         step = config.dt * rng.choice([1.0, 2.0, 3.5])
-        ok, bp, ba = nt.controller.within_gate(p.P, p.G, S, W, q.copy(), step, aw, au)
+        ok, bp, ba = nt.control.controller.within_gate(p.P, p.G, S, W, q.copy(), step, aw, au)
         assert ok
         plant = KinematicPlant(vehicle)
         plant.reset(q)
@@ -344,11 +345,11 @@ def test_controller_step_gives_the_pure_steps_commands_and_verdicts_bit_for_bit(
     ctrl = nt.Controller(config)
     ctrl.reset()
     p = ctrl.params
-    S = nt.controller.init(p)
+    S = nt.control.controller.init(p)
     plant = KinematicPlant(config.vehicle)
     plant.reset(config.initial)
     rng = np.random.default_rng(1)
-    innov = [nt.controller.S_INNOVP, nt.controller.S_INNOVA]
+    innov = [nt.control.controller.S_INNOVP, nt.control.controller.S_INNOVA]
     predicted = 0
     for k in range(3000):
         t = k * config.dt
@@ -358,14 +359,14 @@ def test_controller_step_gives_the_pure_steps_commands_and_verdicts_bit_for_bit(
         if k % 397 == 5:
             q[3] += 1.0  # an outlier
         mine = ctrl.step(t, q)
-        command, S, info = nt.controller.step(p, S, t, q)
+        command, S, info = nt.control.controller.step(p, S, t, q)
         assert mine == command
         keep = np.ones(S.size, bool)
         keep[innov] = False
         assert np.array_equal(ctrl.state[keep], S[keep], equal_nan=True)
         predicted += info["measurement"] != "measured"
         plant.advance(t, command, config.dt, config.slip)
-    assert ctrl.faults == nt.controller.fault_counts(S)
+    assert ctrl.faults == nt.control.controller.fault_counts(S)
     assert ctrl.faults["rejected_samples"] >= 5 and predicted >= 100
 
 

@@ -1,4 +1,4 @@
-"""ntrailer.figures: the paper's gallery and the region of attraction, returned as Figures."""
+"""ntrailer.viz.figures: the paper's gallery and the region of attraction, returned as Figures."""
 
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -8,7 +8,7 @@ import pytest
 from matplotlib.figure import Figure
 
 import ntrailer as nt
-from ntrailer.figures import paper, roa
+from ntrailer.viz.figures import paper, roa
 
 # pixels at 100 dpi (one start per slip column: 6 in wide)
 SIZES = {

@@ -1,4 +1,4 @@
-"""ntrailer.files: outputs appear whole or not at all."""
+"""ntrailer.io.files: outputs appear whole or not at all."""
 
 import os
 import stat
@@ -6,7 +6,7 @@ import stat
 import pytest
 
 from ntrailer.errors import InputError
-from ntrailer.files import atomic_path, atomic_write
+from ntrailer.io.files import atomic_path, atomic_write
 
 
 def _listing(folder):
@@ -82,7 +82,7 @@ def test_bad_mode_is_refused(tmp_path):
 
 
 def test_result_module_still_re_exports_atomic_write():
-    from ntrailer import files, result
+    from ntrailer.io import files, result
 
     assert result.atomic_write is files.atomic_write
     assert "atomic_write" in result.__all__

@@ -8,7 +8,7 @@ import pytest
 
 import ntrailer as nt
 from ntrailer.cli import main
-from ntrailer.path import lateral_errors, load_path
+from ntrailer.model.path import lateral_errors, load_path
 
 PATHS = Path(__file__).resolve().parents[1] / "examples" / "paths"
 STRAIGHT = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -121,7 +121,7 @@ def test_a_follow_sweep_writes_each_runs_tracking_errors(tmp_path, capsys):
 
 
 def test_a_follow_result_keeps_its_path_through_json_and_npz(tmp_path):
-    from ntrailer.npz import read_npz, write_npz
+    from ntrailer.io.npz import read_npz, write_npz
 
     r = _run("cusp.csv", duration=1.0)
     path = load_path(PATHS / "cusp.csv")
@@ -140,7 +140,7 @@ def test_a_follow_result_keeps_its_path_through_json_and_npz(tmp_path):
 
 
 def test_the_run_figure_of_a_follow_run_draws_the_path_and_its_tracking_error():
-    from ntrailer.plot import run_figure
+    from ntrailer.viz.plot import run_figure
 
     r = _run("arc.csv", duration=3.0)
     fig = run_figure(r)

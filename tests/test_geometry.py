@@ -1,13 +1,13 @@
-"""Exact footprint distances (ntrailer.geometry) against shapely, an independent oracle."""
+"""Exact footprint distances (ntrailer.model.geometry) against shapely, an independent oracle."""
 
 import math
 
 import numpy as np
 import pytest
 
-from ntrailer import geometry as g
 from ntrailer.errors import InputError
-from ntrailer.vehicle import Vehicle, positions
+from ntrailer.model import geometry as g
+from ntrailer.model.vehicle import Vehicle, positions
 
 shapely = pytest.importorskip("shapely")
 from shapely.geometry import LineString, Point, Polygon, box  # noqa: E402

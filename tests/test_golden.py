@@ -26,7 +26,7 @@ import pytest
 
 import ntrailer as nt
 from golden.make_golden import ARRAYS, BATCH, CASES, STRIDE, thin  # noqa: E402
-from ntrailer.batch import simulate_batch
+from ntrailer.engine.batch import simulate_batch
 
 HERE = Path(__file__).resolve().parent / "golden"
 GOLD = np.load(HERE / "golden.npz")

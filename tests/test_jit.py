@@ -11,9 +11,9 @@ SRC = Path(ntrailer.__file__).resolve().parent
 
 def test_every_module_that_compiles_is_in_the_cache_key():
     uses = {
-        p.stem
-        for p in SRC.glob("*.py")
-        if re.search(r"^from \._jit import|^from \. import _jit", p.read_text(), re.M)
+        p.relative_to(SRC).with_suffix("").as_posix().replace("/", ".")
+        for p in SRC.rglob("*.py")
+        if re.search(r"^from \.+_jit import|^from \.+ import _jit", p.read_text(), re.M)
     }
     assert uses | {"_jit"} == set(_jit.COMPILED)
 
@@ -37,7 +37,9 @@ def test_inlined_twins_compute_the_same_bits_and_inline_their_callees():
     import numba
     import numpy as np
 
-    from ntrailer import _trig, control, limits
+    from ntrailer import _trig
+    from ntrailer.control import law as control
+    from ntrailer.model import limits
 
     law = _jit.inlined(control.law)
     assert law is _jit.inlined(control.law)  # one twin per function
@@ -72,7 +74,7 @@ def test_inlined_twins_compute_the_same_bits_and_inline_their_callees():
 def test_a_variant_refuses_a_constant_its_function_does_not_read():
     import pytest
 
-    from ntrailer import control
+    from ntrailer.control import law as control
 
     with pytest.raises(ValueError, match="does not read a global 'NOT_THERE'"):
         _jit.variant(control.law, "x", NOT_THERE=1)

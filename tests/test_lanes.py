@@ -1,4 +1,4 @@
-"""The lane engine (ntrailer._lanes) against the scalar engine: the same rows, bit for bit."""
+"""The lane engine (ntrailer.engine.lanes) against the scalar engine: the same rows, bit for bit."""
 
 import math
 from pathlib import Path
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import ntrailer as nt
-from ntrailer import _lanes
-from ntrailer.batch import lanes_support, simulate_batch
-from ntrailer.controller import params as controller_params
+from ntrailer.control.controller import params as controller_params
+from ntrailer.engine import lanes as _lanes
+from ntrailer.engine.batch import lanes_support, simulate_batch
 from ntrailer.errors import InputError
 
 PATHS = Path(__file__).resolve().parents[1] / "examples" / "paths"
@@ -62,7 +62,7 @@ def test_lanes_give_the_scalar_rows_bit_for_bit(substeps, threads, monkeypatch):
         assert _same(a.metrics[i], b.metrics[i]), (i, a.metrics[i], b.metrics[i])
     assert _same(a.max_joint_angles, b.max_joint_angles)
     assert np.array_equal(a.final_state, b.final_state)
-    statuses = set(a.metrics[:, nt.batch.METRICS.index("status")])
+    statuses = set(a.metrics[:, nt.engine.batch.METRICS.index("status")])
     assert {0.0, 1.0} <= statuses  # finished, stopped on a jackknife
 
 
@@ -104,7 +104,7 @@ def test_blocks_of_the_paper_law_give_the_scalar_rows_bit_for_bit(threads, monke
             assert _same(a.metrics[i], b.metrics[i]), (i, a.metrics[i], b.metrics[i])
         assert _same(a.max_joint_angles, b.max_joint_angles)
         assert np.array_equal(a.final_state, b.final_state)
-        col = {k: a.metrics[:, nt.batch.METRICS.index(k)] for k in ("status", "docked")}
+        col = {k: a.metrics[:, nt.engine.batch.METRICS.index(k)] for k in ("status", "docked")}
         assert {0.0, 1.0} <= set(col["status"]) and 1.0 in col["docked"]
 
 
@@ -240,7 +240,7 @@ def test_safe_and_dock_lanes_give_the_scalar_rows_bit_for_bit(threads, monkeypat
         assert _same(a.metrics[i], b.metrics[i]), (i, a.metrics[i], b.metrics[i])
     assert _same(a.max_joint_angles, b.max_joint_angles)
     assert np.array_equal(a.final_state, b.final_state)
-    col = {k: a.metrics[:, nt.batch.METRICS.index(k)] for k in nt.batch.METRICS}
+    col = {k: a.metrics[:, nt.engine.batch.METRICS.index(k)] for k in nt.engine.batch.METRICS}
     safe = np.array([c.strategy == "safe" for c in configs])
     for strategy in (safe, ~safe):  # parked (reversed) directly, and after an approach
         assert (col["park_time"][strategy] == 0.0).any() and (
@@ -253,7 +253,7 @@ def test_safe_and_dock_lanes_give_the_scalar_rows_bit_for_bit(threads, monkeypat
 LANES_PLAIN = """
 import json, sys
 import ntrailer as nt
-from ntrailer.batch import simulate_batch
+from ntrailer.engine.batch import simulate_batch
 cs = [nt.RunConfig(duration=0.2, initial=(1.0, 0.5, 0.1, 0.0, -0.1, 0.05)),
       nt.RunConfig(duration=0.2, initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0), strategy="safe")]
 b = simulate_batch(cs, engine="lanes", threads=2)
@@ -290,7 +290,7 @@ def test_the_lanes_run_as_plain_python_with_the_jit_disabled():
 def test_each_block_gets_the_kernel_that_compiles_only_what_it_needs():
     """Paper's law alone: the plain block; safe and dock: the lanes' own step, without
     ``step_into`` (so a first sweep of them does not compile it); else the generic block."""
-    from ntrailer.batch import block_kernels
+    from ntrailer.engine.batch import block_kernels
 
     kinds = [
         dict(),

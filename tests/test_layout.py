@@ -1,4 +1,4 @@
-"""The packed vectors' declarations (ntrailer.layout): offsets, views, docs, no stray index."""
+"""The packed vectors' declarations (control.layout): offsets, views, docs, no stray index."""
 
 import re
 from pathlib import Path
@@ -7,19 +7,20 @@ import numpy as np
 import pytest
 
 import ntrailer as nt
-from ntrailer import layout
-from ntrailer.controller import init, params
+from ntrailer.control import layout
+from ntrailer.control.controller import init, params
 
 ROOT = Path(__file__).resolve().parent.parent
 SRC = ROOT / "src" / "ntrailer"
 
 
 def test_the_generated_offsets_are_current():
-    assert (SRC / "_offsets.py").read_text() == layout.generate(), "python -m ntrailer.layout"
+    current = (SRC / "control/_offsets.py").read_text()
+    assert current == layout.generate(), "python -m ntrailer.control.layout"
 
 
 def test_offsets_follow_the_declared_sizes():
-    from ntrailer import _offsets as o
+    from ntrailer.control import _offsets as o
 
     for lay in layout.layouts():
         at = 0
@@ -74,8 +75,16 @@ def test_the_docs_tables_are_generated():
         assert getattr(layout, name).markdown() in text, name
 
 
-KERNELS = ("controller.py", "strategy.py", "_lanes.py", "_engine.py", "metrics.py", "_gym.py",
-           "simulate.py", "batch.py")
+KERNELS = (
+    "control/controller.py",
+    "control/strategy.py",
+    "engine/lanes.py",
+    "engine/scalar.py",
+    "engine/metrics.py",
+    "envs/_gym.py",
+    "engine/simulate.py",
+    "engine/batch.py",
+)
 PACKED = r"\b(P|S|acc|row|rec|LIM|PL|GL|SD|sp|dp|E)\["
 
 
@@ -86,7 +95,7 @@ def test_no_packed_vector_is_indexed_by_a_bare_number(module):
     lines = (SRC / module).read_text().splitlines()
     for i, line in enumerate(lines, 1):
         code = line.split("#")[0]
-        if module == "batch.py" and re.fullmatch(r"\s*(P|rec)\[0\],", code):
+        if module == "engine/batch.py" and re.fullmatch(r"\s*(P|rec)\[0\],", code):
             continue  # the single run's row of the batch's arrays (axis 0: the vehicles)
         numbered = re.search(PACKED + r"\s*(-?\d+)\s*[\],]", code)
         offset = re.search(r"\b(P_[A-Z]+|so|do)\s*\+\s*\d+\s*\]", code)
@@ -96,8 +105,8 @@ def test_no_packed_vector_is_indexed_by_a_bare_number(module):
 
 
 def test_the_codes_are_the_user_facing_names():
-    from ntrailer.metrics import STATUS
-    from ntrailer.strategy import PHASES, STRATEGIES
+    from ntrailer.control.strategy import PHASES, STRATEGIES
+    from ntrailer.engine.metrics import STATUS
 
     assert PHASES == ("approach", "park", "reverse", "stop", "forward", "plan")
     assert STRATEGIES == ("paper", "safe", "dock", "follow")
@@ -108,7 +117,7 @@ def test_a_controller_key_gets_its_slot_and_its_value(monkeypatch):
     """A key marked ``controller`` is packed into P by name, with no other declaration."""
     import dataclasses
 
-    from ntrailer import config
+    from ntrailer.config import run as config
 
     key = dataclasses.replace(config.KEY["u_max"], name="probe_limit", controller=True)
     monkeypatch.setattr(config, "CONTROLLER_KEYS", (key,))
@@ -128,7 +137,7 @@ def test_a_controller_key_gets_its_slot_and_its_value(monkeypatch):
 
 
 def test_every_generated_text_is_current_and_found():
-    from ntrailer import _generated
+    from ntrailer.control import _generated
 
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert _generated.README_TABLE.search(readme), "README.md lost its flag table's markers"
@@ -136,4 +145,4 @@ def test_every_generated_text_is_current_and_found():
     assert len(_generated.LAYOUT_TABLE.findall(doc)) == 4
     # a stale table is found and rewritten
     assert _generated._readme(readme.replace("| `--trailers N` |", "| `--trailerz N` |")) == readme
-    assert _generated.main(["--check"]) == 0, "python -m ntrailer._generated"
+    assert _generated.main(["--check"]) == 0, "python -m ntrailer.control._generated"

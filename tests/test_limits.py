@@ -8,16 +8,16 @@ import pytest
 
 import ntrailer as nt
 from ntrailer.cli import main
-from ntrailer.config import RunConfig, list_presets, load_preset
-from ntrailer.drive import (
+from ntrailer.config.run import RunConfig, list_presets, load_preset
+from ntrailer.model.drive import (
     car_like,
     car_like_inverse,
     differential_drive,
     differential_drive_inverse,
 )
-from ntrailer.limits import Limits, limit_input
-from ntrailer.reproduce import Job, load_scenarios, run_jobs
-from ntrailer.vehicle import forward_chain
+from ntrailer.model.limits import Limits, limit_input
+from ntrailer.model.vehicle import forward_chain
+from ntrailer.study.reproduce import Job, load_scenarios, run_jobs
 
 RNG = np.random.default_rng(44)
 
@@ -101,7 +101,7 @@ def test_normalized_law_is_the_paper_law_scaled():
     for _ in range(100):
         x, y, th = RNG.uniform(-2, 2, 3)
         wp, up = nt.paper_law(x, y, th)
-        wn, un = nt.control.normalized_law(x, y, th)
+        wn, un = nt.control.law.normalized_law(x, y, th)
         assert wn == wp
         assert un == pytest.approx(up / math.sqrt(math.hypot(x, y)), rel=1e-12)
 

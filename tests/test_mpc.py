@@ -7,13 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from ntrailer.config import RunConfig, load_preset
+from ntrailer.config.run import RunConfig, load_preset
 
 pytest.importorskip("casadi")
 
-from ntrailer import ocp, planner  # noqa: E402
-from ntrailer.plant import KinematicPlant  # noqa: E402
-from ntrailer.simulate import plant_loop  # noqa: E402
+from ntrailer.engine.simulate import plant_loop  # noqa: E402
+from ntrailer.planning import (
+    ocp,  # noqa: E402
+    planner,  # noqa: E402
+)
+from ntrailer.plants.kinematic import KinematicPlant  # noqa: E402
 
 TRUCK = RunConfig.from_mapping(load_preset("truck"))
 T_STAR = 27.8  # s: fatrop's time-optimal solution of its truck-trailer task
@@ -62,7 +65,7 @@ def _docked(run, config):
 def unhurried(monkeypatch):
     """Solves are never late: the replanning itself, whatever this machine's load (the
     solves' wall times are the benchmark's, bench/bench_planner.py)."""
-    from ntrailer import mpc
+    from ntrailer.planning import mpc
 
     monkeypatch.setattr(mpc.RecedingHorizon, "budget_factor", math.inf)
 
@@ -195,7 +198,7 @@ def test_the_mpc_docks_fatrops_task_on_the_physics_plant(unhurried):
 def test_the_replans_start_from_a_filtered_deviation():
     """The filter follows an offset (exp(-1 s / 0.3 s) left after 1 s) and averages noise
     (about sqrt(dt / 2 tau) of it, here 0.041) at 1 kHz."""
-    from ntrailer.mpc import DEVIATION_FILTER, filter_deviation
+    from ntrailer.planning.mpc import DEVIATION_FILTER, filter_deviation
 
     dt, sigma, offset = 0.001, 0.005, 0.02
     rng = np.random.default_rng(3)

@@ -77,7 +77,7 @@ def test_the_wheel_ships_every_package_file_and_its_presets_work(tmp_path):
     # and so do the shipped yards (issue 23), each a valid run
     code = code.replace("main(['presets'])", "main(['yards'])")
     code = code.replace("from ntrailer.cli import main\n", "from ntrailer.cli import main\n"
-                        "from ntrailer.yards import list_yards, load_yard\n"
+                        "from ntrailer.config.yards import list_yards, load_yard\n"
                         "[load_yard(y) for y in list_yards()]\n")  # fmt: skip
     run = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path

@@ -1,4 +1,4 @@
-"""ntrailer.path: path files and refusals, the table, curvature, the follow radius, metrics."""
+"""model.path: path files and refusals, the table, curvature, the follow radius, metrics."""
 
 import dataclasses
 import math
@@ -9,9 +9,9 @@ from pathlib import Path as FilePath
 import numpy as np
 import pytest
 
-import ntrailer.path as P
+import ntrailer.model.path as P
 from ntrailer import InputError, Vehicle
-from ntrailer.path import (
+from ntrailer.model.path import (
     Path,
     lateral_errors,
     load_path,
@@ -20,7 +20,7 @@ from ntrailer.path import (
     steady_turn,
     tracking_metrics,
 )
-from ntrailer.vehicle import inverse_chain
+from ntrailer.model.vehicle import inverse_chain
 
 EXAMPLES = FilePath(__file__).resolve().parent.parent / "examples" / "paths"
 PAPER = Vehicle()

@@ -9,10 +9,10 @@ import pytest
 
 import ntrailer as nt
 from ntrailer.cli import main
-from ntrailer.config import RunConfig, load_preset
+from ntrailer.config.run import RunConfig, load_preset
 from ntrailer.errors import InputError
-from ntrailer.physics import MujocoPlant, Patch, PhysicsParams, mjcf
-from ntrailer.vehicle import positions
+from ntrailer.model.vehicle import positions
+from ntrailer.plants.mujoco import MujocoPlant, Patch, PhysicsParams, mjcf
 
 mujoco = pytest.importorskip("mujoco")
 
@@ -213,7 +213,7 @@ def test_patch_dataclass():
 def test_physics_sweep_runs_in_processes_and_matches_single_runs(tmp_path):
     import csv
 
-    from ntrailer.sweep import plan_sweep, run_sweep
+    from ntrailer.study.sweep import plan_sweep, run_sweep
 
     base = RunConfig.from_mapping(load_preset("agv")).replace(
         duration=1.0, plant="mujoco", friction=0.5
@@ -230,8 +230,8 @@ def test_physics_sweep_runs_in_processes_and_matches_single_runs(tmp_path):
 
 
 def test_plot_and_animation_draw_the_patches(tmp_path):
-    from ntrailer.animate import animate
-    from ntrailer.plot import draw_patches, run_figure
+    from ntrailer.viz.animate import animate
+    from ntrailer.viz.plot import draw_patches, run_figure
 
     cfg = RunConfig.from_mapping(load_preset("agv")).replace(
         duration=0.5, plant="mujoco", patch=((1.0, 2.0, -5.0, 5.0, 0.1), (0.0, 0.5, -1, 1, 0.3))

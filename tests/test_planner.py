@@ -9,11 +9,11 @@ import pytest
 
 import ntrailer as nt
 from ntrailer.cli import main
-from ntrailer.config import RunConfig, load_preset
+from ntrailer.config.run import RunConfig, load_preset
 
 pytest.importorskip("casadi")
 
-from ntrailer import planner  # noqa: E402
+from ntrailer.planning import planner  # noqa: E402
 
 T_STAR = 27.8  # s: fatrop's time-optimal solution of its truck-trailer task
 TRUCK = RunConfig.from_mapping(load_preset("truck"))
@@ -28,7 +28,7 @@ def _dense_inputs(table, m):
 def test_the_planners_model_is_eqs_1_to_4():
     """CasADi's symbolic model against ntrailer's numpy one, at random states."""
     ca = pytest.importorskip("casadi")
-    from ntrailer.vehicle import state_derivative
+    from ntrailer.model.vehicle import state_derivative
 
     veh = nt.Vehicle((1.1, 0.8, 0.5), (0.1, -0.2, 0.3))
     f = planner._model(ca, veh.L, veh.Lh, 0.4)
@@ -96,8 +96,8 @@ def test_fatrops_truck_docks_within_one_and_a_half_t_star_within_its_constraints
 def test_the_feedback_holds_the_train_on_a_plan_that_open_loop_loses(fatrop):
     """A start 3 cm and 1° off the plan's: the open-loop input ends far off (computed
     here by numpy), the tracked dock within the docking tolerances."""
-    from ntrailer.plant import KinematicPlant
-    from ntrailer.vehicle import state_derivative
+    from ntrailer.model.vehicle import state_derivative
+    from ntrailer.plants.kinematic import KinematicPlant
 
     found, table, h = fatrop
     m = 5
@@ -135,7 +135,7 @@ def test_noise_on_the_measurement_is_tolerated():
 
 def test_off_the_plan_the_dock_stages_instead():
     """A start 30 cm off the plan's: the dock leaves the plan and stages (still docks)."""
-    from ntrailer.plant import KinematicPlant
+    from ntrailer.plants.kinematic import KinematicPlant
 
     cfg = TRUCK.replace(goal=(-8.0, 0.0, 0.0), duration=260.0)
 
@@ -164,7 +164,7 @@ def test_the_controller_replans_from_where_it_is_reset():
 
 def test_a_batch_of_planned_docks_equals_its_single_runs():
     """Plans of different lengths share one padded table in a batch."""
-    from ntrailer.batch import simulate_batch
+    from ntrailer.engine.batch import simulate_batch
 
     cfgs = [TRUCK.replace(goal=g, duration=50.0) for g in [(-8.0, 0.0, 0.0), (-8.0, 0.5, 0.0)]]
     batch = simulate_batch(cfgs, threads=1)

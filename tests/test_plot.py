@@ -1,4 +1,4 @@
-"""ntrailer.plot: drawing primitives and the run figure; figures are returned, never saved."""
+"""ntrailer.viz.plot: drawing primitives and the run figure; figures are returned, never saved."""
 
 import ast
 import math
@@ -13,11 +13,11 @@ import pytest
 from PIL import Image
 
 import ntrailer as nt
-from ntrailer import plot
 from ntrailer.cli import main
-from ntrailer.vehicle import positions
+from ntrailer.model.vehicle import positions
+from ntrailer.viz import plot
 
-SRC = Path(plot.__file__).parent
+SRC = Path(plot.__file__).parents[1]  # the package
 
 
 def test_simulate_plot_writes_the_run_figure(tmp_path, capsys):
@@ -67,7 +67,7 @@ def test_lazy_matplotlib_agg_and_no_pyplot_state():
         """
         import sys
         import ntrailer as nt
-        import ntrailer.figures.paper, ntrailer.figures.roa, ntrailer.plot as plot
+        import ntrailer.viz.figures.paper, ntrailer.viz.figures.roa, ntrailer.viz.plot as plot
         assert "matplotlib" not in sys.modules, "matplotlib imported before drawing"
         fig = plot.run_figure(nt.simulate(duration=0.2))
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -98,10 +98,10 @@ def _imported_modules(path):
 
 
 def test_plot_imports_no_command_and_no_figure_module():
-    imported = _imported_modules(SRC / "plot.py")
+    imported = _imported_modules(SRC / "viz/plot.py")
     for forbidden in ("reproduce", "sweep", "cli", "animate", "figures"):
         assert not [m for m in imported if forbidden in m.split(".")], forbidden
-    for module in (SRC / "figures").glob("*.py"):
+    for module in (SRC / "viz" / "figures").glob("*.py"):
         imported = _imported_modules(module)
         for forbidden in ("reproduce", "sweep", "cli"):
             assert not [m for m in imported if forbidden in m.split(".")], (module, forbidden)
@@ -223,7 +223,7 @@ def test_a_jackknife_is_in_the_run_figures_title():
 
 def test_a_physics_run_over_ice_is_titled_with_its_measured_slip():
     pytest.importorskip("mujoco")
-    from ntrailer.config import RunConfig, load_preset
+    from ntrailer.config.run import RunConfig, load_preset
 
     cfg = RunConfig.from_mapping(load_preset("agv")).replace(
         duration=2.0, plant="mujoco", patch=((-5.0, 5.0, -5.0, 5.0, 0.1),)

@@ -1,8 +1,8 @@
-"""Replanning a searched dock in the run (ntrailer.replan), and runs with no plan.
+"""Replanning a searched dock in the run (ntrailer.planning.replan), and runs with no plan.
 
 Docked and clear are measured here from the recorded states: the pose against the
 goal, and every footprint's distance to the yard with shapely (the footprints built
-from :func:`ntrailer.vehicle.positions`, as in ``test_search.py``), never read back
+from :func:`ntrailer.model.vehicle.positions`, as in ``test_search.py``), never read back
 from the run's own summary.
 """
 
@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from ntrailer.cli import main
-from ntrailer.config import RunConfig, load_toml
-from ntrailer.replan import ReplanTrigger, tracking_errors
+from ntrailer.config.run import RunConfig, load_toml
+from ntrailer.planning.replan import ReplanTrigger, tracking_errors
 
 shapely = pytest.importorskip("shapely")
 from test_search import LOT, _boxed, _least_clearance, _toml  # noqa: E402
@@ -45,7 +45,7 @@ def _docked(q: np.ndarray, config: RunConfig) -> bool:
 
 def _every_sample_clearance(states: np.ndarray, config: RunConfig) -> float:
     """The yard's exact checker (held to shapely in test_geometry.py) on every recorded state."""
-    from ntrailer.geometry import states_clearance
+    from ntrailer.model.geometry import states_clearance
 
     veh = config.vehicle
     w, f, r = (np.ascontiguousarray(a, dtype=float) for a in config.footprint.arrays())
@@ -85,7 +85,7 @@ def test_tracking_errors_are_in_the_last_trailers_frame() -> None:
 
 
 def _pulse_run(**changes: object):  # type: ignore[no-untyped-def]
-    from ntrailer.simulate import simulate
+    from ntrailer.engine.simulate import simulate
 
     cfg = _config("parking_lot", planner="search", slip="pulse:0.05,0.2,2,2", estimator="model",
                   **changes)  # fmt: skip
@@ -109,7 +109,7 @@ def test_simulate_replans_after_the_slip_pulse_of_eq26_and_docks_clear() -> None
 @pytest.mark.slow
 def test_the_picture_of_a_replanned_run_marks_the_replans() -> None:
     """The same from 8 m out; the run's picture marks the replans."""
-    from ntrailer.plot import run_figure
+    from ntrailer.viz.plot import run_figure
 
     r = _pulse_run(initial=[1.75, 4.0, 0.5 * math.pi, 0.5 * math.pi], duration=40.0)
     fig = run_figure(r)
@@ -168,12 +168,13 @@ def test_a_sweep_replans_and_writes_how_often(tmp_path: Path) -> None:
 def test_a_users_loop_replans_after_the_slip_pulse() -> None:
     """Controller(strategy="dock", planner="search") stepped by hand, the slip of eq. 26
     scaled to 2 m/s in the plant: it plans again and docks clear."""
-    from ntrailer.controller import Controller
-    from ntrailer.plant import KinematicPlant
-    from ntrailer.slip import parse_slip
+    from ntrailer.control.controller import Controller
+    from ntrailer.model.slip import parse_slip
+    from ntrailer.plants.kinematic import KinematicPlant
 
     data = load_toml(LOT)
     data.pop("strategy", None)
+    data.pop("planner", None)  # the shipped yard's own: search
     data["initial"] = [1.75, 3.0, 0.5 * math.pi, 0.5 * math.pi]  # 7 m in front of the space
     c = Controller(strategy="dock", planner="search", estimator="model", **data)
     cfg = c.params.config
@@ -199,7 +200,7 @@ def test_the_mujoco_plant_docks_clear_at_the_loading_dock() -> None:
     from the yard's own start: docked, every footprint >= 0.8 x clearance from the yard
     (the study over 20 starts: docs/yards-planner.md, bench/bench_yard_runs.py)."""
     pytest.importorskip("mujoco")
-    from ntrailer.simulate import simulate
+    from ntrailer.engine.simulate import simulate
 
     cfg = _config("loading_dock", planner="search", plant="mujoco")
     r = simulate(cfg)
@@ -209,7 +210,7 @@ def test_the_mujoco_plant_docks_clear_at_the_loading_dock() -> None:
 
 
 def test_a_controller_with_no_plan_stands_and_says_why() -> None:
-    from ntrailer.controller import Controller
+    from ntrailer.control.controller import Controller
 
     data = _boxed()
     data.pop("strategy", None)
@@ -224,7 +225,7 @@ def test_a_controller_with_no_plan_stands_and_says_why() -> None:
 def test_measurement_noise_alone_does_not_trip_a_replan() -> None:
     """0.5 mm and 5 mrad of noise (σ; the heading bound is 0.0138 rad here): no replan,
     thanks to the PERSIST samples a bound must be broken in a row, and docked clear."""
-    from ntrailer.simulate import simulate
+    from ntrailer.engine.simulate import simulate
 
     cfg = _config("parking_lot", planner="search", noise=(0.0005, 0.005), seed=1,
                   initial=[1.75, 3.0, 0.5 * math.pi, 0.5 * math.pi], duration=40.0)  # fmt: skip

@@ -9,7 +9,7 @@ from PIL import Image
 
 import ntrailer as nt
 from ntrailer.cli import main
-from ntrailer.reproduce import FIGURES, load_scenarios, reproduce, run_jobs
+from ntrailer.study.reproduce import FIGURES, load_scenarios, reproduce, run_jobs
 
 SHORT = """
 [common]

@@ -1,4 +1,4 @@
-"""ntrailer.result: the immutable Result, and its phases."""
+"""ntrailer.io.result: the immutable Result, and its phases."""
 
 import copy
 import json
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ntrailer as nt
-from ntrailer.result import Result
+from ntrailer.io.result import Result
 
 
 def _bare(**kw):
@@ -104,7 +104,7 @@ def _same(a, b):
 
 
 def test_a_strided_result_round_trips_through_json_and_npz(strided, tmp_path):
-    from ntrailer.npz import read_npz, write_npz
+    from ntrailer.io.npz import read_npz, write_npz
 
     assert len(strided.t) == 16 and strided.t[-1] == pytest.approx(1.0)
     assert np.diff(strided.t)[-1] == pytest.approx(0.02)  # the last step is shorter
@@ -147,8 +147,8 @@ def test_a_strided_t_with_a_last_step_too_long_or_off_the_samples_is_refused(str
 
 
 def test_animate_from_a_strided_json(strided, tmp_path):
-    from ntrailer.animate import frame_indices
     from ntrailer.cli import main
+    from ntrailer.viz.animate import frame_indices
 
     js, gif = tmp_path / "r.json", tmp_path / "r.gif"
     strided.to_json(js)

@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 
 import ntrailer as nt
-import ntrailer.sweep
-from ntrailer.checkpoint import CHUNKS, plan_changes, sweep_plan
+import ntrailer.study.sweep
 from ntrailer.cli import main
-from ntrailer.sweep import HOOKS_ENV, SweepFailed, plan_sweep, run_sweep
+from ntrailer.study.checkpoint import CHUNKS, plan_changes, sweep_plan
+from ntrailer.study.sweep import HOOKS_ENV, SweepFailed, plan_sweep, run_sweep
 from sweep_faults import FAULT_ENV  # tests/, on pytest's path
 
 GRID = "x=-1.5:1.5:5,y=-1:1:3"  # 15 runs
@@ -157,21 +157,21 @@ def test_an_interrupt_before_any_chunk_leaves_nothing(tmp_path, capsys, monkeypa
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(ntrailer.sweep, "_run_chunk", interrupted)
+    monkeypatch.setattr(ntrailer.study.sweep, "_run_chunk", interrupted)
     assert sweep(tmp_path / "sw") == 130
     assert capsys.readouterr().err == "ntrailer sweep: interrupted\n"
     assert list(tmp_path.iterdir()) == []
 
 
 def test_a_second_interrupt_stops_at_once_and_keeps_the_chunks(tmp_path, capsys, monkeypatch):
-    real = ntrailer.sweep._run_chunk
+    real = ntrailer.study.sweep._run_chunk
 
     def third_interrupted(base, columns, rows, threads, index=-1, engine="auto"):
         if index == 2:
             raise KeyboardInterrupt
         return real(base, columns, rows, threads, index, engine)
 
-    monkeypatch.setattr(ntrailer.sweep, "_run_chunk", third_interrupted)
+    monkeypatch.setattr(ntrailer.study.sweep, "_run_chunk", third_interrupted)
     assert sweep(tmp_path / "sw") == 130
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "the finished chunks are kept, resume with:" in err, err
@@ -287,7 +287,7 @@ def test_an_interrupted_dask_sweep_resumes_locally(cluster, tmp_path, monkeypatc
     plan = plan_sweep(nt.RunConfig(duration=1.0), grid=DASK_GRID)
     out = tmp_path / "dask"
     monkeypatch.setenv(FAULT_ENV, "signal:INT:1")  # the client's process only
-    with pytest.raises(ntrailer.sweep.SweepInterrupted, match="interrupted \\(SIGINT\\)"):
+    with pytest.raises(ntrailer.study.sweep.SweepInterrupted, match="interrupted \\(SIGINT\\)"):
         run_sweep(plan, out, chunk=2, scheduler=local.scheduler_address, progress=False)
     partial = json.loads((out / "summary.json").read_text())
     assert 1 <= partial["chunks_done"] < 4 and partial["scheduler"] == local.scheduler_address
@@ -331,7 +331,7 @@ def test_a_silent_scheduler_is_refused_within_its_deadline(silent_scheduler, tmp
                                                            monkeypatch):  # fmt: skip
     pytest.importorskip("distributed")
     address, accepted = silent_scheduler
-    monkeypatch.setattr(ntrailer.sweep, "SCHEDULER_TIMEOUT", 1.0)
+    monkeypatch.setattr(ntrailer.study.sweep, "SCHEDULER_TIMEOUT", 1.0)
     monkeypatch.chdir(tmp_path)
     t0 = time.monotonic()
     code = main(
@@ -357,7 +357,7 @@ def test_a_signal_while_connecting_stops_at_once(silent_scheduler):
 
     distributed = pytest.importorskip("distributed")
     from ntrailer.errors import Interrupted
-    from ntrailer.sweep import _connect, _Stop
+    from ntrailer.study.sweep import _connect, _Stop
 
     address, _ = silent_scheduler
     stop = _Stop()
@@ -431,7 +431,7 @@ def test_a_chunks_file_or_a_folder_at_a_chunk_is_found_before_the_work(tmp_path,
     out = tmp_path / "sw"
     out.mkdir()
     (out / CHUNKS).write_text("not a folder\n")
-    monkeypatch.setattr(ntrailer.sweep, "_run_chunk", no_work)
+    monkeypatch.setattr(ntrailer.study.sweep, "_run_chunk", no_work)
     for extra in ([], ["--resume"]):
         assert sweep(out, *extra) == 2
         err = capsys.readouterr().err
@@ -444,7 +444,7 @@ def test_a_chunks_file_or_a_folder_at_a_chunk_is_found_before_the_work(tmp_path,
     _interrupted_once(out2, monkeypatch, capsys)
     blocker = out2 / CHUNKS / "chunk-000005.npz"
     blocker.mkdir()  # a folder where chunk 5's file goes
-    monkeypatch.setattr(ntrailer.sweep, "_run_chunk", no_work)
+    monkeypatch.setattr(ntrailer.study.sweep, "_run_chunk", no_work)
     assert sweep(out2, "--resume") == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "chunk-000005.npz' is not a file" in err, err

@@ -371,7 +371,7 @@ def test_the_mcap_scanner_reads_what_the_mcap_library_reads(tmp_path, indexed):
     from mcap.writer import CompressionType, IndexType
     from mcap.writer import Writer as McapWriter
 
-    from ntrailer.replay import scan_mcap
+    from ntrailer.io.replay import scan_mcap
 
     path = tmp_path / "x.mcap"
     rng = np.random.default_rng(3)
@@ -426,10 +426,10 @@ def test_the_ros_page_commands_run(tmp_path, monkeypatch, capsys):
 
 
 def test_a_yards_obstacles_wall_and_footprint_are_drawn(tmp_path):
-    """With ntrailer.geometry's yards: the polygon, the circle and the wall as outlines."""
-    pytest.importorskip("ntrailer.geometry")
-    from ntrailer.foxglove import write_mcap
-    from ntrailer.rosbag import write_rosbag
+    """With ntrailer.model.geometry's yards: the polygon, the circle and the wall as outlines."""
+    pytest.importorskip("ntrailer.model.geometry")
+    from ntrailer.io.foxglove import write_mcap
+    from ntrailer.io.rosbag import write_rosbag
 
     config = nt.RunConfig.from_mapping(
         {
@@ -463,7 +463,7 @@ def test_a_yards_obstacles_wall_and_footprint_are_drawn(tmp_path):
 
 
 def test_a_plan_goes_to_plan_as_a_path_of_poses(tmp_path):
-    from ntrailer.rosbag import write_rosbag
+    from ntrailer.io.rosbag import write_rosbag
 
     r = nt.simulate(duration=0.3)
     poses = np.column_stack([np.linspace(2, 0, 7), np.linspace(1, 0, 7), np.full(7, 0.4)])

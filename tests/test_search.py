@@ -1,7 +1,7 @@
 """The searched dock (``--planner search``): plans clear of the yard, within the limits, docked.
 
 The clearance is recomputed here with shapely from the plan's states (the footprints
-built from :func:`ntrailer.vehicle.positions`), independently of the yard's compiled
+built from :func:`ntrailer.model.vehicle.positions`), independently of the yard's compiled
 checker that the planner uses.
 """
 
@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from ntrailer.cli import main
-from ntrailer.config import RunConfig, load_toml
-from ntrailer.searchplan import NoPlan, plan_for
-from ntrailer.vehicle import positions
+from ntrailer.config.run import RunConfig, load_toml
+from ntrailer.model.vehicle import positions
+from ntrailer.planning.searchplan import NoPlan, plan_for
 
 shapely = pytest.importorskip("shapely")
 from shapely.geometry import Point, Polygon, box  # noqa: E402
@@ -164,8 +164,8 @@ def test_exits_run_backwards_are_reverse_manoeuvres_onto_the_goal() -> None:
     """An exit driven forward out of the goal ends straight, and run backwards by the
     model's own RK4 step from its end (open loop, its curvatures reversed) it returns
     to the goal: the kinematics are driftless (eqs. 1-4)."""
-    import ntrailer.search as K
-    from ntrailer import searchplan as SP
+    import ntrailer.planning.search as K
+    from ntrailer.planning import searchplan as SP
 
     config = _config(AISLE)
     veh = config.vehicle
@@ -275,11 +275,12 @@ def test_controller_in_a_users_loop_replans_after_a_shove() -> None:
     """Controller(strategy="dock", planner="search") in a user's loop on the kinematic
     plant: shoved 0.4 m sideways at 5 s (off its plan), it plans again from where it is
     and docks (1 cm, 1 deg, joints within 1 deg)."""
-    from ntrailer.controller import Controller
-    from ntrailer.plant import KinematicPlant
+    from ntrailer.control.controller import Controller
+    from ntrailer.plants.kinematic import KinematicPlant
 
     data = load_toml(LOT)
     data.pop("strategy", None)
+    data.pop("planner", None)  # the shipped yard's own: search
     c = Controller(strategy="dock", planner="search", **data)
     cfg = c.params.config
     plant = KinematicPlant(cfg.vehicle)
@@ -303,7 +304,7 @@ def test_controller_in_a_users_loop_replans_after_a_shove() -> None:
 
 
 def test_simulate_without_a_plan_fails_with_its_reason() -> None:
-    from ntrailer.simulate import SimulationError, simulate
+    from ntrailer.engine.simulate import SimulationError, simulate
 
     boxed = RunConfig.from_mapping({**_boxed(), "planner": "search"})
     with pytest.raises(SimulationError, match="no plan: start boxed in"):

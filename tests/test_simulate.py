@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import ntrailer as nt
-from ntrailer.simulate import rk4_step
-from ntrailer.vehicle import Vehicle, forward_chain
+from ntrailer.engine.simulate import rk4_step
+from ntrailer.model.vehicle import Vehicle, forward_chain
 
 GEOMETRIES = {
     "paper": Vehicle.uniform(3, 0.05, 0.17),
@@ -299,7 +299,7 @@ def test_a_strided_run_stopped_on_a_jackknife_ends_on_its_stop():
 
 
 def test_a_python_plant_honours_the_record_stride():
-    from ntrailer.plant import KinematicPlant
+    from ntrailer.plants.kinematic import KinematicPlant
 
     config = nt.RunConfig(duration=1.0)
     full = nt.simulate(config, plant=KinematicPlant(config.vehicle))
@@ -320,8 +320,8 @@ def test_a_strided_follow_run_keeps_the_tracking_errors_of_every_sample():
     """The engine accounts for the tracking errors at every sample, whatever the stride."""
     from pathlib import Path
 
-    from ntrailer.path import load_path, tracking_metrics
-    from ntrailer.plant import KinematicPlant
+    from ntrailer.model.path import load_path, tracking_metrics
+    from ntrailer.plants.kinematic import KinematicPlant
 
     path = Path(__file__).resolve().parents[1] / "examples" / "paths" / "arc.csv"
     config = nt.RunConfig(

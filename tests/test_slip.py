@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ntrailer.slip import SlipProfile, estimate_model, estimate_paper, parse_slip
+from ntrailer.model.slip import SlipProfile, estimate_model, estimate_paper, parse_slip
 
 
 def test_paper_pulse():

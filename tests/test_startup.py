@@ -70,7 +70,7 @@ def test_the_command_without_the_jit_leaves_numba_alone(tmp_path):
     child = _child(tmp_path / "plain.json", NUMBA_DISABLE_JIT="1")
     assert child["rc"] == 0
     assert not child["arraymath"]  # nothing compiled to load: no registrations imported
-    assert json.loads((tmp_path / "plain.json").read_text())["schema"] == "ntrailer.result/1"
+    assert json.loads((tmp_path / "plain.json").read_text())["schema"] == "ntrailer.io.result/1"
 
 
 @pytest.mark.skipif(importlib.util.find_spec("scipy") is None, reason="needs scipy")
@@ -214,7 +214,7 @@ def test_a_first_run_runs_uncompiled_says_so_in_one_line_and_gives_the_same_numb
 LONG = """
 import json, sys
 import ntrailer as nt
-from ntrailer import _engine
+from ntrailer.engine import scalar as _engine
 from ntrailer._startup import PLAIN_UNIT_STEPS, first_run
 samples = PLAIN_UNIT_STEPS // 4 + 1000  # n = 3: 4 units a sample
 notice = first_run(nt.RunConfig(duration=samples / 1000))
@@ -272,7 +272,7 @@ def test_the_background_compile_fills_the_cache_for_the_next_run(tmp_path):
 
 SWEEP = """
 import ntrailer as nt
-from ntrailer.batch import simulate_batch
+from ntrailer.engine.batch import simulate_batch
 simulate_batch([nt.RunConfig(initial=(x, 0.5, 0, 0, 0, 0)) for x in (1.0, 2.0, 3.0)])
 nt.Controller().step(0.0, [1, 0.5, 0, 0, 0, 0])
 """
@@ -330,7 +330,8 @@ def test_a_first_controller_steps_uncompiled_says_so_once_and_gives_the_same_com
 
 def test_an_uncompiled_controller_switches_to_the_compiled_step_once_it_is_loaded(monkeypatch):
     """The loader thread loads the compiled step (here: cached); the steps stay the same."""
-    from ntrailer import _jit, _startup, controller
+    from ntrailer import _jit, _startup
+    from ntrailer.control import controller
 
     monkeypatch.setattr(_startup, "POLL_SECONDS", 0.0)
     monkeypatch.setattr(
@@ -352,7 +353,8 @@ def test_an_uncompiled_controller_switches_to_the_compiled_step_once_it_is_loade
 
 
 def test_python_twins_leave_every_module_compiled():
-    from ntrailer import _jit, controller
+    from ntrailer import _jit
+    from ntrailer.control import controller
 
     twin = _jit.python_twin(controller.step_into)
     assert twin is _jit.python_twin(controller.step_into)  # made once
@@ -419,8 +421,8 @@ def test_a_first_small_sweep_runs_uncompiled_and_gives_the_compiled_rows(tmp_pat
 
 def test_a_large_or_cached_first_sweep_is_left_to_compile(monkeypatch, warm_engine):
     """Beyond PLAIN_UNIT_STEPS a sweep compiles; a cached kernel is simply loaded."""
-    from ntrailer import _engine
     from ntrailer._startup import PLAIN_UNIT_STEPS, first_sweep
+    from ntrailer.engine import scalar as _engine
 
     monkeypatch.delenv("NTRAILER_COMPILE", raising=False)
     runs = PLAIN_UNIT_STEPS // (20_000 * 4) + 1  # 20 s runs of n = 3: 80 000 unit-steps each

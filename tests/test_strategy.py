@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import ntrailer as nt
-from ntrailer.batch import METRICS, simulate_batch
 from ntrailer.cli import main
-from ntrailer.strategy import SafeStrategy, approach_input, tractor_pose
+from ntrailer.control.strategy import SafeStrategy, approach_input, tractor_pose
+from ntrailer.engine.batch import METRICS, simulate_batch
 
 MINUS_X = [
     (-1.0, 1.0, 0.0),
@@ -171,7 +171,7 @@ def test_plot_and_animation_show_phases(tmp_path, capsys):
     assert main(["animate", "--from", str(js), "--out", str(gif), "--stride", "500", "-q"]) == 0
     with Image.open(png) as im:
         assert im.size == (1300, 750)
-    from ntrailer.plot import phase_at
+    from ntrailer.viz.plot import phase_at
 
     r = nt.Result.from_json(js)
     switch = int(round(r.phases[1]["t"] / 1e-3))

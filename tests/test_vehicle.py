@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ntrailer.vehicle import (
+from ntrailer.model.vehicle import (
     Vehicle,
     forward_chain,
     inverse_chain,

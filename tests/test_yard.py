@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 import ntrailer as nt
-from ntrailer.batch import simulate_batch
 from ntrailer.cli import main
-from ntrailer.config import RunConfig
+from ntrailer.config.run import RunConfig
+from ntrailer.engine.batch import simulate_batch
 from ntrailer.errors import InputError
-from ntrailer.vehicle import positions
+from ntrailer.model.vehicle import positions
 
 shapely = pytest.importorskip("shapely")
 from shapely.geometry import Point, Polygon, box  # noqa: E402
@@ -123,7 +123,7 @@ def test_json_keeps_the_yard(tmp_path):
     assert back.yard == r.yard and back.footprint == r.footprint
     assert RunConfig.from_mapping(data["config"]).yard == r.yard
     assert back.summary["min_clearance"] == r.summary["min_clearance"]
-    from ntrailer.npz import read_npz, write_npz
+    from ntrailer.io.npz import read_npz, write_npz
 
     write_npz(r, tmp_path / "r.npz")
     binary = read_npz(tmp_path / "r.npz")
@@ -188,7 +188,7 @@ def test_bad_yard_in_a_toml_file(tmp_path, monkeypatch, capsys):
 
 
 def test_the_run_figure_draws_the_yard_and_a_clearance_panel():
-    from ntrailer.plot import run_figure
+    from ntrailer.viz.plot import run_figure
 
     r = nt.simulate(obstacles=OBSTACLES, bounds=(-1.0, 2.0, -1.0, 1.2), **NEAR)
     fig = run_figure(r)
@@ -208,7 +208,7 @@ SHIPPED = ("loading_dock", "open_lot", "parking_lot", "warehouse_aisle")
 
 
 def test_the_shipped_yards_are_listed_with_their_files(capsys):
-    from ntrailer.yards import list_yards, yard_path
+    from ntrailer.config.yards import list_yards, yard_path
 
     assert tuple(list_yards()) == SHIPPED
     assert main(["yards"]) == 0
@@ -219,8 +219,8 @@ def test_the_shipped_yards_are_listed_with_their_files(capsys):
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_a_shipped_yard_keeps_its_clearance_at_start_and_goal(name):
-    from ntrailer.geometry import clearance
-    from ntrailer.yards import load_yard
+    from ntrailer.config.yards import load_yard
+    from ntrailer.model.geometry import clearance
 
     c = load_yard(name)
     assert c.yard.clearance > 0 and c.yard.bounds is not None
@@ -246,7 +246,7 @@ def test_yards_plot_draws_every_yard(tmp_path, capsys):
 
 
 def test_a_shipped_yard_runs_with_its_clearance_accounted(tmp_path):
-    from ntrailer.yards import yard_path
+    from ntrailer.config.yards import yard_path
 
     path = tmp_path / "r.json"
     assert main(["simulate", "--config", str(yard_path("parking_lot")), "--duration", "3",
@@ -258,7 +258,7 @@ def test_a_shipped_yard_runs_with_its_clearance_accounted(tmp_path):
 def test_a_sweep_writes_each_runs_clearance(tmp_path):
     import csv
 
-    from ntrailer.yards import yard_path
+    from ntrailer.config.yards import yard_path
 
     out = tmp_path / "sw"
     argv = ["sweep", "--config", str(yard_path("parking_lot")), "--grid", "x=-10:-6:2,y=3",
@@ -279,7 +279,7 @@ def test_a_sweep_writes_each_runs_clearance(tmp_path):
 
 
 def yard_config(name, **changes):
-    from ntrailer.yards import load_yard
+    from ntrailer.config.yards import load_yard
 
     return load_yard(name).replace(**changes)
 
@@ -297,8 +297,8 @@ def test_the_physics_plant_accounts_its_clearance_too():
 
 
 def test_animate_draws_the_yard_and_each_frames_footprints(tmp_path, monkeypatch):
-    from ntrailer import animate as animate_module
-    from ntrailer import yardplot
+    from ntrailer.viz import animate as animate_module
+    from ntrailer.viz import yardplot
 
     r = nt.simulate(obstacles=OBSTACLES, bounds=(-1.0, 2.0, -1.0, 1.2), **NEAR)
     drawn = []

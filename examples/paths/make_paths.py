@@ -3,7 +3,7 @@
 Each path is traced from the origin with the last trailer's heading 0 (the train
 straight along +x, the tractor ahead of it), as pieces of constant curvature
 sampled about every centimetre, exactly on the arcs. The files are then read back
-with the checks of ``ntrailer.path.load_path`` against the paper's train.
+with the checks of ``ntrailer.model.path.load_path`` against the paper's train.
 
     python examples/paths/make_paths.py [FOLDER]    # default: this script's folder
 """
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ntrailer import Vehicle
-from ntrailer.path import load_path, min_follow_radius
+from ntrailer.model.path import load_path, min_follow_radius
 
 STEP = 0.01  # m: the largest spacing of the points
 

@@ -22,33 +22,33 @@ import gc as _gc
 _collecting = _gc.isenabled()
 _gc.disable()
 try:
-    from . import physics as physics
-    from .config import RunConfig as RunConfig
-    from .config import load_toml as load_toml
-    from .control import Gains as Gains
-    from .control import goal_frame as goal_frame
-    from .control import lyapunov as lyapunov
-    from .control import paper_law as paper_law
-    from .control import wrap_angle as wrap_angle
-    from .controller import Controller as Controller
+    from .config.run import RunConfig as RunConfig
+    from .config.run import load_toml as load_toml
+    from .control.controller import Controller as Controller
+    from .control.law import Gains as Gains
+    from .control.law import goal_frame as goal_frame
+    from .control.law import lyapunov as lyapunov
+    from .control.law import paper_law as paper_law
+    from .control.law import wrap_angle as wrap_angle
+    from .engine.simulate import SimulationError as SimulationError
+    from .engine.simulate import rk4_step as rk4_step
+    from .engine.simulate import simulate as simulate
     from .errors import InputError as InputError
-    from .result import Result as Result
-    from .simulate import SimulationError as SimulationError
-    from .simulate import rk4_step as rk4_step
-    from .simulate import simulate as simulate
-    from .slip import SlipProfile as SlipProfile
-    from .slip import estimate_model as estimate_model
-    from .slip import estimate_paper as estimate_paper
-    from .slip import parse_slip as parse_slip
-    from .vehicle import Vehicle as Vehicle
-    from .vehicle import default_initial as default_initial
-    from .vehicle import forward_chain as forward_chain
-    from .vehicle import inverse_chain as inverse_chain
-    from .vehicle import joint_matrix as joint_matrix
-    from .vehicle import joint_matrix_inverse as joint_matrix_inverse
-    from .vehicle import positions as positions
-    from .vehicle import state_derivative as state_derivative
-    from .vehicle import state_labels as state_labels
+    from .io.result import Result as Result
+    from .model.slip import SlipProfile as SlipProfile
+    from .model.slip import estimate_model as estimate_model
+    from .model.slip import estimate_paper as estimate_paper
+    from .model.slip import parse_slip as parse_slip
+    from .model.vehicle import Vehicle as Vehicle
+    from .model.vehicle import default_initial as default_initial
+    from .model.vehicle import forward_chain as forward_chain
+    from .model.vehicle import inverse_chain as inverse_chain
+    from .model.vehicle import joint_matrix as joint_matrix
+    from .model.vehicle import joint_matrix_inverse as joint_matrix_inverse
+    from .model.vehicle import positions as positions
+    from .model.vehicle import state_derivative as state_derivative
+    from .model.vehicle import state_labels as state_labels
+    from .plants import mujoco as physics  # noqa: F401 (nt.physics, the module)
 finally:
     if _collecting:
         _gc.enable()

@@ -41,21 +41,21 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 COMPILED = (
     "_jit",
-    "_engine",
-    "_gym",
-    "_lanes",
-    "_replay",
     "_trig",
-    "control",
-    "controller",
-    "geometry",
-    "limits",
-    "metrics",
-    "plant",
-    "search",
-    "slip",
-    "strategy",
-    "vehicle",
+    "control.controller",
+    "control.law",
+    "control.strategy",
+    "engine.lanes",
+    "engine.metrics",
+    "engine.scalar",
+    "envs._gym",
+    "io._replay",
+    "model.geometry",
+    "model.limits",
+    "model.slip",
+    "model.vehicle",
+    "planning.search",
+    "plants.kinematic",
 )
 """The modules whose functions are compiled (a test keeps this list complete)."""
 
@@ -64,7 +64,7 @@ def _cache_dir() -> str:
     here = Path(__file__).resolve().parent
     digest = hashlib.sha256(numba.__version__.encode())
     for name in COMPILED:
-        digest.update((here / f"{name}.py").read_bytes())
+        digest.update((here / f"{name.replace('.', '/')}.py").read_bytes())
     base = os.environ.get("NUMBA_CACHE_DIR")
     if base:
         root = Path(base) / "ntrailer"
@@ -123,7 +123,7 @@ def _copy(f: Any, names: dict[str, Any], suffix: str) -> Any:
 def inlined(dispatcher: F) -> F:
     """A twin of a compiled function that numba inlines into its callers, callees and all.
 
-    The lane engine's loops (:mod:`ntrailer._lanes`) call the scalar functions of the
+    The lane engine's loops (:mod:`ntrailer.engine.lanes`) call the scalar functions of the
     step (the law, the goal frame, the limits, ``sincos``) on every lane; LLVM
     vectorises such a loop only when no call is left in it, so the lanes call these
     twins, which numba inlines (``inline="always"``), and whose own calls of compiled
@@ -186,8 +186,8 @@ def parallel(dispatcher: F) -> F:
 
 
 """Compile a loop that runs on every numba thread (``prange``): the vector env's step
-(:mod:`ntrailer._gym`), a short call every sample. The batch engines are not: their
-calls are long, and :func:`ntrailer.batch.run_engine` spreads them over Python threads."""
+(:mod:`ntrailer.envs._gym`), a short call every sample. The batch engines are not: their
+calls are long, and :func:`ntrailer.engine.batch.run_engine` spreads them over Python threads."""
 
 
 def use_python() -> int:
@@ -238,7 +238,7 @@ def python_twin(f: Any) -> Any:
     (and every plain function of that module) names its own twin in turn, so that
     calling the twin compiles nothing and gives the numbers of ``NUMBA_DISABLE_JIT=1``,
     while the modules, and every other caller, keep the compiled functions. A first
-    :class:`~ntrailer.controller.Controller` steps through these while its compiled
+    :class:`~ntrailer.control.controller.Controller` steps through these while its compiled
     step is built (:mod:`ntrailer._startup`). With ``NUMBA_DISABLE_JIT=1``, ``f``'s
     Python function itself.
     """

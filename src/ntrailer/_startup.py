@@ -4,7 +4,7 @@
 the console script, ``python -m ntrailer.cli``) uses most of these: a quick start and
 end, and a first ``simulate`` or small ``sweep`` uncompiled (:func:`first_run`,
 :func:`first_sweep`); a program that imports ntrailer, or calls ``main(argv)``, is
-left as it is, but for a first :class:`~ntrailer.controller.Controller`, which steps
+left as it is, but for a first :class:`~ntrailer.control.controller.Controller`, which steps
 uncompiled until its compiled step is loaded (:func:`controller_functions`). The
 measurements are in ``docs/performance.md`` ("The first five minutes").
 """
@@ -130,8 +130,8 @@ def first_run(config: Any) -> str | None:
     """
     import numba
 
-    from . import _engine
-    from .batch import _cached
+    from .engine import scalar as _engine
+    from .engine.batch import _cached
 
     numba_config: Any = numba.config
     if getattr(numba_config, "DISABLE_JIT", False) or os.environ.get("NTRAILER_COMPILE") == (
@@ -161,8 +161,8 @@ def first_sweep(configs: Any, engine: str = "auto") -> str | None:
     """
     import numba
 
-    from . import _engine
-    from .batch import _cached, block_kernels, check_engine, choose_lanes, controller_params
+    from .engine import scalar as _engine
+    from .engine.batch import _cached, block_kernels, check_engine, choose_lanes, controller_params
 
     numba_config: Any = numba.config
     if getattr(numba_config, "DISABLE_JIT", False) or os.environ.get("NTRAILER_COMPILE") == (
@@ -212,7 +212,7 @@ def compile_in_background(first: str = "simulate") -> int | None:
 
     It compiles what a newcomer's first commands need (:data:`FIRST_USES`), ``first``
     first and then the others in their order: a single run (``simulate``),
-    :class:`~ntrailer.controller.Controller`'s step (``controller``), and a batch of
+    :class:`~ntrailer.control.controller.Controller`'s step (``controller``), and a batch of
     the paper's law (``sweep``), then ends. Its output goes nowhere; it
     writes its pid to the cache folder's :data:`LOCK` while it runs, so that a second
     first run does not start another one.
@@ -256,7 +256,7 @@ def _compile_simulate() -> None:
 
 def _compile_controller() -> None:
     import ntrailer as nt
-    from ntrailer.controller import init
+    from ntrailer.control.controller import init
 
     ctrl = nt.Controller()
     ctrl.step(0.0, list(nt.default_initial(3)))
@@ -265,7 +265,7 @@ def _compile_controller() -> None:
 
 def _compile_sweep() -> None:
     import ntrailer as nt
-    from ntrailer.batch import simulate_batch
+    from ntrailer.engine.batch import simulate_batch
 
     simulate_batch([nt.RunConfig(initial=(x, 0.5, 0, 0, 0, 0)) for x in (1.0, 2.0)])
 
@@ -281,7 +281,7 @@ FIRST_USES = {
 def compile_common(first: str = "simulate") -> list[tuple[str, float]]:
     """Compile (or load from the cache) what a newcomer's first commands need.
 
-    A single run (``simulate``), :class:`~ntrailer.controller.Controller`'s step
+    A single run (``simulate``), :class:`~ntrailer.control.controller.Controller`'s step
     (``controller``), and a batch of the paper's law on the lanes (a first ``sweep``),
     ``first`` first: the background compile's work, ``ntrailer compile``'s, and the
     test suite's before its workers start (``tests/conftest.py``).
@@ -318,7 +318,7 @@ POLL_SECONDS = 1.0
 
 
 def controller_functions() -> tuple[Any, Any, Any, str | None]:
-    """The functions a :class:`~ntrailer.controller.Controller` calls, and a notice.
+    """The functions a :class:`~ntrailer.control.controller.Controller` calls, and a notice.
 
     ``(init, measurement, step_into, notice)``: the controller module's own (compiled)
     functions, and None, when the compiled step is in numba's cache (the usual
@@ -334,8 +334,9 @@ def controller_functions() -> tuple[Any, Any, Any, str | None]:
     """
     import numba
 
-    from . import _jit, controller
-    from .batch import _cached
+    from . import _jit
+    from .control import controller
+    from .engine.batch import _cached
 
     compiled = (controller.init, controller._measurement, controller.step_into, None)
     numba_config: Any = numba.config
@@ -384,8 +385,9 @@ def poll_compiled(params: Any, step_args: tuple[Any, ...]) -> tuple[Any, Any, An
     arguments, so the controller's loop never waits for the load; when the thread
     is done, every Controller of the process switches at its next step.
     """
-    from . import _jit, controller
-    from .batch import _cached
+    from . import _jit
+    from .control import controller
+    from .engine.batch import _cached
 
     if _SWITCH["ready"]:
         return controller.init, controller._measurement, controller.step_into
@@ -428,7 +430,7 @@ def _load_controller(params: Any, args: tuple[Any, ...]) -> None:
     """The loader thread: the compiled step and its checks called once on copies."""
     import numpy as np
 
-    from . import controller
+    from .control import controller
 
     try:
         P, G, _, W, t, q, aw, au, olw, olu, T = args

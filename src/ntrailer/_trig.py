@@ -1,8 +1,8 @@
 r"""The project's own ``sin``, ``cos`` and ``atan2``: branch-free, so that LLVM vectorises a loop of them.
 
 :func:`sincos` is used by every compiled path that evaluates the chains of the
-kinematics (:func:`ntrailer.vehicle.rate`, :func:`ntrailer.vehicle.tractor_input`
-and their callers) and by the lane engine (:mod:`ntrailer._lanes`), so that one run
+kinematics (:func:`ntrailer.model.vehicle.rate`, :func:`ntrailer.model.vehicle.tractor_input`
+and their callers) and by the lane engine (:mod:`ntrailer.engine.lanes`), so that one run
 of :func:`ntrailer.simulate` and the same run in a batch of either engine compute
 the same bits. libm's ``sin``/``cos`` are calls that LLVM cannot vectorise (the
 llvmlite that pip installs has no SVML); this function is straight-line arithmetic
@@ -24,12 +24,12 @@ Accuracy (tested against numpy in ``tests/test_trig.py``): within 2 ulp of numpy
 ``sin``/``cos`` for ``|x| <= 1e6`` (``2.3e-16`` absolute; near a zero of the result, at
 a multiple of ``π/2``, within ``3e-16`` relative), which covers any heading or joint
 angle of a live run. Beyond ``|x| ≈ 1.6e6`` the reduction loses bits: at ``1e9``
-(where :data:`ntrailer.metrics.STATE_LIMIT` declares a run diverged) the error is
+(where :data:`ntrailer.engine.metrics.STATE_LIMIT` declares a run diverged) the error is
 ``6e-8``; from ``|x| ≈ 1e16`` on the results are meaningless, and from ``≈ 1e300`` they
 overflow (``±inf``). ``±inf`` and NaN give NaN; ``±0.0`` and a tiny ``x`` give
 ``(x, 1.0)`` exactly, the sign of a zero kept.
 
-:func:`atan2` is the law's (:func:`ntrailer.control.law`, eq. 16), on every path for the
+:func:`atan2` is the law's (:func:`ntrailer.control.law.law`, eq. 16), on every path for the
 same reason. Method (fdlibm's ``atan``, its branches turned into selects and the
 quadrant folded into the constant it adds):
 

@@ -26,7 +26,7 @@ from typing import Any, NoReturn
 
 from . import __version__
 from ._startup import freeze_objects, skip_blas_probe
-from .config import (
+from .config.run import (
     GROUPS,
     SOURCES,
     TABLE,
@@ -38,9 +38,9 @@ from .config import (
     load_toml,
     markdown_table,
 )
+from .engine.simulate import SimulationError, simulate
 from .errors import InputError, Interrupted
-from .planner import PlanBudgetError
-from .simulate import SimulationError, simulate
+from .planning.planner import PlanBudgetError
 
 __all__ = ["add_run_arguments", "build_parser", "flag_table", "main", "resolve_run"]
 
@@ -115,7 +115,7 @@ def _help(text: str) -> str:
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     """The flags that describe a run (shared by every command that simulates).
 
-    One flag per key of :data:`ntrailer.config.TABLE`, in the key's argument group,
+    One flag per key of :data:`ntrailer.config.run.TABLE`, in the key's argument group,
     after ``--preset`` and ``--config``.
     """
     groups = {gid: p.add_argument_group(title) for gid, title in GROUPS.items()}
@@ -171,7 +171,7 @@ ROS_OUTPUTS = (
 """The ROS 2 and Foxglove outputs of ``simulate`` and ``animate`` (docs/ros.md)."""
 
 OUTPUTS = (
-    Option(("--json",), "PATH", "write the result (schema ntrailer.result/1)"),
+    Option(("--json",), "PATH", "write the result (schema ntrailer.io.result/1)"),
     Option(("--plot",), "PATH.png", "draw the paths and the vehicle"),
     Option(("--npz",), "PATH.npz", "write the result's arrays in binary (long runs)"),
     Option(
@@ -190,11 +190,11 @@ def _declare_ros(out: Any, args: argparse.Namespace) -> tuple[Path | None, Path 
     """``--rosbag`` and ``--mcap`` checked and declared before any work (None: not asked)."""
     bag = mcap = None
     if getattr(args, "rosbag", None) is not None:
-        from .rosbag import check_bag_folder
+        from .io.rosbag import check_bag_folder
 
         bag = out.folder("--rosbag", check_bag_folder("--rosbag", args.rosbag))
     if getattr(args, "mcap", None) is not None:
-        from .rosbag import check_mcap_library
+        from .io.rosbag import check_mcap_library
 
         mcap = out.file("--mcap", args.mcap, (".mcap",))
         check_mcap_library("--mcap")
@@ -203,7 +203,7 @@ def _declare_ros(out: Any, args: argparse.Namespace) -> tuple[Path | None, Path 
 
 def _budget_ros(budget: Any, n: int, rows: int, bag: Path | None, mcap: Path | None) -> None:
     """Add a bag's and an MCAP file's disk and memory to a command's budget."""
-    from .rosbag import output_bytes
+    from .io.rosbag import output_bytes
 
     ways = ["--record-stride K (K times fewer messages)", "a shorter --duration"]
     for path, kind, what in ((bag, "bag", "the ROS 2 bag"), (mcap, "mcap", "the MCAP file")):
@@ -215,15 +215,15 @@ def _budget_ros(budget: Any, n: int, rows: int, bag: Path | None, mcap: Path | N
 
 def _write_ros(out: Any, bag: Path | None, mcap: Path | None, result: Any, config: Any) -> None:
     """Stage the bag and the MCAP file of a result (a planned dock's plan included)."""
-    from .scene import planned_poses
+    from .io.scene import planned_poses
 
     plan = planned_poses(config) if config is not None else None
     if bag is not None:
-        from .rosbag import stage_bag
+        from .io.rosbag import stage_bag
 
         stage_bag(out.stage_folder(bag), bag.name, result, plan)
     if mcap is not None:
-        from .foxglove import write_mcap
+        from .io.foxglove import write_mcap
 
         write_mcap(result, out.stage(mcap), plan)
 
@@ -231,7 +231,7 @@ def _write_ros(out: Any, bag: Path | None, mcap: Path | None, result: Any, confi
 def flag_table() -> str:
     """The README's table of ``ntrailer simulate``'s flags, from the config's table.
 
-    See :func:`~ntrailer.config.markdown_table`; the tests keep README.md equal to it.
+    See :func:`~ntrailer.config.run.markdown_table`; the tests keep README.md equal to it.
     """
     return markdown_table(OUTPUTS)
 
@@ -314,9 +314,9 @@ def _plan_first(config: RunConfig, args: argparse.Namespace) -> None:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from .outputs import Outputs
-    from .planout import plan_dict, plan_figure, plan_text
-    from .searchplan import NoPlan, plan_for
+    from .io.outputs import Outputs
+    from .planning.planout import plan_dict, plan_figure, plan_text
+    from .planning.searchplan import NoPlan, plan_for
 
     config = resolve_run(args)
     if config.strategy != "dock" or config.planner != "search":
@@ -334,7 +334,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
             out.stage(js).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
         if png is not None:
-            from .plot import save_figure
+            from .viz.plot import save_figure
 
             save_figure(plan_figure(searched, config), out.stage(png))
         out.commit()
@@ -415,9 +415,9 @@ def _check_seed(config: RunConfig) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .budget import for_run
-    from .config import recorded_rows
-    from .outputs import Outputs
+    from .config.run import recorded_rows
+    from .io.outputs import Outputs
+    from .study.budget import for_run
 
     config = resolve_run(args)
     _check_seed(config)
@@ -432,7 +432,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         _budget_ros(budget, config.vehicle.n, recorded_rows(config.samples, stride), bag, mcap)
         budget.check(force=args.force)
         if xml is not None:
-            from .physics import config_mjcf
+            from .plants.mujoco import config_mjcf
 
             out.stage(xml).write_text(config_mjcf(config), encoding="utf-8")
         _plan_first(config, args)
@@ -448,11 +448,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             json_rows = len(written.t)
             written.to_json(out.stage(js))
         if png is not None:
-            from .plot import run_figure, save_figure
+            from .viz.plot import run_figure, save_figure
 
             save_figure(run_figure(result), out.stage(png))
         if npz is not None:
-            from .npz import write_npz
+            from .io.npz import write_npz
 
             write_npz(result, out.stage(npz))
         _write_ros(out, bag, mcap, result, config)
@@ -477,9 +477,9 @@ def _positive_int(flag: str, value: str | None) -> int | None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .budget import for_runs
-    from .outputs import check_folder
-    from .reproduce import load_scenarios, reproduce
+    from .io.outputs import check_folder
+    from .study.budget import for_runs
+    from .study.reproduce import load_scenarios, reproduce
 
     sc = load_scenarios(args.scenarios)  # every check before any work
     workers = _positive_int("--workers", args.workers)
@@ -501,10 +501,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .budget import for_sweep
-    from .checkpoint import CHUNKS
-    from .outputs import check_folder
-    from .sweep import (
+    from .io.outputs import check_folder
+    from .study.budget import for_sweep
+    from .study.checkpoint import CHUNKS
+    from .study.sweep import (
         DEFAULT_CHUNK,
         SweepFailed,
         SweepInterrupted,
@@ -599,7 +599,7 @@ def _bag_runs(text: str | None, runs: int) -> list[int]:
     """``--rosbag-runs I,J,...``: run numbers of the sweep (0 ... runs - 1), checked."""
     if text is None:
         return []
-    from .rosbag import typestore
+    from .io.rosbag import typestore
 
     typestore("--rosbag-runs")
     chosen = []
@@ -613,9 +613,9 @@ def _bag_runs(text: str | None, runs: int) -> list[int]:
 
 def _write_sweep_bags(sweep: Any, chosen: list[int], out: Path, quiet: bool) -> None:
     """Simulate the chosen runs of a sweep again, alone, and write each as a bag."""
-    from .outputs import Outputs
-    from .rosbag import stage_bag
-    from .scene import planned_poses
+    from .io.outputs import Outputs
+    from .io.rosbag import stage_bag
+    from .io.scene import planned_poses
 
     with Outputs() as outputs:
         for i in chosen:
@@ -649,11 +649,11 @@ def _cmd_presets(args: argparse.Namespace) -> int:
 
 
 def _cmd_yards(args: argparse.Namespace) -> int:
-    from .yards import list_yards, load_yard, yard_figure, yard_path
+    from .config.yards import list_yards, load_yard, yard_figure, yard_path
 
     names = list_yards()
     if args.plot:
-        from .plot import save_figure
+        from .viz.plot import save_figure
 
         folder = Path(args.plot)
         if not folder.is_dir():
@@ -675,9 +675,9 @@ def _run_flags_given(args: argparse.Namespace) -> list[str]:
 
 def _read_result(path: str) -> Any:
     """A saved result (``.json`` or ``.npz``), its size budgeted before it is read."""
-    from .budget import for_from_file
-    from .npz import read_npz
-    from .result import Result
+    from .io.npz import read_npz
+    from .io.result import Result
+    from .study.budget import for_from_file
 
     p = Path(path)
     for_from_file(p).check()
@@ -685,10 +685,10 @@ def _read_result(path: str) -> Any:
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
-    from .animate import _writer, animate, check_dpi, check_fps
-    from .budget import Budget, add_animation, for_run
-    from .config import recorded_rows
-    from .outputs import Outputs, check_file
+    from .config.run import recorded_rows
+    from .io.outputs import Outputs, check_file
+    from .study.budget import Budget, add_animation, for_run
+    from .viz.animate import _writer, animate, check_dpi, check_fps
 
     try:
         fps = check_fps(_float("--fps", args.fps))
@@ -736,9 +736,9 @@ def _cmd_animate(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from .outputs import Outputs
-    from .replay import LogTopics, read_log, replay
-    from .result import atomic_write
+    from .io.outputs import Outputs
+    from .io.replay import LogTopics, read_log, replay
+    from .io.result import atomic_write
 
     config = resolve_run(args)
     if args.applied not in ("logged", "commanded"):
@@ -762,7 +762,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
             data = run.to_dict()
             atomic_write(out.stage(js), lambda f: json.dump(data, f, allow_nan=False))
         if png is not None:
-            from .plot import run_figure, save_figure
+            from .viz.plot import run_figure, save_figure
 
             save_figure(run_figure(run.result), out.stage(png))
         out.commit()
@@ -988,7 +988,7 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument(
         "--json",
         metavar="PATH",
-        help="the replay's result (schema ntrailer.result/1 and a replay entry)",
+        help="the replay's result (schema ntrailer.io.result/1 and a replay entry)",
     )
     o.add_argument("--plot", metavar="PATH.png", help="draw the replayed run")
     o.add_argument("-q", "--quiet", action="store_true", help="print no summary")
@@ -1061,7 +1061,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     0: success; 1: the run failed (the state diverged, a file could not be
     written, or an internal error); 2: bad input (:class:`~ntrailer.errors.InputError`),
-    a budget refusal included (:mod:`ntrailer.budget`).
+    a budget refusal included (:mod:`ntrailer.study.budget`).
     """
     own_process = argv is None  # this process's command line: the process ends after
     parser = build_parser()

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 import ntrailer as nt
-from ntrailer.batch import simulate_batch
-from ntrailer.config import load_preset
+from ntrailer.config.run import load_preset
+from ntrailer.engine.batch import simulate_batch
 
 HERE = Path(__file__).resolve().parent
 PATHS = HERE.parent.parent / "examples" / "paths"
@@ -100,7 +100,7 @@ def run_cases() -> tuple[dict[str, np.ndarray], dict]:
     except ImportError:
         pass
     # Controller in a user's loop, driving the kinematic plant
-    from ntrailer.plant import KinematicPlant
+    from ntrailer.plants.kinematic import KinematicPlant
 
     config = nt.RunConfig(strategy="dock", **LIMITS)
     ctrl = nt.Controller(config)

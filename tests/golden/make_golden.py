@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import ntrailer as nt
-from ntrailer.batch import simulate_batch
+from ntrailer.engine.batch import simulate_batch
 
 HERE = Path(__file__).resolve().parent
 

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..config import MAX_SUBSTEPS
-from ..controller import Controller
+from ..config.run import MAX_SUBSTEPS
+from ..control.controller import Controller
 from ..errors import InputError
 
 __all__ = ["ExpertPolicy"]
@@ -26,7 +26,7 @@ def _check_keys(changes: dict[str, Any]) -> None:
     """Refuse a keyword that is not a controller's field of RunConfig, by name."""
     from dataclasses import fields
 
-    from ..config import RunConfig
+    from ..config.run import RunConfig
     from ..errors import did_you_mean
 
     vehicle = ("vehicle", "trailers", "L", "Lh")

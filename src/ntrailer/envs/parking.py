@@ -1,9 +1,9 @@
 r"""``ntrailer/Parking-v0``: park the last trailer at the goal, goal-conditioned (``docs/gym.md``).
 
 The environment is the kinematic plant of eqs. (1)-(4) under the configured slip,
-stepped by the engine's compiled RK4 step (:func:`ntrailer.plant.advance`, through
-:mod:`ntrailer._gym`). Its options are the run keys of :data:`ntrailer.config.TABLE`
-(the same validated :class:`~ntrailer.config.RunConfig` as :func:`ntrailer.simulate`)
+stepped by the engine's compiled RK4 step (:func:`ntrailer.plants.kinematic.advance`, through
+:mod:`ntrailer.envs._gym`). Its options are the run keys of :data:`ntrailer.config.run.TABLE`
+(the same validated :class:`~ntrailer.config.run.RunConfig` as :func:`ntrailer.simulate`)
 and the env's own (:class:`EnvOptions`).
 
 Spaces, in the form of highway-env's ``parking-v0``:
@@ -43,11 +43,12 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from .. import _gym, _offsets
-from ..config import DEFAULTS, KEYS, RunConfig
+from ..config.run import DEFAULTS, KEYS, RunConfig
+from ..control import _offsets
+from ..engine.metrics import SETTLE_HEADING, SETTLE_POSITION, STATE_LIMIT
 from ..errors import InputError
-from ..metrics import SETTLE_HEADING, SETTLE_POSITION, STATE_LIMIT
-from ..slip import SlipProfile
+from ..model.slip import SlipProfile
+from . import _gym
 
 __all__ = [
     "ENV_ID",
@@ -529,7 +530,7 @@ class Core:
     # -- drawing -----------------------------------------------------------------------
     def frame(self, i: int) -> NDArray[np.uint8]:
         """An RGB picture of env ``i`` (the train from the existing drawing code)."""
-        from ..plot import draw_goal, draw_vehicle, length_scale, new_figure
+        from ..viz.plot import draw_goal, draw_vehicle, length_scale, new_figure
 
         veh = self.config.vehicle
         px = RENDER_SIZE / 100.0

@@ -3,7 +3,7 @@
 A step of the vector env equals ``num_envs`` :class:`~ntrailer.envs.ParkingEnv` stepped
 alike: env ``i`` of ``reset(seed=s)`` draws its starts and noise as a single env
 reset with seed ``s + i`` (as :class:`gymnasium.vector.SyncVectorEnv` seeds them),
-and every env runs the same compiled step (:func:`ntrailer._gym.step_env`), so the
+and every env runs the same compiled step (:func:`ntrailer.envs._gym.step_env`), so the
 observations, rewards, flags and infos are the same bits.
 
 Autoreset follows Gymnasium 1.x: with ``autoreset_mode=NEXT_STEP`` (the default) the
@@ -23,9 +23,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from ..budget import Budget
-from ..config import RunConfig
+from ..config.run import RunConfig
 from ..errors import InputError
+from ..study.budget import Budget
 from .parking import (
     OPTION_NAMES,
     Core,

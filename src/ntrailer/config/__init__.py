@@ -1,0 +1,4 @@
+"""A run's description.
+
+The key table and RunConfig (run), the kinds of value, presets and shipped yards.
+"""

@@ -1,0 +1,300 @@
+"""Offsets into the packed vectors and codes, from :mod:`ntrailer.control.layout`.
+
+Do not edit: ``python -m ntrailer.control.layout`` writes it from the declarations, and
+``tests/test_layout.py`` checks that it is current.
+"""
+
+# ruff: noqa: E501
+
+# parameters (P)
+P_N = 0
+P_DT = 1
+P_SUB = 2
+P_XD = 3
+P_YD = 4
+P_THD = 5
+P_CG = 6
+P_SG = 7
+P_AU = 8
+P_AW = 9
+P_LAW = 10
+P_EST = 11
+P_KZG = 12
+P_STRAT = 13
+P_OPEN = 14
+P_WMAX = 15
+P_UMAX = 16
+P_DWMAX = 17
+P_DUMAX = 18
+P_SCALE = 19
+P_DELAY = 20
+P_PKW = 21
+P_PKU = 22
+P_OLW = 23
+P_OLU = 24
+P_SAFE = 25
+P_DOCK = 37
+P_CAR = 47
+P_ELL = 48
+P_PHIMAX = 49
+P_PHIRATE = 50
+P_TRACK = 51
+P_REV = 63
+P_PLAN = 64
+P_PLANH = 65
+P_PLANK = 66
+P_KZ = 67
+P_STOPDU = 68
+P_STOPDW = 69
+P_DROPOUT_MAX = 70
+P_GATE_POSITION = 71
+P_GATE_ANGLE = 72
+P_GAINS = 73
+P_SIZE = 73
+
+# controller state (S)
+S_K = 0
+S_PHASE = 1
+S_DW = 2
+S_DU = 3
+S_RAWW = 4
+S_RAWU = 5
+S_OUTW = 6
+S_OUTU = 7
+S_WN = 8
+S_UN = 9
+S_WANTW = 10
+S_WANTU = 11
+S_PTIME = 12
+S_PHI = 13
+S_KGATE = 14
+S_TLAST = 15
+S_TMEAS = 16
+S_MEAS = 17
+S_AGE = 18
+S_NCONF = 19
+S_NPRED = 20
+S_TPRED = 21
+S_NREJ = 22
+S_NDROP = 23
+S_NSTOP = 24
+S_REJ = 25
+S_STEP = 26
+S_INNOVP = 27
+S_INNOVA = 28
+S_QPREV = 29
+S_SIZE = 29
+
+# the approach's parameters (SafeStrategy) (sp)
+SAFE_SPEED = 0
+SAFE_RADIUS = 1
+SAFE_LOOKAHEAD = 2
+SAFE_X_STAGE = 3
+SAFE_PARK_U_MAX = 4
+SAFE_PARK_W_MAX = 5
+SAFE_TRAIN_RADIUS = 6
+SAFE_ACCEL = 7
+SAFE_STEER_RATE = 8
+SAFE_STAGE_HEADING = 9
+SAFE_STAGE_LATERAL = 10
+SAFE_LOOSE_DIRECT = 11
+SAFE_SIZE = 12
+
+# the dock's parameters (DockStrategy) (dp)
+DOCKING_X_STAGE = 0
+DOCKING_LATERAL = 1
+DOCKING_HEADING = 2
+DOCKING_BETA = 3
+DOCKING_SPEED = 4
+DOCKING_DECEL = 5
+DOCKING_ACCEL = 6
+DOCKING_K_HEADING = 7
+DOCKING_K_LATERAL = 8
+DOCKING_X_DIRECT = 9
+DOCKING_SIZE = 10
+
+# metrics accumulator (acc)
+ACC_LAST_OUT = 0
+ACC_JK_T = 1
+ACC_JK_J = 2
+ACC_JK_A = 3
+ACC_MAX_W = 4
+ACC_MAX_U = 5
+ACC_STATUS = 6
+ACC_FAIL_T = 7
+ACC_STEPS = 8
+ACC_POSED = 9
+ACC_LAST_UNDOCKED = 10
+ACC_LAST_W = 11
+ACC_LAST_U = 12
+ACC_TRACK_SUM = 13
+ACC_TRACK_MAX = 14
+ACC_TRACK_N = 15
+ACC_TRACK_END = 16
+ACC_SIZE = 17
+
+# metrics row (row)
+M_FINAL_POSITION_ERROR = 0
+M_FINAL_HEADING_ERROR = 1
+M_SETTLING_TIME = 2
+M_MAX_ABS_W0 = 3
+M_MAX_ABS_U0 = 4
+M_JACKKNIFE_TIME = 5
+M_JACKKNIFE_JOINT = 6
+M_JACKKNIFE_ANGLE = 7
+M_STOPPED_ON_JACKKNIFE = 8
+M_SAMPLES = 9
+M_PARK_TIME = 10
+M_STATUS = 11
+M_FAILURE_TIME = 12
+M_DOCKED = 13
+M_DOCK_TIME = 14
+M_TRACKING_ERROR_RMS = 15
+M_TRACKING_ERROR_MAX = 16
+M_END_ERROR = 17
+M_SIZE = 18
+
+# record (rec)
+REC_W0 = 0
+REC_U0 = 1
+REC_W0_WANTED = 2
+REC_U0_WANTED = 3
+REC_WN = 4
+REC_UN = 5
+REC_SLIP_W = 6
+REC_SLIP_U = 7
+REC_RAW_W = 8
+REC_RAW_U = 9
+REC_EST_W = 10
+REC_EST_U = 11
+REC_PHASE = 12
+REC_SIZE = 13
+
+# a lane's law parameters (PL)
+LP_XD = 0
+LP_YD = 1
+LP_THD = 2
+LP_CG = 3
+LP_SG = 4
+LP_LAW = 5
+LP_AU = 6
+LP_AW = 7
+LP_SIZE = 8
+
+# a lane's limits (LIM)
+LL_WMAX = 0
+LL_UMAX = 1
+LL_DWMAX = 2
+LL_DUMAX = 3
+LL_SCALE = 4
+LL_PARK_WMAX = 5
+LL_PARK_UMAX = 6
+LL_SIZE = 7
+
+# goal (goal)
+GOAL_X = 0
+GOAL_Y = 1
+GOAL_THETA = 2
+GOAL_COS = 3
+GOAL_SIN = 4
+GOAL_SIZE = 5
+
+# the last trailer in the goal frame (E)
+GF_X = 0
+GF_Y = 1
+GF_THETA = 2
+GF_SIZE = 3
+
+# env parameters (E)
+E_WMAX = 0
+E_UMAX = 1
+E_DWMAX = 2
+E_DUMAX = 3
+E_SCALE = 4
+E_DT = 5
+E_SUB = 6
+E_PERIOD = 7
+E_XD = 8
+E_YD = 9
+E_THD = 10
+E_CG = 11
+E_SG = 12
+E_POS_SCALE = 13
+E_DOCKED = 14
+E_TOL_POS = 15
+E_TOL_HEAD = 16
+E_SIZE = 17
+
+# the search's settings (S)
+SR_STEP = 0
+SR_LEN = 1
+SR_K0 = 2
+SR_KN = 3
+SR_RATE0 = 4
+SR_RATEN = 5
+SR_RES = 6
+SR_RESTH = 7
+SR_RESB = 8
+SR_CLEAR = 9
+SR_WREV = 10
+SR_CUSP = 11
+SR_EPS = 12
+SR_MAXN = 13
+SR_KY = 14
+SR_KTH = 15
+SR_XLO = 16
+SR_XHI = 17
+SR_TOL = 18
+SR_DEADLINE = 19
+SR_NCMD = 20
+SR_CONB = 21
+SR_CONY = 22
+SR_SIZE = 23
+
+# phase codes
+PHASE_UNDECIDED = -1
+PHASE_APPROACH = 0
+PHASE_PARK = 1
+PHASE_REVERSE = 2
+PHASE_STOP = 3
+PHASE_FORWARD = 4
+PHASE_PLAN = 5
+
+# strategy codes
+STRATEGY_PAPER = 0
+STRATEGY_SAFE = 1
+STRATEGY_DOCK = 2
+STRATEGY_FOLLOW = 3
+
+# estimator codes
+ESTIMATOR_NONE = 0
+ESTIMATOR_PAPER = 1
+ESTIMATOR_MODEL = 2
+
+# law codes
+LAW_PAPER = 0
+LAW_NORMALIZED = 1
+
+# slip codes
+SLIP_NONE = 0
+SLIP_PAPER = 1
+SLIP_CONSTANT = 2
+SLIP_STEP = 3
+SLIP_PULSE = 4
+SLIP_SINE = 5
+SLIP_TABLE_STEP = 6
+SLIP_TABLE_STAGE = 7
+
+# status codes
+STATUS_OK = 0
+STATUS_STOPPED_ON_JACKKNIFE = 1
+STATUS_NON_FINITE = 2
+STATUS_DIVERGED = 3
+STATUS_UNSTABLE = 4
+STATUS_NO_PLAN = 5
+
+# lane codes
+LANE_OWN_STEP = 0
+LANE_CHAIN = 1
+LANE_STOP = 2
+LANE_APPROACH = 3

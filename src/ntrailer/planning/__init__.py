@@ -1,0 +1,4 @@
+"""Planned docks.
+
+The OCP (CasADi), the receding horizon (mpc), the yard search and their plans.
+"""

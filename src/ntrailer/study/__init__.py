@@ -1,0 +1,4 @@
+"""Studies of many runs.
+
+Sweeps, checkpoints, the reproduction of the paper's figures and budgets.
+"""

@@ -1,0 +1,4 @@
+"""Pictures.
+
+Run figures, animations, yard drawings and the paper's figures.
+"""

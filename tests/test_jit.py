@@ -1,6 +1,9 @@
 """The compiled step's cache is keyed by every compiled module's source."""
 
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import ntrailer
@@ -78,3 +81,19 @@ def test_a_variant_refuses_a_constant_its_function_does_not_read():
 
     with pytest.raises(ValueError, match="does not read a global 'NOT_THERE'"):
         _jit.variant(control.law, "x", NOT_THERE=1)
+
+
+def test_use_python_leaves_out_a_compiled_module_whose_extra_is_missing():
+    """The first run without the gym extra: the vector env's compiled module cannot be
+    imported (ntrailer.envs needs gymnasium), and the uncompiled run goes on without it."""
+    code = (
+        "import sys; sys.modules['gymnasium'] = None\n"  # as if not installed
+        "from ntrailer import _jit\n"
+        "assert _jit.use_python() > 0\n"
+        "import ntrailer as nt\n"
+        "r = nt.simulate(duration=0.05)\n"
+        "assert 'ntrailer.envs._gym' not in sys.modules and r.state.shape[0] == 51\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr

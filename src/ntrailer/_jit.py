@@ -210,8 +210,13 @@ def use_python() -> int:
     import importlib
     import sys
 
+    from .errors import MissingExtra
+
     for name in COMPILED:  # every compiled function made before any is rebound
-        importlib.import_module(f"{__package__}.{name}")
+        try:
+            importlib.import_module(f"{__package__}.{name}")
+        except MissingExtra:  # an extra not installed (envs: gymnasium): nothing to rebind
+            continue
     spaces = [vars(m) for name, m in list(sys.modules.items()) if _ours(name) and m is not None]
     rebound = 0
     for names in spaces + _TWIN_GLOBALS:

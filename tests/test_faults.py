@@ -386,3 +386,55 @@ def test_a_run_without_noise_or_faults_runs_its_gate_open_and_one_with_noise_doe
         command = ctrl.step(k * 0.1, plant.state())
         plant.advance(k * 0.1, command, 0.1, ctrl.config.slip)
     assert ctrl.faults["rejected_samples"] > 0
+
+
+def test_a_sweep_with_faults_writes_each_runs_fault_columns_as_its_single_run_reports(
+    capsys, tmp_path
+):
+    import csv
+    import json
+
+    faults = ["dropout:1.0,1.5", "outlier:2,0,0.8", "jitter:0.0001"]
+    argv = ["sweep", "--out", str(tmp_path / "s"), "--grid", "x=1|1.5", "--duration", "3"]
+    argv += ["--strategy", "dock", "--u-max", "1", "--du-max", "2", "-q"]
+    for f in faults:
+        argv += ["--faults", f]
+    assert main(argv) == 0
+    with open(tmp_path / "s" / "runs.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    summary = json.loads((tmp_path / "s" / "summary.json").read_text())
+    stops = 0
+    for row in rows:  # each run alone, as simulate reports it
+        alone = nt.simulate(
+            strategy="dock",
+            u_max=1.0,
+            du_max=2.0,
+            duration=3.0,
+            faults=faults,
+            initial=(float(row["x"]), 0.5, 0.0, 0.0, 0.0, 0.0),
+        ).summary["faults"]
+        assert int(float(row["dropouts"])) == alone["dropouts"] >= 1
+        assert float(row["predicted_time"]) == pytest.approx(alone["predicted_time"], abs=1e-12)
+        assert int(float(row["rejected_samples"])) == alone["rejected_samples"]
+        assert int(float(row["refused_samples"])) == alone["refused_samples"]
+        assert int(float(row["controlled_stops"])) == alone["controlled_stops"] == 1
+        farthest = max(s["distance"] for s in alone["stops"])
+        assert float(row["stop_distance_max"]) == pytest.approx(farthest, abs=1e-12)
+        ratio = alone["worst_command_step"]["rate_ratio"]
+        assert float(row["worst_rate_ratio"]) == pytest.approx(ratio, abs=1e-12)
+        assert 0.0 < ratio <= 1.0 + 1e-6  # the rate limit du_max is reached, never passed
+        assert int(float(row["commands_outside_limits"])) == alone["commands_outside_limits"] == 0
+        stops += alone["controlled_stops"]
+    f = summary["faults"]
+    assert f["controlled_stops"] == stops and f["runs_with_a_stop"] == len(rows)
+    assert f["commands_outside_limits"] == 0
+    assert f["predicted_time"]["max"] == pytest.approx(
+        max(float(r["predicted_time"]) for r in rows), abs=1e-12
+    )
+
+
+def test_a_sweep_without_faults_has_no_fault_columns(capsys, tmp_path):
+    argv = ["sweep", "--out", str(tmp_path / "s"), "--grid", "x=1|1.5", "--duration", "1", "-q"]
+    assert main(argv) == 0
+    header = (tmp_path / "s" / "runs.csv").read_text().splitlines()[0].split(",")
+    assert header[-1] == "final_max_joint_angle" and "dropouts" not in header

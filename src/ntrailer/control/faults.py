@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from ..errors import InputError
 
-__all__ = ["FAULT_KINDS", "Fault", "parse_fault", "report", "schedule"]
+__all__ = ["COLUMNS", "FAULT_KINDS", "Fault", "columns", "parse_fault", "report", "schedule"]
 
 FloatArray = NDArray[np.float64]
 
@@ -176,6 +176,43 @@ STOP_COLUMNS = 5
 # per recorded row: measurement status of the last step, rejected entries, refused samples
 (FREC_MODE, FREC_REJECTED, FREC_REFUSED) = range(3)
 FREC = 3
+
+
+COLUMNS = (
+    "dropouts",
+    "predicted_time",
+    "rejected_samples",
+    "refused_samples",
+    "controlled_stops",
+    "stop_distance_max",
+    "worst_rate_ratio",
+    "commands_outside_limits",
+)
+"""What a sweep with faults adds to ``runs.csv`` for each run (:func:`columns`)."""
+
+
+def columns(fout: FloatArray, stops: FloatArray) -> FloatArray:
+    """A run's :data:`COLUMNS` from its compiled loop's outputs, as :func:`report` reads them.
+
+    Dropouts, the time driven on the prediction (s), rejected and refused samples,
+    controlled stops, the longest distance a recorded stop took (m; NaN without a stop),
+    the worst command step as a share of its rate limit (:func:`report`'s
+    ``worst_command_step["rate_ratio"]``), and the steps whose command left the limits.
+    """
+    nst = int(min(fout[F_NSTOPS], MAX_STOPS))
+    distance = float(np.max(stops[:nst, 3])) if nst else math.nan
+    return np.array(
+        [
+            fout[F_NDROP],
+            fout[F_TPRED],
+            fout[F_NREJ],
+            fout[F_REFUSED],
+            fout[F_NSTOP],
+            distance,
+            fout[F_RATIO],
+            fout[F_OUTSIDE],
+        ]
+    )
 
 
 def report(

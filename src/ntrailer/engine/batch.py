@@ -96,6 +96,10 @@ class BatchResult:
     clearance : ndarray, shape (B, len(CLEARANCE)), or None
         Each run's least clearance, its unit, obstacle, time and collision
         (:data:`ntrailer.model.geometry.CLEARANCE`); NaN for a run without a yard.
+    faults : ndarray, shape (B, len(ntrailer.control.faults.COLUMNS)), or None
+        What each run's injected sensor faults did (:func:`ntrailer.control.faults.columns`:
+        dropouts, predicted time, rejected and refused samples, controlled stops, ...);
+        NaN for a run without faults, None if no run has any.
     """
 
     configs: tuple[RunConfig, ...]
@@ -107,6 +111,7 @@ class BatchResult:
     record: FloatArray | None = None
     measured: FloatArray | None = None
     clearance: FloatArray | None = None
+    faults: FloatArray | None = None
 
     def summary(self, i: int) -> dict[str, Any]:
         """Run ``i``'s summary, in the form of :attr:`Result.summary <ntrailer.Result>`."""
@@ -567,4 +572,18 @@ def simulate_batch(
         record=rec,
         measured=out["measured"],
         clearance=out["clearance"],
+        faults=_fault_columns(out["faults"]),
     )
+
+
+def _fault_columns(outs: Sequence[dict[str, Any] | None] | None) -> FloatArray | None:
+    """Each run's :data:`ntrailer.control.faults.COLUMNS` (NaN: no faults), or None."""
+    if outs is None:
+        return None
+    from ..control import faults as fl
+
+    table = np.full((len(outs), len(fl.COLUMNS)), np.nan)
+    for i, fo in enumerate(outs):
+        if fo is not None:
+            table[i] = fl.columns(fo["fout"], fo["stops"])
+    return table

@@ -56,6 +56,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from ..config.run import RunConfig
+from ..control import faults as _faults
 from ..errors import InputError
 from ..io.files import atomic_write
 from ..io.outputs import Outputs
@@ -345,6 +346,8 @@ def _run_chunk(
     metrics = out.metrics
     if sweep.base.yard is not None and out.clearance is not None:  # its clearance columns
         metrics = np.hstack([metrics, out.clearance])
+    if sweep.base.faults:  # what each run's injected faults did (a yard has none)
+        metrics = np.hstack([metrics, out.faults])
     return metrics, out.max_joint_angles, out.final_state, initial
 
 
@@ -1047,6 +1050,12 @@ FAILED_NO_PLAN = "no plan"
 SEARCH_COLUMNS = ("replans",)
 """What a sweep of ``planner = "search"`` adds to ``runs.csv``: how often each run planned
 again (:mod:`ntrailer.planning.replan`; empty for a run with no first plan)."""
+FAULT_COLUMNS = _faults.COLUMNS
+"""What a sweep with ``faults`` adds to ``runs.csv`` (:data:`ntrailer.control.faults.COLUMNS`):
+per run, the dropouts, the time driven on the prediction (s), the rejected and the
+refused samples, the controlled stops and the longest of their distances (m), the worst
+command step as a share of its rate limit, and the steps with a command outside the
+limits."""
 TRACKING = ("tracking_error_rms", "tracking_error_max", "end_error")
 YARD_COLUMNS = (
     "min_clearance",
@@ -1175,6 +1184,10 @@ def _table(
         )
     if searched:  # a searched dock: how often each run planned again
         table["replans"] = M[:, -1].copy()
+    if sweep.base.faults and M.shape[1] >= len(METRICS) + len(FAULT_COLUMNS):
+        # injected faults (never with a yard): what they did in each run
+        for j, name in enumerate(FAULT_COLUMNS):
+            table[name] = M[:, len(METRICS) + j].copy()
     return table
 
 
@@ -1239,6 +1252,23 @@ def _counts(t: Mapping[str, np.ndarray]) -> dict[str, Any]:
     }
 
 
+def _fault_summary(t: Mapping[str, np.ndarray]) -> dict[str, Any]:
+    """``summary.json``'s ``faults``: totals and distributions of the fault columns."""
+    stops = t["controlled_stops"]
+    return {
+        "dropouts": int(np.nansum(t["dropouts"])),
+        "rejected_samples": int(np.nansum(t["rejected_samples"])),
+        "refused_samples": int(np.nansum(t["refused_samples"])),
+        "controlled_stops": int(np.nansum(stops)),
+        "runs_with_a_stop": int(np.sum(stops > 0)),
+        "docked_after_a_stop": int(np.sum((stops > 0) & t["docked"])),
+        "commands_outside_limits": int(np.nansum(t["commands_outside_limits"])),
+        "predicted_time": _dist(t["predicted_time"]),
+        "stop_distance_max": _dist(t["stop_distance_max"]),
+        "worst_rate_ratio": _dist(t["worst_rate_ratio"]),
+    }
+
+
 def _varied(sweep: Sweep) -> dict[str, list[float]]:
     return {c: sorted(set(sweep.rows[:, j].tolist()))[:1000] for j, c in enumerate(sweep.columns)}
 
@@ -1273,6 +1303,7 @@ def _summary(
             else {}
         ),
         **({"replans": _dist(t["replans"])} if "replans" in t else {}),
+        **({"faults": _fault_summary(t)} if "controlled_stops" in t else {}),
         "elapsed_s": elapsed,
         "vehicle_steps_per_s": runs * K / elapsed if elapsed > 0 else None,
         "scheduler": scheduler,

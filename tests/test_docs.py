@@ -156,7 +156,8 @@ RUN_ELSEWHERE = {
 }
 RUN_HERE = {  # run by test_a_site_python_block_runs below
     ("README.md", 2): "gymnasium",
-    ("docs/gym.md", 1): "stable_baselines3",
+    ("docs/gym.md", 1): "gymnasium",
+    ("docs/gym.md", 2): "stable_baselines3",
     ("docs/result-schema.md", 0): None,
     ("docs/result-schema.md", 1): None,
     ("docs/ros.md", 0): "rosbags",
@@ -215,6 +216,8 @@ def test_a_site_python_block_runs(where, tmp_path, monkeypatch, capsys):
             "dropouts": 1,
             "controlled_stops": 0,
         }
+    if where == ("docs/gym.md", 1):  # the faults' example prints what its comment says
+        assert out.splitlines() == ["True 1"] and "# True 1" in block
     if page == "docs/ros.md":
         assert out.splitlines() == ["2001 2000 3", "2000000000 unit_3", "True True"]
         assert all(f"# {line}" in block for line in out.splitlines())

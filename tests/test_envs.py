@@ -481,3 +481,97 @@ def test_expert_keys_are_checked_by_name():
     with pytest.raises(nt.InputError, match="trailers is the env's"):
         ExpertPolicy(env, trailers=2)
     assert ExpertPolicy(env, strategy="safe").config.strategy == "safe"
+
+
+# --- injected sensor faults (issue 24) ------------------------------------------------------
+
+FAULTY = dict(start="initial", initial=[3.0, 1.0, 0.0, 0.0], **ONE)
+SPECS = ["dropout:2,2.5", "outlier:4,0,1.0", "outlier:5,3,0.8"]
+
+
+def _episode(faults):
+    env = ParkingEnv(**FAULTY, faults=faults)
+    expert = ExpertPolicy(env)
+    obs, info = env.reset(seed=0)
+    steps, done = [], False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(expert(obs))
+        steps.append((obs["observation"].copy(), info, env.true_state, env.measured_state))
+        done = terminated or truncated
+    return env, expert, steps
+
+
+def test_injected_faults_reach_the_measurement_and_the_expert_docks_through_them():
+    env, expert, steps = _episode(SPECS)
+    dt = env.unwrapped._core.step_time  # 0.01 s
+    n = 1
+    seen = {"missing": 0, "outliers": 0}
+    last_measured = None
+    for k, (obs, info, true, measured) in enumerate(steps):
+        t = (k + 1) * dt  # the time of the measurement after step k
+        assert info["time"] == pytest.approx(t)
+        if 2.0 - 1e-9 <= t <= 2.5 + 1e-9:  # the dropout: nothing measured
+            assert info["measurement"] == "missing" and np.isnan(measured).all()
+            # the observation holds the last measured one, with the action applied since
+            assert np.array_equal(obs[: 4 + 2 * n], last_measured[: 4 + 2 * n])
+            assert info["measurement_age"] == pytest.approx(t - (2.0 - dt), abs=1e-9)
+            seen["missing"] += 1
+            continue
+        assert info["measurement"] == "measured" and info["measurement_age"] == 0.0
+        delta = measured - true
+        if abs(t - 4.0) < dt / 2:  # 1 m on x_n: the observation is the corrupted fix
+            assert delta[0] == pytest.approx(1.0, abs=1e-12)
+            assert np.abs(delta[1:]).max() == 0.0
+            assert obs[0] == pytest.approx(measured[0], abs=1e-12)  # goal at the origin, s = 1
+            seen["outliers"] += 1
+        elif abs(t - 5.0) < dt / 2:  # 0.8 rad on θ_1: β_1 = θ_0 - θ_1 seen 0.8 rad less
+            assert delta[3] == pytest.approx(0.8, abs=1e-12)
+            b = measured[2] - measured[3]
+            assert obs[4] == pytest.approx(math.cos(b), abs=1e-12)
+            assert obs[5] == pytest.approx(math.sin(b), abs=1e-12)
+            seen["outliers"] += 1
+        else:
+            assert np.array_equal(measured, true)  # no noise: the measurement is the truth
+        last_measured = obs
+    assert seen == {"missing": 51, "outliers": 2}
+    info = steps[-1][1]
+    assert info["is_success"] and not info["jackknife"]
+    # the expert's controller predicted through the dropout, stopped, and rejected both
+    counts = expert.controllers[0].faults
+    assert counts["rejected_samples"] == 2 and counts["controlled_stops"] == 1, counts
+
+
+def test_a_vector_env_injects_the_same_faults_as_its_single_envs():
+    opts = dict(FAULTY, faults=SPECS, duration=6.0)
+    vec = ParkingVectorEnv(num_envs=2, **opts)
+    singles = [ParkingEnv(**opts) for _ in range(2)]
+    obs, _ = vec.reset(seed=5)
+    for i, env in enumerate(singles):
+        env.reset(seed=5 + i)
+    rng = np.random.default_rng(7)
+    for _ in range(599):  # the episodes' 600th step truncates them
+        actions = rng.uniform(-0.3, 0.3, (2, 2)).astype(np.float32)
+        obs, _, term, trunc, info = vec.step(actions)
+        for i, env in enumerate(singles):
+            o, _, _, _, inf = env.step(actions[i])
+            assert np.array_equal(obs["observation"][i], o["observation"])
+            assert np.array_equal(vec.measured_state[i], env.measured_state, equal_nan=True)
+            assert info["measurement"][i] == inf["measurement"]
+            assert info["measurement_age"][i] == inf["measurement_age"]
+        assert not (term | trunc).any()
+
+
+@pytest.mark.parametrize(
+    "faults, message",
+    [
+        (["jitter:0.0001"], "jitter is a fault of a controller's clock"),
+        (["late:0.1,0.01"], "late is a fault of a controller's clock"),
+        (["dropout:0,1"], "an episode begins from the measurement at its reset"),
+        (["outlier:0,2,0.5"], "an episode begins from the measurement at its reset"),
+        (["outlier:1,9,0.5"], "INDEX = 9 must be an integer 0"),
+    ],
+)
+def test_faults_the_env_cannot_inject_are_refused_in_one_line(faults, message):
+    with pytest.raises(nt.InputError, match=message) as info:
+        ParkingEnv(**ONE, faults=faults)
+    assert "\n" not in str(info.value)

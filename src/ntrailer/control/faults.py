@@ -30,7 +30,16 @@ from numpy.typing import NDArray
 
 from ..errors import InputError
 
-__all__ = ["COLUMNS", "FAULT_KINDS", "Fault", "columns", "parse_fault", "report", "schedule"]
+__all__ = [
+    "COLUMNS",
+    "FAULT_KINDS",
+    "Fault",
+    "columns",
+    "parse_fault",
+    "report",
+    "schedule",
+    "schedule_on",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -140,9 +149,19 @@ def schedule(config: Any) -> dict[str, Any]:
         measurement (NaN: missing); ``dropouts``: the ``(T0, T1)`` intervals;
         ``outliers``: ``(t, index, dq)`` of each outlier at its sample.
     """
-    K, dt, m = config.samples, config.dt, config.vehicle.n + 3
-    parsed = [parse_fault(t, config.vehicle.n) for t in config.faults]
-    rng = np.random.default_rng([config.seed, STREAM])
+    return schedule_on(config.faults, config.vehicle.n, config.dt, config.samples, config.seed)
+
+
+def schedule_on(
+    faults: tuple[str, ...], n: int, dt: float, samples: int, seed: int
+) -> dict[str, Any]:
+    """:func:`schedule` on a grid of its own: ``samples`` samples ``dt`` s apart.
+
+    The Gymnasium env's steps (``control_period`` samples each) are such a grid.
+    """
+    K, m = samples, n + 3
+    parsed = [parse_fault(t, n) for t in faults]
+    rng = np.random.default_rng([seed, STREAM])
     tau = np.arange(K) * dt
     add = np.zeros((K, m))
     for f in parsed:

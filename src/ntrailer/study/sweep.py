@@ -346,7 +346,7 @@ def _run_chunk(
     metrics = out.metrics
     if sweep.base.yard is not None and out.clearance is not None:  # its clearance columns
         metrics = np.hstack([metrics, out.clearance])
-    if sweep.base.faults:  # what each run's injected faults did (a yard has none)
+    if sweep.base.faults and out.faults is not None:  # what the injected faults did
         metrics = np.hstack([metrics, out.faults])
     return metrics, out.max_joint_angles, out.final_state, initial
 

@@ -148,12 +148,13 @@ from ..control.controller import (
     step_into,
 )
 from ..control.strategy import approach_from_pose
-from ..model import limits
+from ..model import limits, vehicle
 from ..model.slip import slip_value
 from . import metrics as mt
 
 # the scalar step's functions, as twins that numba inlines into the lanes' loops
 sincos = inlined(_trig.sincos)
+joint_step = inlined(vehicle.joint_step)
 law = inlined(control.law)
 to_goal_frame = inlined(control.to_goal_frame)
 limit = inlined(limits.limit)
@@ -206,8 +207,7 @@ def rate_lanes(X, w0, u0, GT, lo, dw, du, OUT, w, u, nl, TRIG, known):
                 s, c = TRIG[i, b], TRIG[n + i, b]
                 wb, ub = w[b], u[b]
                 g = lo + b
-                wn = -GT[i, 2, g] * c * wb + GT[i, 3, g] * s * ub
-                un = GT[i, 4, g] * s * wb + c * ub
+                wn, un = joint_step(GT[i, 2, g], GT[i, 3, g], GT[i, 4, g], s, c, wb, ub)
                 w[b] = wn
                 u[b] = un
                 OUT[3 + i, b] = wn
@@ -216,8 +216,7 @@ def rate_lanes(X, w0, u0, GT, lo, dw, du, OUT, w, u, nl, TRIG, known):
                 s, c = sincos(X[2 + i, b] - X[3 + i, b])
                 wb, ub = w[b], u[b]
                 g = lo + b
-                wn = -GT[i, 2, g] * c * wb + GT[i, 3, g] * s * ub
-                un = GT[i, 4, g] * s * wb + c * ub
+                wn, un = joint_step(GT[i, 2, g], GT[i, 3, g], GT[i, 4, g], s, c, wb, ub)
                 w[b] = wn
                 u[b] = un
                 OUT[3 + i, b] = wn
@@ -243,8 +242,7 @@ def inverse_joint(X, i, GT, lo, w, u, nl, TRIG):
         TRIG[n + i, b] = c
         wb, ub = w[b], u[b]
         g = lo + b
-        w[b] = -GT[i, 5, g] * c * wb + GT[i, 6, g] * s * ub
-        u[b] = GT[i, 7, g] * s * wb + c * ub
+        w[b], u[b] = joint_step(GT[i, 5, g], GT[i, 6, g], GT[i, 7, g], s, c, wb, ub)
 
 
 @jit

@@ -429,6 +429,22 @@ def axle_points(q, L, Lh, out):
         c, s = cp, sp
 
 
+@jit
+def joint_step(
+    a: float, b: float, d: float, s: float, c: float, w: float, u: float
+) -> tuple[float, float]:
+    """One joint of the chain: ``(ω, u)`` through ``J_i`` of eq. (5), or ``J_i⁻¹`` (eq. 9).
+
+    Both have the form ``(-a cos β_i ω + b sin β_i u, d sin β_i ω + cos β_i u)``:
+    ``J_i`` (``ω_{i-1}, u_{i-1}`` to ``ω_i, u_i``) with ``a, b, d = Lh_i / L_i, 1 / L_i,
+    Lh_i`` and ``J_i⁻¹`` (back) with ``L_i / Lh_i, 1 / Lh_i, L_i``: columns 2-4 and 5-7 of
+    :attr:`Vehicle.coefficients`. Every compiled chain (the plant's rate, the
+    controller's inverse chain, the lanes') steps through this one function; ``s, c``
+    are ``sin β_i, cos β_i``.
+    """
+    return -a * c * w + b * s * u, d * s * w + c * u
+
+
 # Every vector argument of a compiled kernel is an array and an offset into it, so that
 # the hot loop never makes array views (each view costs a pair of atomic reference-count
 # updates that numba cannot prune across calls: measured, they doubled the step's cost).
@@ -474,7 +490,7 @@ def rate(
         th = X[xo + 3 + i]
         b = th_prev - th
         s, c = sincos(b)
-        w, u = -G[i, 2] * c * w + G[i, 3] * s * u, G[i, 4] * s * w + c * u
+        w, u = joint_step(G[i, 2], G[i, 3], G[i, 4], s, c, w, u)
         OUT[oo + 3 + i] = w
         th_prev = th
     w += dw
@@ -512,7 +528,7 @@ def rate_known(
     for i in range(n):
         c = T[to + i]
         s = T[to + n + i]
-        w, u = -G[i, 2] * c * w + G[i, 3] * s * u, G[i, 4] * s * w + c * u
+        w, u = joint_step(G[i, 2], G[i, 3], G[i, 4], s, c, w, u)
         OUT[oo + 3 + i] = w
     w += dw
     u += du
@@ -571,7 +587,7 @@ def tractor_input(
         s, c = sincos(b)
         T[to + i] = c
         T[to + n + i] = s
-        w, u = -G[i, 5] * c * w + G[i, 6] * s * u, G[i, 7] * s * w + c * u
+        w, u = joint_step(G[i, 5], G[i, 6], G[i, 7], s, c, w, u)
     return w, u
 
 

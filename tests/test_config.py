@@ -131,9 +131,11 @@ ADDED_SINCE = {
 
 
 def test_flags_metavars_and_groups_unchanged():
+    """The flags of before keep their metavars, groups and order; new ones may come between."""
     options = _options(_simulate_parser())
-    assert [o for o in options if o[0][-1] not in ADDED_SINCE] == BEFORE
-    assert {o[0][-1] for o in options} - {o[0][-1] for o in BEFORE} == ADDED_SINCE
+    before = {o[0][-1] for o in BEFORE}
+    assert [o for o in options if o[0][-1] in before] == BEFORE
+    assert ADDED_SINCE <= {o[0][-1] for o in options} - before
 
 
 def test_every_key_has_its_flag_in_its_group():
@@ -149,7 +151,8 @@ def test_help_texts_are_plain_and_state_the_defaults_the_code_applies():
     for key in TABLE:
         text = key.help()
         assert text.isascii(), (key.name, text)
-        assert "default " + key.default_doc().replace("π", "pi").replace("…", "...") in text
+        plain = key.default_doc().replace("π", "pi").replace("…", "...").replace("²", "^2")
+        assert "default " + plain in text
     assert "default 10 with noise or delay, else inf (no filter)" in KEY["kz"].help()
     # and they are true: the automatic kz
     assert RunConfig().kz == math.inf
@@ -503,11 +506,34 @@ BAD = {
         (0.5, "steer_max needs wheelbase"),
     ],
 }
-CASES = [(k, v, m) for k, cases in BAD.items() for v, m in cases]
+
+
+def _bad_numbers(key):
+    """Bad values of a numeric key, from its declared range: a key added later needs none."""
+    from ntrailer.config.kinds import CAP, Integer, Real
+
+    kind = key.kind
+    if not isinstance(kind, (Real, Integer)):
+        return []
+    r = kind.range
+    cases = [(math.nan, key.name), ("fast", key.name)]
+    if r.lo > -CAP:
+        cases.append((r.lo if r.lo_open else r.lo - 1.0, key.name))
+    if r.hi < CAP:
+        cases.append((r.hi * 2.0 + 1.0, key.name))
+    if not r.inf and not getattr(kind, "inf_is_none", False):
+        cases.append((math.inf, key.name))
+    return cases
+
+
+DERIVED = {k.name: _bad_numbers(k) for k in TABLE if k.name not in BAD}
+CASES = [(k, v, m) for k, cases in {**BAD, **DERIVED}.items() for v, m in cases]
 
 
 def test_every_key_has_bad_cases():
-    assert set(BAD) == set(KEYS)
+    """Hand-written cases, or, for a number, the ones its range implies."""
+    assert set(BAD) | set(DERIVED) == set(KEYS)
+    assert all(DERIVED.values()), [k for k, v in DERIVED.items() if not v]
 
 
 @pytest.mark.parametrize("key, value, message", CASES, ids=[f"{k}={v!r}" for k, v, _ in CASES])

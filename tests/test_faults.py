@@ -214,6 +214,33 @@ def test_the_stop_without_du_max_uses_the_documented_deceleration():
     assert np.all(u[k][-5:] == 0.0)
 
 
+@pytest.mark.parametrize("decel", [0.25, 0.6])
+def test_the_stop_brakes_at_stop_deceleration_and_never_harder(decel):
+    faults = ["dropout:1.0,6.0"]  # from 0.8 m/s, 3.2 s of braking at 0.25 m/s²
+    r = nt.simulate(_agv(duration=70.0, strategy="dock", faults=faults, stop_deceleration=decel))
+    default = nt.simulate(_agv(duration=70.0, strategy="dock", faults=faults))
+    t, dt = r.t[:-1], r.config["dt"]
+    u = r.tractor_input[:, 1]
+    k = np.flatnonzero((t >= 1.0 + r.config["dropout_max"]) & (t < 6.0))
+    decel_seen = np.abs(np.diff(u[k[0] - 1 : k[-1] + 1])) / dt  # from the recorded inputs
+    assert decel_seen.max() <= decel * (1 + 1e-9)
+    assert decel_seen.max() >= 0.99 * decel  # it brakes at that rate, not gentler
+    assert np.all(u[k][-5:] == 0.0)  # standing before the measurements return
+    # the stop takes the distance of a braking from the speed it began at: v² / (2 a)
+    stop = r.summary["faults"]["stops"][0]
+    assert stop["distance"] == pytest.approx(stop["speed"] ** 2 / (2 * decel), rel=0.05)
+    gentle = decel < STOP_DECEL
+    longer = stop["distance"] > default.summary["faults"]["stops"][0]["distance"]
+    assert longer == gentle
+    assert r.summary["docked"]
+
+
+def test_a_stop_deceleration_above_du_max_is_refused_in_one_line(capsys):
+    assert main(["simulate", "-q", "--du-max", "2", "--stop-deceleration", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "stop_deceleration = 3 m/s² is above du_max = 2" in err and err.count("\n") == 1, err
+
+
 @pytest.mark.parametrize(
     "spec, says",
     [

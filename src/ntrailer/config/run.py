@@ -600,6 +600,17 @@ TABLE: tuple[Key, ...] = (
         controller=True,
     ),
     Key(
+        name="stop_deceleration",
+        kind=_LENGTH,
+        meaning="how hard the controlled stop brakes |u_0| (`docs/faults.md`); at most du_max",
+        default=None,
+        unit="m/s²",
+        metavar="A",
+        group="sensing",
+        default_text="du_max, or 1 m/s² without it",
+        example=0.5,
+    ),
+    Key(
         name="gate_position",
         kind=Real(Range(0.0, CAP, lo_open=True, inf=True)),
         meaning="the measurement gate: a position fix further than this from the model's "
@@ -1043,6 +1054,12 @@ class RunConfig:
             self._check_planner()
         if self.faults:
             self._check_faults()
+        if self.stop_deceleration is not None and self.stop_deceleration > self.limits.du_max:
+            raise InputError(
+                f"stop_deceleration = {self.stop_deceleration:g} m/s² is above du_max = "
+                f"{self.limits.du_max:g} m/s²: the rate limit bounds every command, the stop's "
+                "too; give at most du_max"
+            )
         if self.strategy == "follow" and self.path is None:
             raise InputError("strategy 'follow' needs a path (--path FILE)")
         if self.strategy == "follow":

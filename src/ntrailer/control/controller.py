@@ -970,7 +970,10 @@ def params(config: RunConfig | None = None, /, **changes: Any) -> ControllerPara
     P[P_PKW], P[P_PKU] = lim.w_max, lim.u_max
     # the measurement gate and the controlled stop (issue 24)
     P[P_KZ] = kz
-    P[P_STOPDU] = lim.du_max if lim.du_max < math.inf else STOP_DECEL
+    stop = config.stop_deceleration  # how hard the controlled stop brakes (m/s²)
+    if stop is None:
+        stop = lim.du_max if lim.du_max < math.inf else STOP_DECEL
+    P[P_STOPDU] = stop
     P[P_STOPDW] = lim.dw_max if lim.dw_max < math.inf else STOP_TURN
     car = config.strategy in ("dock", "follow") and config.steer_max is not None
     turn = 0.0  # the tightest turn of a car-like tractor (m)

@@ -49,6 +49,7 @@ from ..engine.metrics import SETTLE_HEADING, SETTLE_POSITION, STATE_LIMIT
 from ..errors import InputError
 from ..model.slip import SlipProfile
 from . import _gym
+from .sensing import SensorFaults
 
 __all__ = [
     "ENV_ID",
@@ -379,80 +380,7 @@ class Core:
         self.initial = np.array(config.initial, dtype=float)
         self.episodes = np.zeros(B, dtype=np.int64)
         # injected sensor faults (issue 24), on the env's own grid of steps
-        self.faults = self._fault_table(config)
-        self.HELD = np.zeros((B, 6 + 2 * n))  # the observation of the last measured step
-        self.AGE = np.zeros(B)  # s since the last measured step
-        self.MISSING = np.zeros(B, dtype=np.bool_)
-
-    def _fault_table(self, config: RunConfig) -> FloatArray | None:
-        """What each step's measurement gets added (NaN: missing), or None without faults.
-
-        Dropouts and outliers fall on the env's steps (``control_period`` samples each);
-        a clock's faults (``jitter``, ``late``) have no meaning for an env that is its own
-        clock, and a fault at ``t = 0`` would hide or corrupt the measurement an episode
-        begins from: both are refused.
-        """
-        if not config.faults:
-            return None
-        from ..control import faults as fl
-
-        for text in config.faults:
-            kind = fl.parse_fault(text, self.n).kind
-            if kind in ("jitter", "late"):
-                raise InputError(
-                    f"faults: {text!r}: the env steps on its own clock, every "
-                    f"{self.step_time:g} s; {kind} is a fault of a controller's clock "
-                    "(inject it with ntrailer.simulate, or give Controller.step irregular times)"
-                )
-        add = fl.schedule_on(config.faults, self.n, self.step_time, self.max_steps + 1, 0)["add"]
-        if np.isnan(add[0]).any() or add[0].any():
-            first = next(
-                (t for t in config.faults if fl.parse_fault(t, self.n).values[0] < self.step_time),
-                config.faults[0],
-            )
-            raise InputError(
-                f"faults: {first!r}: an episode begins from the measurement at its reset "
-                "(t = 0); give a time after 0 s"
-            )
-        return add
-
-    def sense(self, which: NDArray[np.bool_]) -> None:
-        """Apply the injected faults to the measurements of the envs of ``which``.
-
-        At a step of a dropout the measured state (:attr:`ParkingEnv.measured_state`) is
-        NaN, as a deployed controller would see it, and the observation holds the last
-        measured step's, with the action applied since then; an outlier is added to the
-        measured state and the observation is that of the corrupted measurement.
-        """
-        add = self.faults
-        if add is None:
-            return
-        n = self.n
-        E = self.E
-        for i in np.flatnonzero(which):
-            k = int(self.STEPS[i])
-            row = add[k] if k < len(add) else None
-            if row is not None and np.isnan(row).any():
-                self.QM[i] += row
-                held = self.HELD[i]
-                held[4 + 2 * n] = self.APP[i, 0] / E[_offsets.E_WMAX]
-                held[5 + 2 * n] = self.APP[i, 1] / E[_offsets.E_UMAX]
-                self.OBS[i] = held
-                self.ACH[i] = held[:4]
-                self.MISSING[i] = True
-                self.AGE[i] = self.AGE[i] + self.step_time if k else 0.0
-                continue
-            if row is not None and row.any():
-                self.QM[i] += row
-                _features(self.QM[i], self.APP[i, 0], self.APP[i, 1], E, self.OBS[i], self.ACH[i])
-            self.HELD[i] = self.OBS[i]
-            self.MISSING[i] = False
-            self.AGE[i] = 0.0
-
-    def fault_info(self) -> dict[str, Any]:
-        """``info``'s ``measurement`` (``"measured"`` or ``"missing"``) and its age (s)."""
-        status = np.where(self.MISSING, "missing", "measured")
-        return {"measurement": status, "measurement_age": self.AGE.copy()}
+        self.faults = SensorFaults.of(config, self) if config.faults else None
 
     # -- spaces ----------------------------------------------------------------------
     def observation_space(self) -> spaces.Dict:
@@ -521,7 +449,8 @@ class Core:
             starting,
             drawn,
         )
-        self.sense(starting)
+        if self.faults is not None:
+            self.faults.sense(self, starting)
 
     def reset_env(self, i: int, rng: np.random.Generator, initial: Any = None) -> None:
         """Put env ``i`` at a start; its observation, goal and flags are then current."""
@@ -560,7 +489,8 @@ class Core:
             self.SLIP,
             active,
         )
-        self.sense(active)
+        if self.faults is not None:
+            self.faults.sense(self, active)
 
     def rewards(self) -> FloatArray:
         """Every env's reward for its current goals and flags."""
@@ -636,15 +566,6 @@ class Core:
         return np.ascontiguousarray(rgba[:, :, :3])
 
 
-def _features(
-    qm: FloatArray, w0: float, u0: float, E: FloatArray, obs: FloatArray, ach: FloatArray
-) -> None:
-    """:func:`ntrailer.envs._gym.features` as plain Python (an outlier's observation)."""
-    from .._jit import python_twin
-
-    python_twin(_gym.features)(qm, w0, u0, E, obs, ach)
-
-
 def _check_state(q: Any, m: int) -> FloatArray:
     try:
         arr = np.array(q, dtype=float)
@@ -687,7 +608,7 @@ class ParkingEnv(gym.Env[dict[str, Any], Any]):
         L, Lh, goal, duration, dt, substeps, slip, limits, saturation, beta_max, noise;
         the controller's keys configure :class:`~ntrailer.envs.ExpertPolicy`; ``faults``
         injects dropouts and outliers into the measurement, on the env's steps:
-        :meth:`Core.sense`); a mapping holds run keys as in TOML, over
+        :class:`~ntrailer.envs.sensing.SensorFaults`); a mapping holds run keys as in TOML, over
         :data:`ENV_RUN_DEFAULTS`.
     render_mode : {None, "rgb_array"}
     max_episode_steps : int, optional
@@ -773,14 +694,7 @@ class ParkingEnv(gym.Env[dict[str, Any], Any]):
             "beta": c.BETA[0].copy(),
             "slip": c.SLIP[0].copy(),
             "time": float(c.STEPS[0] * c.step_time),
-            **(
-                {
-                    "measurement": str(c.fault_info()["measurement"][0]),
-                    "measurement_age": float(c.AGE[0]),
-                }
-                if c.faults is not None
-                else {}
-            ),
+            **(c.faults.info(0) if c.faults is not None else {}),
         }
 
     def reset(

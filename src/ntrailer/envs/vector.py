@@ -169,7 +169,7 @@ class ParkingVectorEnv(VectorEnv):
             "beta": c.BETA.copy(),
             "slip": c.SLIP.copy(),
             "time": c.STEPS * c.step_time,
-            **(c.fault_info() if c.faults is not None else {}),
+            **(c.faults.info() if c.faults is not None else {}),
         }
         for key in list(info):
             info["_" + key] = self._all.copy()

@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._jit import python_twin
 from ..control import _offsets
 from ..control import faults as fl
 from ..errors import InputError
@@ -100,6 +99,8 @@ class SensorFaults:
                 continue
             if row is not None and row.any():  # an outlier: the corrupted fix is observed
                 core.QM[i] += row
+                from .._jit import python_twin  # (this module compiles nothing)
+
                 features = python_twin(_gym.features)  # plain Python: nothing to compile
                 features(core.QM[i], core.APP[i, 0], core.APP[i, 1], E, core.OBS[i], core.ACH[i])
             self.held[i] = core.OBS[i]

@@ -465,3 +465,25 @@ def test_a_sweep_without_faults_has_no_fault_columns(capsys, tmp_path):
     assert main(argv) == 0
     header = (tmp_path / "s" / "runs.csv").read_text().splitlines()[0].split(",")
     assert header[-1] == "final_max_joint_angle" and "dropouts" not in header
+
+
+def test_a_stop_faked_by_an_outlier_inside_the_gate_reverses_again_and_docks(clean_dock):
+    # the reverse stops on the first measurement at the goal's line (x_n <= 0): an outlier
+    # of -0.15 m on x_n (inside the 0.2 m gate) 0.15 m short of it fakes that measurement
+    x = clean_dock.state[:-1, 0]  # the goal is the origin, heading 0: x_n is the line's
+    t = clean_dock.t[:-1]
+    k = int(np.flatnonzero((clean_dock.tractor_input[:, 1] < 0) & (x <= 0.15))[0])
+    r = nt.simulate(**DOCK, faults=[f"outlier:{float(t[k])!r},0,-0.15"])
+    names = [(p["name"], p["t"]) for p in r.phases]
+    stops = [at for name, at in names if name == "stop"]
+    assert stops[0] == pytest.approx(t[k], abs=1e-9)  # the false stop, at the outlier
+    resumed = [at for name, at in names if name == "reverse" and at > stops[0]]
+    assert resumed and resumed[0] - stops[0] == pytest.approx(0.05, abs=2e-3)
+    s = r.summary
+    assert s["docked"] and s["final_position_error"] <= 0.01
+    assert abs(r.state[-1, 0]) <= 0.01  # on the line, not 0.15 m short of it
+    # one such outlier at a docked train moves it not at all
+    at = float(clean_dock.summary["dock_time"]) + 1.0
+    late = nt.simulate(**DOCK, faults=[f"outlier:{at!r},0,0.15"])
+    assert np.array_equal(late.state, clean_dock.state)
+    assert late.summary["dock_time"] == clean_dock.summary["dock_time"]

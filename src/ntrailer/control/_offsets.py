@@ -82,8 +82,9 @@ S_REJ = 25
 S_STEP = 26
 S_INNOVP = 27
 S_INNOVA = 28
-S_QPREV = 29
-S_SIZE = 29
+S_SHORT = 29
+S_QPREV = 30
+S_SIZE = 30
 
 # the approach's parameters (SafeStrategy) (sp)
 SAFE_SPEED = 0

@@ -142,6 +142,7 @@ from ._offsets import (
     S_RAWU,
     S_RAWW,
     S_REJ,
+    S_SHORT,
     S_STEP,
     S_TLAST,
     S_TMEAS,
@@ -173,6 +174,7 @@ from .strategy import (
     pose_of_tractor,
     reverse_command,
     reverse_gains,
+    stop_resumes,
 )
 
 __all__ = ["Controller", "ControllerParams", "init", "params", "step"]
@@ -787,6 +789,11 @@ def step_into(
             phase = dock_phase_after(phase, ex, ey, eth, bmax, P, P_DOCK)
         if (phase == PHASE_PARK or phase == PHASE_REVERSE) and before != phase:
             S[S_PTIME] = t  # the final manoeuvre (park, reverse) begins
+    elif strategy == STRATEGY_DOCK and phase == PHASE_STOP and not planned:
+        resume, S[S_SHORT] = stop_resumes(ex, S[S_SHORT], dt)
+        if resume:  # a stop taken on a bad measurement: the reverse goes on
+            phase = PHASE_REVERSE
+            S[S_SHORT] = 0.0
     # 4. the command: the approach, the law through the inverse chain, or open loop
     known = False
     if phase == PHASE_APPROACH:

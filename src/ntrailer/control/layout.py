@@ -419,6 +419,8 @@ STATE = Layout(
         ("innovp", 1, "m", "the last step's innovation in position (a bound on it where "
          "the gate did not predict: controller.within_gate)"),
         ("innova", 1, "rad", "the last step's worst innovation in a heading (or a bound)"),
+        ("short", 1, "s", "how long the stopped dock has measured the last trailer short of "
+         "the goal's line (strategy.stop_resumes)"),
     ),
     tail=(
         Field("qprev", lambda s: s["m"], "m, m, rad…",

@@ -83,6 +83,7 @@ __all__ = [
     "approach_input",
     "direct",
     "dock_phase_after",
+    "stop_resumes",
     "phase_after",
     "reverse_command",
     "pose_of_tractor",
@@ -103,6 +104,8 @@ DIRECT_HEADING = math.pi / 3  # rad: heading within this of the goal's,
 DIRECT_BETA = 0.5  # rad: no joint bent more than this,
 DIRECT_REVERSE = 0.1  # and the law reverses it: u_n < -DIRECT_REVERSE alpha_u r^2.
 STAGE_BETA = 0.15  # rad: staged only with every joint within this of straight.
+DOCK_RESUME = 0.02  # m: a stopped dock measured this far short of the goal's line
+DOCK_RESUME_TIME = 0.05  # s: for this long reverses again (stop_resumes)
 
 FIELDS = SAFE.names
 """The order of :meth:`SafeStrategy.as_array`, which the compiled functions index."""
@@ -590,7 +593,7 @@ def dock_phase_after(
     ``-1``: reverse directly if the train stands staged at least ``x_direct`` out,
     else approach. ``0`` (approach): reverse once staged ``x_stage`` out. ``2``
     (reverse): stop once the last trailer has reached the goal's line (``x <= 0``).
-    ``3`` (stop) stays.
+    ``3`` (stop) stays (but see :func:`stop_resumes`).
     """
     if phase == PHASE_UNDECIDED:
         if x >= dp[do + DOCKING_X_DIRECT] and _dock_aligned(x, y, theta, beta_abs_max, dp, do):
@@ -603,6 +606,30 @@ def dock_phase_after(
     if phase == PHASE_REVERSE and x <= 0.0:
         return PHASE_STOP
     return phase
+
+
+@jit
+def stop_resumes(x: float, short: float, dt: float) -> tuple[bool, float]:
+    """Whether the dock's stop reverses again, and the time it has been short of the line.
+
+    The reverse stops on the first measurement at the goal's line (``x <= 0``). An
+    outlier within the measurement gate can fake it (``docs/faults.md``: 7-10 cm short
+    in the fault study), so a stopped dock whose measurements find the last trailer more
+    than :data:`DOCK_RESUME` short of the line for :data:`DOCK_RESUME_TIME` reverses
+    again. A stop taken on true measurements stands on the line and never resumes;
+    one outlier at a docked train does not move it either.
+
+    Parameters
+    ----------
+    x : float
+        The last trailer's measured position along the goal's axis (m; goal frame).
+    short : float
+        How long it has been short so far (s; the state's ``short``).
+    dt : float
+        The sample time (s).
+    """
+    short = short + dt if x > DOCK_RESUME else 0.0
+    return short >= DOCK_RESUME_TIME * (1.0 - 1e-9), short
 
 
 @jit

@@ -128,6 +128,7 @@ from ..control._offsets import (
     S_QPREV,
     S_RAWU,
     S_RAWW,
+    S_SHORT,
     S_UN,
     S_WANTU,
     S_WANTW,
@@ -164,6 +165,7 @@ bad_lanes = inlined(mt.bad_lanes)
 phase_after = inlined(strategy.phase_after)
 dock_phase_after = inlined(strategy.dock_phase_after)
 reverse_command = inlined(strategy.reverse_command)
+stop_resumes = inlined(strategy.stop_resumes)
 
 jit_lanes = _compile(dict(cache=True, nogil=True, fastmath=False, error_model="numpy"))
 """Compile a loop over lanes: numpy's error model, without the check of every division
@@ -595,6 +597,12 @@ def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
             if (phase == PHASE_PARK or phase == PHASE_REVERSE) and before != phase:
                 S[b, S_PTIME] = t
             S[b, S_PHASE] = phase
+        elif strategy == STRATEGY_DOCK:  # stopped: strategy.stop_resumes, as the scalar step
+            resume, S[b, S_SHORT] = stop_resumes(ex, S[b, S_SHORT], dt)
+            if resume:
+                phase = PHASE_REVERSE
+                S[b, S_SHORT] = 0.0
+                S[b, S_PHASE] = phase
         if phase == PHASE_APPROACH:
             mode[b], spd[b] = LANE_APPROACH, sd[so + SAFE_SPEED]
             approaching += 1

@@ -1063,7 +1063,9 @@ class RunConfig:
         if self.strategy == "follow" and self.path is None:
             raise InputError("strategy 'follow' needs a path (--path FILE)")
         if self.strategy == "follow":
-            object.__setattr__(self, "_follow_path", self._load_path())
+            from ..model.path import follow_path_for
+
+            object.__setattr__(self, "_follow_path", follow_path_for(self))
             from ..model.path import check_reach
 
             check_reach(self.follow_path, self.initial, self.u_max, self.duration)
@@ -1212,28 +1214,9 @@ class RunConfig:
             return None
         cached = getattr(self, "_dock_plan", None)
         if cached is None:
-            from ..planning import planner
+            from ..planning.planner import dock_plan_for
 
-            try:
-                if self.planner == "search":
-                    from ..planning.searchplan import plan_for
-
-                    searched = plan_for(self)
-                    object.__setattr__(self, "_search_plan", searched)
-                    found = searched.plan
-                else:
-                    found = planner.plan(self)
-            except planner.PlanError as e:
-                cached = str(e)
-            else:
-                if self.planner == "search":
-                    from ..planning.searchplan import reference_table
-
-                    table, h = reference_table(found, self)
-                else:
-                    table, h = planner.reference_table(found, self)
-                table.setflags(write=False)
-                cached = (found, table, h)
+            cached = dock_plan_for(self)
             object.__setattr__(self, "_dock_plan", cached)
         return None if isinstance(cached, str) else cached
 
@@ -1243,20 +1226,6 @@ class RunConfig:
         if self.planner not in ("ocp", "search") or self.dock_plan is not None:
             return None
         return str(vars(self)["_dock_plan"])
-
-    def _load_path(self) -> Any:
-        from ..model.path import Path as TrailerPath
-        from ..model.path import load_path, min_follow_radius
-
-        turn = 0.0
-        if self.wheelbase is not None and self.steer_max is not None:
-            turn = self.wheelbase / math.tan(self.steer_max)
-        radius = min_follow_radius(self.vehicle, tractor_radius=turn)
-        if isinstance(self.path, TrailerPath):
-            return TrailerPath.from_arrays(
-                self.path.points, self.path.directions, min_radius=radius
-            )
-        return load_path(self.path, self.direction, min_radius=radius)
 
     @property
     def follow_path(self) -> Any:

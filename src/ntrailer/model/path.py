@@ -57,6 +57,7 @@ __all__ = [
     "MIN_SEGMENT",
     "TABLE_COLUMNS",
     "Path",
+    "follow_path_for",
     "lateral_errors",
     "load_path",
     "min_follow_radius",
@@ -970,3 +971,19 @@ def tracking_metrics(path: Path, state: ArrayLike) -> dict[str, float]:
         "tracking_error_max": float(np.max(e)),
         "end_error": end,
     }
+
+
+def follow_path_for(config: Any) -> Path:
+    """The checked path of a run of strategy ``follow`` (:attr:`ntrailer.RunConfig.follow_path`).
+
+    ``config.path`` (a :class:`Path`, or a file for :func:`load_path` in its
+    ``direction``), checked against the tightest turn the train follows
+    (:func:`min_follow_radius`, a car-like tractor's own turn included).
+    """
+    turn = 0.0
+    if config.wheelbase is not None and config.steer_max is not None:
+        turn = config.wheelbase / math.tan(config.steer_max)
+    radius = min_follow_radius(config.vehicle, tractor_radius=turn)
+    if isinstance(config.path, Path):
+        return Path.from_arrays(config.path.points, config.path.directions, min_radius=radius)
+    return load_path(config.path, config.direction, min_radius=radius)

@@ -59,6 +59,7 @@ __all__ = [
     "PlanError",
     "bounds",
     "check_reachable",
+    "dock_plan_for",
     "plan",
     "reference_table",
 ]
@@ -560,3 +561,30 @@ def tracking_table(
     table[:K, m + 2 : m + 4] = V
     table[:, m + 4 :] = gains.reshape(K + 1, -1)
     return table
+
+
+def dock_plan_for(config: Any) -> tuple[Plan, FloatArray, float] | str:
+    """The dock's planned manoeuvre of ``planner = 'ocp'`` or ``'search'``, or why none.
+
+    The plan (:func:`plan`, or the yard's search, :func:`ntrailer.planning.searchplan.plan_for`)
+    with its reference table (:func:`reference_table`, or the search's) as ``(plan,
+    table, h)``, the table read-only; the :class:`PlanError`'s message when no manoeuvre
+    was found. :attr:`ntrailer.RunConfig.dock_plan` keeps it, computed once.
+    """
+    try:
+        if config.planner == "search":
+            from .searchplan import plan_for
+
+            found = plan_for(config).plan
+        else:
+            found = plan(config)
+    except PlanError as e:
+        return str(e)
+    if config.planner == "search":
+        from .searchplan import reference_table as search_table
+
+        table, h = search_table(found, config)
+    else:
+        table, h = reference_table(found, config)
+    table.setflags(write=False)
+    return found, table, h

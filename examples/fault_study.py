@@ -128,7 +128,7 @@ def run_case(case: str, grid: int, threads: int | None = None) -> dict[str, Any]
     ra, rb = _rows(a), _rows(b)
     fouts = np.array([f["fout"] for f in b["faults"]])
     lim = base.limits
-    long_drops = stopped = docked_after = 0
+    long_drops = stopped = docked_after = stood_docked = 0
     distances = []
     for i, f in enumerate(b["faults"]):
         intervals = sorted(f["schedule"]["dropouts"])
@@ -145,9 +145,14 @@ def run_case(case: str, grid: int, threads: int | None = None) -> dict[str, Any]
         if n_st:
             stopped += 1
             distances += [float(x) for x in f["stops"][:n_st, 3]]
-            last = np.nanmax(f["stops"][:n_st, 2])
-            if rb["docked"][i] == 1.0 and rb["dock_time"][i] > last:
+            resumed = f["stops"][:n_st, 2]
+            # docked after the measurements returned: every sample from dock_time to the
+            # end is docked, so a run docked at its end whose every stop resumed is (a
+            # stop that began after dock_time stood docked through the dropout)
+            if rb["docked"][i] == 1.0 and np.isfinite(resumed).all():
                 docked_after += 1
+                if f["stops"][0, 0] >= rb["dock_time"][i]:
+                    stood_docked += 1
     outside = (
         (fouts[:, fl.F_OUTSIDE] > 0)
         | (rb["max_abs_u0"] > lim.u_max * (1 + 1e-12))
@@ -178,6 +183,7 @@ def run_case(case: str, grid: int, threads: int | None = None) -> dict[str, Any]
             "runs_with_a_dropout_past_dropout_max": long_drops,
             "runs_with_a_controlled_stop": stopped,
             "of_which_docked_after": docked_after,
+            "of_which_stood_docked": stood_docked,
             "stop_distance_max": max(distances) if distances else None,
         },
     }

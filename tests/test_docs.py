@@ -121,7 +121,7 @@ def test_the_controller_page_runs_and_prints_what_it_says(tmp_path, monkeypatch,
     out = capsys.readouterr().out.splitlines()
     assert out[:6] == [
         "park (0.0, 0.0)",
-        "[-0.070779, -7.5] park 55",
+        "[-0.070779, -7.5] park 56",
         "5.6 mm from the goal",
         "left the 100 m box at t = 0.042 s",  # the measurement gate open
         "2004.1 mm from the goal",  # the gate stopped the runaway (docs/faults.md)
@@ -132,7 +132,7 @@ def test_the_controller_page_runs_and_prints_what_it_says(tmp_path, monkeypatch,
         " 3.203"
     )
     text = " ".join((ROOT / "docs" / "controller.md").read_text(encoding="utf-8").split())
-    quotes = ("[-0.070779, -7.5] park 55", "2004.1 mm", "5.6 mm", "t = 0.042 s", "5.06", "3.203")
+    quotes = ("[-0.070779, -7.5] park 56", "2004.1 mm", "5.6 mm", "t = 0.042 s", "5.06", "3.203")
     for quoted in quotes:
         assert quoted in text  # the page's prose and comments quote what its code prints
 

@@ -139,22 +139,17 @@ class Plan:
 
 
 def _model(ca: Any, L: tuple[float, ...], Lh: tuple[float, ...], wheelbase: float) -> Any:
-    """``f(z, v)``: eqs. (1)-(4) with the speed and the steering as states (CasADi)."""
-    n = len(L)
-    m = n + 3
-    z = ca.SX.sym("z", m + 2)
+    """``f(z, v)``: eqs. (1)-(4) with the speed and the steering as states (CasADi).
+
+    The receding horizon's model (:func:`ntrailer.planning.ocp._model`, the chain of
+    eq. 5 written once) without slip.
+    """
+    from .ocp import _model as slip_model
+
+    f = slip_model(ca, L, Lh, wheelbase)
+    z = ca.SX.sym("z", len(L) + 5)
     v = ca.SX.sym("v", 2)
-    u = z[m]
-    w = u * ca.tan(z[m + 1]) / wheelbase
-    rates = [w]
-    for i in range(n):
-        b = z[2 + i] - z[3 + i]
-        c, sn = ca.cos(b), ca.sin(b)  # J_i of eq. (5)
-        w, u = -Lh[i] / L[i] * c * w + sn / L[i] * u, Lh[i] * sn * w + c * u
-        rates.append(w)
-    th = z[m - 1]
-    zdot = ca.vertcat(u * ca.cos(th), u * ca.sin(th), *rates, v[0], v[1])
-    return ca.Function("f", [z, v], [zdot])
+    return ca.Function("f", [z, v], [f(z, v, ca.SX.zeros(2))])
 
 
 def _rk4(ca: Any, f: Any, m: int) -> Any:

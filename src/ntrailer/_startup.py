@@ -130,15 +130,14 @@ def first_run(config: Any) -> str | None:
     """
     import numba
 
-    from .engine import scalar as _engine
-    from .engine.batch import _cached
+    from .engine.batch import _cached, one_kernel
 
     numba_config: Any = numba.config
     if getattr(numba_config, "DISABLE_JIT", False) or os.environ.get("NTRAILER_COMPILE") == (
         "foreground"
     ):
         return None
-    if getattr(config, "plant", "kinematic") != "kinematic" or _cached(_engine.run_one):
+    if getattr(config, "plant", "kinematic") != "kinematic" or _cached(one_kernel(config)):
         return None
     unit_steps = config.samples * config.substeps * (config.vehicle.n + 1)
     if unit_steps > PLAIN_UNIT_STEPS:
@@ -161,8 +160,15 @@ def first_sweep(configs: Any, engine: str = "auto") -> str | None:
     """
     import numba
 
-    from .engine import scalar as _engine
-    from .engine.batch import _cached, block_kernels, check_engine, choose_lanes, controller_params
+    from .engine.batch import (
+        _cached,
+        block_kernels,
+        check_engine,
+        choose_lanes,
+        controller_params,
+        one_kernel,
+        range_kernel,
+    )
 
     numba_config: Any = numba.config
     if getattr(numba_config, "DISABLE_JIT", False) or os.environ.get("NTRAILER_COMPILE") == (
@@ -180,7 +186,7 @@ def first_sweep(configs: Any, engine: str = "auto") -> str | None:
         P = np.stack([controller_params(c).P for c in configs])
         kernels = block_kernels(P, [(i, i + 1) for i in range(len(configs))])
     else:
-        kernels = [_engine.run_range, _engine.run_one]
+        kernels = [range_kernel(configs), *{one_kernel(c) for c in configs}]
     if all(_cached(k) for k in kernels):
         return None
     return _go_uncompiled("sweep", "this sweep")

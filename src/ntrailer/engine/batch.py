@@ -395,7 +395,6 @@ def run_engine(
             for (lo, hi), kernel in zip(spans, kernels, strict=True)
         ]
     else:
-        from . import scalar as _engine
 
         args = (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table)
         args2 = (ol_tabled, K, R, stop, record, states, rec, meas, rows, max_beta, final, paths)
@@ -404,10 +403,11 @@ def run_engine(
             calls, fault_out = _one_calls(configs, args, args2, args3, rows_rec, record)
             _announce(calls[0].func)
         else:
-            _announce(_engine.run_range)
+            ranges = range_kernel(configs)
+            _announce(ranges)
             size = max(1, -(-B // (4 * workers)))  # a few ranges a thread, for the balance
             calls = [
-                partial(_engine.run_range, lo, min(lo + size, B), *args, *args2, *args3)
+                partial(ranges, lo, min(lo + size, B), *args, *args2, *args3)
                 for lo in range(0, B, size)
             ]
     _spread(calls, workers)
@@ -476,9 +476,9 @@ def _one_calls(
                 "frec": np.zeros((rows_rec if record else 1, fl.FREC)),
             }
             faults = (sched["tau"], sched["add"], fo["frec"], fo["fout"], fo["stops"])
-            kernel = _engine.run_faulted
         else:
-            fo, faults, kernel = None, _engine.no_faults(q0.shape[1]), _engine.run_one
+            fo, faults = None, _engine.no_faults(q0.shape[1])
+        kernel = one_kernel(c)
         out.append(fo)
         calls.append(
             partial(
@@ -513,6 +513,29 @@ def _one_calls(
             )
         )
     return calls, out if any(o is not None for o in out) else None
+
+
+def one_kernel(config: RunConfig) -> Any:
+    """The scalar engine's loop of one run: with faults, in a yard, or on an empty plane.
+
+    :data:`ntrailer.engine.scalar.run_faulted`, :func:`ntrailer.engine.scalar.run_one`, or
+    :data:`ntrailer.engine.scalar.run_open` (the same loop, its yard's clearance left out
+    of the compile): the same numbers, bit for bit.
+    """
+    from . import scalar as _engine
+
+    if config.faults:
+        return _engine.run_faulted
+    return _engine.run_one if config.yard is not None else _engine.run_open
+
+
+def range_kernel(configs: Sequence[RunConfig]) -> Any:
+    """The scalar engine's loop over a range of a batch's runs (no faults)."""
+    from . import scalar as _engine
+
+    if any(c.yard is not None for c in configs):
+        return _engine.run_range
+    return _engine.run_range_open
 
 
 def _tabulate_input(f: Any, K: int, dt: float) -> FloatArray:

@@ -99,6 +99,12 @@ FAULTS = False
 (:func:`faulted_sample`): a compile-time constant, true in :data:`run_faulted` only, so
 that numba drops the faults' code from the loop every fault-free run compiles."""
 
+YARD = True
+"""Whether :func:`run_one` accounts a yard's clearance (:mod:`ntrailer.model.geometry`): a
+compile-time constant, false in :data:`run_open` (a run on an empty plane, and the
+faulted loop: faults and yards are not run together), so that numba leaves the
+clearance's code out of the loop a first ``ntrailer simulate`` compiles."""
+
 
 def no_faults(m: int) -> tuple[np.ndarray, ...]:
     """:func:`run_one`'s fault inputs and outputs for a run without faults (``tau`` empty)."""
@@ -172,8 +178,9 @@ def run_one(
     mt.start(acc, max_beta, offsets, q0)
     npts = mt.path_points(path) if P[P_STRAT] == STRATEGY_FOLLOW else 0  # strategy follow's path
     # the yard (geometry.yard_array; zeros: none): clearance accounted at every sample
-    in_yard = yard.shape[0] > 0 and yard[0] != 0.0
-    views = geo.yard_views(yard)
+    in_yard = YARD and yard.shape[0] > 0 and yard[0] != 0.0
+    if YARD:
+        views = geo.yard_views(yard)
     GL, GLh = G[:, 0].copy(), G[:, 1].copy()
     geo.clearance_start(clr)
     j = 0  # recorded rows so far: samples 0, R, 2R, ...
@@ -194,8 +201,9 @@ def run_one(
         jackknifed = mt.sample(acc, max_beta, offsets, q, k, t, goal, beta_max)
         if npts >= 2:
             mt.track(acc, path, npts, q)
-        if in_yard:
-            geo.clearance_sample(clr, q, t, GL, GLh, views)
+        if YARD:
+            if in_yard:
+                geo.clearance_sample(clr, q, t, GL, GLh, views)
         if k == K:
             break
         if stop_on_jackknife and jackknifed:
@@ -648,7 +656,16 @@ def run_range(
         )
 
 
-run_faulted = variant(run_one, "faulted", FAULTS=True)
+run_faulted = variant(run_one, "faulted", FAULTS=True, YARD=False)
 """:func:`run_one` with sensor faults plugged in (:func:`faulted_sample`): the same code
-with :data:`FAULTS` true. Without faults the engine runs :func:`run_one`, whose compile
-leaves the faults' code out."""
+with :data:`FAULTS` true (and :data:`YARD` false: a run with faults has no yard).
+Without faults the engine runs :func:`run_one` or :data:`run_open`, whose compiles leave
+the faults' code out."""
+
+run_open = variant(run_one, "open", YARD=False)
+""":func:`run_one` for a run with no yard: the same code with :data:`YARD` false, its
+clearance's code left out of the compile (the numbers are :func:`run_one`'s, bit for bit:
+its clearance row stays as :func:`ntrailer.model.geometry.clearance_start` leaves it)."""
+
+run_range_open = variant(run_range, "open", run_one=run_open)
+""":func:`run_range` of a batch with no yard: its vehicles in :data:`run_open`."""

@@ -351,3 +351,34 @@ def test_more_threads_than_numba_allows_are_accepted_and_give_the_same_rows():
     a = simulate_batch([c] * 3, threads=most + 5)
     b = simulate_batch([c] * 3, threads=None)
     np.testing.assert_array_equal(a.metrics, b.metrics)
+
+
+def test_a_batch_runs_physics_and_planning_runs_in_their_plants_loops_as_simulate_does():
+    """simulate_batch gave a MuJoCo run or a dock that plans as it goes to the kinematic
+    engine, silently: each now runs as simulate runs it (the others on the engine)."""
+    pytest.importorskip("mujoco")
+    base = dict(duration=1.0, record_stride=50)
+    physics = nt.RunConfig(plant="mujoco", **base)
+    kinematic = nt.RunConfig(initial=(1.5, 0.5, 0.0, 0.0, 0.0, 0.0), **base)
+    b = simulate_batch([physics, kinematic], record=True)
+    for i, c in enumerate((physics, kinematic)):
+        alone = nt.simulate(c)
+        assert np.array_equal(b.states[i, : len(alone.state)], alone.state), i
+        assert np.array_equal(b.inputs[i, : len(alone.tractor_input)], alone.tractor_input), i
+        assert np.array_equal(b.final_state[i], alone.state[-1])
+        for key in ("status", "settling_time", "max_joint_angle", "final_position_error"):
+            assert b.summary(i)[key] == alone.summary[key], (i, key)
+    # the MuJoCo run is not the kinematic one (which it was: the engine's)
+    engine = simulate_batch([physics.replace(plant="kinematic")], record=True)
+    assert not np.array_equal(engine.states[0], b.states[0])
+
+
+def test_a_batch_of_a_searched_dock_with_no_plan_fails_that_run_as_a_sweep_does():
+    pytest.importorskip("casadi")
+    pytest.importorskip("shapely")
+    from ntrailer.config.run import RunConfig
+    from test_search import _boxed
+
+    boxed = RunConfig.from_mapping({**_boxed(), "planner": "search", "duration": 5.0})
+    b = simulate_batch([boxed])
+    assert b.summary(0)["status"] == "no_plan" and bool(b.failed[0])

@@ -582,8 +582,20 @@ def simulate_batch(
     Returns
     -------
     BatchResult
+
+    Notes
+    -----
+    A run on the physics plant, or a dock that plans as it goes (``planner = "mpc"``,
+    or ``"search"``, which plans again when the train leaves its plan), runs in the
+    sampled-data loop around its plant (:func:`ntrailer.engine.simulate.plant_loop`), as
+    :func:`ntrailer.simulate` runs it, one after the other; the others run on the engine.
     """
-    out = run_engine(configs, record, threads, engine)
+    _check(configs)
+    looped = [i for i, c in enumerate(configs) if in_plant_loop(c)]
+    if looped:
+        out = _run_mixed(configs, looped, record, threads, engine)
+    else:
+        out = run_engine(configs, record, threads, engine)
     rec = out["record"]
     return BatchResult(
         configs=tuple(configs),
@@ -597,6 +609,82 @@ def simulate_batch(
         clearance=out["clearance"],
         faults=_fault_columns(out["faults"]),
     )
+
+
+def in_plant_loop(config: RunConfig) -> bool:
+    """Whether a run needs the loop around its plant, not the compiled engine's loop.
+
+    The physics plant, and a dock that plans as it goes (``planner`` ``mpc`` or ``search``).
+    """
+    return config.plant != "kinematic" or config.planner in ("mpc", "search")
+
+
+def _run_mixed(
+    configs: Sequence[RunConfig],
+    looped: Sequence[int],
+    record: bool,
+    threads: int | None,
+    engine: str,
+) -> dict[str, Any]:
+    """:func:`run_engine`'s arrays, the runs of ``looped`` in their plants' loops.
+
+    The others run on the engine; each looped run's rows are laid out as the engine's
+    (its recorded samples :func:`ntrailer.config.run.recorded_samples`, zeros after a
+    run that stopped early).
+    """
+    from ..config.run import recorded_samples
+    from .simulate import plant_loop
+
+    B = len(configs)
+    n, _, K, _, R = _check(configs)
+    m, rows_rec = n + 3, recorded_rows(K, R)
+    engine_runs = [i for i in range(B) if i not in set(looped)]
+    out: dict[str, Any] = {
+        "faults": None,
+        "rows": np.zeros((B, len(METRICS))),
+        "max_beta": np.zeros((B, n)),
+        "final": np.zeros((B, m)),
+        "states": np.zeros((B, rows_rec + 1, m)) if record else None,
+        "record": np.zeros((B, rows_rec, REC_SIZE)) if record else None,
+        "measured": None,
+        "clearance": np.full((B, len(CLEARANCE)), np.nan),
+    }
+    noisy = record and any(c.noisy for c in configs)
+    if noisy:
+        out["measured"] = np.zeros((B, rows_rec, m))
+    if engine_runs:
+        part = run_engine([configs[i] for i in engine_runs], record, threads, engine)
+        for j, i in enumerate(engine_runs):
+            for key in ("rows", "max_beta", "final"):
+                out[key][i] = part[key][j]
+            if part["clearance"] is not None:
+                out["clearance"][i] = part["clearance"][j]
+            for key in ("states", "record", "measured"):
+                if out[key] is not None and part[key] is not None:
+                    out[key][i] = part[key][j]
+    for i in looped:
+        c = configs[i]
+        if c.plant == "mujoco":
+            from ..plants.mujoco import MujocoPlant
+
+            plant: Any = MujocoPlant.from_config(c)
+        else:
+            from ..plants.kinematic import KinematicPlant
+
+            plant = KinematicPlant(c.vehicle, c.substeps)
+        o = plant_loop(c, plant)
+        out["rows"][i], out["max_beta"][i], out["final"][i] = o["row"], o["max_beta"], o["final"]
+        if c.yard is not None:
+            out["clearance"][i] = o["clearance"]
+        if record:
+            at = recorded_samples(o["steps"], R)
+            out["states"][i, : len(at)] = o["states"][at]
+            out["record"][i, : len(at) - 1] = o["record"][at[:-1]]
+            if noisy:
+                out["measured"][i, : len(at) - 1] = o["measured"][at[:-1]]
+    if not any(c.yard is not None for c in configs):
+        out["clearance"] = None
+    return out
 
 
 def _fault_columns(outs: Sequence[dict[str, Any] | None] | None) -> FloatArray | None:

@@ -233,3 +233,27 @@ def test_measurement_noise_alone_does_not_trip_a_replan() -> None:
     assert r.summary["replans"] == 0
     assert _docked(r.state[-1], cfg)
     _clear(r.state, cfg)
+
+
+def test_the_aisles_tug_tracks_its_plan_through_the_bays_mouth_and_docks_clear() -> None:
+    """The warehouse aisle's tug (it turns in place, tracked as a car of the plan's virtual
+    wheelbase) with its 3 carts, from the yard's own start: the virtual steering starts
+    where the plan's does and moves as commanded, so the train follows the whole 76 s
+    plan within a few cm and never replans (it had left its plan 0.83 s into every
+    plan, its virtual steering held at 0). Docked and clear from the recorded states."""
+    from ntrailer.engine.simulate import simulate
+    from ntrailer.planning.replan import tracking_errors
+
+    cfg = _config("warehouse_aisle")
+    r = simulate(cfg)
+    assert r.summary["replans"] == 0
+    plan, table, h = cfg.dock_plan
+    m = cfg.vehicle.n + 3
+    worst = np.zeros(4)
+    for q, t in zip(r.state, r.t):  # against the plan's reference at each recorded time
+        k = min(int(round(t / h)), table.shape[0] - 1)
+        worst = np.maximum(worst, np.abs(tracking_errors(q, table[k, :m])))
+    assert worst[0] <= 0.03 and worst[1] <= 0.02 and worst[2] <= 0.02 and worst[3] <= 0.05, worst
+    assert _docked(r.state[-1], cfg) and np.all(r.tractor_input[-1] == 0.0)
+    _clear(r.state, cfg)
+    assert _every_sample_clearance(r.state, cfg) >= cfg.yard.clearance  # all of it kept

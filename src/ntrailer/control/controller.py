@@ -254,6 +254,7 @@ over a long dropout)."""
 TIME_SNAP = 1e-9  # s: an elapsed time within this of dt is dt (rounding of k dt)
 RATE_SPAN = 2.0  # the rate limits allow at most this many dt of change after a gap
 STOP_DECEL = 1.0  # m/s^2: the controlled stop's deceleration without du_max
+VIRTUAL_PHI_MAX = 1.4  # rad: the steering of a planned manoeuvre's virtual car at most
 STOP_TURN = 2.0  # rad/s^2: how fast a turn in place stops without dw_max
 PREDICT_ALWAYS = False
 """Whether :func:`gate_into` predicts at every sample (the pure :func:`step`, whose
@@ -838,7 +839,12 @@ def step_into(
             w0, u0 = 0.0, 0.0
         wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
     elif phase == PHASE_PLAN:  # the planned manoeuvre, by its time-varying LQ regulator
-        w0, u0 = plan_command(qm, P, T, t - S[S_PTIME], au, S[S_PHI], dt)
+        virtual = P[P_CAR] != 1.0  # a tractor that turns in place, tracked as a car
+        if virtual and S[S_PTIME] == t:  # whose steering starts where the plan's does
+            S[S_PHI] = T[0, m + 1]
+        w0, u0, phi = plan_command(qm, P, T, t - S[S_PTIME], au, S[S_PHI], dt)
+        if virtual:  # ... and moves as commanded (a car-like one's: car_like below)
+            S[S_PHI] = phi
         wn, un = last_velocity(qm, zero, w0, u0, G, W, 9 * m)
     elif phase == PHASE_REVERSE and P[P_REV] == 1.0:
         # the dock's reverse by the LQ steering feedback
@@ -1060,13 +1066,16 @@ def plan_command(
     reference ``z_ref = (q, u_0, φ)`` (interpolated linearly to ``tau``), the input
     ``v_ref = (du_0/dt, dφ/dt)`` and the gain ``K_k``. The input ``v = v_ref - K_k (z -
     z_ref)`` moves the tractor's speed from ``au`` (applied over the previous sample) and
-    its steering from ``phi`` over one sample; past the plan's end it stops.
+    its steering from ``phi`` over one sample; past the plan's end it stops. Returns
+    ``(ω_0, u_0, φ)``, ``φ`` the steering it commands (within :data:`VIRTUAL_PHI_MAX`):
+    a car-like tractor's own comes from the limits (:func:`ntrailer.model.limits.car_like`),
+    a tractor that turns in place keeps this one as its virtual car's.
     """
     m = qm.shape[0]
     h = P[P_PLANH]
     last = int(P[P_PLANK])
     if tau >= last * h:  # after the plan: stop where it ended (the limits ramp u_0 down)
-        return 0.0, 0.0
+        return 0.0, 0.0, phi
     r = tau / h
     k = max(int(math.floor(r)), 0)
     a = r - k
@@ -1084,7 +1093,8 @@ def plan_command(
         va -= T[k, g + i] * e
         vs -= T[k, g + m + 2 + i] * e
     u = au + va * dt
-    return u * math.tan(phi + vs * dt) / P[P_ELL], u
+    phi = max(-VIRTUAL_PHI_MAX, min(VIRTUAL_PHI_MAX, phi + vs * dt))
+    return u * math.tan(phi) / P[P_ELL], u, phi
 
 
 @jit

@@ -1059,7 +1059,7 @@ def plan_command(
     au: float,
     phi: float,
     dt: float,
-) -> tuple[float, float]:
+) -> tuple[float, float, float]:
     """The command of the planned manoeuvre at ``tau`` s into it (compiled).
 
     ``T`` is :func:`ntrailer.planning.planner.reference_table`: at its row ``k = ⌊tau / h⌋`` the

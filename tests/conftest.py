@@ -27,9 +27,26 @@ def pytest_configure(config):
         return
     if not getattr(config.option, "numprocesses", None):
         return
-    from ntrailer._startup import compile_common
+    import subprocess
 
+    from ntrailer._startup import FIRST_USES, compile_common
+
+    # on a cold cache, the single run here while a child compiles the controller's step
+    # and the sweep's kernel beside it (one compile on each core: about 30 s instead of
+    # 55 s); then compile_common loads all three (and compiles what the child could not)
+    child = subprocess.Popen(
+        [sys.executable, "-c", _CHILD], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    try:
+        FIRST_USES["simulate"]()
+    finally:
+        child.wait()
     compile_common()
+
+
+_CHILD = (
+    "from ntrailer._startup import FIRST_USES\nFIRST_USES['sweep']()\nFIRST_USES['controller']()\n"
+)
 
 
 @pytest.fixture(scope="session")

@@ -38,7 +38,9 @@ def sweep(out, *extra):
 def reference(tmp_path_factory):
     """An uninterrupted sweep's folder."""
     out = tmp_path_factory.mktemp("ref") / "ref"
+    start = time.perf_counter()
     assert sweep(out) == 0
+    (out.parent / "wall_s").write_text(repr(time.perf_counter() - start))
     return out
 
 
@@ -51,7 +53,10 @@ def test_an_uninterrupted_sweep_keeps_no_chunks_and_says_it_is_complete(referenc
     summary = json.loads((reference / "summary.json").read_text())
     assert summary["complete"] is True and summary["chunks"] == CHUNK_COUNT
     assert summary["runs"] == 15 and summary["sessions"] == 1
-    assert 0 < summary["checkpoint_s"] < summary["elapsed_s"]
+    # both are parts of the command's own time (the checkpoints' also before the runs
+    # began: the plan and its hash), never more than it, whatever the machine's speed
+    wall = float((reference.parent / "wall_s").read_text())
+    assert 0 < summary["checkpoint_s"] < wall and 0 < summary["elapsed_s"] < wall
 
 
 @pytest.mark.parametrize("stops", [[1], [4], [7], [2, 3]], ids=["first", "middle", "last", "twice"])

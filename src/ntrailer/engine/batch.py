@@ -395,7 +395,6 @@ def run_engine(
             for (lo, hi), kernel in zip(spans, kernels, strict=True)
         ]
     else:
-
         args = (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table)
         args2 = (ol_tabled, K, R, stop, record, states, rec, meas, rows, max_beta, final, paths)
         args3 = (yards, clrs)
@@ -590,7 +589,6 @@ def simulate_batch(
     sampled-data loop around its plant (:func:`ntrailer.engine.simulate.plant_loop`), as
     :func:`ntrailer.simulate` runs it, one after the other; the others run on the engine.
     """
-    _check(configs)
     looped = [i for i, c in enumerate(configs) if in_plant_loop(c)]
     if looped:
         out = _run_mixed(configs, looped, record, threads, engine)
@@ -633,12 +631,12 @@ def _run_mixed(
     run that stopped early).
     """
     from ..config.run import recorded_samples
-    from .simulate import plant_loop
+    from .simulate import plant_for, plant_loop
 
     B = len(configs)
     n, _, K, _, R = _check(configs)
     m, rows_rec = n + 3, recorded_rows(K, R)
-    engine_runs = [i for i in range(B) if i not in set(looped)]
+    engine_runs = sorted(set(range(B)) - set(looped))
     out: dict[str, Any] = {
         "faults": None,
         "rows": np.zeros((B, len(METRICS))),
@@ -664,15 +662,7 @@ def _run_mixed(
                     out[key][i] = part[key][j]
     for i in looped:
         c = configs[i]
-        if c.plant == "mujoco":
-            from ..plants.mujoco import MujocoPlant
-
-            plant: Any = MujocoPlant.from_config(c)
-        else:
-            from ..plants.kinematic import KinematicPlant
-
-            plant = KinematicPlant(c.vehicle, c.substeps)
-        o = plant_loop(c, plant)
+        o = plant_loop(c, plant_for(c))
         out["rows"][i], out["max_beta"][i], out["final"][i] = o["row"], o["max_beta"], o["final"]
         if c.yard is not None:
             out["clearance"][i] = o["clearance"]

@@ -178,14 +178,8 @@ def simulate(
     R = config.record_stride
     if config.planner == "search" and config.dock_plan is None:  # in a yard: no staging
         raise SimulationError(f"no plan: {config.plan_failure}")
-    if plant is None and config.plant == "mujoco":
-        from ..plants.mujoco import MujocoPlant
-
-        plant = MujocoPlant.from_config(config)
-    if plant is None and config.planner in ("mpc", "search"):  # replanning runs in Python
-        from ..plants.kinematic import KinematicPlant
-
-        plant = KinematicPlant(config.vehicle, config.substeps)
+    if plant is None:
+        plant = plant_for(config)
     if plant is not None:
         if config.faults:
             raise InputError(
@@ -283,6 +277,26 @@ def _simulate_plant(config: RunConfig, plant: Any) -> Result:
         summary,
         _plant_name(plant),
     )
+
+
+def plant_for(config: RunConfig) -> Any:
+    """The plant whose loop a run needs (:func:`plant_loop`), or None: the engine's loop.
+
+    MuJoCo's for the physics plant; the kinematic one for a dock that plans as it goes
+    (``planner`` ``mpc`` or ``search``: the replanning runs in Python;
+    :func:`ntrailer.engine.batch.in_plant_loop`).
+    """
+    from .batch import in_plant_loop
+
+    if not in_plant_loop(config):
+        return None
+    if config.plant == "mujoco":
+        from ..plants.mujoco import MujocoPlant
+
+        return MujocoPlant.from_config(config)
+    from ..plants.kinematic import KinematicPlant
+
+    return KinematicPlant(config.vehicle, config.substeps)
 
 
 def plant_loop(config: RunConfig, plant: Any) -> dict[str, Any]:

@@ -790,17 +790,13 @@ def _per_run_chunk(base: dict[str, Any], columns: Sequence[str], rows: list[list
     physics = base.get("plant", "kinematic") == "mujoco"
     if not physics and base.get("planner") not in ("mpc", "search"):
         return _run_chunk(base, columns, rows, 1)
-    from ..engine.simulate import plant_loop
-    from ..plants.kinematic import KinematicPlant
+    from ..engine.simulate import plant_for, plant_loop
 
     sweep = Sweep(RunConfig.from_mapping(base), tuple(columns), np.array(rows, dtype=float))
     configs = [sweep.config(i) for i in range(len(rows))]
-    if physics:
-        from ..plants.mujoco import MujocoPlant
-
-        out = [plant_loop(c, MujocoPlant.from_config(c)) for c in configs]
-    else:  # the receding horizon, or the searched plan's keeper, replans in Python
-        out = [plant_loop(c, KinematicPlant(c.vehicle, c.substeps)) for c in configs]
+    # MuJoCo's plant, or the kinematic one whose loop the receding horizon or the searched
+    # plan's keeper replans in
+    out = [plant_loop(c, plant_for(c)) for c in configs]
     yard = sweep.base.yard is not None  # its clearance columns after the metrics
     searched = sweep.base.planner == "search"  # then how often each run planned again
 

@@ -366,3 +366,48 @@ def test_planned_share_target_in_every_yard() -> None:
     study is `python bench/bench_yards.py --starts 200`)."""
     shares = _study(20, seed=2, time_max=10.0)
     assert min(shares.values()) >= 0.99, shares
+
+
+def _alone(config: RunConfig, q0: np.ndarray, setting: tuple[float, float], monkeypatch):
+    """The plan of one setting of the search's portfolio searched on its own."""
+    from ntrailer.planning import searchplan
+
+    with monkeypatch.context() as m:
+        m.setattr(searchplan, "PORTFOLIO", (setting,))
+        try:
+            return plan_for(config, q0)
+        except NoPlan:
+            return None
+
+
+@pytest.mark.parametrize("yard", ["loading_dock", "open_lot"])
+def test_the_portfolio_keeps_the_plan_of_the_fewest_expansions(yard, monkeypatch) -> None:
+    """The portfolio's settings search side by side; the plan is the one that needed the
+    fewest expansions (the earlier setting on a tie), the same as each setting searched
+    alone and in turn, and the same on every call, however the threads ran."""
+    from ntrailer.planning.searchplan import PORTFOLIO
+
+    config = _config(YARDS / f"{yard}.toml", planner="search", plan_time_max=30.0)
+    q0 = _seeded_starts(config, 2, seed=3)[1]
+    both = plan_for(config, q0)
+    again = plan_for(config, q0)
+    assert np.array_equal(both.path, again.path) and both.expansions == again.expansions
+    alone = [_alone(config, q0, s, monkeypatch) for s in PORTFOLIO]
+    found = [(a.expansions, i) for i, a in enumerate(alone) if a is not None]
+    assert found, "neither setting plans this start alone"
+    expansions, first = min(found)
+    assert both.expansions == expansions
+    assert np.array_equal(both.path, alone[first].path)
+    assert np.array_equal(both.plan.states, alone[first].plan.states)
+
+
+def test_the_portfolio_stops_every_search_at_the_budget() -> None:
+    """With too little time, every setting's search is stopped and the plan fails in one
+    line; the threads are free again: the next plan is the same as before."""
+    config = _config(LOT, planner="search", plan_time_max=30.0)
+    q0 = _seeded_starts(config, 1, seed=4)[0]
+    plan_for(config, q0)  # compiled, the goal's exits and grids built
+    short = config.replace(plan_time_max=0.01)
+    with pytest.raises(NoPlan, match=r"^no plan within plan_time_max = 0.01 s \(\d+ states"):
+        plan_for(short, q0)
+    assert np.array_equal(plan_for(config, q0).path, plan_for(config, q0).path)

@@ -631,7 +631,6 @@ SEARCH = Layout(
         ("xlo", 1, "m", "connector: tried from goal-frame x in [x_lo, x_hi] (m)"),
         ("xhi", 1, "m", "connector: the upper end of that range (m)"),
         ("tol", 1, "m, rad", "connector: the end within this of the goal (m, rad) and every joint"),
-        ("deadline", 1, "", "wall-clock budget: the search stops after this many expansions"),
         ("ncmd", 1, "", "curvature targets per direction (odd)"),
         ("conb", 1, "rad", "connector: tried where every joint is within this (rad)"),
         ("cony", 1, "rad",

@@ -50,7 +50,6 @@ from ..control._offsets import (
     SR_CONB,
     SR_CONY,
     SR_CUSP,
-    SR_DEADLINE,
     SR_EPS,
     SR_K0,
     SR_LEN,
@@ -788,6 +787,7 @@ def search(
     NTGT,
     NCL,
     STATS,
+    LIMIT,
 ):
     """Hybrid A* from ``q0`` to the goal (module docstring).
 
@@ -799,6 +799,12 @@ def search(
     that reached it: +1, -1, 0 at the start), ``NPAR`` (parent) and ``NTGT`` (the
     primitive's target), at most ``NQ.shape[0]`` of them.
 
+    ``LIMIT[0]`` is the most expansions the search may make; it is read at every
+    expansion, so another thread may lower it while the search runs (the portfolio of
+    :func:`ntrailer.planning.searchplan.plan_search`: a search that finds the goal
+    lowers it to its own count, so the other stops once it can no longer find it in
+    fewer; ``-1`` stops it at once).
+
     Returns
     -------
     (flag, node, nodes, expansions) : tuple of int
@@ -809,7 +815,6 @@ def search(
     n = m - 3
     cap = NQ.shape[0]
     ncmd = int(S[SR_NCMD])
-    budget = int(S[SR_DEADLINE])
     best = Dict.empty(key_type=types.int64, value_type=types.float64)
     G_ = np.empty(cap)
     closed = np.zeros(cap, dtype=np.bool_)
@@ -835,7 +840,7 @@ def search(
             continue
         closed[node] = True
         expansions += 1
-        if expansions > budget:
+        if expansions > LIMIT[0]:
             return F_BUDGET, -1, count, expansions
         q = NQ[node]
         for t in range(TP.shape[0]):
@@ -880,6 +885,8 @@ def search(
                 ok = 1.05 * _moved(end, TQ[t], L, Lh, RHO, A0, A1) <= TG[t, 1]
             if ok:
                 STATS[3] = t
+                if expansions < LIMIT[0]:
+                    LIMIT[0] = expansions
                 return F_FOUND, node, count, expansions
         for mode in (1, -1):
             span = S[SR_K0]

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,7 +35,6 @@ from ..control._offsets import (
     SR_CONB,
     SR_CONY,
     SR_CUSP,
-    SR_DEADLINE,
     SR_EPS,
     SR_K0,
     SR_KN,
@@ -110,17 +110,17 @@ SEARCH_TIME_MAX = 10.0
 OCP keeps 60 s, :data:`ntrailer.planning.planner.OCP_TIME_MAX`)."""
 
 
-
 def time_budget(config: Any) -> float:
     """The search's planning budget (s): ``plan_time_max``, or :data:`SEARCH_TIME_MAX` unset."""
     return SEARCH_TIME_MAX if config.plan_time_max is None else float(config.plan_time_max)
 
 
 PORTFOLIO = ((2.0, 0.0), (3.0, 1.0))
-"""The search's restarts take these in turn: the heuristic's weight ε and whether it
-has the Dubins term (measured on the yards' own starts: the aisle plans in 3851
-expansions with ε = 2 and no Dubins term and not in 6000 with it, the parking lot in
-2876 with ε = 3 and the Dubins term and not in 6000 without it)."""
+"""The search's settings, each searched in its own thread at once (:func:`_portfolio`):
+the heuristic's weight ε and whether it has the Dubins term (measured on the yards' own
+starts: the aisle plans in 3851 expansions with ε = 2 and no Dubins term and not in 6000
+with it, the parking lot in 2876 with ε = 3 and the Dubins term and not in 6000 without
+it)."""
 
 POSE_HEADINGS = 72
 """Heading bins of the heuristic's pose term (:func:`_pose_grid`)."""
@@ -209,7 +209,7 @@ def _grid(
     cell, turn, x_lo, x_mid, x_hi, headings, penalty, cony, dubins)``: the grid's
     corner, its cell (m), the turn term's radius (m), the connector's range (m), the
     pose term's heading bins and penalty (m), the connector's lateral and heading cone,
-    and whether the turn term is used (:data:`PORTFOLIO` sets it per restart).
+    and whether the turn term is used (:data:`PORTFOLIO` sets it per search).
     """
     cell = S[SR_RES]
     packed = yard.pack()
@@ -813,60 +813,32 @@ def plan_search(
         if abs(q0[2 + i] - q0[3 + i]) > BMAX[i]:
             q0b = abs(q0[2 + i] - q0[3 + i])
             raise NoPlan(f"start folded: beta_{i + 1} = {q0b:.3g} rad is past the plan's bound")
-    KG, KC, KF = gains(G, S, BMAX)
+    KG, KC, KF = _gains_cached(G, S, BMAX)
     TP, TQ, TG, exit_paths = exits(goal_, S, G, L, Lh, FP, RHO, BMAX, KF, packed)
     H, HG = _grid(yard, fp, TP, TG, S, q0, 1.0 / kn)
     H3 = _pose_grid(HG, H, TP, TG, S, L, Lh, FP, packed, kn)
     if not math.isfinite(K.heuristic(q0, TP, TG, H, H3, HG)):
         raise NoPlan(_unreachable(H, HG, q0, veh, yard, fp))
-    cap = int(S[SR_MAXN])
-    NQ = np.empty((cap, m))
-    NCMD = np.empty(cap)
-    NDIR = np.empty(cap, dtype=np.int64)
-    NPAR = np.empty(cap, dtype=np.int64)
-    NTGT = np.empty(cap)
-    NCL = np.empty(cap)
-    STATS = np.zeros(4, dtype=np.int64)  # connectors tried, primitives tried, clear, target
-    budget = 4000
     args = (L, Lh, FP, RHO, BMAX, KG, KC, *packed)
-    global _compiled
-    attempt = 0
-    while True:
-        S[SR_DEADLINE] = budget
-        S[SR_EPS], HG[10] = PORTFOLIO[attempt % len(PORTFOLIO)]
-        attempt += 1
-        t0 = time.perf_counter()
-        flag, node, nodes, expansions = K.search(
-            q0, TP, TQ, TG, S, G, *args, H, H3, HG, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS
+    flag, node, nodes, expansions, won, started = _portfolio(
+        q0, TP, TQ, TG, S, G, args, H, H3, HG, time_max, started
+    )
+    if flag == K.F_BUDGET:
+        raise NoPlan(
+            f"no plan within plan_time_max = {time_max:g} s ({expansions} states expanded)"
         )
-        compiling = not _compiled
-        if compiling:  # the first call compiled the search: its time is not the budget's
-            started += time.perf_counter() - t0
-            _compiled = True
-        spent = time.perf_counter() - started
-        if _DEBUG:
-            print("search", budget, flag, expansions, nodes, STATS, f"{spent:.3f}")
-        if flag == K.F_FOUND:
-            break
-        if flag == K.F_EXHAUSTED:
-            reach = float(np.max(np.hypot(NQ[:nodes, 0] - q0[0], NQ[:nodes, 1] - q0[1])))
-            if reach < 2.0 * S[SR_LEN]:
-                raise NoPlan(
-                    f"start boxed in: within the limits and the clearance the last trailer "
-                    f"gets at most {reach:.2g} m from its start ({nodes} states reachable)"
-                )
+    S, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS = won
+    if flag == K.F_EXHAUSTED:
+        reach = float(np.max(np.hypot(NQ[:nodes, 0] - q0[0], NQ[:nodes, 1] - q0[1])))
+        if reach < 2.0 * S[SR_LEN]:
             raise NoPlan(
-                f"goal unreachable: every reachable state searched ({expansions}, the last "
-                f"trailer up to {reach:.3g} m from its start), no clear way onto the goal"
+                f"start boxed in: within the limits and the clearance the last trailer "
+                f"gets at most {reach:.2g} m from its start ({nodes} states reachable)"
             )
-        # again from the start with the budget the time left allows at this rate
-        rate = expansions / max(time.perf_counter() - t0, 1e-6)
-        nxt = 2 * budget if compiling else int(0.7 * rate * (time_max - spent))
-        if nodes >= cap or nxt < 1000:  # (the next weight may plan with less)
-            raise NoPlan(
-                f"no plan within plan_time_max = {time_max:g} s ({expansions} states expanded)"
-            )
-        budget = min(nxt, 2 * budget)
+        raise NoPlan(
+            f"goal unreachable: every reachable state searched ({expansions}, the last "
+            f"trailer up to {reach:.3g} m from its start), no clear way onto the goal"
+        )
     target = int(STATS[3])
     path = _rebuild(node, q0, TP[target], S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL)
     if len(exit_paths[target]):  # the exit backwards: from its end (the connector's) on
@@ -884,6 +856,118 @@ def plan_search(
     plan = Plan(**{**vars(plan), "solve_time": spent, "iterations": int(expansions)})
     length = float(np.sum(np.hypot(np.diff(path[:, 0]), np.diff(path[:, 1]))))
     return SearchPlan(plan, path[:, :m].copy(), spent, length, int(expansions), int(nodes))
+
+
+def _portfolio(
+    q0: FloatArray,
+    TP: FloatArray,
+    TQ: FloatArray,
+    TG: FloatArray,
+    S: FloatArray,
+    G: FloatArray,
+    args: Any,
+    H: FloatArray,
+    H3: FloatArray,
+    HG: FloatArray,
+    time_max: float,
+    started: float,
+) -> tuple[int, int, int, int, tuple[Any, ...], float]:
+    """Run the search once per setting of :data:`PORTFOLIO`, side by side, and pick one.
+
+    Each setting searches in its own thread (the compiled search releases the GIL) with
+    its own nodes, and all share one expansion limit: the first to find the goal lowers
+    it to its own count, so the others stop as soon as they can no longer find it in
+    fewer. The winner is the one that found it in the fewest expansions, the earlier
+    setting on a tie: the same plan however the threads are scheduled, on one core or
+    two. With no plan by ``started + time_max`` (wall s) every search is stopped.
+
+    Returns
+    -------
+    (flag, node, nodes, expansions, arrays, started)
+        The winner's (or, with no plan, the most telling: exhausted before out of
+        budget), ``arrays`` its ``(S, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS)``;
+        ``started`` moved on by the time a first call spent compiling the search.
+    """
+    global _compiled
+    m = q0.shape[0]
+    cap = int(S[SR_MAXN])
+    limit = np.array([np.iinfo(np.int64).max], dtype=np.int64)
+    runs = []
+    for eps, dubins in PORTFOLIO:
+        Si, HGi = S.copy(), HG.copy()
+        Si[SR_EPS], HGi[10] = eps, dubins
+        arrays = (
+            Si,
+            np.empty((cap, m)),
+            np.empty(cap),
+            np.empty(cap, dtype=np.int64),
+            np.empty(cap, dtype=np.int64),
+            np.empty(cap),
+            np.empty(cap),
+            np.zeros(4, dtype=np.int64),  # connectors tried, primitives tried, clear, target
+        )
+        runs.append((HGi, arrays))
+
+    def call(HGi: FloatArray, arrays: tuple[Any, ...], lim: NDArray[np.int64]) -> Any:
+        Si, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS = arrays
+        tail = (H, H3, HGi, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS, lim)
+        return K.search(*(q0, TP, TQ, TG, Si, G, *args, *tail))
+
+    if not _compiled:  # compile (or load) the search: one expansion, not the budget's time
+        t0 = time.perf_counter()
+        call(*runs[0], np.zeros(1, dtype=np.int64))
+        started += time.perf_counter() - t0
+        _compiled = True
+    futures = [_pool().submit(call, HGi, arrays, limit) for HGi, arrays in runs]
+    try:
+        pending = set(futures)
+        while pending:
+            left = time_max - (time.perf_counter() - started)
+            done, pending = wait(pending, timeout=max(left, 0.0), return_when=FIRST_COMPLETED)
+            if any(f.result()[0] == K.F_FOUND for f in done):
+                break  # the others stop by the limit
+            if not done and left <= 0.0:
+                limit[0] = -1  # out of time with no plan: stop every search
+                wait(pending)
+                break
+        results = [f.result() for f in futures]
+    finally:
+        if not all(f.done() for f in futures):
+            limit[0] = -1
+            wait(futures)
+    order = {K.F_FOUND: 0, K.F_EXHAUSTED: 1, K.F_BUDGET: 2}
+    best = min(range(len(runs)), key=lambda i: (order[results[i][0]], results[i][3], i))
+    flag, node, nodes, expansions = results[best]
+    if _DEBUG:
+        for (eps, dubins), r, (_, arrays) in zip(PORTFOLIO, results, runs, strict=True):
+            print("search", eps, dubins, r, arrays[-1], f"{time.perf_counter() - started:.3f}")
+    return int(flag), int(node), int(nodes), int(expansions), runs[best][1], started
+
+
+_POOL: ThreadPoolExecutor | None = None
+
+
+def _pool() -> ThreadPoolExecutor:
+    """The threads the portfolio's searches run in (one per setting), made once."""
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(len(PORTFOLIO), thread_name_prefix="ntrailer-search")
+    return _POOL
+
+
+_GAINS: dict[bytes, tuple[FloatArray, FloatArray, FloatArray]] = {}
+
+
+def _gains_cached(
+    G: FloatArray, S: FloatArray, BMAX: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`gains`, kept per vehicle and settings in the process (a plan's first 0.07 s)."""
+    key = b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in (G, S, BMAX))
+    if key not in _GAINS:
+        if len(_GAINS) > 16:
+            _GAINS.clear()
+        _GAINS[key] = gains(G, S, BMAX)
+    return _GAINS[key]
 
 
 def _join(end: FloatArray, ex: FloatArray, qg: FloatArray) -> FloatArray:

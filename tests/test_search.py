@@ -144,6 +144,33 @@ def test_the_aisle_plans_clear_into_its_side_bay(aisle_plan) -> None:  # type: i
         assert x0 >= 5.5 and x1 <= 8.5 and y0 >= 1.5, rect.bounds
 
 
+@pytest.mark.parametrize("carts", [1, 2])
+def test_the_aisle_plans_with_fewer_carts(carts) -> None:
+    """The aisle's tug with 1 or 2 of its carts (1.2 m drawbars, hitches 0.3 m) plans
+    into the same bay: clear by shapely on every state, docked, the train in the bay.
+    (With 2 carts the bay's axis is clear across the aisle, so the goal looked like a
+    target of its own and the search spent 82 000 expansions at the bay's mouth.)"""
+    config = _config(
+        YARDS / "warehouse_aisle.toml",
+        trailers=carts,
+        L=[1.2] * carts,
+        Lh=[0.3] * carts,
+        footprint_front=[0.8] + [0.9] * carts,
+        footprint_rear=[0.4] + [0.5] * carts,
+        initial=[-15.0, 0.0] + [0.0] * (carts + 1),
+        plan_time_max=30.0,
+    )
+    searched = plan_for(config)
+    assert searched.expansions <= 20_000  # measured 6 380 (2 carts); 81 821 before
+    plan = searched.plan
+    least = min(_least_clearance(searched.path, config), _least_clearance(plan.states, config))
+    assert least >= config.yard.clearance - 1e-4, least
+    assert _docked(plan.states[-1], tuple(config.goal))
+    for rect in _rectangles(plan.states[-1], config):
+        x0, y0, x1, y1 = rect.bounds
+        assert x0 >= 5.5 and x1 <= 8.5 and y0 >= 1.5, rect.bounds
+
+
 def test_the_aisle_path_obeys_the_model(aisle_plan) -> None:  # type: ignore[no-untyped-def]
     """No sideways slip of the last cart along the fine path beyond the connector's end
     tolerance (6 mrad: its difference from the exit's end is blended out along the exit,

@@ -99,7 +99,16 @@ EXIT_ANGLES = (0.25 * math.pi, 0.5 * math.pi, 0.75 * math.pi, math.pi)
 
 EXIT_FREE = (0.6, 0.7, 0.8, 0.9)
 """More straight runs: these fractions of the straight train's free run out of the goal
-(where it ends before 1.5 Λ: a bay opening onto an aisle)."""
+(where it ends within :data:`EXIT_RUN` Λ: a bay opening onto an aisle; else of 1.5 Λ)."""
+
+EXIT_RUN = 4.0
+"""Train lengths Λ: how far the straight train's free run out of the goal is measured
+(:data:`EXIT_FREE`): a bay deeper than the train opens onto an aisle beyond 1.5 Λ (the
+aisle's bay for 2 carts, Λ = 3 m: the rack across the aisle 7.3 m ahead)."""
+
+DIRECT_POINTS = 9
+"""The goal is a target of its own when the straight train is clear at these many
+points evenly through the connector's range on its axis (:func:`exits`)."""
 
 EXIT_MARGIN = 0.02
 """m: an exit keeps the clearance plus this, so that the connector's end may join it
@@ -386,8 +395,10 @@ def exits(
         return bool(train_free(q, L, Lh, FP[0], FP[1], FP[2], *packed, S[SR_CLEAR]))
 
     run = 0.0  # the straight train's free run forward out of the goal
-    while run < 1.5 * lam and straight_free(run + 0.05 * lam, goal[:2], goal[2]):
+    while run < EXIT_RUN * lam and straight_free(run + 0.05 * lam, goal[:2], goal[2]):
         run += 0.05 * lam
+    if run >= EXIT_RUN * lam:  # nothing ahead: the fractions of 1.5 Λ
+        run = 1.5 * lam
     starts = sorted({*(f * lam for f in EXIT_STARTS), *(f * run for f in EXIT_FREE)})
     found = []
     for s1 in starts:
@@ -403,11 +414,17 @@ def exits(
                     if ok and margin >= EXIT_MARGIN:
                         found.append((steps * h, margin, buf[:steps].copy()))
     found.sort(key=lambda e: e[0])
-    xlo, xm = S[SR_XLO], 0.5 * (S[SR_XLO] + S[SR_XHI])
-    # the goal itself is a target when the straight train fits on its axis, as far as
-    # midway through the connector's range (else the search would hunt for a way onto
-    # an axis that only an exit reaches: the aisle's bay)
-    direct = straight_free(xlo, goal[:2], goal[2]) and straight_free(xm, goal[:2], goal[2])
+    xlo = S[SR_XLO]
+    # the goal itself is a target when the straight train fits on its axis from the
+    # connector's range's start to half a train beyond its middle: a connector leaves
+    # from there with the train straight, which takes a run behind it (else the search
+    # hunts for a way onto an axis that only an exit reaches: the aisle's bay, whose
+    # axis for 2 carts is clear to 2.4 Λ, across the aisle: 95 % of 82 000 expansions
+    # were spent at the bay's mouth; the loading dock's is clear to 2.8 Λ)
+    reach = np.linspace(xlo, 0.5 * (xlo + S[SR_XHI]) + 0.5 * lam, DIRECT_POINTS)
+    direct = all(straight_free(x, goal[:2], goal[2]) for x in reach)
+    if _DEBUG:
+        print("exits", len(found), "direct", direct)
     TP, TQ, TG, paths = [goal[:3].copy()], [qg], [(0.0, math.inf)], [np.zeros((0, m + 3))]
     seen = set()
     for length, margin, path in found:

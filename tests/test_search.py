@@ -438,3 +438,60 @@ def test_the_portfolio_stops_every_search_at_the_budget() -> None:
     with pytest.raises(NoPlan, match=r"^no plan within plan_time_max = 0.01 s \(\d+ states"):
         plan_for(short, q0)
     assert np.array_equal(plan_for(config, q0).path, plan_for(config, q0).path)
+
+
+def test_the_turn_term_is_the_least_over_every_start_it_prunes() -> None:
+    """The heuristic skips the Dubins paths that cannot lower its turn term (their
+    straight line is already longer) and stops once the term cannot exceed the grid and
+    pose terms; at random states of the parking lot it equals, to the bit, the largest
+    of the grid, pose and turn terms with every Dubins path computed (written out here)."""
+    from ntrailer.planning import search as K
+    from ntrailer.planning import searchplan
+
+    config = _config(LOT, planner="search", plan_time_max=30.0)
+    cap = {}
+    original = K.search
+
+    def grab(*args):  # type: ignore[no-untyped-def]
+        cap["args"] = args
+        return original(*args)
+
+    K.search, searchplan.K.search = grab, grab
+    try:
+        plan_for(config)
+    finally:
+        K.search = searchplan.K.search = original
+    q0, TP, _, TG, *_rest = cap["args"]
+    H, H3, HG = cap["args"][19:22]
+    HG = HG.copy()
+    HG[10] = 1.0
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(400):
+        q = q0.copy()
+        q[0] = rng.uniform(-20.0, 20.0)
+        q[1] = rng.uniform(0.0, 9.0)
+        q[2:] = rng.uniform(-math.pi, math.pi)
+        i = int(math.floor((q[0] - HG[0]) / HG[2]))
+        j = int(math.floor((q[1] - HG[1]) / HG[2]))
+        if not math.isfinite(H[i, j]):
+            continue
+        nt = H3.shape[2]
+        k = int(round((q[-1] % (2 * math.pi)) / (2 * math.pi / nt))) % nt
+        pose = H3[i, j, k] if math.isfinite(H3[i, j, k]) else H[i, j] + HG[8]
+        turn = math.inf
+        for t in range(TP.shape[0]):
+            x, y, e = K.goal_frame(q, TP[t])
+            if HG[4] <= x <= HG[6] and abs(y) <= HG[9] * x and abs(e) <= HG[9]:
+                turn = min(turn, x + TG[t, 0])
+                continue
+            c, s = math.cos(TP[t, 2]), math.sin(TP[t, 2])
+            for kk in range(4, 7):
+                x = HG[kk]
+                sx, sy = TP[t, 0] + x * c, TP[t, 1] + x * s
+                fw = K.dubins(q[0], q[1], q[-1], sx, sy, TP[t, 2], HG[3])
+                bw = K.dubins(q[0], q[1], q[-1] + math.pi, sx, sy, TP[t, 2] + math.pi, HG[3])
+                turn = min(turn, min(fw, bw) + x + TG[t, 0])
+        assert K.heuristic(q, TP, TG, H, H3, HG) == max(H[i, j], pose, turn)
+        checked += 1
+    assert checked >= 100

@@ -628,22 +628,34 @@ def heuristic(q, TP, TG, H, H3, HG):
     nt = H3.shape[2]
     k = int(round(_mod2pi(th) / (2.0 * math.pi / nt))) % nt
     pose = H3[i, j, k] if math.isfinite(H3[i, j, k]) else H[i, j] + HG[8]
+    base = max(H[i, j], pose)
     if HG[10] <= 0.0:
-        return max(H[i, j], pose)
+        return base
+    # the turn term, the least over the targets' starts; it only matters where it is
+    # more than ``base``, and a Dubins path is no shorter than the straight line, so a
+    # start whose line is already longer than the least so far is skipped, and the
+    # search stops once the least is at most ``base`` (the same value, a fraction of
+    # the Dubins paths: 15.5 us a call in the parking lot with every one of them)
     turn = math.inf
     for t in range(TP.shape[0]):
         x, y, e = goal_frame(q, TP[t])
         if HG[4] <= x <= HG[6] and abs(y) <= HG[9] * x and abs(e) <= HG[9]:
             turn = min(turn, x + TG[t, 0])  # in the connector's range: it goes from here
+            if turn <= base:
+                return base
             continue
         c, s = math.cos(TP[t, 2]), math.sin(TP[t, 2])
         for kk in range(4, 7):
             x = HG[kk]
             sx, sy = TP[t, 0] + x * c, TP[t, 1] + x * s
+            if math.hypot(sx - q[0], sy - q[1]) + x + TG[t, 0] >= turn + 1e-9:
+                continue
             fw = dubins(q[0], q[1], th, sx, sy, TP[t, 2], HG[3])
             bw = dubins(q[0], q[1], th + math.pi, sx, sy, TP[t, 2] + math.pi, HG[3])
             turn = min(turn, min(fw, bw) + x + TG[t, 0])
-    return max(H[i, j], pose, turn)
+            if turn <= base:
+                return base
+    return max(base, turn)
 
 
 @jit

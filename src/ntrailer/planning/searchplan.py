@@ -132,10 +132,11 @@ def time_budget(config: Any) -> float:
 
 PORTFOLIO = ((2.0, 0.0), (3.0, 1.0))
 """The search's settings, each searched in its own thread at once (:func:`_portfolio`):
-the heuristic's weight ε and whether it has the Dubins term (measured on the yards' own
-starts: the aisle plans in 3851 expansions with ε = 2 and no Dubins term and not in 6000
-with it, the parking lot in 2876 with ε = 3 and the Dubins term and not in 6000 without
-it)."""
+the heuristic's weight ε and whether it has the Dubins term. Each alone fits some
+yards and not others (the aisle plans in 3851 expansions with the first and not in 6000
+with the second, the parking lot in 2876 with the second and not in 6000 with the
+first, on their own starts). ε = 3 for the first too needs fewer expansions in every
+yard but turns the aisle's plans from 1 cusp into 2 or 3 (docs/yards-planner.md)."""
 
 POSE_HEADINGS = 72
 """Heading bins of the heuristic's pose term (:func:`_pose_grid`)."""

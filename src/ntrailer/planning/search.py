@@ -943,11 +943,11 @@ def search(
                 g = G_[node] + S[SR_LEN] * (1.0 if mode > 0 else S[SR_WREV])
                 if cusp and NDIR[node] != 0:
                     g += S[SR_CUSP]
-                hval = heuristic(out, TP, TG, H, H3, HG)
-                if not math.isfinite(hval):
-                    continue
                 key = _cell(out, mode, c1, S, n)
                 if key in best and best[key] <= g + 1e-9:
+                    continue  # (before the heuristic, which a pruned node does not need)
+                hval = heuristic(out, TP, TG, H, H3, HG)
+                if not math.isfinite(hval):
                     continue
                 if count >= cap:
                     return F_BUDGET, -1, count, expansions

@@ -381,9 +381,12 @@ def test_a_real_process_waiting_on_a_silent_scheduler_obeys_one_signal(silent_sc
     env = {**os.environ, "PYTHONPATH": str(Path(nt.__file__).parents[1])}
     env.pop(HOOKS_ENV, None)
     args = ["sweep", "--out", "o", "--grid", "x=0", "--duration", "0.1", "--scheduler", address]
+    # a user's terminal: SIGINT as Ctrl-C sends it, even where this test runs with it
+    # ignored (a shell's background job inherits SIGINT ignored, and so would the child)
     proc = subprocess.Popen(
         [sys.executable, "-m", "ntrailer.cli", *args], cwd=tmp_path, env=env,
         stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     deadline = time.monotonic() + 60
     while len(accepted) < 2 and proc.poll() is None and time.monotonic() < deadline:

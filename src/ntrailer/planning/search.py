@@ -172,8 +172,9 @@ def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, Y0, Y1, Y2, Y3, Y4, Y5
     if not last and GS[0] - GS[1] >= c:
         return True
     d, _, _ = train_clearance(nxt, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
-    before = GS[0] - (GS[1] - delta)  # the bound at cur; if too low, cur's exact value
-    if before < c + 0.5 * delta:
+    since = GS[1] - delta  # how far any point can have moved from the last check to cur
+    before = GS[0] - since  # the bound at cur; if too low, cur's exact value
+    if before < c + 0.5 * delta and since > 0.0:  # (since = 0: GS[0] is cur's, exactly)
         before, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
     GS[0] = d
     GS[1] = 0.0

@@ -380,7 +380,8 @@ def _study(count: int, seed: int, time_max: float) -> dict[str, float]:
 @pytest.mark.slow
 def test_seeded_starts_in_every_yard_plan_clear() -> None:
     """Two seeded starts per shipped yard (10 s each at most): every plan keeps the
-    clearance and docks; half the starts plan at least (measured 0.2-1.0 of 10 per yard)."""
+    clearance and docks; half the starts plan at least (every one does on a quiet
+    machine: the 10 s budget is wall time, so this holds only half of them)."""
     shares = _study(2, seed=1, time_max=10.0)
     assert sum(shares.values()) >= 0.5 * len(shares), shares
 
@@ -495,3 +496,40 @@ def test_the_turn_term_is_the_least_over_every_start_it_prunes() -> None:
         assert K.heuristic(q, TP, TG, H, H3, HG) == max(H[i, j], pose, turn)
         checked += 1
     assert checked >= 100
+
+
+def test_a_bay_too_tight_for_the_train_is_said_at_once(tmp_path, capsys) -> None:
+    """The aisle's tug with 5 carts (Λ = 7.5 m) cannot turn its carts into the 3 m bay:
+    no way out of the goal is clear, and the straight train on the bay's axis reaches
+    into the rack across the aisle wherever a reverse onto the goal would start. The
+    planner says so before searching (it used to fill the budget, then its 400 000
+    nodes), in one line, exit 1, no file."""
+    changes = dict(
+        trailers=5,
+        L=[1.2] * 5,
+        Lh=[0.3] * 5,
+        footprint_front=[0.8] + [0.9] * 5,
+        footprint_rear=[0.4] + [0.5] * 5,
+        initial=[-15.0, 0.0] + [0.0] * 6,
+        plan_time_max=1000.0,
+    )
+    config = _config(YARDS / "warehouse_aisle.toml", **changes)
+    with pytest.raises(NoPlan, match=r"^goal unreachable: no way out of the goal .* too tight"):
+        plan_for(config)
+    data = load_toml(YARDS / "warehouse_aisle.toml")
+    data.update(changes)
+    lines = [f"{k} = {json.dumps(v)}" for k, v in data.items() if not isinstance(v, list)]
+    lines += [f"{k} = {json.dumps(v)}" for k, v in data.items() if isinstance(v, list)]
+    obstacles = data.pop("obstacles")
+    lines = [line for line in lines if not line.startswith("obstacles")]
+    for ob in obstacles:
+        lines.append("[[obstacles]]")
+        lines.append(f"polygon = {json.dumps(ob['polygon'])}")
+    toml = tmp_path / "tight.toml"
+    toml.write_text("\n".join(lines) + "\n")
+    js = tmp_path / "plan.json"
+    code = main(["plan", "--config", str(toml), "--json", str(js)])
+    err = capsys.readouterr().err.strip()
+    assert code == 1, err
+    assert "goal unreachable: no way out of the goal" in err and "\n" not in err
+    assert not js.exists()

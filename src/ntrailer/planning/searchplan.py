@@ -392,8 +392,7 @@ def exits(
     h, k0, r = S[SR_STEP], S[SR_K0], S[SR_RATE0]
 
     def straight_free(x: float, base: FloatArray, th: float) -> bool:
-        q = np.concatenate([base + x * np.array([math.cos(th), math.sin(th)]), np.full(n + 1, th)])
-        return bool(train_free(q, L, Lh, FP[0], FP[1], FP[2], *packed, S[SR_CLEAR]))
+        return _straight_free(x, base, th, S, L, Lh, FP, packed)
 
     run = 0.0  # the straight train's free run forward out of the goal
     while run < EXIT_RUN * lam and straight_free(run + 0.05 * lam, goal[:2], goal[2]):
@@ -448,6 +447,27 @@ def exits(
         _EXITS.clear()
     _EXITS[key] = out
     return out
+
+
+def _straight_free(
+    x: float,
+    base: FloatArray,
+    th: float,
+    S: FloatArray,
+    L: FloatArray,
+    Lh: FloatArray,
+    FP: FloatArray,
+    packed: PackedYard,
+) -> bool:
+    """Whether the straight train keeps the clearance ``S[SR_CLEAR]`` there.
+
+    Its last axle ``x`` m ahead of ``base`` along the heading ``th`` (m, rad), every unit
+    at that heading (:func:`ntrailer.model.geometry.train_free`).
+    """
+    q = np.concatenate(
+        [base + x * np.array([math.cos(th), math.sin(th)]), np.full(L.shape[0] + 1, th)]
+    )
+    return bool(train_free(q, L, Lh, FP[0], FP[1], FP[2], *packed, S[SR_CLEAR]))
 
 
 def time_parametrise(
@@ -839,6 +859,14 @@ def plan_search(
             raise NoPlan(f"start folded: beta_{i + 1} = {q0b:.3g} rad is past the plan's bound")
     KG, KC, KF = _gains_cached(G, S, BMAX)
     TP, TQ, TG, exit_paths = exits(goal_, S, G, L, Lh, FP, RHO, BMAX, KF, packed)
+    if len(exit_paths) == 1:  # the goal alone: is there room for the connector at all?
+        reach = np.linspace(S[SR_XLO], S[SR_XHI], DIRECT_POINTS)
+        if not any(_straight_free(x, goal_[:2], goal_[2], S, L, Lh, FP, packed) for x in reach):
+            raise NoPlan(
+                f"goal unreachable: no way out of the goal is clear for this train, and the "
+                f"straight train does not fit on the goal's axis where a reverse onto it would "
+                f"start ({S[SR_XLO]:.3g}-{S[SR_XHI]:.3g} m out): the bay is too tight for it"
+            )
     H, HG = _grid(yard, fp, TP, TG, S, q0, 1.0 / kn)
     H3 = _pose_grid(HG, H, TP, TG, S, L, Lh, FP, packed, kn)
     if not math.isfinite(K.heuristic(q0, TP, TG, H, H3, HG)):

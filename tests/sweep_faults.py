@@ -7,11 +7,14 @@ With ``NTRAILER_SWEEP_HOOKS=sweep_faults`` the sweep calls this module's observe
   have finished in this session;
 * ``exit:I:MARKER``: the process that has just computed chunk ``I`` exits at once, if it
   can create the file ``MARKER`` (so once), as a killed Dask worker would;
-* ``raise:I``: chunk ``I`` raises every time it runs.
+* ``raise:I``: chunk ``I`` raises every time it runs;
+* ``sleep:S``: every chunk takes ``S`` s more where it is computed (so that a signal
+  finds chunks still queued behind those in flight).
 """
 
 import os
 import signal
+import time
 
 FAULT_ENV = "NTRAILER_SWEEP_FAULT"
 
@@ -24,6 +27,8 @@ def _fault(kind: str) -> list[str] | None:
 
 def chunk_computed(index: int) -> None:
     """The faults of the process that has just computed chunk ``index``."""
+    if f := _fault("sleep"):
+        time.sleep(float(f[0]))
     if (f := _fault("raise")) and int(f[0]) == index:
         raise RuntimeError(f"{FAULT_ENV}: chunk {index} fails")
     if (f := _fault("exit")) and int(f[0]) == index:

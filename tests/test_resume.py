@@ -287,15 +287,22 @@ def test_a_chunk_that_keeps_failing_is_reported_with_its_runs(cluster, tmp_path)
 
 
 def test_an_interrupted_dask_sweep_resumes_locally(cluster, tmp_path, monkeypatch):
-    """SIGINT in the client: the chunks running finish, the queued are cancelled."""
-    local, _ = cluster
-    plan = plan_sweep(nt.RunConfig(duration=1.0), grid=DASK_GRID)
+    """SIGINT in the client: the chunks running finish, the queued are cancelled.
+
+    Each chunk takes 0.3 s more on the workers, so that when the first is done the two
+    workers hold two and the other five wait (with chunks of a few ms, every chunk had
+    sometimes finished before the signal was handled, and the sweep was complete)."""
+    local, client = cluster
+    grid = {"x": [-1.0, -0.5, 0.5, 1.0], "y": [-0.5, -0.25, 0.25, 0.5]}  # 8 chunks of 2
+    plan = plan_sweep(nt.RunConfig(duration=1.0), grid=grid)
     out = tmp_path / "dask"
+    _set_fault(client, "sleep:0.3")  # the workers'
     monkeypatch.setenv(FAULT_ENV, "signal:INT:1")  # the client's process only
     with pytest.raises(ntrailer.study.sweep.SweepInterrupted, match="interrupted \\(SIGINT\\)"):
         run_sweep(plan, out, chunk=2, scheduler=local.scheduler_address, progress=False)
+    _set_fault(client, None)
     partial = json.loads((out / "summary.json").read_text())
-    assert 1 <= partial["chunks_done"] < 4 and partial["scheduler"] == local.scheduler_address
+    assert 1 <= partial["chunks_done"] < 8 and partial["scheduler"] == local.scheduler_address
     assert len(chunk_files(out)) == partial["chunks_done"]
     monkeypatch.delenv(FAULT_ENV)
     run_sweep(plan, out, progress=False, resume=True)  # on this machine, --chunk from the plan

@@ -860,8 +860,8 @@ def plan_search(
     KG, KC, KF = _gains_cached(G, S, BMAX)
     TP, TQ, TG, exit_paths = exits(goal_, S, G, L, Lh, FP, RHO, BMAX, KF, packed)
     if len(exit_paths) == 1:  # the goal alone: is there room for the connector at all?
-        reach = np.linspace(S[SR_XLO], S[SR_XHI], DIRECT_POINTS)
-        if not any(_straight_free(x, goal_[:2], goal_[2], S, L, Lh, FP, packed) for x in reach):
+        axis = np.linspace(S[SR_XLO], S[SR_XHI], DIRECT_POINTS)
+        if not any(_straight_free(x, goal_[:2], goal_[2], S, L, Lh, FP, packed) for x in axis):
             raise NoPlan(
                 f"goal unreachable: no way out of the goal is clear for this train, and the "
                 f"straight train does not fit on the goal's axis where a reverse onto it would "

@@ -284,14 +284,22 @@ def test_cli_plan_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert png.stat().st_size > 10_000
 
 
+def _plan_cli(
+    tmp_path: Path, data: dict[str, object], capsys: pytest.CaptureFixture[str]
+) -> tuple[int, str, Path]:
+    """``ntrailer plan --config yard.toml --json plan.json`` of ``data``: exit code, the
+    stripped standard error, and where the JSON would be."""
+    toml = tmp_path / "yard.toml"
+    toml.write_text(_toml(data), encoding="utf-8")
+    js = tmp_path / "plan.json"
+    code = main(["plan", "--config", str(toml), "--json", str(js)])
+    return code, capsys.readouterr().err.strip(), js
+
+
 def test_cli_plan_boxed_in_exits_1_in_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    toml = tmp_path / "boxed.toml"
-    toml.write_text(_toml(_boxed()), encoding="utf-8")
-    js = tmp_path / "plan.json"
-    code = main(["plan", "--config", str(toml), "--json", str(js)])
-    err = capsys.readouterr().err.strip()
+    code, err, js = _plan_cli(tmp_path, _boxed(), capsys)
     assert code == 1, err
     assert "no plan: start boxed in" in err and "\n" not in err
     assert not js.exists()
@@ -518,18 +526,7 @@ def test_a_bay_too_tight_for_the_train_is_said_at_once(tmp_path, capsys) -> None
         plan_for(config)
     data = load_toml(YARDS / "warehouse_aisle.toml")
     data.update(changes)
-    lines = [f"{k} = {json.dumps(v)}" for k, v in data.items() if not isinstance(v, list)]
-    lines += [f"{k} = {json.dumps(v)}" for k, v in data.items() if isinstance(v, list)]
-    obstacles = data.pop("obstacles")
-    lines = [line for line in lines if not line.startswith("obstacles")]
-    for ob in obstacles:
-        lines.append("[[obstacles]]")
-        lines.append(f"polygon = {json.dumps(ob['polygon'])}")
-    toml = tmp_path / "tight.toml"
-    toml.write_text("\n".join(lines) + "\n")
-    js = tmp_path / "plan.json"
-    code = main(["plan", "--config", str(toml), "--json", str(js)])
-    err = capsys.readouterr().err.strip()
+    code, err, js = _plan_cli(tmp_path, data, capsys)
     assert code == 1, err
     assert "goal unreachable: no way out of the goal" in err and "\n" not in err
     assert not js.exists()

@@ -114,7 +114,9 @@ def asm_report():
     A = np.zeros((mt.ACCUMULATOR, nl))
     B = np.random.rand(n, nl)
     _lanes.account_lanes(A, B.copy(), B.copy(), X, 1, 0.1, np.random.rand(5, nl), B.copy(), nl)
-    _lanes.limit_lanes(v.copy(), v.copy(), v.copy(), v.copy(), np.ones((5, nl)), 1e-3, nl)
+    mode = np.ones(nl)  # every lane through the inverse chain, limited
+    cw, cu, aw, au = v.copy(), v.copy(), v.copy(), v.copy()
+    _lanes.command_lanes(mode, w, u, cw, cu, aw, au, np.ones((7, nl)), 1e-3, nl)
     print(f"numba {numba.__version__}; SIMD registers in the lane kernels' machine code:")
     kernels = (
         _lanes.rate_lanes,
@@ -122,7 +124,7 @@ def asm_report():
         _lanes.inverse_joint,
         _lanes.law_lanes,
         _lanes.account_lanes,
-        _lanes.limit_lanes,
+        _lanes.command_lanes,
     )
     for f in kernels:
         for a in f.inspect_asm().values():

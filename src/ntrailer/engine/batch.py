@@ -147,7 +147,7 @@ def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int, int]:
 def block_kernels(P: FloatArray, spans: Sequence[tuple[int, int]]) -> list[Any]:
     """The lane engine's kernel for each block ``lo:hi`` of a batch with parameters ``P``.
 
-    :func:`ntrailer.engine.lanes.run_plain_block` if every lane is the paper's law alone,
+    :data:`ntrailer.engine.lanes.run_plain_block` if every lane is the paper's law alone,
     :data:`ntrailer.engine.lanes.run_own_block` if the lanes' own step runs every lane (the
     strategies ``safe`` and ``dock`` among them), else :func:`ntrailer.engine.lanes.run_block`:
     each compiles only what its blocks need.
@@ -386,12 +386,9 @@ def run_engine(
         spans = [(lo, min(lo + width, B)) for lo in range(0, B, width)]
         kernels = block_kernels(P, spans)
         _announce(*dict.fromkeys(kernels))
-        pargs = (P, GT, beta_max, goal, q0, kind, p.ravel(), K, stop, rows, max_beta, final)
         gargs = (P, G, GT, beta_max, goal, q0, kind, p.ravel(), K, stop, rows, max_beta, final)
         calls = [
-            partial(kernel, lo, hi, *pargs)
-            if kernel is _lanes.run_plain_block
-            else partial(kernel, lo, hi, *gargs, paths, ssize)
+            partial(kernel, lo, hi, *gargs, paths, ssize)
             for (lo, hi), kernel in zip(spans, kernels, strict=True)
         ]
     else:

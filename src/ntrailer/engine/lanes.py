@@ -10,13 +10,14 @@ project's branch-free :func:`ntrailer._trig.sincos`, so that LLVM turns it into 
 code (on this project's machine AVX2: ymm registers, four float64 lanes at once).
 
 A block of the paper's law alone (strategy ``paper``, estimator ``none``, closed loop,
-a differential-drive tractor: :func:`plain`) runs :func:`run_plain_block`, where every
-part of the step is a loop over the lanes: the goal frame and the law
-(:func:`law_lanes`: :func:`ntrailer.control.law.to_goal_frame` and
-:func:`ntrailer.control.law.law` themselves, branch-free, with the project's ``sincos`` and
-``atan2``), the limits (:func:`limit_lanes`: :func:`ntrailer.model.limits.limit`), the inverse
-chain of eq. 9 (:func:`tractor_lanes`), the plant, and the summary's accounting on
-structure-of-arrays accumulators (:func:`ntrailer.engine.metrics.sample_lanes` and friends).
+a differential-drive tractor: :func:`plain`) runs :data:`run_plain_block`, the loop of
+:func:`run_block` compiled without the strategies (:data:`PLAIN`), where every part of
+the step is a loop over the lanes: the goal frame and the law (:func:`law_lanes`:
+:func:`ntrailer.control.law.to_goal_frame` and :func:`ntrailer.control.law.law`
+themselves, branch-free, with the project's ``sincos`` and ``atan2``), the limits
+(:func:`command_lanes`: :func:`ntrailer.model.limits.limit`), the inverse chain of eq. 9
+(:func:`tractor_lanes`), the plant, and the summary's accounting on structure-of-arrays
+accumulators (:func:`ntrailer.engine.metrics.sample_lanes` and friends).
 Any other block (:func:`run_block`) keeps the state, the plant and the accounting in
 lanes too, and steps each lane either itself (:func:`lane_modes`: strategies ``paper``,
 ``safe`` and ``dock`` with estimator ``none``, from the first sample: the phase
@@ -34,8 +35,9 @@ filter, limit and named slip profile, without noise or delay, without a slip or
 open-loop callable, and without a record (summaries only);
 :func:`ntrailer.engine.batch.run_engine` falls back to the scalar engine for anything else.
 Blocks of at most :data:`LANES` vehicles (:func:`lane_width`) go to threads:
-:func:`ntrailer.engine.batch.run_engine` calls :func:`run_plain_block` or :func:`run_block`
-for each block on a pool of Python threads (the kernels release the GIL).
+:func:`ntrailer.engine.batch.run_engine` calls :data:`run_plain_block`,
+:data:`run_own_block` or :func:`run_block` (three compiles of one loop) for each block on
+a pool of Python threads (the kernels release the GIL).
 
 Why one module, over 800 lines: the lanes' step, plant and accounting are compiled into
 the same block kernels and must stay beside each other for numba to inline and vectorise
@@ -352,6 +354,11 @@ FALLBACK = True
 """Whether :func:`run_block` steps lanes by :func:`ntrailer.control.controller.step_into`: a
 compile-time constant; :data:`run_own_block` is its copy without (see there)."""
 
+PLAIN = False
+"""Whether every lane of :func:`run_block` is the paper's law alone (:func:`plain`): a
+compile-time constant, true in :data:`run_plain_block`, which then leaves out the
+strategies' phases (:func:`lane_modes`), the approach and the controller state."""
+
 
 @jit
 def run_block(
@@ -375,8 +382,8 @@ def run_block(
 ):
     """The loop of :func:`ntrailer.engine.scalar.run_one` for vehicles ``lo`` to ``hi - 1`` at once.
 
-    A block of the paper's law alone (:func:`plain`) runs :func:`run_plain_block`
-    instead (:func:`ntrailer.engine.batch.run_engine` chooses). Here the state, the plant and
+    A block of the paper's law alone (:func:`plain`) runs :data:`run_plain_block`, this
+    loop without the strategies (:func:`ntrailer.engine.batch.run_engine` chooses). Here the state, the plant and
     the summary's accounting are in lanes, as there, and each sample every lane's
     controller step is either the lanes' own (:func:`lane_modes`: the law or the dock's
     reverse through the inverse chain, the dock's stop, or the approach; then the
@@ -422,7 +429,7 @@ def run_block(
     SD = np.empty((nl, SD_SIZE))  # the strategies' parameters (no views of P in the loop)
     alive = np.ones(nl, dtype=np.bool_)
     npts = np.zeros(nl, dtype=np.int64)
-    slipped = stops = nl < 0  # False, typed bool (a literal would compile callees twice)
+    slipped = stops = limited = nl < 0  # False, typed bool (a literal would compile callees twice)
     for b in range(nl):
         v = lo + b
         for i in range(m):
@@ -447,6 +454,11 @@ def run_block(
             SD[b, j] = P[v, P_SAFE + j]
         slipped |= kind[v] != 0
         stops |= stop_on_jackknife[v]
+        limited |= P[v, P_WMAX] < np.inf or P[v, P_UMAX] < np.inf
+        limited |= P[v, P_DWMAX] < np.inf or P[v, P_DUMAX] < np.inf
+        mode[b] = LANE_CHAIN  # a block of the law alone keeps it (PLAIN: lane_modes is not run)
+    limited |= not PLAIN  # without limits, limit() returns the command: a block of the
+    # law alone skips it (2-3 % of its step); the others' lanes may each have limits
     left = nl
     for k in range(K + 1):
         t = k * dt
@@ -469,7 +481,9 @@ def run_block(
             if left == 0:
                 break
         law_lanes(X, PL, E, wl, ul, nl)
-        approaching = lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd)
+        approaching = 0
+        if not PLAIN:  # a block of the law alone: every lane stays in mode LANE_CHAIN
+            approaching = lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd)
         if FALLBACK:  # run_own_block: no lane needs step_into (numba drops the branch)
             for b in range(nl):
                 v, md = lo + b, mode[b]
@@ -490,14 +504,18 @@ def run_block(
                         paths[v],
                     )
         tractor_lanes(X, wl, ul, GT, lo, w, u, nl, TRIG)
-        if approaching:
+        if not PLAIN and approaching:
             approach_lanes(X, GT, lo, PL, SD, mode, spd, aw, au, dt, cw, cu, nl)
             known = approaching > 0  # a bool, as advance_lanes passes (not a literal: one compile)
             last_velocity_lanes(
                 X, mode, cw, cu, GT, lo, ZERO, K1, K2[0], K2[1], nl, TRIG, known, wl, ul
             )
-        command_lanes(mode, w, u, cw, cu, aw, au, LIM, dt, nl)
-        keep_state(S, mode, w, u, aw, au, wl, ul, nl)
+        if limited:
+            command_lanes(mode, w, u, cw, cu, aw, au, LIM, dt, nl)
+        else:
+            copy_lanes(w, u, aw, au, nl)
+        if not PLAIN:  # the law alone reads no controller state but the park time
+            keep_state(S, mode, w, u, aw, au, wl, ul, nl)
         applied_and_copy(A, aw, au, X, XP, nl)
         advance_lanes(
             X,
@@ -795,30 +813,6 @@ def any_bad(X, BAD, alive, nl):
     return s > 0.0
 
 
-@jit_lanes
-def limit_lanes(aw, au, pw, pu, LIM, dt, nl):
-    """:func:`ntrailer.model.limits.limit` of every lane, in place on ``aw, au``; ``pw, pu`` become them.
-
-    ``pw, pu`` hold the input applied over the previous sample; ``LIM`` (5, nl) the
-    limits ``ω_max, u_max, dω_max, du_max`` and the saturation (1.0: scale).
-    """
-    for b in range(nl):
-        w0, u0 = limit(
-            aw[b],
-            au[b],
-            pw[b],
-            pu[b],
-            LIM[LL_WMAX, b],
-            LIM[LL_UMAX, b],
-            LIM[LL_DWMAX, b],
-            LIM[LL_DUMAX, b],
-            LIM[LL_SCALE, b] == 1.0,
-            dt,
-        )
-        aw[b], au[b] = w0, u0
-        pw[b], pu[b] = w0, u0
-
-
 PL_ROWS = LP_SIZE
 """Rows of a block's lane parameters (:data:`ntrailer.control.layout.LANE_PARAMETERS`)."""
 
@@ -876,122 +870,18 @@ def finish_lane(A, MB, b, q, v, goal, dt, park_time, rows, max_beta, final, acc)
         final[v, i] = q[i]
 
 
-@jit
-def run_plain_block(
-    lo, hi, P, GT, beta_max, goal, q0, kind, p, K, stop_on_jackknife, rows, max_beta, final
-):
-    """:func:`run_block` for a block of the paper's law alone: every step a loop over lanes.
-
-    The goal frame and the law (:func:`law_lanes`), the inverse chain, the plant and the
-    summary's accounting (:func:`ntrailer.engine.metrics.sample_lanes`,
-    :func:`~ntrailer.engine.metrics.applied_lanes`, :func:`~ntrailer.engine.metrics.bad_lanes`) work on
-    the lanes' structure-of-arrays; only the limits (when a lane has some), a lane that
-    ends early (a jackknife it stops on, a state that fails) and the last sample are
-    handled lane by lane, with the scalar engine's functions.
-    """
-    nl = hi - lo
-    m = q0.shape[1]
-    n = m - 3
-    dt = P[lo, P_DT]
-    sub = int(P[lo, P_SUB])
-    h = dt / sub
-    X = np.empty((m, nl))
-    XP = np.empty((m, nl))  # the state before the sample's step (a failing lane ends there)
-    PL = np.empty((PL_ROWS, nl))
-    E = np.empty((GF_SIZE, nl))
-    GL = np.empty((GOAL_SIZE, nl))
-    LIM = np.empty((LL_PARK_WMAX, nl))  # the limits without the park bounds (plain runs)
-    BM, OFF, MB = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
-    A = np.empty((ACC_SIZE, nl))
-    acc = np.empty(ACC_SIZE)
-    K1, K2, K3, K4, XS = (
-        np.empty((m, nl)),
-        np.empty((m, nl)),
-        np.empty((m, nl)),
-        np.empty((m, nl)),
-        np.empty((m, nl)),
-    )
-    DW, DU = np.zeros((3, nl)), np.zeros((3, nl))
-    TRIG = np.empty((2 * n, nl))
-    wl, ul, BAD = np.empty(nl), np.empty(nl), np.empty(nl)
-    aw, au = np.zeros(nl), np.zeros(nl)  # the tractor input of the sample
-    pw, pu = np.zeros(nl), np.zeros(nl)  # the one applied over the previous sample
-    alive = np.ones(nl, dtype=np.bool_)
-    NOPARK = np.zeros((nl, S_PTIME + 1))  # the paper strategy's park time: 0 (end_*)
-    limited = slipped = stops = nl < 0  # False, typed bool (a literal would compile callees twice)
+@jit_lanes
+def copy_lanes(w, u, aw, au, nl):
+    """The lanes' commands ``w, u`` as the applied input ``aw, au`` (a block without limits)."""
     for b in range(nl):
-        v = lo + b
-        for i in range(m):
-            X[i, b] = q0[v, i]
-        for j, c in enumerate((P_XD, P_YD, P_THD, P_CG, P_SG, P_LAW, P_AU, P_AW)):
-            PL[j, b] = P[v, c]  # the order of LANE_PARAMETERS (LP_XD ... LP_AW)
-        for j in range(GOAL_SIZE):
-            GL[j, b] = goal[v, j]
-        for j, c in enumerate((P_WMAX, P_UMAX, P_DWMAX, P_DUMAX, P_SCALE)):
-            LIM[j, b] = P[v, c]
-        start_lane(A, MB, OFF, b, q0[v], acc)
-        for i in range(n):
-            BM[i, b] = beta_max[v, i]
-        limited |= P[v, P_WMAX] < np.inf or P[v, P_UMAX] < np.inf
-        limited |= P[v, P_DWMAX] < np.inf or P[v, P_DUMAX] < np.inf
-        slipped |= kind[v] != 0
-        stops |= stop_on_jackknife[v]
-    left = nl
-    for k in range(K + 1):
-        t = k * dt
-        account_lanes(A, MB, OFF, X, k, t, GL, BM, nl)
-        if k == K:
-            break
-        if stops:
-            left -= end_stopped(
-                A, MB, X, alive, stop_on_jackknife, NOPARK, lo, goal, dt, rows, max_beta, final, acc
-            )
-            if left == 0:
-                break
-        law_lanes(X, PL, E, wl, ul, nl)
-        tractor_lanes(X, wl, ul, GT, lo, aw, au, nl, TRIG)
-        if limited:
-            limit_lanes(aw, au, pw, pu, LIM, dt, nl)
-        applied_and_copy(A, aw, au, X, XP, nl)
-        advance_lanes(
-            X,
-            t,
-            aw,
-            au,
-            GT,
-            lo,
-            kind,
-            p,
-            sub,
-            h,
-            DW,
-            DU,
-            K1,
-            K2,
-            K3,
-            K4,
-            XS,
-            wl,
-            ul,
-            nl,
-            slipped,
-            TRIG,
-            True,
-        )
-        if any_bad(X, BAD, alive, nl):
-            left -= end_failed(
-                A, MB, X, XP, BAD, alive, NOPARK, lo, goal, t, dt, rows, max_beta, final, acc
-            )
-            if left == 0:
-                break
-        if left < nl:
-            for i in range(m):
-                for b in range(nl):
-                    X[i, b] = X[i, b] if alive[b] else 0.0  # a harmless lane until the block ends
-    for b in range(nl):
-        if alive[b]:
-            finish_lane(A, MB, b, X[:, b], lo + b, goal, dt, 0.0, rows, max_beta, final, acc)
+        aw[b], au[b] = w[b], u[b]
 
+
+run_plain_block = variant(run_block, "plain", FALLBACK=False, PLAIN=True)
+""":func:`run_block` for a block of the paper's law alone (:func:`plain`): every lane's
+step is the law of :func:`law_lanes` through the inverse chain, then the limits if a
+lane has some; numba drops the strategies' phases, the approach, ``step_into`` and the
+controller state (:data:`PLAIN`), so every part of the step is a loop over the lanes."""
 
 run_own_block = variant(run_block, "own", FALLBACK=False)
 """:func:`run_block` for a block whose every lane the lanes' own step runs

@@ -616,6 +616,52 @@ def joint_bend(qm: FloatArray, S: FloatArray, offsets: int, n: int) -> float:
 
 
 @jit
+def staged_phase(
+    phase: int,
+    strategy: int,
+    ex: float,
+    ey: float,
+    eth: float,
+    bmax: float,
+    planned: bool,
+    params: FloatArray,
+    safe_at: int,
+    dock_at: int,
+    t: float,
+    dt: float,
+    S: FloatArray,
+    state_at: int,
+) -> int:
+    """The phase of a staged strategy after this sample: step 3 of :func:`step_into`.
+
+    ``safe`` (until it parks) by :func:`~ntrailer.control.strategy.phase_after`, ``dock``
+    (outside its stop and its plan) by :func:`~ntrailer.control.strategy.dock_phase_after`,
+    with the last trailer at ``(ex, ey, eth)`` in the goal frame (eq. 10) and the
+    largest joint angle ``bmax`` (:func:`joint_bend`); the strategies' parameters at
+    ``params[safe_at:]`` and ``params[dock_at:]``. A final manoeuvre that begins (park,
+    reverse) sets the park time ``S[state_at + S_PTIME] = t``; an unplanned dock's stop
+    may resume its reverse (:func:`~ntrailer.control.strategy.stop_resumes`,
+    ``S[state_at + S_SHORT]``). Any other phase is returned as it is. The lanes' own step
+    calls it too, on the flat state of a block (``state_at``: a lane's first slot).
+    """
+    staging = strategy == STRATEGY_DOCK and phase != PHASE_STOP and phase != PHASE_PLAN
+    if (strategy == STRATEGY_SAFE and phase != PHASE_PARK) or staging:
+        before = phase
+        if strategy == STRATEGY_SAFE:
+            phase = phase_after(phase, ex, ey, eth, bmax, params, safe_at)
+        else:
+            phase = dock_phase_after(phase, ex, ey, eth, bmax, params, dock_at)
+        if (phase == PHASE_PARK or phase == PHASE_REVERSE) and before != phase:
+            S[state_at + S_PTIME] = t  # the final manoeuvre (park, reverse) begins
+    elif strategy == STRATEGY_DOCK and phase == PHASE_STOP and not planned:
+        resume, S[state_at + S_SHORT] = stop_resumes(ex, S[state_at + S_SHORT], dt)
+        if resume:  # a stop taken on a bad measurement: the reverse goes on
+            phase = PHASE_REVERSE
+            S[state_at + S_SHORT] = 0.0
+    return phase
+
+
+@jit
 def step_into(
     P: FloatArray,
     G: FloatArray,
@@ -780,21 +826,11 @@ def step_into(
             bmax = joint_bend(qm, S, offsets, n)
             if math.hypot(ex, ey) <= tol and abs(eth) <= tol and bmax <= tol:
                 phase = PHASE_STOP
-    staging = strategy == STRATEGY_DOCK and phase != PHASE_STOP and phase != PHASE_PLAN
-    if (strategy == STRATEGY_SAFE and phase != PHASE_PARK) or staging:
+    if strategy == STRATEGY_SAFE or strategy == STRATEGY_DOCK:
         bmax = joint_bend(qm, S, offsets, n)
-        before = phase
-        if strategy == STRATEGY_SAFE:
-            phase = phase_after(phase, ex, ey, eth, bmax, P, P_SAFE)
-        else:
-            phase = dock_phase_after(phase, ex, ey, eth, bmax, P, P_DOCK)
-        if (phase == PHASE_PARK or phase == PHASE_REVERSE) and before != phase:
-            S[S_PTIME] = t  # the final manoeuvre (park, reverse) begins
-    elif strategy == STRATEGY_DOCK and phase == PHASE_STOP and not planned:
-        resume, S[S_SHORT] = stop_resumes(ex, S[S_SHORT], dt)
-        if resume:  # a stop taken on a bad measurement: the reverse goes on
-            phase = PHASE_REVERSE
-            S[S_SHORT] = 0.0
+        phase = staged_phase(
+            phase, strategy, ex, ey, eth, bmax, planned, P, P_SAFE, P_DOCK, t, dt, S, 0
+        )
     # 4. the command: the approach, the law through the inverse chain, or open loop
     known = False
     if phase == PHASE_APPROACH:

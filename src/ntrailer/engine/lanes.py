@@ -54,8 +54,8 @@ import numpy as np
 
 from .. import _trig
 from .._jit import _compile, inlined, jit, variant
+from ..control import controller, strategy
 from ..control import law as control
-from ..control import strategy
 from ..control._offsets import (
     ACC_FAIL_T,
     ACC_JK_T,
@@ -130,7 +130,6 @@ from ..control._offsets import (
     S_QPREV,
     S_RAWU,
     S_RAWW,
-    S_SHORT,
     S_UN,
     S_WANTU,
     S_WANTW,
@@ -164,10 +163,8 @@ limit = inlined(limits.limit)
 sample_lanes = inlined(mt.sample_lanes)
 applied_lanes = inlined(mt.applied_lanes)
 bad_lanes = inlined(mt.bad_lanes)
-phase_after = inlined(strategy.phase_after)
-dock_phase_after = inlined(strategy.dock_phase_after)
+staged_phase = inlined(controller.staged_phase)
 reverse_command = inlined(strategy.reverse_command)
-stop_resumes = inlined(strategy.stop_resumes)
 
 jit_lanes = _compile(dict(cache=True, nogil=True, fastmath=False, error_model="numpy"))
 """Compile a loop over lanes: numpy's error model, without the check of every division
@@ -591,7 +588,7 @@ def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
     n = m - 3
     offsets = S_QPREV + m
     approaching = 0
-    sd = SD.reshape(-1)
+    sd, state = SD.reshape(-1), S.reshape(-1)
     for b in range(nl):
         mode[b] = LANE_OWN_STEP
         phase = int(S[b, S_PHASE])
@@ -600,27 +597,18 @@ def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
         strategy = int(OWN[b])
         so, do = b * SD_SIZE, b * SD_SIZE + P_DOCK - P_SAFE
         ex, ey, eth = E[GF_X, b], E[GF_Y, b], E[GF_THETA, b]
-        deciding = strategy == STRATEGY_DOCK and phase != PHASE_STOP
-        if (strategy == STRATEGY_SAFE and phase != PHASE_PARK) or deciding:
-            bmax = 0.0  # controller.joint_bend
-            for i in range(n):
+        parked = strategy == STRATEGY_SAFE and phase == PHASE_PARK  # it stays parked
+        if (strategy == STRATEGY_SAFE or strategy == STRATEGY_DOCK) and not parked:
+            bmax = 0.0  # controller.joint_bend, on the lane (a stopped dock needs none)
+            for i in range(n if phase != PHASE_STOP else 0):
                 bb = abs(X[2 + i, b] - X[3 + i, b] - S[b, offsets + i])
                 if bb > bmax:
                     bmax = bb
-            before = phase
-            if strategy == STRATEGY_SAFE:
-                phase = phase_after(phase, ex, ey, eth, bmax, sd, so)
-            else:
-                phase = dock_phase_after(phase, ex, ey, eth, bmax, sd, do)
-            if (phase == PHASE_PARK or phase == PHASE_REVERSE) and before != phase:
-                S[b, S_PTIME] = t
+            at = b * S.shape[1]  # the lane's state in the block's flat state
+            phase = staged_phase(
+                phase, strategy, ex, ey, eth, bmax, False, sd, so, do, t, dt, state, at
+            )
             S[b, S_PHASE] = phase
-        elif strategy == STRATEGY_DOCK:  # stopped: strategy.stop_resumes, as the scalar step
-            resume, S[b, S_SHORT] = stop_resumes(ex, S[b, S_SHORT], dt)
-            if resume:
-                phase = PHASE_REVERSE
-                S[b, S_SHORT] = 0.0
-                S[b, S_PHASE] = phase
         if phase == PHASE_APPROACH:
             mode[b], spd[b] = LANE_APPROACH, sd[so + SAFE_SPEED]
             approaching += 1

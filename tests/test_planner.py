@@ -178,6 +178,11 @@ def test_a_batch_of_planned_docks_equals_its_single_runs():
     ("changes", "message"),
     [
         ({"u_max": None}, "planner 'ocp' needs finite u_max and du_max (here inf m/s"),
+        ({"planner": "mpc", "u_max": None}, "planner 'mpc' needs finite u_max and du_max"),
+        (
+            {"planner": "mpc", "wheelbase": None, "steer_max": None, "steer_rate_max": None},
+            "planner 'mpc' plans for a car-like tractor",
+        ),
         ({"wheelbase": None, "steer_max": None, "steer_rate_max": None}, "car-like tractor"),
         ({"strategy": "safe"}, "it needs strategy 'dock', not 'safe'"),
     ],

@@ -167,14 +167,15 @@ def _rk4(ca: Any, f: Any, m: int) -> Any:
 def bounds(config: Any, margin: float) -> tuple[float, float, float, float, float]:
     """``(u_max, a_max, φ_max, φ_rate, ℓ)`` of the plan, checked (a car-like tractor)."""
     lim, drive = config.limits, config.drive
+    name = "mpc" if getattr(config, "planner", None) == "mpc" else "ocp"
     if not math.isfinite(lim.u_max) or not math.isfinite(lim.du_max):
         raise InputError(
-            f"planner 'ocp' needs finite u_max and du_max (here {lim.u_max:g} m/s and "
+            f"planner {name!r} needs finite u_max and du_max (here {lim.u_max:g} m/s and "
             f"{lim.du_max:g} m/s^2): without them the fastest manoeuvre has no bound"
         )
     if drive.steer_max is None:
         raise InputError(
-            "planner 'ocp' plans for a car-like tractor: give wheelbase and steer_max (a "
+            f"planner {name!r} plans for a car-like tractor: give wheelbase and steer_max (a "
             "tractor that turns in place lost its plan on every start measured, "
             "docs/dock.md; the staging dock serves it)"
         )

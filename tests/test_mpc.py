@@ -174,7 +174,7 @@ def test_the_controller_replans_in_its_step(unhurried):
     for k in range(int(3.0 / cfg.dt)):
         w0, u0 = ctrl.step(k * cfg.dt, plant.state())
         plant.advance(k * cfg.dt, (w0, u0), cfg.dt, None)
-    assert ctrl.phase == "plan" and ctrl._horizon.replans >= 5
+    assert ctrl.phase == "plan" and ctrl.horizon.replans >= 5
     assert u0 < 0.0  # reversing towards the goal behind it, as the plan says
 
 

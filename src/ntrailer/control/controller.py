@@ -1586,6 +1586,18 @@ class Controller:
             self._init, self._measure, self._step_into = functions
 
     @property
+    def horizon(self) -> Any:
+        """The receding horizon of ``planner = "mpc"`` since the last :meth:`reset` (else None).
+
+        A :class:`ntrailer.planning.mpc.RecedingHorizon`: ``replans`` and ``failures`` (its
+        ``summary()``: ``replans``, ``replan_failures`` and the solves' wall times, as a
+        run's summary), ``history`` (the time and the predicted states of every plan taken,
+        the first one the plan from the start), ``durations`` (each plan's time to go, s)
+        and ``staged``. Each :meth:`reset` plans again from its start, in a new one.
+        """
+        return self._horizon
+
+    @property
     def compiled(self) -> bool:
         """Whether :meth:`step` runs the compiled step (False on a first use, for a while).
 

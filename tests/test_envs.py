@@ -307,6 +307,11 @@ BAD = [
     ({"delay": 2}, "delay = 2: the env has no measurement delay"),
     ({"strategy": "follow", "path": "examples/paths/s_curve.csv"}, "strategy 'follow'"),
     ({"wheelbase": 0.4, "steer_max": 0.5}, "steer_max is set"),
+    ({"planner": "mpc"}, r"planner = 'mpc' is set: .*; give it to the expert"),
+    (
+        {"planner": "ocp", "wheelbase": 0.4, "steer_max": 0.5, "u_max": 0.2, "du_max": 1.0},
+        r"steer_max, planner = 'ocp' are set: .* ExpertPolicy\(env, planner='ocp', wheelbase",
+    ),
     ({"dt": 0.01, "duration": 0.05}, "control_period x dt = 0.1 s is longer than duration"),
     ({"trailers": -1}, "trailers"),
     ({"u_max": -1.0}, "u_max"),

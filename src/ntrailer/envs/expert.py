@@ -6,6 +6,11 @@ same ``control_period · substeps`` RK4 steps as the plant. At each call it read
 measured state behind the observation (the true state plus the configured noise,
 with continuous headings) and the input the env applied, and returns its command
 divided by the limits: exactly the action that makes the env apply that command.
+
+A planned dock (``planner="mpc"``, the receding horizon, or ``"ocp"``) plans for a
+car-like tractor, whose steering the env's plant does not model: the expert takes the
+steering (``wheelbase``, ``steer_max``, ``steer_rate_max``) and keeps it, and at each new
+episode its controller is reset at the episode's start, so it plans from there.
 """
 
 from __future__ import annotations
@@ -52,7 +57,18 @@ class ExpertPolicy:
         The env it acts in; it reads the env's measured state and applied input.
     **changes
         Run keys for the controller, over the env's configuration, e.g.
-        ``strategy="safe"``, ``estimator="model"``, ``gains=(10, 3)``.
+        ``strategy="safe"``, ``estimator="model"``, ``gains=(10, 3)``, or
+        ``planner="mpc"`` with a car-like tractor's ``wheelbase``, ``steer_max`` and
+        ``steer_rate_max`` (the receding horizon replans every ``replan_every`` s, on the
+        env's steps; :attr:`ntrailer.Controller.horizon` holds its record).
+
+    Raises
+    ------
+    InputError
+        For a key that is not a controller's (the vehicle's are the env's), strategy
+        ``follow``, a planner without the steering, or what the configuration refuses
+        (e.g. a vehicle the planned dock cannot reverse); at a new episode, a start the
+        planner refuses (a goal beyond the run's ``duration``), naming the env and the start.
 
     Examples
     --------
@@ -81,6 +97,14 @@ class ExpertPolicy:
         period = core.options.control_period
         cfg = core.config
         sub = min(MAX_SUBSTEPS, period * cfg.substeps)
+        planner = changes.get("planner", cfg.planner)
+        if planner in ("ocp", "mpc") and changes.get("steer_max", cfg.steer_max) is None:
+            raise InputError(
+                f"ExpertPolicy: planner {planner!r} plans for a car-like tractor: give the expert "
+                f"its steering, ExpertPolicy(env, planner={planner!r}, wheelbase=..., "
+                "steer_max=..., steer_rate_max=...) (the env's plant takes omega_0, u_0; the "
+                "expert keeps the steering)"
+            )
         self.config = cfg.replace(dt=core.step_time, substeps=sub, **changes)
         if self.config.strategy == "follow":
             raise InputError("ExpertPolicy parks at the goal: use strategy paper, safe or dock")
@@ -105,7 +129,11 @@ class ExpertPolicy:
             q = c.QM[i]
             k = int(c.STEPS[i])
             if k == 0 or c.episodes[i] != self._episodes[i]:  # a new episode
-                ctrl.reset(q)
+                try:  # a planned dock plans from this start (and may refuse it)
+                    ctrl.reset(q)
+                except InputError as e:
+                    start = ", ".join(f"{v:.4g}" for v in q)
+                    raise InputError(f"ExpertPolicy: env {i}'s start ({start}): {e}") from None
                 self._episodes[i] = c.episodes[i]
                 applied = (0.0, 0.0)
             else:

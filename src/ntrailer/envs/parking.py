@@ -201,12 +201,14 @@ def build_config(
             f"run keys: {', '.join(KEYS)}"
         )
     if isinstance(config, RunConfig):
+        _check_expert_drive({**config.to_dict(), **keys})
         cfg = RunConfig.from_mapping({**config.to_dict(), **keys}) if keys else config
     else:
         if config is not None and not isinstance(config, Mapping):
             raise InputError(f"config = {config!r} must be a RunConfig or a mapping of run keys")
         mapping = {**ENV_RUN_DEFAULTS, **(config or {}), **keys}
         mapping = {k: list(v) if isinstance(v, tuple) else v for k, v in mapping.items()}
+        _check_expert_drive(mapping)  # before the config's own check of a planner's drive
         cfg = RunConfig.from_mapping(mapping, source=ENV_ID)
     for name in ("u_max", "w_max"):
         if getattr(cfg, name) is None:
@@ -221,10 +223,6 @@ def build_config(
         raise InputError("slip is a callable: the env takes a named slip profile (e.g. 'paper')")
     if cfg.strategy == "follow":
         raise InputError("strategy 'follow' follows a path, not a goal; use paper, safe or dock")
-    if cfg.steer_max is not None:
-        raise InputError(
-            "steer_max is set: the env does not model a car-like tractor's steering; leave it unset"
-        )
     if cfg.plant != "kinematic":
         raise InputError(
             f"plant = {cfg.plant!r}: the env steps the kinematic plant only (its compiled "
@@ -237,6 +235,32 @@ def build_config(
                 "the env does not run; leave it unset"
             )
     return cfg
+
+
+PLANNED = ("ocp", "mpc")
+"""The planners that plan for a car-like tractor: the expert's, with its steering."""
+
+
+def _check_expert_drive(mapping: Mapping[str, Any]) -> None:
+    """Refuse a car-like tractor's steering, and a planner that needs it, in the env's keys.
+
+    The env's plant takes ``(ω_0, u_0)`` and does not model the steering; an expert that
+    keeps it takes those keys (``ExpertPolicy(env, planner="mpc", steer_max=...)``).
+    """
+    given = [k for k in ("steer_max", "steer_rate_max") if mapping.get(k) is not None]
+    planner = mapping.get("planner")
+    if planner in PLANNED:
+        given.append(f"planner = {planner!r}")
+    if not given:
+        return
+    what, them = ("is", "it") if len(given) == 1 else ("are", "them")
+    example = [f"planner={planner!r}"] if planner in PLANNED else []
+    example += ["wheelbase=...", "steer_max=...", "steer_rate_max=..."]
+    raise InputError(
+        f"{', '.join(given)} {what} set: the env does not model a car-like tractor's "
+        f"steering (its plant takes omega_0, u_0); give {them} to the expert, which keeps it: "
+        f"ExpertPolicy(env, {', '.join(example)})"
+    )
 
 
 def compute_reward(
@@ -623,8 +647,10 @@ class ParkingEnv(gym.Env[dict[str, Any], Any]):
     ------
     InputError
         For a bad or unsupported option (open_loop, delay, a callable slip, strategy
-        follow, steer_max, unset limits, the physics plant and its friction and
-        patches, a clock's faults and a fault at t = 0), named in a one-line message.
+        follow, a car-like tractor's steer_max and steer_rate_max and the planners that
+        need them, ocp and mpc, which are the expert's, unset limits, the physics plant and
+        its friction and patches, a clock's faults and a fault at t = 0), named in a
+        one-line message.
         :meth:`step` before :meth:`reset` raises :class:`ResetNeeded`.
     """
 

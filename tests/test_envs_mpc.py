@@ -197,11 +197,19 @@ def test_what_the_mpc_expert_cannot_do_is_said_in_one_line():
         lambda: ExpertPolicy(env, planner="mpc", strategy="safe", **drive),
         "needs strategy 'dock'",
     )
-    # a start beyond the run's reach: refused at the episode's start, naming it
-    expert = ExpertPolicy(env, planner="mpc", **drive)
-    obs, _ = env.reset(options={"initial": [30.0, 0.0, 0.0, 0.0, 0.0]})
+    # a start the plan takes longer from than the episode lasts: at the expert's making
+    # (it plans from the configured initial), and at an episode's start, naming it
+    short = ParkingEnv(**{**keys, "duration": 30.0})
     one_line(
-        lambda: expert(obs),
-        r"ExpertPolicy: env 0's start \(30, 0, 0, 0, 0\): planner 'mpc': the goal .* is 1\d\d s "
-        "away at least",
+        lambda: ExpertPolicy(short, planner="mpc", **drive),
+        r"ExpertPolicy: start \(0, 0, 0, 0, 0\): no plan within the run: the manoeuvre found "
+        r"takes 31\.\d+ s, longer than duration = 30 s",
     )
+    expert = ExpertPolicy(env, planner="mpc", **drive)
+    for start, message in (
+        ([30.0, 0.0, 0.0, 0.0, 0.0], r"planner 'mpc': the goal .* is 1\d\d s away at least"),
+        ([-1.23, -0.78, 1.67, 1.67, 1.67], r"no plan within the run: the manoeuvre found takes"),
+    ):
+        obs, _ = env.reset(options={"initial": start})
+        shown = ", ".join(f"{v:.4g}" for v in start)
+        one_line(lambda o=obs: expert(o), rf"ExpertPolicy: env 0's start \({shown}\): {message}")

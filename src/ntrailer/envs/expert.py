@@ -48,6 +48,11 @@ def _check_keys(changes: dict[str, Any]) -> None:
             )
 
 
+def _from(q: Any) -> str:
+    """``start (x, y, θ_0, ...)``, 4 significant digits."""
+    return "start (" + ", ".join(f"{float(v):.4g}" for v in q) + ")"
+
+
 class ExpertPolicy:
     """The controller as a policy: ``action = expert(obs)`` (module docstring).
 
@@ -68,7 +73,8 @@ class ExpertPolicy:
         For a key that is not a controller's (the vehicle's are the env's), strategy
         ``follow``, a planner without the steering, or what the configuration refuses
         (e.g. a vehicle the planned dock cannot reverse); at a new episode, a start the
-        planner refuses (a goal beyond the run's ``duration``), naming the env and the start.
+        planner refuses or finds no plan from within the run's ``duration`` (or within
+        ``plan_time_max``), naming the env and the start.
 
     Examples
     --------
@@ -108,7 +114,16 @@ class ExpertPolicy:
         self.config = cfg.replace(dt=core.step_time, substeps=sub, **changes)
         if self.config.strategy == "follow":
             raise InputError("ExpertPolicy parks at the goal: use strategy paper, safe or dock")
-        self._controllers = [Controller(self.config) for _ in range(core.count)]
+        # what a planned dock may raise at an episode's start: said in one line, naming it
+        self._start_errors: tuple[type[Exception], ...] = (InputError,)
+        if self.config.planner in ("ocp", "mpc"):
+            from ..planning.planner import PlanBudgetError
+
+            self._start_errors = (InputError, PlanBudgetError)
+        try:  # a planned dock plans from the configured initial here, and again at each reset
+            self._controllers = [Controller(self.config) for _ in range(core.count)]
+        except self._start_errors as e:
+            raise InputError(f"ExpertPolicy: {_from(self.config.initial)}: {e}") from None
         self._episodes = np.zeros(core.count, dtype=np.int64)
         lim = cfg.limits
         self._scale = np.array([lim.w_max, lim.u_max])
@@ -129,11 +144,10 @@ class ExpertPolicy:
             q = c.QM[i]
             k = int(c.STEPS[i])
             if k == 0 or c.episodes[i] != self._episodes[i]:  # a new episode
-                try:  # a planned dock plans from this start (and may refuse it)
+                try:  # a planned dock plans from this start (and may find none in the run)
                     ctrl.reset(q)
-                except InputError as e:
-                    start = ", ".join(f"{v:.4g}" for v in q)
-                    raise InputError(f"ExpertPolicy: env {i}'s start ({start}): {e}") from None
+                except self._start_errors as e:
+                    raise InputError(f"ExpertPolicy: env {i}'s {_from(q)}: {e}") from None
                 self._episodes[i] = c.episodes[i]
                 applied = (0.0, 0.0)
             else:

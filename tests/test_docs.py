@@ -153,11 +153,13 @@ RUN_ELSEWHERE = {
     ("docs/dock.md", 0): "tests/test_dock.py::test_the_dock_page_commands_run_and_its_python_"
     "reads_their_outputs",
     ("docs/gym.md", 0): "tests/test_envs.py::test_the_gym_page_runs_and_prints_what_it_says",
+    ("docs/gym.md", 2): "tests/test_envs_mpc.py::test_the_gym_pages_mpc_example_prints_what_it_"
+    "says",
 }
 RUN_HERE = {  # run by test_a_site_python_block_runs below
     ("README.md", 2): "gymnasium",
     ("docs/gym.md", 1): "gymnasium",
-    ("docs/gym.md", 2): "stable_baselines3",
+    ("docs/gym.md", 3): "stable_baselines3",
     ("docs/result-schema.md", 0): None,
     ("docs/result-schema.md", 1): None,
     ("docs/ros.md", 0): "rosbags",

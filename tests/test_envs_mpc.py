@@ -213,3 +213,16 @@ def test_what_the_mpc_expert_cannot_do_is_said_in_one_line():
         obs, _ = env.reset(options={"initial": start})
         shown = ", ".join(f"{v:.4g}" for v in start)
         one_line(lambda o=obs: expert(o), rf"ExpertPolicy: env 0's start \({shown}\): {message}")
+
+
+def test_the_gym_pages_mpc_example_prints_what_it_says(unhurried, capsys):
+    """docs/gym.md's receding-horizon example runs and prints its comment's lines."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "gym.md").read_text(encoding="utf-8")
+    (block,) = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "mpc" in b]
+    exec(compile(block, "docs/gym.md", "exec"), {})
+    printed = capsys.readouterr().out.splitlines()
+    assert printed == re.findall(r"^# (True .*)$", block, re.M)
+    assert len(printed) == 2 and all(line.startswith("True ") for line in printed)

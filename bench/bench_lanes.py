@@ -11,7 +11,7 @@ SIMD registers in their machine code: ymm (AVX2, 4 lanes of float64), zmm (AVX-5
 set-up included, 1 and 2 threads) and the numpy reference in child processes of this
 tree and of another checkout's ``src`` folder, alternately, two rounds.
 ``--parts`` times where a step of the paper's law goes: the kernels of
-``_lanes.run_plain_block`` called in its order on one block, each left out in turn.
+``_lanes.run_law_block`` called in its order on one block, each left out in turn.
 ``--strategies`` runs what a user certifies with a sweep: strategies ``paper``, ``safe``
 and ``dock`` (n = 3, estimator none, default limits) from the starts of the issue's
 sweep grid thinned to 45 x 45 (x, y in [-2, 2], θ = 0: 2 025 runs of 20 s), on the lanes

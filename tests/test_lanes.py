@@ -66,8 +66,8 @@ def test_lanes_give_the_scalar_rows_bit_for_bit(substeps, threads, monkeypatch):
     assert {0.0, 1.0} <= statuses  # finished, stopped on a jackknife
 
 
-# the paper's law alone (the lanes' own loop, _lanes.run_plain_block), n = 3
-PLAIN = [
+# the paper's law alone (the lanes' own loop, _lanes.run_law_block), n = 3
+LAW_ALONE = [
     dict(),
     dict(law="normalized", goal=(0.5, -0.3, 0.4), vehicle=OTHER),
     dict(slip="paper"),
@@ -89,7 +89,7 @@ def test_blocks_of_the_paper_law_give_the_scalar_rows_bit_for_bit(threads, monke
     """Only the paper's law: every block runs the lanes' own loop (partial blocks too)."""
     monkeypatch.setattr(_lanes, "LANES", 8)
     configs = []
-    for i, kw in enumerate(PLAIN * 2):
+    for i, kw in enumerate(LAW_ALONE * 2):
         kw = dict(kw)
         kw.setdefault("initial", (1.0 - 0.1 * i, 0.5 + 0.05 * i, 0.1, 0.0, -0.1, 0.05))
         kw.setdefault("substeps", 1 + i % 2)
@@ -97,7 +97,7 @@ def test_blocks_of_the_paper_law_give_the_scalar_rows_bit_for_bit(threads, monke
     # substeps, like dt and the duration, are one per batch: two batches
     for sub in (1, 3):
         cs = [c.replace(substeps=sub) for c in configs[:21]]
-        assert all(_lanes.plain(controller_params(c).P) for c in cs)
+        assert all(_lanes.law_alone(controller_params(c).P) for c in cs)
         a = simulate_batch(cs, threads=threads, engine="scalar")
         b = simulate_batch(cs, threads=threads, engine="lanes")
         for i in range(len(cs)):
@@ -302,8 +302,8 @@ def test_each_block_gets_the_kernel_that_compiles_only_what_it_needs():
     P = np.stack([controller_params(nt.RunConfig(**kw)).P for kw in kinds])
     spans = [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (0, 3), (1, 4)]
     got = block_kernels(P, spans)
-    want = [_lanes.run_plain_block] + [_lanes.run_own_block] * 2 + [_lanes.run_block] * 2
-    assert got == want + [_lanes.run_own_block, _lanes.run_block]
-    own = _lanes.run_own_block.py_func
+    want = [_lanes.run_law_block] + [_lanes.run_lane_stepped_block] * 2 + [_lanes.run_block] * 2
+    assert got == want + [_lanes.run_lane_stepped_block, _lanes.run_block]
+    own = _lanes.run_lane_stepped_block.py_func
     assert own.__globals__["FALLBACK"] is False and _lanes.FALLBACK is True
     assert own.__code__ is _lanes.run_block.py_func.__code__  # the same source, compiled apart

@@ -658,7 +658,7 @@ CODES: dict[str, dict[str, int]] = {
               "table_step": 6, "table_stage": 7},
     "STATUS_": {"ok": 0, "stopped_on_jackknife": 1, "non_finite": 2, "diverged": 3,
                 "unstable": 4, "no_plan": 5},
-    "LANE_": {"own_step": 0, "chain": 1, "stop": 2, "approach": 3},
+    "LANE_": {"step_into": 0, "chain": 1, "stop": 2, "approach": 3},
 }
 """Named codes, by the prefix of their constants; the names are the user-facing ones."""
 

@@ -147,21 +147,21 @@ def _check(configs: Sequence[RunConfig]) -> tuple[int, float, int, int, int]:
 def block_kernels(P: FloatArray, spans: Sequence[tuple[int, int]]) -> list[Any]:
     """The lane engine's kernel for each block ``lo:hi`` of a batch with parameters ``P``.
 
-    :data:`ntrailer.engine.lanes.run_plain_block` if every lane is the paper's law alone,
-    :data:`ntrailer.engine.lanes.run_own_block` if the lanes' own step runs every lane (the
+    :data:`ntrailer.engine.lanes.run_law_block` if every lane is the paper's law alone,
+    :data:`ntrailer.engine.lanes.run_lane_stepped_block` if the lanes' own step runs every lane (the
     strategies ``safe`` and ``dock`` among them), else :func:`ntrailer.engine.lanes.run_block`:
     each compiles only what its blocks need.
     """
     from . import lanes as _lanes
 
-    plain = [bool(_lanes.plain(row)) for row in P]
-    own = [bool(_lanes.own_step(row)) for row in P]
+    alone = [bool(_lanes.law_alone(row)) for row in P]
+    own = [bool(_lanes.steps_in_lanes(row)) for row in P]
     out: list[Any] = []
     for lo, hi in spans:
-        if all(plain[lo:hi]):
-            out.append(_lanes.run_plain_block)
+        if all(alone[lo:hi]):
+            out.append(_lanes.run_law_block)
         elif all(own[lo:hi]):
-            out.append(_lanes.run_own_block)
+            out.append(_lanes.run_lane_stepped_block)
         else:
             out.append(_lanes.run_block)
     return out

@@ -10,8 +10,8 @@ project's branch-free :func:`ntrailer._trig.sincos`, so that LLVM turns it into 
 code (on this project's machine AVX2: ymm registers, four float64 lanes at once).
 
 A block of the paper's law alone (strategy ``paper``, estimator ``none``, closed loop,
-a differential-drive tractor: :func:`plain`) runs :data:`run_plain_block`, the loop of
-:func:`run_block` compiled without the strategies (:data:`PLAIN`), where every part of
+a differential-drive tractor: :func:`law_alone`) runs :data:`run_law_block`, the loop of
+:func:`run_block` compiled without the strategies (:data:`LAW_ALONE`), where every part of
 the step is a loop over the lanes: the goal frame and the law (:func:`law_lanes`:
 :func:`ntrailer.control.law.to_goal_frame` and :func:`ntrailer.control.law.law`
 themselves, branch-free, with the project's ``sincos`` and ``atan2``), the limits
@@ -35,8 +35,8 @@ filter, limit and named slip profile, without noise or delay, without a slip or
 open-loop callable, and without a record (summaries only);
 :func:`ntrailer.engine.batch.run_engine` falls back to the scalar engine for anything else.
 Blocks of at most :data:`LANES` vehicles (:func:`lane_width`) go to threads:
-:func:`ntrailer.engine.batch.run_engine` calls :data:`run_plain_block`,
-:data:`run_own_block` or :func:`run_block` (three compiles of one loop) for each block on
+:func:`ntrailer.engine.batch.run_engine` calls :data:`run_law_block`,
+:data:`run_lane_stepped_block` or :func:`run_block` (three compiles of one loop) for each block on
 a pool of Python threads (the kernels release the GIL).
 
 Why one module, over 800 lines: the lanes' step, plant and accounting are compiled into
@@ -70,7 +70,7 @@ from ..control._offsets import (
     GOAL_SIZE,
     LANE_APPROACH,
     LANE_CHAIN,
-    LANE_OWN_STEP,
+    LANE_STEP_INTO,
     LANE_STOP,
     LL_DUMAX,
     LL_DWMAX,
@@ -265,7 +265,7 @@ def tractor_lanes(X, wn, un, GT, lo, w, u, nl, TRIG):
 
 
 @jit
-def plain(P):
+def law_alone(P):
     """Whether a controller is the paper's law alone (the lanes' own controller step).
 
     Strategy ``paper``, estimator ``none``, closed loop, a differential-drive tractor.
@@ -349,11 +349,11 @@ def advance_lanes(
 
 FALLBACK = True
 """Whether :func:`run_block` steps lanes by :func:`ntrailer.control.controller.step_into`: a
-compile-time constant; :data:`run_own_block` is its copy without (see there)."""
+compile-time constant; :data:`run_lane_stepped_block` is its copy without (see there)."""
 
-PLAIN = False
-"""Whether every lane of :func:`run_block` is the paper's law alone (:func:`plain`): a
-compile-time constant, true in :data:`run_plain_block`, which then leaves out the
+LAW_ALONE = False
+"""Whether every lane of :func:`run_block` is the paper's law alone (:func:`law_alone`): a
+compile-time constant, true in :data:`run_law_block`, which then leaves out the
 strategies' phases (:func:`lane_modes`), the approach and the controller state."""
 
 
@@ -379,7 +379,7 @@ def run_block(
 ):
     """The loop of :func:`ntrailer.engine.scalar.run_one` for vehicles ``lo`` to ``hi - 1`` at once.
 
-    A block of the paper's law alone (:func:`plain`) runs :data:`run_plain_block`, this
+    A block of the paper's law alone (:func:`law_alone`) runs :data:`run_law_block`, this
     loop without the strategies (:func:`ntrailer.engine.batch.run_engine` chooses). Here the state, the plant and
     the summary's accounting are in lanes, as there, and each sample every lane's
     controller step is either the lanes' own (:func:`lane_modes`: the law or the dock's
@@ -446,15 +446,15 @@ def run_block(
             LIM[LL_PARK_WMAX, b], LIM[LL_PARK_UMAX, b] = P[v, P_PKW], P[v, P_PKU]
         if P[v, P_STRAT] == STRATEGY_FOLLOW:
             npts[b] = mt.path_points(paths[v])
-        OWN[b] = P[v, P_STRAT] if own_step(P[v]) else -1.0
+        OWN[b] = P[v, P_STRAT] if steps_in_lanes(P[v]) else -1.0
         for j in range(SD_SIZE):
             SD[b, j] = P[v, P_SAFE + j]
         slipped |= kind[v] != 0
         stops |= stop_on_jackknife[v]
         limited |= P[v, P_WMAX] < np.inf or P[v, P_UMAX] < np.inf
         limited |= P[v, P_DWMAX] < np.inf or P[v, P_DUMAX] < np.inf
-        mode[b] = LANE_CHAIN  # a block of the law alone keeps it (PLAIN: lane_modes is not run)
-    limited |= not PLAIN  # without limits, limit() returns the command: a block of the
+        mode[b] = LANE_CHAIN  # a block of the law alone keeps it (LAW_ALONE: lane_modes is not run)
+    limited |= not LAW_ALONE  # without limits, limit() returns the command: a block of the
     # law alone skips it (2-3 % of its step); the others' lanes may each have limits
     left = nl
     for k in range(K + 1):
@@ -479,9 +479,9 @@ def run_block(
                 break
         law_lanes(X, PL, E, wl, ul, nl)
         approaching = 0
-        if not PLAIN:  # a block of the law alone: every lane stays in mode LANE_CHAIN
+        if not LAW_ALONE:  # a block of the law alone: every lane stays in mode LANE_CHAIN
             approaching = lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd)
-        if FALLBACK:  # run_own_block: no lane needs step_into (numba drops the branch)
+        if FALLBACK:  # run_lane_stepped_block: no lane needs step_into (numba drops the branch)
             for b in range(nl):
                 v, md = lo + b, mode[b]
                 if md == 0.0 and alive[b]:
@@ -501,7 +501,7 @@ def run_block(
                         paths[v],
                     )
         tractor_lanes(X, wl, ul, GT, lo, w, u, nl, TRIG)
-        if not PLAIN and approaching:
+        if not LAW_ALONE and approaching:
             approach_lanes(X, GT, lo, PL, SD, mode, spd, aw, au, dt, cw, cu, nl)
             known = approaching > 0  # a bool, as advance_lanes passes (not a literal: one compile)
             last_velocity_lanes(
@@ -511,7 +511,7 @@ def run_block(
             command_lanes(mode, w, u, cw, cu, aw, au, LIM, dt, nl)
         else:
             copy_lanes(w, u, aw, au, nl)
-        if not PLAIN:  # the law alone reads no controller state but the park time
+        if not LAW_ALONE:  # the law alone reads no controller state but the park time
             keep_state(S, mode, w, u, aw, au, wl, ul, nl)
         applied_and_copy(A, aw, au, X, XP, nl)
         advance_lanes(
@@ -562,7 +562,7 @@ SD_SIZE = P_DOCK + DOCKING_SIZE - P_SAFE
 
 
 @jit
-def own_step(P):
+def steps_in_lanes(P):
     """Whether :func:`lane_modes` steps a controller (else :func:`ntrailer.control.controller.step_into`)."""
     own = P[P_EST] == ESTIMATOR_NONE and P[P_OPEN] == 0.0 and P[P_CAR] == 0.0
     own = own and P[P_STRAT] <= STRATEGY_DOCK
@@ -574,7 +574,7 @@ def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
     """Each lane's controller step this sample (``mode[b]``), and its phase, as ``step_into``'s.
 
     For a controller with estimator ``none``, closed loop, a differential-drive tractor
-    and strategy ``paper``, ``safe`` or ``dock`` (unplanned: :func:`own_step`; ``OWN[b]``
+    and strategy ``paper``, ``safe`` or ``dock`` (unplanned: :func:`steps_in_lanes`; ``OWN[b]``
     is its strategy code, else -1), from the first sample on, the phase decision of
     :func:`ntrailer.control.controller.step_into` (step 3, into ``S``), and its command (step 4):
     1.0, the last trailer's command ``wl[b], ul[b]`` through the inverse chain (the law
@@ -590,7 +590,7 @@ def lane_modes(OWN, SD, S, X, E, au, alive, nl, t, dt, mode, wl, ul, spd):
     approaching = 0
     sd, state = SD.reshape(-1), S.reshape(-1)
     for b in range(nl):
-        mode[b] = LANE_OWN_STEP
+        mode[b] = LANE_STEP_INTO
         phase = int(S[b, S_PHASE])
         if not alive[b] or OWN[b] < 0.0:
             continue
@@ -724,7 +724,7 @@ def keep_state(S, mode, w, u, aw, au, wl, ul, nl):
     trailer's (zeros for the stop); the slip estimates of estimator ``none`` are zeros.
     """
     for b in range(nl):
-        if mode[b] == LANE_OWN_STEP:
+        if mode[b] == LANE_STEP_INTO:
             continue
         stop = mode[b] == LANE_STOP
         S[b, S_K] += 1.0
@@ -865,15 +865,15 @@ def copy_lanes(w, u, aw, au, nl):
         aw[b], au[b] = w[b], u[b]
 
 
-run_plain_block = variant(run_block, "plain", FALLBACK=False, PLAIN=True)
-""":func:`run_block` for a block of the paper's law alone (:func:`plain`): every lane's
+run_law_block = variant(run_block, "law", FALLBACK=False, LAW_ALONE=True)
+""":func:`run_block` for a block of the paper's law alone (:func:`law_alone`): every lane's
 step is the law of :func:`law_lanes` through the inverse chain, then the limits if a
 lane has some; numba drops the strategies' phases, the approach, ``step_into`` and the
-controller state (:data:`PLAIN`), so every part of the step is a loop over the lanes."""
+controller state (:data:`LAW_ALONE`), so every part of the step is a loop over the lanes."""
 
-run_own_block = variant(run_block, "own", FALLBACK=False)
+run_lane_stepped_block = variant(run_block, "lane_stepped", FALLBACK=False)
 """:func:`run_block` for a block whose every lane the lanes' own step runs
-(:func:`own_step`: the paper's law, ``safe`` and ``dock`` with estimator ``none``, closed
+(:func:`steps_in_lanes`: the paper's law, ``safe`` and ``dock`` with estimator ``none``, closed
 loop, a differential-drive tractor, no planner): the same code with :data:`FALLBACK`
 false, so that numba drops the calls of :func:`ntrailer.control.controller.step_into` and of
 the follower's accounting, and a first sweep of such a strategy does not compile them

@@ -53,7 +53,7 @@ __all__ = [
     "begin_env",
     "begin_serial",
     "features",
-    "judge",
+    "episode_outcome",
     "step_env",
     "step_parallel",
     "step_serial",
@@ -98,7 +98,7 @@ def features(
 
 
 @jit
-def judge(
+def episode_outcome(
     q: FloatArray, off: FloatArray, E: FloatArray, beta_max: FloatArray, beta: FloatArray
 ) -> tuple[bool, bool]:
     """``(success, jackknife)`` of the true state ``q``; the tracked ``β_i`` go to ``beta``.
@@ -172,7 +172,7 @@ def begin_env(
     for j in range(m):
         qm[j] = q[j] + NOISE[i, j] if noisy else q[j]
     features(qm, 0.0, 0.0, E, OBS[i], ACH[i])
-    success, jack = judge(q, OFF[i], E, beta_max, BETA[i])
+    success, jack = episode_outcome(q, OFF[i], E, beta_max, BETA[i])
     FLAGS[i, 0] = success
     FLAGS[i, 1] = jack
 
@@ -297,7 +297,7 @@ def step_env(
     for j in range(m):
         qm[j] = q[j] + NOISE[i, j] if noisy else q[j]
     features(qm, w0, u0, E, OBS[i], ACH[i])
-    success, jack = judge(q, OFF[i], E, beta_max, BETA[i])
+    success, jack = episode_outcome(q, OFF[i], E, beta_max, BETA[i])
     FLAGS[i, 0] = success
     FLAGS[i, 1] = jack
 

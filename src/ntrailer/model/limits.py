@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from .._jit import jit
 
-__all__ = ["Limits", "SATURATIONS", "car_like", "fit", "limit", "limit_input"]
+__all__ = ["Limits", "SATURATIONS", "car_like", "saturate", "limit", "limit_input"]
 
 SATURATIONS = ("scale", "clip")
 """``scale``: one common factor for ``(ω_0, u_0)``; ``clip``: each component on its own."""
@@ -49,7 +49,7 @@ class Limits:
 
 
 @jit
-def fit(a: float, b: float, a_max: float, b_max: float, scale: bool) -> tuple[float, float]:
+def saturate(a: float, b: float, a_max: float, b_max: float, scale: bool) -> tuple[float, float]:
     """Bring ``(a, b)`` inside ``|a| <= a_max, |b| <= b_max`` (by one factor if ``scale``).
 
     With ``scale``: ``c = a_max / |a|`` if ``|a| > a_max`` (else 1), then ``c = b_max / |b|``
@@ -86,14 +86,14 @@ def limit(
 ) -> tuple[float, float]:
     """:func:`limit_input` on plain floats (the compiled step's form), without branches.
 
-    The magnitudes' :func:`fit` applies if ``w_max`` or ``u_max`` is finite, the rates'
+    The magnitudes' :func:`saturate` applies if ``w_max`` or ``u_max`` is finite, the rates'
     if ``dw_max`` or ``du_max`` is (each computed, and selected).
     """
-    fw, fu = fit(w, u, w_max, u_max, scale)
+    fw, fu = saturate(w, u, w_max, u_max, scale)
     mags = (w_max < math.inf) | (u_max < math.inf)
     w = fw if mags else w
     u = fu if mags else u
-    dw, du = fit(w - w_prev, u - u_prev, dw_max * dt, du_max * dt, scale)
+    dw, du = saturate(w - w_prev, u - u_prev, dw_max * dt, du_max * dt, scale)
     rw = max(-w_max, min(w_max, w_prev + dw))  # exact, despite round-off
     ru = max(-u_max, min(u_max, u_prev + du))
     rates = (dw_max < math.inf) | (du_max < math.inf)

@@ -16,6 +16,7 @@ This module needs no gymnasium: the spaces, seeding and autoreset live in
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -50,6 +51,7 @@ from ..plants.kinematic import advance
 
 __all__ = [
     "E_SIZE",
+    "EnvArrays",
     "begin_env",
     "begin_serial",
     "features",
@@ -62,6 +64,62 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 # the env parameter vector E: ntrailer.control.layout.ENV (E_... in ntrailer.control._offsets)
+
+
+class EnvArrays(NamedTuple):
+    """The per-env arrays of a batch of ``B`` envs, row ``i`` env ``i``: the compiled step's state.
+
+    One argument of the kernels (numba types a named tuple of arrays, fields by name);
+    :meth:`zeros` makes them for ``m = n + 3`` state components.
+    """
+
+    Q: FloatArray
+    """(B, m) the true state."""
+    QM: FloatArray
+    """(B, m) the measured state: ``Q`` plus ``NOISE`` when noisy."""
+    OFF: FloatArray
+    """(B, n) each joint's start in multiples of 2π (rad), removed from ``β_i``."""
+    APP: FloatArray
+    """(B, 2) the input ``(ω_0, u_0)`` applied over the last env step."""
+    STEPS: NDArray[np.int64]
+    """(B,) env steps since the episode began."""
+    NOISE: FloatArray
+    """(B, m) the noise of the next measurement."""
+    WORK: FloatArray
+    """(B, 6 m) the RK4 step's scratch."""
+    OBS: FloatArray
+    """(B, 6 + 2 n) the observation (:func:`features`)."""
+    ACH: FloatArray
+    """(B, 4) the achieved goal."""
+    FLAGS: NDArray[np.bool_]
+    """(B, 2) ``(success, jackknife)`` of the true state."""
+    BETA: FloatArray
+    """(B, n) the joint angles (rad)."""
+    SLIP: FloatArray
+    """(B, 2) the mean true slip over the last env step."""
+    D: FloatArray
+    """(B, 3 + n) the draws of a random start: the goal-frame pose, then every ``β_i``."""
+
+    @classmethod
+    def zeros(cls, count: int, m: int) -> EnvArrays:
+        """Zeros for ``count`` envs of ``m`` state components (``WORK`` uninitialised)."""
+        n = m - 3
+        return cls(
+            np.zeros((count, m)),
+            np.zeros((count, m)),
+            np.zeros((count, n)),
+            np.zeros((count, 2)),
+            np.zeros(count, dtype=np.int64),
+            np.zeros((count, m)),
+            np.empty((count, 6 * m)),
+            np.zeros((count, 6 + 2 * n)),
+            np.zeros((count, 4)),
+            np.zeros((count, 2), dtype=np.bool_),
+            np.zeros((count, n)),
+            np.zeros((count, 2)),
+            np.zeros((count, 3 + n)),
+        )
+
 
 _NO_TABLE = np.zeros((1, 3, 2))  # the env takes named slip profiles only
 
@@ -124,35 +182,20 @@ def episode_outcome(
 
 @jit
 def begin_env(
-    i: int,
-    drawn: bool,
-    E: FloatArray,
-    beta_max: FloatArray,
-    D: FloatArray,
-    Q: FloatArray,
-    OFF: FloatArray,
-    APP: FloatArray,
-    STEPS: NDArray[np.int64],
-    NOISE: FloatArray,
-    noisy: bool,
-    QM: FloatArray,
-    OBS: FloatArray,
-    ACH: FloatArray,
-    FLAGS: NDArray[np.bool_],
-    BETA: FloatArray,
-    SLIP: FloatArray,
+    i: int, drawn: bool, E: FloatArray, beta_max: FloatArray, noisy: bool, envs: EnvArrays
 ) -> None:
     """Start an episode of env ``i`` (compiled).
 
     If ``drawn``, the start comes from the draws ``D[i] = (x, y, θ, β_1..β_n)``: the last
     trailer at ``(x, y, θ)`` in the goal frame and ``θ_{i-1} = θ_i + β_i``; otherwise
-    ``Q[i]`` already holds it. ``NOISE[i]`` is the first measurement's noise.
+    ``Q[i]`` already holds it. ``NOISE[i]`` is the first measurement's noise (arrays of
+    :class:`EnvArrays`).
     """
-    q = Q[i]
+    q = envs.Q[i]
     m = q.shape[0]
     n = m - 3
     if drawn:
-        d = D[i]
+        d = envs.D[i]
         x, y = d[0], d[1]
         c, s = E[E_CG], E[E_SG]
         q[0] = E[E_XD] + c * x - s * y
@@ -162,63 +205,27 @@ def begin_env(
             q[1 + j] = q[2 + j] + d[2 + j]
     for j in range(n):
         b0 = q[2 + j] - q[3 + j]
-        OFF[i, j] = b0 - wrap_angle(b0)
-    APP[i, 0] = 0.0
-    APP[i, 1] = 0.0
-    STEPS[i] = 0
-    SLIP[i, 0] = 0.0
-    SLIP[i, 1] = 0.0
-    qm = QM[i]
+        envs.OFF[i, j] = b0 - wrap_angle(b0)
+    envs.APP[i, 0] = 0.0
+    envs.APP[i, 1] = 0.0
+    envs.STEPS[i] = 0
+    envs.SLIP[i, 0] = 0.0
+    envs.SLIP[i, 1] = 0.0
+    qm = envs.QM[i]
     for j in range(m):
-        qm[j] = q[j] + NOISE[i, j] if noisy else q[j]
-    features(qm, 0.0, 0.0, E, OBS[i], ACH[i])
-    success, jack = episode_outcome(q, OFF[i], E, beta_max, BETA[i])
-    FLAGS[i, 0] = success
-    FLAGS[i, 1] = jack
+        qm[j] = q[j] + envs.NOISE[i, j] if noisy else q[j]
+    features(qm, 0.0, 0.0, E, envs.OBS[i], envs.ACH[i])
+    success, jack = episode_outcome(q, envs.OFF[i], E, beta_max, envs.BETA[i])
+    envs.FLAGS[i, 0] = success
+    envs.FLAGS[i, 1] = jack
 
 
 @jit
-def begin_serial(
-    E,
-    beta_max,
-    D,
-    Q,
-    OFF,
-    APP,
-    STEPS,
-    NOISE,
-    noisy,
-    QM,
-    OBS,
-    ACH,
-    FLAGS,
-    BETA,
-    SLIP,
-    starting,
-    drawn,
-):
+def begin_serial(E, beta_max, noisy, envs, starting, drawn):
     """:func:`begin_env` for every env with ``starting[i]`` (``drawn[i]``: from ``D[i]``)."""
-    for i in range(Q.shape[0]):
+    for i in range(envs.Q.shape[0]):
         if starting[i]:
-            begin_env(
-                i,
-                drawn[i],
-                E,
-                beta_max,
-                D,
-                Q,
-                OFF,
-                APP,
-                STEPS,
-                NOISE,
-                noisy,
-                QM,
-                OBS,
-                ACH,
-                FLAGS,
-                BETA,
-                SLIP,
-            )
+            begin_env(i, drawn[i], E, beta_max, noisy, envs)
 
 
 @jit
@@ -229,20 +236,9 @@ def step_env(
     beta_max: FloatArray,
     kind: int,
     p: FloatArray,
-    Q: FloatArray,
-    OFF: FloatArray,
-    APP: FloatArray,
-    STEPS: NDArray[np.int64],
     A: FloatArray,
-    NOISE: FloatArray,
     noisy: bool,
-    WORK: FloatArray,
-    QM: FloatArray,
-    OBS: FloatArray,
-    ACH: FloatArray,
-    FLAGS: NDArray[np.bool_],
-    BETA: FloatArray,
-    SLIP: FloatArray,
+    envs: EnvArrays,
 ) -> None:
     """One step of env ``i`` under the action ``A[i]`` (compiled; arrays indexed by env).
 
@@ -253,7 +249,8 @@ def step_env(
     ``(kind, p)`` at the episode's time. ``SLIP[i]`` gets the mean true slip over the
     step (each sample's at its midpoint), ``QM[i]`` the measured state (``Q[i] +
     NOISE[i]`` when ``noisy``), ``OBS[i]`` and ``ACH[i]`` its :func:`features`,
-    ``FLAGS[i]`` ``(success, jackknife)`` of the true state, ``BETA[i]`` its joint angles.
+    ``FLAGS[i]`` ``(success, jackknife)`` of the true state, ``BETA[i]`` its joint angles
+    (arrays of :class:`EnvArrays`).
     """
     dt = E[E_DT]
     period = int(E[E_PERIOD])
@@ -264,8 +261,8 @@ def step_env(
     w0, u0 = limit(
         a0 * E[E_WMAX],
         a1 * E[E_UMAX],
-        APP[i, 0],
-        APP[i, 1],
+        envs.APP[i, 0],
+        envs.APP[i, 1],
         E[E_WMAX],
         E[E_UMAX],
         E[E_DWMAX],
@@ -273,9 +270,9 @@ def step_env(
         E[E_SCALE] == 1.0,
         period * dt,
     )
-    q = Q[i]
-    work = WORK[i]
-    t0 = STEPS[i] * period * dt
+    q = envs.Q[i]
+    work = envs.WORK[i]
+    t0 = envs.STEPS[i] * period * dt
     # the period's samples as one call of their period * sub RK4 steps: the same steps
     # as sample by sample, at the times t0 + j h (equal to the samples' within round-off)
     advance(
@@ -287,69 +284,27 @@ def step_env(
             dw, du = slip_value(kind, p, 0, t0 + (s + 0.5) * dt)
             sw += dw
             su += du
-    SLIP[i, 0] = sw / period
-    SLIP[i, 1] = su / period
-    APP[i, 0] = w0
-    APP[i, 1] = u0
-    STEPS[i] += 1
+    envs.SLIP[i, 0] = sw / period
+    envs.SLIP[i, 1] = su / period
+    envs.APP[i, 0] = w0
+    envs.APP[i, 1] = u0
+    envs.STEPS[i] += 1
     m = q.shape[0]
-    qm = QM[i]
+    qm = envs.QM[i]
     for j in range(m):
-        qm[j] = q[j] + NOISE[i, j] if noisy else q[j]
-    features(qm, w0, u0, E, OBS[i], ACH[i])
-    success, jack = episode_outcome(q, OFF[i], E, beta_max, BETA[i])
-    FLAGS[i, 0] = success
-    FLAGS[i, 1] = jack
+        qm[j] = q[j] + envs.NOISE[i, j] if noisy else q[j]
+    features(qm, w0, u0, E, envs.OBS[i], envs.ACH[i])
+    success, jack = episode_outcome(q, envs.OFF[i], E, beta_max, envs.BETA[i])
+    envs.FLAGS[i, 0] = success
+    envs.FLAGS[i, 1] = jack
 
 
 @jit
-def step_serial(
-    E,
-    G,
-    beta_max,
-    kind,
-    p,
-    Q,
-    OFF,
-    APP,
-    STEPS,
-    A,
-    NOISE,
-    noisy,
-    WORK,
-    QM,
-    OBS,
-    ACH,
-    FLAGS,
-    BETA,
-    SLIP,
-    active,
-):
+def step_serial(E, G, beta_max, kind, p, A, noisy, envs, active):
     """Step every active env ``i`` (:func:`step_env`); ``prange``: see :data:`step_parallel`."""
-    for i in nb.prange(Q.shape[0]):
+    for i in nb.prange(envs.Q.shape[0]):
         if active[i]:
-            step_env(
-                i,
-                E,
-                G,
-                beta_max,
-                kind,
-                p,
-                Q,
-                OFF,
-                APP,
-                STEPS,
-                A,
-                NOISE,
-                noisy,
-                WORK,
-                QM,
-                OBS,
-                ACH,
-                FLAGS,
-                BETA,
-                SLIP,
-            )
+            step_env(i, E, G, beta_max, kind, p, A, noisy, envs)
 
 
 step_parallel = parallel(step_serial)

@@ -387,19 +387,11 @@ class Core:
         self.noisy = bool(self.sigma.any())
         # per-env arrays
         B = count
-        self.Q = np.zeros((B, m))
-        self.QM = np.zeros((B, m))
-        self.OFF = np.zeros((B, n))
-        self.APP = np.zeros((B, 2))
-        self.STEPS = np.zeros(B, dtype=np.int64)
-        self.NOISE = np.zeros((B, m))
-        self.WORK = np.empty((B, 6 * m))
-        self.OBS = np.zeros((B, 6 + 2 * n))
-        self.ACH = np.zeros((B, 4))
-        self.FLAGS = np.zeros((B, 2), dtype=np.bool_)
-        self.BETA = np.zeros((B, n))
-        self.SLIP = np.zeros((B, 2))
-        self.D = np.zeros((B, 3 + n))  # the draws of a random start
+        self.arrays = _gym.EnvArrays.zeros(B, m)  # the compiled step's; also by name:
+        a = self.arrays
+        self.Q, self.QM, self.OFF, self.APP, self.STEPS = a.Q, a.QM, a.OFF, a.APP, a.STEPS
+        self.NOISE, self.WORK, self.OBS, self.ACH = a.NOISE, a.WORK, a.OBS, a.ACH
+        self.FLAGS, self.BETA, self.SLIP, self.D = a.FLAGS, a.BETA, a.SLIP, a.D
         self.desired = np.array([0.0, 0.0, 1.0, 0.0])
         self.initial = np.array(config.initial, dtype=float)
         self.episodes = np.zeros(B, dtype=np.int64)
@@ -454,25 +446,7 @@ class Core:
 
     def begin(self, starting: NDArray[np.bool_], drawn: NDArray[np.bool_]) -> None:
         """Start the episodes of the envs of ``starting`` (after :meth:`draw`), compiled."""
-        _gym.begin_serial(
-            self.E,
-            self.beta_max,
-            self.D,
-            self.Q,
-            self.OFF,
-            self.APP,
-            self.STEPS,
-            self.NOISE,
-            self.noisy,
-            self.QM,
-            self.OBS,
-            self.ACH,
-            self.FLAGS,
-            self.BETA,
-            self.SLIP,
-            starting,
-            drawn,
-        )
+        _gym.begin_serial(self.E, self.beta_max, self.noisy, self.arrays, starting, drawn)
         if self.faults is not None:
             self.faults.sense(self, starting)
 
@@ -497,20 +471,9 @@ class Core:
             self.beta_max,
             self.kind,
             self.p,
-            self.Q,
-            self.OFF,
-            self.APP,
-            self.STEPS,
             actions,
-            self.NOISE,
             self.noisy,
-            self.WORK,
-            self.QM,
-            self.OBS,
-            self.ACH,
-            self.FLAGS,
-            self.BETA,
-            self.SLIP,
+            self.arrays,
             active,
         )
         if self.faults is not None:

@@ -53,6 +53,7 @@ from ..model.geometry import CLEARANCE, clearance_summary, yard_array
 from ..model.slip import SlipProfile
 from ..plants.kinematic import slip_table
 from . import metrics as mt
+from .arrays import BatchArrays
 from .metrics import METRICS
 
 __all__ = [
@@ -377,35 +378,55 @@ def run_engine(
     most = int(config.NUMBA_NUM_THREADS)
     workers = nb.get_num_threads() if threads is None else min(threads, most)
     fault_out = None
+    GT = np.ascontiguousarray(G.transpose(1, 2, 0)) if lanes else np.zeros((n, 8, 0))
+    batch = BatchArrays(
+        P=P,
+        G=G,
+        GT=GT,
+        beta_max=beta_max,
+        goal=goal,
+        q0=q0,
+        noise=noise,
+        noisy=noisy,
+        kind=kind,
+        p=p,
+        table=table,
+        rec_slip=rec_slip,
+        ol_table=ol_table,
+        ol_tabled=ol_tabled,
+        stop_on_jackknife=stop,
+        paths=paths,
+        yards=yards,
+        states=states,
+        rec=rec,
+        meas=meas,
+        rows=rows,
+        max_beta=max_beta,
+        final=final,
+        clrs=clrs,
+    )
     if lanes:
         from . import lanes as _lanes
 
         ssize = state_size(n, 0)
-        GT = np.ascontiguousarray(G.transpose(1, 2, 0))
         width = _lanes.lane_width(B, workers)
         spans = [(lo, min(lo + width, B)) for lo in range(0, B, width)]
         kernels = block_kernels(P, spans)
         _announce(*dict.fromkeys(kernels))
-        gargs = (P, G, GT, beta_max, goal, q0, kind, p.ravel(), K, stop, rows, max_beta, final)
         calls = [
-            partial(kernel, lo, hi, *gargs, paths, ssize)
+            partial(kernel, lo, hi, batch, K, ssize)
             for (lo, hi), kernel in zip(spans, kernels, strict=True)
         ]
+    elif B == 1 or any(c.faults for c in configs):  # one loop a run, on its own
+        calls, fault_out = _one_calls(configs, batch, K, R, rows_rec, record)
+        _announce(calls[0].func)
     else:
-        args = (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table)
-        args2 = (ol_tabled, K, R, stop, record, states, rec, meas, rows, max_beta, final, paths)
-        args3 = (yards, clrs)
-        if B == 1 or any(c.faults for c in configs):  # one loop a run, on its own
-            calls, fault_out = _one_calls(configs, args, args2, args3, rows_rec, record)
-            _announce(calls[0].func)
-        else:
-            ranges = range_kernel(configs)
-            _announce(ranges)
-            size = max(1, -(-B // (4 * workers)))  # a few ranges a thread, for the balance
-            calls = [
-                partial(ranges, lo, min(lo + size, B), *args, *args2, *args3)
-                for lo in range(0, B, size)
-            ]
+        ranges = range_kernel(configs)
+        _announce(ranges)
+        size = max(1, -(-B // (4 * workers)))  # a few ranges a thread, for the balance
+        calls = [
+            partial(ranges, lo, min(lo + size, B), batch, K, R, record) for lo in range(0, B, size)
+        ]
     _spread(calls, workers)
     return {
         "faults": fault_out,
@@ -433,9 +454,9 @@ def _yard_rows(configs: Sequence[RunConfig]) -> FloatArray:
 
 def _one_calls(
     configs: Sequence[RunConfig],
-    args: tuple[Any, ...],
-    args2: tuple[Any, ...],
-    args3: tuple[Any, ...],
+    batch: BatchArrays,
+    K: int,
+    R: int,
     rows_rec: int,
     record: bool,
 ) -> tuple[list[Any], list[dict[str, Any] | None] | None]:
@@ -443,17 +464,15 @@ def _one_calls(
 
     A run with faults (issue 24) goes to :data:`ntrailer.engine.scalar.run_faulted`, one
     without to :func:`ntrailer.engine.scalar.run_one` (bit for bit as ever), with the run's
-    rows of the inputs (``args``, ``args2``, ``args3``: :func:`run_engine`'s; row 0 of an
-    input no run uses: the shared row). Returns the calls and, per run, the fault
-    schedule and the loop's fault outputs (None without faults; None for the batch
-    if no run has faults).
+    rows of the batch's arrays (row 0 of an input no run uses: the shared row). Returns
+    the calls and, per run, the fault schedule and the loop's fault outputs (None
+    without faults; None for the batch if no run has faults).
     """
     from ..control import faults as fl
     from . import scalar as _engine
 
-    (P, G, beta_max, goal, q0, noise, noisy, kind, p, table, rec_slip, ol_table) = args
-    (ol_tabled, K, R, stop, record_, states, rec, meas, rows, max_beta, final, paths) = args2
-    yards, clrs = args3  # a run with faults has no yard (RunConfig refuses the two together)
+    b = batch  # a run with faults has no yard (RunConfig refuses the two together)
+    noisy, kind, ol_tabled = b.noisy, b.kind, b.ol_tabled
     out: list[dict[str, Any] | None] = []
     calls = []
     for v, c in enumerate(configs):
@@ -473,38 +492,38 @@ def _one_calls(
             }
             faults = (sched["tau"], sched["add"], fo["frec"], fo["fout"], fo["stops"])
         else:
-            fo, faults = None, _engine.no_faults(q0.shape[1])
+            fo, faults = None, _engine.no_faults(b.q0.shape[1])
         kernel = one_kernel(c)
         out.append(fo)
         calls.append(
             partial(
                 kernel,
-                P[v],
-                G[v],
-                beta_max[v],
-                goal[v],
-                q0[v],
-                noise[nv],
+                b.P[v],
+                b.G[v],
+                b.beta_max[v],
+                b.goal[v],
+                b.q0[v],
+                b.noise[nv],
                 bool(noisy[v]),
                 int(kind[v]),
-                p[v],
-                table[tv],
-                rec_slip[tv],
-                ol_table[v if ol_tabled[v] else z],
+                b.p[v],
+                b.table[tv],
+                b.rec_slip[tv],
+                b.ol_table[v if ol_tabled[v] else z],
                 bool(ol_tabled[v]),
                 K,
                 R,
-                bool(stop[v]),
+                bool(b.stop_on_jackknife[v]),
                 record,
-                states[sv],
-                rec[sv],
-                meas[mv],
-                rows[v],
-                max_beta[v],
-                final[v],
-                paths[v],
-                yards[v],
-                clrs[v],
+                b.states[sv],
+                b.rec[sv],
+                b.meas[mv],
+                b.rows[v],
+                b.max_beta[v],
+                b.final[v],
+                b.paths[v],
+                b.yards[v],
+                b.clrs[v],
                 *faults,
             )
         )

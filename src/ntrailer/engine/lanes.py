@@ -358,25 +358,7 @@ strategies' phases (:func:`lane_modes`), the approach and the controller state."
 
 
 @jit
-def run_block(
-    lo,
-    hi,
-    P,
-    G,
-    GT,
-    beta_max,
-    goal,
-    q0,
-    kind,
-    p,
-    K,
-    stop_on_jackknife,
-    rows,
-    max_beta,
-    final,
-    paths,
-    ssize,
-):
+def run_block(lo, hi, batch, K, ssize):
     """The loop of :func:`ntrailer.engine.scalar.run_one` for vehicles ``lo`` to ``hi - 1`` at once.
 
     A block of the paper's law alone (:func:`law_alone`) runs :data:`run_law_block`, this
@@ -387,8 +369,17 @@ def run_block(
     limits in lanes, :func:`command_lanes`) or :func:`ntrailer.control.controller.step_into` on
     its lane. The lanes' own step leaves the controller state exactly as ``step_into``
     would (:func:`keep_state`), so that a lane can change from one to the other at any
-    sample.
+    sample. ``batch``: :class:`ntrailer.engine.arrays.BatchArrays`; ``ssize``: the
+    controller state's size.
     """
+    P, G, GT, beta_max, goal, q0 = batch.P, batch.G, batch.GT, batch.beta_max, batch.goal, batch.q0
+    kind, p, stop_on_jackknife, paths = (
+        batch.kind,
+        batch.p.reshape(-1),
+        batch.stop_on_jackknife,
+        batch.paths,
+    )
+    rows, max_beta, final = batch.rows, batch.max_beta, batch.final
     nl = hi - lo
     m = q0.shape[1]
     n = m - 3

@@ -576,42 +576,16 @@ def hold(q, qn, t0, t1, w, u, G, kind, p, table, dt, sub, work, stops, fout, sto
 
 
 @jit
-def run_range(
-    lo,
-    hi,
-    P,
-    G,
-    beta_max,
-    goal,
-    q0,
-    noise,
-    noisy,
-    kind,
-    p,
-    table,
-    rec_slip,
-    ol_table,
-    ol_tabled,
-    K,
-    R,
-    stop_on_jackknife,
-    record,
-    states,
-    rec,
-    meas,
-    rows,
-    max_beta,
-    final,
-    paths,
-    yards,
-    clrs,
-):
+def run_range(lo, hi, batch, K, R, record):
     """Vehicles ``lo`` to ``hi - 1`` of a batch, in turn, on the calling thread (no faults).
 
-    An input that no vehicle of the batch uses is a single shared row (row 0);
-    :func:`ntrailer.engine.batch.run_engine` gives each thread its own range.
+    ``batch``: :class:`ntrailer.engine.arrays.BatchArrays`, whose inputs that no vehicle
+    uses are a single shared row (row 0); :func:`ntrailer.engine.batch.run_engine` gives
+    each thread its own range.
     """
-    m = q0.shape[1]
+    b = batch
+    noisy, kind, ol_tabled = b.noisy, b.kind, b.ol_tabled
+    m = b.q0.shape[1]
     tau, add = np.zeros(0), np.zeros((1, m))  # no_faults(m)
     frec, fout, stops = np.zeros((1, fl.FREC)), np.zeros(fl.FOUT), np.zeros((1, fl.STOP_COLUMNS))
     for v in range(lo, hi):
@@ -622,32 +596,32 @@ def run_range(
         sv = v if record else z
         mv = v if record and noisy[v] else z
         run_one(
-            P[v],
-            G[v],
-            beta_max[v],
-            goal[v],
-            q0[v],
-            noise[nv],
+            b.P[v],
+            b.G[v],
+            b.beta_max[v],
+            b.goal[v],
+            b.q0[v],
+            b.noise[nv],
             noisy[v],
             kind[v],
-            p[v],
-            table[tv],
-            rec_slip[tv],
-            ol_table[ov],
+            b.p[v],
+            b.table[tv],
+            b.rec_slip[tv],
+            b.ol_table[ov],
             ol_tabled[v],
             K,
             R,
-            stop_on_jackknife[v],
+            b.stop_on_jackknife[v],
             record,
-            states[sv],
-            rec[sv],
-            meas[mv],
-            rows[v],
-            max_beta[v],
-            final[v],
-            paths[v],
-            yards[v],
-            clrs[v],
+            b.states[sv],
+            b.rec[sv],
+            b.meas[mv],
+            b.rows[v],
+            b.max_beta[v],
+            b.final[v],
+            b.paths[v],
+            b.yards[v],
+            b.clrs[v],
             tau,
             add,
             frec,

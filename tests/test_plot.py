@@ -235,3 +235,24 @@ def test_a_physics_run_over_ice_is_titled_with_its_measured_slip():
     assert most[1] > 1e-3  # the wheels do slip on ice
     assert "wheel slip from the physics (μ = 0.9, 1 patch of μ = 0.1" in title
     assert f"|δ_u| = {most[1]:.3g} m/s" in title
+
+
+def test_the_v_panel_of_a_docked_run_ends_at_the_dock_and_says_so():
+    """Standing at the goal V is 0 to round-off: the curve ends at the dock time, a note says why."""
+    r = nt.simulate(strategy="dock", duration=25.0)
+    docked = r.summary["dock_time"]
+    assert docked is not None and docked < 20.0
+    ax = plot.run_figure(r).axes[2]
+    lo, hi = ax.get_ylim()
+    xg, yg, thg = r.config["goal"]
+    dx, dy = r.state[:, 0] - xg, r.state[:, 1] - yg
+    x = math.cos(thg) * dx + math.sin(thg) * dy
+    y = -math.sin(thg) * dx + math.cos(thg) * dy
+    with np.errstate(divide="ignore"):
+        want = np.abs(x) / (x**2 + y**2)
+    got = np.asarray(ax.lines[0].get_ydata(), dtype=float)
+    before = r.t <= docked
+    np.testing.assert_allclose(got[before], np.clip(want[before], lo, hi), rtol=1e-9)
+    assert np.isnan(got[~before]).all() and (~before).sum() > 1000
+    notes = [t.get_text() for t in ax.texts]
+    assert any(f"docked at {docked:.2f} s" in t and "V = 0" in t for t in notes), notes

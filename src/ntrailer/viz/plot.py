@@ -622,7 +622,9 @@ def draw_paths(ax: Axes, result: Result, snapshots: int = 5) -> None:
     ax.legend(loc="best", fontsize=8)
 
 
-def lyapunov_exponent(result: Result) -> tuple[FloatArray, tuple[float, float]]:
+def lyapunov_exponent(
+    result: Result, until: float | None = None
+) -> tuple[FloatArray, tuple[float, float]]:
     """``−ln V = |x| / (x² + y²)`` along the run, and the limits of its log axis.
 
     ``V = exp(−|x| / (x² + y²))`` of eq. 15 (``(x, y)``: the last trailer in the goal
@@ -630,13 +632,16 @@ def lyapunov_exponent(result: Result) -> tuple[FloatArray, tuple[float, float]]:
     a log axis reads as a flat line and a cliff; its exponent rises over a few decades
     instead (V non-increasing: the exponent non-decreasing). Computed from the errors,
     not from V, so that it does not underflow. The limits span the run's values from
-    1e-3 to 1e6 at most, with a decade's margin, rounded to whole decades.
+    1e-3 to 1e6 at most, with a decade's margin, rounded to whole decades; with
+    ``until`` (s), only the samples up to that time set them (a docked train stands at
+    the goal, where ``V`` is 0 to round-off and its exponent as large as ``1/|x|``).
     """
     e = result.errors
     r2 = e[:, 0] ** 2 + e[:, 1] ** 2
     with np.errstate(divide="ignore", invalid="ignore"):
         exponent = np.where(r2 > 0.0, np.abs(e[:, 0]) / np.where(r2 > 0.0, r2, 1.0), np.inf)
-    finite = exponent[np.isfinite(exponent) & (exponent > 0.0)]
+    shown = exponent if until is None else exponent[result.t <= until]
+    finite = shown[np.isfinite(shown) & (shown > 0.0)]
     lo, hi = 1e-3, 1e6
     if finite.size:
         lo = max(lo, 10.0 ** math.floor(math.log10(float(finite.min()))))
@@ -700,8 +705,22 @@ def run_figure(result: Result, snapshots: int = 5) -> Figure:
     a1.set_ylabel("error")
     a1.legend(fontsize=8)
     a2 = fig.add_subplot(grid[1, 1], sharex=a1)
-    exponent, (low, high) = lyapunov_exponent(result)
-    a2.semilogy(t, np.clip(exponent, low, high), color="tab:purple")
+    docked = result.summary.get("dock_time") if cfg.get("strategy") == "dock" else None
+    exponent, (low, high) = lyapunov_exponent(result, until=docked)
+    shown = np.clip(exponent, low, high)
+    if docked is not None:  # standing at the goal: V is 0, its exponent only round-off
+        shown = np.where(t <= docked, shown, np.nan)
+        a2.annotate(
+            f"docked at {docked:.2f} s: V = 0\n(the goal, to round-off)",
+            (docked, 0.5),
+            xycoords=("data", "axes fraction"),
+            xytext=(6, 0),
+            textcoords="offset points",
+            fontsize=8,
+            color="0.3",
+            va="center",
+        )
+    a2.semilogy(t, shown, color="tab:purple")
     a2.set_ylim(low, high)
     a2.set_ylabel("Lyapunov V (eq. 15):\n−ln V = |x| / (x² + y²)", fontsize=9)
     a3 = fig.add_subplot(grid[2, 1], sharex=a1)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+import ntrailer as nt
 from ntrailer.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -95,3 +96,26 @@ def test_the_controller_loop_example_runs_as_the_readme_shows(tmp_path):
     )
     assert "final position error" in out.stdout
     assert list(tmp_path.iterdir()) == []  # no figure unless one is named
+
+
+@pytest.mark.parametrize(
+    "name, known, want",
+    [
+        ("bogus", ["bounds", "gains"], None),  # three edits: no typo of either
+        ("gian", ["gains", "goal"], "gains"),
+        ("initail", ["initial", "goal"], "initial"),  # two letters swapped: one edit
+        ("--fsp", ["--fps", "--out"], "--fps"),
+        ("strategyy", ["strategy", "estimator"], "strategy"),
+    ],
+)
+def test_did_you_mean_suggests_typos_only(name, known, want):
+    """difflib's nearest name is suggested only when a few edits away (issue 26)."""
+    from ntrailer.errors import nearest_name
+
+    assert nearest_name(name, known) == want
+
+
+def test_a_controller_key_that_is_no_typo_gets_no_suggestion():
+    with pytest.raises(nt.InputError) as e:
+        nt.Controller(bogus=1)
+    assert "unknown key 'bogus'" in str(e.value) and "did you mean" not in str(e.value)

@@ -238,7 +238,7 @@ def test_a_physics_run_over_ice_is_titled_with_its_measured_slip():
 
 
 def test_the_v_panel_of_a_docked_run_ends_at_the_dock_and_says_so():
-    """Standing at the goal V is 0 to round-off: the curve ends at the dock time, a note says why."""
+    """At the goal V is 0 to round-off: the curve ends at the dock time, a note says why."""
     r = nt.simulate(strategy="dock", duration=25.0)
     docked = r.summary["dock_time"]
     assert docked is not None and docked < 20.0

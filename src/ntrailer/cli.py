@@ -56,7 +56,7 @@ class _Parser(argparse.ArgumentParser):
 
     def _did_you_mean(self, message: str) -> str:
         """`` (did you mean --duration?)`` for a mistyped flag of the command given."""
-        import difflib
+        from .errors import nearest_name
 
         if not message.startswith("unrecognized arguments:"):
             return ""
@@ -64,9 +64,9 @@ class _Parser(argparse.ArgumentParser):
         for token in message.split(":", 1)[1].split():
             name = token.split("=", 1)[0]
             if name.startswith("--") and name not in flags:
-                close = difflib.get_close_matches(name, flags, n=1, cutoff=0.75)
+                close = nearest_name(name, flags, cutoff=0.75)
                 if close:
-                    return f" (did you mean {close[0]}?)"
+                    return f" (did you mean {close}?)"
         return ""
 
     def _flags(self) -> list[str]:

@@ -69,10 +69,43 @@ class Interrupted(KeyboardInterrupt):
 def did_you_mean(name: str, known: Iterable[str]) -> str:
     """``"; did you mean 'x'?"`` for the known name closest to ``name``, or ``""``.
 
+    Closest by :mod:`difflib`, and only if it is a typo's distance away: at most two
+    edits (a letter wrong, missing, extra, or two swapped), or one for every three
+    letters of a longer ``name`` (``bogus`` is not a typo of ``bounds``: three edits).
+
     >>> did_you_mean("gian", ["gains", "goal"])
     "; did you mean 'gains'?"
+    >>> did_you_mean("bogus", ["bounds", "gains"])
+    ''
     """
+    close = nearest_name(name, known)
+    return f"; did you mean {close!r}?" if close else ""
+
+
+def nearest_name(name: str, known: Iterable[str], cutoff: float = 0.6) -> str | None:
+    """The known name ``name`` is a typo of (:func:`did_you_mean`'s rule), or None."""
     import difflib
 
-    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
-    return f"; did you mean {close[0]!r}?" if close else ""
+    close = difflib.get_close_matches(name, list(known), n=3, cutoff=cutoff)
+    typos = [c for c in close if typo_distance(name, c) <= max(2, len(name) // 3)]
+    return typos[0] if typos else None
+
+
+def typo_distance(a: str, b: str) -> int:
+    """Edits from ``a`` to ``b``: letters changed, inserted, deleted or swapped with the next.
+
+    The optimal string alignment distance (Damerau-Levenshtein without editing a
+    substring twice), case-insensitive.
+
+    >>> typo_distance("duraton", "duration"), typo_distance("initail", "initial")
+    (1, 1)
+    """
+    a, b = a.lower(), b.lower()
+    d = [[i + j if i * j == 0 else 0 for j in range(len(b) + 1)] for i in range(len(a) + 1)]
+    for i in range(1, len(a) + 1):
+        for j in range(1, len(b) + 1):
+            cost = a[i - 1] != b[j - 1]
+            d[i][j] = min(d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost)
+            if i > 1 and j > 1 and a[i - 1] == b[j - 2] and a[i - 2] == b[j - 1]:
+                d[i][j] = min(d[i][j], d[i - 2][j - 2] + 1)
+    return d[len(a)][len(b)]

@@ -1353,10 +1353,10 @@ class RunConfig:
 def _check_names(mapping: Mapping[str, Any], source: str) -> None:
     unknown = [k for k in mapping if k not in KEY and k not in IGNORED_KEYS]
     if unknown:
-        import difflib
+        from ..errors import nearest_name
 
-        close = difflib.get_close_matches(str(unknown[0]), KEYS, n=1, cutoff=0.6)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        close = nearest_name(str(unknown[0]), KEYS)
+        hint = f" (did you mean {close!r}?)" if close else ""
         raise InputError(
             f"{source}: unknown key {unknown[0]!r}{hint}; known keys: {', '.join(KEYS)}"
         )

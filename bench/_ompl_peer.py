@@ -66,7 +66,7 @@ def peer_plan(config: Any, q0: Any, time_max: float, threshold: float = 0.5) -> 
         for i in range(n):
             if abs(qa[2 + i] - qa[3 + i]) > bmax[i]:
                 return False
-        return bool(train_free(qa, L, Lh, w, f, r, *packed, clearance))
+        return bool(train_free(qa, L, Lh, w, f, r, packed, clearance))
 
     def propagate(start: Any, control: Any, duration: float, out: Any) -> None:
         for j in range(m):

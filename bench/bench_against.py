@@ -107,8 +107,10 @@ def main() -> None:
         pick = max if higher_is_better else min
         new, old_v = pick(figures["new"]), pick(figures["old"])
         results[case] = {"new": new, "old": old_v, "ratio": new / old_v, "unit": UNITS[case]}
-        print(f"{case:10s} new {new:.4g} {UNITS[case]}  old {old_v:.4g}  new/old {new / old_v:.3f}",
-              flush=True)
+        print(
+            f"{case:10s} new {new:.4g} {UNITS[case]}  old {old_v:.4g}  new/old {new / old_v:.3f}",
+            flush=True,
+        )
     print(json.dumps(results))
 
 

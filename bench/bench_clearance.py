@@ -24,21 +24,19 @@ from ntrailer.model import geometry as g
 
 
 @jit
-def _loop_clearance(Q, L, Lh, w, f, r, verts, starts, pbound, circles, ids, bounds):
+def _loop_clearance(Q, L, Lh, w, f, r, yard):
     s = 0.0
     for k in range(Q.shape[0]):
-        d, _, _ = g.train_clearance(
-            Q[k], L, Lh, w, f, r, verts, starts, pbound, circles, ids, bounds
-        )
+        d, _, _ = g.train_clearance(Q[k], L, Lh, w, f, r, yard)
         s += d
     return s
 
 
 @jit
-def _loop_free(Q, L, Lh, w, f, r, verts, starts, pbound, circles, ids, bounds, c):
+def _loop_free(Q, L, Lh, w, f, r, yard, c):
     s = 0
     for k in range(Q.shape[0]):
-        s += g.train_free(Q[k], L, Lh, w, f, r, verts, starts, pbound, circles, ids, bounds, c)
+        s += g.train_free(Q[k], L, Lh, w, f, r, yard, c)
     return s
 
 
@@ -65,7 +63,7 @@ def main() -> None:
         Q[:, 2:] = rng.uniform(-np.pi, np.pi, (a.states, 1)) + rng.uniform(
             -0.5, 0.5, (a.states, n + 1)
         )
-        args = (L, Lh, w, f, r, *packed)
+        args = (L, Lh, w, f, r, packed)
         _loop_clearance(Q[:2], *args)
         _loop_free(Q[:2], *args, c.yard.clearance)
         keep = c.yard.clearance

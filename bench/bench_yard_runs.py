@@ -69,7 +69,7 @@ def least_clearance(states: np.ndarray, config: RunConfig) -> float:
         w,
         f,
         r,
-        *config.yard.pack(),
+        config.yard.pack(),
     )
     return float(np.min(d[:, 0]))
 

@@ -90,7 +90,7 @@ def starts(config: RunConfig, count: int, spread: float, seed: int) -> list[tupl
         q = base.copy()
         q[:2] += rng.uniform(-spread, spread, 2)
         q[2:] = base[-1] + rng.uniform(-0.3, 0.3)
-        d, _, _ = train_clearance(q, L, Lh, w, f, r, *packed)
+        d, _, _ = train_clearance(q, L, Lh, w, f, r, packed)
         if d >= max(config.yard.clearance, 1e-9):
             out.append(tuple(float(v) for v in q))
     return out

@@ -54,7 +54,7 @@ def test_the_module_graph_has_no_cycle():
             if d.startswith(m + "."):
                 continue
             if state.get(d) == 1:
-                raise AssertionError("import cycle: " + " -> ".join(stack[stack.index(d):] + [d]))
+                raise AssertionError("import cycle: " + " -> ".join(stack[stack.index(d) :] + [d]))
             if d not in state:
                 visit(d)
         stack.pop()

@@ -67,7 +67,8 @@ def test_the_same_summaries_and_phases(runs):
             new = meta[name]["summary"]
             assert new["dock_time"] == old["summary"]["dock_time"], name
             assert new["docked"] == old["summary"]["docked"], name
-            assert math.isclose(new["final_position_error"],
-                                old["summary"]["final_position_error"], rel_tol=1e-6), name
+            assert math.isclose(
+                new["final_position_error"], old["summary"]["final_position_error"], rel_tol=1e-6
+            ), name
             continue
         _equal_summary(meta[name]["summary"], old["summary"], f"{name}: ")

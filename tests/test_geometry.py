@@ -50,7 +50,7 @@ def unit_rects(q, vehicle, fp):
 def compiled(yard, q, vehicle, fp):
     w, f, r = fp.arrays()
     return g.train_clearance(
-        np.asarray(q, float), np.array(vehicle.L), np.array(vehicle.Lh), w, f, r, *yard.pack()
+        np.asarray(q, float), np.array(vehicle.L), np.array(vehicle.Lh), w, f, r, yard.pack()
     )
 
 
@@ -178,7 +178,7 @@ def test_folded_train_hits_itself_and_neighbours_do_not_count():
     assert rects[0].intersection(rects[2]).area > 0
     assert g.clearance(empty, folded, vehicle.L, vehicle.Lh, fp) == (0.0, 0, g.self_code(2))
     w, f, r = fp.arrays()
-    args = (np.array(vehicle.L), np.array(vehicle.Lh), w, f, r, *empty.pack())
+    args = (np.array(vehicle.L), np.array(vehicle.Lh), w, f, r, empty.pack())
     assert not g.train_free(folded, *args, 0.0)
     assert g.train_free(straight, *args, 0.0)
 
@@ -192,7 +192,7 @@ def test_train_free_agrees_with_the_distance():
         bounds=(-10, 10, -8, 8),
     )
     w, f, r = fp.arrays()
-    args = (np.array(vehicle.L), np.array(vehicle.Lh), w, f, r, *yard.pack())
+    args = (np.array(vehicle.L), np.array(vehicle.Lh), w, f, r, yard.pack())
     for _ in range(300):
         q = np.r_[rng.uniform(-8, 8, 2), rng.uniform(-3, 3), 0, 0]
         q[3:] = q[2] + rng.uniform(-0.5, 0.5, 2)
@@ -275,7 +275,7 @@ def test_states_free_stops_at_the_first_state_that_is_not_free():
     fp = g.Footprint.default(vehicle.L, vehicle.Lh)
     yard = g.Yard.from_obstacles([{"circle": [0.0, 0.0, 1.0]}], bounds=(-12, 12, -12, 12))
     w, f, r = fp.arrays()
-    args = (np.array(vehicle.L), np.array(vehicle.Lh), w, f, r, *yard.pack())
+    args = (np.array(vehicle.L), np.array(vehicle.Lh), w, f, r, yard.pack())
     for _ in range(50):
         # a straight drive past (or through) the circle, heading +x
         y = rng.uniform(-4, 4)

@@ -51,7 +51,7 @@ def _every_sample_clearance(states: np.ndarray, config: RunConfig) -> float:
     w, f, r = (np.ascontiguousarray(a, dtype=float) for a in config.footprint.arrays())
     L, Lh = np.array(veh.L, dtype=float), np.array(veh.Lh, dtype=float)
     Q = np.ascontiguousarray(states, dtype=float)
-    return float(states_clearance(Q, L, Lh, w, f, r, *config.yard.pack())[:, 0].min())
+    return float(states_clearance(Q, L, Lh, w, f, r, config.yard.pack())[:, 0].min())
 
 
 def _clear(states: np.ndarray, config: RunConfig) -> None:

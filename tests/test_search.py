@@ -470,8 +470,11 @@ def test_the_turn_term_is_the_least_over_every_start_it_prunes() -> None:
         plan_for(config)
     finally:
         K.search = searchplan.K.search = original
-    q0, TP, _, TG, *_rest = cap["args"]
-    H, H3, HG = cap["args"][19:22]
+    import inspect
+
+    names = inspect.signature(getattr(original, "py_func", original)).parameters
+    given = dict(zip(names, cap["args"], strict=True))  # the search's arguments by name
+    q0, TP, TG, H, H3, HG = (given[k] for k in ("q0", "TP", "TG", "H", "H3", "HG"))
     HG = HG.copy()
     HG[10] = 1.0
     rng = np.random.default_rng(5)

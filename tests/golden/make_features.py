@@ -31,17 +31,30 @@ ARRAYS = ("t", "state", "tractor_input", "trailer_command", "slip_estimate", "tr
 LIMITS = dict(u_max=1.0, w_max=4.0, du_max=2.0, dw_max=20.0)
 
 CASES: dict[str, dict] = {
-    "dock_limits": dict(strategy="dock", initial=(1.0, 1.0, 0.5, 0.5, 0.5, 0.5), duration=25.0,
-                        **LIMITS),
-    "dock_behind": dict(strategy="dock", initial=(-1.5, 0.5, 0.0, 0.0, 0.0, 0.0),
-                        duration=30.0, **LIMITS),
-    "dock_car": dict(strategy="dock", wheelbase=0.4, steer_max=0.5, steer_rate_max=0.6,
-                     initial=(1.0, -1.0, 0.0, 0.0, 0.0, 0.0), duration=40.0, u_max=0.5,
-                     du_max=1.0),
-    "safe_slip": dict(strategy="safe", initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0),
-                      slip="pulse:2,3,0.1,0.05", estimator="model", duration=20.0),
-    "follow_cusp": dict(strategy="follow", path=str(PATHS / "cusp.csv"), duration=30.0,
-                        **LIMITS),
+    "dock_limits": dict(
+        strategy="dock", initial=(1.0, 1.0, 0.5, 0.5, 0.5, 0.5), duration=25.0, **LIMITS
+    ),
+    "dock_behind": dict(
+        strategy="dock", initial=(-1.5, 0.5, 0.0, 0.0, 0.0, 0.0), duration=30.0, **LIMITS
+    ),
+    "dock_car": dict(
+        strategy="dock",
+        wheelbase=0.4,
+        steer_max=0.5,
+        steer_rate_max=0.6,
+        initial=(1.0, -1.0, 0.0, 0.0, 0.0, 0.0),
+        duration=40.0,
+        u_max=0.5,
+        du_max=1.0,
+    ),
+    "safe_slip": dict(
+        strategy="safe",
+        initial=(-1.0, 1.0, 0.0, 0.0, 0.0, 0.0),
+        slip="pulse:2,3,0.1,0.05",
+        estimator="model",
+        duration=20.0,
+    ),
+    "follow_cusp": dict(strategy="follow", path=str(PATHS / "cusp.csv"), duration=30.0, **LIMITS),
     "agv": dict(load_preset("agv"), duration=15.0),
     "truck_ocp": dict(load_preset("truck")),
     "mujoco": dict(plant="mujoco", duration=1.0, patch=((0.0, 0.5, -1.0, 1.0, 0.1),)),
@@ -49,8 +62,10 @@ CASES: dict[str, dict] = {
 
 LANE_STARTS = [(x, y, th) for x in (-1.5, 0.0, 1.5) for y in (-1.0, 1.0) for th in (0.0, 0.8)]
 LANE_CASES = {
-    strategy: [dict(strategy=strategy, initial=(x, y, th, th, th, th), duration=8.0, **LIMITS)
-               for x, y, th in LANE_STARTS]
+    strategy: [
+        dict(strategy=strategy, initial=(x, y, th, th, th, th), duration=8.0, **LIMITS)
+        for x, y, th in LANE_STARTS
+    ]
     for strategy in ("paper", "safe", "dock")
 }
 
@@ -120,8 +135,9 @@ def run_cases() -> tuple[dict[str, np.ndarray], dict]:
 def main() -> None:
     arrays, meta = run_cases()
     np.savez_compressed(HERE / "features.npz", **arrays)
-    (HERE / "features.json").write_text(json.dumps(meta, indent=1, sort_keys=True,
-                                                   default=str) + "\n")
+    (HERE / "features.json").write_text(
+        json.dumps(meta, indent=1, sort_keys=True, default=str) + "\n"
+    )
     print(f"{len(arrays)} arrays, {len(meta)} runs")
 
 

@@ -241,4 +241,3 @@ def lyapunov(x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
     nz = r2 > 0.0
     out[nz] = np.exp(-np.abs(x[nz]) / r2[nz])
     return out
-

@@ -191,8 +191,10 @@ class Layout:
 
     def markdown(self) -> str:
         """The layout as a Markdown table: slots, field, what it holds, unit."""
-        rows = [f"| slots ({self.symbol or self.prefix[:-1]}) | field | holds | unit |",
-                "|---|---|---|---|"]
+        rows = [
+            f"| slots ({self.symbol or self.prefix[:-1]}) | field | holds | unit |",
+            "|---|---|---|---|",
+        ]
         at = 0
         for f in self.fields:
             size = f.length()
@@ -336,8 +338,12 @@ PARAMETERS_FIXED = Layout(
             ("olw", 1, "rad/s", "a constant open-loop ω_0"),
             ("olu", 1, "m/s", "a constant open-loop u_0"),
         ),
-        Field("safe", SAFE.fixed_size, "m, rad, m/s…",
-              "the approach of safe and dock (`SAFE_` fields)"),
+        Field(
+            "safe",
+            SAFE.fixed_size,
+            "m, rad, m/s…",
+            "the approach of safe and dock (`SAFE_` fields)",
+        ),
         Field("dock", DOCK.fixed_size, "m, rad, m/s…", "the dock's parameters (`DOCKING_` fields)"),
         *_fields(
             ("car", 1, "", "1: a car-like tractor's constraints are enforced"),
@@ -345,8 +351,12 @@ PARAMETERS_FIXED = Layout(
             ("phimax", 1, "rad", "its steering limit φ_max"),
             ("phirate", 1, "rad/s", "its steering-rate limit (inf: none)"),
         ),
-        Field("track", SAFE.fixed_size, "m, rad, m/s…",
-              "the approach's parameters for follow's forward sections (`SAFE_` fields)"),
+        Field(
+            "track",
+            SAFE.fixed_size,
+            "m, rad, m/s…",
+            "the approach's parameters for follow's forward sections (`SAFE_` fields)",
+        ),
         *_fields(
             ("rev", 1, "", "1: the dock reverses by the LQ steering feedback (car-like)"),
             ("plan", 1, "", "1: the dock tracks a planned manoeuvre (table T)"),
@@ -358,9 +368,13 @@ PARAMETERS_FIXED = Layout(
         ),
     ),
     tail=(
-        Field("gains", lambda s: s["n"] + 3, "1/m², 1/m, 1",
-              "the LQ reverse's gains K on (y_n, θ_0 − θ_d … θ_n − θ_d, κ); zeros if unused",
-              "n + 3"),
+        Field(
+            "gains",
+            lambda s: s["n"] + 3,
+            "1/m², 1/m, 1",
+            "the LQ reverse's gains K on (y_n, θ_0 − θ_d … θ_n − θ_d, κ); zeros if unused",
+            "n + 3",
+        ),
     ),
     symbol="P",
 )
@@ -382,6 +396,7 @@ def parameters() -> Layout:
     fixed = PARAMETERS_FIXED
     return Layout(fixed.name, fixed.prefix, fixed.fields + keyed, fixed.tail, fixed.symbol)
 
+
 # --- the controller's state S ------------------------------------------------------------
 STATE = Layout(
     "controller state",
@@ -399,8 +414,12 @@ STATE = Layout(
         ("un", 1, "m/s", "last trailer's command u_n = law − δ̂"),
         ("wantw", 1, "rad/s", "tractor command ω_0 before the limits"),
         ("wantu", 1, "m/s", "tractor command u_0 before the limits"),
-        ("ptime", 1, "s",
-         "time the final manoeuvre began (park, reverse, plan; NaN until then; 0: paper)"),
+        (
+            "ptime",
+            1,
+            "s",
+            "time the final manoeuvre began (park, reverse, plan; NaN until then; 0: paper)",
+        ),
         ("phi", 1, "rad", "a car-like tractor's steering angle φ"),
         # the measurement gate (controller.gate_into; docs/faults.md)
         ("kgate", 1, "", "the sample count k at which the gate last ran (−1: never)"),
@@ -416,22 +435,52 @@ STATE = Layout(
         ("nstop", 1, "", "controlled stops"),
         ("rej", 1, "", "entries rejected in the last step"),
         ("step", 1, "s", "the last step's real elapsed time"),
-        ("innovp", 1, "m", "the last step's innovation in position (a bound on it where "
-         "the gate did not predict: controller.within_gate)"),
+        (
+            "innovp",
+            1,
+            "m",
+            "the last step's innovation in position (a bound on it where "
+            "the gate did not predict: controller.within_gate)",
+        ),
         ("innova", 1, "rad", "the last step's worst innovation in a heading (or a bound)"),
-        ("short", 1, "s", "how long the stopped dock has measured the last trailer short of "
-         "the goal's line (strategy.stop_resumes)"),
+        (
+            "short",
+            1,
+            "s",
+            "how long the stopped dock has measured the last trailer short of "
+            "the goal's line (strategy.stop_resumes)",
+        ),
     ),
     tail=(
-        Field("qprev", lambda s: s["m"], "m, m, rad…",
-              "previous measurement q(k−1), unwrapped", "n + 3"),
-        Field("joint_offsets", lambda s: s["n"], "rad",
-              "the multiple of 2π that puts β_i(0) in (−π, π]", "n"),
-        Field("ring", lambda s: 4 * (s["delay"] + 1), "rad/s, m/s",
-              "the estimators' ring, a slot per sample k mod (D + 1): applied (ω_0, u_0), "
-              "commanded (ω_n, u_n)", "4 (D + 1)"),
-        Field("gate_estimate", lambda s: s["m"], "m, m, rad…",
-              "the gate's estimate q̂ (controller.gate_offset)", "n + 3"),
+        Field(
+            "qprev",
+            lambda s: s["m"],
+            "m, m, rad…",
+            "previous measurement q(k−1), unwrapped",
+            "n + 3",
+        ),
+        Field(
+            "joint_offsets",
+            lambda s: s["n"],
+            "rad",
+            "the multiple of 2π that puts β_i(0) in (−π, π]",
+            "n",
+        ),
+        Field(
+            "ring",
+            lambda s: 4 * (s["delay"] + 1),
+            "rad/s, m/s",
+            "the estimators' ring, a slot per sample k mod (D + 1): applied (ω_0, u_0), "
+            "commanded (ω_n, u_n)",
+            "4 (D + 1)",
+        ),
+        Field(
+            "gate_estimate",
+            lambda s: s["m"],
+            "m, m, rad…",
+            "the gate's estimate q̂ (controller.gate_offset)",
+            "n + 3",
+        ),
         Field("gate_raw", lambda s: s["m"], "m, m, rad…", "the last raw measurement", "n + 3"),
         Field("segment", 1, "", "strategy follow: the last trailer's path segment", "1"),
     ),
@@ -603,8 +652,17 @@ ENV = Layout(
 """The Gymnasium env's compiled parameters (:mod:`ntrailer.envs._gym`)."""
 
 FIXED_LAYOUTS: tuple[Layout, ...] = (
-    STATE, SAFE, DOCK, ACCUMULATOR, METRIC_ROW, RECORD, LANE_PARAMETERS, LANE_LIMITS, GOAL,
-    GOAL_FRAME, ENV,
+    STATE,
+    SAFE,
+    DOCK,
+    ACCUMULATOR,
+    METRIC_ROW,
+    RECORD,
+    LANE_PARAMETERS,
+    LANE_LIMITS,
+    GOAL,
+    GOAL_FRAME,
+    ENV,
 )
 
 
@@ -633,8 +691,12 @@ SEARCH = Layout(
         ("tol", 1, "m, rad", "connector: the end within this of the goal (m, rad) and every joint"),
         ("ncmd", 1, "", "curvature targets per direction (odd)"),
         ("conb", 1, "rad", "connector: tried where every joint is within this (rad)"),
-        ("cony", 1, "rad",
-         "connector: and the lateral offset within this times x, the heading this (rad)"),
+        (
+            "cony",
+            1,
+            "rad",
+            "connector: and the lateral offset within this times x, the heading this (rad)",
+        ),
     ),
     symbol="S",
 )
@@ -649,15 +711,36 @@ def layouts() -> tuple[Layout, ...]:
 
 # --- codes ---------------------------------------------------------------------------------
 CODES: dict[str, dict[str, int]] = {
-    "PHASE_": {"undecided": -1, "approach": 0, "park": 1, "reverse": 2, "stop": 3,
-               "forward": 4, "plan": 5},
+    "PHASE_": {
+        "undecided": -1,
+        "approach": 0,
+        "park": 1,
+        "reverse": 2,
+        "stop": 3,
+        "forward": 4,
+        "plan": 5,
+    },
     "STRATEGY_": {"paper": 0, "safe": 1, "dock": 2, "follow": 3},
     "ESTIMATOR_": {"none": 0, "paper": 1, "model": 2},
     "LAW_": {"paper": 0, "normalized": 1},
-    "SLIP_": {"none": 0, "paper": 1, "constant": 2, "step": 3, "pulse": 4, "sine": 5,
-              "table_step": 6, "table_stage": 7},
-    "STATUS_": {"ok": 0, "stopped_on_jackknife": 1, "non_finite": 2, "diverged": 3,
-                "unstable": 4, "no_plan": 5},
+    "SLIP_": {
+        "none": 0,
+        "paper": 1,
+        "constant": 2,
+        "step": 3,
+        "pulse": 4,
+        "sine": 5,
+        "table_step": 6,
+        "table_stage": 7,
+    },
+    "STATUS_": {
+        "ok": 0,
+        "stopped_on_jackknife": 1,
+        "non_finite": 2,
+        "diverged": 3,
+        "unstable": 4,
+        "no_plan": 5,
+    },
     "LANE_": {"step_into": 0, "chain": 1, "stop": 2, "approach": 3},
 }
 """Named codes, by the prefix of their constants; the names are the user-facing ones."""

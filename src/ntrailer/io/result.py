@@ -341,7 +341,7 @@ class Result:
         w, f, r = self.footprint.arrays()
         L, Lh = np.array(self.vehicle.L), np.array(self.vehicle.Lh)
         Q = np.array(self.state, dtype=float)  # a writable copy (one compiled version)
-        return np.asarray(states_clearance(Q, L, Lh, w, f, r, *yard.pack()))
+        return np.asarray(states_clearance(Q, L, Lh, w, f, r, yard.pack()))
 
     @property
     def goal(self) -> tuple[float, float, float]:

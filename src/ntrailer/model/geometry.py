@@ -688,12 +688,14 @@ def _centre(C, i):
 
 
 @jit
-def _clearance_of(C, verts, starts, pbound, circles, ids, bounds, limit, self_check):
+def _clearance_of(C, yard, limit, self_check):
     """The least distance of the rectangles ``C`` to the yard (and self-overlap).
 
-    Returns ``(distance, unit, obstacle code)``; stops as soon as a distance < ``limit``
-    is found (``limit = -inf``: the exact least over everything).
+    ``yard``: the :class:`PackedYard`. Returns ``(distance, unit, obstacle code)``;
+    stops as soon as a distance < ``limit`` is found (``limit = -inf``: the exact least
+    over everything).
     """
+    verts, starts, pbound, circles, ids, bounds = yard
     m = C.shape[0]
     k = starts.shape[0] - 1
     best, bu, bo = math.inf, -1, -(2**31)
@@ -746,7 +748,7 @@ def _clearance_of(C, verts, starts, pbound, circles, ids, bounds, limit, self_ch
 
 
 @jit
-def train_clearance(q, L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds):
+def train_clearance(q, L, Lh, width, front, rear, yard):
     """The train's exact least distance to the yard: ``(distance, unit, obstacle)``.
 
     ``distance`` (m) is the least distance from any unit's rectangle to any obstacle
@@ -763,18 +765,16 @@ def train_clearance(q, L, Lh, width, front, rear, verts, starts, pbound, circles
         Joint lengths (m).
     width, front, rear : ndarray, shape (n + 1,)
         The footprint (:meth:`Footprint.arrays`) (m).
-    verts, starts, pbound, circles, ids, bounds
+    yard : PackedYard
         The packed yard (:meth:`Yard.pack`).
     """
     C = np.empty((width.shape[0], 4, 2))
     _corners_into(q, L, Lh, width, front, rear, C)
-    return _clearance_of(C, verts, starts, pbound, circles, ids, bounds, -math.inf, True)
+    return _clearance_of(C, yard, -math.inf, True)
 
 
 @jit
-def train_free(
-    q, L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds, clearance
-):
+def train_free(q, L, Lh, width, front, rear, yard, clearance):
     """True when every unit keeps ``clearance`` (m) from the yard and the train is not folded.
 
     The planner's check: the same exact distances as :func:`train_clearance`, stopping
@@ -782,21 +782,19 @@ def train_free(
     """
     C = np.empty((width.shape[0], 4, 2))
     _corners_into(q, L, Lh, width, front, rear, C)
-    d, _, _ = _clearance_of(C, verts, starts, pbound, circles, ids, bounds, clearance, True)
+    d, _, _ = _clearance_of(C, yard, clearance, True)
     return d >= clearance and d > 0.0
 
 
 @jit
-def states_clearance(Q, L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds):
+def states_clearance(Q, L, Lh, width, front, rear, yard):
     """:func:`train_clearance` of every row of ``Q`` (shape (K, n + 3)): (K, 3) array.
 
     Columns: distance (m), unit, obstacle code, as :func:`train_clearance` returns them.
     """
     out = np.empty((Q.shape[0], 3))
     for k in range(Q.shape[0]):
-        d, u, o = train_clearance(
-            Q[k], L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds
-        )
+        d, u, o = train_clearance(Q[k], L, Lh, width, front, rear, yard)
         out[k, 0] = d
         out[k, 1] = u
         out[k, 2] = o
@@ -804,18 +802,14 @@ def states_clearance(Q, L, Lh, width, front, rear, verts, starts, pbound, circle
 
 
 @jit
-def states_free(
-    Q, L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds, clearance
-):
+def states_free(Q, L, Lh, width, front, rear, yard, clearance):
     """The first row of ``Q`` (shape (K, n + 3)) that is not :func:`train_free`; -1 if none.
 
     A motion primitive's check: its states in order, stopping at the first that comes
     closer than ``clearance`` (m) to the yard or folds the train onto itself.
     """
     for k in range(Q.shape[0]):
-        if not train_free(
-            Q[k], L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds, clearance
-        ):
+        if not train_free(Q[k], L, Lh, width, front, rear, yard, clearance):
             return k
     return -1
 
@@ -841,7 +835,7 @@ def clearance(
         w,
         f,
         r,
-        *packed,
+        packed,
     )
     return float(d), int(u), int(o)
 
@@ -885,13 +879,13 @@ def yard_array(yard: Yard, footprint: Footprint) -> FloatArray:
 def yard_views(Y):
     """The packed arrays of a :func:`yard_array` row, the int arrays copied.
 
-    ``(width, front, rear, verts, starts, pbound, circles, ids, bounds)``; empty ones
+    ``(width, front, rear, packed)``, ``packed`` a :class:`PackedYard`; empty ones
     when ``Y[0] == 0`` (no yard).
     """
     if Y.shape[0] == 0 or Y[0] == 0.0:
         e = np.empty(0)
         z = np.empty(0, dtype=np.int64)
-        return e, e, e, np.empty((0, 2)), z, np.empty((0, 4)), np.empty((0, 3)), z, e
+        return e, e, e, PackedYard(np.empty((0, 2)), z, np.empty((0, 4)), np.empty((0, 3)), z, e)
     k, c, V, m = int(Y[1]), int(Y[2]), int(Y[3]), int(Y[4])
     o = 5
     bounds = Y[o : o + 4].copy()
@@ -913,7 +907,7 @@ def yard_views(Y):
     ids = np.empty(k + c, dtype=np.int64)
     for i in range(k + c):
         ids[i] = int(Y[o + i])
-    return width, front, rear, verts, starts, pbound, circles, ids, bounds
+    return width, front, rear, PackedYard(verts, starts, pbound, circles, ids, bounds)
 
 
 @jit
@@ -934,10 +928,8 @@ def clearance_sample(clr, q, t, L, Lh, views):
     lengths (m). The least distance is kept with its unit, obstacle and first time;
     a distance of 0 (an overlap) marks the run as a collision.
     """
-    width, front, rear, verts, starts, pbound, circles, ids, bounds = views
-    d, u, o = train_clearance(
-        q, L, Lh, width, front, rear, verts, starts, pbound, circles, ids, bounds
-    )
+    width, front, rear, packed = views
+    d, u, o = train_clearance(q, L, Lh, width, front, rear, packed)
     if d < clr[0]:
         clr[0] = d
         clr[1] = u

@@ -37,7 +37,7 @@ def least_clearance(
     packed = yard.pack()
     best = (math.inf, -1, -1, -1)
     for k, q in enumerate(np.asarray(states, dtype=float)):
-        d, u, o = train_clearance(np.ascontiguousarray(q), L, Lh, w, f, r, *packed)
+        d, u, o = train_clearance(np.ascontiguousarray(q), L, Lh, w, f, r, packed)
         if d < best[0]:
             best = (float(d), int(u), int(o), k)
     return best

@@ -315,7 +315,7 @@ class PlanKeeper:
             fp = np.ascontiguousarray(np.array(config.footprint.arrays()))
             veh = config.vehicle
             L, Lh = np.array(veh.L, dtype=float), np.array(veh.Lh, dtype=float)
-            d = train_clearance(np.asarray(qm, float), L, Lh, fp[0], fp[1], fp[2], *yard.pack())[0]
+            d = train_clearance(np.asarray(qm, float), L, Lh, fp[0], fp[1], fp[2], yard.pack())[0]
             if CLEARANCE_FLOOR * yard.clearance <= d < yard.clearance:
                 yard = replace(yard, clearance=float(d) * (1.0 - 1e-9))
         lim = config.limits

@@ -155,7 +155,7 @@ def rk4(
 
 
 @jit
-def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, Y0, Y1, Y2, Y3, Y4, Y5):
+def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, yard):
     """Whether the step from ``cur`` to ``nxt`` keeps clearance ``c`` (m), continuously.
 
     ``GS = (d, s)``: the exact clearance ``d`` of the last state checked by the yard's
@@ -171,22 +171,22 @@ def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, Y0, Y1, Y2, Y3, Y4, Y5
     GS[1] += delta
     if not last and GS[0] - GS[1] >= c:
         return True
-    d, _, _ = train_clearance(nxt, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
+    d, _, _ = train_clearance(nxt, L, Lh, FP[0], FP[1], FP[2], yard)
     since = GS[1] - delta  # how far any point can have moved from the last check to cur
     before = GS[0] - since  # the bound at cur; if too low, cur's exact value
     if before < c + 0.5 * delta and since > 0.0:  # (since = 0: GS[0] is cur's, exactly)
-        before, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
+        before, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], yard)
     GS[0] = d
     GS[1] = 0.0
     if d <= 0.0 or min(before, d) < c:
         return False
     if min(before, d) >= c + 0.5 * delta:
         return True
-    return _between(cur, nxt, before, d, c, L, Lh, FP, RHO, A0, A1, Y0, Y1, Y2, Y3, Y4, Y5) >= 0.0
+    return _between(cur, nxt, before, d, c, L, Lh, FP, RHO, A0, A1, yard) >= 0.0
 
 
 @jit
-def _between(cur, nxt, da, db, c, L, Lh, FP, RHO, A0, A1, Y0, Y1, Y2, Y3, Y4, Y5):
+def _between(cur, nxt, da, db, c, L, Lh, FP, RHO, A0, A1, yard):
     """How far beyond ``c`` the step from ``cur`` (clearance ``da``) to ``nxt`` (``db``) stays.
 
     The plan's reference runs linearly between its fine states
@@ -210,9 +210,7 @@ def _between(cur, nxt, da, db, c, L, Lh, FP, RHO, A0, A1, Y0, Y1, Y2, Y3, Y4, Y5
             a = k / pieces
             for j in range(m):
                 q[j] = cur[j] + a * (nxt[j] - cur[j])
-            D[k * stride], _, _ = train_clearance(
-                q, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5
-            )
+            D[k * stride], _, _ = train_clearance(q, L, Lh, FP[0], FP[1], FP[2], yard)
             if D[k * stride] < c:
                 return -1.0
         worst = math.inf
@@ -268,12 +266,7 @@ def primitive(
     BMAX,
     KG,
     KC,
-    Y0,
-    Y1,
-    Y2,
-    Y3,
-    Y4,
-    Y5,
+    yard,
     OUT,
     PATH,
     keep,
@@ -317,9 +310,7 @@ def primitive(
             if abs(nxt[2 + i] - nxt[3 + i]) > BMAX[i]:
                 return False, c1, k, 0.0
         last = k == steps - 1
-        if not _guard(
-            cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[SR_CLEAR], Y0, Y1, Y2, Y3, Y4, Y5
-        ):
+        if not _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[SR_CLEAR], yard):
             return False, c1, k, 0.0
         if keep:  # the state, the tractor's curvature and speed per metre, the step
             for j in range(m):
@@ -361,12 +352,7 @@ def connector(
     BMAX,
     KG,
     KC,
-    Y0,
-    Y1,
-    Y2,
-    Y3,
-    Y4,
-    Y5,
+    yard,
     PATH,
     keep,
     END,
@@ -417,9 +403,7 @@ def connector(
             if abs(nxt[2 + i] - nxt[3 + i]) > BMAX[i]:
                 return False, k
         last = h < h0  # the step onto the goal's line
-        if not _guard(
-            cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[SR_CLEAR], Y0, Y1, Y2, Y3, Y4, Y5
-        ):
+        if not _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[SR_CLEAR], yard):
             return False, k
         if keep:
             for j in range(m):
@@ -438,7 +422,7 @@ def connector(
                 break
     for j in range(m):
         END[j] = cur[j]
-    d, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
+    d, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], yard)
     if d <= 0.0 or d < S[SR_CLEAR]:  # the end, and the train against itself
         return False, k
     x, y, e = goal_frame(cur, goal)
@@ -452,9 +436,7 @@ def connector(
 
 
 @jit
-def exit_path(
-    qg, s1, kappa, psi, cap, S, G, L, Lh, FP, RHO, BMAX, KF, Y0, Y1, Y2, Y3, Y4, Y5, PATH
-):
+def exit_path(qg, s1, kappa, psi, cap, S, G, L, Lh, FP, RHO, BMAX, KF, yard, PATH):
     """Drive **forward** out of the goal ``qg``: straight, a turn, then straighten the train.
 
     The kinematics (eqs. 1-4) are driftless, so this path run backwards is a reverse
@@ -484,7 +466,7 @@ def exit_path(
     cur = qg.copy()
     nxt = np.empty(m)
     c = 0.0
-    d_prev, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
+    d_prev, _, _ = train_clearance(cur, L, Lh, FP[0], FP[1], FP[2], yard)
     margin = d_prev - clear
     th0 = qg[2]
     sg = 1.0 if kappa >= 0.0 else -1.0
@@ -513,13 +495,13 @@ def exit_path(
         for i in range(n):
             if abs(nxt[2 + i] - nxt[3 + i]) > BMAX[i]:
                 return False, k, margin
-        d, _, _ = train_clearance(nxt, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
+        d, _, _ = train_clearance(nxt, L, Lh, FP[0], FP[1], FP[2], yard)
         delta = 1.05 * _moved(cur, nxt, L, Lh, RHO, A0, A1)
         mg = min(d_prev, d) - 0.5 * delta - clear
         if d <= 0.0 or min(d_prev, d) < clear:
             return False, k, margin
         if mg < 0.0:  # the bound of the whole step is not enough: its pieces, exactly
-            args = (L, Lh, FP, RHO, A0, A1, Y0, Y1, Y2, Y3, Y4, Y5)
+            args = (L, Lh, FP, RHO, A0, A1, yard)
             mg = _between(cur, nxt, d_prev, d, clear, *args)
             if mg < 0.0:
                 return False, k, margin
@@ -695,7 +677,7 @@ def grid_distance(FREE, SEEDS, cell):
 
 
 @jit
-def pose_free(nx, ny, nt, x0, y0, cell, L, Lh, FP, clear, Y0, Y1, Y2, Y3, Y4, Y5):
+def pose_free(nx, ny, nt, x0, y0, cell, L, Lh, FP, clear, yard):
     """Which ``(x, y, θ)`` cells of the last trailer hold the **straight** train clear.
 
     Cell ``(i, j, k)``: the last trailer's axle at the centre of the square ``(i, j)`` of
@@ -713,9 +695,7 @@ def pose_free(nx, ny, nt, x0, y0, cell, L, Lh, FP, clear, Y0, Y1, Y2, Y3, Y4, Y5
             q[0] = x0 + (i + 0.5) * cell
             for j in range(ny):
                 q[1] = y0 + (j + 0.5) * cell
-                FREE[i, j, k] = train_free(
-                    q, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5, clear
-                )
+                FREE[i, j, k] = train_free(q, L, Lh, FP[0], FP[1], FP[2], yard, clear)
     return FREE
 
 
@@ -784,12 +764,7 @@ def search(
     BMAX,
     KG,
     KC,
-    Y0,
-    Y1,
-    Y2,
-    Y3,
-    Y4,
-    Y5,
+    yard,
     H,
     H3,
     HG,
@@ -837,7 +812,7 @@ def search(
     NDIR[0] = 0
     NPAR[0] = -1
     NTGT[0] = 0.0
-    NCL[0], _, _ = train_clearance(q0, L, Lh, FP[0], FP[1], FP[2], Y0, Y1, Y2, Y3, Y4, Y5)
+    NCL[0], _, _ = train_clearance(q0, L, Lh, FP[0], FP[1], FP[2], yard)
     G_[0] = 0.0
     count = 1
     heap = [(S[SR_EPS] * heuristic(q0, TP, TG, H, H3, HG), 0)]
@@ -884,12 +859,7 @@ def search(
                 BMAX,
                 KG,
                 KC,
-                Y0,
-                Y1,
-                Y2,
-                Y3,
-                Y4,
-                Y5,
+                yard,
                 dummy,
                 False,
                 end,
@@ -927,12 +897,7 @@ def search(
                     BMAX,
                     KG,
                     KC,
-                    Y0,
-                    Y1,
-                    Y2,
-                    Y3,
-                    Y4,
-                    Y5,
+                    yard,
                     out,
                     dummy,
                     False,

@@ -257,7 +257,7 @@ def _grid(
         for j in range(ny):
             q[0] = x0 + (i + 0.5) * cellsize
             q[1] = y0 + (j + 0.5) * cellsize
-            free[i, j] = train_free(q, none, none, w, f, f, *packed, yard.clearance)
+            free[i, j] = train_free(q, none, none, w, f, f, packed, yard.clearance)
     xs = np.arange(S[SR_XLO], S[SR_XHI] + 1e-9, 0.5 * cellsize)
     seeds = np.vstack(
         [
@@ -321,7 +321,7 @@ def _pose_grid(
     nx, ny = H.shape
     nt = int(POSE_HEADINGS)
     x0, y0, cell = HG[0], HG[1], HG[2]
-    free = K.pose_free(nx, ny, nt, x0, y0, cell, L, Lh, FP, 0.5 * S[SR_CLEAR], *packed)
+    free = K.pose_free(nx, ny, nt, x0, y0, cell, L, Lh, FP, 0.5 * S[SR_CLEAR], packed)
     xs = np.arange(S[SR_XLO], S[SR_XHI] + 1e-9, 0.5 * cell)
     seeds = np.vstack(
         [
@@ -409,7 +409,7 @@ def exits(
                     far = s1 + psi / abs(kap) + 2.0 * abs(kap) / r + 6.0 * lam
                     cap = int(math.ceil(far / h)) + 2
                     buf = np.empty((cap, m + 3))
-                    args = (S, G, L, Lh, FP, RHO, BMAX, KF, *packed, buf)
+                    args = (S, G, L, Lh, FP, RHO, BMAX, KF, packed, buf)
                     ok, steps, margin = K.exit_path(qg, s1, kap, psi, cap, *args)
                     if ok and margin >= EXIT_MARGIN:
                         found.append((steps * h, margin, buf[:steps].copy()))
@@ -467,7 +467,7 @@ def _straight_free(
     q = np.concatenate(
         [base + x * np.array([math.cos(th), math.sin(th)]), np.full(L.shape[0] + 1, th)]
     )
-    return bool(train_free(q, L, Lh, FP[0], FP[1], FP[2], *packed, S[SR_CLEAR]))
+    return bool(train_free(q, L, Lh, FP[0], FP[1], FP[2], packed, S[SR_CLEAR]))
 
 
 def time_parametrise(
@@ -836,7 +836,7 @@ def plan_search(
     BMAX = margin * np.broadcast_to(np.asarray(beta_max, dtype=float), (n,)).copy()
     packed = yard.pack()
     G = veh.coefficients
-    c0, unit0, obst0 = train_clearance(q0, L, Lh, FP[0], FP[1], FP[2], *packed)
+    c0, unit0, obst0 = train_clearance(q0, L, Lh, FP[0], FP[1], FP[2], packed)
     if c0 < yard.clearance or (yard.clearance == 0.0 and c0 <= 0.0):
         from ..model.geometry import describe_obstacle
 
@@ -845,7 +845,7 @@ def plan_search(
             f"closer than the clearance {yard.clearance:g} m"
         )
     qg = np.concatenate([goal_[:2], np.full(n + 1, goal_[2])])
-    cg, unitg, obstg = train_clearance(qg, L, Lh, FP[0], FP[1], FP[2], *packed)
+    cg, unitg, obstg = train_clearance(qg, L, Lh, FP[0], FP[1], FP[2], packed)
     if cg < yard.clearance or (yard.clearance == 0.0 and cg <= 0.0):
         from ..model.geometry import describe_obstacle
 
@@ -871,7 +871,7 @@ def plan_search(
     H3 = _pose_grid(HG, H, TP, TG, S, L, Lh, FP, packed, kn)
     if not math.isfinite(K.heuristic(q0, TP, TG, H, H3, HG)):
         raise NoPlan(_unreachable(H, HG, q0, veh, yard, fp))
-    args = (L, Lh, FP, RHO, BMAX, KG, KC, *packed)
+    args = (L, Lh, FP, RHO, BMAX, KG, KC, packed)
     flag, node, nodes, expansions, won, started = _portfolio(
         q0, TP, TQ, TG, S, G, args, H, H3, HG, time_max, started
     )
@@ -1063,7 +1063,7 @@ def _unreachable(
         for j in range(ny):
             q[0] = HG[0] + (i + 0.5) * cell
             q[1] = HG[1] + (j + 0.5) * cell
-            free[i, j] = train_free(q, none, none, w, f, f, *packed, yard.clearance)
+            free[i, j] = train_free(q, none, none, w, f, f, packed, yard.clearance)
     i0 = min(max(int((q0[0] - HG[0]) / cell), 0), nx - 1)
     j0 = min(max(int((q0[1] - HG[1]) / cell), 0), ny - 1)
     free[i0, j0] = True

@@ -463,24 +463,17 @@ def _one_calls(
     """The engine's calls of a batch, each run's loop on its own (a single run, or faults).
 
     A run with faults (issue 24) goes to :data:`ntrailer.engine.scalar.run_faulted`, one
-    without to :func:`ntrailer.engine.scalar.run_one` (bit for bit as ever), with the run's
-    rows of the batch's arrays (row 0 of an input no run uses: the shared row). Returns
-    the calls and, per run, the fault schedule and the loop's fault outputs (None
-    without faults; None for the batch if no run has faults).
+    without to :func:`ntrailer.engine.scalar.run_one` (bit for bit as ever), each with
+    its row of the batch's arrays. Returns the calls and, per run, the fault schedule
+    and the loop's fault outputs (None without faults; None for the batch if no run has
+    faults).
     """
     from ..control import faults as fl
     from . import scalar as _engine
 
-    b = batch  # a run with faults has no yard (RunConfig refuses the two together)
-    noisy, kind, ol_tabled = b.noisy, b.kind, b.ol_tabled
-    out: list[dict[str, Any] | None] = []
+    out: list[dict[str, Any] | None] = []  # a run with faults has no yard (RunConfig)
     calls = []
     for v, c in enumerate(configs):
-        z = 0
-        nv = v if noisy[v] else z
-        tv = v if kind[v] >= 6 else z
-        sv = v if record else z
-        mv = v if record and noisy[v] else z
         faults: tuple[Any, ...]
         if c.faults:
             sched = fl.schedule(c)
@@ -492,41 +485,9 @@ def _one_calls(
             }
             faults = (sched["tau"], sched["add"], fo["frec"], fo["fout"], fo["stops"])
         else:
-            fo, faults = None, _engine.no_faults(b.q0.shape[1])
-        kernel = one_kernel(c)
+            fo, faults = None, _engine.no_faults(batch.q0.shape[1])
         out.append(fo)
-        calls.append(
-            partial(
-                kernel,
-                b.P[v],
-                b.G[v],
-                b.beta_max[v],
-                b.goal[v],
-                b.q0[v],
-                b.noise[nv],
-                bool(noisy[v]),
-                int(kind[v]),
-                b.p[v],
-                b.table[tv],
-                b.rec_slip[tv],
-                b.ol_table[v if ol_tabled[v] else z],
-                bool(ol_tabled[v]),
-                K,
-                R,
-                bool(b.stop_on_jackknife[v]),
-                record,
-                b.states[sv],
-                b.rec[sv],
-                b.meas[mv],
-                b.rows[v],
-                b.max_beta[v],
-                b.final[v],
-                b.paths[v],
-                b.yards[v],
-                b.clrs[v],
-                *faults,
-            )
-        )
+        calls.append(partial(one_kernel(c), v, batch, K, R, record, *faults))
     return calls, out if any(o is not None for o in out) else None
 
 

@@ -118,45 +118,28 @@ def no_faults(m: int) -> tuple[np.ndarray, ...]:
 
 
 @jit
-def run_one(
-    P,
-    G,
-    beta_max,
-    goal,
-    q0,
-    noise,
-    noisy,
-    kind,
-    p,
-    table,
-    rec_slip,
-    ol_table,
-    ol_tabled,
-    K,
-    R,
-    stop_on_jackknife,
-    record,
-    states,
-    rec,
-    meas,
-    row,
-    max_beta,
-    final,
-    path,
-    yard,
-    clr,
-    tau,
-    add,
-    frec,
-    fout,
-    stops,
-):
+def run_one(v, batch, K, R, record, tau, add, frec, fout, stops):
     """The sampled-data loop of one vehicle (see the module docstring).
 
     With :data:`FAULTS`, its samples are :func:`faulted_sample`'s (``tau``, ``add``: the
     schedule of :func:`ntrailer.control.faults.schedule`; ``frec``, ``fout``, ``stops``: what the
-    faults did); else ``tau`` ... ``stops`` are unused (:func:`no_faults`).
+    faults did); else ``tau`` ... ``stops`` are unused (:func:`no_faults`). The run is
+    row ``v`` of ``batch`` (:class:`ntrailer.engine.arrays.BatchArrays`: its inputs,
+    and its outputs, written here; an input the run does not use is the shared row 0);
+    ``K`` samples, every ``R``-th recorded if ``record``.
     """
+    b = batch
+    z = v - v  # row 0 of an input the run does not use, typed as v
+    noisy, kind, ol_tabled = b.noisy[v], b.kind[v], b.ol_tabled[v]
+    stop_on_jackknife = b.stop_on_jackknife[v]
+    P, G, beta_max, goal, q0, p = b.P[v], b.G[v], b.beta_max[v], b.goal[v], b.q0[v], b.p[v]
+    noise = b.noise[v if noisy else z]
+    table, rec_slip = b.table[v if kind >= 6 else z], b.rec_slip[v if kind >= 6 else z]
+    ol_table = b.ol_table[v if ol_tabled else z]
+    states, rec = b.states[v if record else z], b.rec[v if record else z]
+    meas = b.meas[v if record and noisy else z]
+    row, max_beta, final, clr = b.rows[v], b.max_beta[v], b.final[v], b.clrs[v]
+    path, yard = b.paths[v], b.yards[v]
     m = q0.shape[0]
     n = m - 3
     zero = m - m  # offset 0 as a run-time int: a literal 0 compiles the callee apart
@@ -583,51 +566,11 @@ def run_range(lo, hi, batch, K, R, record):
     uses are a single shared row (row 0); :func:`ntrailer.engine.batch.run_engine` gives
     each thread its own range.
     """
-    b = batch
-    noisy, kind, ol_tabled = b.noisy, b.kind, b.ol_tabled
-    m = b.q0.shape[1]
+    m = batch.q0.shape[1]
     tau, add = np.zeros(0), np.zeros((1, m))  # no_faults(m)
     frec, fout, stops = np.zeros((1, fl.FREC)), np.zeros(fl.FOUT), np.zeros((1, fl.STOP_COLUMNS))
     for v in range(lo, hi):
-        z = v - v  # index 0 of v's type: the shared dummy row of an unused input
-        nv = v if noisy[v] else z  # (named: numba takes no conditional in a call this long)
-        tv = v if kind[v] >= 6 else z
-        ov = v if ol_tabled[v] else z
-        sv = v if record else z
-        mv = v if record and noisy[v] else z
-        run_one(
-            b.P[v],
-            b.G[v],
-            b.beta_max[v],
-            b.goal[v],
-            b.q0[v],
-            b.noise[nv],
-            noisy[v],
-            kind[v],
-            b.p[v],
-            b.table[tv],
-            b.rec_slip[tv],
-            b.ol_table[ov],
-            ol_tabled[v],
-            K,
-            R,
-            b.stop_on_jackknife[v],
-            record,
-            b.states[sv],
-            b.rec[sv],
-            b.meas[mv],
-            b.rows[v],
-            b.max_beta[v],
-            b.final[v],
-            b.paths[v],
-            b.yards[v],
-            b.clrs[v],
-            tau,
-            add,
-            frec,
-            fout,
-            stops,
-        )
+        run_one(v, batch, K, R, record, tau, add, frec, fout, stops)
 
 
 run_faulted = variant(run_one, "faulted", FAULTS=True, YARD=False)

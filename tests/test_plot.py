@@ -186,6 +186,16 @@ def test_the_time_labels_of_the_run_figure_never_overlap(name):
             assert not a.overlaps(b), texts
 
 
+def _exponent_from_states(r):
+    """-ln V = |x| / (x² + y²) of eq. 15 from the recorded states, in the goal's frame."""
+    xg, yg, thg = r.config["goal"]
+    dx, dy = r.state[:, 0] - xg, r.state[:, 1] - yg
+    x = math.cos(thg) * dx + math.sin(thg) * dy
+    y = -math.sin(thg) * dx + math.cos(thg) * dy
+    with np.errstate(divide="ignore"):
+        return np.abs(x) / (x**2 + y**2)
+
+
 @pytest.mark.parametrize(
     "changes",
     [dict(), dict(law="normalized", duration=30.0), dict(initial=(0.0, 1.0, 0, 0, 0, 0))],
@@ -199,12 +209,7 @@ def test_the_v_panel_plots_the_exponent_of_v_on_a_readable_axis(changes):
     lo, hi = ax.get_ylim()
     assert 1e-3 <= lo < hi <= 1e6 and math.log10(hi / lo) <= 9
     assert ax.get_yscale() == "log"
-    xg, yg, thg = r.config["goal"]
-    dx, dy = r.state[:, 0] - xg, r.state[:, 1] - yg
-    x = math.cos(thg) * dx + math.sin(thg) * dy
-    y = -math.sin(thg) * dx + math.cos(thg) * dy
-    with np.errstate(divide="ignore"):
-        want = np.abs(x) / (x**2 + y**2)
+    want = _exponent_from_states(r)
     got = ax.lines[0].get_ydata()
     np.testing.assert_allclose(got, np.clip(want, lo, hi), rtol=1e-9)
     inside = (want > lo) & (want < hi)
@@ -244,12 +249,7 @@ def test_the_v_panel_of_a_docked_run_ends_at_the_dock_and_says_so():
     assert docked is not None and docked < 20.0
     ax = plot.run_figure(r).axes[2]
     lo, hi = ax.get_ylim()
-    xg, yg, thg = r.config["goal"]
-    dx, dy = r.state[:, 0] - xg, r.state[:, 1] - yg
-    x = math.cos(thg) * dx + math.sin(thg) * dy
-    y = -math.sin(thg) * dx + math.cos(thg) * dy
-    with np.errstate(divide="ignore"):
-        want = np.abs(x) / (x**2 + y**2)
+    want = _exponent_from_states(r)
     got = np.asarray(ax.lines[0].get_ydata(), dtype=float)
     before = r.t <= docked
     np.testing.assert_allclose(got[before], np.clip(want[before], lo, hi), rtol=1e-9)

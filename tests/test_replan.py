@@ -257,3 +257,37 @@ def test_the_aisles_tug_tracks_its_plan_through_the_bays_mouth_and_docks_clear()
     assert _docked(r.state[-1], cfg) and np.all(r.tractor_input[-1] == 0.0)
     _clear(r.state, cfg)
     assert _every_sample_clearance(r.state, cfg) >= cfg.yard.clearance  # all of it kept
+
+
+def test_a_pulse_that_pushes_the_tug_within_the_clearance_replans_with_what_is_left() -> None:
+    """The aisle's tug, 0.19 m from the rack, pushed 8 cm towards it by the slip pulse of
+    eq. 26 (its u_max: 1 rad/s, 1 m/s for 0.15 s): the replan from inside the clearance
+    keeps the distance it has, or half of it where no manoeuvre leaves it keeping all
+    (planning from there had been refused: start boxed in), and the tug docks. Measured
+    from the recorded states: within the clearance after the pulse, never in contact,
+    and never closer than half the distance the replan started from."""
+    from ntrailer.engine.simulate import simulate
+    from ntrailer.planning.replan import RECOVERY
+
+    cfg = _config(
+        "warehouse_aisle",
+        planner="search",
+        initial=(-13.1041, 0.0147, 0.1521, 0.1521, 0.1521, 0.1521),
+        slip="pulse:0.05,0.2,1,1",
+        estimator="model",
+    )
+    r = simulate(cfg)
+    c = cfg.yard.clearance
+    assert r.summary["replans"] == 1 and r.summary["no_plan"] is None
+    at = r.summary["replan_at"][0]
+    from ntrailer.model.geometry import states_clearance
+
+    veh = cfg.vehicle
+    w, f, rr = (np.ascontiguousarray(a, dtype=float) for a in cfg.footprint.arrays())
+    Q = np.ascontiguousarray(r.state, dtype=float)
+    L, Lh = np.array(veh.L, float), np.array(veh.Lh, float)
+    d = states_clearance(Q, L, Lh, w, f, rr, cfg.yard.pack())[:, 0]
+    k = int(np.searchsorted(r.t, at))
+    assert d[0] > c and 0.0 < d[k] < 0.8 * c  # pushed well within the clearance
+    assert d[k:].min() >= RECOVERY * d[k] * (1.0 - 1e-9)
+    assert _docked(r.state[-1], cfg) and np.all(r.tractor_input[-1] == 0.0)

@@ -21,10 +21,11 @@ walls. :class:`PlanKeeper` wraps the compiled controller step instead:
    waited out) or :data:`SETTLE` s have passed standing.
 3. **A new plan from the measured state**, in the same yard, with the same goal and
    limits (:func:`ntrailer.planning.searchplan.plan_search`). A state already closer to an
-   obstacle than ``clearance`` (but at least :data:`CLEARANCE_FLOOR` of it) is planned
-   from with the clearance it still has. The tracker switches to it (a new reference
-   table, the plan's clock restarted); the controller's state (slip estimate,
-   steering angle, the estimators' memory) is kept.
+   obstacle than ``clearance`` (pushed there by a slip) is planned from with the
+   clearance it still has, or, if every manoeuvre from it comes closer at once,
+   :data:`RECOVERY` of it; a state in contact has no plan. The tracker switches to it
+   (a new reference table, the plan's clock restarted); the controller's state (slip
+   estimate, steering angle, the estimators' memory) is kept.
 4. **No new plan**: the tractor stands (commands ``(0, 0)``) and the reason is kept.
 
 In simulation the search runs synchronously at its sample (the train waits, standing,
@@ -55,7 +56,7 @@ from ..control._offsets import (
     S_PTIME,
 )
 
-__all__ = ["CLEARANCE_FLOOR", "PERSIST", "PlanKeeper", "ReplanTrigger", "tracking_errors"]
+__all__ = ["PERSIST", "RECOVERY", "PlanKeeper", "ReplanTrigger", "tracking_errors"]
 
 FloatArray = NDArray[np.float64]
 
@@ -68,8 +69,9 @@ STILL = 1e-4
 SETTLE = 1.0
 """A halted train that stands this long (s) plans again even if its measurement moves."""
 
-CLEARANCE_FLOOR = 0.8
-"""A replan from a state closer than ``clearance`` keeps at least this share of it."""
+RECOVERY = 0.5
+"""A replan from a state pushed closer than ``clearance`` that cannot leave it keeping
+all the distance it has keeps this share of it (:meth:`PlanKeeper._search`)."""
 
 
 @dataclass(frozen=True)
@@ -303,34 +305,48 @@ class PlanKeeper:
         S[S_PHASE] = PHASE_UNDECIDED  # the step starts the plan (its clock) at this sample
 
     def _search(self, qm: FloatArray) -> Any:
-        """The search from ``qm``; closer than ``clearance`` already, with what is left."""
+        """The search from ``qm``; closer than ``clearance`` already, with what is left.
+
+        A state that a disturbance pushed closer than ``clearance`` (``d`` from the
+        yard, ``d > 0``) is planned from keeping all of ``d``; if no manoeuvre leaves
+        it within that (every first step comes closer: start boxed in), keeping
+        :data:`RECOVERY` of it. A state in contact (``d = 0``) has no plan.
+        """
         from dataclasses import replace
 
         from ..model.geometry import train_clearance
-        from .searchplan import plan_search, time_budget
+        from .searchplan import NoPlan, plan_search, time_budget
 
         config = self.config
         yard = config.yard
+        ladder = [yard]
         if yard is not None and yard.clearance > 0.0:
             fp = np.ascontiguousarray(np.array(config.footprint.arrays()))
             veh = config.vehicle
             L, Lh = np.array(veh.L, dtype=float), np.array(veh.Lh, dtype=float)
             d = train_clearance(np.asarray(qm, float), L, Lh, fp[0], fp[1], fp[2], yard.pack())[0]
-            if CLEARANCE_FLOOR * yard.clearance <= d < yard.clearance:
-                yard = replace(yard, clearance=float(d) * (1.0 - 1e-9))
+            if 0.0 < d < yard.clearance:
+                keep = (float(d) * (1.0 - 1e-9), float(d) * RECOVERY)
+                ladder = [replace(yard, clearance=c) for c in keep]
         lim = config.limits
-        return plan_search(
-            config.vehicle,
-            np.asarray(qm, dtype=float),
-            tuple(config.goal),
-            drive=config.drive,
-            u_max=lim.u_max,
-            du_max=lim.du_max,
-            beta_max=config.beta_max,
-            yard=yard,
-            footprint=config.footprint,
-            time_max=time_budget(config),
-        )
+        for i, y in enumerate(ladder):
+            try:
+                return plan_search(
+                    config.vehicle,
+                    np.asarray(qm, dtype=float),
+                    tuple(config.goal),
+                    drive=config.drive,
+                    u_max=lim.u_max,
+                    du_max=lim.du_max,
+                    beta_max=config.beta_max,
+                    yard=y,
+                    footprint=config.footprint,
+                    time_max=time_budget(config),
+                )
+            except NoPlan as e:
+                if i == len(ladder) - 1 or not str(e).startswith("start boxed in"):
+                    raise
+        raise AssertionError("unreachable: the ladder's last search raises or returns")
 
     def summary(self) -> dict[str, Any]:
         """``replans`` (how many), ``replan_failures``, and the searches' wall times (s)."""

@@ -205,7 +205,8 @@ def test_exits_run_backwards_are_reverse_manoeuvres_onto_the_goal() -> None:
     G = veh.coefficients
     KG, KC, KF = SP.gains(G, S, BMAX)
     goal = np.array(config.goal, dtype=float)
-    TP, TQ, TG, paths = SP.exits(goal, S, G, L, Lh, FP, RHO, BMAX, KF, config.yard.pack())
+    model = SP.K.Model(G, L, Lh, FP, RHO, BMAX, KG, KC, KF, config.yard.pack())
+    TP, TQ, TG, paths = SP.exits(goal, S, model)
     assert len(paths) >= 2  # this goal needs exits: the goal's own axis is not used
     m = veh.n + 3
     for ex, tq, tg in zip(paths, TQ, TG, strict=True):
@@ -448,6 +449,38 @@ def test_the_portfolio_stops_every_search_at_the_budget() -> None:
         plan_for(short, q0)
     assert np.array_equal(plan_for(config, q0).path, plan_for(config, q0).path)
 
+
+
+def test_a_processs_first_plan_does_not_count_its_kernels_compile(monkeypatch) -> None:
+    """The first plan in a process compiles (or loads) the exits' and the grids' kernels
+    before it searches: that time is not the budget's (on a cold cache the exits'
+    compile alone took the whole 10 s, so a new user's first yard plan failed). Here
+    the exits are made slower than the whole budget (three times this plan's own time
+    here): the first plan finds its path, a later one with the same delay runs out of
+    time."""
+    import time as _time
+
+    from ntrailer.planning import searchplan as SP
+
+    config = _config(LOT, planner="search", plan_time_max=30.0)
+    q0 = _seeded_starts(config, 1, seed=4)[0]
+    want = plan_for(config, q0).path  # compiled, exits cached
+    t0 = _time.perf_counter()
+    plan_for(config, q0)
+    budget = round(max(1.0, 3.0 * (_time.perf_counter() - t0)), 1)
+    original = SP.exits
+
+    def slow(*args):  # type: ignore[no-untyped-def]
+        _time.sleep(budget + 0.5)
+        return original(*args)
+
+    monkeypatch.setattr(SP, "exits", slow)
+    tight = config.replace(plan_time_max=budget)
+    monkeypatch.setattr(SP, "_prepared", False)  # as in a new process
+    assert np.array_equal(plan_for(tight, q0).path, want)
+    assert SP._prepared  # and only the first
+    with pytest.raises(NoPlan, match=r"^no plan within plan_time_max = "):
+        plan_for(tight, q0)
 
 def test_the_turn_term_is_the_least_over_every_start_it_prunes() -> None:
     """The heuristic skips the Dubins paths that cannot lower its turn term (their

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import types
@@ -76,6 +77,40 @@ F_NONE = 0
 F_FOUND = 1
 F_EXHAUSTED = 2  # every reachable cell expanded: the goal cannot be reached
 F_BUDGET = 3  # nodes or expansions used up
+
+
+class Model(NamedTuple):
+    """What the search's compiled functions know of the train and its yard (one argument).
+
+    Attributes
+    ----------
+    G : ndarray, shape (n, 8)
+        The vehicle's coefficients (:attr:`ntrailer.model.vehicle.Vehicle.coefficients`).
+    L, Lh : ndarray, shape (n,)
+        Joint lengths (m).
+    FP : ndarray, shape (3, n + 1)
+        The footprint's widths, fronts and rears (m).
+    RHO : ndarray
+        How far each unit's footprint points lie from its axle (m; :func:`_moved`).
+    BMAX : ndarray, shape (n,)
+        The plan's joint bounds (rad).
+    KG, KC, KF : ndarray
+        The reverse's steady-turn gains, the connector's LQ gains and the exits' gains
+        (:func:`ntrailer.planning.searchplan.gains`).
+    yard : PackedYard
+        The yard (:meth:`ntrailer.model.geometry.Yard.pack`).
+    """
+
+    G: FloatArray
+    L: FloatArray
+    Lh: FloatArray
+    FP: FloatArray
+    RHO: FloatArray
+    BMAX: FloatArray
+    KG: FloatArray
+    KC: FloatArray
+    KF: FloatArray
+    yard: Any
 
 
 @jit
@@ -155,7 +190,7 @@ def rk4(
 
 
 @jit
-def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, yard):
+def _guard(cur, nxt, last, GS, model, A0, A1, c):
     """Whether the step from ``cur`` to ``nxt`` keeps clearance ``c`` (m), continuously.
 
     ``GS = (d, s)``: the exact clearance ``d`` of the last state checked by the yard's
@@ -167,6 +202,7 @@ def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, yard):
     is not enough), and the step counts as clear when both ends keep ``c`` plus half
     the step's movement: every point between is within that of one end.
     """
+    G, L, Lh, FP, RHO, BMAX, KG, KC, KF, yard = model  # the train and its yard
     delta = 1.05 * _moved(cur, nxt, L, Lh, RHO, A0, A1)
     GS[1] += delta
     if not last and GS[0] - GS[1] >= c:
@@ -182,11 +218,11 @@ def _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, c, yard):
         return False
     if min(before, d) >= c + 0.5 * delta:
         return True
-    return _between(cur, nxt, before, d, c, L, Lh, FP, RHO, A0, A1, yard) >= 0.0
+    return _between(cur, nxt, before, d, c, model, A0, A1) >= 0.0
 
 
 @jit
-def _between(cur, nxt, da, db, c, L, Lh, FP, RHO, A0, A1, yard):
+def _between(cur, nxt, da, db, c, model, A0, A1):
     """How far beyond ``c`` the step from ``cur`` (clearance ``da``) to ``nxt`` (``db``) stays.
 
     The plan's reference runs linearly between its fine states
@@ -196,6 +232,7 @@ def _between(cur, nxt, da, db, c, L, Lh, FP, RHO, A0, A1, yard):
     half its own movement (+5 %); a point closer than ``c`` fails it at once. Returns
     the least margin of the pieces beyond ``c`` (m), ``-1`` when the step fails.
     """
+    G, L, Lh, FP, RHO, BMAX, KG, KC, KF, yard = model  # the train and its yard
     m = cur.shape[0]
     q = np.empty(m)
     prev = np.empty(m)
@@ -258,15 +295,7 @@ def primitive(
     target,
     length,
     S,
-    G,
-    L,
-    Lh,
-    FP,
-    RHO,
-    BMAX,
-    KG,
-    KC,
-    yard,
+    model,
     OUT,
     PATH,
     keep,
@@ -282,6 +311,7 @@ def primitive(
     the states after each step go to ``PATH`` rows ``0..steps-1``, then the tractor's
     curvature, its speed per metre (1) and the signed step (m).
     """
+    G, L, Lh, FP, RHO, BMAX, KG, KC, KF, yard = model  # the train and its yard
     m = q.shape[0]
     n = m - 3
     steps = max(1, int(math.ceil(length / S[SR_STEP] - 1e-9)))
@@ -310,7 +340,7 @@ def primitive(
             if abs(nxt[2 + i] - nxt[3 + i]) > BMAX[i]:
                 return False, c1, k, 0.0
         last = k == steps - 1
-        if not _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[SR_CLEAR], yard):
+        if not _guard(cur, nxt, last, GS, model, A0, A1, S[SR_CLEAR]):
             return False, c1, k, 0.0
         if keep:  # the state, the tractor's curvature and speed per metre, the step
             for j in range(m):
@@ -344,15 +374,7 @@ def connector(
     standing,
     goal,
     S,
-    G,
-    L,
-    Lh,
-    FP,
-    RHO,
-    BMAX,
-    KG,
-    KC,
-    yard,
+    model,
     PATH,
     keep,
     END,
@@ -368,6 +390,7 @@ def connector(
     joint too; with ``keep`` the states and tractor curvatures go to ``PATH``. The end
     state goes to ``END``.
     """
+    G, L, Lh, FP, RHO, BMAX, KG, KC, KF, yard = model  # the train and its yard
     m = q.shape[0]
     n = m - 3
     h0 = S[SR_STEP]
@@ -403,7 +426,7 @@ def connector(
             if abs(nxt[2 + i] - nxt[3 + i]) > BMAX[i]:
                 return False, k
         last = h < h0  # the step onto the goal's line
-        if not _guard(cur, nxt, last, GS, L, Lh, FP, RHO, A0, A1, S[SR_CLEAR], yard):
+        if not _guard(cur, nxt, last, GS, model, A0, A1, S[SR_CLEAR]):
             return False, k
         if keep:
             for j in range(m):
@@ -436,7 +459,7 @@ def connector(
 
 
 @jit
-def exit_path(qg, s1, kappa, psi, cap, S, G, L, Lh, FP, RHO, BMAX, KF, yard, PATH):
+def exit_path(qg, s1, kappa, psi, cap, S, model, PATH):
     """Drive **forward** out of the goal ``qg``: straight, a turn, then straighten the train.
 
     The kinematics (eqs. 1-4) are driftless, so this path run backwards is a reverse
@@ -452,6 +475,7 @@ def exit_path(qg, s1, kappa, psi, cap, S, G, L, Lh, FP, RHO, BMAX, KF, yard, PAT
     tractor's curvature, 1, the step (m). Returns ``(ok, steps, margin)``: ``margin``
     (m) is how far beyond the clearance the exit stayed (its steps' worst).
     """
+    G, L, Lh, FP, RHO, BMAX, KG, KC, KF, yard = model  # the train and its yard
     m = qg.shape[0]
     n = m - 3
     h = S[SR_STEP]
@@ -501,8 +525,7 @@ def exit_path(qg, s1, kappa, psi, cap, S, G, L, Lh, FP, RHO, BMAX, KF, yard, PAT
         if d <= 0.0 or min(d_prev, d) < clear:
             return False, k, margin
         if mg < 0.0:  # the bound of the whole step is not enough: its pieces, exactly
-            args = (L, Lh, FP, RHO, A0, A1, yard)
-            mg = _between(cur, nxt, d_prev, d, clear, *args)
+            mg = _between(cur, nxt, d_prev, d, clear, model, A0, A1)
             if mg < 0.0:
                 return False, k, margin
         margin = min(margin, mg)
@@ -756,15 +779,7 @@ def search(
     TQ,
     TG,
     S,
-    G,
-    L,
-    Lh,
-    FP,
-    RHO,
-    BMAX,
-    KG,
-    KC,
-    yard,
+    model,
     H,
     H3,
     HG,
@@ -799,6 +814,7 @@ def search(
         ``flag``: :data:`F_FOUND` (``node`` is the node the connector leaves from),
         :data:`F_EXHAUSTED` or :data:`F_BUDGET`.
     """
+    G, L, Lh, FP, RHO, BMAX, KG, KC, KF, yard = model  # the train and its yard
     m = q0.shape[0]
     n = m - 3
     cap = NQ.shape[0]
@@ -851,15 +867,7 @@ def search(
                 NDIR[node] != -1,
                 TP[t],
                 S,
-                G,
-                L,
-                Lh,
-                FP,
-                RHO,
-                BMAX,
-                KG,
-                KC,
-                yard,
+                model,
                 dummy,
                 False,
                 end,
@@ -889,15 +897,7 @@ def search(
                     target,
                     S[SR_LEN],
                     S,
-                    G,
-                    L,
-                    Lh,
-                    FP,
-                    RHO,
-                    BMAX,
-                    KG,
-                    KC,
-                    yard,
+                    model,
                     out,
                     dummy,
                     False,

@@ -148,6 +148,12 @@ _POSES: dict[bytes, FloatArray] = {}
 _DEBUG = False
 _EXITS: dict[bytes, tuple[FloatArray, FloatArray, FloatArray, list[FloatArray]]] = {}
 _compiled = False  # whether this process has compiled the search (its first call)
+_prepared = False  # ... and the kernels of the exits and the grids (its first plan)
+
+
+def _set_prepared() -> None:
+    global _prepared
+    _prepared = True
 
 
 class NoPlan(PlanError):
@@ -344,16 +350,7 @@ def _pose_grid(
 
 
 def exits(
-    goal: FloatArray,
-    S: FloatArray,
-    G: FloatArray,
-    L: FloatArray,
-    Lh: FloatArray,
-    FP: FloatArray,
-    RHO: FloatArray,
-    BMAX: FloatArray,
-    KF: FloatArray,
-    packed: PackedYard,
+    goal: FloatArray, S: FloatArray, model: K.Model
 ) -> tuple[FloatArray, FloatArray, FloatArray, list[FloatArray]]:
     """The search's targets: the goal, and the ends of clear forward exits out of it.
 
@@ -379,6 +376,15 @@ def exits(
         The exits' rows (``time_parametrise``'s path format), forward from the goal
         (``paths[0]`` empty).
     """
+    G, L, Lh, FP, BMAX, KF, packed = (
+        model.G,
+        model.L,
+        model.Lh,
+        model.FP,
+        model.BMAX,
+        model.KF,
+        model.yard,
+    )
     key = b"".join(
         np.ascontiguousarray(a, dtype=float).tobytes()
         for a in (goal, S, G, L, Lh, FP, BMAX, KF, *packed)
@@ -409,8 +415,7 @@ def exits(
                     far = s1 + psi / abs(kap) + 2.0 * abs(kap) / r + 6.0 * lam
                     cap = int(math.ceil(far / h)) + 2
                     buf = np.empty((cap, m + 3))
-                    args = (S, G, L, Lh, FP, RHO, BMAX, KF, packed, buf)
-                    ok, steps, margin = K.exit_path(qg, s1, kap, psi, cap, *args)
+                    ok, steps, margin = K.exit_path(qg, s1, kap, psi, cap, S, model, buf)
                     if ok and margin >= EXIT_MARGIN:
                         found.append((steps * h, margin, buf[:steps].copy()))
     found.sort(key=lambda e: e[0])
@@ -858,7 +863,10 @@ def plan_search(
             q0b = abs(q0[2 + i] - q0[3 + i])
             raise NoPlan(f"start folded: beta_{i + 1} = {q0b:.3g} rad is past the plan's bound")
     KG, KC, KF = _gains_cached(G, S, BMAX)
-    TP, TQ, TG, exit_paths = exits(goal_, S, G, L, Lh, FP, RHO, BMAX, KF, packed)
+    model = K.Model(G, L, Lh, FP, RHO, BMAX, KG, KC, KF, packed)
+    first = not _prepared  # this process's first plan: its kernels compile (or load)
+    t_first = time.perf_counter()
+    TP, TQ, TG, exit_paths = exits(goal_, S, model)
     if len(exit_paths) == 1:  # the goal alone: is there room for the connector at all?
         axis = np.linspace(S[SR_XLO], S[SR_XHI], DIRECT_POINTS)
         if not any(_straight_free(x, goal_[:2], goal_[2], S, L, Lh, FP, packed) for x in axis):
@@ -871,9 +879,11 @@ def plan_search(
     H3 = _pose_grid(HG, H, TP, TG, S, L, Lh, FP, packed, kn)
     if not math.isfinite(K.heuristic(q0, TP, TG, H, H3, HG)):
         raise NoPlan(_unreachable(H, HG, q0, veh, yard, fp))
-    args = (L, Lh, FP, RHO, BMAX, KG, KC, packed)
+    if first:  # compiling the exits' and the grids' kernels is not the budget's time
+        started += time.perf_counter() - t_first
+        _set_prepared()
     flag, node, nodes, expansions, won, started = _portfolio(
-        q0, TP, TQ, TG, S, G, args, H, H3, HG, time_max, started
+        q0, TP, TQ, TG, S, model, H, H3, HG, time_max, started
     )
     if flag == K.F_BUDGET:
         raise NoPlan(
@@ -892,7 +902,7 @@ def plan_search(
             f"trailer up to {reach:.3g} m from its start), no clear way onto the goal"
         )
     target = int(STATS[3])
-    path = _rebuild(node, q0, TP[target], S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL)
+    path = _rebuild(node, q0, TP[target], S, model, NQ, NCMD, NDIR, NPAR, NTGT, NCL)
     if len(exit_paths[target]):  # the exit backwards: from its end (the connector's) on
         path = np.vstack([path, _join(path[-1, :m], exit_paths[target], qg)])
     plan = time_parametrise(
@@ -916,8 +926,7 @@ def _portfolio(
     TQ: FloatArray,
     TG: FloatArray,
     S: FloatArray,
-    G: FloatArray,
-    args: Any,
+    model: K.Model,
     H: FloatArray,
     H3: FloatArray,
     HG: FloatArray,
@@ -963,7 +972,7 @@ def _portfolio(
     def call(HGi: FloatArray, arrays: tuple[Any, ...], lim: NDArray[np.int64]) -> Any:
         Si, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS = arrays
         tail = (H, H3, HGi, NQ, NCMD, NDIR, NPAR, NTGT, NCL, STATS, lim)
-        return K.search(*(q0, TP, TQ, TG, Si, G, *args, *tail))
+        return K.search(q0, TP, TQ, TG, Si, model, *tail)
 
     if not _compiled:  # compile (or load) the search: one expansion, not the budget's time
         t0 = time.perf_counter()
@@ -1079,7 +1088,7 @@ def _unreachable(
     return "goal unreachable: no way round the obstacles for the last trailer"
 
 
-def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> FloatArray:
+def _rebuild(node, q0, goal, S, model, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> FloatArray:
     """The fine path of the found node's primitives and the connector onto ``goal``.
 
     ``goal`` is the reached target's pose (see time_parametrise for the rows).
@@ -1100,18 +1109,18 @@ def _rebuild(node, q0, goal, S, G, args, NQ, NCMD, NDIR, NPAR, NTGT, NCL) -> Flo
         target = float(NTGT[k])
         c0 = float(NCMD[par])
         if int(NDIR[par]) != mode:
-            c0 = target if mode > 0 else K.steady(NQ[par], int(target), args[5], S[SR_K0])
+            c0 = target if mode > 0 else K.steady(NQ[par], int(target), model.KG, S[SR_K0])
         buf = np.empty((cap, m + 3))
-        call = (NQ[par], NCL[par], mode, c0, target, S[SR_LEN], S, G, *args, out, buf, True)
-        ok, _, steps, _ = K.primitive(*call)
+        q, d0, length = NQ[par], NCL[par], S[SR_LEN]
+        ok, _, steps, _ = K.primitive(q, d0, mode, c0, target, length, S, model, out, buf, True)
         if not ok:  # the search accepted it: the same call cannot fail
             raise RuntimeError("a primitive of the found path failed when rebuilt")
         rows.extend(buf[:steps])
     buf = np.empty((200000, m + 3))
     standing = int(NDIR[node]) != -1
     end = np.empty(m)
-    call = (NQ[node], NCL[node], float(NCMD[node]), standing, goal, S, G, *args, buf, True, end)
-    ok, steps = K.connector(*call)
+    q, d0, c0 = NQ[node], NCL[node], float(NCMD[node])
+    ok, steps = K.connector(q, d0, c0, standing, goal, S, model, buf, True, end)
     if not ok:
         raise RuntimeError("the connector of the found path failed when rebuilt")
     rows.extend(buf[:steps])

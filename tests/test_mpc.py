@@ -195,6 +195,36 @@ def test_the_mpc_docks_fatrops_task_on_the_physics_plant(unhurried):
     assert s["replans"] >= 100
 
 
+@pytest.mark.parametrize("trailers", [2, 3])
+@pytest.mark.parametrize("to_end", [False, True])
+def test_the_compiled_tracking_table_is_casadis_to_round_off(trailers, to_end):
+    """mpc.window_table's compiled kernels (ntrailer.planning.tracker) against CasADi's
+    step and the numpy recursion: the same reference, gains within 1e-11 of their scale."""
+    from ntrailer.planning.mpc import window_table
+
+    base = load_preset("truck")
+    if trailers == 3:
+        base = {**base, "trailers": 3, "L": [1.1, 0.8, 0.6], "Lh": [0.1, 0.2, 0.15]}
+        base["initial"] = [0.0] * 6
+    cfg = RunConfig.from_mapping({**base, "planner": "mpc"})
+    m = trailers + 3
+    rng = np.random.default_rng(trailers)
+    T, N = 30.0, 50
+    t = np.linspace(0.0, 1.0, N + 1)[:, None]
+    q = 0.5 * np.sin(3.0 * t + rng.normal(size=(1, m)))  # smooth nodes, any plan's shape
+    z = np.column_stack([q, 0.15 * np.cos(2.0 * t), 0.3 * t])  # u_0, phi
+    v = 0.2 * rng.normal(size=(N, 2))
+    slip = (0.03, -0.02)
+    window = T if to_end else 1.5
+    fast, h = window_table(cfg, 0.4, T, z, v, slip, window=window, compiled=True)
+    slow, h2 = window_table(cfg, 0.4, T, z, v, slip, window=window, compiled=False)
+    assert h == h2 and fast.shape == slow.shape
+    assert fast.shape[0] == (N * math.ceil(T / N / 0.01 - 1e-9) + 1 if to_end else 151)
+    np.testing.assert_allclose(fast[:, : m + 4], slow[:, : m + 4], rtol=0.0, atol=1e-12)
+    gains = slow[:, m + 4 :]
+    np.testing.assert_allclose(fast[:, m + 4 :], gains, rtol=0.0, atol=1e-11 * np.abs(gains).max())
+
+
 def test_the_replans_start_from_a_filtered_deviation():
     """The filter follows an offset (exp(-1 s / 0.3 s) left after 1 s) and averages noise
     (about sqrt(dt / 2 tau) of it, here 0.041) at 1 kHz."""

@@ -55,6 +55,7 @@ COMPILED = (
     "model.slip",
     "model.vehicle",
     "planning.search",
+    "planning.tracker",
     "plants.kinematic",
 )
 """The modules whose functions are compiled (a test keeps this list complete)."""

@@ -369,6 +369,7 @@ def window_table(
     *,
     window: float = WINDOW,
     step: float = 0.01,
+    compiled: bool | None = None,
 ) -> tuple[FloatArray, float]:
     """The reference and TVLQR gains of a plan over its first ``window`` s (or all of it).
 
@@ -378,9 +379,20 @@ def window_table(
     the slip ``slip`` held; the gains are the Riccati recursion backwards from the
     window's end (terminal weight 100 Q). A window reaching the plan's end ends at the
     goal node, with zero input.
+
+    ``compiled`` (default: whenever numba runs compiled code) computes both by the
+    kernels of :mod:`ntrailer.planning.tracker`; otherwise (``False``, or a first use's
+    uncompiled run, ``NUMBA_DISABLE_JIT=1``, where those kernels would be plain Python)
+    by CasADi's step (:func:`ntrailer.planning.planner._linearised_step`, one call a row)
+    and the recursion in numpy. The two agree to round-off; the compiled one took 0.3 s
+    of CPU over the 273 tables of the truck task's run where CasADi's took 8.2 s, two
+    thirds of the run (docs/performance.md, "The receding horizon's cost").
     """
+    from . import tracker
     from .planner import _linearised_step, tracking_table
 
+    if compiled is None:
+        compiled = hasattr(tracker.linearised_window, "py_func")
     veh = config.vehicle
     m = veh.n + 3
     N = v.shape[0]
@@ -389,20 +401,38 @@ def window_table(
     h = dT / sub
     total = N * sub
     K = min(total, math.ceil(window / h))
-    lin = _linearised_step(veh.L, veh.Lh, ell)
     Z = np.zeros((K + 1, m + 2))
     A = np.zeros((K, m + 2, m + 2))
     B = np.zeros((K, m + 2, 2))
-    V = v[np.arange(K) // sub]
-    for k in range(K):
-        if k % sub == 0:
-            Z[k] = z[k // sub]
-        zn, a, b = lin(Z[k], V[k], slip, h)
-        Z[k + 1] = np.asarray(zn).ravel()
-        A[k], B[k] = np.asarray(a), np.asarray(b)
+    V = np.ascontiguousarray(v[np.arange(K) // sub], dtype=float)
+    if compiled:
+        tracker.linearised_window(
+            np.ascontiguousarray(z, dtype=float),
+            V,
+            float(slip[0]),
+            float(slip[1]),
+            h,
+            sub,
+            np.array(veh.L, dtype=float),
+            np.array(veh.Lh, dtype=float),
+            float(ell),
+            Z,
+            A,
+            B,
+        )
+    else:
+        lin = _linearised_step(veh.L, veh.Lh, ell)
+        for k in range(K):
+            if k % sub == 0:
+                Z[k] = z[k // sub]
+            zn, a, b = lin(Z[k], V[k], slip, h)
+            Z[k + 1] = np.asarray(zn).ravel()
+            A[k], B[k] = np.asarray(a), np.asarray(b)
     if K == total:
         Z[K] = z[N]
-    table = tracking_table(config, Z, V, A, B, POSITION_SCALE, HEADING_SCALE)
+    table = tracking_table(
+        config, Z, V, A, B, POSITION_SCALE, HEADING_SCALE, compiled=bool(compiled)
+    )
     if K < total:  # a window short of the plan's end holds its last input
         table[K, m + 2 : m + 4] = V[-1]
     return table, h

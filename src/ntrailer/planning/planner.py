@@ -510,6 +510,7 @@ def tracking_table(
     B: FloatArray,
     position_scale: float,
     heading_scale: float,
+    compiled: bool = False,
 ) -> FloatArray:
     """The TVLQR gains along a reference and the controller's table of both.
 
@@ -530,6 +531,10 @@ def tracking_table(
     A, B : ndarray, shapes (K, n + 5, n + 5) and (K, n + 5, 2)
         The linearisation at each row.
     position_scale, heading_scale : float
+    compiled : bool
+        Run the recursion by the compiled :func:`ntrailer.planning.tracker.riccati_gains`
+        (the same arithmetic to round-off, far less overhead a step: the receding
+        horizon's tables) instead of numpy.
 
     Returns
     -------
@@ -544,14 +549,19 @@ def tracking_table(
     R = np.diag(np.array([a_max, s_rate]) ** -2.0)
     P = 100.0 * Q
     gains = np.zeros((K + 1, 2, m + 2))
-    for k in range(K - 1, -1, -1):
-        Ak, Bk = A[k], B[k]
-        BtP = Bk.T @ P
-        Kk = np.linalg.solve(R + BtP @ Bk, BtP @ Ak)
-        P = Q + Ak.T @ P @ (Ak - Bk @ Kk)
-        P = 0.5 * (P + P.T)
-        gains[k] = Kk
-    gains[K] = gains[K - 1]
+    if compiled:
+        from .tracker import riccati_gains
+
+        riccati_gains(A, B, Q, R, P, gains)
+    else:
+        for k in range(K - 1, -1, -1):
+            Ak, Bk = A[k], B[k]
+            BtP = Bk.T @ P
+            Kk = np.linalg.solve(R + BtP @ Bk, BtP @ Ak)
+            P = Q + Ak.T @ P @ (Ak - Bk @ Kk)
+            P = 0.5 * (P + P.T)
+            gains[k] = Kk
+        gains[K] = gains[K - 1]
     table = np.zeros((K + 1, 3 * m + 8))
     table[:, : m + 2] = Z
     table[:K, m + 2 : m + 4] = V

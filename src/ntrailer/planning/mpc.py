@@ -384,9 +384,9 @@ def window_table(
     kernels of :mod:`ntrailer.planning.tracker`; otherwise (``False``, or a first use's
     uncompiled run, ``NUMBA_DISABLE_JIT=1``, where those kernels would be plain Python)
     by CasADi's step (:func:`ntrailer.planning.planner._linearised_step`, one call a row)
-    and the recursion in numpy. The two agree to round-off; the compiled one took 0.3 s
-    of CPU over the 273 tables of the truck task's run where CasADi's took 8.2 s, two
-    thirds of the run (docs/performance.md, "The receding horizon's cost").
+    and the recursion in numpy. The two agree to round-off; the compiled one took
+    0.2-0.4 s of CPU over the 273 tables of the truck task's run where CasADi's took
+    8.5-13 s, two thirds of the run (docs/performance.md, "The receding horizon's cost").
     """
     from . import tracker
     from .planner import _linearised_step, tracking_table

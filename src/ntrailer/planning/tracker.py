@@ -5,9 +5,9 @@ plan's reference integrated at about 10 ms over its window, the linearisation
 ``z_{k+1} ≈ A_k z_k + B_k v_k`` of every step, and the time-varying LQ gains of the
 Riccati recursion backward along it. Evaluated by CasADi one step at a time
 (:func:`ntrailer.planning.planner._linearised_step`), with the conversions of each call's
-arguments and results, and the recursion in numpy, that took about 83 % of an episode's
-CPU (docs/performance.md, "The receding horizon's cost"). Here the same arithmetic is
-compiled (numba, :func:`ntrailer._jit.jit`):
+arguments and results, and the recursion in numpy, that took 68-70 % of the truck task's
+``simulate`` CPU and 78 % of a Gym episode's (docs/performance.md, "The receding
+horizon's cost"). Here the same arithmetic is compiled (numba, :func:`ntrailer._jit.jit`):
 
 - :func:`rates` is the model of :func:`ntrailer.planning.ocp._model` (eqs. 1-4 with the
   tractor's speed and steering as states, the slip of eq. 3 on the last trailer) and its

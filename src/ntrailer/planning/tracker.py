@@ -132,6 +132,19 @@ def _stage(
 
 
 @jit
+def _stage_start(z, c, k, Kz, Kv, zs, S, Sv):
+    """An RK4 stage's point ``zs = z + c k``, its sensitivities ``S = I + c Kz``, ``Sv = c Kv``."""
+    nz = z.shape[0]
+    for i in range(nz):
+        zs[i] = z[i] + c * k[i]
+        for j in range(nz):
+            S[i, j] = c * Kz[i, j]
+        S[i, i] += 1.0
+        for j in range(2):
+            Sv[i, j] = c * Kv[i, j]
+
+
+@jit
 def linearised_window(
     nodes: FloatArray,
     V: FloatArray,
@@ -183,32 +196,14 @@ def linearised_window(
         z = Z[k]
         v = V[k]
         rates(z, v, d0, d1, L, Lh, ell, k1, K1z)
-        # stage 2 from z + h/2 k1: S = I + h/2 K1z, Sv = h/2 K1v
-        for i in range(nz):
-            zs[i] = z[i] + h2 * k1[i]
-            for j in range(nz):
-                S[i, j] = h2 * K1z[i, j]
-            S[i, i] += 1.0
-            for j in range(2):
-                Sv[i, j] = h2 * K1v[i, j]
+        # stage 2 from z + h/2 k1 (S = I + h/2 K1z, Sv = h/2 K1v), then 3 and 4 alike
+        _stage_start(z, h2, k1, K1z, K1v, zs, S, Sv)
         rates(zs, v, d0, d1, L, Lh, ell, k2, J)
         _stage(J, S, Sv, K2z, K2v, m)
-        for i in range(nz):
-            zs[i] = z[i] + h2 * k2[i]
-            for j in range(nz):
-                S[i, j] = h2 * K2z[i, j]
-            S[i, i] += 1.0
-            for j in range(2):
-                Sv[i, j] = h2 * K2v[i, j]
+        _stage_start(z, h2, k2, K2z, K2v, zs, S, Sv)
         rates(zs, v, d0, d1, L, Lh, ell, k3, J)
         _stage(J, S, Sv, K3z, K3v, m)
-        for i in range(nz):
-            zs[i] = z[i] + h * k3[i]
-            for j in range(nz):
-                S[i, j] = h * K3z[i, j]
-            S[i, i] += 1.0
-            for j in range(2):
-                Sv[i, j] = h * K3v[i, j]
+        _stage_start(z, h, k3, K3z, K3v, zs, S, Sv)
         rates(zs, v, d0, d1, L, Lh, ell, k4, J)
         _stage(J, S, Sv, K4z, K4v, m)
         for i in range(nz):
